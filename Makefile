@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 BUILD_FMU := $(PY) c_src/tools/build_fmu.py
 
 MODELS := $(patsubst %/model.toml,%,$(wildcard c_src/models/*/model.toml))
-TEST_MODELS := $(patsubst %/model.toml,%,$(wildcard tests/models/*/model.toml))
+TEST_MODELS := $(patsubst %/model.toml,%,$(wildcard tests/fixture_fmus/*/model.toml))
 CONFIG ?= orchestration/configs/default.toml
 PYTEST_ARGS ?=
 
@@ -52,11 +52,11 @@ bench: fmus test-fmus
 
 # The paper's scenarios and the thesis experiment, with a report in results/reproduce/.
 reproduce: fmus
-	$(PY) -m orchestration.reproduce --out results/reproduce
+	$(PY) -m orchestration.studies.reproduce --out results/reproduce
 
 # Regenerates the 45 GAHAM gain sets the PIDScheduler FMU ships.
 tune: $(STAMP)
-	$(PY) -m orchestration.tuning
+	$(PY) -m orchestration.studies.tuning
 
 clean:
 	rm -rf build fmus/*.fmu fmus/fmi3 results

@@ -9,11 +9,11 @@ Notebook use:
     res.time, res["signals.theta_ref"]    # numpy arrays
 """
 
-from .config_schema import Config, load_config
+from .config.schema import Config, load_config
 from .errors import CosimError, StepError
-from .results import Result
+from .output.results import Result
 from .run import run_config
-from .system_check import build_plan
+from .system.plan import build_plan
 
 
 def check(config):

@@ -3,11 +3,11 @@
 import argparse
 import sys
 
-from .config_schema import load_config
+from .config.schema import load_config
 from .errors import CosimError, StepError
-from .fmu_info import load_fmu_info
+from .system.fmu_info import load_fmu_info
 from .run import default_out_dir, run_config
-from .system_check import build_plan
+from .system.plan import build_plan
 
 EXIT_CONFIG, EXIT_RUN, EXIT_INTERRUPTED = 2, 1, 130
 
@@ -36,8 +36,8 @@ def _parser():
 
 # Offline tools reachable as `cosim NAME ...`: (module with main(argv), help).
 TOOLS = {
-    "tune": ("orchestration.tuning.main", "regenerate the 45 GAHAM gain sets (genetic tuning); --help for options"),
-    "reproduce": ("orchestration.reproduce.__main__", "run the sources' scenarios and write the reproduction report"),
+    "tune": ("orchestration.studies.tuning.main", "regenerate the 45 GAHAM gain sets (genetic tuning); --help for options"),
+    "reproduce": ("orchestration.studies.reproduce.__main__", "run the sources' scenarios and write the reproduction report"),
 }
 
 

@@ -4,11 +4,11 @@ import sys
 from pathlib import Path
 
 from .errors import CosimError, StepError
-from .master import Master
-from .metrics import compute
-from .results import Result, displays_for, run_info, write_metrics
-from .slave import STATUS
-from .system_check import build_plan
+from .execution.master import Master
+from .execution.slave import STATUS
+from .output.metrics import compute
+from .output.results import Result, displays_for, run_info, write_metrics
+from .system.plan import build_plan
 
 CSV_NAME, MAT_NAME, METRICS_NAME, LOG_NAME = "results.csv", "results.mat", "metrics.json", "log.txt"
 
@@ -82,11 +82,11 @@ def run_config(cfg, out=None, progress=False):
     result.metrics = info
     if out_dir is not None:
         if cfg.outputs.mat:
-            from .results import write_mat  # scipy.io: imported only when needed
+            from .output.results import write_mat  # scipy.io: imported only when needed
 
             write_mat(out_dir / MAT_NAME, result)
         if cfg.outputs.plots:
-            from .plots import write_plots  # matplotlib: imported only when needed
+            from .output.plots import write_plots  # matplotlib: imported only when needed
 
             info["plots"] = write_plots(out_dir, result, cfg.plots)
         if cfg.outputs.metrics:

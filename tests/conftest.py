@@ -1,7 +1,7 @@
-"""Shared fixtures. Helpers to drive FMUs live in fmu_harness.py."""
+"""Shared fixtures. Helpers to drive FMUs live in support/fmu_harness.py."""
 import pytest
 
-from fmu_harness import Fmu
+from support.fmu_harness import Fmu
 
 
 @pytest.fixture

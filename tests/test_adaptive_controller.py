@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from fmu_harness import DISCARD, ERROR, OK, fmu_path
+from support.fmu_harness import DISCARD, ERROR, OK, fmu_path
 
 H = 0.012
 MEAS = ["q", "qd", "theta", "thetad", "tau_e"]

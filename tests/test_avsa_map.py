@@ -1,6 +1,6 @@
 """The (u, dV) <-> (V1, V2) rule and eq. 4, shared by the PID scheduler (forward) and the
 AVSA plant (inverse): c_src/common/avsa_map.c compiled here, checked against the rule and
-eq. 4 written in tests/avsa_reference.py, and round-tripped through the plant FMUs."""
+eq. 4 written in tests/support/avsa_reference.py, and round-tripped through the plant FMUs."""
 import ctypes
 import math
 import shutil
@@ -9,9 +9,9 @@ import subprocess
 import numpy as np
 import pytest
 
-from avsa_plant_fmu import make_plant  # noqa: F401 (fixture)
-from fmu_harness import REPO
-from avsa_reference import dv_from_stiffness, effective_input, voltages
+from support.avsa_plant_fmu import make_plant  # noqa: F401 (fixture)
+from support.fmu_harness import REPO
+from support.avsa_reference import dv_from_stiffness, effective_input, voltages
 
 SOURCE = REPO / "c_src" / "common" / "avsa_map.c"
 

@@ -1,5 +1,5 @@
 """AVSAPlant FMU (issue 4): the built FMI 2 and FMI 3 FMUs against independent
-implementations of the paper's equations (tests/avsa_reference.py)."""
+implementations of the paper's equations (tests/support/avsa_reference.py)."""
 import math
 
 import control
@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from avsa_plant_fmu import make_plant  # noqa: F401 (fixture)
-from fmu_harness import ERROR, OK, WARNING
-from avsa_reference import (DEG2RAD, EQ5, Hammerstein, dv_from_stiffness, effective_input,
+from support.avsa_plant_fmu import make_plant  # noqa: F401 (fixture)
+from support.fmu_harness import ERROR, OK, WARNING
+from support.avsa_reference import (DEG2RAD, EQ5, Hammerstein, dv_from_stiffness, effective_input,
                             stiffness_from_dv, voltages)
 
 FMI = [2, 3]
@@ -257,7 +257,7 @@ def test_linear_mode_takes_any_step(fmi, make_plant):
 
 @pytest.mark.parametrize("fmi", FMI)
 def test_saturation_reported_once(fmi, make_plant):
-    # hot is made last: with fmpy's process-global FMI 2 logger proxy (fmu_harness.py) only
+    # hot is made last: with fmpy's process-global FMI 2 logger proxy (support/fmu_harness.py) only
     # the newest instance's log receives messages
     ref = make_plant(fmi)
     hot = make_plant(fmi)

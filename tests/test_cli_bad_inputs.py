@@ -6,7 +6,7 @@ import zipfile
 
 import pytest
 
-from cosim_helpers import built_fmu, cosim, project_fmu, write_config
+from support.cosim_helpers import built_fmu, cosim, project_fmu, write_config
 from orchestration import cli
 
 BASE = """\

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import orchestration as co
-from cosim_helpers import built_fmu, write_config
+from support.cosim_helpers import built_fmu, write_config
 from orchestration import cli
 
 

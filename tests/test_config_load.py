@@ -5,9 +5,9 @@ import tomllib
 import pytest
 
 import orchestration as co
-from cosim_helpers import built_fmu, write_config
-from orchestration.config_schema import parse_value_text
-from orchestration.tomllines import key_lines
+from support.cosim_helpers import built_fmu, write_config
+from orchestration.config.schema import parse_value_text
+from orchestration.config.tomllines import key_lines
 
 TEXT = '''\
 include = "base.toml"  # a comment

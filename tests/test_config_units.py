@@ -1,10 +1,10 @@
-"""Unit compatibility of connections and conversion of settings (orchestration.units)."""
+"""Unit compatibility of connections and conversion of settings (orchestration.config.units)."""
 
 import math
 
 import pytest
 
-from orchestration.units import UnitDef, connection_transform, convert_to_unit, display_of
+from orchestration.config.units import UnitDef, connection_transform, convert_to_unit, display_of
 
 RAD = (0, 0, 0, 0, 0, 0, 0, 1)
 TEMP = (0, 0, 0, 0, 1, 0, 0, 0)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from fmu_harness import DISCARD, ERROR, OK, fmu_path
+from support.fmu_harness import DISCARD, ERROR, OK, fmu_path
 
 H = 0.012
 VERSIONS = [2, 3]

@@ -12,7 +12,7 @@ import random
 
 import pytest
 
-from fmu_harness import DISCARD, ERROR, OK, WARNING, Fmu, all_fmus
+from support.fmu_harness import DISCARD, ERROR, OK, WARNING, Fmu, all_fmus
 
 SEQUENCES = int(os.environ.get("VSA_FUZZ_SEQUENCES", "150"))
 CALLS = 30

@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from fmu_harness import DISCARD, ERROR, OK, Fmu, all_fmus, fmu_path
+from support.fmu_harness import DISCARD, ERROR, OK, Fmu, all_fmus, fmu_path
 
 VERSIONS = [2, 3]
 
@@ -159,7 +159,7 @@ def test_discard_then_roll_back(probe):
 
 def test_wrong_token_is_refused(tmp_path):
     import shutil
-    from fmu_harness import copy_fmu_dir
+    from support.fmu_harness import copy_fmu_dir
     for version in VERSIONS:
         d = copy_fmu_dir(fmu_path("GlueProbe", version, test_model=True))
         md = f"{d}/modelDescription.xml"

@@ -2,7 +2,7 @@
 bit for bit; reset returns every variable to its start value."""
 import pytest
 
-from fmu_harness import OK, all_fmus
+from support.fmu_harness import OK, all_fmus
 
 FMUS = all_fmus(test_models=True)
 H = 0.012

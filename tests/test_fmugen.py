@@ -6,7 +6,7 @@ import textwrap
 import pytest
 from fmpy import read_model_description
 
-from fmu_harness import REPO, fmu_path
+from support.fmu_harness import REPO, fmu_path
 
 FMUGEN = REPO / "c_src" / "tools" / "fmugen.py"
 

@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-from fmu_harness import ERROR, OK
+from support.fmu_harness import ERROR, OK
 from test_hil_support import H, TEST_MODELS, build_hil, connect, free_udp_port, glueprobe, targets  # noqa: F401
 
 
@@ -141,7 +141,7 @@ def test_target_refuses_bad_options():
 
 
 def test_a_discarded_step_is_relayed_like_in_process(open_fmu, targets):
-    from fmu_harness import DISCARD
+    from support.fmu_harness import DISCARD
     target = targets(glueprobe()["target"])
     proxy, ref = open_fmu(glueprobe()[2]), open_fmu(glueprobe()["ref2"], instance_name="ref")
     connect(proxy, target)

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from fmu_harness import ERROR, OK, WARNING
+from support.fmu_harness import ERROR, OK, WARNING
 from test_hil_support import H, connect, glueprobe, targets  # noqa: F401
 
 # 20 ms rather than the 5 ms default: this project's machines are VMs that stall a

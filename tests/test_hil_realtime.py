@@ -4,7 +4,7 @@ import time
 
 import pytest
 
-from orchestration.realtime import Pacer
+from orchestration.execution.realtime import Pacer
 
 
 def test_steps_end_at_absolute_deadlines():

@@ -2,7 +2,7 @@
 built with AddressSanitizer + UndefinedBehaviorSanitizer (`make hil-asan`,
 part of `make asan-fmus`): no report, every test passes. A sanitizer report
 in the target ends it (halt_on_error), which those tests notice as misses."""
-from fmu_harness import run_sanitized
+from support.fmu_harness import run_sanitized
 
 SUITES = ["test_hil_swap.py", "test_hil_faults.py", "test_hil_errors.py"]
 

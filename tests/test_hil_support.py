@@ -15,13 +15,13 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from fmu_harness import Fmu
+from support.fmu_harness import Fmu
 
 ROOT = Path(__file__).resolve().parents[1]
 HIL_BUILD = ROOT / "build" / "hil"
 HIL_TEST_FMUS = HIL_BUILD / "test-fmus"
 HIL_FMUS = ROOT / "fmus" / "hil"
-TEST_MODELS = ROOT / "tests" / "models"
+TEST_MODELS = ROOT / "tests" / "fixture_fmus"
 H = 0.012
 
 _built = set()

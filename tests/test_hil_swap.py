@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import orchestration as co
-from fmu_harness import OK
+from support.fmu_harness import OK
 from test_hil_support import HIL_FMUS, ROOT, H, build_hil, connect, glueprobe, targets  # noqa: F401
 
 LINKS = ["udp", "pty"]

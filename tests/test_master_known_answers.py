@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import orchestration as co
-from cosim_helpers import built_fmu, project_fmu, write_config
+from support.cosim_helpers import built_fmu, project_fmu, write_config
 
 # (Gain FMI version, Filter FMI version)
 VERSIONS = {"fmi2": (2, 2), "fmi3": (3, 3), "mixed": (3, 2)}

@@ -13,9 +13,9 @@ import pytest
 import scipy.io
 
 import orchestration as co
-import orchestration.master
-from cosim_helpers import PYTHON, ROOT, built_fmu, cosim, write_config
-from orchestration.slave import Slave
+import orchestration.execution.master
+from support.cosim_helpers import PYTHON, ROOT, built_fmu, cosim, write_config
+from orchestration.execution.slave import Slave
 
 
 def chain(tmp_path, extra="", filter_params="T = 0.2, x0 = 1.5", h=0.1, stop=1.0, fmi=(2, 3)):
@@ -109,7 +109,7 @@ class CountingSlave(Slave):
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 def test_each_fmu_gets_one_set_and_one_get_call_per_type_per_step(tmp_path, monkeypatch, algorithm):
-    monkeypatch.setattr(orchestration.master, "Slave", CountingSlave)
+    monkeypatch.setattr(orchestration.execution.master, "Slave", CountingSlave)
     cfg = write_config(tmp_path, f"""
         connections = ["f.y -> g.u", "g.y -> f.u", "g.n_out -> g2.n_in", "g.b_out -> g2.b_in", "g.y -> g2.u"]
         [simulation]
@@ -126,7 +126,7 @@ def test_each_fmu_gets_one_set_and_one_get_call_per_type_per_step(tmp_path, monk
     plan = co.check(cfg)
     CountingSlave.calls = {}
     # count from the first macro step on (initialization makes single-value calls)
-    master = orchestration.master.Master(plan, on_start=lambda m: CountingSlave.calls.clear())
+    master = orchestration.execution.master.Master(plan, on_start=lambda m: CountingSlave.calls.clear())
     master.run()
     n = 10
     io_calls = {k: v for k, v in CountingSlave.calls.items() if "Get" in k[1] or "Set" in k[1]}
@@ -254,7 +254,7 @@ def test_the_step_loop_keeps_no_python_objects_per_step(tmp_path, algorithm):
         interval = 1.0
         """, FILTER=built_fmu("Filter"), GAIN=built_fmu("Gain"), GAIN3=built_fmu("Gain", 3))
     samples = []
-    master = orchestration.master.Master(co.check(cfg), progress=lambda k: samples.append(sys.getallocatedblocks()))
+    master = orchestration.execution.master.Master(co.check(cfg), progress=lambda k: samples.append(sys.getallocatedblocks()))
     master.run()
     inside = samples[1:-1]  # the last sample is taken after the loop
     assert len(inside) >= 5 and max(inside) - min(inside) <= 5, samples

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import orchestration as co
-from fmu_harness import OK, Fmu, fmu_path
+from support.fmu_harness import OK, Fmu, fmu_path
 
 DEG = 180.0 / math.pi
 H = 0.012

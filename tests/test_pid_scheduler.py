@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from fmu_harness import ERROR, OK, fmu_path
-from pid_reference import (DEG, TABLE3, TS, bilinear, eq4, eq21, one_pole, pid_lfilter, smooth,
+from support.fmu_harness import ERROR, OK, fmu_path
+from support.pid_reference import (DEG, TABLE3, TS, bilinear, eq4, eq21, one_pole, pid_lfilter, smooth,
                            write_table)
 from scipy.signal import lfilter
 
@@ -112,7 +112,7 @@ def test_interpolation_exact_on_grid_and_linear_between(open_fmu, tmp_path):
 def test_table_lookup_exact_on_grid_points():
     """The C lookup itself (gain_table_lookup via the batch library) on the grid."""
     import ctypes
-    from orchestration.tuning import batch
+    from orchestration.studies.tuning import batch
 
     class G(ctypes.Structure):
         _fields_ = [(n, ctypes.c_double) for n in "PIDN"]

@@ -1,7 +1,7 @@
 """The report's verdicts on the paper's statements follow the data they are given."""
 import numpy as np
 
-from orchestration.reproduce import claims
+from orchestration.studies.reproduce import claims
 
 
 class Run:

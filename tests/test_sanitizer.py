@@ -1,6 +1,6 @@
 """The FMI tests again, against the FMUs built with AddressSanitizer and
 UndefinedBehaviorSanitizer (`make asan-fmus`): no report may appear."""
-from fmu_harness import REPO, run_sanitized
+from support.fmu_harness import REPO, run_sanitized
 
 ASAN_DIR = REPO / "build" / "asan-fmus"
 SUITES = ["test_fmi_fuzz.py", "test_fmi_misuse.py", "test_fmu_state.py", "test_signals.py",

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from fmu_harness import OK, Fmu, all_fmus, copy_fmu_dir
+from support.fmu_harness import OK, Fmu, all_fmus, copy_fmu_dir
 
 FMUS = all_fmus(test_models=True)
 PLATFORM = {2: "linux64", 3: "x86_64-linux"}

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from fmu_harness import ERROR, OK, fmu_path
+from support.fmu_harness import ERROR, OK, fmu_path
 
 OUTPUTS = ["time", "theta_ref", "theta_ref_raw", "stiffness_ref", "F_dist",
            "yd", "yd_d1", "yd_d2", "yd_d3", "yd_d4"]

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from orchestration.tools import stiffness_fit as sf
+from orchestration.studies import stiffness_fit as sf
 
 
 def test_recovers_a_known_polynomial_from_noisy_pairs():

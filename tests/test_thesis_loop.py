@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import orchestration as co
-from orchestration.tools.stiffness_fit import fit_stiffness
+from orchestration.studies.stiffness_fit import fit_stiffness
 
 CONFIGS = Path(__file__).resolve().parent.parent / "orchestration" / "configs"
 TRUE_C0, TRUE_C2 = 30.0, 2200.0
@@ -69,7 +69,7 @@ def test_scalar_method_is_biased_at_12_ms_and_within_5_percent_at_3_ms():
 
 
 def test_report_section_states_the_goal_as_its_table_shows(tmp_path):
-    from orchestration.reproduce import thesis
+    from orchestration.studies.reproduce import thesis
 
     text = thesis.run(tmp_path)
     for png in ("thesis_tracking_error.png", "thesis_K_hat.png", "thesis_fit.png"):

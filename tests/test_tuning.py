@@ -6,9 +6,9 @@ import math
 import numpy as np
 from scipy.signal import cont2discrete
 
-from fmu_harness import fmu_path
-from pid_reference import TS, pid_lfilter
-from orchestration.tuning import batch, table, tune
+from support.fmu_harness import fmu_path
+from support.pid_reference import TS, pid_lfilter
+from orchestration.studies.tuning import batch, table, tune
 
 TABLE1 = np.array([[-2.51, 2.17, -0.655, 0.0122, 4.58e-5, -0.00147],
                    [-2.22, 1.65, -0.432, 0.0101, 5.29e-4, -8.67e-4],

@@ -1,6 +1,6 @@
 # batch.mk - the tuning's shared library (include from the top-level Makefile:
 #   include c_src/batch/batch.mk
-# ). `python -m orchestration.tuning` builds the same library itself when it is
+# ). `python -m orchestration.studies.tuning` builds the same library itself when it is
 # missing or older than its sources, with the same command.
 BATCH_SRC := c_src/batch/pid_batch.c c_src/common/pid_sched.c c_src/common/pid23.c \
              c_src/common/gain_table.c c_src/common/avsa_map.c c_src/common/avsa_schedule.c \

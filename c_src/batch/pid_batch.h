@@ -1,7 +1,7 @@
 /* pid_batch.h - the tuning's batch evaluator: closed-loop step responses of
  * the PIDScheduler core (pid_sched.c, as in the FMU) on one Hammerstein model
  * (hammerstein.c, as in the AVSAPlant FMU), for many gain sets per call.
- * Loaded by orchestration/tuning through ctypes; no FMI, no globals.
+ * Loaded by orchestration/studies/tuning/ through ctypes; no FMI, no globals.
  *
  * One evaluation, sample k = 0 .. n_steps-1 (Ts apart), the order the master
  * steps the loop in:

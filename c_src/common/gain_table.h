@@ -2,7 +2,7 @@
  * A_r = 10..90 deg (paper section 4.2, Fig. 12), read from a text file and
  * interpolated bilinearly. Plain C, no FMI.
  *
- * File format (written by `python -m orchestration.tuning`): one row per point,
+ * File format (written by `python -m orchestration.studies.tuning`): one row per point,
  *   dV  A_r  P  I  D  N
  * in V, deg, V/deg, V/(deg s), V s/deg, 1/s, separated by spaces or tabs;
  * '#' starts a comment; blank lines are skipped. Every grid point must appear

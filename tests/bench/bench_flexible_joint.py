@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from fmu_harness import Fmu, fmu_path
+from support.fmu_harness import Fmu, fmu_path
 
 H, N = 0.012, 417  # the thesis's 5 s at the master's step
 PAR = dict(M=5.0575, B=0.5, mgL=7.0 * 9.81 * 0.85)

@@ -3,7 +3,7 @@
 1. Loopback round trip: GlueProbeProxy -> hil-target-GlueProbe over UDP on
    127.0.0.1, lockstep, STEPS steps; the proxy's own `rtt` output per step
    (send to valid reply, inside the FMU). Goal: p99 < 0.3 ms, no miss.
-2. Pacing: the same proxy stepped by orchestration.realtime.Pacer for STEPS
+2. Pacing: the same proxy stepped by orchestration.execution.realtime.Pacer for STEPS
    paced steps at PACE_STEP; the lateness of every deadline. Goal: p99 < 1 ms,
    no overrun, no missed reply. 50,000 steps at the paper's 12 ms would take
    10 minutes; PACE_STEP defaults to 2 ms (50,000 steps in 100 s), set
@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from fmu_harness import Fmu
-from orchestration.realtime import Pacer
+from support.fmu_harness import Fmu
+from orchestration.execution.realtime import Pacer
 from test_hil_support import ROOT, Target, glueprobe
 
 STEPS = int(os.environ.get("VSA_BENCH_HIL_STEPS", "50000"))

@@ -20,8 +20,8 @@ import time
 import pytest
 
 import orchestration as co
-from orchestration.fmu_info import load_fmu_info
-from cosim_helpers import FMUS, ROOT, built_fmu, project_fmu, write_config
+from orchestration.system.fmu_info import load_fmu_info
+from support.cosim_helpers import FMUS, ROOT, built_fmu, project_fmu, write_config
 
 STEP = 0.012
 STEPS = 20000  # 240 s of simulated time at the paper's 12 ms

@@ -5,7 +5,7 @@ import json
 import time
 from pathlib import Path
 
-from orchestration.tuning import tune
+from orchestration.studies.tuning import tune
 
 GOAL_S = 60.0
 

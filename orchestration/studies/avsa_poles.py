@@ -1,6 +1,6 @@
 """Poles of the paper's AVSA models and what they mean.
 
-    .venv/bin/python -m orchestration.tools.avsa_poles
+    .venv/bin/python -m orchestration.studies.avsa_poles
 
 Table 1 (Hammerstein, linear part 1 + a1 q^-1 + a2 q^-2 + a3 q^-3 at Ts = 12 ms):
 z-plane poles, published and integrator-corrected (a3 := -(1 + a1 + a2)).

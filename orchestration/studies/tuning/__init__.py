@@ -1,6 +1,6 @@
 """Genetic tuning of the PIDScheduler's 45 GAHAM gain sets (paper section 4.2).
 
-    python -m orchestration.tuning [--out results/tuning] [--table PATH]
+    python -m orchestration.studies.tuning [--out results/tuning] [--table PATH]
 
 runs both costs (cost.py: the paper's literal one and the shipped smooth one)
 over the 45 (dV, A_r) points on 2 processes, writes the table the FMU ships

@@ -5,7 +5,7 @@ Variable graph: a node is (component, variable); a connection is an edge
 output -> input, and inside an FMU each input an output depends on directly
 (ModelStructure) is an edge input -> output."""
 
-from .errors import CosimError
+from ..errors import CosimError
 
 
 def variable_graph(components, connections, deps_of):

@@ -4,7 +4,7 @@ instance with all their arguments, for the shared library fmpy loaded.
 ctypes function objects of our own, without argument types, so no argument
 conversion per call (fmpy's objects convert every argument, which costs more
 than the call itself): every argument is a ctypes object made once, and the
-buffers are the ctypes arrays of orchestration.slave.Channel, so values land
+buffers are the ctypes arrays of orchestration.execution.slave.Channel, so values land
 in the master's numpy pools. (cffi was measured too: about 5 % faster on the
 paper loop, not worth a second way of calling.)"""
 

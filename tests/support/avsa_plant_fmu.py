@@ -5,7 +5,7 @@ import itertools
 
 import pytest
 
-from fmu_harness import OK, WARNING, fmu_path
+from support.fmu_harness import OK, WARNING, fmu_path
 
 _NAMES = itertools.count()
 

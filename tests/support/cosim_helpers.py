@@ -1,4 +1,4 @@
-"""Helpers for the master/config/CLI tests: the test FMUs (tests/models/*,
+"""Helpers for the master/config/CLI tests: the test FMUs (tests/fixture_fmus/*,
 built by `make test-fmus` into build/test-fmus/, or here on first use) and
 config files written into a test's tmp_path."""
 
@@ -7,7 +7,7 @@ import sys
 import textwrap
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 TEST_FMUS = ROOT / "build" / "test-fmus"
 FMUS = ROOT / "fmus"
 PYTHON = sys.executable
@@ -22,7 +22,7 @@ def built_fmu(name, fmi=2):
     if name in _built:
         return path
     _built.add(name)
-    subprocess.run([PYTHON, str(ROOT / "c_src" / "tools" / "build_fmu.py"), str(ROOT / "tests" / "models" / name),
+    subprocess.run([PYTHON, str(ROOT / "c_src" / "tools" / "build_fmu.py"), str(ROOT / "tests" / "fixture_fmus" / name),
                     "--out", str(TEST_FMUS), "--werror", "--build-dir", str(ROOT / "build" / "test-fmu")],
                    check=True, capture_output=True, cwd=ROOT)
     return path

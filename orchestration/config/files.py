@@ -6,7 +6,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import CosimError
+from ..errors import CosimError
 from .tomllines import key_lines
 
 

@@ -3,11 +3,11 @@ import importlib
 import sys
 from pathlib import Path
 
-SECTIONS = ["orchestration.reproduce.paper", "orchestration.reproduce.thesis"]
+SECTIONS = ["orchestration.studies.reproduce.paper", "orchestration.studies.reproduce.thesis"]
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m orchestration.reproduce")
+    p = argparse.ArgumentParser(prog="python -m orchestration.studies.reproduce")
     p.add_argument("--out", default="results/reproduce")
     args = p.parse_args(argv)
     out = Path(args.out)

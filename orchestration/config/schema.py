@@ -1,7 +1,7 @@
 """The config format: which keys exist, their types, and the objects they become.
 
 Checks here need only the config text; checks that need the FMUs are in
-system_check.py."""
+system/plan.py."""
 
 import copy
 import difflib
@@ -11,8 +11,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .config_load import Loc, load_located
-from .errors import CosimError
+from .files import Loc, load_located
+from ..errors import CosimError
 
 NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 CONNECTION_RE = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\.(\S+)\s*->\s*([A-Za-z_][A-Za-z0-9_]*)\.(\S+)\s*$")

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 
 import orchestration as co
-from orchestration.tools.stiffness_fit import THESIS_FITTED, THESIS_TRUE, fit_stiffness
+from orchestration.studies.stiffness_fit import THESIS_FITTED, THESIS_TRUE, fit_stiffness
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 RUNS = [("scalar, 12 ms (thesis method)", "thesis_scalar_12ms"),
         ("polynomial LS, 12 ms", "thesis_polynomial_12ms"),
         ("scalar, 3 ms (finer-step option)", "thesis_scalar_3ms")]
@@ -113,7 +113,7 @@ def run(out):
              f"phi covered {res0['plant.phi'].min():.3f}..{res0['plant.phi'].max():.3f} rad "
              "(thesis: -0.39..0.35). "
              f"Fit: least squares of (phi, K_hat) for t >= {T_FIT:g} s to c0 + c2 phi^2 "
-             "(orchestration/tools/stiffness_fit.py); the polynomial mode also gives its own final coefficients.\n",
+             "(orchestration/studies/stiffness_fit.py); the polynomial mode also gives its own final coefficients.\n",
              "Sampling: at each 12 ms (or 3 ms) point the controller gets the plant's state of that instant, "
              "its torque is held over the step and its estimator is integrated over the step inside the FMU "
              "(the master's Gauss-Seidel: every FMU steps from t_k on inputs consistent at t_k).\n",

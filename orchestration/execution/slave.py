@@ -15,7 +15,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy.fmi3 import FMU3Slave
 
-from .errors import CosimError, StepError
+from ..errors import CosimError, StepError
 from .fmi_calls import FmiCalls
 
 # FMI type -> (function suffix, ctypes type) per FMI version

@@ -11,7 +11,7 @@ import orchestration as co
 
 from . import claims
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 DEG = 180.0 / math.pi
 TS = 0.012
 CLAIMS = {"5.1": "LS oscillates at low stiffness; GAHAM error decays to zero",
@@ -81,7 +81,7 @@ def linear_stability():
 def hammerstein_with_table3():
     """Table 3 gains (eq. 23 discretisation) on each Hammerstein model, a 30 deg step
     through the reference filter, via the batch evaluator (the FMU's C code)."""
-    from orchestration.tuning import batch
+    from orchestration.studies.tuning import batch
 
     rows = []
     for i, g in enumerate(TABLE3):

@@ -4,7 +4,7 @@ and report the coefficients against the true ones.
 
 API:  fit_stiffness(phi, K_hat, degree=2, t=None, t_min=0.0) -> StiffnessFit
       compare(fit, true_coeffs) -> rows (coefficient, fitted, true, relative error)
-CLI:  python -m orchestration.tools.stiffness_fit results/run.csv \
+CLI:  python -m orchestration.studies.stiffness_fit results/run.csv \
           [--phi plant.phi] [--k controller.K_hat] [--degree 2] [--t-min 1.0] \
           [--true 30,0,2200] [--terms 0,2]
 The CSV is the master's: a header row of names, a row of units, then numbers

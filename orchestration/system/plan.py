@@ -7,10 +7,10 @@ import fnmatch
 import math
 from dataclasses import dataclass, field
 
-from .errors import CosimError
+from ..errors import CosimError
 from .fmu_info import load_fmu_info
 from .graph import check_algebraic_loops, propagation_schedule, step_order, topological_nodes
-from .units import connection_transform, convert_to_unit, dimension_text
+from ..config.units import connection_transform, convert_to_unit, dimension_text
 
 CONNECTABLE = ("Real", "Integer", "Boolean", "Enumeration")
 

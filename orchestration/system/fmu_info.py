@@ -10,8 +10,8 @@ from pathlib import Path
 import fmpy
 from fmpy import read_model_description
 
-from .errors import CosimError
-from .units import unit_table
+from ..errors import CosimError
+from ..config.units import unit_table
 
 # FMI type name -> the master's type family
 FAMILY = {

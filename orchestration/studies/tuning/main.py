@@ -15,7 +15,7 @@ SHIPPED = ROOT / "c_src/models/PIDScheduler/resources/gaham_gains.txt"
 
 
 def _parser():
-    p = argparse.ArgumentParser(prog="python -m orchestration.tuning", description=__doc__)
+    p = argparse.ArgumentParser(prog="python -m orchestration.studies.tuning", description=__doc__)
     p.add_argument("--out", default="results/tuning", help="folder for tables, tuning.json, figures")
     p.add_argument("--table", default=str(SHIPPED),
                    help="where the shipped (smooth-cost) table goes (default: the FMU's resource file)")
@@ -67,7 +67,7 @@ def main(argv=None):
                                           args.popsize), args.workers)
         wall = time.perf_counter() - t0
         infeasible = [(r["dV"], r["A_r"]) for r in results if not r["feasible"]]
-        header = [f"GAHAM gains tuned by `python -m orchestration.tuning` ({kind} cost, see orchestration/tuning/cost.py)",
+        header = [f"GAHAM gains tuned by `python -m orchestration.studies.tuning` ({kind} cost, see orchestration/studies/tuning/cost.py)",
                   f"differential_evolution popsize {args.popsize} maxiter {args.maxiter} seed {args.seed}+n, "
                   f"Table 1 {args.coefficients}, anti-windup {args.anti_windup}",
                   "infeasible points (kept as tuned, marked INFEASIBLE): "

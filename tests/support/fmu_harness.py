@@ -13,7 +13,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy.fmi3 import FMU3Slave
 from fmpy import calloc, free
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 FMU_DIR = Path(os.environ.get("VSA_FMU_DIR", REPO / "fmus"))
 TEST_FMU_DIR = Path(os.environ.get("VSA_TEST_FMU_DIR", REPO / "build" / "test-fmus"))
 
@@ -208,7 +208,7 @@ def run_sanitized(suites, pytest_args=(), **env):
                LD_PRELOAD=f"{_sanitizer_runtime('libasan.so')} {_sanitizer_runtime('libubsan.so')}",
                ASAN_OPTIONS="detect_leaks=0:abort_on_error=0:exitcode=86",
                UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:exitcode=87")
-    paths = [str(Path(__file__).parent / s) for s in suites]
+    paths = [str(REPO / "tests" / s) for s in suites]
     r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
                         *pytest_args, *paths], env=env, capture_output=True, text=True, cwd=REPO)
     out = r.stdout + r.stderr

@@ -5,7 +5,7 @@ import json
 import re
 
 
-from .units import display_of
+from ..config.units import display_of
 
 
 class Result:

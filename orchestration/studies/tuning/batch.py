@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 SOURCES = [ROOT / "c_src/batch/pid_batch.c"] + [
     ROOT / "c_src/common" / f"{n}.c"
     for n in ("pid_sched", "pid23", "gain_table", "avsa_map", "avsa_schedule", "hammerstein", "ref_filter")]

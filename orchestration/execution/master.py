@@ -18,11 +18,11 @@ from pathlib import Path
 import fmpy
 import numpy as np
 
-from .errors import CosimError, StepError
+from ..errors import CosimError, StepError
 from .realtime import Pacer
-from .recorder import Recorder
+from ..output.recorder import Recorder
 from .slave import Slave
-from .system_check import needed_outputs
+from ..system.plan import needed_outputs
 
 
 class _Stop:
