@@ -4,13 +4,18 @@ of FMI 2.0/3.0 co-simulation FMUs, results as CSV/MAT/metrics/plots.
 Notebook use:
     import orchestration as co
     cfg = co.load_config("orchestration/configs/default.toml")
-    cfg.set("signals.pos_amplitude", 0.3)
+    cfg.set("signals.position_amplitude", 0.3)
     res = co.run(cfg, out=False)          # False: keep results in memory only
     res.time, res["signals.theta_ref"]    # numpy arrays
+
+Packages: config/ (files, format, units), system/ (FMUs, checks, Plan),
+execution/ (FMI call boundary, algorithms, master), output/ (recorder,
+results, metrics, plots, FMI trace), studies/ (tuning, reproduction, fits).
 """
 
 from .config.schema import Config, load_config
 from .errors import CosimError, StepError
+from .execution.fmi import FmiStatus
 from .output.results import Result
 from .run import run_config
 from .system.plan import build_plan
@@ -21,15 +26,17 @@ def check(config):
     return build_plan(load_config(config) if not isinstance(config, Config) else config)
 
 
-def run(config, out=None, stop=None, overrides=None, progress=False):
+def run(config, out=None, stop=None, overrides=None, progress=False, fmi_hook=None, trace_fmi=None):
     """Run a Config or a config path; overrides: {"comp.var": value}.
-    out: a folder, None for results/<config name>/, False for no files."""
+    out: a folder, None for results/<config name>/, False for no files.
+    fmi_hook(instance, function, args, status, seconds): called on every FMI
+    call; trace_fmi: a file that gets every FMI call, one line each."""
     cfg = load_config(config) if not isinstance(config, Config) else config.copy()
     for target, value in (overrides or {}).items():
         cfg.set(target, value)
     if stop is not None:
         cfg.set("simulation.stop", stop)
-    return run_config(cfg, out=out, progress=progress)
+    return run_config(cfg, out=out, progress=progress, fmi_hook=fmi_hook, trace_fmi=trace_fmi)
 
 
-__all__ = ["Config", "CosimError", "Result", "StepError", "check", "load_config", "run"]
+__all__ = ["Config", "CosimError", "FmiStatus", "Result", "StepError", "check", "load_config", "run"]

@@ -5,6 +5,7 @@ import sys
 
 from .config.schema import load_config
 from .errors import CosimError, StepError
+from .execution.algorithms import ALGORITHMS
 from .system.fmu_info import load_fmu_info
 from .run import default_out_dir, run_config
 from .system.plan import build_plan
@@ -14,6 +15,8 @@ EXIT_CONFIG, EXIT_RUN, EXIT_INTERRUPTED = 2, 1, 130
 
 def _parser():
     p = argparse.ArgumentParser(prog="cosim", description="Co-simulate FMUs described by a TOML config.")
+    p.add_argument("--version", action=_Version, nargs=0,
+                   help="show the version and the environment (for bug reports) and exit")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a co-simulation and write its results")
     r.add_argument("config", help="the TOML config file")
@@ -24,6 +27,8 @@ def _parser():
     r.add_argument("--realtime", action="store_true",
                    help="pace the run to wall-clock time (needed with a HIL target); lateness goes to metrics.json")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--trace-fmi", metavar="FILE",
+                   help="write every FMI call (arguments, status, duration) into FILE, for debugging an FMU")
     c = sub.add_parser("check", help="check a config and its FMUs without running")
     c.add_argument("config")
     c.add_argument("--set", metavar="COMP.VAR=VALUE", action="append", default=[], dest="sets")
@@ -39,6 +44,30 @@ TOOLS = {
     "tune": ("orchestration.studies.tuning.main", "regenerate the 45 GAHAM gain sets (genetic tuning); --help for options"),
     "reproduce": ("orchestration.studies.reproduce.__main__", "run the sources' scenarios and write the reproduction report"),
 }
+
+
+class _Version(argparse.Action):
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version_text())  # as written: argparse's version action would re-wrap the block
+        parser.exit()
+
+
+def version_text():
+    """The version, and the environment block a bug report needs."""
+    import platform
+    from importlib import metadata
+
+    def version(dist):
+        try:
+            return metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            return "not installed"
+
+    lines = [f"cosim (vsa-cosim) {version('vsa-cosim')}", "", "Environment:",
+             f"  python    {platform.python_version()} ({platform.python_implementation()}, {sys.executable})"]
+    lines += [f"  {dist:<9} {version(dist)}" for dist in ("fmpy", "numpy", "scipy", "matplotlib", "control")]
+    lines.append(f"  platform  {platform.platform()} ({platform.machine()})")
+    return "\n".join(lines)
 
 
 def _load(args):
@@ -79,7 +108,7 @@ def cmd_run(args):
     cfg = _load(args)
     out = args.out if args.out is not None else default_out_dir(cfg)
     try:
-        res = run_config(cfg, out=out, progress=not args.no_progress)
+        res = run_config(cfg, out=out, progress=not args.no_progress, trace_fmi=args.trace_fmi)
     except StepError as e:
         print(f"cosim: run stopped: {e.text()}", file=sys.stderr)
         print(f"results up to the failure are in {out}/", file=sys.stderr)
@@ -101,8 +130,12 @@ def cmd_check(args):
         extra = "" if c.identity else f" (gain {c.gain:g}, offset {c.offset:g})"
         print(f"  {c.src_comp}.{c.src_var} -> {c.dst_comp}.{c.dst_var}{extra}")
     print(f"  {sim.algorithm}, step order: {', '.join(plan.order)}")
-    if sim.algorithm == "gauss-seidel":
-        print("  at each point: " + "; ".join(f"{kind} {comp}[{', '.join(names)}]" for kind, comp, names in plan.schedule))
+    for name, algo in ALGORITHMS.items():  # the configured one first
+        if name == sim.algorithm:
+            print(f"  at each point ({name}): {algo().plan(plan).describe()}")
+    for name, algo in ALGORITHMS.items():
+        if name != sim.algorithm:
+            print(f"  with algorithm = \"{name}\" it would be: {algo().plan(plan).describe()}")
     print(f"  {sim.n_steps} steps of {sim.step:g} s from {sim.start:g} to {sim.stop:g} s; "
           f"{len(plan.record)} variables recorded every {plan.record_every} step(s)")
     return 0

@@ -32,7 +32,9 @@ class StepError(CosimError):
         self.status = status
         self.time = time
         self.messages = list(messages)
-        label = {2: "Discard", 3: "Error", 4: "Fatal"}.get(status, str(status))
+        from .execution.fmi import FmiStatus  # here: errors.py is imported by everything
+
+        label = FmiStatus.label(status)
         logged = "; ".join(self.messages) if self.messages else "the FMU logged no message"
         super().__init__(
             f"component '{component}'",

@@ -5,7 +5,7 @@ from pathlib import Path
 
 from .errors import CosimError, StepError
 from .execution.master import Master
-from .execution.slave import STATUS
+from .execution.fmi import FmiStatus
 from .output.metrics import compute
 from .output.results import Result, displays_for, run_info, write_metrics
 from .system.plan import build_plan
@@ -42,15 +42,36 @@ def _write_log(path, master):
     lines = []
     for name, slave in master.slaves.items():
         for status, category, message in slave.messages:
-            label = STATUS[status] if status < len(STATUS) else str(status)
-            lines.append(f"[{name}] {label} {category}: {message}")
+            lines.append(f"[{name}] {FmiStatus.label(status)} {category}: {message}")
     path.write_text("\n".join(lines) + ("\n" if lines else ""), encoding="utf-8")
 
 
-def run_config(cfg, out=None, progress=False):
+def _open_trace(path):
+    from .output.fmi_trace import FmiTrace
+
+    try:
+        return FmiTrace(path)
+    except OSError as e:
+        raise CosimError("--trace-fmi", f"cannot write {path}: {e.strerror or e}",
+                         "give a file in a folder you can write") from None
+
+
+def _both(hook, trace):
+    if hook is None or trace is None:
+        return hook or trace
+
+    def both(*call):
+        hook(*call)
+        trace(*call)
+
+    return both
+
+
+def run_config(cfg, out=None, progress=False, fmi_hook=None, trace_fmi=None):
     """Run a Config. out: a folder, None for results/<config name>/, or False
-    to write no files. Returns a Result; raises CosimError (after writing
-    what was computed) when an FMU fails."""
+    to write no files. fmi_hook: called on every FMI call (execution/fmi.py);
+    trace_fmi: a file to write every FMI call into. Returns a Result; raises
+    CosimError (after writing what was computed) when an FMU fails."""
     plan = build_plan(cfg)
     out_dir = None if out is False else prepare_out_dir(out if out is not None else default_out_dir(cfg),
                                                         "--out" if out is not None else "output folder")
@@ -61,18 +82,19 @@ def run_config(cfg, out=None, progress=False):
             write_metrics(out_dir / METRICS_NAME, run_info(plan, master.state, cfg.path))
 
     csv_path = out_dir / CSV_NAME if out_dir is not None and cfg.outputs.csv else None
-    master = Master(plan, csv_path=csv_path, progress=tick, on_start=started)
+    trace = _open_trace(trace_fmi) if trace_fmi is not None else None
+    hook = _both(fmi_hook, trace)
+    master = Master(plan, csv_path=csv_path, progress=tick, on_start=started, fmi_hook=hook)
     failure = None
     try:
         master.run()
     except StepError as e:
         failure = e
-    except CosimError:
+    finally:
         if bar is not None:
             bar.close()
-        raise
-    if bar is not None:
-        bar.close()
+        if trace is not None:
+            trace.close()
     if master.recorder is None:  # Ctrl-C while the FMUs were being loaded
         raise CosimError("run", "interrupted before the first step", "nothing was computed")
     result = Result(master.recorder.names, master.recorder.units, master.recorder.data(), displays_for(plan),

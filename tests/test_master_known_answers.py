@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import orchestration as co
+from orchestration.execution.algorithms import GaussSeidel
 from support.cosim_helpers import built_fmu, project_fmu, write_config
 
 # (Gain FMI version, Filter FMI version)
@@ -242,7 +243,7 @@ def test_gauss_seidel_values_are_consistent_where_a_value_leaves_an_fmu_and_come
         start = { u = 0.25 }
         """, GAIN=built_fmu("Gain"), GAIN3=built_fmu("Gain", 3), FILTER=built_fmu("Filter"))
     plan = co.check(cfg)
-    sets = [b[1] for b in plan.schedule if b[0] == "set"]
+    sets = [b[1] for b in GaussSeidel().plan(plan).after if b[0] == "set"]
     assert sorted(sets) in (["g1", "g1", "g2"], ["g1", "g2", "g2"])
     res = co.run(cfg, out=False)
     x = filter_free_response(1.0, 0.25, 0.4, 0.1, 10)

@@ -13,9 +13,8 @@ import pytest
 import scipy.io
 
 import orchestration as co
-import orchestration.execution.master
+from orchestration.execution.master import Master
 from support.cosim_helpers import PYTHON, ROOT, built_fmu, cosim, write_config
-from orchestration.execution.slave import Slave
 
 
 def chain(tmp_path, extra="", filter_params="T = 0.2, x0 = 1.5", h=0.1, stop=1.0, fmi=(2, 3)):
@@ -93,23 +92,19 @@ def test_the_cli_reports_an_fmu_error_without_traceback(tmp_path):
     assert "Traceback" not in r.stderr
 
 
-class CountingSlave(Slave):
-    """A Slave whose hot-path FMI functions count their calls."""
+class CallCounter:
+    """An FMI call hook counting the calls per (instance, function)."""
 
-    calls = {}
+    def __init__(self):
+        self.calls = {}
 
-    def _wrap(self, name, fn):
-        def call(*args):
-            key = (self.name, name)
-            CountingSlave.calls[key] = CountingSlave.calls.get(key, 0) + 1
-            return fn(*args)
-
-        return call
+    def __call__(self, instance, function, args, status, seconds):
+        key = (instance, function)
+        self.calls[key] = self.calls.get(key, 0) + 1
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-def test_each_fmu_gets_one_set_and_one_get_call_per_type_per_step(tmp_path, monkeypatch, algorithm):
-    monkeypatch.setattr(orchestration.execution.master, "Slave", CountingSlave)
+def test_each_fmu_gets_one_set_and_one_get_call_per_type_per_step(tmp_path, algorithm):
     cfg = write_config(tmp_path, f"""
         connections = ["f.y -> g.u", "g.y -> f.u", "g.n_out -> g2.n_in", "g.b_out -> g2.b_in", "g.y -> g2.u"]
         [simulation]
@@ -124,12 +119,12 @@ def test_each_fmu_gets_one_set_and_one_get_call_per_type_per_step(tmp_path, monk
         fmu = "{{GAIN3}}"
         """, FILTER=built_fmu("Filter"), GAIN=built_fmu("Gain"), GAIN3=built_fmu("Gain", 3))
     plan = co.check(cfg)
-    CountingSlave.calls = {}
+    counter = CallCounter()
     # count from the first macro step on (initialization makes single-value calls)
-    master = orchestration.execution.master.Master(plan, on_start=lambda m: CountingSlave.calls.clear())
+    master = Master(plan, on_start=lambda m: counter.calls.clear(), fmi_hook=counter)
     master.run()
     n = 10
-    io_calls = {k: v for k, v in CountingSlave.calls.items() if "Get" in k[1] or "Set" in k[1]}
+    io_calls = {k: v for k, v in counter.calls.items() if "Get" in k[1] or "Set" in k[1]}
     assert io_calls == {
         ("f", "fmi2SetReal"): n, ("f", "fmi2GetReal"): n,
         ("g", "fmi2SetReal"): n, ("g", "fmi2GetReal"): n, ("g", "fmi2GetInteger"): n,
@@ -137,7 +132,7 @@ def test_each_fmu_gets_one_set_and_one_get_call_per_type_per_step(tmp_path, monk
         ("g2", "fmi3SetFloat64"): n, ("g2", "fmi3SetInt32"): n, ("g2", "fmi3SetBoolean"): n,
         ("g2", "fmi3GetFloat64"): n, ("g2", "fmi3GetInt32"): n, ("g2", "fmi3GetBoolean"): n,
     }
-    assert CountingSlave.calls[("f", "fmi2DoStep")] == n and CountingSlave.calls[("g2", "fmi3DoStep")] == n
+    assert counter.calls[("f", "fmi2DoStep")] == n and counter.calls[("g2", "fmi3DoStep")] == n
 
 
 def long_run_config(tmp_path):
@@ -254,7 +249,7 @@ def test_the_step_loop_keeps_no_python_objects_per_step(tmp_path, algorithm):
         interval = 1.0
         """, FILTER=built_fmu("Filter"), GAIN=built_fmu("Gain"), GAIN3=built_fmu("Gain", 3))
     samples = []
-    master = orchestration.execution.master.Master(co.check(cfg), progress=lambda k: samples.append(sys.getallocatedblocks()))
+    master = Master(co.check(cfg), progress=lambda k: samples.append(sys.getallocatedblocks()))
     master.run()
     inside = samples[1:-1]  # the last sample is taken after the loop
     assert len(inside) >= 5 and max(inside) - min(inside) <= 5, samples

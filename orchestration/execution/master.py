@@ -1,28 +1,17 @@
-"""The master algorithm: instantiate, initialize with connected values in
-dependency order, then step all FMUs at the fixed communication step.
-
-Gauss-Seidel: every FMU steps from t_k on inputs that are consistent at t_k;
-then the values at t_k+1 are propagated in dependency order (outputs read
-after the inputs they feed through from are set: the plan's schedule), so a
-controller with direct feedthrough answers the measurement of the same
-point, as on the rig. Jacobi: every FMU steps on the outputs read right
-after the previous step, with no propagation (one step of delay per
-feedthrough)."""
+"""The master: instantiate the components, initialize them, then step them
+at the fixed communication step with the configured algorithm (algorithms.py)
+over an Execution (slaves, value pools, time), observers watching
+(observers.py). Stops cleanly on SIGINT/SIGTERM and on any FMU failure."""
 
 import signal
 import tempfile
 import threading
 import time
-from pathlib import Path
 
-import fmpy
-import numpy as np
-
-from ..errors import CosimError, StepError
-from .realtime import Pacer
-from ..output.recorder import Recorder
-from .slave import Slave
-from ..system.plan import needed_outputs
+from ..errors import CosimError
+from .algorithms import algorithm
+from .execution import Execution
+from .observers import OnStart, PacerObserver, ProgressObserver, RecorderObserver
 
 
 class _Stop:
@@ -61,198 +50,75 @@ class RunState:
         self.realtime = None  # the Pacer's report (lateness, overruns) of a real-time run
 
 
-def _to_type(var, value):
-    if var.family == "Real":
-        return float(value)
-    if var.family == "Boolean":
-        return bool(value)
-    return int(round(value))
-
-
 class Master:
-    def __init__(self, plan, csv_path=None, progress=None, on_start=None):
+    """plan: a checked Plan. csv_path: where the recorder streams (None: in
+    memory only). progress: callable(steps done) or None. on_start:
+    callable(master) once the run starts. observers: more Observers.
+    fmi_hook: the FMI call hook of every instance (fmi.py)."""
+
+    def __init__(self, plan, csv_path=None, progress=None, on_start=None, observers=(), fmi_hook=None):
         self.plan = plan
         self.sim = plan.config.simulation
-        self.csv_path = csv_path
-        self.progress = progress  # callable(steps_done) or None
-        self.on_start = on_start  # called once the run starts (e.g. to write metrics.json)
-        self.slaves = {}
+        self.algorithm = algorithm(self.sim.algorithm)
+        self.execution = Execution(plan, fmi_hook)
+        self.slaves = self.execution.slaves
         self.state = RunState()
         self.recorder = None
+        self.observers = [RecorderObserver(csv_path)]
+        if on_start is not None:
+            self.observers.append(OnStart(on_start))
+        self.observers += list(observers)
+        if self.sim.realtime:
+            self.observers.append(PacerObserver(self.sim.step, self.sim.n_steps))
+        if progress is not None:
+            self.observers.append(ProgressObserver(progress))
 
-    # -- set-up ----------------------------------------------------------------
-    def _instantiate(self, tmp):
-        dirs = {}
-        for name, comp in self.plan.components.items():
-            key = str(comp.info.path.resolve())
-            if key not in dirs:
-                dirs[key] = fmpy.extract(key, unzipdir=str(Path(tmp) / f"fmu{len(dirs)}"))
-            slave = Slave(comp, dirs[key])
-            self.slaves[name] = slave
-            for var, value in comp.settings:
-                slave.set_value(var, value)
-
-    def _schedule(self):
-        """[(kind, component, variables)]: the plan's propagation for
-        Gauss-Seidel; for Jacobi one set batch (all connected inputs) and one
-        get batch (all needed outputs) per component."""
-        plan = self.plan
-        if self.sim.algorithm != "jacobi":
-            return plan.schedule
-        wanted = needed_outputs(plan.components, plan.connections, plan.record)
-        sets = [("set", n, [c.dst_var for c in plan.connections if c.dst_comp == n]) for n in plan.order]
-        gets = [("get", n, [v.name for v in wanted[n]]) for n in plan.order]
-        return [b for b in sets + gets if b[2]]
-
-    def _pools(self):
-        """Value pools and the prepared batches of FMI calls."""
-        plan = self.plan
-        for s in self.slaves.values():
-            s.bind_calls(self.sim.step)
-        schedule = self._schedule()
-        self.out_pool = np.zeros(sum(len(vs) for kind, _, vs in schedule if kind == "get"))
-        self.in_pool = np.zeros(sum(len(vs) for kind, _, vs in schedule if kind == "set"))
-        batches, self.out_index, start = {}, {}, 0
-        for i, (kind, name, names) in enumerate(schedule):
-            if kind == "get":
-                comp = plan.components[name]
-                batch, end, order = self.slaves[name].get_batch([comp.var(v) for v in names], self.out_pool, start)
-                for n, v in enumerate(order):
-                    self.out_index[(name, v.name)] = start + n
-                batches[i], start = batch, end
-        feeding = {(c.dst_comp, c.dst_var): c for c in plan.connections}
-        start = 0
-        for i, (kind, name, names) in enumerate(schedule):
-            if kind == "set":  # in source order: adjacent sources can be read in place
-                conns = sorted((feeding[(name, v)] for v in names),
-                               key=lambda c: self.out_index[(c.src_comp, c.src_var)])
-                batches[i], start, _ = self.slaves[name].set_batch(
-                    [c.dst for c in conns], self.in_pool, start, self.out_pool,
-                    [self.out_index[(c.src_comp, c.src_var)] for c in conns],
-                    [c.gain for c in conns], [c.offset for c in conns])
-        self.ops = [batches[i].run for i in range(len(schedule))]
-        self.set_ops = [batches[i].run for i, b in enumerate(schedule) if b[0] == "set"]
-        self.get_ops = [batches[i].run for i, b in enumerate(schedule) if b[0] == "get"]
-
-    def _initialize(self):
-        sim, plan = self.sim, self.plan
-        for s in self.slaves.values():
-            s.enter_initialization(sim.start, sim.stop)
-        feeding = {(c.dst_comp, c.dst_var): c for c in plan.connections}
-        values = {}
-        for cname, vname in plan.init_nodes:
-            var = plan.components[cname].var(vname)
-            if var.causality == "output":
-                values[(cname, vname)] = float(self.slaves[cname].get_value(var))
-            elif (cname, vname) in feeding:
-                c = feeding[(cname, vname)]
-                value = values[(c.src_comp, c.src_var)] * c.gain + c.offset
-                self.slaves[cname].set_value(var, _to_type(var, value))
-        for s in self.slaves.values():
-            s.exit_initialization()
-        # the consistent values at the start point: in the pools and at the inputs
-        if sim.algorithm == "jacobi":
-            for op in self.get_ops + self.set_ops:
-                op(sim.start)
-        else:
-            for op in self.ops:
-                op(sim.start)
-
-    def _columns(self):
-        feeding = {(c.dst_comp, c.dst_var): c for c in self.plan.connections}
-        cols = []
-        for cname, v in self.plan.record:
-            c = feeding.get((cname, v.name))
-            if c is not None:
-                cols.append((f"{cname}.{v.name}", v.unit or "", self.out_index[(c.src_comp, c.src_var)],
-                             c.gain, c.offset))
-            else:
-                cols.append((f"{cname}.{v.name}", v.unit or "", self.out_index[(cname, v.name)], 1.0, 0.0))
-        return cols
-
-    # -- the run --------------------------------------------------------------
     def run(self):
-        state = self.state
+        state, ex = self.state, self.execution
+        started = []
         with tempfile.TemporaryDirectory(prefix="cosim-") as tmp:
             try:
-                self._instantiate(tmp)
-                self._pools()
-                self.recorder = Recorder(self._columns(), self.csv_path)
-                self._initialize()
-                self.recorder.record(self.sim.start, self.out_pool)
+                ex.instantiate(tmp)
+                ex.prepare(self.algorithm.plan(self.plan))
+                self.algorithm.initialize(ex)
                 state.t_end = self.sim.start
-                if self.on_start:
-                    self.on_start(self)
+                for o in self.observers:
+                    started.append(o)
+                    o.start(self)
                 with _Stop() as stop:
                     self._loop(stop)
                 if state.status == "running":
                     state.status = "completed"
-            except StepError as e:
-                state.status, state.message = "error", e.text()
-                raise
-            except CosimError as e:
+            except CosimError as e:  # StepError too: an FMU failed
                 state.status, state.message = "error", e.text()
                 raise
             except KeyboardInterrupt:
                 state.status, state.message = "interrupted", "stopped by a second Ctrl-C"
             finally:
-                for s in self.slaves.values():
-                    s.close()
-                if self.recorder is not None:
-                    self.recorder.close()
+                ex.close()
+                for o in started:
+                    o.finish(self)
         return state
 
     def _loop(self, stop):
-        sim, state, rec = self.sim, self.state, self.recorder
+        sim, state = self.sim, self.state
         t0, h, n = sim.start, sim.step, sim.n_steps
-        every = self.plan.record_every
-        out_pool = self.out_pool
-        slaves = [self.slaves[name] for name in self.plan.order]
-        steps = [(s._step, s) for s in slaves]  # the prepared doStep calls
-        ops, set_ops, get_ops = self.ops, self.set_ops, self.get_ops
-        jacobi = sim.algorithm == "jacobi"
-        pacer = Pacer(h, n) if sim.realtime else None  # step k ends at wall start + k h
-        progress = self.progress
+        step = self.algorithm.step
+        after_step = tuple(o.after_step for o in self.observers if hasattr(o, "after_step"))
         wall0 = time.perf_counter()
-        if pacer is not None:
-            pacer.start(wall0)
-        next_report = 256
         k = 0
         try:
             while k < n:
-                t = t0 + k * h
-                if jacobi:  # every FMU on the values of t_k, then all outputs of t_k+1
-                    for op in set_ops:
-                        op(t)
-                    for s in slaves:
-                        s.do_step(t)
-                    for op in get_ops:
-                        op(t + h)
-                else:  # every FMU from consistent inputs at t_k, then t_k+1 made consistent
-                    for step, s in steps:
-                        if step(t) > 1 or s.fmi == 3:
-                            s.check_step(t)
-                    t_next = t0 + (k + 1) * h
-                    for op in ops:
-                        op(t_next)
+                t_next = t0 + (k + 1) * h
+                step(t0 + k * h, t_next)
                 k += 1
-                if k % every == 0:
-                    rec.record(t0 + k * h, out_pool)
-                rec.tick()  # wall-clock flush check: cheap, and a slow FMU makes steps long
-                if pacer is not None:
-                    pacer.pace(k)
-                if progress is not None and k >= next_report:
-                    progress(k)
-                    next_report = k + 256
+                for observe in after_step:
+                    observe(k, t_next)
                 if stop.signal is not None:
                     state.status = "interrupted"
-                    state.message = f"stopped by {stop.signal} at t = {t0 + k * h:.6g} s"
+                    state.message = f"stopped by {stop.signal} at t = {t_next:.6g} s"
                     break
         finally:
             state.wall = time.perf_counter() - wall0
             state.steps = k
             state.t_end = t0 + k * h
-            if pacer is not None:
-                state.realtime = pacer.report()
-            if progress is not None:
-                progress(k)

@@ -1,5 +1,6 @@
 """Dependency graphs of a system: algebraic loops, the initialization order of
-variables and the Gauss-Seidel order of components.
+variables and the order of components (the propagation schedule of each
+algorithm is made in execution/schedule.py).
 
 Variable graph: a node is (component, variable); a connection is an edge
 output -> input, and inside an FMU each input an output depends on directly
@@ -102,66 +103,3 @@ def step_order(names, connections, is_strong):
         order.append(pick)
         left.remove(pick)
     return order
-
-
-def propagation_schedule(nodes, edges, order):
-    """Batches of FMI calls that make the values at one communication point
-    consistent: [(kind, component, [variables])], kind "set" (inputs from
-    their sources) or "get" (outputs), in an order where every value is read
-    after what it depends on was written.
-
-    nodes: {(kind, component, variable)}; edges: {node: [nodes after it]}
-    (source output -> input, input -> output with direct feedthrough).
-    Each batch becomes one call per type, so batches are made as large as the
-    dependencies allow: a component's inputs or outputs are split in two only
-    when a value must go out of it and come back (the plant's theta goes to
-    the controller, whose voltages come back to the plant)."""
-    indeg = {n: 0 for n in nodes}
-    for a in nodes:
-        for b in edges.get(a, ()):
-            indeg[b] += 1
-    rank = {name: i for i, name in enumerate(order)}
-    left = set(nodes)
-    batches = []
-    while left:
-        ready = {}
-        for n in left:
-            if indeg[n] == 0:
-                ready.setdefault((n[0], n[1]), []).append(n)
-        pending = {}
-        for n in left:
-            pending[(n[0], n[1])] = pending.get((n[0], n[1]), 0) + 1
-
-        def unlocks(group):
-            taken = set(ready[group])
-            hits = {}
-            for n in taken:
-                for b in edges.get(n, ()):
-                    hits[b] = hits.get(b, 0) + 1
-            return sum(1 for b, c in hits.items() if b not in taken and indeg[b] == c)
-
-        def must_split(group):
-            """True when a not-yet-ready value of the group depends on its ready part."""
-            seen, todo = set(), list(ready[group])
-            while todo:
-                for b in edges.get(todo.pop(), ()):
-                    if b not in seen:
-                        seen.add(b)
-                        todo.append(b)
-            return any((n[0], n[1]) == group and indeg[n] > 0 for n in seen)
-
-        def preference(group):
-            if len(ready[group]) == pending[group]:  # complete: one call does the whole group
-                return (0, 0, rank[group[1]], group[0] != "get")
-            return (1 if must_split(group) else 2, -unlocks(group), rank[group[1]], group[0] != "get")
-
-        if not ready:
-            raise AssertionError(f"no consistent order for {sorted(left)}")  # algebraic loops are refused before
-        group = min(ready, key=preference)
-        batch = sorted(ready[group], key=lambda n: n[2])
-        for n in batch:
-            left.discard(n)
-            for b in edges.get(n, ()):
-                indeg[b] -= 1
-        batches.append((group[0], group[1], [n[2] for n in batch]))
-    return batches

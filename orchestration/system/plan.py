@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 from ..errors import CosimError
 from .fmu_info import load_fmu_info
-from .graph import check_algebraic_loops, propagation_schedule, step_order, topological_nodes
+from .graph import check_algebraic_loops, step_order, topological_nodes
 from ..config.units import connection_transform, convert_to_unit, dimension_text
 
 CONNECTABLE = ("Real", "Integer", "Boolean", "Enumeration")
@@ -57,12 +57,15 @@ class Plan:
     config: object
     components: dict  # name -> Component, config order
     connections: list
-    order: list  # components in dependency order (Gauss-Seidel)
-    schedule: list  # Gauss-Seidel: [(kind, component, [variables])] at each communication point
+    order: list  # components in dependency order (the order of doStep calls)
     init_nodes: list  # (component, variable) in dependency order
     record: list  # [(component, Variable)]
     record_every: int  # record every n-th communication point
     metrics: object  # resolved MetricsConfig (names -> recorded variables)
+    feeding: dict = field(init=False)  # (component, input) -> the Connection that feeds it
+
+    def __post_init__(self):
+        self.feeding = {(c.dst_comp, c.dst_var): c for c in self.connections}
 
 
 def _suggest(name, names):
@@ -201,7 +204,7 @@ def _connection(c, comps):
     return Connection(c.src_comp, src, c.dst_comp, dst, c.gain, c.offset, c.loc)
 
 
-def _record(cfg, comps, step):
+def _recorded_variables(cfg, comps, step):
     rec = cfg.record
     chosen = []
     if rec.variables is None:
@@ -237,7 +240,7 @@ def _recorded_var(name, loc, comps, recorded, what):
     return name
 
 
-def _metrics(cfg, comps, recorded):
+def _check_plots_and_metrics(cfg, comps, recorded):
     for p in cfg.plots:
         for v in p.variables:
             _recorded_var(v, p.loc, comps, recorded, "[[plot]]")
@@ -271,47 +274,6 @@ def build_plan(cfg):
         return any(c.dst_var in ins and (c.dst_comp, out) in sources for out, ins in deps.items())
 
     order = step_order(list(comps), conns, strong)
-    recorded, every = _record(cfg, comps, cfg.simulation.step)
-    metrics = _metrics(cfg, comps, recorded)
-    schedule = propagation_schedule(*_propagation_graph(comps, conns, needed_outputs(comps, conns, recorded)), order)
-    return Plan(cfg, comps, conns, order, schedule, topological_nodes(edges), recorded, every, metrics)
-
-
-def needed_outputs(comps, conns, recorded):
-    """{component: [Variable]} read each step: connected outputs, and what is
-    recorded (a connected input is recorded through its source)."""
-    feeding = {(c.dst_comp, c.dst_var): c for c in conns}
-    wanted = {n: [] for n in comps}
-    for c in conns:
-        if c.src not in wanted[c.src_comp]:
-            wanted[c.src_comp].append(c.src)
-    for cname, v in recorded:
-        c = feeding.get((cname, v.name))
-        comp, var = (c.src_comp, c.src) if c else (cname, v)
-        if var not in wanted[comp]:
-            wanted[comp].append(var)
-    return wanted
-
-
-def _propagation_graph(comps, conns, wanted):
-    nodes, edges = set(), {}
-    connected_in = {}
-    for c in conns:
-        src, dst = ("get", c.src_comp, c.src_var), ("set", c.dst_comp, c.dst_var)
-        nodes.update((src, dst))
-        edges.setdefault(src, []).append(dst)
-        connected_in.setdefault(c.dst_comp, set()).add(c.dst_var)
-    for cname, variables in wanted.items():
-        ins = connected_in.get(cname, set())
-        for v in variables:
-            node = ("get", cname, v.name)
-            nodes.add(node)
-            if v.causality == "output":
-                deps = comps[cname].info.feedthrough.get(v.name, frozenset()) & ins
-            elif v.causality == "local":  # dependencies unknown: read after all inputs are set
-                deps = ins
-            else:
-                deps = ()
-            for u in deps:
-                edges.setdefault(("set", cname, u), []).append(node)
-    return nodes, edges
+    recorded, every = _recorded_variables(cfg, comps, cfg.simulation.step)
+    metrics = _check_plots_and_metrics(cfg, comps, recorded)
+    return Plan(cfg, comps, conns, order, topological_nodes(edges), recorded, every, metrics)

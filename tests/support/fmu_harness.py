@@ -8,16 +8,14 @@ from pathlib import Path
 
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-from fmpy.fmi3 import FMU3Slave
-from fmpy import calloc, free
+
+from orchestration.execution.fmi import FmiStatus, instantiate
 
 REPO = Path(__file__).resolve().parents[2]
 FMU_DIR = Path(os.environ.get("VSA_FMU_DIR", REPO / "fmus"))
 TEST_FMU_DIR = Path(os.environ.get("VSA_TEST_FMU_DIR", REPO / "build" / "test-fmus"))
 
-OK, WARNING, DISCARD, ERROR, FATAL = range(5)
+OK, WARNING, DISCARD, ERROR, FATAL = (int(s) for s in list(FmiStatus)[:5])
 _EXTRACTED = {}
 
 
@@ -61,30 +59,10 @@ class Fmu:
         self.version = int(self.md.fmiVersion[0])
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.log = []
-        ident = self.md.coSimulation.modelIdentifier
-        if self.version == 2:
-            self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
-                                   modelIdentifier=ident, instanceName=instance_name)
-            cb = fmi2CallbackFunctions()
-            cb.logger = fmi2CallbackLoggerTYPE(self._log2)
-            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            # No fmpy logger proxy: it is one per process, so with several
-            # instances alive messages would reach the wrong one. Our FMUs pass
-            # complete messages with '%' doubled (see fmu_log).
-            self._callbacks = cb
-            self.slave.instantiate(callbacks=cb, loggingOn=logging)
-        else:
-            self.slave = FMU3Slave(guid=self.md.guid, unzipDirectory=self.dir,
-                                   modelIdentifier=ident, instanceName=instance_name)
-            self.slave.instantiate(loggingOn=logging, logMessage=self._log3)
-
-    # -- logging
-    def _log2(self, env, name, status, category, message):
-        self.log.append((status, category.decode(), message.decode().replace("%%", "%")))
-
-    def _log3(self, env, status, category, message):
-        self.log.append((status, category.decode(), message.decode()))
+        # the master's one way of making fmpy instances; the log gets text
+        self.slave = instantiate(self.version, self.md.guid, self.dir, self.md.coSimulation.modelIdentifier,
+                                 instance_name, lambda status, category, message:
+                                 self.log.append((status, category, message)), logging_on=logging)
 
     def messages(self):
         return [m for _, _, m in self.log]

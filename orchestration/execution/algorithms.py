@@ -1,0 +1,115 @@
+"""Co-simulation algorithms: how the FMUs step and exchange values.
+
+An Algorithm has three parts, as in libcosim:
+- plan(plan) -> Schedule: the batches of FMI calls at each communication
+  point (what `cosim check` prints), made once from the Plan;
+- initialize(execution): initialization mode, the connected values in
+  dependency order, then the start point made consistent;
+- step(t, t_next): one macro step of every FMU, bound to the prepared
+  batches (the hot loop calls it, nothing else).
+
+Gauss-Seidel: every FMU steps from t_k on inputs that are consistent at t_k;
+then the values at t_k+1 are propagated in dependency order (outputs read
+after the inputs they feed through from are set), so a controller with direct
+feedthrough answers the measurement of the same point, as on the rig.
+Jacobi: every FMU steps on the outputs read right after the previous step,
+with no propagation (one step of delay per feedthrough)."""
+
+from dataclasses import dataclass
+
+from .schedule import needed_outputs, one_batch_each, propagation_graph, propagation_schedule
+
+
+@dataclass
+class Schedule:
+    """Batches [(kind, component, [variables])] around the doStep calls."""
+
+    before: list  # at t_k, before every FMU steps
+    after: list  # at t_k+1, after every FMU stepped
+    start: list  # after initialization: the start point made consistent (batches of before/after)
+
+    def describe(self):
+        def text(batches):
+            return "; ".join(f"{kind} {comp}[{', '.join(names)}]" for kind, comp, names in batches)
+
+        parts = ([text(self.before)] if self.before else []) + ["doStep all"] + \
+                ([text(self.after)] if self.after else [])
+        return " | ".join(parts)
+
+
+def _to_type(var, value):
+    if var.family == "Real":
+        return float(value)
+    if var.family == "Boolean":
+        return bool(value)
+    return int(round(value))
+
+
+class Algorithm:
+    name = ""
+
+    def plan(self, plan):
+        raise NotImplementedError
+
+    def initialize(self, execution):
+        """Initialization mode with the connected values set in dependency
+        order (each output read once the inputs it depends on are set), then
+        the start batches; binds step() to the execution's batches."""
+        plan, sim = execution.plan, execution.sim
+        for s in execution.slaves.values():
+            s.enter_initialization(sim.start, sim.stop)
+        values = {}
+        for cname, vname in plan.init_nodes:
+            var = plan.components[cname].var(vname)
+            slave = execution.slaves[cname]
+            if var.causality == "output":
+                values[(cname, vname)] = float(slave.get_value(var))
+            elif (cname, vname) in plan.feeding:
+                c = plan.feeding[(cname, vname)]
+                slave.set_value(var, _to_type(var, values[(c.src_comp, c.src_var)] * c.gain + c.offset))
+        for s in execution.slaves.values():
+            s.exit_initialization()
+        self._time = execution.time
+        self._before = [b.run for b in execution.before]
+        self._steps = execution.steps.run
+        self._after = [b.run for b in execution.after]
+        for batch in execution.start:
+            batch.run(sim.start)
+
+    def step(self, t, t_next):
+        self._time.value = t
+        for run in self._before:
+            run(t)
+        self._steps(t)
+        for run in self._after:
+            run(t_next)
+
+
+class GaussSeidel(Algorithm):
+    name = "gauss-seidel"
+
+    def plan(self, plan):
+        after = propagation_schedule(*propagation_graph(plan, needed_outputs(plan)), plan.order)
+        return Schedule([], after, after)
+
+    def step(self, t, t_next):  # nothing before the steps
+        self._time.value = t
+        self._steps(t)
+        for run in self._after:
+            run(t_next)
+
+
+class Jacobi(Algorithm):
+    name = "jacobi"
+
+    def plan(self, plan):
+        sets, gets = one_batch_each(plan, needed_outputs(plan))
+        return Schedule(sets, gets, gets + sets)
+
+
+ALGORITHMS = {a.name: a for a in (GaussSeidel, Jacobi)}
+
+
+def algorithm(name):
+    """The Algorithm of a config's simulation.algorithm."""
+    return ALGORITHMS[name]()

@@ -1,0 +1,87 @@
+"""One run's state: the FMU instances (slaves), the value pools the FMI
+get/set buffers share, the current time, and the prepared batches of a
+Schedule."""
+
+import ctypes
+from pathlib import Path
+
+import fmpy
+import numpy as np
+
+from .fmi import Batch
+from .slave import Slave
+
+
+class Execution:
+    """hook: the FMI call hook (fmi.py) of every instance, or None."""
+
+    def __init__(self, plan, hook=None):
+        self.plan = plan
+        self.sim = plan.config.simulation
+        self.hook = hook
+        self.slaves = {}  # component name -> Slave, config order
+        self.time = ctypes.c_double(self.sim.start)  # the doStep time of every instance
+        self.out_pool = self.in_pool = None
+        self.out_index = {}  # (component, output) -> index in out_pool
+        self.before = self.after = self.start = ()
+        self.steps = None
+
+    def instantiate(self, tmp):
+        """Instantiate every component (one extraction per FMU file) and set
+        its parameters and start values."""
+        dirs = {}
+        for name, comp in self.plan.components.items():
+            key = str(comp.info.path.resolve())
+            if key not in dirs:
+                dirs[key] = fmpy.extract(key, unzipdir=str(Path(tmp) / f"fmu{len(dirs)}"))
+            slave = Slave(comp, dirs[key], self.hook)
+            self.slaves[name] = slave
+            for var, value in comp.settings:
+                slave.set_value(var, value)
+
+    def prepare(self, schedule):
+        """Value pools and the prepared batches of the schedule."""
+        plan = self.plan
+        point = schedule.before + schedule.after
+        self.out_pool = np.zeros(sum(len(vs) for kind, _, vs in point if kind == "get"))
+        self.in_pool = np.zeros(sum(len(vs) for kind, _, vs in point if kind == "set"))
+        made, start = {}, 0
+        for entry in point:
+            kind, name, names = entry
+            if kind == "get":
+                comp = plan.components[name]
+                batch, end, order = self.slaves[name].get_batch([comp.var(v) for v in names], self.out_pool, start)
+                for n, v in enumerate(order):
+                    self.out_index[(name, v.name)] = start + n
+                made[id(entry)], start = batch, end
+        start = 0
+        for entry in point:
+            kind, name, names = entry
+            if kind == "set":  # in source order: adjacent sources can be read in place
+                conns = sorted((plan.feeding[(name, v)] for v in names), key=lambda c: self.source_index(c))
+                made[id(entry)], start, _ = self.slaves[name].set_batch(
+                    [c.dst for c in conns], self.in_pool, start, self.out_pool,
+                    [self.source_index(c) for c in conns], [c.gain for c in conns], [c.offset for c in conns])
+        self.before = [made[id(e)] for e in schedule.before]
+        self.after = [made[id(e)] for e in schedule.after]
+        self.start = [made[id(e)] for e in schedule.start]
+        self.steps = Batch((), [self.slaves[n].step_call(self.time, self.sim.step) for n in plan.order])
+
+    def source_index(self, connection):
+        return self.out_index[(connection.src_comp, connection.src_var)]
+
+    def columns(self):
+        """The recorder's columns: (name, unit, out_pool index, gain, offset);
+        a connected input is recorded through its source."""
+        cols = []
+        for cname, v in self.plan.record:
+            c = self.plan.feeding.get((cname, v.name))
+            if c is not None:
+                cols.append((f"{cname}.{v.name}", v.unit or "", self.source_index(c), c.gain, c.offset))
+            else:
+                cols.append((f"{cname}.{v.name}", v.unit or "", self.out_index[(cname, v.name)], 1.0, 0.0))
+        return cols
+
+    def close(self):
+        for s in self.slaves.values():
+            s.close()

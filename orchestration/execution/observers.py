@@ -1,0 +1,87 @@
+"""What watches a run without taking part in it: recording, real-time
+pacing, progress, the metrics file. The master binds each observer once,
+before the loop: start(master) after initialization, after_step(k, t) after
+every macro step (only observers that have one), finish(master) at the end,
+whatever happened."""
+
+from ..output.recorder import Recorder
+from .realtime import Pacer
+
+
+class Observer:
+    def start(self, master):
+        pass
+
+    def finish(self, master):
+        pass
+
+
+class RecorderObserver(Observer):
+    """Records the start point and every record_every-th point; flushes the
+    CSV on the wall clock (a slow FMU makes steps long)."""
+
+    def __init__(self, csv_path=None):
+        self.csv_path = csv_path
+        self.recorder = None
+
+    def start(self, master):
+        ex = master.execution
+        self.recorder = master.recorder = Recorder(ex.columns(), self.csv_path)
+        self.recorder.record(master.sim.start, ex.out_pool)
+        record, tick, pool, every = self.recorder.record, self.recorder.tick, ex.out_pool, master.plan.record_every
+
+        def after_step(k, t):
+            if k % every == 0:
+                record(t, pool)
+            tick()
+
+        self.after_step = after_step
+
+    def finish(self, master):
+        if self.recorder is not None:
+            self.recorder.close()
+
+
+class PacerObserver(Observer):
+    """Step k ends at wall start + k step (realtime.Pacer); its report goes
+    into the run state."""
+
+    def __init__(self, step, n_steps):
+        self.pacer = Pacer(step, n_steps)
+
+    def start(self, master):
+        self.pacer.start()
+        pace = self.pacer.pace
+        self.after_step = lambda k, t: pace(k)
+
+    def finish(self, master):
+        if self.pacer.t0 is not None:
+            master.state.realtime = self.pacer.report()
+
+
+class ProgressObserver(Observer):
+    """callback(steps done) every 256 steps and at the end."""
+
+    EVERY = 256
+
+    def __init__(self, callback):
+        self.callback = callback
+        self.next_report = self.EVERY
+
+    def after_step(self, k, t):
+        if k >= self.next_report:
+            self.callback(k)
+            self.next_report = k + self.EVERY
+
+    def finish(self, master):
+        self.callback(master.state.steps)
+
+
+class OnStart(Observer):
+    """callback(master) once the run starts (e.g. to write metrics.json)."""
+
+    def __init__(self, callback):
+        self.callback = callback
+
+    def start(self, master):
+        self.callback(master)
