@@ -1,4 +1,4 @@
-"""AVSAPlant FMU (issue 4): the built FMI 2 and FMI 3 FMUs against independent
+"""AVSAPlant FMU: the built FMI 2 and FMI 3 FMUs against independent
 implementations of the paper's equations (tests/support/avsa_reference.py)."""
 import math
 
@@ -68,7 +68,7 @@ def loose_feedback(rng, n, ref_deg):
 @pytest.mark.parametrize("dV", [1.0, 2.0, 3.0, 4.0, 5.0])
 def test_hammerstein_bit_for_bit_per_dv(fmi, dV, make_plant):
     rng = np.random.default_rng(int(dV) * 10 + fmi)
-    # published dV = 5 cannot come back from beyond ~46 deg (FEASIBILITY-NOTES): smaller refs
+    # published dV = 5 cannot come back from beyond ~46 deg (docs/sources.md): smaller refs
     u_of = loose_feedback(rng, 10_000, 60.0 if dV < 5 else 18.0)
     got, want, stops = run_hammerstein(make_plant, fmi, u_of, np.full(10_000, dV))
     assert stops < 200, "the link should move freely, not sit on a stop"

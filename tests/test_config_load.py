@@ -94,7 +94,7 @@ def test_include_then_override_merges_tables_and_replaces_the_rest(scenario, tmp
     assert cfg.components["g"].parameters["k"].value == 0.25
     assert cfg.record.variables == ["f.y"]
     # the connection into f.u is replaced, the one into g.u kept
-    conns = {c.dst: (c.src, c.gain) for c in cfg.connections}
+    conns = {c.dst_name: (c.src_name, c.gain) for c in cfg.connections}
     assert conns == {"g.u": ("f.y", 1.0), "f.u": ("g.y", 2.0)}
     # each value remembers the file and line it came from
     assert str(cfg.components["g"].parameters["k"].loc).endswith("scenario.toml:7")

@@ -1,8 +1,8 @@
-"""The thesis loop (issue 6) through the co-simulation master: the shipped
+"""The thesis loop through the co-simulation master: the shipped
 configs orchestration/configs/thesis_*.toml, their fits against the true
 stiffness 30 + 2200 phi^2, and the report section built from them.
 
-Bounds (the issue's goal; measured numbers in the report section and the
+Bounds (the goal: 5 % of the true stiffness; measured numbers in the report section and the
 AdaptiveController README): the polynomial least-squares mode at 12 ms tracks
 within 1e-4 rad and its final coefficients and its (phi, K_hat) fit are within
 5 % of the true ones; the scalar method meets 5 % at 3 ms and not at 12 ms."""

@@ -34,8 +34,8 @@ typedef struct {
 void ham_table_published(HamTable *t);
 
 /* The integrator-corrected variant: a3 := -(1 + a1 + a2) in every model, which
- * puts the near-1 pole of each linear part exactly on z = 1 (see
- * FEASIBILITY-NOTES.md: the printed rounding decides its side of the circle). */
+ * puts the near-1 pole of each linear part exactly on z = 1 (the printed
+ * rounding decides its side of the circle: docs/sources.md). */
 void ham_table_integrator_corrected(HamTable *t);
 
 /* Link at rest at y0 (degrees): all past outputs equal y0. limit_deg > 0. */

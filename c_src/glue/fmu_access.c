@@ -40,11 +40,6 @@ static FmuStatus lookup(FmuInstance *fi, const char *fn, FmuType want, FmuElem e
     return FMU_OK;
 }
 
-static bool is_computed(const FmuVarInfo *v) {
-    return v->vr != 0 && (v->causality == FMU_OUTPUT || v->causality == FMU_CALCULATED_PARAMETER ||
-                          v->causality == FMU_LOCAL);
-}
-
 /* Outputs are computed lazily: after a step, after an input changed. */
 static FmuStatus ensure_outputs(FmuInstance *fi, const char *fn) {
     if (fi->d.outputs_valid || !(fi->d.phase & (PH_INIT | PH_STEP | PH_STEP_FAILED)))
@@ -56,17 +51,8 @@ static FmuStatus ensure_outputs(FmuInstance *fi, const char *fn) {
         if (s2 > s) s = s2;
     }
     if (s > FMU_WARNING) return fmu_fail(fi, s >= FMU_DISCARD ? FMU_ERROR : s);
-    for (size_t i = 0; i < fmu_var_count; i++) {
-        const FmuVarInfo *v = &fmu_var_table[i];
-        double x;
-        if (v->type != FMU_REAL || !is_computed(v)) continue;
-        memcpy(&x, (const char *)&fi->d.m.v + v->offset, sizeof x);
-        if (!isfinite(x)) {
-            fmu_error(fi, "%s: output '%s' is %g at t = %g: the model left its valid range", fn,
-                      v->name, x, fi->d.time);
-            return fmu_fail(fi, FMU_ERROR);
-        }
-    }
+    if (fmu_vars_check_finite(fi, fn, &fi->d.m.v, fi->d.time) != FMU_OK)
+        return fmu_fail(fi, FMU_ERROR);
     fi->d.outputs_valid = true;
     return s;
 }
@@ -82,7 +68,7 @@ FmuStatus fmu_get(FmuInstance *fi, const char *fn, FmuType want, const uint32_t 
     for (size_t i = 0; i < n; i++) {
         const FmuVarInfo *v;
         if (lookup(fi, fn, want, elem, vr[i], &v) != FMU_OK) return FMU_ERROR;
-        if (is_computed(v) && !fi->d.outputs_valid) {
+        if (fmu_var_is_computed(v) && !fi->d.outputs_valid) {
             status = ensure_outputs(fi, fn);
             if (status > FMU_WARNING) return status;
         }
@@ -158,16 +144,7 @@ static FmuStatus check_value(FmuInstance *fi, const char *fn, const FmuVarInfo *
         fmu_error(fi, "%s: '%s' = %.0f does not fit a 32-bit integer", fn, v->name, x);
         return FMU_ERROR;
     }
-    if (!isfinite(x)) {
-        fmu_error(fi, "%s: '%s' = %g: the value must be finite", fn, v->name, x);
-        return FMU_ERROR;
-    }
-    if ((v->has_min && x < v->min) || (v->has_max && x > v->max)) {
-        fmu_error(fi, "%s: '%s' = %.17g is outside its range [%g, %g]", fn, v->name, x,
-                  v->has_min ? v->min : -INFINITY, v->has_max ? v->max : INFINITY);
-        return FMU_ERROR;
-    }
-    return FMU_OK;
+    return fmu_var_check_number(fi, fn, v, x);
 }
 
 static void store(FmuInstance *fi, const FmuVarInfo *v, const void *in, size_t i, FmuElem elem) {

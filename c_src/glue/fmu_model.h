@@ -98,11 +98,4 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h);
 void model_free(FmuModel *m);
 #endif
 
-/* Optional: a model that holds something outside FmuModel (a socket, a file)
- * defines MODEL_HAS_FREE in model.h and implements model_free, which the glue
- * calls when the instance is freed. */
-#ifdef MODEL_HAS_FREE
-void model_free(FmuModel *m);
-#endif
-
 #endif

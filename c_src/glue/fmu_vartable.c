@@ -1,5 +1,6 @@
 /* fmu_vartable.c - lookups over the generated variable table, shared by the
  * FMI glue and by the HIL target, which runs a model without the FMI API. */
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -29,4 +30,37 @@ void fmu_vars_start(FmuVars *v) {
         case FMU_STRING: snprintf(p, FMU_STRING_MAX, "%s", info->start_string); break;
         }
     }
+}
+
+FmuStatus fmu_var_check_number(FmuInstance *fi, const char *fn, const FmuVarInfo *v, double x) {
+    if (!isfinite(x)) {
+        fmu_error(fi, "%s: '%s' = %g: the value must be finite", fn, v->name, x);
+        return FMU_ERROR;
+    }
+    if ((v->has_min && x < v->min) || (v->has_max && x > v->max)) {
+        fmu_error(fi, "%s: '%s' = %.17g is outside its range [%g, %g]", fn, v->name, x,
+                  v->has_min ? v->min : -INFINITY, v->has_max ? v->max : INFINITY);
+        return FMU_ERROR;
+    }
+    return FMU_OK;
+}
+
+bool fmu_var_is_computed(const FmuVarInfo *v) {
+    return v->vr != 0 && (v->causality == FMU_OUTPUT || v->causality == FMU_CALCULATED_PARAMETER ||
+                          v->causality == FMU_LOCAL);
+}
+
+FmuStatus fmu_vars_check_finite(FmuInstance *fi, const char *fn, const FmuVars *vars, double t) {
+    for (size_t i = 0; i < fmu_var_count; i++) {
+        const FmuVarInfo *v = &fmu_var_table[i];
+        double x;
+        if (v->type != FMU_REAL || !fmu_var_is_computed(v)) continue;
+        memcpy(&x, (const char *)vars + v->offset, sizeof x);
+        if (!isfinite(x)) {
+            fmu_error(fi, "%s: output '%s' is %g at t = %g: the model left its valid range", fn,
+                      v->name, x, t);
+            return FMU_ERROR;
+        }
+    }
+    return FMU_OK;
 }

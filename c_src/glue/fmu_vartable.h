@@ -37,5 +37,13 @@ extern const size_t fmu_var_count;
 const FmuVarInfo *fmu_var_find(uint32_t vr);
 /* Every variable at its start value (outputs at 0). */
 void fmu_vars_start(FmuVars *v);
+/* Computed by the model: an output, a calculated parameter or a local (not time). */
+bool fmu_var_is_computed(const FmuVarInfo *v);
+/* The checks of a number set into v: finite, within min/max. Logs the error
+ * (prefixed by fn) and returns FMU_ERROR, or returns FMU_OK. */
+FmuStatus fmu_var_check_number(FmuInstance *fi, const char *fn, const FmuVarInfo *v, double x);
+/* The computed Real variables of vars (outputs, calculated parameters, locals)
+ * are finite at time t, else logs which one is not and returns FMU_ERROR. */
+FmuStatus fmu_vars_check_finite(FmuInstance *fi, const char *fn, const FmuVars *vars, double t);
 
 #endif

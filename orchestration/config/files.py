@@ -103,15 +103,15 @@ def _at(data, path):
 def _merge_connections(merged, own):
     """Connections are keyed by their destination: an including file's
     connection into an input replaces the included one."""
-    by_dst = {c.dst: c for c in merged}
+    by_dst = {c.dst_name: c for c in merged}
     seen = {}
     for c in own:
-        if c.dst in seen:
-            first = seen[c.dst]
-            raise CosimError(str(c.loc), f"second connection into input '{c.dst}' (the first is at {first.loc})",
+        if c.dst_name in seen:
+            first = seen[c.dst_name]
+            raise CosimError(str(c.loc), f"second connection into input '{c.dst_name}' (the first is at {first.loc})",
                              "an input takes exactly one source: remove one of the two")
-        seen[c.dst] = c
-        by_dst[c.dst] = c
+        seen[c.dst_name] = c
+        by_dst[c.dst_name] = c
     return list(by_dst.values())
 
 
@@ -119,7 +119,7 @@ def load_located(path, parse_connections, _stack=()):
     """Read path and its includes; returns (Located, connections).
 
     parse_connections(located) turns that file's `connections` entries into
-    objects with .dst and .loc; it is given by the schema module."""
+    objects with .dst_name and .loc; it is given by the schema module."""
     path = Path(path).resolve() if _stack else Path(path)
     key = Path(path).resolve()
     if key in _stack:

@@ -60,11 +60,12 @@ class ConnectionConfig:
     loc: Loc
 
     @property
-    def src(self):
+    def src_name(self):
+        """The source as "comp.var" (system/plan.py's Connection.src is the Variable)."""
         return f"{self.src_comp}.{self.src_var}"
 
     @property
-    def dst(self):
+    def dst_name(self):
         return f"{self.dst_comp}.{self.dst_var}"
 
 

@@ -167,27 +167,27 @@ def _connection(c, comps):
     for cname in (c.src_comp, c.dst_comp):
         if cname not in comps:
             hint = _suggest(cname, comps) or f"components are: {', '.join(comps)}"
-            raise CosimError(str(c.loc), f"connection '{c.src} -> {c.dst}' names unknown component '{cname}'", hint)
+            raise CosimError(str(c.loc), f"connection '{c.src_name} -> {c.dst_name}' names unknown component '{cname}'", hint)
     a, b = comps[c.src_comp], comps[c.dst_comp]
     src, dst = _find_var(a, c.src_var, c.loc), _find_var(b, c.dst_var, c.loc)
     where = str(c.loc)
     if src.causality != "output":
-        raise CosimError(where, f"'{c.src}' is {'an' if src.causality[0] in 'aeiou' else 'a'} {src.causality}: "
+        raise CosimError(where, f"'{c.src_name}' is {'an' if src.causality[0] in 'aeiou' else 'a'} {src.causality}: "
                          "a connection starts at an output", "connect from an output to an input")
     if dst.causality != "input":
-        raise CosimError(where, f"'{c.dst}' is {'an' if dst.causality[0] in 'aeiou' else 'a'} {dst.causality}: "
-                         f"a connection ends at an input ({c.src} -> {c.dst})", "connect from an output to an input")
+        raise CosimError(where, f"'{c.dst_name}' is {'an' if dst.causality[0] in 'aeiou' else 'a'} {dst.causality}: "
+                         f"a connection ends at an input ({c.src_name} -> {c.dst_name})", "connect from an output to an input")
     if src.family != dst.family:
-        raise CosimError(where, f"type mismatch: {c.src} is {src.fmi_type}, {c.dst} is {dst.fmi_type}",
+        raise CosimError(where, f"type mismatch: {c.src_name} is {src.fmi_type}, {c.dst_name} is {dst.fmi_type}",
                          "connect variables of the same type")
     if src.family not in CONNECTABLE:
-        raise CosimError(where, f"{src.family} variables cannot be connected ({c.src})",
+        raise CosimError(where, f"{src.family} variables cannot be connected ({c.src_name})",
                          "connect Real, Integer, Boolean or Enumeration variables")
     if src.family == "Enumeration" and src.items != dst.items:
-        raise CosimError(where, f"type mismatch: {c.src} and {c.dst} are different enumerations",
+        raise CosimError(where, f"type mismatch: {c.src_name} and {c.dst_name} are different enumerations",
                          "connect enumerations with the same items")
     if c.transformed and src.family != "Real":
-        raise CosimError(where, f"gain/offset given on an {src.family} connection ({c.src} -> {c.dst})",
+        raise CosimError(where, f"gain/offset given on an {src.family} connection ({c.src_name} -> {c.dst_name})",
                          "a linear transformation applies to Real variables only: remove gain and offset")
     ok, gain, offset = connection_transform(src.unit, a.info.units, dst.unit, b.info.units)
     if not ok and not c.transformed:
@@ -199,7 +199,7 @@ def _connection(c, comps):
             db = dimension_text(b.info.units[dst.unit].exponents) if dst.unit in b.info.units else "?"
             hint = (f"these measure different things ({da} vs {db}); if intended, give the transformation "
                     "as { connect = ..., gain = ..., offset = ... }")
-        raise CosimError(where, f"unit mismatch: {c.src} is in {src.unit or 'no unit'}, {c.dst} in "
+        raise CosimError(where, f"unit mismatch: {c.src_name} is in {src.unit or 'no unit'}, {c.dst_name} in "
                          f"{dst.unit or 'no unit'}", hint)
     return Connection(c.src_comp, src, c.dst_comp, dst, c.gain, c.offset, c.loc)
 

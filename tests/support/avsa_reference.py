@@ -1,6 +1,6 @@
 """Independent implementations of the paper's equations, for the AVSA plant tests.
 
-Written from the paper (PAPER-EXTRACT.md: Table 1, eq. 4, eq. 5, eq. 10, eq. 21)
+Written from the paper (docs/sources.md: Table 1, eq. 4, eq. 5, eq. 10, eq. 21)
 and from the decisions documented in c_src/models/AVSAPlant/README.md, not from
 the C sources.
 """

@@ -57,11 +57,9 @@ static FmuStatus refuse(Target *t, const char *fmt, const char *name, double x) 
     return FMU_ERROR;
 }
 
-/* The checks fmu_access.c makes when a value is set. */
+/* The checks fmu_access.c makes when a value is set (fmu_vartable.c). */
 static FmuStatus set_value(Target *t, const FmuVarInfo *v, double x) {
-    if (!isfinite(x)) return refuse(t, "'%s' = %g: the value must be finite", v->name, x);
-    if ((v->has_min && x < v->min) || (v->has_max && x > v->max))
-        return refuse(t, "'%s' = %.17g is outside its range", v->name, x);
+    if (fmu_var_check_number(&t->fi, "HIL input", v, x) != FMU_OK) return FMU_ERROR;
     if (hil_set_number(&t->m.v, v, x) != 0)
         return refuse(t, "'%s' = %.17g is not a value of its type", v->name, x);
     return FMU_OK;
@@ -80,20 +78,14 @@ static FmuStatus set_inputs(Target *t, const HilFrame *req) {
     return FMU_OK;
 }
 
-/* model_outputs plus the finiteness check of fmu_access.c, into the reply. */
+/* model_outputs plus the finiteness check of fmu_access.c (fmu_vartable.c), into the
+ * reply. */
 static FmuStatus outputs_into(Target *t, double time, HilFrame *rep) {
     FmuStatus s = model_outputs(&t->fi, &t->m, time);
     if (s > FMU_WARNING) return s;
-    for (size_t i = 0; i < t->iface.n_outputs; i++) {
-        const FmuVarInfo *v = t->iface.outputs[i];
-        double x = hil_get_number(&t->m.v, v);
-        if (!isfinite(x)) {
-            fmu_log(&t->fi, FMU_ERROR, "logStatusError", "output '%s' is %g at t = %g: the model "
-                    "left its valid range", v->name, x, time);
-            return FMU_ERROR;
-        }
-        rep->values[i] = x;
-    }
+    if (fmu_vars_check_finite(&t->fi, "HIL outputs", &t->m.v, time) != FMU_OK) return FMU_ERROR;
+    for (size_t i = 0; i < t->iface.n_outputs; i++)
+        rep->values[i] = hil_get_number(&t->m.v, t->iface.outputs[i]);
     rep->n_values = (uint16_t)t->iface.n_outputs;
     rep->flags |= HIL_FLAG_HAS_OUTPUTS;
     return s;

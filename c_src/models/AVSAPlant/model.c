@@ -69,17 +69,6 @@ static double saturate(double x, double lim)
     return x > lim ? lim : (x < -lim ? -lim : x);
 }
 
-static FmuStatus check_inputs(FmuInstance *fi, const FmuModel *m)
-{
-    if (!isfinite(m->v.V1) || !isfinite(m->v.V2) || !isfinite(m->v.F_dist)) {
-        fmu_error(fi, "input %s is %g: NaN and infinite inputs are refused; set a finite value",
-                  !isfinite(m->v.V1) ? "V1" : !isfinite(m->v.V2) ? "V2" : "F_dist",
-                  !isfinite(m->v.V1) ? m->v.V1 : !isfinite(m->v.V2) ? m->v.V2 : m->v.F_dist);
-        return FMU_ERROR;
-    }
-    return FMU_OK;
-}
-
 /* (u, dV) as the model sees them: V1, V2 saturated, then the section 3.1 rule. */
 static void model_input(const FmuModel *m, double *u, double *dV)
 {
@@ -166,7 +155,6 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t)
     FmuVars *v = &m->v;
     double u, dV, y, deflection, theta, S;
     (void)t;
-    if (check_inputs(fi, m) != FMU_OK) return FMU_ERROR;
     model_input(m, &u, &dV);
     v->u = u;
     v->dV = dV;
@@ -242,7 +230,6 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
     double u, dV;
     AvsaPick pick;
     (void)t;
-    if (check_inputs(fi, m) != FMU_OK) return FMU_ERROR;
     model_input(m, &u, &dV);
     pick = avsa_schedule((AvsaSchedule)m->v.schedule, dV);
     st = m->v.model == PlantModel_linear ? step_linear(fi, m, h, pick, u)

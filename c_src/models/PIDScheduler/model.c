@@ -88,23 +88,12 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m)
     return FMU_OK;
 }
 
-static FmuStatus check_inputs(FmuInstance *fi, const FmuVars *v)
-{
-    const char *name = !isfinite(v->theta_ref) ? "theta_ref"
-                       : !isfinite(v->stiffness_ref) ? "stiffness_ref"
-                       : !isfinite(v->theta) ? "theta" : NULL;
-    if (!name) return FMU_OK;
-    fmu_error(fi, "input %s is not finite: NaN and infinite inputs are refused; set a finite value",
-              name);
-    return FMU_ERROR;
-}
-
 FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
 {
     SchedConfig *c = &m->s.cfg;
     const FmuVars *v = &m->v;
     (void)t0;
-    if (model_check(fi, m) != FMU_OK || check_inputs(fi, v) != FMU_OK) return FMU_ERROR;
+    if (model_check(fi, m) != FMU_OK) return FMU_ERROR;
     c->mode = v->scheduling == Scheduling_switching ? SCHED_SWITCHING : SCHED_INTERPOLATED;
     c->Ts = v->Ts;
     c->v_max = v->V_limit;
@@ -130,7 +119,6 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t)
     SchedOut out;
     SchedState next;
     (void)t;
-    if (check_inputs(fi, v) != FMU_OK) return FMU_ERROR;
     sample(m, &out, &next);
     if (!isfinite(out.u_raw) || !isfinite(out.g.P) || !isfinite(out.g.I) || !isfinite(out.g.D)) {
         fmu_error(fi, "the PID output is not finite (u = %g V): check the gains", out.u_raw);
@@ -159,7 +147,6 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
                       " so the step must be a whole multiple of Ts; change the step or Ts", h, m->v.Ts);
         return FMU_ERROR;
     }
-    if (check_inputs(fi, &m->v) != FMU_OK) return FMU_ERROR;
     for (k = 0; k < (long)n; k++) sample(m, &out, &m->s.st);
     if (!isfinite(m->s.st.pid[0].integ) || !isfinite(m->s.st.u_prev)) {
         fmu_error(fi, "the controller state is no longer finite at t = %g s", t + h);

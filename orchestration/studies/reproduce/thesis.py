@@ -1,4 +1,4 @@
-"""Thesis section of the reproduction report (G. Park 2014, issue 6): the
+"""Thesis section of the reproduction report (G. Park 2014): the
 adaptive stiffness-estimating loop through the co-simulation master, the scalar
 method (12 ms and 3 ms) beside the polynomial least-squares mode (12 ms), the
 (phi, K_hat) fits against the true 2200 phi^2 + 30 and the thesis's

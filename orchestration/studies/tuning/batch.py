@@ -1,7 +1,7 @@
 """ctypes access to the batch evaluator (c_src/batch/pid_batch.c): the same C
 PID, scheduler and Hammerstein code the FMUs run, compiled into
-build/batch/libpidbatch.so (built here when missing or older than its sources;
-c_src/batch/batch.mk has the same rule for make)."""
+build/batch/libpidbatch.so (built here, the one build rule of this library,
+when it is missing or older than its sources)."""
 
 import ctypes
 import os

@@ -6,7 +6,7 @@ filter (2nd order, tau = 0.25 s, as in the scenarios), 10 s at 12 ms.
 
 literal  The paper's fitness (section 4.2): RMSE of the tracking error passed
          through eq. (24), G_LPF = 0.05 q^-1 / (1 - 0.95 q^-1). The filter hides
-         fast voltage chatter (FEASIBILITY-NOTES.md): its optimum sits on the
+         fast voltage chatter (docs/sources.md): its optimum sits on the
          search bounds and often chatters at +-12 V. Reported, not shipped.
 smooth   The shipped cost: RMSE of the unfiltered error (deg)
          + W_DU * RMS of the applied voltage increment u(k) - u(k-1) (deg per V)
