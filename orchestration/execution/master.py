@@ -75,15 +75,17 @@ class Master:
 
     def run(self):
         state, ex = self.state, self.execution
-        started = []
+        prepared = []
         with tempfile.TemporaryDirectory(prefix="cosim-") as tmp:
             try:
                 ex.instantiate(tmp)
                 ex.prepare(self.algorithm.plan(self.plan))
+                for o in self.observers:
+                    prepared.append(o)
+                    o.prepare(self)
                 self.algorithm.initialize(ex)
                 state.t_end = self.sim.start
                 for o in self.observers:
-                    started.append(o)
                     o.start(self)
                 with _Stop() as stop:
                     self._loop(stop)
@@ -96,7 +98,7 @@ class Master:
                 state.status, state.message = "interrupted", "stopped by a second Ctrl-C"
             finally:
                 ex.close()
-                for o in started:
+                for o in prepared:
                     o.finish(self)
         return state
 

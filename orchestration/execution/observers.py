@@ -1,14 +1,18 @@
 """What watches a run without taking part in it: recording, real-time
 pacing, progress, the metrics file. The master binds each observer once,
-before the loop: start(master) after initialization, after_step(k, t) after
+before the loop: prepare(master) once the value pools exist (before
+initialization), start(master) after initialization, after_step(k, t) after
 every macro step (only observers that have one), finish(master) at the end,
-whatever happened."""
+whatever happened (for every observer that was prepared)."""
 
 from ..output.recorder import Recorder
 from .realtime import Pacer
 
 
 class Observer:
+    def prepare(self, master):
+        pass
+
     def start(self, master):
         pass
 
@@ -24,9 +28,11 @@ class RecorderObserver(Observer):
         self.csv_path = csv_path
         self.recorder = None
 
+    def prepare(self, master):  # the CSV header exists even if initialization fails
+        self.recorder = master.recorder = Recorder(master.execution.columns(), self.csv_path)
+
     def start(self, master):
         ex = master.execution
-        self.recorder = master.recorder = Recorder(ex.columns(), self.csv_path)
         self.recorder.record(master.sim.start, ex.out_pool)
         record, tick, pool, every = self.recorder.record, self.recorder.tick, ex.out_pool, master.plan.record_every
 
