@@ -1,0 +1,24 @@
+# HIL target firmware (c_src/hil/README.md, "Firmware"). Included by the
+# top-level Makefile (c_src/*/*.mk: so this file sits here, next to hil.mk,
+# and its sources in c_src/hil/firmware/).
+#   make firmware                      build/firmware/<C>-due.bin, <C>-qemu.elf; prints sizes
+#   make flash-due PORT=/dev/ttyACM0   [CONTROLLER=PIDScheduler] with bossac
+#   FW_BAUD=230400 make firmware       another link speed (the proxy's `baud` must match)
+
+FIRMWARE_DIR := build/firmware
+FW_BAUD ?= 115200
+CONTROLLER ?= PIDScheduler
+PORT ?= /dev/ttyACM0
+
+.PHONY: firmware flash-due
+
+firmware:
+	$(PYTHON3) c_src/hil/firmware/build_firmware.py $(HIL_CONTROLLERS) --out $(FIRMWARE_DIR) \
+	    --baud $(FW_BAUD) --werror
+
+# The Due's programming port: opening it at 1200 baud erases the chip and starts
+# its SAM-BA boot loader; bossac writes the flash, boots from it (-b) and resets (-R).
+flash-due: firmware
+	@command -v bossac >/dev/null || { echo "bossac not found: apt-get install bossa-cli"; exit 1; }
+	stty -F $(PORT) 1200 && sleep 1
+	bossac --port=$(notdir $(PORT)) -U false -e -w -v -b $(FIRMWARE_DIR)/$(CONTROLLER)-due.bin -R

@@ -1,0 +1,137 @@
+"""The HIL firmware in QEMU (used by test_hil_firmware.py and the bench): builds
+build/firmware/<C>-qemu.elf and runs it on QEMU's mps2-an385 with the link UART
+on a pseudo-terminal, which a proxy FMU opens as its serial device, and the
+firmware's debug text in a file.
+
+QEMU drops what the guest sends while nobody has the pty open, and a pty
+echoes in its default (cooked) mode: so QEMU starts paused, this opens the pty
+raw and keeps it open (never reading it: the proxy reads), then resumes the
+guest over QMP."""
+import json
+import os
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import termios
+import time
+import tty
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+FIRMWARE = ROOT / "build" / "firmware"
+BUILD = ROOT / "c_src" / "hil" / "firmware" / "build_firmware.py"
+PACKAGES = "gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm"
+QEMU_HZ = 25_000_000  # mps2-an385's core clock, the unit of the firmware's ticks
+
+_built = set()
+
+
+def missing():
+    """None, or why the firmware cannot be built and run here (naming the packages)."""
+    sys.path.insert(0, str(BUILD.parent))
+    import build_firmware
+    why = build_firmware.toolchain_missing()
+    if why is None and shutil.which("qemu-system-arm") is None:
+        why = "qemu-system-arm not found"
+    return None if why is None else f"{why} (Debian packages: {PACKAGES})"
+
+
+def build(controller):
+    """build/firmware/<controller>-qemu.elf, built if out of date."""
+    if controller not in _built:
+        r = subprocess.run([sys.executable, str(BUILD), str(ROOT / "c_src" / "models" / controller),
+                            "--out", str(FIRMWARE), "--werror"], capture_output=True, text=True,
+                           cwd=ROOT)
+        assert r.returncode == 0, r.stderr
+        _built.add(controller)
+    return FIRMWARE / f"{controller}-qemu.elf"
+
+
+class QemuTarget:
+    """QEMU running one firmware. .device: the pty a proxy opens (transport
+    serial); .debug(): the firmware's debug text so far. icount: QEMU counts
+    instructions (1 per ns of virtual time), so the firmware's ticks measure
+    instructions, not the host's speed."""
+
+    def __init__(self, elf, workdir, icount=True):
+        self.workdir = Path(workdir)
+        self.workdir.mkdir(parents=True, exist_ok=True)
+        self.debug_path = self.workdir / "firmware-debug.txt"
+        self.qmp_path = self.workdir / "qmp.sock"
+        for p in (self.debug_path, self.qmp_path):
+            p.unlink(missing_ok=True)
+        cmd = ["qemu-system-arm", "-M", "mps2-an385", "-nodefaults", "-display", "none",
+               "-S", "-qmp", f"unix:{self.qmp_path},server=on,wait=off",
+               "-serial", "pty", "-serial", f"file:{self.debug_path}", "-kernel", str(elf)]
+        if icount:
+            cmd += ["-icount", "shift=0"]
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     text=True)
+        self.fd = None
+        try:
+            self.device = self._pty()
+            self.fd = os.open(self.device, os.O_RDWR | os.O_NOCTTY)
+            tty.setraw(self.fd, termios.TCSANOW)
+            self._qmp("cont")
+        except Exception:
+            self.stop()
+            raise
+
+    def _pty(self):
+        lines = []
+        for line in self.proc.stdout:
+            lines.append(line)
+            m = re.search(r"(/dev/pts/\d+)", line)
+            if m:
+                return m.group(1)
+        raise RuntimeError("qemu-system-arm did not start: " + "".join(lines))
+
+    def _qmp(self, command):
+        deadline = time.monotonic() + 10
+        while not self.qmp_path.exists():
+            if time.monotonic() > deadline or self.proc.poll() is not None:
+                raise RuntimeError("QEMU's QMP socket did not appear")
+            time.sleep(0.01)
+        with socket.socket(socket.AF_UNIX) as s:
+            s.connect(str(self.qmp_path))
+            f = s.makefile("rw")
+            json.loads(f.readline())  # greeting
+            for cmd in ("qmp_capabilities", command):
+                f.write(json.dumps({"execute": cmd}) + "\n")
+                f.flush()
+                while True:  # skip events until the command's answer
+                    answer = json.loads(f.readline())
+                    if "return" in answer or "error" in answer:
+                        break
+                assert "return" in answer, answer
+
+    def debug(self):
+        return self.debug_path.read_text(errors="replace") if self.debug_path.exists() else ""
+
+    def wait_debug(self, pattern, timeout=10.0):
+        """The first match of pattern in the debug text, waiting for it."""
+        deadline = time.monotonic() + timeout
+        while True:
+            m = re.search(pattern, self.debug())
+            if m or time.monotonic() > deadline:
+                return m
+            time.sleep(0.02)
+
+    def stats(self):
+        """The last 'hil-fw stats' line as a dict of ints."""
+        lines = [ln for ln in self.debug().splitlines() if ln.startswith("hil-fw stats")]
+        if not lines:
+            return None
+        return {k: int(v) for k, v in re.findall(r"(\w+)=(\d+)", lines[-1])}
+
+    def stop(self):
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+        if self.proc.stdout:
+            self.proc.stdout.close()
+        if self.fd is not None:
+            os.close(self.fd)
+            self.fd = None
