@@ -135,3 +135,38 @@ class QemuTarget:
         if self.fd is not None:
             os.close(self.fd)
             self.fd = None
+
+
+def proxy_config(tmp_path, config, component, controller, device, **parameters):
+    """A config that includes `config` and swaps `component` for its proxy FMU
+    on the serial device: one line (its fmu) plus the link parameters."""
+    import textwrap
+    params = dict(transport="serial", device=device, deadline=2.0, setup_timeout=5.0, **parameters)
+    lines = "\n".join(f"{k} = {json.dumps(v)}" for k, v in params.items())
+    text = textwrap.dedent(f"""\
+        include = "{Path(config).resolve()}"
+        [components.{component}]
+        fmu = "{ROOT / 'fmus' / 'hil' / f'{controller}Proxy.fmu'}"
+        [components.{component}.parameters]
+        """) + lines + "\n"
+    path = Path(tmp_path) / f"firmware_{controller}.toml"
+    path.write_text(text)
+    return path
+
+
+def differences(reference, swapped):
+    """{column: (samples that differ in any bit, max |difference|)}."""
+    import numpy as np
+    out = {}
+    for name in reference.names:
+        a, b = np.asarray(reference[name], float), np.asarray(swapped[name], float)
+        assert a.shape == b.shape, name
+        out[name] = (int(np.sum(a.view(np.uint64) != b.view(np.uint64))),
+                     float(np.max(np.abs(a - b))) if a.size else 0.0)
+    return out
+
+
+def instructions(ticks):
+    """Firmware ticks (mps2-an385's 25 MHz SysTick) under -icount shift=0
+    (1 instruction = 1 ns) as instructions."""
+    return ticks * 1e9 / QEMU_HZ

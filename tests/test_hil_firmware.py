@@ -1,0 +1,203 @@
+"""The HIL target firmware (c_src/hil/firmware) in QEMU's Cortex-M3 machine
+mps2-an385, its link UART on a pty that the proxy FMU opens as its serial
+port: the closed loops give the in-process results (bit for bit where the
+same arithmetic runs; the libm differences found and bounded), the fault
+behaviours of the Linux hil-target hold, and the Due build fits the SAM3X8E.
+Short slices here; the full runs and the cycle counts are in
+tests/bench/bench_firmware.py."""
+import os
+import select
+import struct
+import time
+import tomllib
+
+import numpy as np
+import pytest
+
+import orchestration as co
+import qemu_firmware as qf
+from test_hil_support import HIL_FMUS, ROOT, build_hil, cobs_decode, cobs_encode, frame, parse
+
+WHY = qf.missing()
+pytestmark = pytest.mark.skipif(WHY is not None, reason=f"HIL firmware tests: {WHY}")
+CONFIGS = ROOT / "orchestration" / "configs"
+MODELS = ROOT / "c_src" / "models"
+
+
+@pytest.fixture
+def qemu(tmp_path):
+    started = []
+
+    def _start(controller):
+        build_hil(MODELS / controller, out=HIL_FMUS)  # the proxy FMUs
+        t = qf.QemuTarget(qf.build(controller), tmp_path / f"qemu-{len(started)}")
+        started.append(t)
+        return t
+
+    yield _start
+    for t in started:
+        t.stop()
+
+
+def test_due_image_fits_the_sam3x8e_and_boots_from_flash():
+    for controller in ("PIDScheduler", "AdaptiveController"):
+        qf.build(controller)
+        elf = qf.FIRMWARE / f"{controller}-due.elf"
+        image = (qf.FIRMWARE / f"{controller}-due.bin").read_bytes()
+        assert 0 < len(image) <= 512 * 1024
+        sp, reset = struct.unpack_from("<II", image)
+        assert sp == 0x20070000 + 96 * 1024          # the top of the 96 KB SRAM
+        assert 0x80000 <= reset - 1 < 0x80000 + len(image) and reset & 1  # Thumb code in flash
+        text = elf.read_bytes()
+        assert b"/rom" in text and (controller != "PIDScheduler" or b"gaham_gains.txt" in text)
+
+
+def run_pair(config, component, controller, target, tmp_path, stop, **overrides):
+    ref = co.run(config, out=False, stop=stop, overrides=overrides or None)
+    swapped_cfg = qf.proxy_config(tmp_path, config, component, controller, target.device)
+    swapped = co.run(swapped_cfg, out=False, stop=stop, overrides=overrides or None)
+    assert ref.status == swapped.status == "completed"
+    assert swapped.names == ref.names
+    return ref, swapped, qf.differences(ref, swapped)
+
+
+def test_scenario_5_1_pidscheduler_on_the_firmware(qemu, tmp_path):
+    target = qemu("PIDScheduler")
+    config = CONFIGS / "paper_5_1_gaham.toml"
+    # Without gain smoothing the controller calls no libm function that newlib
+    # computes differently: bit-identical. 6 s: both reference steps and a gain change.
+    ref, swapped, diff = run_pair(config, "pid", "PIDScheduler", target, tmp_path, 6.0,
+                                  **{"pid.gain_tau": 0.0})
+    assert all(n == 0 for n, _ in diff.values()), diff
+    assert np.ptp(np.asarray(swapped["plant.theta"])) > 0.5  # the loop moved
+    # With it (the default, gain_tau = 0.05 s), exp(-Ts / gain_tau) is newlib's,
+    # 1 ulp below glibc's: gains and voltages differ in the last bits only.
+    ref, swapped, diff = run_pair(config, "pid", "PIDScheduler", target, tmp_path, 6.0)
+    for name, (n, worst) in diff.items():
+        scale = max(1.0, float(np.max(np.abs(np.asarray(ref[name])))))
+        assert worst <= 1e-12 * scale, (name, n, worst)
+    assert any(n for n, _ in diff.values())  # if this fails, the libs agree: make the test exact
+    stats = target.stats()
+    assert stats and stats["steps"] >= 500 and stats["bad_frames"] == 0, target.debug()
+
+
+def test_thesis_loop_adaptive_controller_on_the_firmware(qemu, tmp_path):
+    target = qemu("AdaptiveController")
+    # 1.2 s of the 5 s loop (the estimator's integration is slow under QEMU)
+    ref, swapped, diff = run_pair(CONFIGS / "thesis_scalar_12ms.toml", "controller",
+                                  "AdaptiveController", target, tmp_path, 1.2)
+    # sin and cos (newlib's fdlibm vs glibc: 1-2 ulp at some arguments) feed the
+    # estimator, which integrates with rtol 1e-8: differences stay at that level.
+    bounds = {"plant.q": 1e-12, "controller.e": 1e-12, "plant.theta": 1e-10, "plant.phi": 1e-10,
+              "controller.tau": 1e-6, "controller.K_hat": 1e-6, "controller.c0_hat": 1e-6,
+              "controller.e_aug": 1e-6, "plant.K": 1e-7, "plant.tau_e": 1e-8}
+    for name, (n, worst) in diff.items():
+        assert worst <= bounds.get(name, 0.0), (name, n, worst)
+    assert float(np.max(np.abs(np.asarray(swapped["controller.K_hat"]) - 30.0))) > 1.0  # it adapted
+
+
+# ------------------------------------------------------------ faults, frame by frame
+
+def interface(controller):
+    """The interface hash of PROTOCOL.md and the CONFIG values (start values of
+    the numeric parameters in vr order, then a 0 safe value per output), from
+    the controller's model.toml, independently of the C."""
+    d = tomllib.loads((MODELS / controller / "model.toml").read_text())
+    types = {"Real": 0, "Integer": 1, "Boolean": 2, "String": 3, "Enumeration": 4}
+    caus = {"parameter": 0, "input": 2, "output": 3}
+    h = 0xcbf29ce484222325
+
+    def fnv(h, data):
+        for b in data:
+            h = ((h ^ b) * 0x100000001b3) & 0xFFFFFFFFFFFFFFFF
+        return h
+
+    h = fnv(h, b"\x01")
+    params, outputs, inputs = [], [], []
+    for v in sorted(d["var"], key=lambda v: v["vr"]):
+        if v["causality"] not in caus or v.get("variability") == "constant":
+            continue
+        h = fnv(h, struct.pack("<IBB", v["vr"], types[v["type"]], caus[v["causality"]]))
+        h = fnv(h, v["name"].encode() + b"\0")
+        if v["causality"] == "parameter" and v["type"] != "String":
+            start = v["start"]
+            if v["type"] == "Enumeration":
+                start = d["enum"][v["enum"]]["items"].index(start) + 1
+            params.append(float(start))
+        elif v["causality"] == "output":
+            outputs.append(0.0)
+        elif v["causality"] == "input":
+            inputs.append(float(v.get("start", 0.0)))
+    return h, params + outputs, inputs
+
+
+class Wire:
+    """Raw COBS frames on the firmware's pty (no proxy running)."""
+
+    def __init__(self, fd):
+        self.fd, self.buf = fd, b""
+
+    def send(self, data):
+        os.write(self.fd, data)
+
+    def frame(self, raw):
+        self.send(cobs_encode(raw) + b"\0")
+
+    def reply(self, timeout=3.0):
+        deadline = time.monotonic() + timeout
+        while b"\0" not in self.buf:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None
+            if select.select([self.fd], [], [], left)[0]:
+                self.buf += os.read(self.fd, 4096)
+        data, _, self.buf = self.buf.partition(b"\0")
+        return parse(cobs_decode(data))
+
+
+def test_firmware_rejects_bad_frames_and_trips_its_watchdog(qemu):
+    target = qemu("PIDScheduler")
+    h, config, inputs = interface("PIDScheduler")
+    assert target.wait_debug(f"interface {h:016x}"), target.debug()
+    w = Wire(target.fd)
+    w.frame(frame(1, 1, arg=h ^ 1, text=b"Other"))  # another interface: refused
+    r = w.reply()
+    assert r["type"] == 2 and r["status"] == 3
+    w.frame(frame(1, 2, arg=h, text=b"PIDScheduler"))
+    r = w.reply()
+    assert r["type"] == 2 and r["status"] == 0 and r["arg"] == h and r["text"] == b"PIDScheduler"
+    sid = r["session"]
+    r = w.reply(0.0) if w.buf else None
+    assert r is None
+    w.frame(frame(3, 3, sid, values=config, text=b"\0"))  # gain_table "" = /rom/gaham_gains.txt
+    r = w.reply()
+    assert (r["type"], r["seq"], r["status"]) == (7, 3, 0), r
+    bad = list(config)
+    bad[1] = -1.0  # Ts
+    r = (w.frame(frame(3, 4, sid, values=bad, text=b"\0")), w.reply())[1]
+    assert r["status"] == 3 and b"'Ts'" in r["text"], r  # the model's own message
+    w.frame(frame(4, 5, sid, 0.0, values=inputs))
+    r = w.reply()
+    assert r["status"] == 0 and r["flags"] & 4 and len(r["values"]) == 9, r
+    step = struct.unpack("<Q", struct.pack("<d", 0.012))[0]
+    good = frame(6, 6, sid, 0.0, step, values=[0.1, 20.0, 0.0])
+    corrupt = bytearray(good)
+    corrupt[20] ^= 0x10
+    w.frame(bytes(corrupt))                       # CRC: dropped, no reply
+    w.send(b"\x55" * 4000 + b"\0")                # longer than any frame: dropped
+    w.send(b"\x02\x01\x01\0")                     # too short
+    w.frame(good)
+    r = w.reply()
+    assert (r["type"], r["seq"], r["status"]) == (7, 6, 0) and r["flags"] & 4, r
+    assert target.wait_debug(r"(?s)CRC.*length.*short"), target.debug()
+    w.frame(good)                                 # the same request: the cached reply
+    assert w.reply() == r
+    r = (w.frame(frame(6, 7, sid + 1, 0.012, step, values=[0.1, 20.0, 0.0])), w.reply())[1]
+    assert r["status"] == 3 and r["flags"] & 1 and b"handshake again" in r["text"]
+    # no frame for more than the 100 ms watchdog: safe outputs, then the flag
+    assert target.wait_debug(r"watchdog: no frame for \d+ ms"), target.debug()
+    w.frame(frame(6, 8, sid, 0.012, step, values=[0.1, 20.0, 0.0]))
+    r = w.reply()
+    assert r["status"] == 0 and r["flags"] & 2 and r["flags"] & 4, r
+    w.frame(frame(6, 9, sid, 0.024, step, values=[0.1, 20.0, 0.0]))
+    assert not w.reply()["flags"] & 2  # once per trip
