@@ -38,15 +38,15 @@ def missing():
     return None if why is None else f"{why} (Debian packages: {PACKAGES})"
 
 
-def build(controller):
-    """build/firmware/<controller>-qemu.elf, built if out of date."""
-    if controller not in _built:
+def build(controller, board="qemu"):
+    """build/firmware/<controller>-<board>.elf (and the Due's), built if out of date."""
+    if (controller, board) not in _built:
         r = subprocess.run([sys.executable, str(BUILD), str(ROOT / "c_src" / "models" / controller),
-                            "--out", str(FIRMWARE), "--werror"], capture_output=True, text=True,
-                           cwd=ROOT)
+                            "--out", str(FIRMWARE), "--werror", "--boards", f"{board},due"],
+                           capture_output=True, text=True, cwd=ROOT)
         assert r.returncode == 0, r.stderr
-        _built.add(controller)
-    return FIRMWARE / f"{controller}-qemu.elf"
+        _built.add((controller, board))
+    return FIRMWARE / f"{controller}-{board}.elf"
 
 
 class QemuTarget:
@@ -55,14 +55,14 @@ class QemuTarget:
     instructions (1 per ns of virtual time), so the firmware's ticks measure
     instructions, not the host's speed."""
 
-    def __init__(self, elf, workdir, icount=True):
+    def __init__(self, elf, workdir, icount=True, machine="mps2-an385"):
         self.workdir = Path(workdir)
         self.workdir.mkdir(parents=True, exist_ok=True)
         self.debug_path = self.workdir / "firmware-debug.txt"
         self.qmp_path = self.workdir / "qmp.sock"
         for p in (self.debug_path, self.qmp_path):
             p.unlink(missing_ok=True)
-        cmd = ["qemu-system-arm", "-M", "mps2-an385", "-nodefaults", "-display", "none",
+        cmd = ["qemu-system-arm", "-M", machine, "-nodefaults", "-display", "none",
                "-S", "-qmp", f"unix:{self.qmp_path},server=on,wait=off",
                "-serial", "pty", "-serial", f"file:{self.debug_path}", "-kernel", str(elf)]
         if icount:

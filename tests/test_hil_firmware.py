@@ -16,7 +16,8 @@ import pytest
 
 import orchestration as co
 import qemu_firmware as qf
-from test_hil_support import HIL_FMUS, ROOT, build_hil, cobs_decode, cobs_encode, frame, parse
+from test_hil_support import (HIL_FMUS, ROOT, build_hil, cobs_decode, cobs_encode, frame,
+                              glueprobe_hash, parse)
 
 WHY = qf.missing()
 pytestmark = pytest.mark.skipif(WHY is not None, reason=f"HIL firmware tests: {WHY}")
@@ -103,22 +104,10 @@ def interface(controller):
     the numeric parameters in vr order, then a 0 safe value per output), from
     the controller's model.toml, independently of the C."""
     d = tomllib.loads((MODELS / controller / "model.toml").read_text())
-    types = {"Real": 0, "Integer": 1, "Boolean": 2, "String": 3, "Enumeration": 4}
-    caus = {"parameter": 0, "input": 2, "output": 3}
-    h = 0xcbf29ce484222325
-
-    def fnv(h, data):
-        for b in data:
-            h = ((h ^ b) * 0x100000001b3) & 0xFFFFFFFFFFFFFFFF
-        return h
-
-    h = fnv(h, b"\x01")
     params, outputs, inputs = [], [], []
     for v in sorted(d["var"], key=lambda v: v["vr"]):
-        if v["causality"] not in caus or v.get("variability") == "constant":
+        if v.get("variability") == "constant":
             continue
-        h = fnv(h, struct.pack("<IBB", v["vr"], types[v["type"]], caus[v["causality"]]))
-        h = fnv(h, v["name"].encode() + b"\0")
         if v["causality"] == "parameter" and v["type"] != "String":
             start = v["start"]
             if v["type"] == "Enumeration":
@@ -128,7 +117,7 @@ def interface(controller):
             outputs.append(0.0)
         elif v["causality"] == "input":
             inputs.append(float(v.get("start", 0.0)))
-    return h, params + outputs, inputs
+    return glueprobe_hash(MODELS / controller), params + outputs, inputs
 
 
 class Wire:
@@ -195,7 +184,12 @@ def test_firmware_rejects_bad_frames_and_trips_its_watchdog(qemu):
     r = (w.frame(frame(6, 7, sid + 1, 0.012, step, values=[0.1, 20.0, 0.0])), w.reply())[1]
     assert r["status"] == 3 and r["flags"] & 1 and b"handshake again" in r["text"]
     # no frame for more than the 100 ms watchdog: safe outputs, then the flag
-    assert target.wait_debug(r"watchdog: no frame for \d+ ms"), target.debug()
+    # (it may have tripped already while this test waited above: wait for a new trip)
+    trips = target.debug().count("watchdog: no frame for")
+    deadline = time.monotonic() + 10.0
+    while target.debug().count("watchdog: no frame for") == trips:
+        assert time.monotonic() < deadline, target.debug()
+        time.sleep(0.02)
     w.frame(frame(6, 8, sid, 0.012, step, values=[0.1, 20.0, 0.0]))
     r = w.reply()
     assert r["status"] == 0 and r["flags"] & 2 and r["flags"] & 4, r

@@ -248,10 +248,10 @@ def cobs_decode(data):
     return bytes(out)
 
 
-def glueprobe_hash():
-    """The interface hash of PROTOCOL.md over GlueProbe's model.toml, in Python."""
+def glueprobe_hash(folder=TEST_MODELS / "GlueProbe"):
+    """The interface hash of PROTOCOL.md over a model.toml (GlueProbe's), in Python."""
     import tomllib
-    d = tomllib.loads((TEST_MODELS / "GlueProbe" / "model.toml").read_text())
+    d = tomllib.loads((Path(folder) / "model.toml").read_text())
     types = {"Real": 0, "Integer": 1, "Boolean": 2, "String": 3, "Enumeration": 4}
     caus = {"parameter": 0, "input": 2, "output": 3}
     h = 0xcbf29ce484222325

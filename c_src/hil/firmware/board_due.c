@@ -4,7 +4,8 @@
  * board's programming port (the ATmega16U2 USB bridge) is wired to: PA8 URXD,
  * PA9 UTXD, 8N1 at FW_BAUD, received bytes buffered by its interrupt.
  * Register addresses and bits: SAM3X/A datasheet, sections PMC, EEFC, WDT,
- * PIO and UART. There is no console: debug text is dropped. */
+ * PIO and UART; the cycle counter: ARMv7-M's DWT. There is no console: debug
+ * text is dropped. */
 #include "board.h"
 
 #define REG(a) (*(volatile uint32_t *)(a))
@@ -27,6 +28,9 @@
 #define UART_THR REG(0x400E081Cu)
 #define UART_BRGR REG(0x400E0820u)
 #define NVIC_ISER0 REG(0xE000E100u)
+#define DEMCR REG(0xE000EDFCu)
+#define DWT_CTRL REG(0xE0001000u)
+#define DWT_CYCCNT REG(0xE0001004u)
 
 #define ID_UART 8u          /* peripheral id and IRQ number */
 #define MOR_KEY (0x37u << 16)
@@ -47,7 +51,6 @@
 
 const char board_name[] = "arduino-due";
 const uint32_t board_cpu_hz = 84000000u;
-void systick_start(void);
 
 static volatile uint8_t rx_ring[2048];
 static volatile uint32_t rx_head, rx_tail;  /* written by the interrupt / by board_uart_getc */
@@ -86,8 +89,16 @@ void board_init(void) {
     UART_IER = 1u;      /* RXRDY */
     NVIC_ISER0 = 1u << ID_UART;
     UART_CR = (1u << 4) | (1u << 6) | (1u << 8);  /* RX on, TX on, status reset */
+    DEMCR |= 1u << 24;  /* TRCENA: the DWT on */
+    DWT_CYCCNT = 0;
+    DWT_CTRL |= 1u;     /* CYCCNTENA: count core cycles */
     systick_start();
 }
+
+/* Polls without sleeping: the cycle counter, the watchdog's clock, stops in sleep. */
+void board_idle(void) {}
+
+uint64_t board_ticks(void) { return ticks_extend(DWT_CYCCNT); }
 
 void board_irq(int n) {
     if (n != (int)ID_UART) return;

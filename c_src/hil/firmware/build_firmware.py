@@ -28,10 +28,19 @@ import fmugen  # noqa: E402
 
 PACKAGES = "gcc-arm-none-eabi libnewlib-arm-none-eabi"
 CC, SIZE, OBJCOPY = "arm-none-eabi-gcc", "arm-none-eabi-size", "arm-none-eabi-objcopy"
-BOARDS = ("qemu", "due")
+# board: (compiler flags, its board_<x>.c and .ld)
+BOARDS = {"qemu": (["-mcpu=cortex-m3", "-mthumb", "-mfloat-abi=soft"], "qemu"),
+          "due": (["-mcpu=cortex-m3", "-mthumb", "-mfloat-abi=soft"], "due"),
+          # not the paper's board: a Cortex-M7 with a double precision FPU (QEMU's
+          # mps2-an500), to measure what hardware floating point does for the steps
+          "qemu-m7": (["-mcpu=cortex-m7", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv5-d16"],
+                      "qemu")}
+DEFAULT_BOARDS = ("qemu", "due")
 FLASH, RAM, STACK = 512 * 1024, 96 * 1024, 16 * 1024  # SAM3X8E; the stack of link.ld
-CPU = ["-mcpu=cortex-m3", "-mthumb", "-mfloat-abi=soft"]
-CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-ffunction-sections", "-fdata-sections"]
+CPU = BOARDS["qemu"][0]
+# no fused multiply-add (the M7's FPU has it): the same roundings as the FMU
+CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-ffunction-sections", "-fdata-sections",
+          "-ffp-contract=off"]
 # %g in the controllers' messages needs nano's float printf
 LDFLAGS = ["--specs=nano.specs", "-nostartfiles", "-Wl,--gc-sections", "-u", "_printf_float"]
 CORE_SOURCES = [HIL / "target" / "target_glue.c", HIL / "protocol.c", HIL / "iface.c",
@@ -102,10 +111,11 @@ def build_board(model, board, gen_dir, out, baud, werror):
     dirs = {model.folder.resolve()} | {(model.folder / s).resolve().parent for s in model.sources}
     includes = [f"-I{d}" for d in [gen_dir, FW, C_SRC / "glue", HIL, HIL / "target", *sorted(dirs)]]
     sources = CORE_SOURCES + [model.folder / s for s in model.sources]
+    cpu, layer = BOARDS[board]
     sources += [gen_dir / "fmu_vars.c", gen_dir / "fw_resources.c", *FW_SOURCES,
-                FW / f"board_{board}.c"]
-    cmd = [CC, *CPU, *CFLAGS, *(["-Werror"] if werror else []), f"-DFW_BAUD={baud}", *includes,
-           *map(str, sources), f"-L{FW}", f"-T{FW / f'board_{board}.ld'}", *LDFLAGS,
+                FW / f"board_{layer}.c"]
+    cmd = [CC, *cpu, *CFLAGS, *(["-Werror"] if werror else []), f"-DFW_BAUD={baud}", *includes,
+           *map(str, sources), f"-L{FW}", f"-T{FW / f'board_{layer}.ld'}", *LDFLAGS,
            f"-Wl,-Map={out / f'{model.name}-{board}.map'}", "-o", str(elf), "-lm"]
     stamp = out / f".{model.name}-{board}.cmd"
     newest = max(f.stat().st_mtime for f in inputs_of(model, gen_dir))
@@ -127,7 +137,7 @@ def build_board(model, board, gen_dir, out, baud, werror):
     return elf
 
 
-def build(controller_dir, out, boards=BOARDS, baud=115200, werror=False):
+def build(controller_dir, out, boards=DEFAULT_BOARDS, baud=115200, werror=False):
     model = fmugen.load_model(controller_dir)
     out = Path(out)
     gen_dir = out / "gen" / model.name
@@ -141,7 +151,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("controller_dirs", nargs="+")
     ap.add_argument("--out", default="build/firmware")
-    ap.add_argument("--boards", default=",".join(BOARDS), help="comma-separated: qemu, due")
+    ap.add_argument("--boards", default=",".join(DEFAULT_BOARDS),
+                    help=f"comma-separated, of: {', '.join(BOARDS)}")
     ap.add_argument("--baud", type=int, default=115200, help="the link UART's speed")
     ap.add_argument("--werror", action="store_true")
     args = ap.parse_args(argv)

@@ -1,6 +1,8 @@
-/* cortexm.c - what both boards share as Cortex-M3 parts: the vector table,
- * the reset handler (.data copied from flash, .bss zeroed, then main), and
- * SysTick at 1 kHz as the time base of board_ticks(). */
+/* cortexm.c - what the boards share as Cortex-M parts: the vector table, the
+ * reset handler (the FPU on where there is one, .data copied from flash,
+ * .bss zeroed, then main), SysTick at 1 kHz (it wakes a board that sleeps
+ * between bytes, so that the watchdog is checked), and the 64-bit extension
+ * of a board's cycle counter for board_ticks(). */
 #include <stdint.h>
 
 #include "board.h"
@@ -15,9 +17,11 @@ extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack;
 extern const void *const fw_vectors[];
 int main(void);
 
-static volatile uint32_t ms_count;
-
 void Reset_Handler(void) {
+#ifdef __ARM_FP
+    REG(0xE000ED88u) |= 0xFu << 20;  /* CPACR: the FPU on (CP10, CP11) before any FP code */
+    __asm volatile("dsb\n\tisb");
+#endif
     const uint32_t *src = &_sidata;
     for (uint32_t *dst = &_sdata; dst < &_edata;) *dst++ = *src++;
     for (uint32_t *dst = &_sbss; dst < &_ebss;) *dst++ = 0;
@@ -26,11 +30,11 @@ void Reset_Handler(void) {
     for (;;) {}
 }
 
+static void SysTick_Handler(void) {}  /* a wake-up only */
+
 static void Default_Handler(void) {
     for (;;) {}  /* a fault: the host's deadline and the board's reset button take over */
 }
-
-static void SysTick_Handler(void) { ms_count++; }
 
 /* Device interrupts go to board_irq(n), n = the IRQ number. */
 __attribute__((weak)) void board_irq(int n) { (void)n; }
@@ -54,12 +58,11 @@ void systick_start(void) {
     SYST_CSR = 7u;  /* processor clock, interrupt, enable */
 }
 
-uint64_t board_ticks(void) {
-    uint32_t ms, val;
-    do {
-        ms = ms_count;
-        val = SYST_CVR;
-    } while (ms != ms_count);
-    uint32_t per_ms = board_cpu_hz / 1000u;
-    return (uint64_t)ms * per_ms + (per_ms - 1u - val);
+/* A board's free-running 32-bit up-counter at the core clock, made 64-bit:
+ * called at least once per wrap (the main loop polls it all the time). */
+uint64_t ticks_extend(uint32_t now) {
+    static uint32_t last, high;
+    if (now < last) high++;
+    last = now;
+    return ((uint64_t)high << 32) | now;
 }

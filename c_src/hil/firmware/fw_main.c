@@ -209,6 +209,7 @@ int main(void) {
         int c = board_uart_getc();
         if (c < 0) {
             watchdog(board_ticks());
+            board_idle();
             continue;
         }
         if (c != 0) {

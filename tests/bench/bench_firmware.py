@@ -1,0 +1,101 @@
+"""HIL firmware benchmark (`make bench`; not collected by `make test`): the
+full closed loops through the firmware in QEMU's mps2-an385 with -icount
+(one instruction per ns of virtual time, so the firmware's SysTick ticks count
+instructions), for the goals of c_src/hil/README.md "Firmware":
+
+1. PIDScheduler, scenario 5.1 (GAHAM, 40 s, 3334 steps): instructions per
+   controller step; goal at 84 MHz: the 12 ms step with >= 10x margin, judged
+   at 2 cycles per instruction (a Cortex-M3 running soft-float code from flash
+   with 4 wait states stays below that); and the difference to the in-process run.
+2. AdaptiveController, the thesis loop (scalar estimator, 5 s, 417 steps) at its
+   defaults and with the options measured for a step that fits (looser
+   tolerances, a lower gain; a Cortex-M7 with a double precision FPU in QEMU's
+   mps2-an500): instructions per step, margin (goal >= 2x), and the accuracy
+   cost: the difference to the in-process run at the defaults, and the tracking
+   error of the loop itself.
+The firmware prints its statistics every 100 steps: figures cover the steps up
+to the last full hundred. Results: printed and in results/bench/firmware.json."""
+import json
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import orchestration as co
+import qemu_firmware as qf
+from test_hil_support import HIL_FMUS, ROOT, build_hil
+
+WHY = qf.missing()
+pytestmark = pytest.mark.skipif(WHY is not None, reason=f"firmware bench: {WHY}")
+CONFIGS = ROOT / "orchestration" / "configs"
+BUDGET_CYCLES = 0.012 * 84e6
+CPI = 2.0
+# (board, parameters of the controller)
+OPTIONS = [("qemu", {}),
+           ("qemu", {"rtol": 1e-4, "atol": 1e-6}),
+           ("qemu", {"gamma": 150.0, "rtol": 1e-4, "atol": 1e-6}),
+           ("qemu-m7", {})]
+MACHINES = {"qemu": "mps2-an385", "qemu-m7": "mps2-an500"}
+
+
+def through_firmware(controller, config, component, overrides, workdir, board="qemu"):
+    build_hil(ROOT / "c_src" / "models" / controller, out=HIL_FMUS)
+    target = qf.QemuTarget(qf.build(controller, board), workdir, machine=MACHINES[board])
+    try:
+        cfg = qf.proxy_config(workdir, config, component, controller, target.device)
+        result = co.run(cfg, out=False, overrides=overrides or None)
+        stats = target.stats()
+    finally:
+        target.stop()
+    assert result.status == "completed"
+    step_mean, step_max = qf.instructions(stats["step_mean"]), qf.instructions(stats["step_max"])
+    return result, dict(steps=stats["steps"], instr_mean=step_mean, instr_max=step_max,
+                        request_max=qf.instructions(stats["request_max"]),
+                        ms_at_84mhz=step_max * CPI / 84e3,
+                        margin=BUDGET_CYCLES / (step_max * CPI))
+
+
+def test_firmware_step_cost_and_accuracy():
+    report = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = CONFIGS / "paper_5_1_gaham.toml"
+        ref = co.run(cfg, out=False)
+        swapped, pid = through_firmware("PIDScheduler", cfg, "pid", {}, Path(tmp) / "pid")
+        diff = qf.differences(ref, swapped)
+        pid["differing_columns"] = {k: v for k, v in diff.items() if v[0]}
+        report["PIDScheduler"] = pid
+
+        cfg = CONFIGS / "thesis_scalar_12ms.toml"
+        ref = co.run(cfg, out=False)
+        rows = []
+        for i, (board, params) in enumerate(OPTIONS):
+            over = {f"controller.{k}": v for k, v in params.items()}
+            swapped, row = through_firmware("AdaptiveController", cfg, "controller", over,
+                                            Path(tmp) / f"ac{i}", board)
+            row.update(board=board, parameters=params)
+            for name in ("controller.K_hat", "controller.tau", "plant.q"):
+                row[f"max_abs_d_{name}"] = float(np.max(np.abs(
+                    np.asarray(swapped[name]) - np.asarray(ref[name]))))
+            row["rms_e"] = float(np.sqrt(np.mean(np.asarray(swapped["controller.e"]) ** 2)))
+            rows.append(row)
+        report["AdaptiveController"] = rows
+    print(f"\nPIDScheduler 5.1: {pid['instr_mean']:.0f} instructions per step (max "
+          f"{pid['instr_max']:.0f}, whole request {pid['request_max']:.0f}); at 84 MHz and "
+          f"{CPI} cycles/instruction {pid['ms_at_84mhz']:.3f} ms of 12 ms: margin "
+          f"{pid['margin']:.0f}x (goal >= 10x); differing columns {pid['differing_columns']}")
+    for r in rows:
+        fpu = r["board"] == "qemu-m7"  # judged at 480 MHz (e.g. an STM32H7), else the Due's 84
+        mhz = 480.0 if fpu else 84.0
+        r["ms_at_clock"] = r["instr_max"] * CPI / (mhz * 1e3)
+        r["margin_at_clock"] = 12.0 / r["ms_at_clock"]
+        print(f"AdaptiveController {r['board']} {r['parameters'] or 'defaults'}: "
+              f"{r['instr_mean']:.0f} instructions per step (max {r['instr_max']:.0f}), "
+              f"{r['ms_at_clock']:.2f} ms at {mhz:.0f} MHz: margin {r['margin_at_clock']:.2f}x "
+              f"(goal >= 2x); vs in-process at the defaults: "
+              f"K_hat {r['max_abs_d_controller.K_hat']:.2g}, tau {r['max_abs_d_controller.tau']:.2g}"
+              f" N.m, q {r['max_abs_d_plant.q']:.2g} rad; rms e {r['rms_e']:.4g} rad")
+    out = ROOT / "results" / "bench"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "firmware.json").write_text(json.dumps(report, indent=2))
+    assert pid["margin"] >= 10.0
