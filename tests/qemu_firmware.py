@@ -170,3 +170,34 @@ def instructions(ticks):
     """Firmware ticks (mps2-an385's 25 MHz SysTick) under -icount shift=0
     (1 instruction = 1 ns) as instructions."""
     return ticks * 1e9 / QEMU_HZ
+
+
+def libm_probe(workdir):
+    """newlib's (exp | sin | cos | pow) values from tests/firmware/libm_probe.c
+    run in QEMU: a list of (function, x, y) as float64s."""
+    sys.path.insert(0, str(BUILD.parent))
+    import build_firmware as bf
+    fw = BUILD.parent
+    elf = Path(workdir) / "libm_probe.elf"
+    cmd = [bf.CC, *bf.CPU, *bf.CFLAGS, "-Werror", f"-I{fw}", str(ROOT / "tests" / "firmware" / "libm_probe.c"),
+           str(fw / "fw_sys.c"), str(fw / "cortexm.c"), str(fw / "board_qemu.c"), f"-L{fw}",
+           f"-T{fw / 'board_qemu.ld'}", "--specs=nano.specs", "-nostartfiles", "-Wl,--gc-sections",
+           "-o", str(elf), "-lm"]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    out = Path(workdir) / "libm_probe.txt"
+    proc = subprocess.Popen(["qemu-system-arm", "-M", "mps2-an385", "-nodefaults", "-display", "none",
+                             "-serial", "null", "-serial", f"file:{out}", "-kernel", str(elf)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while not (out.exists() and out.read_text().endswith("end\n")):
+            assert time.monotonic() < deadline and proc.poll() is None, "the libm probe did not finish"
+            time.sleep(0.05)
+    finally:
+        proc.kill()
+        proc.wait()
+    import struct
+    as_float = lambda h: struct.unpack("<d", bytes.fromhex(h)[::-1])[0]  # noqa: E731
+    return [(f, as_float(x), as_float(y)) for f, x, y in
+            (line.split() for line in out.read_text().splitlines()[:-1])]

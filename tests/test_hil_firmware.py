@@ -195,3 +195,25 @@ def test_firmware_rejects_bad_frames_and_trips_its_watchdog(qemu):
     assert r["status"] == 0 and r["flags"] & 2 and r["flags"] & 4, r
     w.frame(frame(6, 9, sid, 0.024, step, values=[0.1, 20.0, 0.0]))
     assert not w.reply()["flags"] & 2  # once per trip
+
+
+def test_the_libm_functions_the_controllers_call_differ_by_one_ulp_at_most(tmp_path):
+    """What the bounds above rest on: newlib's exp, sin, cos and pow (fdlibm)
+    against this host's glibc (Python's math) at the arguments the controllers
+    use: never more than 1 ulp apart, and exp(-0.24) (PIDScheduler's default
+    gain smoothing) is one of the values that differ."""
+    import math
+    host = {"exp": math.exp, "sin": math.sin, "cos": math.cos, "pow": lambda x: math.pow(x, -0.2)}
+    values = qf.libm_probe(tmp_path)
+    differ = {f: 0 for f in host}
+    count = {f: 0 for f in host}
+    for f, x, y in values:
+        g = host[f](x)
+        count[f] += 1
+        if g != y:
+            differ[f] += 1
+            assert abs(g - y) <= math.ulp(g), (f, x, y, g)
+    first_f, first_x, first_y = values[0]
+    assert (first_f, first_x) == ("exp", -0.24) and first_y != math.exp(-0.24)
+    assert all(count[f] >= 4000 for f in host)
+    print("values that differ by 1 ulp:", {f: f"{differ[f]} of {count[f]}" for f in host})
