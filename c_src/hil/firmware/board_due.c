@@ -85,7 +85,7 @@ void board_init(void) {
     PIOA_PUER = 1u << 8;
     UART_CR = (1u << 2) | (1u << 3) | (1u << 5) | (1u << 7);  /* reset and disable RX, TX */
     UART_MR = 4u << 9;  /* no parity, normal mode */
-    UART_BRGR = (board_cpu_hz + 8u * FW_BAUD) / (16u * FW_BAUD);  /* 46 at 115200: 0.9 % fast */
+    UART_BRGR = (board_cpu_hz + 8u * FW_BAUD) / (16u * FW_BAUD);  /* 46 at 115200: 114130 baud, -0.9 % */
     UART_IER = 1u;      /* RXRDY */
     NVIC_ISER0 = 1u << ID_UART;
     UART_CR = (1u << 4) | (1u << 6) | (1u << 8);  /* RX on, TX on, status reset */
