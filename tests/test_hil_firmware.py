@@ -87,8 +87,9 @@ def test_thesis_loop_adaptive_controller_on_the_firmware(qemu, tmp_path):
     # 1.2 s of the 5 s loop (the estimator's integration is slow under QEMU)
     ref, swapped, diff = run_pair(CONFIGS / "thesis_scalar_12ms.toml", "controller",
                                   "AdaptiveController", target, tmp_path, 1.2)
-    # sin and cos (newlib's fdlibm vs glibc: 1-2 ulp at some arguments) feed the
-    # estimator, which integrates with rtol 1e-8: differences stay at that level.
+    # sin and cos in the law (newlib's fdlibm vs glibc: 1 ulp apart at some
+    # arguments) feed the estimator, and pow the step control of its integration
+    # (rtol 1e-8): the differences stay near that tolerance.
     bounds = {"plant.q": 1e-12, "controller.e": 1e-12, "plant.theta": 1e-10, "plant.phi": 1e-10,
               "controller.tau": 1e-6, "controller.K_hat": 1e-6, "controller.c0_hat": 1e-6,
               "controller.e_aug": 1e-6, "plant.K": 1e-7, "plant.tau_e": 1e-8}
