@@ -71,6 +71,10 @@ def test_scenario_5_1_pidscheduler_on_the_firmware(qemu, tmp_path):
                                   **{"pid.gain_tau": 0.0})
     assert all(n == 0 for n, _ in diff.values()), diff
     assert np.ptp(np.asarray(swapped["plant.theta"])) > 0.5  # the loop moved
+    # the same in Jacobi order (every component reads the outputs of the last step)
+    ref, swapped, diff = run_pair(config, "pid", "PIDScheduler", target, tmp_path, 3.0,
+                                  **{"pid.gain_tau": 0.0, "simulation.algorithm": "jacobi"})
+    assert all(n == 0 for n, _ in diff.values()), diff
     # With it (the default, gain_tau = 0.05 s), exp(-Ts / gain_tau) is newlib's,
     # 1 ulp below glibc's: gains and voltages differ in the last bits only.
     ref, swapped, diff = run_pair(config, "pid", "PIDScheduler", target, tmp_path, 6.0)
