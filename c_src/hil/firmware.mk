@@ -21,4 +21,4 @@ firmware:
 flash-due: firmware
 	@command -v bossac >/dev/null || { echo "bossac not found: apt-get install bossa-cli"; exit 1; }
 	stty -F $(PORT) 1200 && sleep 1
-	bossac --port=$(notdir $(PORT)) -U false -e -w -v -b $(FIRMWARE_DIR)/$(CONTROLLER)-due.bin -R
+	bossac --port=$(notdir $(PORT)) --usb-port=false -e -w -v -b $(FIRMWARE_DIR)/$(CONTROLLER)-due.bin -R
