@@ -42,7 +42,10 @@ typedef struct FmuInstance FmuInstance;
  * passed on; the others only when the importer turned logging on. */
 void fmu_log(FmuInstance *fi, FmuStatus status, const char *category,
              const char *fmt, ...)
-#if defined(__GNUC__)
+#if defined(__MINGW32__)
+    /* mingw-w64 builds use its C99 printf (__USE_MINGW_ANSI_STDIO), not msvcrt's */
+    __attribute__((format(gnu_printf, 4, 5)))
+#elif defined(__GNUC__)
     __attribute__((format(printf, 4, 5)))
 #endif
     ;

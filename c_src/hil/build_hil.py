@@ -198,6 +198,9 @@ def write_proxy_folder(model, folder):
              f"default_step = {model.default_step!r}"]
     if model.default_stop is not None:
         lines.append(f"default_stop = {toml_value(model.default_stop)}")
+    lines.append(f"variable_step = {toml_value(model.variable_step)}")  # the target steps as the model
+    if model.fixed_internal_step is not None:
+        lines.append(f"fixed_internal_step = {model.fixed_internal_step!r}")
     for name, e in enums.items():
         lines += ["", f"[enum.{name}]", f"items = {toml_value(e['items'])}"]
         if any(e.get("descriptions", [])):

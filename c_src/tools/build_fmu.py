@@ -1,15 +1,18 @@
 #!/usr/bin/env python3
 """Build one model folder into an FMI 2.0 and an FMI 3.0 co-simulation FMU.
 
-    build_fmu.py MODEL_DIR --out DIR [--fmi 2 3] [--werror] [--sanitize] [--build-dir B]
+    build_fmu.py MODEL_DIR --out DIR [--fmi 2 3] [--platforms host|all|NAME...]
+                 [--werror] [--sanitize] [--build-dir B]
 
-writes DIR/<Name>.fmu (FMI 2.0, binaries/linux64) and DIR/fmi3/<Name>.fmu
-(FMI 3.0, binaries/x86_64-linux). Each FMU carries its sources flat in
-sources/ so that `cc -shared -fPIC sources/*.c -o <Name>.so -lm` rebuilds it.
-Standard library only.
+writes DIR/<Name>.fmu (FMI 2.0) and DIR/fmi3/<Name>.fmu (FMI 3.0). --platforms
+says which binaries to compile (platforms.py: x86_64-linux is the host; the
+others are cross-compiled, and skipped with a message naming the missing
+toolchain). Every FMU carries the binaries of each platform built up to date in
+the build folder, so a host-only rebuild keeps the cross binaries of an earlier
+`--platforms all`. Each FMU carries its sources flat in sources/ so that
+`cc -shared -fPIC sources/*.c -o <Name>.so -lm` rebuilds it. Standard library only.
 """
 import argparse
-import os
 import shutil
 import subprocess
 import sys
@@ -20,14 +23,13 @@ HERE = Path(__file__).resolve().parent
 C_SRC = HERE.parent
 sys.path.insert(0, str(HERE))
 import fmugen  # noqa: E402
+import platforms  # noqa: E402
 
 GLUE = C_SRC / "glue"
 GLUE_HEADERS = ["fmu_model.h", "fmu_vartable.h", "fmu_core.h", "fmu_internal.h"]
 FMI_HEADERS = {2: ["fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"],
                3: ["fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"]}
-PLATFORM = {2: "linux64", 3: "x86_64-linux"}
-CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden",
-          "-Wall", "-Wextra", "-Wpedantic"]
+CFLAGS = ["-std=c99", "-O2", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-Wpedantic"]
 SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all",
             "-fno-omit-frame-pointer", "-g", "-O1"]
 
@@ -65,12 +67,16 @@ def collect_sources(model, gen_dir, fmi):
     return files
 
 
-def compile_binary(files, out, werror, sanitize):
-    cc = os.environ.get("CC", "cc")
-    flags = CFLAGS + (["-Werror"] if werror else []) + (SANITIZE if sanitize else [])
+def compile_binary(files, out, werror, sanitize, platform=None):
+    platform = platform or platforms.PLATFORMS[platforms.HOST]
+    cc = platform.compiler()
+    if cc is None:
+        raise BuildError(f"no compiler for {platform.name}: install {platform.packages}")
+    flags = (CFLAGS + list(platform.flags) + (["-Werror"] if werror else [])
+             + (SANITIZE if sanitize else []))
     includes = sorted({f"-I{p.parent}" for p in files.values()})
     sources = [str(p) for n, p in files.items() if n.endswith(".c")]
-    cmd = [cc, *flags, *includes, *sources, "-o", str(out), "-lm"]
+    cmd = [*cc, *flags, *includes, *sources, "-o", str(out), *platform.link]
     result = subprocess.run(cmd, capture_output=True, text=True)
     if result.returncode != 0 or (werror and result.stderr.strip()):
         raise BuildError(f"compiling {out.name} failed:\n{' '.join(cmd)}\n{result.stderr}")
@@ -108,25 +114,82 @@ def up_to_date(model, targets, stamp, flags):
     return all(t.stat().st_mtime >= newest for t in targets)
 
 
-def build(model_dir, out_dir, versions=(2, 3), werror=False, sanitize=False, build_dir=None):
+def binary_path(build_dir, model, fmi, platform):
+    return build_dir / f"fmi{fmi}" / platform.name / f"{model.name}{platform.ext}"
+
+
+def platform_flags(platform, werror, sanitize):
+    cc = platform.compiler() or platform.cc
+    return f"werror={werror} sanitize={sanitize} cc={' '.join(cc)} flags={' '.join(platform.flags)}"
+
+
+def current_binaries(model, build_dir, fmi, werror, sanitize):
+    """The platforms whose binary in build_dir is built from the present inputs
+    with the present flags: (platform, path). Sanitized builds are host-only."""
+    newest = max(f.stat().st_mtime for f in inputs_of(model))
+    found = []
+    for platform in platforms.PLATFORMS.values():
+        if fmi not in platform.folders or (sanitize and platform.name != platforms.HOST):
+            continue
+        path = binary_path(build_dir, model, fmi, platform)
+        stamp = path.with_name(path.name + ".flags")
+        if (path.is_file() and stamp.is_file() and path.stat().st_mtime >= newest
+                and stamp.read_text() == platform_flags(platform, werror, sanitize)):
+            found.append((platform, path))
+    return found
+
+
+def select_platforms(names, log=print):
+    """The platforms to compile; cross platforms without a toolchain are
+    reported and left out."""
+    chosen = []
+    for platform in platforms.select(names):
+        if platform.compiler() is None:
+            log(f"build_fmu: skipping {platform.name}: no compiler ({' '.join(platform.cc)});"
+                f" install {platform.packages}")
+        else:
+            chosen.append(platform)
+    return chosen
+
+
+def build(model_dir, out_dir, versions=(2, 3), werror=False, sanitize=False, build_dir=None,
+          targets_platforms=None):
+    """targets_platforms: the Platforms to compile (None: the host only)."""
     model = fmugen.load_model(model_dir)
     build_dir = Path(build_dir or Path("build") / "fmu" / model.name)
+    compile_for = targets_platforms or [platforms.PLATFORMS[platforms.HOST]]
     targets = [Path(out_dir) / ("" if v == 2 else "fmi3") / f"{model.name}.fmu" for v in versions]
     stamp = build_dir / "flags"
-    flags = f"werror={werror} sanitize={sanitize} cc={os.environ.get('CC', 'cc')}"
-    if up_to_date(model, targets, stamp, flags):
-        return []
+    flags = f"werror={werror} sanitize={sanitize}"
     gen_dir = build_dir / "gen"
     if fmugen.main([str(model_dir), "--out", str(gen_dir)]) != 0:
         raise BuildError(f"generating the interface of {model_dir} failed")
+    compiled = False
+    for fmi in versions:
+        files = collect_sources(model, gen_dir, fmi)
+        have = {p.name for p, _ in current_binaries(model, build_dir, fmi, werror, sanitize)}
+        for platform in compile_for:
+            if fmi not in platform.folders or platform.name in have:
+                continue
+            if sanitize and platform.name != platforms.HOST:
+                continue
+            binary = binary_path(build_dir, model, fmi, platform)
+            binary.parent.mkdir(parents=True, exist_ok=True)
+            compile_binary(files, binary, werror, sanitize, platform)
+            binary.with_name(binary.name + ".flags").write_text(
+                platform_flags(platform, werror, sanitize))
+            compiled = True
+    packed = [b for fmi in versions for _, b in current_binaries(model, build_dir, fmi, werror, sanitize)]
+    if (not compiled and up_to_date(model, targets, stamp, flags)
+            and all(t.stat().st_mtime >= b.stat().st_mtime for t in targets for b in packed)):
+        return []
     built = []
     for fmi in versions:
         files = collect_sources(model, gen_dir, fmi)
-        binary = build_dir / f"fmi{fmi}" / f"{model.name}.so"
-        binary.parent.mkdir(parents=True, exist_ok=True)
-        compile_binary(files, binary, werror, sanitize)
-        entries = [("modelDescription.xml", (gen_dir / f"modelDescription{fmi}.xml").read_bytes()),
-                   (f"binaries/{PLATFORM[fmi]}/{model.name}.so", binary.read_bytes())]
+        entries = [("modelDescription.xml", (gen_dir / f"modelDescription{fmi}.xml").read_bytes())]
+        for platform, binary in current_binaries(model, build_dir, fmi, werror, sanitize):
+            entries.append((f"binaries/{platform.folders[fmi]}/{model.name}{platform.ext}",
+                            binary.read_bytes()))
         entries += [(f"sources/{name}", path.read_bytes()) for name, path in sorted(files.items())]
         if fmi == 3:
             entries.append(("sources/buildDescription.xml",
@@ -148,15 +211,22 @@ def main(argv=None):
     ap.add_argument("model_dirs", nargs="+")
     ap.add_argument("--out", required=True, help="folder for <Name>.fmu and fmi3/<Name>.fmu")
     ap.add_argument("--fmi", type=int, nargs="+", default=[2, 3], choices=[2, 3])
+    ap.add_argument("--platforms", nargs="+", default=["host"],
+                    help="host (default), all, or platform names: " + ", ".join(platforms.PLATFORMS))
     ap.add_argument("--werror", action="store_true", help="treat compiler warnings as errors")
     ap.add_argument("--sanitize", action="store_true", help="build with ASan + UBSan")
     ap.add_argument("--build-dir", default="build/fmu", help="intermediate files go below this")
     args = ap.parse_args(argv)
     try:
+        chosen = select_platforms(args.platforms)
+    except ValueError as exc:
+        print(f"build_fmu: {exc}", file=sys.stderr)
+        return 1
+    try:
         for d in args.model_dirs:
             name = Path(d).resolve().name
             for target in build(d, args.out, args.fmi, args.werror, args.sanitize,
-                                Path(args.build_dir) / name):
+                                Path(args.build_dir) / name, chosen):
                 print(f"built {target}")
     except (fmugen.DefinitionError, BuildError) as exc:
         print(f"build_fmu: {exc}", file=sys.stderr)

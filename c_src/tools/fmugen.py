@@ -39,7 +39,7 @@ FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean",
 VAR_KEYS = {"name", "vr", "type", "causality", "variability", "unit", "display_unit", "start",
             "min", "max", "depends", "description", "enum"}
 MODEL_KEYS = {"name", "description", "sources", "resources", "version", "default_step",
-              "default_stop", "author"}
+              "default_stop", "author", "variable_step", "fixed_internal_step", "libraries"}
 
 
 class DefinitionError(Exception):
@@ -82,6 +82,9 @@ class Model:
     resources: list
     default_step: float
     default_stop: float | None
+    variable_step: bool  # canHandleVariableCommunicationStepSize
+    fixed_internal_step: float | None  # FMI 3 fixedInternalStepSize
+    libraries: list  # linked libraries named in the FMI 3 buildDescription
     enums: dict
     vars: list
     token: str
@@ -248,12 +251,45 @@ def load_model(folder):
         if not (folder / s).is_file():
             fail(path, f"[model] sources: {s!r} not found next to model.toml")
     token = "{" + str(uuid.UUID(hashlib.md5(text).hexdigest())) + "}"
+    step, stop, variable_step, fixed = step_metadata(path, meta)
+    libraries = meta.get("libraries", ["m"])
+    if not isinstance(libraries, list) or not all(isinstance(x, str) and re.fullmatch(r"\w+", x)
+                                                  for x in libraries):
+        fail(path, "[model] libraries must be a list of library names such as [\"m\"]")
     return Model(name=name, description=meta.get("description", ""),
                  version=meta.get("version", "0.1.0"), sources=sources,
                  resources=meta.get("resources", []),
-                 default_step=float(meta.get("default_step", 0.012)),
-                 default_stop=meta.get("default_stop"), enums=enums,
+                 default_step=step, default_stop=stop, variable_step=variable_step,
+                 fixed_internal_step=fixed, libraries=libraries, enums=enums,
                  vars=variables, token=token, folder=folder)
+
+
+def step_metadata(path, meta):
+    """The DefaultExperiment and step capability flags, checked against each other:
+    an FMU that takes only whole multiples of its sample time must not be given a
+    default stop time that no whole number of steps reaches."""
+    step = check_number(path, "[model]", "default_step", meta.get("default_step", 0.012))
+    if step <= 0:
+        fail(path, "[model] default_step must be > 0")
+    stop = meta.get("default_stop")
+    if stop is not None:
+        stop = check_number(path, "[model]", "default_stop", stop)
+        n = stop / step
+        if stop <= 0 or abs(n - round(n)) > 1e-9 * n:
+            fail(path, f"[model] default_stop = {stop!r} s is not a whole number of default_step ="
+                       f" {step!r} s steps ({n:.6g}); an importer would shorten or drop the last"
+                       " step: choose a multiple")
+    variable_step = meta.get("variable_step", True)
+    if not isinstance(variable_step, bool):
+        fail(path, "[model] variable_step must be true or false")
+    fixed = meta.get("fixed_internal_step")
+    if fixed is not None:
+        fixed = check_number(path, "[model]", "fixed_internal_step", fixed)
+        n = step / fixed
+        if fixed <= 0 or abs(n - round(n)) > 1e-9 * n or round(n) < 1:
+            fail(path, f"[model] default_step = {step!r} s must be a whole multiple of"
+                       f" fixed_internal_step = {fixed!r} s")
+    return step, stop, variable_step, fixed
 
 
 # ---------------------------------------------------------------- C tables
@@ -325,6 +361,10 @@ def xml_number(x):
     return repr(float(x)) if isinstance(x, float) else str(x)
 
 
+def xml_bool(flag):
+    return "true" if flag else "false"
+
+
 def attrs(**kw):
     return "".join(f" {k}={quoteattr(str(v))}" for k, v in kw.items() if v is not None)
 
@@ -357,8 +397,9 @@ def log_categories_and_experiment(model):
     out = ["  <LogCategories>"]
     out += [f"    <Category{attrs(name=n, description=d)}/>" for n, d in LOG_CATEGORIES]
     out.append("  </LogCategories>")
-    out.append("  <DefaultExperiment" + attrs(startTime="0.0", stopTime=model.default_stop,
-                                              stepSize=repr(model.default_step)) + "/>")
+    out.append("  <DefaultExperiment" + attrs(
+        startTime="0.0", stopTime=None if model.default_stop is None else repr(model.default_stop),
+        stepSize=repr(model.default_step)) + "/>")
     return out
 
 
@@ -379,7 +420,8 @@ def fmi2_description(model):
                numberOfEventIndicators="0") + ">",
            "  <CoSimulation" + attrs(
                modelIdentifier=model.name, needsExecutionTool="false",
-               canHandleVariableCommunicationStepSize="true", canInterpolateInputs="false",
+               canHandleVariableCommunicationStepSize=xml_bool(model.variable_step),
+               canInterpolateInputs="false",
                maxOutputDerivativeOrder="0", canRunAsynchronuously="false",
                canBeInstantiatedOnlyOncePerProcess="false",
                canNotUseMemoryManagementFunctions="true", canGetAndSetFMUstate="true",
@@ -461,7 +503,10 @@ def fmi3_description(model):
                canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="true",
                canSerializeFMUState="true", providesDirectionalDerivatives="false",
                providesAdjointDerivatives="false", providesPerElementDependencies="false",
-               canHandleVariableCommunicationStepSize="true", hasEventMode="false",
+               fixedInternalStepSize=(None if model.fixed_internal_step is None
+                                      else repr(model.fixed_internal_step)),
+               canHandleVariableCommunicationStepSize=xml_bool(model.variable_step),
+               hasEventMode="false",
                providesIntermediateUpdate="false", canReturnEarlyAfterIntermediateUpdate="false",
                providesEvaluateDiscreteStates="false") + "/>"]
     out += unit_definitions(model)
@@ -513,6 +558,9 @@ def source_files(model, fmi):
     return GLUE_SOURCES[fmi] + ["fmu_vars.c"] + own
 
 
+LIBRARIES = {"m": "the C math library (libm): link with -lm"}
+
+
 def fmi3_build_description(model):
     files = [s for s in source_files(model, 3) if s.endswith(".c")]
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
@@ -520,7 +568,11 @@ def fmi3_build_description(model):
            f"  <BuildConfiguration modelIdentifier={quoteattr(model.name)}>",
            '    <SourceFileSet language="C99">']
     out += [f"      <SourceFile name={quoteattr(s)}/>" for s in files]
-    out += ["    </SourceFileSet>", "  </BuildConfiguration>", "</fmiBuildDescription>"]
+    out.append("    </SourceFileSet>")
+    # external: a system library the FMU links against but does not ship
+    out += [f"    <Library{attrs(name=lib, external='true', description=LIBRARIES.get(lib))}/>"
+            for lib in model.libraries]
+    out += ["  </BuildConfiguration>", "</fmiBuildDescription>"]
     return "\n".join(out) + "\n"
 
 
