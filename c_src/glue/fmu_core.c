@@ -79,6 +79,10 @@ static void resource_path(char *dst, size_t size, const char *src, bool is_uri) 
     }
     while (j > 1 && dst[j - 1] == '/') j--;
     dst[j] = '\0';
+#if defined(_WIN32)
+    /* file:///C:/dir -> /C:/dir: drop the slash before the drive letter */
+    if (dst[0] == '/' && dst[1] && dst[2] == ':') memmove(dst, dst + 1, j);
+#endif
 }
 
 static void set_start_values(FmuInstance *fi) {
