@@ -7,6 +7,7 @@ from .config_schema import load_config
 from .errors import CosimError, StepError
 from .fmu_info import load_fmu_info
 from .run import default_out_dir, run_config
+from .ssp import load_system
 from .system_check import build_plan
 
 EXIT_CONFIG, EXIT_RUN, EXIT_INTERRUPTED = 2, 1, 130
@@ -16,7 +17,7 @@ def _parser():
     p = argparse.ArgumentParser(prog="cosim", description="Co-simulate FMUs described by a TOML config.")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a co-simulation and write its results")
-    r.add_argument("config", help="the TOML config file")
+    r.add_argument("config", help="the TOML config file, or an SSP 1.0 archive (.ssp)")
     r.add_argument("--out", metavar="DIR", help="output folder (default: results/<config name>/)")
     r.add_argument("--stop", metavar="T", type=float, help="stop time in s (overrides the config)")
     r.add_argument("--set", metavar="COMP.VAR=VALUE", action="append", default=[], dest="sets",
@@ -38,11 +39,12 @@ def _parser():
 TOOLS = {
     "tune": ("orchestration.tuning.main", "regenerate the 45 GAHAM gain sets (genetic tuning); --help for options"),
     "reproduce": ("orchestration.reproduce.__main__", "run the sources' scenarios and write the reproduction report"),
+    "export-ssp": ("orchestration.ssp.export", "write a config as an SSP 1.0 archive (CONFIG OUT.ssp); --help"),
 }
 
 
 def _load(args):
-    cfg = load_config(args.config)
+    cfg = load_system(args.config)  # a TOML config or an .ssp archive
     for item in args.sets:
         target, eq, value = item.partition("=")
         if not eq:
