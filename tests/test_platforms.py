@@ -4,6 +4,7 @@ numbers as the x86_64 Linux one: each platform's build of a small C importer
 on the inputs the FMU saw in the paper loop and the thesis loop (recorded from
 our master, in the configs' Gauss-Seidel order), and prints every output as its IEEE-754 bits."""
 import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -184,3 +185,36 @@ def test_libm_differs_only_in_the_last_bits(platform, wine_env, tmp_path):
            WINDOWS_LIBM if platform == "x86_64-windows" else "")
     if platform == "aarch64-linux":  # the same glibc: the same bits
         assert all(count == 0 for count, _ in found.values()), found
+
+
+DARWIN = [("x86_64-darwin", 2), ("x86_64-darwin", 3), ("aarch64-darwin", 3)]
+LINKER_SYMBOLS = {"___dso_handle", "__mh_dylib_header"}  # put into every dylib by the linker
+
+
+@pytest.mark.parametrize("platform,fmi", DARWIN, ids=[f"{p}-fmi{v}" for p, v in DARWIN])
+@pytest.mark.parametrize("model", ["AVSAPlant", "AdaptiveController", "FlexibleJoint", "PIDScheduler", "Signals"])
+def test_macos_binaries_are_well_formed(platform, fmi, model, tmp_path):
+    """Built with zig (PyPI ziglang), not run here (no macOS): each dylib is a Mach-O
+    library for its CPU that exports the FMI functions only and links libSystem only."""
+    p = replay.platforms.PLATFORMS[platform]
+    if p.compiler() is None:
+        pytest.skip("zig not found: pip install ziglang (requirements.txt)")
+    if not shutil.which("llvm-nm") or not shutil.which("llvm-objdump"):
+        pytest.skip("llvm-nm / llvm-objdump not found: install the Debian package llvm")
+    fmu = _cross_fmu(FMU_DIR / f"{model}.fmu", fmi, platform)
+    member = f"binaries/{p.folders[fmi]}/{model}.dylib"
+    lib = tmp_path / f"{model}.dylib"
+    with zipfile.ZipFile(fmu) as z:
+        lib.write_bytes(z.read(member))
+    header = subprocess.run(["llvm-objdump", "--macho", "--private-header", str(lib)], capture_output=True,
+                            text=True, check=True).stdout
+    assert "DYLIB" in header and ("ARM64" if platform.startswith("aarch64") else "X86_64") in header, header
+    nm = subprocess.run(["llvm-nm", "-g", "--defined-only", str(lib)], capture_output=True, text=True, check=True)
+    symbols = {line.split()[-1] for line in nm.stdout.splitlines() if line.strip()} - LINKER_SYMBOLS
+    assert symbols and all(s.startswith(f"_fmi{fmi}") for s in symbols), sorted(symbols)
+    used = subprocess.run(["llvm-objdump", "--macho", "--dylibs-used", str(lib)], capture_output=True, text=True,
+                          check=True).stdout.splitlines()[1:]
+    assert [u.split()[0] for u in used] == [f"@rpath/{model}.dylib", "/usr/lib/libSystem.B.dylib"], used
+    record(f"{platform} binary (zig cc)", model, fmi, True,
+           f"Mach-O dylib, exports {len(symbols)} fmi{fmi} functions only, links libSystem only",
+           "built and checked, not run here (no macOS machine)")

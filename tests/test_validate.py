@@ -6,6 +6,7 @@ from pathlib import Path
 import pytest
 from fmpy.validation import validate_fmu
 
+from compat.record import record
 from fmu_harness import all_fmus
 
 FMUS = all_fmus(test_models=True)
@@ -21,6 +22,9 @@ def test_every_model_was_built():
 @pytest.mark.parametrize("path", [p for _, p in FMUS], ids=[i for i, _ in FMUS])
 def test_fmpy_validate(path):
     assert validate_fmu(str(path)) == []
+    if "test-fmus" not in str(path):
+        record("fmpy validate (XSD and rules)", path.stem, 3 if path.parent.name == "fmi3" else 2, True,
+               "no finding")
 
 
 @pytest.mark.parametrize("path", [p for _, p in FMUS], ids=[i for i, _ in FMUS])
@@ -31,6 +35,8 @@ def test_fmutool_check(path):
     findings = [line for line in out.splitlines() if line.startswith(("ERROR", "WARNING"))]
     assert findings == [], out
     assert "No semantic error" in out, out
+    if "test-fmus" not in str(path):
+        record("fmutool -check", path.stem, 3 if path.parent.name == "fmi3" else 2, True, "no finding")
 
 
 @pytest.mark.parametrize("path", [p for _, p in FMUS], ids=[i for i, _ in FMUS])

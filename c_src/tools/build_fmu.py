@@ -76,6 +76,8 @@ def compile_binary(files, out, werror, sanitize, platform=None):
              + (SANITIZE if sanitize else []))
     includes = sorted({f"-I{p.parent}" for p in files.values()})
     sources = [str(p) for n, p in files.items() if n.endswith(".c")]
+    if platform.ext == ".dylib":  # the library's own name, not the build path
+        flags.append(f"-Wl,-install_name,@rpath/{out.name}")
     cmd = [*cc, *flags, *includes, *sources, "-o", str(out), *platform.link]
     result = subprocess.run(cmd, capture_output=True, text=True)
     if result.returncode != 0 or (werror and result.stderr.strip()):

@@ -35,6 +35,8 @@ class Platform:
 
 
 HOST = "x86_64-linux"
+# clang (in zig) warns about the "()" prototypes of the standard FMI 3 headers
+DARWIN_FLAGS = ("-fPIC", "-Wno-strict-prototypes")
 
 # -ffp-contract=off: GCC fuses a*b+c into one rounding (fmadd) on aarch64 by
 # default, which would make its results differ from x86_64's in the last bits.
@@ -49,10 +51,10 @@ PLATFORMS = {
         ("-fPIC", "-ffp-contract=off"), packages="gcc-aarch64-linux-gnu libc6-dev-arm64-cross (Debian)"),
     "x86_64-darwin": Platform(
         "x86_64-darwin", {2: "darwin64", 3: "x86_64-darwin"}, ".dylib",
-        ("zig", "cc", "-target", "x86_64-macos"), ("-fPIC",), packages="ziglang (PyPI)"),
+        ("zig", "cc", "-target", "x86_64-macos"), DARWIN_FLAGS, packages="ziglang (PyPI)"),
     "aarch64-darwin": Platform(
         "aarch64-darwin", {3: "aarch64-darwin"}, ".dylib", ("zig", "cc", "-target", "aarch64-macos"),
-        ("-fPIC", "-ffp-contract=off"), packages="ziglang (PyPI)"),
+        DARWIN_FLAGS + ("-ffp-contract=off",), packages="ziglang (PyPI)"),
 }
 
 

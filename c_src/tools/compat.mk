@@ -1,0 +1,11 @@
+# compat.mk - the compatibility table of README.md, from a run of the interoperability
+# tests (each records what it measured in results/compat/, tests/compat/record.py).
+COMPAT_TESTS := tests/test_validate.py tests/test_default_experiment.py tests/test_platforms.py \
+                tests/test_ssp.py
+
+.PHONY: compat-table
+
+compat-table: fmus-all test-fmus
+	rm -rf results/compat
+	$(PY) -m pytest $(COMPAT_TESTS) -q -p no:cacheprovider
+	$(PY) tests/compat/table.py --write README.md
