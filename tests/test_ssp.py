@@ -339,3 +339,29 @@ def test_load_ssp_errors_name_the_file(tmp_path):
         with zipfile.ZipFile(empty, "w") as z:
             z.writestr("other.txt", "")
         load_system(empty)
+
+
+CONTAINER_PORTS = {"signals.theta_ref": "signals.theta_ref", "signals.stiffness_ref": "signals.stiffness_ref",
+                   "avsaplant.theta": "plant.theta", "pidscheduler.V1": "pid.V1"}
+
+
+def test_fmutool_container_of_the_export_equals_our_jacobi_master(tmp_path):
+    """fmu_manipulation_toolbox's fmucontainer reads our SSP and makes one FMU of the
+    loop (its default, parallel, mode: Jacobi); fmpy runs it with its own defaults
+    but for stop time and step."""
+    from fmpy import simulate_fmu
+    ssp, _ = _export("paper", tmp_path, **{"simulation.algorithm": "jacobi"})
+    exe = Path(PYTHON).parent / "fmucontainer"
+    r = subprocess.run([str(exe), "-container", f"{ssp.name}:0.012", "-fmu-directory", str(tmp_path)],
+                       capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    container = tmp_path / "paper.fmu"
+    assert r.returncode == 0 and container.is_file(), r.stdout[-2000:] + r.stderr[-2000:]
+    got = simulate_fmu(str(container), stop_time=40.008, step_size=0.012, output_interval=0.012)
+    ours = run_config(load_system(ssp), out=False)
+    assert len(got) == ours.steps + 1 == 3335
+    assert np.array_equal(got["time"], ours.time)
+    differ = {port: int((got[port] != ours[name]).sum()) for port, name in CONTAINER_PORTS.items()}
+    record("fmutool fmucontainer (from our SSP) in fmpy", "paper loop", "2", not any(differ.values()),
+           f"3334 steps; the {len(differ)} outputs the container exposes ({', '.join(CONTAINER_PORTS)}) "
+           "bit-identical to cosim run (Jacobi) at every step")
+    assert not any(differ.values()), differ
