@@ -152,7 +152,8 @@ def test_libcosim_runs_the_export_to_the_numbers_of_our_jacobi_master(loop, tmp_
     record("libcosim (libcosimpy 0.0.6) via cosim export-ssp", f"{loop} loop", "2", exact == 0.0,
            f"from_ssp_file runs {steps} steps of {', '.join(names)}; every Real output at every step: "
            f"bit-identical to cosim run (Jacobi) given libcosim's communication times, {worst:.1e} "
-           "(relative) with our own t0 + k h",
+           "(relative) with our own t0 + k h" + (" (this loop is unstable in Jacobi order)" if loop == "thesis"
+                                                 else ""),
            "ignores FMI 2 Enumeration variables: enumeration parameters cannot be set")
     print(f"{loop}: libcosim vs master max difference {worst:.3g} at {where}; same clock: {exact:.3g}")
     assert exact == 0.0, f"libcosim and our master, on the same clock, differ by {exact:.3g}"

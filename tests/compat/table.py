@@ -16,8 +16,8 @@ sys.path.insert(0, str(HERE.parent))
 from compat.record import OUT  # noqa: E402
 
 START, END = "<!-- compat-table:start -->", "<!-- compat-table:end -->"
-TOOL_ORDER = ("fmpy validate", "fmutool", "fmpy simulate (", "libcosim", "fmpy simulate_ssp", "cosim run",
-              "x86_64-windows", "aarch64-linux")
+TOOL_ORDER = ("fmpy validate", "fmutool -check", "fmpy simulate (", "libcosim", "fmutool fmucontainer",
+              "fmpy simulate_ssp", "cosim run", "x86_64-windows", "aarch64-linux")
 
 
 def rows():
@@ -29,6 +29,22 @@ def rows():
     return sorted(out, key=key)
 
 
+def grouped(found):
+    """Rows that say the same for several FMUs or FMI versions, as one row."""
+    groups = {}
+    for r in found:
+        r = dict(r, fmi=r["fmi"].split(".")[0])
+        key = (r["tool"], r["works"], r["what"], r["limitation"], r["test"].split("[")[0])
+        groups.setdefault(key, []).append(r)
+    out = []
+    for rs in groups.values():
+        first = dict(rs[0])
+        first["fmu"] = ", ".join(dict.fromkeys(r["fmu"] for r in rs))
+        first["fmi"] = ", ".join(sorted(set(r["fmi"] for r in rs)))
+        out.append(first)
+    return out
+
+
 def _cell(text):
     return str(text).replace("|", "\\|").replace("\n", " ")
 
@@ -37,7 +53,7 @@ def render(found):
     lines = [START,
              "| tool | FMU or system | FMI | works | measured | tool's limitation | test |",
              "|---|---|---|---|---|---|---|"]
-    for r in found:
+    for r in grouped(found):
         test = r["test"].split("::")
         where = f"`{test[0]}::{test[1].split('[')[0]}`" if len(test) > 1 else f"`{r['test']}`"
         lines.append("| " + " | ".join(_cell(x) for x in (
