@@ -76,10 +76,13 @@ def harnesses(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def wine_env(tmp_path_factory):
-    env = dict(os.environ, WINEPREFIX=str(tmp_path_factory.mktemp("wineprefix")), WINEDEBUG="-all",
+    prefix = tmp_path_factory.mktemp("wineprefix")
+    env = dict(os.environ, WINEPREFIX=str(prefix), WINEDEBUG="-all",
                WINEDLLOVERRIDES="mscoree,mshtml=")  # no Mono/Gecko install dialogs
     yield env
-    subprocess.run(["wineserver", "-k"], env=env, capture_output=True)
+    if shutil.which("wineserver"):
+        subprocess.run(["wineserver", "-k"], env=env, capture_output=True)
+    shutil.rmtree(prefix, ignore_errors=True)  # a prefix is about 700 MB
 
 
 def _cross_fmu(fmu, fmi, platform):
