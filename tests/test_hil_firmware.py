@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import orchestration as co
-import qemu_firmware as qf
+from support import qemu_firmware as qf
 from test_hil_support import (HIL_FMUS, ROOT, build_hil, cobs_decode, cobs_encode, frame,
                               glueprobe_hash, parse)
 

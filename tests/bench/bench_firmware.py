@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 import orchestration as co
-import qemu_firmware as qf
+from support import qemu_firmware as qf
 from test_hil_support import HIL_FMUS, ROOT, build_hil
 
 WHY = qf.missing()
