@@ -92,12 +92,6 @@ class GaussSeidel(Algorithm):
         after = propagation_schedule(*propagation_graph(plan, needed_outputs(plan)), plan.order)
         return Schedule([], after, after)
 
-    def step(self, t, t_next):  # nothing before the steps
-        self._time.value = t
-        self._steps(t)
-        for run in self._after:
-            run(t_next)
-
 
 class Jacobi(Algorithm):
     name = "jacobi"
