@@ -1,4 +1,4 @@
-"""orchestration/realtime.py: absolute deadlines (no drift), lateness recorded
+"""orchestration/execution/realtime.py: absolute deadlines (no drift), lateness recorded
 per step, overruns counted and caught up, and the report's fields."""
 import time
 
