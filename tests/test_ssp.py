@@ -3,7 +3,6 @@ per the SSP 1.0 schemas; libcosim (libcosimpy, in a subprocess) runs them to the
 same numbers as our master with Jacobi; `cosim run X.ssp` repeats the original
 config's run bit for bit; SSPs written by another tool run, and what cannot run is
 refused by name."""
-import ctypes
 import json
 import subprocess
 import zipfile
@@ -113,55 +112,27 @@ def _max_diff(ours, theirs, steps):
     return worst, where
 
 
-def _libcosim_clock(monkeypatch, step):
-    """Make our master hand the FMUs libcosim's communication times: libcosim counts
-    integer nanoseconds and passes t_k = k dt / 1e9 and h = t_k+1 - t_k (so h is not
-    always 0.012 in double), where we pass t0 + k h and h. Through the slaves' call hook."""
-    from orchestration import slave
-
-    ns = round(step * 1e9)
-
-    def wrap(self, name, call):
-        if name != "fmi2DoStep":
-            return call
-        do, c = self.calls._function(name), self.calls.c
-
-        def do_step(t):
-            k = round(t * 1e9 / ns)
-            t0, t1 = (k * ns) / 1e9, ((k + 1) * ns) / 1e9
-            self.calls.last_status = status = do(c, ctypes.c_double(t0), ctypes.c_double(t1 - t0), ctypes.c_int(1))
-            return status
-        return do_step
-
-    monkeypatch.setattr(slave.Slave, "_wrap", wrap)
-
-
 @pytest.mark.parametrize("loop", LOOPS)
-def test_libcosim_runs_the_export_to_the_numbers_of_our_jacobi_master(loop, tmp_path, monkeypatch):
+def test_libcosim_runs_the_export_to_the_numbers_of_our_jacobi_master(loop, tmp_path):
     ssp, _ = _export(loop, tmp_path, **{"simulation.algorithm": "jacobi"})
     steps = LOOPS[loop][1]
     r, rows = libcosim(ssp, steps)
     assert r.returncode == 0 and len(rows) == steps + 1, r.stderr[-3000:]
-    ours = run_config(load_system(ssp), out=False)
+    cfg = load_system(ssp)
+    cfg.set("simulation.time_points", "decimal")  # libcosim's communication points
+    ours = run_config(cfg, out=False)
     assert ours.status == "completed" and ours.steps == steps
     worst, where = _max_diff(ours, rows, steps)
-    _libcosim_clock(monkeypatch, 0.012)
-    same_clock = run_config(load_system(ssp), out=False)
-    exact, _ = _max_diff(same_clock, rows, steps)
     names = sorted(load_config(CONFIGS / LOOPS[loop][0]).components)
-    record("libcosim (libcosimpy 0.0.6) via cosim export-ssp", f"{loop} loop", "2", exact == 0.0,
+    # With time_points = "decimal" both masters hand the FMUs the same communication
+    # points (the double nearest to k * 12 ms, h = t_k+1 - t_k): every value agrees to
+    # the last bit. With the default "product" (fmpy's t0 + k h) the paper loop carries
+    # the last bit of t to 4e-10 relative after 40 s.
+    record("libcosim (libcosimpy 0.0.6) via cosim export-ssp", f"{loop} loop", "2", worst == 0.0,
            f"from_ssp_file runs {steps} steps of {', '.join(names)}; every Real output at every step: "
-           f"bit-identical to cosim run (Jacobi) given libcosim's communication times, {worst:.1e} "
-           "(relative) with our own t0 + k h" + (" (this loop is unstable in Jacobi order)" if loop == "thesis"
-                                                 else ""),
+           f"max relative difference to cosim run (Jacobi) {worst:.1e}",
            "ignores FMI 2 Enumeration variables: enumeration parameters cannot be set")
-    print(f"{loop}: libcosim vs master max difference {worst:.3g} at {where}; same clock: {exact:.3g}")
-    assert exact == 0.0, f"libcosim and our master, on the same clock, differ by {exact:.3g}"
-    # Our clock: the last bit of t and h differs on some steps and the closed loop
-    # carries it: paper loop 4e-10 relative after 40 s (below 1e-12 for the first 6 s);
-    # the thesis loop, unstable in Jacobi order, grows it to order 1 within 25 steps.
-    if loop == "paper":
-        assert worst <= 1e-9, f"libcosim and our master differ by {worst:.3g} at step {where}"
+    assert worst == 0.0, f"libcosim and our master differ by {worst:.3g} at step {where}"
 
 
 @pytest.mark.parametrize("loop", LOOPS)

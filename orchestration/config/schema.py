@@ -17,10 +17,11 @@ from ..errors import CosimError
 NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 CONNECTION_RE = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\.(\S+)\s*->\s*([A-Za-z_][A-Za-z0-9_]*)\.(\S+)\s*$")
 ALGORITHMS = ("gauss-seidel", "jacobi")
+TIME_POINTS = ("product", "decimal")  # execution/time_grid.py
 DEFAULT_STEP = 0.012  # the paper's HIL sample time
 
 TOP_KEYS = ("include", "simulation", "components", "connections", "record", "outputs", "metrics", "plot")
-SIM_KEYS = ("start", "stop", "step", "algorithm", "realtime")
+SIM_KEYS = ("start", "stop", "step", "algorithm", "realtime", "time_points")
 COMPONENT_KEYS = ("fmu", "parameters", "start", "description")
 CONNECTION_KEYS = ("connect", "gain", "offset")
 RECORD_KEYS = ("interval", "variables")
@@ -77,6 +78,7 @@ class SimulationConfig:
     algorithm: str
     realtime: bool
     locs: dict
+    time_points: str = "product"
 
     @property
     def n_steps(self):
@@ -250,6 +252,11 @@ def _assign_simulation(sim, key, value, loc):
         if algo not in ALGORITHMS:
             raise CosimError(str(loc), f"unknown algorithm '{algo}'", f"use one of: {', '.join(ALGORITHMS)}")
         sim.algorithm = algo
+    elif key == "time_points":
+        kind = _string(value, loc, key)
+        if kind not in TIME_POINTS:
+            raise CosimError(str(loc), f"unknown time_points '{kind}'", f"use one of: {', '.join(TIME_POINTS)}")
+        sim.time_points = kind
     else:
         sim.realtime = _bool(value, loc, key)
     sim.locs[key] = loc

@@ -21,6 +21,7 @@ class Execution:
         self.hook = hook
         self.slaves = {}  # component name -> Slave, config order
         self.time = ctypes.c_double(self.sim.start)  # the doStep time of every instance
+        self.h = ctypes.c_double(self.sim.step)  # and its step (time_grid.py)
         self.out_pool = self.in_pool = None
         self.out_index = {}  # (component, output) -> index in out_pool
         self.before = self.after = self.start = ()
@@ -65,7 +66,7 @@ class Execution:
         self.before = [made[id(e)] for e in schedule.before]
         self.after = [made[id(e)] for e in schedule.after]
         self.start = [made[id(e)] for e in schedule.start]
-        self.steps = Batch((), [self.slaves[n].step_call(self.time, self.sim.step) for n in plan.order])
+        self.steps = Batch((), [self.slaves[n].step_call(self.time, self.h) for n in plan.order])
 
     def source_index(self, connection):
         return self.out_index[(connection.src_comp, connection.src_var)]

@@ -131,12 +131,12 @@ class FmiCalls:
         extra = (size,) if self.fmi == 3 else ()
         return self.prepared(name, vrs, size, buffer, *extra), name
 
-    def do_step(self, time_c, h, on_terminate):
-        """doStep(c, time_c, h, ...) prepared: (callable, name). time_c is the
-        execution's current time, set once per step for every instance. FMI 3:
+    def do_step(self, time_c, h_c, on_terminate):
+        """doStep(c, time_c, h_c, ...) prepared: (callable, name). time_c and h_c
+        are the execution's current time and step, set once per step for every
+        instance. FMI 3:
         a terminate request makes the call's status Error (on_terminate()
         logs why)."""
-        h_c = ctypes.c_double(h)
         name = f"{self.prefix}DoStep"
         if self.fmi == 2:
             return self.prepared(name, time_c, h_c, ctypes.c_int(1)), name

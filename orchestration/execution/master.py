@@ -11,6 +11,7 @@ import time
 from ..errors import CosimError
 from .algorithms import algorithm
 from .execution import Execution
+from .time_grid import time_grid
 from .observers import OnStart, PacerObserver, ProgressObserver, RecorderObserver
 
 
@@ -104,16 +105,19 @@ class Master:
 
     def _loop(self, stop):
         sim, state = self.sim, self.state
-        t0, h, n = sim.start, sim.step, sim.n_steps
+        n, t = sim.n_steps, time_grid(sim.start, sim.step, sim.time_points)
+        exact_h, h_c = sim.time_points == "decimal", self.execution.h
         step = self.algorithm.step
         after_step = tuple(o.after_step for o in self.observers if hasattr(o, "after_step"))
         wall0 = time.perf_counter()
-        k = 0
+        k, t_k = 0, t(0)
         try:
             while k < n:
-                t_next = t0 + (k + 1) * h
-                step(t0 + k * h, t_next)
-                k += 1
+                t_next = t(k + 1)
+                if exact_h:
+                    h_c.value = t_next - t_k
+                step(t_k, t_next)
+                k, t_k = k + 1, t_next
                 for observe in after_step:
                     observe(k, t_next)
                 if stop.signal is not None:
@@ -123,4 +127,4 @@ class Master:
         finally:
             state.wall = time.perf_counter() - wall0
             state.steps = k
-            state.t_end = t0 + k * h
+            state.t_end = t(k)

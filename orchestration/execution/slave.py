@@ -142,9 +142,9 @@ class Slave:
             pass
 
     # -- preparing the hot path ----------------------------------------------
-    def step_call(self, time_c, h):
+    def step_call(self, time_c, h_c):
         """The prepared doStep as a Batch entry."""
-        call, name = self.calls.do_step(time_c, h, self._terminate_requested)
+        call, name = self.calls.do_step(time_c, h_c, self._terminate_requested)
         return call, name, self.failure, None
 
     def _terminate_requested(self):
