@@ -37,33 +37,61 @@ static void basis(const AcParams *p, double phi, double k[AC_MAXP], double dk[AC
     }
 }
 
-void ac_law(const AcParams *p, const double z[AC_NZ], const AcInputs *in, AcLaw *out)
+void ac_chain(const AcParams *p, const double z[AC_NZ], const AcInputs *in, AcChain *c)
 {
     const double *th = z + AC_TH;
-    double k[AC_MAXP], dk[AC_MAXP];
+    double dk[AC_MAXP];
     double ag = p->m * p->g * p->L / p->M;
     double phi = in->q - in->theta, phid = in->qd - in->thetad;
-    basis(p, phi, k, dk);
+    basis(p, phi, c->k, dk);
 
     double qdd = -ag * sin(in->q) - in->tau_e / p->M; /* y'' from the measured states */
     double f0 = ag * sin(in->q) * in->qd * in->qd - ag * cos(in->q) * qdd;
-    double y3 = -ag * cos(in->q) * in->qd, lf4 = f0, K_hat = 0.0;
-    double w1[AC_MAXP], w3[AC_MAXP];
+    double y3 = -ag * cos(in->q) * in->qd, K = 0.0;
+    c->lf4 = f0;
+    for (int i = 0; i < AC_MAXP; i++) c->w1[i] = c->w3[i] = 0.0;
     for (int i = 0; i < p->n; i++) {
-        w3[i] = -k[i] * phid / p->M;
-        w1[i] = -(dk[i] * phid * phid + k[i] * (qdd - in->tau_e / p->B)) / p->M;
-        y3 += th[i] * w3[i];
-        lf4 += th[i] * w1[i];
-        K_hat += th[i] * k[i];
+        c->w3[i] = -c->k[i] * phid / p->M;
+        c->w1[i] = -(dk[i] * phid * phid + c->k[i] * (qdd - in->tau_e / p->B)) / p->M;
+        y3 += th[i] * c->w3[i];
+        c->lf4 += th[i] * c->w1[i];
+        K += th[i] * c->k[i];
     }
-    double e[4] = {in->q - in->yd[0], in->qd - in->yd[1], qdd - in->yd[2], y3 - in->yd[3]};
-    double v = in->yd[4] - p->a[0] * e[3] - p->a[1] * e[2] - p->a[2] * e[1] - p->a[3] * e[0];
-    out->floored = !(K_hat >= p->K_min);
-    out->K_hat = out->floored ? p->K_min : K_hat;
-    out->u = (v - lf4) * p->M * p->B / out->K_hat;
-    out->e = e[0];
+    c->E[0] = in->q - in->yd[0];
+    c->E[1] = in->qd - in->yd[1];
+    c->E[2] = qdd - in->yd[2];
+    c->E[3] = y3 - in->yd[3];
+    c->K_raw = K;
+    c->floored = !(K >= p->K_min);
+    c->K_hat = c->floored ? p->K_min : (K > p->K_max ? p->K_max : K);
+}
+
+double ac_torque(const AcParams *p, const AcChain *c, const double gains[4], double yd4)
+{
+    double v = yd4 - gains[0] * c->E[0] - gains[1] * c->E[1] - gains[2] * c->E[2] - gains[3] * c->E[3];
+    return (v - c->lf4) * p->M * p->B / c->K_hat;
+}
+
+void ac_regressor(const AcParams *p, const AcChain *c, double u, double yd4, double W[AC_MAXP],
+                  double *r)
+{
+    const double *a = p->a;
     for (int i = 0; i < AC_MAXP; i++)
-        out->W[i] = i < p->n ? -(w1[i] + k[i] * out->u / (p->M * p->B) + p->a[0] * w3[i]) : 0.0;
+        W[i] = i < p->n ? -(c->w1[i] + c->k[i] * u / (p->M * p->B) + a[0] * c->w3[i]) : 0.0;
+    *r = c->lf4 + c->K_raw * u / (p->M * p->B) - yd4 + a[0] * c->E[3] + a[1] * c->E[2] +
+         a[2] * c->E[1] + a[3] * c->E[0];
+}
+
+void ac_law(const AcParams *p, const double z[AC_NZ], const AcInputs *in, AcLaw *out)
+{
+    AcChain c;
+    double gains[4] = {p->a[3], p->a[2], p->a[1], p->a[0]}, r;
+    ac_chain(p, z, in, &c);
+    out->floored = c.floored;
+    out->K_hat = c.K_hat;
+    out->u = ac_torque(p, &c, gains, in->yd[4]);
+    out->e = c.E[0];
+    ac_regressor(p, &c, out->u, in->yd[4], out->W, &r);
 }
 
 void ac_coefficients(const AcParams *p, const double z[AC_NZ], double c[AC_MAXP])
@@ -99,19 +127,21 @@ void ac_rhs(double t, const double *z, double *dz, void *ctx)
         thW += th[i] * h->W[i];
     }
     filter_rhs(p->a, z + AC_ETA, thW, dz + AC_ETA);
+    filter_rhs(p->a, z + AC_ZETA, h->r, dz + AC_ZETA);
 
     double err, reg[AC_MAXP], m2 = 1.0;
     if (p->error_signal == AC_TRACKING) {
         err = h->e;
         for (int i = 0; i < n; i++) reg[i] = h->W[i];
     } else {
-        err = p->a[3] * h->e - z[AC_ETA];
+        err = p->a[3] * h->e - z[AC_ETA] - z[AC_ZETA];
         for (int i = 0; i < n; i++) {
             reg[i] = z[AC_XI(i)];
             err += th[i] * reg[i];
         }
     }
     for (int i = 0; i < n; i++) m2 += reg[i] * reg[i];
+    if (h->freeze) return; /* filters run on, the estimate and P are held */
 
     if (p->law == AC_LEAST_SQUARES) {
         const double *P = z + AC_P;
@@ -128,11 +158,13 @@ void ac_rhs(double t, const double *z, double *dz, void *ctx)
         double g = p->law == AC_UNNORMALIZED ? p->gamma : p->gamma / m2;
         for (int i = 0; i < n; i++) dz[AC_TH + i] = -g * err * reg[i];
     }
-    /* scalar estimate: projection onto K_hat >= K_min (u scales with 1 / K_hat) */
+    /* scalar estimate: projection onto K_min <= K_hat <= K_max (u scales with 1 / K_hat) */
     if (p->estimator == AC_SCALAR && th[0] <= p->K_min && dz[AC_TH] < 0.0) dz[AC_TH] = 0.0;
+    if (p->estimator == AC_SCALAR && th[0] >= p->K_max && dz[AC_TH] > 0.0) dz[AC_TH] = 0.0;
 }
 
 void ac_project(const AcParams *p, double z[AC_NZ])
 {
     if (p->estimator == AC_SCALAR && z[AC_TH] < p->K_min) z[AC_TH] = p->K_min;
+    if (p->estimator == AC_SCALAR && z[AC_TH] > p->K_max) z[AC_TH] = p->K_max;
 }

@@ -18,12 +18,19 @@
  *   unnormalized:         theta_hat' = -gamma e1 xi           (3.2.16)
  *   least squares:        theta_hat' = -P xi e1 / m2,  P' = -P xi xi' P / m2
  * error_signal = tracking replaces (e1, xi) by (e, W): the law as the thesis prints it.
+ *
+ * Any applied torque (sampled, held, saturated, computed ahead): the error equation is
+ *   e'''' + a1 e''' + a2 e'' + a3 e' + a4 e = r + (theta_hat - theta).W,
+ *   r = f0 + theta_hat.(w1 + g1 u) - yd'''' + a1 (y'''_hat - yd''') + a2 e'' + a3 e' + a4 e,
+ * the residual of the continuous law at the applied u (r = 0 when u is that law); the
+ * augmented error subtracts F[r] (zeta): e1 = a4 e - zeta + theta_hat.xi - eta, so the
+ * estimator stays consistent whatever law drove the plant.
  */
 #ifndef ADAPTIVE_CORE_H
 #define ADAPTIVE_CORE_H
 
 #define AC_MAXP 4 /* estimated parameters: 1 (scalar) or up to 4 coefficients */
-#define AC_NZ (AC_MAXP * 4 + 4 + AC_MAXP + AC_MAXP * AC_MAXP)
+#define AC_NZ (AC_MAXP * 4 + 4 + AC_MAXP + AC_MAXP * AC_MAXP + 4)
 
 enum { AC_SCALAR = 1, AC_POLYNOMIAL = 2 };
 enum { AC_NORMALIZED = 1, AC_UNNORMALIZED = 2, AC_LEAST_SQUARES = 3 };
@@ -39,6 +46,7 @@ typedef struct {
     double gamma;         /* gradient adaptation gain, 1/s (0: adaptation off) */
     double phi_scale;     /* polynomial basis scale, rad */
     double K_min;         /* the law never divides by less than this stiffness */
+    double K_max;         /* nor by more (bounds a runaway estimate) */
 } AcParams;
 
 /* Estimator state, one flat vector for the integrator:
@@ -47,6 +55,7 @@ typedef struct {
 #define AC_ETA (4 * AC_MAXP)
 #define AC_TH (AC_ETA + 4)
 #define AC_P (AC_TH + AC_MAXP)
+#define AC_ZETA (AC_P + AC_MAXP * AC_MAXP) /* F[r], 4 states */
 
 typedef struct {
     double q, qd, theta, thetad, tau_e; /* measurements */
@@ -67,7 +76,27 @@ void ac_coeffs_from_poles(const double p[4], double a[4]);
 /* Start values: theta_hat = [K_hat0, 0, ...], filters at rest, P = P0 I. */
 void ac_init(const AcParams *p, double K_hat0, double P0, double z[AC_NZ]);
 
-/* The control law at the current inputs and estimate (pure function). */
+/* What the model with the current estimate says at the measured state:
+ * the error chain E_hat = [e, e', e'', e'''_hat], y''''_hat = lf4 + g u. */
+typedef struct {
+    double E[4];       /* e, e', e'', e'''_hat (y''' from the model with theta_hat) */
+    double lf4;        /* f0 + theta_hat.w1 */
+    double K_raw;      /* theta_hat.k(phi) */
+    double K_hat;      /* K_raw limited to [K_min, K_max]: what the law divides by */
+    int floored;       /* K_raw < K_min */
+    double k[AC_MAXP], w1[AC_MAXP], w3[AC_MAXP];
+} AcChain;
+
+void ac_chain(const AcParams *p, const double z[AC_NZ], const AcInputs *in, AcChain *c);
+
+/* The torque giving y''''_hat = yd'''' - gains.E_hat (gains on e, e', e'', e'''). */
+double ac_torque(const AcParams *p, const AcChain *c, const double gains[4], double yd4);
+
+/* Regressor W and law residual r at the applied torque u (see the header comment). */
+void ac_regressor(const AcParams *p, const AcChain *c, double u, double yd4, double W[AC_MAXP],
+                  double *r);
+
+/* The continuous law at the current inputs and estimate (pure function). */
 void ac_law(const AcParams *p, const double z[AC_NZ], const AcInputs *in, AcLaw *out);
 
 /* Estimated coefficients in SI (c_i of K = sum c_i phi^i); scalar mode: c[0] = K_hat. */
@@ -79,12 +108,14 @@ typedef struct {
     const AcParams *p;
     double e;          /* held tracking error */
     double W[AC_MAXP]; /* held regressor */
+    double r;          /* held law residual */
+    int freeze;        /* 1: theta_hat and P held (saturated, outside the envelope) */
 } AcHeld;
 
 /* Right-hand side of the estimator over one step with (e, W) held; ctx is AcHeld. */
 void ac_rhs(double t, const double *z, double *dz, void *ctx);
 
-/* After a step: keep the scalar estimate at or above K_min (projection). */
+/* After a step: keep the scalar estimate in [K_min, K_max] (projection). */
 void ac_project(const AcParams *p, double z[AC_NZ]);
 
 #endif

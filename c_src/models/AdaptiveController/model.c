@@ -4,8 +4,12 @@
 #include <math.h>
 #include <string.h>
 
+#include "adaptive_sampled.h"
 #include "fmu_model.h"
 #include "rk45.h"
+
+#define PREDICT_SUBSTEPS 8 /* RK4 substeps of the one-step-ahead prediction */
+#define MAX_ENVELOPE_MESSAGES 20
 
 static AcParams params_of(const FmuVars *v)
 {
@@ -27,6 +31,7 @@ static AcParams params_of(const FmuVars *v)
     p.gamma = v->gamma;
     p.phi_scale = v->phi_scale;
     p.K_min = v->K_min;
+    p.K_max = v->K_max;
     return p;
 }
 
@@ -46,14 +51,20 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m)
 {
     const FmuVars *v = &m->v;
     const char *names[] = {"M", "B", "pole1", "pole2", "pole3", "pole4", "K_min", "phi_scale",
-                           "ls_P0", "rtol", "atol"};
+                           "ls_P0", "rtol", "atol", "sample_time", "tau_max", "e_max"};
     const double values[] = {v->M, v->B, v->pole1, v->pole2, v->pole3, v->pole4, v->K_min,
-                             v->phi_scale, v->ls_P0, v->rtol, v->atol};
+                             v->phi_scale, v->ls_P0, v->rtol, v->atol, v->sample_time,
+                             v->tau_max, v->e_max};
     for (size_t i = 0; i < sizeof values / sizeof values[0]; i++)
         if (fmu_check_positive(fi, names[i], values[i])) return FMU_ERROR;
     if (!(v->K_hat0 >= v->K_min)) {
         fmu_error(fi, "parameter 'K_hat0' = %g is below 'K_min' = %g: start the estimate at or "
                       "above the floor", v->K_hat0, v->K_min);
+        return FMU_ERROR;
+    }
+    if (!(v->K_max > v->K_min) || !(v->K_hat0 <= v->K_max)) {
+        fmu_error(fi, "parameter 'K_max' = %g must be above 'K_min' = %g and at or above "
+                      "'K_hat0' = %g", v->K_max, v->K_min, v->K_hat0);
         return FMU_ERROR;
     }
     return FMU_OK;
@@ -67,6 +78,10 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
     ac_init(&p, m->v.K_hat0, m->v.ls_P0, m->s.z);
     m->s.h_next = 0.0;
     m->s.warned_floor = 0;
+    const double poles[4] = {m->v.pole1, m->v.pole2, m->v.pole3, m->v.pole4};
+    ac_discrete_gains(poles, m->v.sample_time, m->s.Kd);
+    m->s.u_hold = m->s.u_demand = 0.0;
+    m->s.have_u = m->s.outside = m->s.warnings = m->s.warned_h = 0;
     return FMU_OK;
 }
 
@@ -86,6 +101,42 @@ static FmuStatus finite_inputs(FmuInstance *fi, const FmuVars *v)
     return FMU_OK;
 }
 
+/* The torque at the inputs now (continuous or discrete gains), before and after the limit. */
+static void torque_now(const FmuModel *m, const AcParams *p, const AcChain *c, double yd4,
+                       double *demand, double *u)
+{
+    double cont[4] = {p->a[3], p->a[2], p->a[1], p->a[0]};
+    const double *gains = m->v.sampling == Sampling_continuous ? cont : m->s.Kd;
+    double lim = m->v.tau_max;
+    *demand = ac_torque(p, c, gains, yd4);
+    if (!isfinite(*demand)) *demand = 0.0; /* a non-finite prediction: no torque, not NaN */
+    *u = *demand > lim ? lim : (*demand < -lim ? -lim : *demand);
+}
+
+/* The torque acting from the current time on: held from the last step (one_step_ahead) or
+ * computed from the inputs now. */
+static void applied_torque(const FmuModel *m, const AcParams *p, const AcChain *c, double yd4,
+                           double *demand, double *u)
+{
+    if (m->v.sampling == Sampling_one_step_ahead && m->s.have_u) {
+        *demand = m->s.u_demand;
+        *u = m->s.u_hold;
+    } else {
+        torque_now(m, p, c, yd4, demand, u);
+    }
+}
+
+typedef struct {
+    int saturated, big_error, K_out;
+} Envelope;
+
+static Envelope envelope_of(const FmuVars *v, const AcParams *p, const AcChain *c, double demand)
+{
+    Envelope env = {fabs(demand) > v->tau_max, !(fabs(c->E[0]) <= v->e_max),
+                    c->floored || c->K_raw > p->K_max};
+    return env;
+}
+
 FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t)
 {
     FmuVars *v = &m->v;
@@ -93,22 +144,50 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t)
     if (finite_inputs(fi, v)) return FMU_ERROR;
     AcParams p = params_of(v);
     AcInputs in = inputs_of(v);
-    AcLaw law;
-    double c[AC_MAXP];
-    ac_law(&p, m->s.z, &in, &law);
+    AcChain ch;
+    double c[AC_MAXP], demand, u;
+    ac_chain(&p, m->s.z, &in, &ch);
+    applied_torque(m, &p, &ch, in.yd[4], &demand, &u);
     ac_coefficients(&p, m->s.z, c);
-    v->tau = law.u;
-    v->e = law.e;
-    v->K_hat = law.K_hat;
-    v->K_floored = law.floored != 0;
+    Envelope env = envelope_of(v, &p, &ch, demand);
+    v->tau = u;
+    v->tau_demand = demand;
+    v->tau_saturated = env.saturated != 0;
+    v->adaptation_frozen = (env.saturated || env.big_error) != 0;
+    v->envelope_warning = (env.saturated || env.big_error || env.K_out) != 0;
+    v->e = ch.E[0];
+    v->K_hat = ch.K_hat;
+    v->K_floored = ch.floored != 0;
     v->c0_hat = c[0];
     v->c1_hat = c[1];
     v->c2_hat = c[2];
     v->c3_hat = c[3];
-    double e1 = p.a[3] * law.e - m->s.z[AC_ETA];
+    double e1 = p.a[3] * ch.E[0] - m->s.z[AC_ETA] - m->s.z[AC_ZETA];
     for (int i = 0; i < p.n; i++) e1 += m->s.z[AC_TH + i] * m->s.z[AC_XI(i)];
     v->e_aug = e1;
     return FMU_OK;
+}
+
+/* Log the loop's entry into the region outside its envelope, with the reasons. */
+static FmuStatus report_envelope(FmuInstance *fi, FmuModel *m, double t, const Envelope *env,
+                                 const AcChain *ch, double demand)
+{
+    int outside = env->saturated || env->big_error || env->K_out;
+    int entered = outside && !m->s.outside;
+    m->s.outside = outside;
+    if (!entered) return FMU_OK;
+    if (m->s.warnings++ >= MAX_ENVELOPE_MESSAGES) return FMU_WARNING;
+    const FmuVars *v = &m->v;
+    fmu_warning(fi, "t = %.9g s: the loop left its envelope:%s%s%s (tau_demand = %g N.m, tau_max = "
+                    "%g; e = %g rad, e_max = %g; K_hat = %g N.m/rad in [%g, %g]). The torque is "
+                    "limited and the estimate held until it is back; a slower or smaller "
+                    "trajectory, or a shorter step, keeps the loop inside%s",
+                t, env->saturated ? " torque saturated," : "",
+                env->big_error ? " tracking error beyond e_max," : "",
+                env->K_out ? " stiffness estimate outside [K_min, K_max]," : "", demand,
+                v->tau_max, ch->E[0], v->e_max, ch->K_raw, v->K_min, v->K_max,
+                m->s.warnings == MAX_ENVELOPE_MESSAGES ? " (further entries not logged)" : "");
+    return FMU_WARNING;
 }
 
 FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
@@ -117,20 +196,33 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
     if (finite_inputs(fi, v)) return FMU_ERROR;
     AcParams p = params_of(v);
     AcInputs in = inputs_of(v);
-    AcLaw law;
+    AcChain ch;
     FmuStatus status = FMU_OK;
-    ac_law(&p, m->s.z, &in, &law);
-    if (law.floored && !m->s.warned_floor) {
+    double demand, u;
+    ac_chain(&p, m->s.z, &in, &ch);
+    applied_torque(m, &p, &ch, in.yd[4], &demand, &u);
+    if (ch.floored && !m->s.warned_floor) {
         m->s.warned_floor = 1;
         status = FMU_WARNING;
         fmu_warning(fi, "t = %.9g s: the stiffness estimate fell below K_min = %g N.m/rad at phi = "
                         "%g rad; the law uses K_min (reported once)",
                     t, p.K_min, in.q - in.theta);
     }
+    if (v->sampling != Sampling_continuous && !m->s.warned_h &&
+        fabs(h - v->sample_time) > 1e-6 * v->sample_time) {
+        m->s.warned_h = 1;
+        status = FMU_WARNING;
+        fmu_warning(fi, "t = %.9g s: communication step %g s differs from sample_time = %g s the "
+                        "discrete gains are designed for; set sample_time to the step (reported "
+                        "once)", t, h, v->sample_time);
+    }
+    Envelope env = envelope_of(v, &p, &ch, demand);
+    if (report_envelope(fi, m, t, &env, &ch, demand) > status) status = FMU_WARNING;
     AcHeld held;
     held.p = &p;
-    held.e = law.e;
-    memcpy(held.W, law.W, sizeof held.W);
+    held.e = ch.E[0];
+    ac_regressor(&p, &ch, u, in.yd[4], held.W, &held.r);
+    held.freeze = env.saturated || env.big_error;
     double z[AC_NZ];
     memcpy(z, m->s.z, sizeof z);
     double hs = m->s.h_next;
@@ -147,6 +239,15 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
         return FMU_DISCARD;
     }
     ac_project(&p, z);
+    if (v->sampling == Sampling_one_step_ahead) {
+        /* the torque for the next interval, from the state predicted at t + h */
+        AcInputs next;
+        AcChain nch;
+        ac_predict(&p, z, &in, u, h, PREDICT_SUBSTEPS, &next);
+        ac_chain(&p, z, &next, &nch);
+        torque_now(m, &p, &nch, next.yd[4], &m->s.u_demand, &m->s.u_hold);
+        m->s.have_u = 1;
+    }
     memcpy(m->s.z, z, sizeof z);
     m->s.h_next = hs;
     return status;

@@ -5,9 +5,16 @@
 #include "adaptive_core.h"
 
 typedef struct {
-    double z[AC_NZ]; /* estimator: filtered regressor, filtered theta.W, theta_hat, P */
-    double h_next;   /* substep size the solver suggested last (0: choose anew) */
+    double z[AC_NZ];  /* estimator: filtered regressor, filtered theta.W, theta_hat, P, F[r] */
+    double h_next;    /* substep size the solver suggested last (0: choose anew) */
     int warned_floor; /* K_hat < K_min reported once */
+    double Kd[4];     /* discrete gains on [e, e', e'', e'''] (sampling = discrete, one_step_ahead) */
+    double u_hold;    /* one_step_ahead: torque for the interval starting at the current time */
+    double u_demand;  /* ... and what the law asked for before the limit */
+    int have_u;       /* u_hold is valid (after the first step) */
+    int outside;      /* the loop was outside its envelope at the last step */
+    int warnings;     /* envelope entries logged so far */
+    int warned_h;     /* communication step != sample_time reported once */
 } ModelState;
 
 #endif
