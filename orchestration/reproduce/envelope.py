@@ -37,27 +37,39 @@ class Config:
     estimator: str    # "polynomial" | "scalar"
     step: float
     ctrl: dict
+    orders: tuple = ORDERS
 
 
+INTERP = dict(estimator_input="interpolated")
 CONFIGS = [
     Config("polynomial, continuous law (thesis), 12 ms", "polynomial", 0.012,
            dict(POLY, sampling="continuous", **poles(40))),
     Config("polynomial, discrete, 12 ms", "polynomial", 0.012,
            dict(POLY, sampling="discrete", **poles(40))),
+    Config("polynomial, discrete, interpolated estimator, 12 ms", "polynomial", 0.012,
+           dict(POLY, sampling="discrete", **INTERP, **poles(40))),
     Config("polynomial, one-step-ahead, 12 ms", "polynomial", 0.012,
            dict(POLY, sampling="one_step_ahead", **poles(40))),
+    Config("polynomial, one-step-ahead, interpolated estimator, 12 ms", "polynomial", 0.012,
+           dict(POLY, sampling="one_step_ahead", **INTERP, **poles(40))),
+    Config("polynomial, one-step-ahead, interpolated, delay_steps 1, 12 ms", "polynomial", 0.012,
+           dict(POLY, sampling="one_step_ahead", delay_steps=1, **INTERP, **poles(40)), ("latency",)),
     Config("polynomial, continuous law, 3 ms", "polynomial", 0.003,
            dict(POLY, sampling="continuous", **poles(80))),
-    Config("polynomial, one-step-ahead, 3 ms", "polynomial", 0.003,
-           dict(POLY, sampling="one_step_ahead", sample_time=0.003, **poles(80))),
+    Config("polynomial, one-step-ahead, interpolated estimator, 3 ms", "polynomial", 0.003,
+           dict(POLY, sampling="one_step_ahead", sample_time=0.003, **INTERP, **poles(80))),
     Config("scalar, continuous law (thesis), 12 ms", "scalar", 0.012,
            dict(SCALAR, sampling="continuous", **poles(40))),
-    Config("scalar, discrete, 12 ms", "scalar", 0.012,
-           dict(SCALAR, sampling="discrete", **poles(40))),
-    Config("scalar, one-step-ahead, 12 ms", "scalar", 0.012,
-           dict(SCALAR, sampling="one_step_ahead", **poles(40))),
+    Config("scalar, continuous law, interpolated estimator, 12 ms", "scalar", 0.012,
+           dict(SCALAR, sampling="continuous", **INTERP, **poles(40))),
+    Config("scalar, discrete, interpolated estimator, 12 ms", "scalar", 0.012,
+           dict(SCALAR, sampling="discrete", **INTERP, **poles(40))),
+    Config("scalar, one-step-ahead, interpolated estimator, 12 ms", "scalar", 0.012,
+           dict(SCALAR, sampling="one_step_ahead", **INTERP, **poles(40))),
     Config("scalar, continuous law, 3 ms", "scalar", 0.003,
            dict(SCALAR, sampling="continuous", **poles(120))),
+    Config("scalar, one-step-ahead, interpolated estimator, 3 ms", "scalar", 0.003,
+           dict(SCALAR, sampling="one_step_ahead", sample_time=0.003, **INTERP, **poles(120))),
 ]
 
 
@@ -82,7 +94,7 @@ def evaluate(cfg, period, amplitude, order, stop=STOP, ramp=RAMP):
     r = run_loop(amplitude, period, dict(cfg.ctrl, K_hat0=30.0, gamma=15000.0), step=cfg.step,
                  stop=stop, ramp=ramp, order=order)
     late = r.t >= T_LATE
-    e = r["e"][late] if late.any() else np.array([np.inf])
+    e = (r["q"] - r["yd"])[late] if late.any() else np.array([np.inf])  # the true error, not the stale output
     finite = r.status == "ok" and np.all(np.isfinite(e))
     e_late = float(np.max(np.abs(e))) if finite else math.inf
     if cfg.estimator == "polynomial":
@@ -105,7 +117,7 @@ def evaluate(cfg, period, amplitude, order, stop=STOP, ramp=RAMP):
 def sweep(configs=CONFIGS, orders=ORDERS, periods=PERIODS, amplitudes=AMPLITUDES, **kw):
     """{(config label, order): [[Cell per amplitude] per period]}"""
     return {(cfg.label, order): [[evaluate(cfg, p, a, order, **kw) for a in amplitudes] for p in periods]
-            for cfg in configs for order in orders}
+            for cfg in configs for order in orders if order in cfg.orders}
 
 
 def cell_text(c):

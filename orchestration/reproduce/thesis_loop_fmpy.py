@@ -17,9 +17,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import calloc, extract, free, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
 FMUS = Path(__file__).resolve().parents[2] / "fmus"
 MEAS = ["q", "qd", "theta", "thetad", "tau_e"]
@@ -48,7 +49,16 @@ class _Fmu:
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=d,
                                modelIdentifier=self.md.coSimulation.modelIdentifier,
                                instanceName=instance)
-        self.slave.instantiate(loggingOn=False)
+        # own logger per instance: the FMUs' warnings are kept with the result, not printed
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(self._log)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._callbacks = cb
+        self.slave.instantiate(callbacks=cb, loggingOn=False)
+
+    def _log(self, env, name, status, category, message):
+        self.messages.append((status, message.decode(errors="replace").replace("%%", "%")))
 
     def vr(self, name):
         return self.vars[name].valueReference
@@ -89,6 +99,7 @@ class LoopResult:
     rec: dict = field(default_factory=dict)
     t_end: float = 0.0
     warnings: list = field(default_factory=list)   # (t, controller status flags) where they turned on
+    messages: list = field(default_factory=list)   # (FMU, FMI status, text) the FMUs logged
 
     def __getitem__(self, k):
         return self.rec[k]
@@ -118,7 +129,7 @@ def run_loop(amplitude, period, controller, step=0.012, stop=5.0, ramp=2.0, orde
         vr_flags = [ct.vr(n) for n in flags]
         vr_tau_c, vr_tau_p = ct.vr("tau"), pl.vr("tau")
         n = int(round(stop / step))
-        rows, ts, status, on = [], [], "ok", set()
+        rows, flag_rows, ts, status, on = [], [], [], "ok", set()
         warnings = []
         held = None  # the measurement one step late ("latency")
         for k in range(n + 1):
@@ -138,6 +149,7 @@ def run_loop(amplitude, period, controller, step=0.012, stop=5.0, ramp=2.0, orde
             ts.append(t)
             if flags:
                 fv = ct.slave.getBoolean(vr_flags)
+                flag_rows.append([bool(x) for x in fv])
                 for name, val in zip(flags, fv):
                     if val and name not in on:
                         on.add(name)
@@ -156,7 +168,10 @@ def run_loop(amplitude, period, controller, step=0.012, stop=5.0, ramp=2.0, orde
         arr = np.array(rows)
         names = rec_c + PLANT_RECORD + ["yd"]
         rec = {nm: arr[:, i] for i, nm in enumerate(names)}
-        return LoopResult(status, np.array(ts), rec, ts[-1], warnings)
+        fl = np.array(flag_rows, dtype=bool).reshape(len(ts), len(flags))
+        rec.update({nm: fl[:, i] for i, nm in enumerate(flags)})
+        messages = [(f.md.modelName, st, text) for f in (sig, pl, ct) for st, text in f.messages]
+        return LoopResult(status, np.array(ts), rec, ts[-1], warnings, messages)
     finally:
         for f in (ct, pl, sig):
             f.close()

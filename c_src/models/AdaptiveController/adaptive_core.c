@@ -118,23 +118,23 @@ void ac_rhs(double t, const double *z, double *dz, void *ctx)
     const AcParams *p = h->p;
     const double *th = z + AC_TH;
     int n = p->n;
-    (void)t;
     memset(dz, 0, AC_NZ * sizeof dz[0]);
 
-    double thW = 0.0;
+    double s = t - h->t0, W[AC_MAXP], e = h->e + h->de * s, thW = 0.0;
     for (int i = 0; i < n; i++) {
-        filter_rhs(p->a, z + AC_XI(i), h->W[i], dz + AC_XI(i));
-        thW += th[i] * h->W[i];
+        W[i] = h->W[i] + h->dW[i] * s;
+        filter_rhs(p->a, z + AC_XI(i), W[i], dz + AC_XI(i));
+        thW += th[i] * W[i];
     }
     filter_rhs(p->a, z + AC_ETA, thW, dz + AC_ETA);
-    filter_rhs(p->a, z + AC_ZETA, h->r, dz + AC_ZETA);
+    filter_rhs(p->a, z + AC_ZETA, h->r + h->dr * s, dz + AC_ZETA);
 
     double err, reg[AC_MAXP], m2 = 1.0;
     if (p->error_signal == AC_TRACKING) {
-        err = h->e;
-        for (int i = 0; i < n; i++) reg[i] = h->W[i];
+        err = e;
+        for (int i = 0; i < n; i++) reg[i] = W[i];
     } else {
-        err = p->a[3] * h->e - z[AC_ETA] - z[AC_ZETA];
+        err = p->a[3] * e - z[AC_ETA] - z[AC_ZETA];
         for (int i = 0; i < n; i++) {
             reg[i] = z[AC_XI(i)];
             err += th[i] * reg[i];

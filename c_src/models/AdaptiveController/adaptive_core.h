@@ -110,9 +110,12 @@ typedef struct {
     double W[AC_MAXP]; /* held regressor */
     double r;          /* held law residual */
     int freeze;        /* 1: theta_hat and P held (saturated, outside the envelope) */
+    /* linear interpolation across the interval: value(t) = value + slope (t - t0); slopes 0 = held */
+    double t0, de, dW[AC_MAXP], dr;
 } AcHeld;
 
-/* Right-hand side of the estimator over one step with (e, W) held; ctx is AcHeld. */
+/* Right-hand side of the estimator over one interval with (e, W, r) held or interpolated
+ * linearly; ctx is AcHeld. */
 void ac_rhs(double t, const double *z, double *dz, void *ctx);
 
 /* After a step: keep the scalar estimate in [K_min, K_max] (projection). */

@@ -62,6 +62,12 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m)
                       "above the floor", v->K_hat0, v->K_min);
         return FMU_ERROR;
     }
+    if (v->delay_steps > 0 && v->sampling != Sampling_one_step_ahead) {
+        fmu_error(fi, "parameter 'delay_steps' = %d needs sampling = one_step_ahead (only that "
+                      "law predicts across a latency); set delay_steps = 0 or change 'sampling'",
+                  (int)v->delay_steps);
+        return FMU_ERROR;
+    }
     if (!(v->K_max > v->K_min) || !(v->K_hat0 <= v->K_max)) {
         fmu_error(fi, "parameter 'K_max' = %g must be above 'K_min' = %g and at or above "
                       "'K_hat0' = %g", v->K_max, v->K_min, v->K_hat0);
@@ -81,7 +87,7 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
     const double poles[4] = {m->v.pole1, m->v.pole2, m->v.pole3, m->v.pole4};
     ac_discrete_gains(poles, m->v.sample_time, m->s.Kd);
     m->s.u_hold = m->s.u_demand = 0.0;
-    m->s.have_u = m->s.outside = m->s.warnings = m->s.warned_h = 0;
+    m->s.have_u = m->s.outside = m->s.warnings = m->s.warned_h = m->s.have_prev = 0;
     return FMU_OK;
 }
 
@@ -195,12 +201,28 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
     const FmuVars *v = &m->v;
     if (finite_inputs(fi, v)) return FMU_ERROR;
     AcParams p = params_of(v);
-    AcInputs in = inputs_of(v);
+    AcInputs now = inputs_of(v);
     AcChain ch;
     FmuStatus status = FMU_OK;
     double demand, u;
-    ac_chain(&p, m->s.z, &in, &ch);
-    applied_torque(m, &p, &ch, in.yd[4], &demand, &u);
+    int ahead = v->sampling == Sampling_one_step_ahead, d = ahead ? (int)v->delay_steps : 0;
+    ac_chain(&p, m->s.z, &now, &ch);
+    applied_torque(m, &p, &ch, now.yd[4], &demand, &u);
+    /* one_step_ahead: torques sent and trajectory at t_k, ..., t_k-d (index 0 = now) */
+    double u_sent[MAX_DELAY_STEPS + 1], yd_sent[MAX_DELAY_STEPS + 1][5];
+    for (int i = MAX_DELAY_STEPS; i >= 1; i--) {
+        u_sent[i] = m->s.have_u ? m->s.u_sent[i - 1] : u;
+        memcpy(yd_sent[i], m->s.have_u ? m->s.yd_sent[i - 1] : now.yd, sizeof yd_sent[i]);
+    }
+    u_sent[0] = u;
+    memcpy(yd_sent[0], now.yd, sizeof yd_sent[0]);
+    /* the measurement is of t_k-d: judge and adapt on the trajectory and torque of then */
+    AcInputs in = now;
+    if (d > 0) {
+        memcpy(in.yd, yd_sent[d], sizeof in.yd);
+        ac_chain(&p, m->s.z, &in, &ch);
+        u = u_sent[d];
+    }
     if (ch.floored && !m->s.warned_floor) {
         m->s.warned_floor = 1;
         status = FMU_WARNING;
@@ -219,16 +241,41 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
     Envelope env = envelope_of(v, &p, &ch, demand);
     if (report_envelope(fi, m, t, &env, &ch, demand) > status) status = FMU_WARNING;
     AcHeld held;
+    memset(&held, 0, sizeof held);
     held.p = &p;
-    held.e = ch.E[0];
-    ac_regressor(&p, &ch, u, in.yd[4], held.W, &held.r);
     held.freeze = env.saturated || env.big_error;
-    double z[AC_NZ];
+    double z[AC_NZ], t0 = t, t1 = t + h;
     memcpy(z, m->s.z, sizeof z);
+    int interp = v->estimator_input == EstimatorInput_interpolated, skip = 0;
+    if (interp) {
+        /* the interval just ended, [t - h_prev, t], from both of its ends, with the torque
+         * that was held over it: trapezoid-exact where holding is first-order */
+        if (m->s.have_prev) {
+            AcChain pch;
+            double Wb[AC_MAXP], rb;
+            ac_chain(&p, z, &m->s.prev_in, &pch);
+            ac_regressor(&p, &pch, m->s.prev_u, m->s.prev_in.yd[4], held.W, &held.r);
+            ac_regressor(&p, &ch, m->s.prev_u, in.yd[4], Wb, &rb);
+            t0 = t - m->s.prev_h;
+            t1 = t;
+            held.t0 = t0;
+            held.e = pch.E[0];
+            held.de = (ch.E[0] - pch.E[0]) / m->s.prev_h;
+            held.dr = (rb - held.r) / m->s.prev_h;
+            for (int i = 0; i < AC_MAXP; i++) held.dW[i] = (Wb[i] - held.W[i]) / m->s.prev_h;
+        } else {
+            skip = 1; /* nothing to integrate before the first sample */
+        }
+    } else {
+        held.t0 = t;
+        held.e = ch.E[0];
+        ac_regressor(&p, &ch, u, in.yd[4], held.W, &held.r);
+    }
     double hs = m->s.h_next;
     Rk45Options opt = {v->rtol, v->atol, (long)v->max_substeps};
     Rk45Stats st;
-    Rk45Result r = rk45_integrate(ac_rhs, &held, AC_NZ, z, t, t + h, &opt, &hs, &st);
+    memset(&st, 0, sizeof st);
+    Rk45Result r = skip ? RK45_OK : rk45_integrate(ac_rhs, &held, AC_NZ, z, t0, t1, &opt, &hs, &st);
     if (r != RK45_OK) {
         fmu_error(fi, "estimator step from t = %.9g s to %.9g s not completed: %s (stopped at "
                       "t = %.9g s after %ld accepted and %ld rejected substeps, max_substeps = %d); "
@@ -239,14 +286,27 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
         return FMU_DISCARD;
     }
     ac_project(&p, z);
-    if (v->sampling == Sampling_one_step_ahead) {
-        /* the torque for the next interval, from the state predicted at t + h */
-        AcInputs next;
+    if (ahead) {
+        /* the torque for the next interval, from the state predicted at t + h across the
+         * d late steps and the current one, with the torques sent for them */
+        AcInputs x = in, next;
         AcChain nch;
-        ac_predict(&p, z, &in, u, h, PREDICT_SUBSTEPS, &next);
-        ac_chain(&p, z, &next, &nch);
-        torque_now(m, &p, &nch, next.yd[4], &m->s.u_demand, &m->s.u_hold);
+        for (int i = d; i >= 0; i--) {
+            if (i == 0) memcpy(x.yd, now.yd, sizeof x.yd);
+            ac_predict(&p, z, &x, u_sent[i], h, PREDICT_SUBSTEPS, &next);
+            x = next;
+        }
+        ac_chain(&p, z, &x, &nch);
+        torque_now(m, &p, &nch, x.yd[4], &m->s.u_demand, &m->s.u_hold);
         m->s.have_u = 1;
+        memcpy(m->s.u_sent, u_sent, sizeof u_sent);
+        memcpy(m->s.yd_sent, yd_sent, sizeof yd_sent);
+    }
+    if (interp) {
+        m->s.prev_in = in;
+        m->s.prev_u = u;
+        m->s.prev_h = h;
+        m->s.have_prev = 1;
     }
     memcpy(m->s.z, z, sizeof z);
     m->s.h_next = hs;
