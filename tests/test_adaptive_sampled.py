@@ -107,6 +107,10 @@ def test_period_2_s_stays_bounded_with_a_warning_and_no_discard(sampling):
     texts = [text for name, status, text in r.messages if name == "AdaptiveController"]
     assert any("left its envelope" in t and "torque saturated" in t for t in texts), texts[:3]
     assert not any(name == "FlexibleJoint" for name, _, _ in r.messages)
+    # beyond e_max the fallback's motor damping takes over: the link is not spun at the limit
+    assert r["fallback_active"].any()
+    assert any("replaced by motor damping" in t for t in texts)
+    assert np.max(np.abs(r["q"])) < 2 * math.pi, np.max(np.abs(r["q"]))
 
 
 def test_torque_limit_and_the_estimate_held_while_saturated():

@@ -89,7 +89,7 @@ def test_report_section_states_the_goal_as_its_table_shows(tmp_path):
         configs.add(cells[0])
         if ok:
             met.append(f"{cells[0]}, {cells[2]}")
-    assert len(configs) == 3
+    assert len(configs) == 4
     goal = re.search(r"\*\*Goal .*\*\*", text).group(0)
     assert all(m in goal for m in met) and (("not met by any" in goal) == (not met))
 

@@ -3,7 +3,8 @@ import importlib
 import sys
 from pathlib import Path
 
-SECTIONS = ["orchestration.reproduce.paper", "orchestration.reproduce.thesis"]
+SECTIONS = ["orchestration.reproduce.paper", "orchestration.reproduce.thesis",
+            "orchestration.reproduce.envelope"]
 
 
 def main(argv=None):

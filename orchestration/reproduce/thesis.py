@@ -14,7 +14,8 @@ from orchestration.tools.stiffness_fit import THESIS_FITTED, THESIS_TRUE, fit_st
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 RUNS = [("scalar, 12 ms (thesis method)", "thesis_scalar_12ms"),
         ("polynomial LS, 12 ms", "thesis_polynomial_12ms"),
-        ("scalar, 3 ms (finer-step option)", "thesis_scalar_3ms")]
+        ("scalar, 3 ms (finer-step option)", "thesis_scalar_3ms"),
+        ("polynomial LS, 12 ms, one-step-ahead, Jacobi", "thesis_polynomial_12ms_one_step_ahead")]
 T_FIT = 1.0     # s: the estimator's start-up transient is left out of the fit
 TERMS = (0, 2)  # c0 + c2 phi^2, the thesis's form
 GOAL = 0.05     # both coefficients within 5 % of the true ones
@@ -116,7 +117,9 @@ def run(out):
              "(orchestration/tools/stiffness_fit.py); the polynomial mode also gives its own final coefficients.\n",
              "Sampling: at each 12 ms (or 3 ms) point the controller gets the plant's state of that instant, "
              "its torque is held over the step and its estimator is integrated over the step inside the FMU "
-             "(the master's Gauss-Seidel: every FMU steps from t_k on inputs consistent at t_k).\n",
+             "(the master's Gauss-Seidel: every FMU steps from t_k on inputs consistent at t_k). The "
+             "one-step-ahead configuration instead computes in the step from t_k the torque for the next "
+             "interval, on the state its model predicts there, and runs in Jacobi order.\n",
              "| configuration | step | estimate | c0 [N.m/rad] | c1 | c2 [N.m/rad^3] | c0 error | c2 error | "
              f"max abs e [rad] | max abs e, t >= {T_FIT:g} s | RMS e [rad] | 5 % goal |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|",

@@ -118,7 +118,8 @@ def run_loop(amplitude, period, controller, step=0.012, stop=5.0, ramp=2.0, orde
                        traj_ramp=ramp))
         pl.start(dict(PLANT, **(plant or {})))
         ct.start(controller)
-        flags = [f for f in ("tau_saturated", "adaptation_frozen", "envelope_warning") if f in ct.vars]
+        flags = [f for f in ("tau_saturated", "adaptation_frozen", "envelope_warning", "fallback_active")
+                 if f in ct.vars]
         rec_c = list(CTRL_RECORD) + [n for n in extra_record if n in ct.vars]
         vr_meas_p = [pl.vr(n) for n in MEAS]
         vr_meas_c = [ct.vr(n) for n in MEAS]

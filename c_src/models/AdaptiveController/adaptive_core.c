@@ -62,6 +62,7 @@ void ac_chain(const AcParams *p, const double z[AC_NZ], const AcInputs *in, AcCh
     c->E[2] = qdd - in->yd[2];
     c->E[3] = y3 - in->yd[3];
     c->K_raw = K;
+    c->thetad = in->thetad;
     c->floored = !(K >= p->K_min);
     c->K_hat = c->floored ? p->K_min : (K > p->K_max ? p->K_max : K);
 }

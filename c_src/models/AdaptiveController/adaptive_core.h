@@ -84,6 +84,7 @@ typedef struct {
     double K_raw;      /* theta_hat.k(phi) */
     double K_hat;      /* K_raw limited to [K_min, K_max]: what the law divides by */
     int floored;       /* K_raw < K_min */
+    double thetad;     /* measured motor velocity (the fallback damps it) */
     double k[AC_MAXP], w1[AC_MAXP], w3[AC_MAXP];
 } AcChain;
 

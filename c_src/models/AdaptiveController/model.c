@@ -87,7 +87,7 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
     const double poles[4] = {m->v.pole1, m->v.pole2, m->v.pole3, m->v.pole4};
     ac_discrete_gains(poles, m->v.sample_time, m->s.Kd);
     m->s.u_hold = m->s.u_demand = 0.0;
-    m->s.have_u = m->s.outside = m->s.warnings = m->s.warned_h = m->s.have_prev = 0;
+    m->s.have_u = m->s.outside = m->s.warnings = m->s.warned_h = m->s.have_prev = m->s.fallback = 0;
     return FMU_OK;
 }
 
@@ -107,14 +107,24 @@ static FmuStatus finite_inputs(FmuInstance *fi, const FmuVars *v)
     return FMU_OK;
 }
 
-/* The torque at the inputs now (continuous or discrete gains), before and after the limit. */
+/* Whether the fallback acts at tracking error e: on beyond e_max, off again below e_max / 2. */
+static int fallback_on(const FmuModel *m, double e)
+{
+    const FmuVars *v = &m->v;
+    if (!(v->fallback_damping > 0.0)) return 0;
+    return m->s.fallback ? !(fabs(e) < 0.5 * v->e_max) : !(fabs(e) <= v->e_max);
+}
+
+/* The torque at the inputs now (continuous or discrete gains, or the fallback's motor
+ * damping), before and after the limit. */
 static void torque_now(const FmuModel *m, const AcParams *p, const AcChain *c, double yd4,
                        double *demand, double *u)
 {
     double cont[4] = {p->a[3], p->a[2], p->a[1], p->a[0]};
     const double *gains = m->v.sampling == Sampling_continuous ? cont : m->s.Kd;
     double lim = m->v.tau_max;
-    *demand = ac_torque(p, c, gains, yd4);
+    *demand = fallback_on(m, c->E[0]) ? -m->v.fallback_damping * c->thetad
+                                      : ac_torque(p, c, gains, yd4);
     if (!isfinite(*demand)) *demand = 0.0; /* a non-finite prediction: no torque, not NaN */
     *u = *demand > lim ? lim : (*demand < -lim ? -lim : *demand);
 }
@@ -159,8 +169,9 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t)
     v->tau = u;
     v->tau_demand = demand;
     v->tau_saturated = env.saturated != 0;
-    v->adaptation_frozen = (env.saturated || env.big_error) != 0;
+    v->adaptation_frozen = (env.saturated || env.big_error || fallback_on(m, ch.E[0])) != 0;
     v->envelope_warning = (env.saturated || env.big_error || env.K_out) != 0;
+    v->fallback_active = fallback_on(m, ch.E[0]) != 0;
     v->e = ch.E[0];
     v->K_hat = ch.K_hat;
     v->K_floored = ch.floored != 0;
@@ -240,10 +251,22 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
     }
     Envelope env = envelope_of(v, &p, &ch, demand);
     if (report_envelope(fi, m, t, &env, &ch, demand) > status) status = FMU_WARNING;
+    int fb = fallback_on(m, ch.E[0]);
+    if (fb != m->s.fallback && m->s.warnings <= MAX_ENVELOPE_MESSAGES) {
+        if (fb)
+            fmu_warning(fi, "t = %.9g s: |e| = %g rad > e_max = %g: the law is replaced by motor "
+                            "damping (fallback_damping = %g N.m.s/rad) until |e| < e_max / 2; the "
+                            "arm comes to rest instead of being driven at the torque limit",
+                        t, fabs(ch.E[0]), v->e_max, v->fallback_damping);
+        else
+            fmu_event(fi, "t = %.9g s: |e| = %g rad < e_max / 2: the law is back", t, fabs(ch.E[0]));
+        if (fb) status = FMU_WARNING;
+    }
+    m->s.fallback = fb;
     AcHeld held;
     memset(&held, 0, sizeof held);
     held.p = &p;
-    held.freeze = env.saturated || env.big_error;
+    held.freeze = env.saturated || env.big_error || fb;
     double z[AC_NZ], t0 = t, t1 = t + h;
     memcpy(z, m->s.z, sizeof z);
     int interp = v->estimator_input == EstimatorInput_interpolated, skip = 0;

@@ -21,6 +21,7 @@ typedef struct {
     AcInputs prev_in;
     double prev_u, prev_h;
     int have_prev;
+    int fallback;     /* motor damping instead of the law (|e| went beyond e_max) */
     int have_u;       /* u_hold is valid (after the first step) */
     int outside;      /* the loop was outside its envelope at the last step */
     int warnings;     /* envelope entries logged so far */
