@@ -138,7 +138,9 @@ def table(grid, amplitudes=AMPLITUDES):
 
 
 def goals(results, configs=CONFIGS):
-    """Verdicts on the issue's goals, [(met, text)], for the same-instant order and the others."""
+    """Verdicts on the issue's goals at 12 ms, [(met, text)]: inside the envelope
+    (period >= 3 s) every cell tracks and fits (polynomial 5 %, scalar 10 %); at 2 s
+    every cell bounded (no failed step)."""
     out = []
     by = {c.label: c for c in configs}
     for (label, order), grid in results.items():
@@ -147,21 +149,20 @@ def goals(results, configs=CONFIGS):
             continue
         inside = [c for row in grid for c in row if c.period >= 3.0]
         beyond = [c for row in grid for c in row if c.period < 3.0]
-        if cfg.estimator == "polynomial":
-            ok = all(c.verdict == "tracks" and c.fit_err <= 0.05 for c in inside)
-            worst = max((c.fit_err for c in inside), default=math.nan)
-            text = (f"{label}, {order}: every cell (period >= 3 s) tracks and fits within 5 %: "
-                    f"{'met' if ok else 'not met'} (worst fit {100 * worst:.1f} %)")
-        else:
-            ok = all(c.verdict != "diverged" and c.fit_err <= 0.10 for c in inside)
-            nodiv = all(c.verdict != "diverged" for c in inside)
-            worst = max((c.fit_err for c in inside), default=math.nan)
-            text = (f"{label}, {order}: no divergence {'met' if nodiv else 'not met'}, fit within 10 %: "
-                    f"{'met' if ok else 'not met'} (worst fit {100 * worst:.1f} %)")
-        out.append((ok, text))
+        goal = 0.05 if cfg.estimator == "polynomial" else 0.10
+        tracks = [c for c in inside if c.verdict == "tracks"]
+        fits = [c for c in tracks if c.fit_err <= goal]
+        diverged = [c for c in inside if c.verdict == "diverged"]
+        worst = max((c.fit_err for c in tracks), default=math.nan)
+        ok = len(fits) == len(inside)
+        out.append((ok, f"{label}, {order}: {len(tracks)}/{len(inside)} cells track, {len(fits)}/{len(inside)} "
+                        f"also fit within {100 * goal:g} % (worst fit of a tracking cell {100 * worst:.1f} %), "
+                        f"{len(diverged)} diverged"))
         if beyond:
             b = all(c.verdict != "diverged" for c in beyond)
-            out.append((b, f"{label}, {order}: period 2 s bounded, no Discard: {'met' if b else 'not met'}"))
+            n_tr = sum(c.verdict == "tracks" for c in beyond)
+            out.append((b, f"{label}, {order}: period 2 s: {n_tr}/{len(beyond)} track, the others "
+                           f"{'bounded with a warning' if b else 'include a failed step'}"))
     return out
 
 
@@ -208,7 +209,44 @@ def heat_maps(out, results, configs=CONFIGS, periods=PERIODS, amplitudes=AMPLITU
     return files
 
 
+def summary(results, configs=CONFIGS):
+    """One row per configuration, one column per order: tracking and fitting cells inside
+    the envelope (period >= 3 s) and tracking cells at 2 s."""
+    head = "| configuration | " + " | ".join(ORDERS) + " |"
+    rows = [head, "|---" * (len(ORDERS) + 1) + "|"]
+    for cfg in configs:
+        goal = 0.05 if cfg.estimator == "polynomial" else 0.10
+        cells = []
+        for order in ORDERS:
+            grid = results.get((cfg.label, order))
+            if grid is None:
+                cells.append("")
+                continue
+            inside = [c for row in grid for c in row if c.period >= 3.0]
+            beyond = [c for row in grid for c in row if c.period < 3.0]
+            tr = sum(c.verdict == "tracks" for c in inside)
+            fit = sum(c.verdict == "tracks" and c.fit_err <= goal for c in inside)
+            div = sum(c.verdict == "diverged" for row in grid for c in row)
+            cells.append(f"{tr}/{len(inside)} track, {fit} fit {100 * goal:g} %; 2 s: "
+                         f"{sum(c.verdict == 'tracks' for c in beyond)}/{len(beyond)}"
+                         + (f"; **{div} diverged**" if div else ""))
+        rows.append(f"| {cfg.label} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def save(out, results):
+    import json
+
+    rows = [dict(config=label, order=order, period=c.period, amplitude=c.amplitude, verdict=c.verdict,
+                 e_late=c.e_late, c0_err=c.c0_err, c2_err=c.c2_err, tau_max=c.tau_max,
+                 phi_min=c.phi_range[0], phi_max=c.phi_range[1], warning=c.warning)
+            for (label, order), grid in results.items() for row in grid for c in row]
+    (Path(out) / "envelope.json").write_text(json.dumps(rows, indent=1).replace("Infinity", '"inf"'),
+                                             encoding="utf-8")
+
+
 def report(out, results, configs=CONFIGS):
+    save(out, results)
     files = heat_maps(out, results, configs)
     lines = ["## Thesis loop: envelope over trajectory period x amplitude\n",
              "Signals (ramped sine, ramp %g s) -> AdaptiveController -> FlexibleJoint, true K = 30 + 2200 phi^2, "
@@ -220,6 +258,7 @@ def report(out, results, configs=CONFIGS):
              "flags say why); *diverges* when a step failed. Fit: polynomial mode the final c0_hat, c2_hat; "
              "scalar mode the fit of (phi, K_hat) for t >= %g s to c0 + c2 phi^2; errors against 30 and 2200.\n"
              % (RAMP, STOP, E_TRACK, T_LATE, T_LATE)]
+    lines += ["### Summary (cells inside the envelope: period >= 3 s)\n", summary(results, configs), ""]
     lines += ["### Goals\n"] + [f"- {'met' if ok else '**not met**'}: {text}" for ok, text in goals(results, configs)]
     lines.append("")
     for order in ORDERS:
