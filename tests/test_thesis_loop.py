@@ -100,7 +100,13 @@ def test_scalar_method_needs_a_step_of_about_3_ms():
     poles = lambda p: {f"controller.pole{i}": float(p) for i in range(1, 5)}
     c0, _ = fitted(run("thesis_scalar_12ms", overrides={"simulation.step": 0.006, **poles(80)}))
     assert c0 / TRUE_C0 - 1 > 0.05, c0
+    # poles 90 at 6 ms are beyond the stable limit: with the torque limit and the fallback
+    # the loop stays bounded (and does not track); with them lifted the plant gives up
+    r = run("thesis_scalar_12ms", overrides={"simulation.step": 0.006, **poles(90)})
+    assert np.max(np.abs((r["plant.q"] - r["signals.yd"])[r.time >= 1.0])) > 0.01
+    assert np.max(np.abs(r["controller.tau"])) <= 500.0 + 1e-9
     with pytest.raises(co.StepError):
-        run("thesis_scalar_12ms", overrides={"simulation.step": 0.006, **poles(90)})
+        run("thesis_scalar_12ms", overrides={"simulation.step": 0.006, **poles(90),
+                                             "controller.tau_max": 1e15, "controller.fallback_damping": 0.0})
     c0, c2 = fitted(run("thesis_scalar_3ms", overrides=poles(160)))
     assert abs(c0 / TRUE_C0 - 1) < 0.05 and abs(c2 / TRUE_C2 - 1) < 0.05, (c0, c2)
