@@ -1,3 +1,4 @@
 """`python -m orchestration.reproduce --out results/reproduce`: runs the
 report sections (SECTIONS: modules with a run(out) -> Markdown text
-function; a thesis section can be appended) and writes REPORT.md."""
+function: the paper, the thesis experiment, the thesis loop's envelope) and
+writes REPORT.md."""
