@@ -250,6 +250,7 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
                         "once)", t, h, v->sample_time);
     }
     Envelope env = envelope_of(v, &p, &ch, demand);
+    int outside0 = m->s.outside, warnings0 = m->s.warnings; /* restored if the step fails */
     if (report_envelope(fi, m, t, &env, &ch, demand) > status) status = FMU_WARNING;
     int fb = fallback_on(m, ch.E[0]);
     if (fb != m->s.fallback && m->s.warnings <= MAX_ENVELOPE_MESSAGES) {
@@ -262,7 +263,6 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
             fmu_event(fi, "t = %.9g s: |e| = %g rad < e_max / 2: the law is back", t, fabs(ch.E[0]));
         if (fb) status = FMU_WARNING;
     }
-    m->s.fallback = fb;
     AcHeld held;
     memset(&held, 0, sizeof held);
     held.p = &p;
@@ -306,9 +306,12 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
                       "shorten the communication step",
                   t, t + h, rk45_result_text(r), st.t_reached, st.accepted, st.rejected,
                   (int)v->max_substeps, t);
+        m->s.outside = outside0;
+        m->s.warnings = warnings0;
         return FMU_DISCARD;
     }
     ac_project(&p, z);
+    m->s.fallback = fb;
     if (ahead) {
         /* the torque for the next interval, from the state predicted at t + h across the
          * d late steps and the current one, with the torques sent for them */
