@@ -142,3 +142,16 @@ def test_inconsistent_limits_are_refused_with_the_parameter_named(open_fmu, vers
     assert f.enter_init() == OK
     assert f.exit_init() == ERROR
     assert any(all(w in m for w in words) for m in f.messages()), f.messages()
+
+
+@pytest.mark.parametrize("period, amplitude", [(4.0, 0.8), (6.0, 1.2)])
+def test_scalar_mode_with_a_faster_estimator_filter_is_unbiased_where_it_tracks(period, amplitude):
+    """Scalar mode, discrete law at poles 30 and the estimator's filter at 80/s (the law
+    residual decouples them): the thesis law at poles 40 is biased +8..+21 % on c0 here."""
+    ctrl = dict(estimator="scalar", law="normalized", sampling="discrete", estimator_input="interpolated",
+                filter_pole=80.0, **{f"pole{i}": 30.0 for i in range(1, 5)})
+    r = run_loop(amplitude, period, ctrl, ramp=1.0)
+    assert r.status == "ok" and late_error(r) < 0.01, late_error(r)
+    from orchestration.tools.stiffness_fit import fit_stiffness
+    f = fit_stiffness(r["phi"], r["K_hat"], t=r.t, t_min=1.0, terms=(0, 2))
+    assert abs(f.coeffs[0] / 30.0 - 1) < 0.10 and abs(f.coeffs[2] / 2200.0 - 1) < 0.10, f.coeffs

@@ -64,6 +64,8 @@ CONFIGS = [
            dict(SCALAR, sampling="continuous", **INTERP, **poles(40))),
     Config("scalar, discrete, interpolated estimator, 12 ms", "scalar", 0.012,
            dict(SCALAR, sampling="discrete", **INTERP, **poles(40))),
+    Config("scalar, discrete, interpolated, poles 30, filter_pole 80, 12 ms", "scalar", 0.012,
+           dict(SCALAR, sampling="discrete", filter_pole=80.0, **INTERP, **poles(30))),
     Config("scalar, one-step-ahead, interpolated estimator, 12 ms", "scalar", 0.012,
            dict(SCALAR, sampling="one_step_ahead", **INTERP, **poles(40))),
     Config("scalar, continuous law, 3 ms", "scalar", 0.003,

@@ -21,7 +21,10 @@ static AcParams params_of(const FmuVars *v)
     p.m = v->m;
     p.g = v->g;
     p.L = v->L;
-    ac_coeffs_from_poles(poles, p.a);
+    const double fp[4] = {v->filter_pole, v->filter_pole, v->filter_pole, v->filter_pole};
+    /* the estimator's error filter: the law's poles, or its own (sampled laws only: their gains
+     * are Kd, so the filter need not match them, the law residual accounts for the difference) */
+    ac_coeffs_from_poles(v->filter_pole > 0.0 && v->sampling != Sampling_continuous ? fp : poles, p.a);
     p.estimator = v->estimator == Estimator_polynomial ? AC_POLYNOMIAL : AC_SCALAR;
     p.n = p.estimator == AC_POLYNOMIAL ? (int)v->n_coef : 1;
     p.law = v->law == AdaptationLaw_least_squares ? AC_LEAST_SQUARES
