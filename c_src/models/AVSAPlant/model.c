@@ -8,6 +8,7 @@
 
 #include "fmu_model.h"
 #include "avsa_map.h"
+#include "avsa_rig.h"
 
 #define DEG2RAD 0.017453292519943295 /* pi / 180 */
 #define RAD2DEG 57.29577951308232    /* 180 / pi */
@@ -69,6 +70,72 @@ static double saturate(double x, double lim)
     return x > lim ? lim : (x < -lim ? -lim : x);
 }
 
+/* The rig's parameters from the FMU's (model = physical; README.md). */
+static AvsaRigParams rig_params(const FmuVars *v)
+{
+    AvsaRigParams p;
+    p.c[0] = v->spring_c0;
+    p.c[1] = v->spring_c1;
+    p.c[2] = v->spring_c2;
+    p.c[3] = v->spring_c3;
+    p.r_pulley = v->r_pulley;
+    p.r_link = v->r_link;
+    p.r_lever = v->r_lever;
+    p.R_a = v->R_a;
+    p.L_a = v->L_a;
+    p.k_t = v->k_t;
+    p.J_m = v->J_m;
+    p.b_m = v->b_m;
+    p.V_wind[0] = v->V_wind1;
+    p.V_wind[1] = v->V_wind2;
+    p.V_pay[0] = v->V_pay1;
+    p.V_pay[1] = v->V_pay2;
+    p.mu[0] = v->mu1;
+    p.mu[1] = v->mu2;
+    p.J_l = v->J_link;
+    p.b_l = v->b_link;
+    p.theta_lim = v->theta_limit;
+    p.k_stop = v->k_stop;
+    p.c_stop = v->c_stop;
+    /* pre-tension: both springs where the link stiffness is stiffness_start */
+    p.x_pre = avsa_spring_x_at_slope(&p, v->stiffness_start / (2.0 * v->r_link * v->r_link));
+    return p;
+}
+
+/* what an incremental encoder with encoder_ppr pulses per revolution counts */
+static double encoder_reading(const FmuVars *v, double theta)
+{
+    double q = 2.0 * 3.14159265358979323846 / (double)v->encoder_ppr;
+    return q * floor(theta / q);
+}
+
+static FmuStatus check_physical(FmuInstance *fi, const FmuVars *v)
+{
+    const char *names[] = {"r_pulley", "r_link", "R_a", "L_a", "k_t", "J_m", "J_link",
+                           "spring_c1", "spring_c3", "rtol", "atol"};
+    const double vals[] = {v->r_pulley, v->r_link, v->R_a, v->L_a, v->k_t, v->J_m, v->J_link,
+                           v->spring_c1, v->spring_c3, v->rtol, v->atol};
+    const char *nn[] = {"b_m", "b_link", "V_wind1", "V_wind2", "V_pay1", "V_pay2", "mu1", "mu2",
+                        "k_stop", "c_stop", "spring_c0"};
+    const double nv[] = {v->b_m, v->b_link, v->V_wind1, v->V_wind2, v->V_pay1, v->V_pay2, v->mu1,
+                         v->mu2, v->k_stop, v->c_stop, v->spring_c0};
+    size_t i;
+    for (i = 0; i < sizeof vals / sizeof vals[0]; i++)
+        if (fmu_check_positive(fi, names[i], vals[i])) return FMU_ERROR;
+    for (i = 0; i < sizeof nv / sizeof nv[0]; i++) {
+        if (!(nv[i] >= 0.0) || !isfinite(nv[i])) {
+            fmu_error(fi, "parameter '%s' = %g: must be finite and >= 0", nn[i], nv[i]);
+            return FMU_ERROR;
+        }
+    }
+    if (v->encoder_ppr < 1 || v->max_substeps < 1) {
+        fmu_error(fi, "parameter '%s' = %d: must be >= 1", v->encoder_ppr < 1 ? "encoder_ppr"
+                  : "max_substeps", v->encoder_ppr < 1 ? (int)v->encoder_ppr : (int)v->max_substeps);
+        return FMU_ERROR;
+    }
+    return FMU_OK;
+}
+
 static FmuStatus check_inputs(FmuInstance *fi, const FmuModel *m)
 {
     if (!isfinite(m->v.V1) || !isfinite(m->v.V2) || !isfinite(m->v.F_dist)) {
@@ -123,6 +190,7 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m)
         fmu_error(fi, "parameter '%s' = %g: must be > 0", name, val);
         return FMU_ERROR;
     }
+    if (check_physical(fi, v) != FMU_OK) return FMU_ERROR;
     for (i = 0; i < AVSA_NMODELS; i++) {
         LinTf g = eq5_model(v, i);
         LinObs o;
@@ -158,6 +226,62 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
     m->s.lin_at_stop = fabs(y0) >= lim;
     m->s.stiffness_held = m->v.stiffness_start;
     m->s.warned_V1 = m->s.warned_V2 = false;
+    {
+        AvsaRigParams p = rig_params(&m->v);
+        avsa_rig_rest(&m->s.rig, &p, m->v.theta0);
+    }
+    return FMU_OK;
+}
+
+static FmuStatus outputs_physical(FmuInstance *fi, FmuModel *m)
+{
+    FmuVars *v = &m->v;
+    AvsaRigParams p = rig_params(v);
+    AvsaRigOut o;
+    const double *x = m->s.rig.x;
+    avsa_rig_outputs(&m->s.rig, &p, &o);
+    v->theta = x[RIG_TH];
+    v->theta_measured = encoder_reading(v, v->theta);
+    v->stiffness = o.stiffness;
+    v->link_torque = o.link_torque;
+    v->tendon_force1 = o.tension[0];
+    v->tendon_force2 = o.tension[1];
+    v->current1 = x[RIG_I1];
+    v->current2 = x[RIG_I2];
+    v->motor_angle1 = x[RIG_Q1];
+    v->motor_angle2 = x[RIG_Q2];
+    v->substeps = (int32_t)m->s.rig.substeps;
+    v->at_limit = fabs(v->theta) >= v->theta_limit;
+    if (!isfinite(v->theta) || !isfinite(v->stiffness)) {
+        fmu_error(fi, "theta = %g rad, stiffness = %g N.m/rad: the rig's state is not finite",
+                  v->theta, v->stiffness);
+        return FMU_ERROR;
+    }
+    return FMU_OK;
+}
+
+static FmuStatus step_physical(FmuInstance *fi, FmuModel *m, double t, double h)
+{
+    const FmuVars *v = &m->v;
+    AvsaRigParams p = rig_params(v);
+    Rk45Options opt = {v->rtol, v->atol, (long)v->max_substeps};
+    double e[2];
+    AvsaRigState keep = m->s.rig;
+    Rk45Result r;
+    if (!(h > 0.0)) {
+        fmu_error(fi, "communication step %g s refused: must be > 0", h);
+        return FMU_ERROR;
+    }
+    avsa_rig_voltages(saturate(v->V1, v->V_limit), saturate(v->V2, v->V_limit), e);
+    r = avsa_rig_step(&m->s.rig, &p, e, v->F_dist, t, h, &opt);
+    if (r != RK45_OK) {
+        m->s.rig = keep;
+        fmu_error(fi, "physical rig: step from t = %.9g s to %.9g s not completed: %s (rtol = %g,"
+                  " atol = %g, max_substeps = %d); the state is left at t = %.9g s. Raise"
+                  " max_substeps, loosen the tolerances or check the parameters",
+                  t, t + h, rk45_result_text(r), v->rtol, v->atol, (int)v->max_substeps, t);
+        return FMU_DISCARD;
+    }
     return FMU_OK;
 }
 
@@ -170,6 +294,7 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t)
     model_input(m, &u, &dV);
     v->u = u;
     v->dV = dV;
+    if (v->model == PlantModel_physical) return outputs_physical(fi, m);
     v->stiffness = stiffness_of(m, u, dV);
     /* the external torque r F only deflects the springs: the worm gears hold the motors */
     S = m->s.stiffness_held > v->stiffness_min ? m->s.stiffness_held : v->stiffness_min;
@@ -180,6 +305,7 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t)
     theta = y + deflection;
     v->at_limit = fabs(theta) >= v->theta_limit;
     v->theta = saturate(theta, v->theta_limit);
+    v->theta_measured = encoder_reading(v, v->theta);
     if (!isfinite(v->theta) || !isfinite(v->stiffness)) {
         fmu_error(fi, "theta = %g rad, stiffness = %g N.m/rad: the state is not finite", v->theta,
                   v->stiffness);
@@ -245,13 +371,14 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
     if (check_inputs(fi, m) != FMU_OK) return FMU_ERROR;
     model_input(m, &u, &dV);
     pick = avsa_schedule((AvsaSchedule)m->v.schedule, dV);
-    st = m->v.model == PlantModel_linear ? step_linear(fi, m, h, pick, u)
-                                          : step_hammerstein(fi, m, h, pick, u);
+    st = m->v.model == PlantModel_physical ? step_physical(fi, m, t, h)
+         : m->v.model == PlantModel_linear ? step_linear(fi, m, h, pick, u)
+                                            : step_hammerstein(fi, m, h, pick, u);
     if (st != FMU_OK) return st;
     warn_saturation(fi, m, "V1", m->v.V1, &m->s.warned_V1, &status);
     warn_saturation(fi, m, "V2", m->v.V2, &m->s.warned_V2, &status);
     m->s.stiffness_held = stiffness_of(m, u, dV);
-    if (!isfinite(position_deg(m))) {
+    if (m->v.model != PlantModel_physical && !isfinite(position_deg(m))) {
         fmu_error(fi, "the %s model's state is no longer finite at t = %g s",
                   m->v.model == PlantModel_linear ? "linear" : "hammerstein", t + h);
         return FMU_ERROR;

@@ -4,6 +4,7 @@
 
 #include <stdbool.h>
 
+#include "avsa_rig.h"
 #include "avsa_schedule.h"
 #include "hammerstein.h"
 #include "linear_models.h"
@@ -16,6 +17,7 @@ typedef struct {
     bool lin_at_stop;          /* linear: the last step ended on a stop */
     double stiffness_held;     /* N.m/rad the springs had over the last step (deflection) */
     bool warned_V1, warned_V2; /* saturation reported once per input */
+    AvsaRigState rig;          /* physical: the rig's state, modes and solver step */
 } ModelState;
 
 #endif
