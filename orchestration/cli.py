@@ -38,6 +38,7 @@ def _parser():
 TOOLS = {
     "tune": ("orchestration.tuning.main", "regenerate the 45 GAHAM gain sets (genetic tuning); --help for options"),
     "reproduce": ("orchestration.reproduce.__main__", "run the sources' scenarios and write the reproduction report"),
+    "identify": ("orchestration.identify.main", "stiffness map and PRBS identification on the virtual rig or a rig's logs"),
 }
 
 

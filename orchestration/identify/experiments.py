@@ -40,26 +40,37 @@ def trim(src, start, dst):
     return dst
 
 
-def prbs_run(dV, role, out_root, plant_sets=None, seeds=None):
-    """One PRBS experiment at dV ("ident" or "valid": different bit sequences). Tries the
-    next register start state when the record reaches a stop. Returns the CSV path."""
-    seeds = seeds if seeds is not None else excitation.candidate_seeds(dV)
-    order = seeds[0::2] if role == "ident" else seeds[1::2]
-    last = None
-    for seed in order:
-        v1, v2, start, stop = excitation.prbs_tables(dV, seed)
-        sets = {"signals.position_table": v1, "signals.stiffness_table": v2,
-                "simulation.stop": stop, **(plant_sets or {})}
-        run_dir = Path(out_root) / "runs" / f"prbs_dV{dV:g}_{role}"
-        path = trim(_run(PRBS_CONFIG, run_dir, sets), start, Path(out_root) / f"prbs_dV{dV:g}_{role}.csv")
+def prbs_run(dV, name, out_root, seed, plant_sets=None):
+    """One PRBS experiment at dV with the register start state `seed`; the trimmed log
+    goes to out_root/<name>.csv. Returns its path (read_log refuses a saturated one)."""
+    v1, v2, start, stop = excitation.prbs_tables(dV, seed)
+    sets = {"signals.position_table": v1, "signals.stiffness_table": v2,
+            "simulation.stop": stop, **(plant_sets or {})}
+    csv = _run(PRBS_CONFIG, Path(out_root) / "runs" / name, sets)
+    return trim(csv, start, Path(out_root) / f"{name}.csv")
+
+
+def prbs_set(dV, out_root, n_ident=3, n_valid=2, plant_sets=None):
+    """The PRBS logs of one dV: n_ident identification and n_valid validation records,
+    each from a different bit sequence; sequences whose record reaches a stop are skipped.
+    Returns (ident paths, valid paths)."""
+    paths, tried = [], []
+    for seed in excitation.candidate_seeds(dV, count=4 * (n_ident + n_valid)):
+        k = len(paths)
+        role = f"ident{k + 1}" if k < n_ident else f"valid{k - n_ident + 1}"
+        path = prbs_run(dV, f"prbs_dV{dV:g}_{role}", out_root, seed, plant_sets)
         try:
             read_log(path)
-            return path
         except CosimError as e:
-            last = e
-    raise CosimError(f"PRBS experiment dV = {dV:g} V ({role})",
-                     f"every candidate sequence saturated the record ({last})",
-                     "lower the PRBS levels (identify/excitation.py) or shorten it")
+            tried.append(e.what)
+            continue
+        paths.append(path)
+        if len(paths) == n_ident + n_valid:
+            return paths[:n_ident], paths[n_ident:]
+    raise CosimError(f"PRBS experiments at dV = {dV:g} V",
+                     f"only {len(paths)} of {n_ident + n_valid} records stayed inside the stops"
+                     + (f" (last: {tried[-1]})" if tried else ""),
+                     "lower the PRBS levels (identify/excitation.py) or shorten the records")
 
 
 def stiffness_run(dV, direction, force, out_dir, plant_sets=None):

@@ -1,0 +1,147 @@
+"""`cosim identify` (also `python -m orchestration.identify`): the data-driven pipeline of
+the paper on the physical virtual rig, or on a rig's own logs (--logs)."""
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import CosimError
+from . import models, stiffness
+from .experiments import prbs_set
+
+DVS = (1, 2, 3, 4, 5)
+
+
+def _parser():
+    p = argparse.ArgumentParser(prog="cosim identify", description=__doc__)
+    p.add_argument("--out", default="results/identify", help="folder for logs, models, figures, REPORT.md")
+    p.add_argument("--logs", help="identify from the PRBS logs in this folder (prbs_dV<dV>_ident<k>.csv, "
+                                  "prbs_dV<dV>_valid<k>.csv, recorder CSV format) instead of running the "
+                                  "virtual rig; the stiffness experiment is then skipped")
+    p.add_argument("--dv", type=float, nargs="+", default=list(DVS), help="voltage differences (V)")
+    p.add_argument("--no-stiffness", action="store_true", help="skip the stiffness experiment")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="plant.VAR=VALUE",
+                   help="a parameter of the virtual rig for every experiment (repeatable)")
+    return p
+
+
+def _plant_sets(items):
+    out = {}
+    for item in items:
+        target, eq, value = item.partition("=")
+        if not eq or not target.startswith("plant."):
+            raise CosimError(f"--set {item}", "expected plant.VAR=VALUE", "e.g. --set plant.mu1=0.3")
+        out[target.strip()] = value.strip()
+    return out
+
+
+def _stiffness_section(points, fits, errors):
+    lines = ["## Stiffness map (section 3.1 experiment)", "",
+             "| direction | dV (V) | push (N) | deflection (deg) | S measured | S rig's true | S fitted | error |",
+             "|---|---|---|---|---|---|---|---|"]
+    fitted = {(e[0], e[1]): e[3] for e in errors}
+    for p in points:
+        sf = fitted.get((p.direction, p.dV))
+        err = f"{100 * (sf - p.S_true) / p.S_true:+.1f} %" if sf is not None else "(outside 5..50)"
+        lines.append(f"| {p.direction} | {p.dV:g} | {p.force:.2f} | {p.deflection:.2f} | {p.S:.2f} | "
+                     f"{p.S_true:.2f} | {sf if sf is None else round(sf, 2)} | {err} |")
+    lines += ["", "Fitted dV(S) = c3 S^3 + c2 S^2 + c1 S + c0 (eq. 4's form; the paper's in brackets):", ""]
+    for d, c in fits.items():
+        lines.append(f"- {d}: " + ", ".join(f"{x:.4g}" for x in c) +
+                     "  [" + ", ".join(f"{x:.4g}" for x in stiffness.EQ4[d]) + "]")
+    worst = max(abs(e[4]) for e in errors) if errors else float("nan")
+    lines += ["", f"Largest error of the fitted map against the rig's true stiffness over 5..50 N.m/rad: "
+                  f"**{100 * worst:.1f} %** ({len(errors)} points). Figure: `stiffness.png`.", ""]
+    return lines, worst
+
+
+def _models_section(results):
+    lines = ["## PRBS identification (sections 3.2-3.3)", "",
+             "Hammerstein models, paper form m_a = p = 3 (Table 1's layout; written to "
+             "`hammerstein_models.txt`):", "",
+             "| dV | a1 | a2 | a3 | r1 | r2 | r3 | 1+a1+a2+a3 |", "|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        m = r.paper_form
+        lines.append(f"| {r.dV:g} | " + " | ".join(f"{x:.4g}" for x in (*m.a, *m.r)) +
+                     f" | {1 + m.a.sum():+.4f} |")
+    lines += ["", "Order search (validation free-run RMSE over m_a = 1..6, p = 1..5):", "",
+              "| dV | best (m_a, p) | RMSE best (deg) | RMSE m_a=p=3 (deg) |", "|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| {r.dV:g} | {r.best_order} | {r.rmse_ham:.3f} | {r.rmse_ham33:.3f} |")
+    lines += ["", "Table 2 on the virtual rig (validation records, free run from the measured start):", "",
+              "| dV | linear RMSE (deg) | Hammerstein RMSE (deg) | improvement % | fit % linear | "
+              "fit % Hammerstein |", "|---|---|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| {r.dV:g} | {r.rmse_lin:.3f} | {r.rmse_ham:.3f} | {r.improvement:.2f} | "
+                     f"{r.fit_lin:.2f} | {r.fit_ham:.2f} |")
+    worst = min(r.improvement for r in results)
+    lines += ["", f"Smallest improvement: **{worst:.1f} %** (paper: 87.6..96.0 %). Figure: `validation.png`.", ""]
+    return lines, worst
+
+
+def run(args):
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    plant_sets = _plant_sets(args.sets)
+    summary = {"dv": args.dv}
+    report = ["# Identification report", "",
+              f"Source: {'logs in ' + args.logs if args.logs else 'the physical virtual rig (AVSAPlant model = physical)'}.", ""]
+    if not args.logs and not args.no_stiffness:
+        points = stiffness.experiment(out, plant_sets)
+        fits = stiffness.fit_polynomials(points)
+        errors = stiffness.map_errors(points, fits)
+        stiffness.plot(points, fits, out / "stiffness.png")
+        lines, worst = _stiffness_section(points, fits, errors)
+        report += lines
+        summary["stiffness"] = {"fits": {d: list(c) for d, c in fits.items()}, "max_rel_error": worst,
+                                "points": [p.__dict__ for p in points]}
+        (out / "stiffness_map.txt").write_text(
+            "# dV(S) = c3 S^3 + c2 S^2 + c1 S + c0 per direction (V, N.m/rad)\n" +
+            "".join(f"{d} " + " ".join(repr(float(x)) for x in c) + "\n" for d, c in fits.items()),
+            encoding="utf-8")
+    results = []
+    for dV in args.dv:
+        if args.logs:
+            ident, valid = models.find_logs(args.logs, dV)
+        else:
+            ident, valid = prbs_set(dV, out / "logs", plant_sets=plant_sets)
+        results.append(models.identify_dv(dV, ident, valid))
+    lines, worst = _models_section(results)
+    report += lines
+    models.write_parameter_set(out / "hammerstein_models.txt", results,
+                               ["Hammerstein models (m_a = p = 3) identified by `cosim identify`",
+                                f"from {'the logs in ' + args.logs if args.logs else 'the physical virtual rig'}"])
+    models.plot_validation(results, out / "validation.png")
+    summary["models"] = [{"dV": r.dV, "best_order": list(r.best_order), "rmse_hammerstein": r.rmse_ham,
+                          "rmse_hammerstein_33": r.rmse_ham33, "rmse_linear": r.rmse_lin,
+                          "improvement_percent": r.improvement, "fit_linear": r.fit_lin,
+                          "fit_hammerstein": r.fit_ham, "a": list(r.paper_form.a), "r": list(r.paper_form.r),
+                          "linear_b": list(r.linear.b), "linear_a": list(r.linear.a),
+                          "ident_logs": [str(p) for p in r.ident], "valid_logs": [str(p) for p in r.valid]}
+                         for r in results]
+    summary["min_improvement_percent"] = worst
+    summary["wall_seconds"] = time.monotonic() - t0
+    report.append(f"Wall time: {summary['wall_seconds']:.1f} s.")
+    (out / "identify.json").write_text(json.dumps(summary, indent=1, default=float), encoding="utf-8")
+    (out / "REPORT.md").write_text("\n".join(report) + "\n", encoding="utf-8")
+    return summary
+
+
+def main(argv=None):
+    args = _parser().parse_args(argv)
+    try:
+        s = run(args)
+    except CosimError as e:
+        print(f"error: {e.text()}", file=sys.stderr)
+        return 2
+    msg = f"identify: models for dV = {', '.join(f'{d:g}' for d in args.dv)} V, smallest improvement " \
+          f"over linear {s['min_improvement_percent']:.1f} %"
+    if "stiffness" in s:
+        msg += f", stiffness map within {100 * s['stiffness']['max_rel_error']:.1f} % of the rig's"
+    print(msg + f"; {s['wall_seconds']:.0f} s; report in {Path(args.out) / 'REPORT.md'}")
+    return 0
