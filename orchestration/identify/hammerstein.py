@@ -57,13 +57,28 @@ def _records(u, y):
     return [(np.asarray(u, float), np.asarray(y, float))]
 
 
-def fit(u, y, ma=3, p=3):
-    """LS estimate from one record or several (their regressor rows stacked)."""
-    parts = [regressors(a, b, ma, p) for a, b in _records(u, y)]
+def fit(u, y, ma=3, p=3, iv_passes=0):
+    """LS estimate, eq. (19), from one record or several (their regressor rows stacked).
+
+    iv_passes > 0 refines it by instrumental variables: measurement noise on y enters the
+    lagged-output columns of Psi and biases plain LS (errors in the variables); the
+    instruments are the same columns built from the current model's noise-free free run
+    under the measured input, theta = (Z^T Psi)^-1 Z^T Y, repeated iv_passes times."""
+    recs = _records(u, y)
+    parts = [regressors(a, b, ma, p) for a, b in recs]
     psi = np.vstack([q[0] for q in parts])
     Y = np.concatenate([q[1] for q in parts])
     theta, *_ = np.linalg.lstsq(psi, Y, rcond=None)
-    return HammersteinModel(theta[:ma].copy(), theta[ma:].copy())
+    model = HammersteinModel(theta[:ma].copy(), theta[ma:].copy())
+    for _ in range(iv_passes):
+        with np.errstate(over="ignore", invalid="ignore"):
+            sims = [model.simulate(a, b) for a, b in recs]
+        if not all(np.all(np.isfinite(s_)) and np.abs(s_).max() < 1e12 for s_ in sims):
+            break  # an unstable first estimate cannot make instruments: keep what we have
+        Z = np.vstack([regressors(a, s_, ma, p)[0] for (a, _), s_ in zip(recs, sims)])
+        theta = np.linalg.solve(Z.T @ psi, Z.T @ Y)
+        model = HammersteinModel(theta[:ma].copy(), theta[ma:].copy())
+    return model
 
 
 def rmse(a, b):
@@ -80,20 +95,21 @@ def validation_rmse(model, u_val, y_val):
     """Free-run RMSE over one validation record or several (all their samples), and the
     simulated outputs."""
     recs = _records(u_val, y_val)
-    sims = [model.simulate(a, b) for a, b in recs]
+    with np.errstate(over="ignore", invalid="ignore"):
+        sims = [model.simulate(a, b) for a, b in recs]
     if not all(np.all(np.isfinite(s)) for s in sims):
         return np.inf, sims
     return rmse(np.concatenate(sims), np.concatenate([b for _, b in recs])), sims
 
 
-def order_search(u_id, y_id, u_val, y_val, ma_range=MA_RANGE, p_range=P_RANGE):
+def order_search(u_id, y_id, u_val, y_val, ma_range=MA_RANGE, p_range=P_RANGE, iv_passes=0):
     """Every (ma, p): fitted on the identification record(s), scored by the free-run RMSE
     on the validation record(s). Returns (best (ma, p), {(ma, p): rmse})."""
     scores = {}
     for ma in ma_range:
         for p in p_range:
-            model = fit(u_id, y_id, ma, p)
             with np.errstate(over="ignore", invalid="ignore"):
+                model = fit(u_id, y_id, ma, p, iv_passes)
                 scores[(ma, p)] = validation_rmse(model, u_val, y_val)[0]
     best = min(scores, key=scores.get)
     return best, scores

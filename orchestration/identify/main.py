@@ -24,6 +24,9 @@ def _parser():
                                   "virtual rig; the stiffness experiment is then skipped")
     p.add_argument("--dv", type=float, nargs="+", default=list(DVS), help="voltage differences (V)")
     p.add_argument("--no-stiffness", action="store_true", help="skip the stiffness experiment")
+    p.add_argument("--estimator", choices=("ls", "iv"), default="ls",
+                   help="ls: the paper's least squares, eq. (19) (default); iv: LS refined by "
+                        "instrumental variables, unbiased under measurement noise")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="plant.VAR=VALUE",
                    help="a parameter of the virtual rig for every experiment (repeatable)")
     return p
@@ -110,7 +113,7 @@ def run(args):
             ident, valid = models.find_logs(args.logs, dV)
         else:
             ident, valid = prbs_set(dV, out / "logs", plant_sets=plant_sets)
-        results.append(models.identify_dv(dV, ident, valid))
+        results.append(models.identify_dv(dV, ident, valid, iv_passes=3 if args.estimator == "iv" else 0))
     lines, worst = _models_section(results)
     report += lines
     models.write_parameter_set(out / "hammerstein_models.txt", results,

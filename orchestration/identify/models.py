@@ -47,7 +47,7 @@ def find_logs(folder, dV):
     return ident, valid
 
 
-def identify_dv(dV, ident_paths, valid_paths):
+def identify_dv(dV, ident_paths, valid_paths, iv_passes=0):
     ident = [read_log(p) for p in ident_paths]
     valid = [read_log(p) for p in valid_paths]
     for log in ident + valid:
@@ -56,9 +56,9 @@ def identify_dv(dV, ident_paths, valid_paths):
     Y = [g.theta_deg for g in ident]
     Uv = [g.u for g in valid]
     Yv = [g.theta_deg for g in valid]
-    order, scores = hammerstein.order_search(U, Y, Uv, Yv)
-    best = hammerstein.fit(U, Y, *order)
-    paper = hammerstein.fit(U, Y, 3, 3)
+    order, scores = hammerstein.order_search(U, Y, Uv, Yv, iv_passes=iv_passes)
+    best = hammerstein.fit(U, Y, *order, iv_passes=iv_passes)
+    paper = hammerstein.fit(U, Y, 3, 3, iv_passes=iv_passes)
     lin = linear.fit(U, Y)
     r_best, s_best = hammerstein.validation_rmse(best, Uv, Yv)
     r33, _ = hammerstein.validation_rmse(paper, Uv, Yv)
