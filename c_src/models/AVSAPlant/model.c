@@ -9,6 +9,7 @@
 #include "fmu_model.h"
 #include "avsa_map.h"
 #include "avsa_rig.h"
+#include "ham_file.h"
 
 #define DEG2RAD 0.017453292519943295 /* pi / 180 */
 #define RAD2DEG 57.29577951308232    /* 180 / pi */
@@ -215,6 +216,15 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
         LinTf g = eq5_model(&m->v, i);
         m->s.ham.m[i] = table1_column(&m->v, i);
         lin_to_obs(&g, m->v.pad_pole, &m->s.lin[i]);
+    }
+    if (m->v.hammerstein_file[0] != '\0') {
+        char why[256];
+        if (ham_file_read(m->v.hammerstein_file, &m->s.ham, why, sizeof why) != 0) {
+            fmu_error(fi, "parameter 'hammerstein_file' = '%s': %s; give a file as `cosim identify`"
+                      " writes it (hammerstein_models.txt) or leave it empty for Table 1",
+                      m->v.hammerstein_file, why);
+            return FMU_ERROR;
+        }
     }
     if (m->v.coefficients == Coefficients_integrator_corrected)
         ham_table_integrator_corrected(&m->s.ham);
