@@ -50,6 +50,14 @@ static void run(const BatchSpec *spec, const double *gains, double *metrics, dou
         for (i = 0; i < AVSA_NMODELS; i++) c.ls[i] = g;
     }
     ham_table_published(&ham);
+    if (spec->coeffs) {
+        int i, j;
+        for (i = 0; i < AVSA_NMODELS; i++)
+            for (j = 0; j < 3; j++) {
+                ham.m[i].a[j] = spec->coeffs[6 * i + j];
+                ham.m[i].r[j] = spec->coeffs[6 * i + 3 + j];
+            }
+    }
     if (spec->corrected) ham_table_integrator_corrected(&ham);
     ham_rest(&hs, 0.0, spec->limit_deg);
     ref_filter_init(&rf, spec->ref_order, spec->ref_tau, 0.0);

@@ -30,6 +30,8 @@ typedef struct {
     double Ts;          /* s */
     double limit_deg;   /* deg, link stops */
     double settle_time; /* s, final window of the steady-state metric */
+    const double *coeffs; /* NULL: Table 1; else 30 values a1 a2 a3 r1 r2 r3 for dV = 1..5
+                             (identified models, e.g. cosim identify's parameter set) */
 } BatchSpec;
 
 /* metrics per gain set, in this order */

@@ -83,6 +83,34 @@ def write_parameter_set(path, results, header=()):
     return path
 
 
+def read_parameter_set(path):
+    """The 30 values (a1 a2 a3 r1 r2 r3 for dV = 1..5) of a parameter-set file, checked
+    as the FMU checks it."""
+    rows = {}
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise CosimError(str(path), f"cannot read the parameter set: {e.strerror}",
+                         "give the hammerstein_models.txt `cosim identify` wrote")
+    for k, line in enumerate(text.splitlines(), start=1):
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
+        try:
+            v = [float(x) for x in line.split()]
+        except ValueError:
+            v = []
+        if len(v) != 7 or v[0] not in (1, 2, 3, 4, 5) or v[0] in rows:
+            raise CosimError(f"{path}:{k}", "expected 'dV a1 a2 a3 r1 r2 r3' with dV one of 1..5, once each",
+                             "write the file with `cosim identify`")
+        rows[int(v[0])] = v[1:]
+    missing = [d for d in (1, 2, 3, 4, 5) if d not in rows]
+    if missing:
+        raise CosimError(str(path), f"no row for dV = {missing[0]} V", "the tuning needs all five models")
+    return [x for d in (1, 2, 3, 4, 5) for x in rows[d]]
+
+
 def plot_validation(results, path):
     import matplotlib
 

@@ -28,7 +28,8 @@ class BatchSpec(ctypes.Structure):
                 ("ref_order", ctypes.c_int), ("n_steps", ctypes.c_int), ("reversal", ctypes.c_int),
                 ("A_r", ctypes.c_double),
                 ("ref_tau", ctypes.c_double), ("v_max", ctypes.c_double), ("Ts", ctypes.c_double),
-                ("limit_deg", ctypes.c_double), ("settle_time", ctypes.c_double)]
+                ("limit_deg", ctypes.c_double), ("settle_time", ctypes.c_double),
+                ("coeffs", ctypes.POINTER(ctypes.c_double))]
 
 
 def build(lib=LIB):
@@ -65,13 +66,18 @@ def library(lib=LIB):
 
 
 def make_spec(model, A_r, *, corrected=False, anti_windup="none", ref_order=2, ref_tau=0.25,
-              duration=10.0, reversal=False, v_max=12.0, Ts=0.012, limit_deg=90.0, settle_time=1.0):
+              duration=10.0, reversal=False, v_max=12.0, Ts=0.012, limit_deg=90.0, settle_time=1.0,
+              coeffs=None):
     """model: 0..4 (dV = 1..5 V); A_r in deg; duration in s per step (834 samples
     for 10 s); reversal: a second step to -A_r after the first duration."""
     n = int(np.ceil(duration / Ts - 1e-9)) + 1
-    return BatchSpec(int(model), int(bool(corrected)), AW[anti_windup], int(ref_order),
+    spec = BatchSpec(int(model), int(bool(corrected)), AW[anti_windup], int(ref_order),
                      2 * n if reversal else n, int(bool(reversal)), float(A_r), float(ref_tau),
                      float(v_max), float(Ts), float(limit_deg), float(settle_time))
+    if coeffs is not None:  # 5 x (a1 a2 a3 r1 r2 r3) instead of Table 1; kept alive with the spec
+        spec._coeffs = np.ascontiguousarray(coeffs, dtype=float).reshape(30)
+        spec.coeffs = _ptr(spec._coeffs)
+    return spec
 
 
 def _ptr(a):

@@ -29,6 +29,8 @@ def _parser():
                    help="Table 1 as printed (default) or with a3 := -(1 + a1 + a2)")
     p.add_argument("--anti-windup", choices=("none", "clamping"), default="none",
                    help="must match the FMU's anti_windup parameter (default none)")
+    p.add_argument("--models", help="tune on identified Hammerstein models (a parameter-set file as "
+                                    "`cosim identify` writes, hammerstein_models.txt) instead of Table 1")
     p.add_argument("--no-figures", action="store_true")
     return p
 
@@ -61,15 +63,22 @@ def main(argv=None):
                            "w_du": cost.W_DU, "w_ss": cost.W_SS, "ss_feasible_deg": cost.SS_FEASIBLE,
                            "reference": "step 0 -> A_r through 1/(0.25 s + 1)^2", "duration_s": 10.0},
               "runs": {}}
+    coeffs = None
+    if args.models:
+        from ..identify.models import read_parameter_set
+
+        coeffs = read_parameter_set(args.models)
+        report["settings"]["models"] = str(args.models)
     for kind in args.costs:
         t0 = time.perf_counter()
         results = tune.run_jobs(tune.jobs(kind, args.seed, corrected, args.anti_windup, args.maxiter,
-                                          args.popsize), args.workers)
+                                          args.popsize, coeffs), args.workers)
         wall = time.perf_counter() - t0
         infeasible = [(r["dV"], r["A_r"]) for r in results if not r["feasible"]]
         header = [f"GAHAM gains tuned by `python -m orchestration.tuning` ({kind} cost, see orchestration/tuning/cost.py)",
                   f"differential_evolution popsize {args.popsize} maxiter {args.maxiter} seed {args.seed}+n, "
-                  f"Table 1 {args.coefficients}, anti-windup {args.anti_windup}",
+                  + (f"models {args.models}" if args.models else "Table 1") +
+                  f" {args.coefficients}, anti-windup {args.anti_windup}",
                   "infeasible points (kept as tuned, marked INFEASIBLE): "
                   + (", ".join(f"dV={d} A_r={a:g}" for d, a in infeasible) or "none")]
         table.write(out / f"gaham_gains_{kind}.txt", _rows(results), header)

@@ -22,7 +22,8 @@ def tune_point(job):
     """job: dict(model, A_r, kind, seed, corrected, anti_windup). Returns a result dict."""
     t0 = time.perf_counter()
     spec = batch.make_spec(job["model"], job["A_r"], corrected=job["corrected"],
-                           anti_windup=job["anti_windup"], reversal=cost.REVERSAL[job["kind"]])
+                           anti_windup=job["anti_windup"], reversal=cost.REVERSAL[job["kind"]],
+                           coeffs=job.get("coeffs"))
     bounds = cost.bounds_list()
     lo, hi = np.array(bounds).T
 
@@ -45,12 +46,13 @@ def tune_point(job):
             "seconds": time.perf_counter() - t0}
 
 
-def jobs(kind, seed, corrected=False, anti_windup="none", maxiter=MAXITER, popsize=POPSIZE):
+def jobs(kind, seed, corrected=False, anti_windup="none", maxiter=MAXITER, popsize=POPSIZE, coeffs=None):
+    """coeffs: None for Table 1, or 30 values (identified models, dV = 1..5)."""
     out = []
     for n, (dv, ar) in enumerate(grid()):
         out.append({"model": dv - 1, "A_r": float(ar), "kind": kind, "seed": seed + n,
                     "corrected": corrected, "anti_windup": anti_windup, "maxiter": maxiter,
-                    "popsize": popsize})
+                    "popsize": popsize, "coeffs": coeffs})
     return out
 
 

@@ -1,0 +1,62 @@
+"""The whole data-driven pipeline on the physical virtual rig, for `make reproduce`:
+identify (stiffness map, PRBS, Hammerstein and linear models), retune the 45 GAHAM gain sets
+on the identified models, run scenarios 5.1-5.5 with GAHAM and LS on the rig, one report
+(RIG-REPORT.md) with the figures beside it."""
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from ..errors import CosimError
+from ..tuning import main as tuning_main
+from . import main as identify_main
+from . import scenarios
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="python -m orchestration.identify.rig", description=__doc__)
+    p.add_argument("--out", default="results/reproduce/rig")
+    p.add_argument("--workers", type=int, default=2)
+    args = p.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    times = {}
+    try:
+        ident = out / "identify"
+        if identify_main.main(["--out", str(ident)]) != 0:
+            return 2
+        times["identify_s"] = time.monotonic() - t0
+        models = ident / "hammerstein_models.txt"
+        gains = out / "gaham_gains_rig.txt"
+        t1 = time.monotonic()
+        tuning_main.main(["--out", str(out / "tuning"), "--table", str(gains), "--costs", "smooth",
+                          "--models", str(models), "--workers", str(args.workers), "--no-figures"])
+        times["tuning_s"] = time.monotonic() - t1
+        t2 = time.monotonic()
+        lines, summary = scenarios.run_all(out, gains, models)
+        times["scenarios_s"] = time.monotonic() - t2
+    except CosimError as e:
+        print(f"error: {e.text()}", file=sys.stderr)
+        return 2
+    times["total_s"] = time.monotonic() - t0
+    ident_report = (ident / "REPORT.md").read_text(encoding="utf-8")
+    text = ["# The data-driven pipeline on the physical virtual rig", "",
+            "Stiffness map, identification and figures: `identify/` (its report follows); GAHAM gains "
+            "retuned on the identified models: `gaham_gains_rig.txt`; scenario figures: "
+            "`fig_rig_5_*.png`.", "",
+            ident_report.replace("# Identification report", "## Identification").replace("\n## ", "\n### "),
+            *lines,
+            f"Wall time: identify {times['identify_s']:.0f} s, tuning {times['tuning_s']:.0f} s, "
+            f"scenarios {times['scenarios_s']:.0f} s, total {times['total_s']:.0f} s.", ""]
+    (out / "RIG-REPORT.md").write_text("\n".join(text), encoding="utf-8")
+    (out / "rig.json").write_text(json.dumps({"times": times, "scenarios": summary}, indent=1, default=float),
+                                  encoding="utf-8")
+    print(f"rig pipeline: {times['total_s']:.0f} s; report in {out / 'RIG-REPORT.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
