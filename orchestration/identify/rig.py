@@ -10,8 +10,8 @@ import time
 from pathlib import Path
 
 from ..errors import CosimError
-from ..tuning import main as tuning_main
-from . import main as identify_main
+from ..tuning.main import main as tune
+from .main import main as identify
 from . import scenarios
 
 
@@ -26,13 +26,13 @@ def main(argv=None):
     times = {}
     try:
         ident = out / "identify"
-        if identify_main.main(["--out", str(ident)]) != 0:
+        if identify(["--out", str(ident)]) != 0:
             return 2
         times["identify_s"] = time.monotonic() - t0
         models = ident / "hammerstein_models.txt"
         gains = out / "gaham_gains_rig.txt"
         t1 = time.monotonic()
-        tuning_main.main(["--out", str(out / "tuning"), "--table", str(gains), "--costs", "smooth",
+        tune(["--out", str(out / "tuning"), "--table", str(gains), "--costs", "smooth",
                           "--models", str(models), "--workers", str(args.workers), "--no-figures"])
         times["tuning_s"] = time.monotonic() - t1
         t2 = time.monotonic()
