@@ -30,7 +30,7 @@ class RigParams:
     V_pay: tuple = (2.57, 2.3)
     mu: tuple = (0.35, 0.0)
     J_l: float = 5e-4
-    b_l: float = 0.02
+    b_l: float = 0.1
     theta_lim: float = math.pi / 2
     k_stop: float = 500.0
     c_stop: float = 2.0
