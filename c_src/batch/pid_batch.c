@@ -44,6 +44,7 @@ static void run(const BatchSpec *spec, const double *gains, double *metrics, dou
     c.switch_pole = 3.0;
     c.switch_tol = 0.01;
     c.aw = (PidAntiWindup)spec->anti_windup;
+    c.has_map = 0; /* eq. 4: S_ref below only selects the model's dV */
     gain_table_fill(&c.table, &g);
     {
         int i;

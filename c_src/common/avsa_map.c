@@ -19,6 +19,11 @@ static double eq4_slope(const double *c, double S)
     return (3.0 * c[0] * S + 2.0 * c[1]) * S + c[2];
 }
 
+double avsa_cubic(const double c[4], double S)
+{
+    return eq4(c, S);
+}
+
 double avsa_dv_from_stiffness(AvsaBranch branch, double S)
 {
     return eq4(EQ4[branch == AVSA_CW ? 0 : 1], S);

@@ -30,6 +30,10 @@ typedef enum {
     AVSA_CCW = 1 /* otherwise */
 } AvsaBranch;
 
+/* A dV(S) cubic c[0] S^3 + c[1] S^2 + c[2] S + c[3] (eq. 4's form; an identified
+ * stiffness map has the same form). */
+double avsa_cubic(const double c[4], double S);
+
 /* eq. (4): the voltage difference (V) that gives stiffness S (N.m/rad). */
 double avsa_dv_from_stiffness(AvsaBranch branch, double S);
 

@@ -10,6 +10,13 @@ double sched_dv(double theta_ref_deg, double stiffness_ref)
     return avsa_dv_from_stiffness(theta_ref_deg > 0.0 ? AVSA_CW : AVSA_CCW, stiffness_ref);
 }
 
+/* the configured map: eq. (4), or the identified one, same branch rule */
+static double config_dv(const SchedConfig *c, double theta_ref_deg, double stiffness_ref)
+{
+    if (!c->has_map) return sched_dv(theta_ref_deg, stiffness_ref);
+    return avsa_cubic(c->dv_map[theta_ref_deg > 0.0 ? 0 : 1], stiffness_ref);
+}
+
 static double clamp(double x, double lo, double hi)
 {
     return x < lo ? lo : (x > hi ? hi : x);
@@ -28,7 +35,7 @@ static PidGains gaham_target(const SchedConfig *c, double theta_ref_deg, double 
 void sched_init(const SchedConfig *c, SchedState *s, double theta_ref_deg, double stiffness_ref)
 {
     int i;
-    double dV = clamp(sched_dv(theta_ref_deg, stiffness_ref), 0.0, c->v_max);
+    double dV = clamp(config_dv(c, theta_ref_deg, stiffness_ref), 0.0, c->v_max);
     for (i = 0; i < AVSA_NMODELS; i++) pid_reset(&s->pid[i]);
     s->g = gaham_target(c, theta_ref_deg, dV);
     s->active = ls_index(dV);
@@ -88,7 +95,7 @@ void sched_sample(const SchedConfig *c, const SchedState *s, double theta_ref_de
                   double stiffness_ref, double theta_deg, SchedOut *out, SchedState *next)
 {
     double e = theta_ref_deg - theta_deg;
-    double dV = clamp(sched_dv(theta_ref_deg, stiffness_ref), 0.0, c->v_max);
+    double dV = clamp(config_dv(c, theta_ref_deg, stiffness_ref), 0.0, c->v_max);
     SchedState n = *s;
     out->dV = dV;
     out->A_r = fabs(theta_ref_deg);

@@ -31,6 +31,8 @@ typedef struct {
     PidAntiWindup aw;
     PidGains ls[AVSA_NMODELS]; /* LS gains (Table 3), paper units */
     GainTable table;           /* GAHAM gains, paper units */
+    int has_map;               /* 0: eq. (4); 1: dv_map (an identified stiffness map) */
+    double dv_map[2][4];       /* dV(S) cubics, CW then CCW, highest power first */
 } SchedConfig;
 
 typedef struct {

@@ -36,7 +36,7 @@ def main(argv=None):
                           "--models", str(models), "--workers", str(args.workers), "--no-figures"])
         times["tuning_s"] = time.monotonic() - t1
         t2 = time.monotonic()
-        lines, summary = scenarios.run_all(out, gains, models)
+        lines, summary = scenarios.run_all(out, gains, models, ident / "stiffness_map.txt")
         times["scenarios_s"] = time.monotonic() - t2
     except CosimError as e:
         print(f"error: {e.text()}", file=sys.stderr)

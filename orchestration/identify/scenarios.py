@@ -28,14 +28,17 @@ def plateau_errors(res, settle=SETTLE):
     return [float(e[(t >= a + settle) & (t <= b)].max()) for a, b in zip(starts, ends) if b - a > settle]
 
 
-def run_all(out, gains, models, algorithms=("gauss-seidel", "jacobi")):
-    """Runs, metrics and the report section (markdown lines)."""
+def run_all(out, gains, models, stiffness_map=None, algorithms=("gauss-seidel", "jacobi")):
+    """Runs, metrics and the report section (markdown lines). stiffness_map: the identified
+    dV(S) map for both controllers (PIDScheduler stiffness_map), None for eq. (4)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rows, verdicts, summary = [], [], {}
     for algo in algorithms:
         for n in range(1, 6):
             base = {"simulation.algorithm": algo}
+            if stiffness_map is not None:
+                base["pid.stiffness_map"] = str(stiffness_map)
             g = co.run(CONFIGS / f"paper_5_{n}_gaham.toml", out=False,
                        overrides={**base, "plant.model": "physical", "pid.gain_table": str(gains)})
             ls = co.run(CONFIGS / f"paper_5_{n}_ls.toml", out=False, overrides={**base, "plant.model": "physical"})
@@ -69,7 +72,8 @@ def run_all(out, gains, models, algorithms=("gauss-seidel", "jacobi")):
                             f"{entry['rmse_ratio_rig_to_models']:.2f} (goal <= 1.5)")
     lines = ["## Scenarios 5.1-5.5 on the physical virtual rig", "",
              "GAHAM with the 45 gain sets retuned on the identified models (`gaham_gains_rig.txt`), LS with "
-             "Table 3, both on AVSAPlant model = physical; GAHAM also on the identified Hammerstein "
+             "Table 3, both on AVSAPlant model = physical and both with the identified stiffness map "
+             "(PIDScheduler stiffness_map) when one was measured; GAHAM also on the identified Hammerstein "
              "models (the plant it was tuned on). Position RMSE in deg, stiffness RMSE in N.m/rad "
              "(the rig's true stiffness against the reference), oscillation as sign changes per second "
              "of the voltage increment.", "",

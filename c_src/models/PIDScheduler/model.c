@@ -99,6 +99,43 @@ static FmuStatus check_inputs(FmuInstance *fi, const FmuVars *v)
     return FMU_ERROR;
 }
 
+/* A stiffness map file: 'CW c3 c2 c1 c0' and 'CCW c3 c2 c1 c0' (comments after '#').
+ * Returns 0, or -1 with the reason in why. */
+static int read_stiffness_map(const char *path, double map[2][4], char *why, size_t n)
+{
+    FILE *f = fopen(path, "r");
+    char line[512];
+    int seen[2] = {0, 0}, lineno = 0;
+    if (!f) {
+        snprintf(why, n, "cannot open the file");
+        return -1;
+    }
+    while (fgets(line, sizeof line, f)) {
+        char name[8];
+        double c[4];
+        char *hash = strchr(line, '#');
+        int b;
+        lineno++;
+        if (hash) *hash = '\0';
+        if (sscanf(line, " %7s", name) != 1) continue;
+        b = strcmp(name, "CW") == 0 ? 0 : (strcmp(name, "CCW") == 0 ? 1 : -1);
+        if (b < 0 || sscanf(line, " %*s %lf %lf %lf %lf", &c[0], &c[1], &c[2], &c[3]) != 4 ||
+            !isfinite(c[0]) || !isfinite(c[1]) || !isfinite(c[2]) || !isfinite(c[3])) {
+            snprintf(why, n, "line %d: expected 'CW c3 c2 c1 c0' or 'CCW c3 c2 c1 c0'", lineno);
+            fclose(f);
+            return -1;
+        }
+        memcpy(map[b], c, sizeof c);
+        seen[b] = 1;
+    }
+    fclose(f);
+    if (!seen[0] || !seen[1]) {
+        snprintf(why, n, "no %s row", seen[0] ? "CCW" : "CW");
+        return -1;
+    }
+    return 0;
+}
+
 FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
 {
     SchedConfig *c = &m->s.cfg;
@@ -113,6 +150,17 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
     c->switch_tol = v->switch_tolerance;
     c->aw = v->anti_windup == AntiWindup_clamping ? PID_AW_CLAMP : PID_AW_NONE;
     ls_gains(v, c->ls);
+    c->has_map = 0;
+    if (v->stiffness_map[0] != '\0') {
+        char why[160];
+        if (read_stiffness_map(v->stiffness_map, c->dv_map, why, sizeof why) != 0) {
+            fmu_error(fi, "stiffness map '%s' (parameter 'stiffness_map'): %s; give a file as"
+                      " `cosim identify` writes it (stiffness_map.txt) or leave it empty for eq. (4)",
+                      v->stiffness_map, why);
+            return FMU_ERROR;
+        }
+        c->has_map = 1;
+    }
     sched_init(c, &m->s.st, v->theta_ref * RAD2DEG, v->stiffness_ref);
     return FMU_OK;
 }
