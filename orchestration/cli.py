@@ -45,6 +45,7 @@ TOOLS = {
     "tune": ("orchestration.studies.tuning.main", "regenerate the 45 GAHAM gain sets (genetic tuning); --help for options"),
     "reproduce": ("orchestration.studies.reproduce.__main__", "run the sources' scenarios and write the reproduction report"),
     "export-ssp": ("orchestration.ssp.export", "write a config as an SSP 1.0 archive (CONFIG OUT.ssp); --help"),
+    "identify": ("orchestration.studies.identify.main", "stiffness map and PRBS identification on the virtual rig or a rig's logs"),
 }
 
 
