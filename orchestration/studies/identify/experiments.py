@@ -12,7 +12,7 @@ from ...run import CSV_NAME, run_config
 from . import excitation
 from .logs import read_csv, read_log
 
-CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 PRBS_CONFIG = CONFIGS / "identify_prbs.toml"
 STIFFNESS_CONFIG = CONFIGS / "identify_stiffness.toml"
 CSV = CSV_NAME

@@ -12,7 +12,7 @@ import orchestration as co
 
 from ..reproduce import claims, paper
 
-CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 DEG = 180.0 / math.pi
 SETTLE = 3.0       # s after a jump of the raw position reference
 HOLD_DEG = 0.5
