@@ -104,6 +104,12 @@ def test_thesis_loop_adaptive_controller_on_the_firmware(qemu, tmp_path):
 
 # ------------------------------------------------------------ faults, frame by frame
 
+def empty_strings(controller):
+    """CONFIG text with every String parameter empty (the FMU's defaults)."""
+    d = tomllib.loads((MODELS / controller / "model.toml").read_text())
+    return b"\0" * sum(v["causality"] == "parameter" and v["type"] == "String" for v in d["var"])
+
+
 def interface(controller):
     """The interface hash of PROTOCOL.md and the CONFIG values (start values of
     the numeric parameters in vr order, then a 0 safe value per output), from
@@ -163,12 +169,13 @@ def test_firmware_rejects_bad_frames_and_trips_its_watchdog(qemu):
     sid = r["session"]
     r = w.reply(0.0) if w.buf else None
     assert r is None
-    w.frame(frame(3, 3, sid, values=config, text=b"\0"))  # gain_table "" = /rom/gaham_gains.txt
+    strings = empty_strings("PIDScheduler")  # gain_table "" = /rom/gaham_gains.txt, no stiffness_map
+    w.frame(frame(3, 3, sid, values=config, text=strings))
     r = w.reply()
-    assert (r["type"], r["seq"], r["status"]) == (7, 3, 0), r
+    assert (r["type"], r["seq"], r["status"]) == (7, 3, 0), (r, r.get("text"))
     bad = list(config)
     bad[1] = -1.0  # Ts
-    r = (w.frame(frame(3, 4, sid, values=bad, text=b"\0")), w.reply())[1]
+    r = (w.frame(frame(3, 4, sid, values=bad, text=strings)), w.reply())[1]
     assert r["status"] == 3 and b"'Ts'" in r["text"], r  # the model's own message
     w.frame(frame(4, 5, sid, 0.0, values=inputs))
     r = w.reply()
