@@ -22,7 +22,7 @@ DEFAULT_STEP = 0.012  # the paper's HIL sample time
 TOP_KEYS = ("include", "simulation", "components", "connections", "record", "outputs", "metrics", "plot")
 SIM_KEYS = ("start", "stop", "step", "algorithm", "realtime")
 COMPONENT_KEYS = ("fmu", "parameters", "start", "description")
-CONNECTION_KEYS = ("connect", "gain", "offset")
+CONNECTION_KEYS = ("connect", "gain", "offset", "delay")
 RECORD_KEYS = ("interval", "variables")
 OUTPUT_KEYS = ("csv", "mat", "metrics", "plots")
 METRIC_KEYS = ("rmse", "max_abs")
@@ -58,6 +58,7 @@ class ConnectionConfig:
     offset: float
     transformed: bool  # the config gave gain or offset
     loc: Loc
+    delay: int = 0  # communication steps between the source's output and the input (0 or 1)
 
     @property
     def src(self):
@@ -331,7 +332,7 @@ def parse_connections(doc):
     out = []
     for n, item in enumerate(raw):
         loc = doc.loc("connections", n)
-        gain, offset, transformed = 1.0, 0.0, False
+        gain, offset, transformed, delay = 1.0, 0.0, False, 0
         if isinstance(item, dict):
             _check_keys(item, CONNECTION_KEYS, doc, ("connections", n), "a connection")
             if "connect" not in item:
@@ -341,6 +342,11 @@ def parse_connections(doc):
             gain = _number(item.get("gain", 1.0), loc, "gain")
             offset = _number(item.get("offset", 0.0), loc, "offset")
             text = _string(item["connect"], loc, "connect")
+            delay = item.get("delay", 0)
+            if isinstance(delay, bool) or delay not in (0, 1):
+                raise CosimError(str(loc), f"connection delay = {delay!r}: must be 0 or 1 (steps)",
+                                 "write delay = 1 for a connection that carries the value of the "
+                                 "previous communication point (one sample of I/O latency)")
         elif isinstance(item, str):
             text = item
         else:
@@ -350,7 +356,7 @@ def parse_connections(doc):
         if not m:
             raise CosimError(str(loc), f"cannot read connection '{text}'",
                              'write it as "component.output -> component.input"')
-        out.append(ConnectionConfig(*m.groups(), gain, offset, transformed, loc))
+        out.append(ConnectionConfig(*m.groups(), gain, offset, transformed, loc, delay))
     return out
 
 

@@ -7,7 +7,9 @@ after the inputs they feed through from are set: the plan's schedule), so a
 controller with direct feedthrough answers the measurement of the same
 point, as on the rig. Jacobi: every FMU steps on the outputs read right
 after the previous step, with no propagation (one step of delay per
-feedthrough)."""
+feedthrough). A connection with delay = 1 carries its source's value of the
+previous communication point in either algorithm (one sample of I/O latency,
+as a pipelined HIL exchange has)."""
 
 import signal
 import tempfile
@@ -110,7 +112,9 @@ class Master:
         for s in self.slaves.values():
             s.bind_calls(self.sim.step)
         schedule = self._schedule()
-        self.out_pool = np.zeros(sum(len(vs) for kind, _, vs in schedule if kind == "get"))
+        n_out = sum(len(vs) for kind, _, vs in schedule if kind == "get")
+        delayed = [c for c in plan.connections if c.delay]
+        self.out_pool = np.zeros(n_out + len(delayed))  # + the held values of delayed connections
         self.in_pool = np.zeros(sum(len(vs) for kind, _, vs in schedule if kind == "set"))
         batches, self.out_index, start = {}, {}, 0
         for i, (kind, name, names) in enumerate(schedule):
@@ -120,15 +124,22 @@ class Master:
                 for n, v in enumerate(order):
                     self.out_index[(name, v.name)] = start + n
                 batches[i], start = batch, end
+        # a delayed connection reads a slot that holds its source's value of the
+        # previous communication point (copied by _hold after each propagation)
+        self.held = {(c.dst_comp, c.dst_var): n_out + j for j, c in enumerate(delayed)}
+        self.hold_src = np.array([self.out_index[(c.src_comp, c.src_var)] for c in delayed], dtype=np.intp)
+        self.hold_dst = np.arange(n_out, n_out + len(delayed), dtype=np.intp)
         feeding = {(c.dst_comp, c.dst_var): c for c in plan.connections}
+        self.source_index = {k: self.held.get(k, self.out_index[(c.src_comp, c.src_var)])
+                             for k, c in feeding.items()}
         start = 0
         for i, (kind, name, names) in enumerate(schedule):
             if kind == "set":  # in source order: adjacent sources can be read in place
                 conns = sorted((feeding[(name, v)] for v in names),
-                               key=lambda c: self.out_index[(c.src_comp, c.src_var)])
+                               key=lambda c: self.source_index[(c.dst_comp, c.dst_var)])
                 batches[i], start, _ = self.slaves[name].set_batch(
                     [c.dst for c in conns], self.in_pool, start, self.out_pool,
-                    [self.out_index[(c.src_comp, c.src_var)] for c in conns],
+                    [self.source_index[(c.dst_comp, c.dst_var)] for c in conns],
                     [c.gain for c in conns], [c.offset for c in conns])
         self.ops = [batches[i].run for i in range(len(schedule))]
         self.set_ops = [batches[i].run for i, b in enumerate(schedule) if b[0] == "set"]
@@ -151,12 +162,24 @@ class Master:
         for s in self.slaves.values():
             s.exit_initialization()
         # the consistent values at the start point: in the pools and at the inputs
+        # (a delayed connection starts on its source's value at the start point)
         if sim.algorithm == "jacobi":
-            for op in self.get_ops + self.set_ops:
+            for op in self.get_ops:
+                op(sim.start)
+            self._hold()
+            for op in self.set_ops:
                 op(sim.start)
         else:
             for op in self.ops:
                 op(sim.start)
+            if len(self.hold_dst):
+                self._hold()
+                for op in self.ops:
+                    op(sim.start)
+
+    def _hold(self):
+        """Delayed connections: keep the sources' values of this point for the next one."""
+        self.out_pool[self.hold_dst] = self.out_pool[self.hold_src]
 
     def _columns(self):
         feeding = {(c.dst_comp, c.dst_var): c for c in self.plan.connections}
@@ -164,7 +187,7 @@ class Master:
         for cname, v in self.plan.record:
             c = feeding.get((cname, v.name))
             if c is not None:
-                cols.append((f"{cname}.{v.name}", v.unit or "", self.out_index[(c.src_comp, c.src_var)],
+                cols.append((f"{cname}.{v.name}", v.unit or "", self.source_index[(cname, v.name)],
                              c.gain, c.offset))
             else:
                 cols.append((f"{cname}.{v.name}", v.unit or "", self.out_index[(cname, v.name)], 1.0, 0.0))
@@ -211,6 +234,7 @@ class Master:
         steps = [(s._step, s) for s in slaves]  # the prepared doStep calls
         ops, set_ops, get_ops = self.ops, self.set_ops, self.get_ops
         jacobi = sim.algorithm == "jacobi"
+        hold = self._hold if len(self.hold_dst) else None
         pacer = Pacer(h, n) if sim.realtime else None  # step k ends at wall start + k h
         progress = self.progress
         wall0 = time.perf_counter()
@@ -226,12 +250,16 @@ class Master:
                         op(t)
                     for s in slaves:
                         s.do_step(t)
+                    if hold is not None:  # before the outputs of t_k+1 replace those of t_k
+                        hold()
                     for op in get_ops:
                         op(t + h)
                 else:  # every FMU from consistent inputs at t_k, then t_k+1 made consistent
                     for step, s in steps:
                         if step(t) > 1 or s.fmi == 3:
                             s.check_step(t)
+                    if hold is not None:  # before the outputs of t_k+1 replace those of t_k
+                        hold()
                     t_next = t0 + (k + 1) * h
                     for op in ops:
                         op(t_next)

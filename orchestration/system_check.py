@@ -38,6 +38,7 @@ class Connection:
     gain: float
     offset: float
     loc: object
+    delay: int = 0  # steps (0 or 1): the input gets the source's value of the previous point
 
     @property
     def src_var(self):
@@ -198,7 +199,7 @@ def _connection(c, comps):
                     "as { connect = ..., gain = ..., offset = ... }")
         raise CosimError(where, f"unit mismatch: {c.src} is in {src.unit or 'no unit'}, {c.dst} in "
                          f"{dst.unit or 'no unit'}", hint)
-    return Connection(c.src_comp, src, c.dst_comp, dst, c.gain, c.offset, c.loc)
+    return Connection(c.src_comp, src, c.dst_comp, dst, c.gain, c.offset, c.loc, c.delay)
 
 
 def _record(cfg, comps, step):

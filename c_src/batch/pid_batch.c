@@ -14,7 +14,34 @@ static int spec_ok(const BatchSpec *s)
     return s->model >= 0 && s->model < AVSA_NMODELS && s->n_steps > 0 && s->Ts > 0.0 &&
            s->v_max > 0.0 && s->limit_deg > 0.0 && s->ref_tau >= 0.0 &&
            (s->ref_order == 1 || s->ref_order == 2) &&
-           (s->anti_windup == PID_AW_NONE || s->anti_windup == PID_AW_CLAMP);
+           (s->anti_windup == PID_AW_NONE || s->anti_windup == PID_AW_CLAMP) &&
+           (s->latency_mode == BATCH_LAT_NONE || s->latency_mode == BATCH_LAT_JACOBI ||
+            s->latency_mode == BATCH_LAT_DELAY) &&
+           s->latency >= 0.0 && s->latency <= BATCH_MAX_DELAY &&
+           s->plant_model >= -1 && s->plant_model < AVSA_NMODELS && s->plant_w >= 0.0 &&
+           s->plant_w < 1.0 && (s->plant_w == 0.0 || s->plant_model < AVSA_NMODELS - 1) &&
+           s->plant_before >= -1 && s->plant_before < AVSA_NMODELS;
+}
+
+/* One plant sample with the command u_new held for the fraction 1 - f of it and
+ * u_old for f: the linear part sees the mean of the two static outputs. */
+static void plant_step(HamState *hs, const HamTable *ham, AvsaPick pick, double u_new, double u_old,
+                       double f, double limit_deg)
+{
+    HamState a = *hs, b = *hs;
+    double ya, yb;
+    if (f == 0.0) {
+        ham_step(hs, ham, pick, u_new, limit_deg);
+        return;
+    }
+    ya = ham_step(&a, ham, pick, u_new, limit_deg);
+    yb = ham_step(&b, ham, pick, u_old, limit_deg);
+    if (a.at_stop || b.at_stop) { /* a stop: the command held longer decides */
+        *hs = f < 0.5 ? a : b;
+        return;
+    }
+    *hs = a;
+    hs->y[0] = (1.0 - f) * ya + f * yb;
 }
 
 static void run(const BatchSpec *spec, const double *gains, double *metrics, double *r_out,
@@ -22,9 +49,12 @@ static void run(const BatchSpec *spec, const double *gains, double *metrics, dou
 {
     SchedConfig c;
     SchedState s;
-    SchedOut o;
+    SchedOut o, scratch_out;
     HamTable ham;
     HamState hs;
+    SchedState scratch;
+    double hist[BATCH_MAX_DELAY + 2], r_prev = 0.0, th_prev = 0.0, frac = 0.0;
+    int lag = 0;
     RefFilter rf;
     PidGains g;
     AvsaPick pick;
@@ -53,8 +83,12 @@ static void run(const BatchSpec *spec, const double *gains, double *metrics, dou
     if (spec->corrected) ham_table_integrator_corrected(&ham);
     ham_rest(&hs, 0.0, spec->limit_deg);
     ref_filter_init(&rf, spec->ref_order, spec->ref_tau, 0.0);
-    pick.lo = spec->model;
-    pick.w = 0.0;
+    pick.lo = spec->plant_model < 0 ? spec->model : spec->plant_model;
+    pick.w = spec->plant_model < 0 ? 0.0 : spec->plant_w;
+    if (spec->latency_mode == BATCH_LAT_DELAY) {
+        lag = (int)floor(spec->latency);
+        frac = spec->latency - lag;
+    }
     /* the stiffness whose eq. 4 voltage difference is this model's dV */
     S_ref = avsa_stiffness_from_dv(AVSA_CW, (double)(spec->model + 1));
     sched_init(&c, &s, 0.0, S_ref);
@@ -62,8 +96,21 @@ static void run(const BatchSpec *spec, const double *gains, double *metrics, dou
         double raw = k < half ? spec->A_r : -spec->A_r;
         double r = ref_filter_output(&rf, raw), theta = hs.y[0], e, u_p, dV_p;
         int in_settle = (k < half && k >= half - n_settle) || k >= spec->n_steps - n_settle;
-        sched_sample(&c, &s, r, S_ref, theta, &o, &s);
+        if (spec->latency_mode == BATCH_LAT_JACOBI) {
+            /* the output read after the last commit, on the inputs it was made with */
+            sched_sample(&c, &s, k ? r_prev : r, S_ref, k ? th_prev : theta, &o, &scratch);
+            sched_sample(&c, &s, r, S_ref, theta, &scratch_out, &s);
+        } else {
+            sched_sample(&c, &s, r, S_ref, theta, &o, &s);
+        }
+        r_prev = r;
+        th_prev = theta;
         avsa_combine(o.V1, o.V2, &u_p, &dV_p);
+        {
+            int j;
+            for (j = BATCH_MAX_DELAY + 1; j > 0; j--) hist[j] = k ? hist[j - 1] : u_p;
+            hist[0] = u_p;
+        }
         e = r - theta;
         e_f = 0.95 * e_f + 0.05 * e_prev; /* eq. 24: 0.05 q^-1 / (1 - 0.95 q^-1) */
         e_prev = e;
@@ -80,9 +127,13 @@ static void run(const BatchSpec *spec, const double *gains, double *metrics, dou
         if (r_out) {
             r_out[k] = r;
             theta_out[k] = theta;
-            u_out[k] = o.u;
+            u_out[k] = hist[lag];
         }
-        ham_step(&hs, &ham, pick, u_p, spec->limit_deg);
+        {
+            int kk = k < half ? k : k - half, first = spec->plant_before >= 0 && kk < half / 2;
+            AvsaPick before = {spec->plant_before, 0.0};
+            plant_step(&hs, &ham, first ? before : pick, hist[lag], hist[lag + 1], frac, spec->limit_deg);
+        }
         ref_filter_step(&rf, raw, spec->Ts);
     }
     metrics[PB_LITERAL] = sqrt(sum_f / spec->n_steps);

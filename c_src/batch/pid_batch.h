@@ -10,9 +10,10 @@
  *             with reversal, a second step A_r -> -A_r half way (one period of
  *             the paper's square references: the loop leaves a held position)
  *   theta(k)  the Hammerstein model's output (deg), at rest at 0 for k = 0
- *   u(k)      sched_sample(GAHAM, every table point = the candidate gains)
+ *   u(k)      sched_sample(GAHAM, every table point = the candidate gains),
+ *             reaching the plant as latency_mode says (below)
  *   (V1, V2)  avsa_split, read back by avsa_combine as the plant does
- *   theta(k+1) = ham_step(model, u(k))
+ *   theta(k+1) = ham_step(plant model, u(k))
  */
 #ifndef PID_BATCH_H
 #define PID_BATCH_H
@@ -30,7 +31,27 @@ typedef struct {
     double Ts;          /* s */
     double limit_deg;   /* deg, link stops */
     double settle_time; /* s, final window of the steady-state metric */
+    /* appended: the uncertainty the robust tuning scores each candidate over */
+    int latency_mode;   /* BATCH_LAT_NONE, BATCH_LAT_JACOBI or BATCH_LAT_DELAY */
+    double latency;     /* BATCH_LAT_DELAY: samples, 0 <= latency <= BATCH_MAX_DELAY (fractional ok) */
+    int plant_model;    /* Table 1 column of the plant (-1: the same as model) */
+    double plant_w;     /* plant = (1 - w) model[plant_model] + w model[plant_model + 1], 0 <= w < 1 */
+    int plant_before;   /* -1, or the Table 1 column of the plant over the first half of each
+                           plateau (a stiffness step half way: the holding voltage jumps) */
 } BatchSpec;
+
+/* How the controller's command reaches the plant at sample k:
+ *   NONE    u(k) = C(state k, inputs k): the Gauss-Seidel master (the paper's loop)
+ *   JACOBI  exactly what a Jacobi master (libcosim's fixed step too) does with the
+ *           PIDScheduler FMU: the plant gets the output read right after the
+ *           controller committed sample k-1, i.e. C(state k, inputs k-1)
+ *   DELAY   u(k) = C(state k-n, inputs k-n) for latency = n (an integer: the
+ *           pipelined HIL exchange or a delayed connection); a fraction f of a
+ *           sample between n and n + 1 blends the two commands' static outputs:
+ *           x = (1 - f) NL(u(k-n)) + f NL(u(k-n-1)) (the old command held for a
+ *           fraction f of the sample, the linear part sees the mean). */
+enum { BATCH_LAT_NONE = 0, BATCH_LAT_JACOBI = 1, BATCH_LAT_DELAY = 2 };
+#define BATCH_MAX_DELAY 3
 
 /* metrics per gain set, in this order */
 enum {

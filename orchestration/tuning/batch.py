@@ -21,6 +21,7 @@ CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Wpedantic
 PB_LITERAL, PB_RMSE, PB_DU_RMS, PB_SS_ERR, PB_OVERSHOOT, PB_SAT_FRAC, PB_NMETRICS = range(7)
 METRIC_NAMES = ("literal", "rmse", "du_rms", "ss_err", "overshoot", "sat_frac")
 AW = {"none": 1, "clamping": 2}
+LATENCY = {"none": 0, "jacobi": 1, "delay": 2}  # pid_batch.h BATCH_LAT_*
 
 
 class BatchSpec(ctypes.Structure):
@@ -28,7 +29,9 @@ class BatchSpec(ctypes.Structure):
                 ("ref_order", ctypes.c_int), ("n_steps", ctypes.c_int), ("reversal", ctypes.c_int),
                 ("A_r", ctypes.c_double),
                 ("ref_tau", ctypes.c_double), ("v_max", ctypes.c_double), ("Ts", ctypes.c_double),
-                ("limit_deg", ctypes.c_double), ("settle_time", ctypes.c_double)]
+                ("limit_deg", ctypes.c_double), ("settle_time", ctypes.c_double),
+                ("latency_mode", ctypes.c_int), ("latency", ctypes.c_double),
+                ("plant_model", ctypes.c_int), ("plant_w", ctypes.c_double), ("plant_before", ctypes.c_int)]
 
 
 def build(lib=LIB):
@@ -65,13 +68,18 @@ def library(lib=LIB):
 
 
 def make_spec(model, A_r, *, corrected=False, anti_windup="none", ref_order=2, ref_tau=0.25,
-              duration=10.0, reversal=False, v_max=12.0, Ts=0.012, limit_deg=90.0, settle_time=1.0):
+              duration=10.0, reversal=False, v_max=12.0, Ts=0.012, limit_deg=90.0, settle_time=1.0,
+              latency="none", delay=0.0, plant_model=-1, plant_w=0.0, plant_before=-1):
     """model: 0..4 (dV = 1..5 V); A_r in deg; duration in s per step (834 samples
-    for 10 s); reversal: a second step to -A_r after the first duration."""
+    for 10 s); reversal: a second step to -A_r after the first duration;
+    latency: none | jacobi | delay (delay samples, fractional ok); plant_model,
+    plant_w: the plant's Table 1 column and blend weight (-1: the controller's);
+    plant_before: the plant's column over the first half of each plateau (-1: no switch)."""
     n = int(np.ceil(duration / Ts - 1e-9)) + 1
     return BatchSpec(int(model), int(bool(corrected)), AW[anti_windup], int(ref_order),
                      2 * n if reversal else n, int(bool(reversal)), float(A_r), float(ref_tau),
-                     float(v_max), float(Ts), float(limit_deg), float(settle_time))
+                     float(v_max), float(Ts), float(limit_deg), float(settle_time), LATENCY[latency],
+                     float(delay), int(plant_model), float(plant_w), int(plant_before))
 
 
 def _ptr(a):

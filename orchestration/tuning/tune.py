@@ -11,7 +11,7 @@ import numpy as np
 from scipy.optimize import differential_evolution
 from scipy.stats import qmc
 
-from . import batch, cost
+from . import batch, cost, robust
 from .table import grid
 
 POPSIZE = 30
@@ -21,6 +21,8 @@ MAXITER = 100
 def tune_point(job):
     """job: dict(model, A_r, kind, seed, corrected, anti_windup). Returns a result dict."""
     t0 = time.perf_counter()
+    if job["kind"] == "robust":
+        return robust_point(job, t0)
     spec = batch.make_spec(job["model"], job["A_r"], corrected=job["corrected"],
                            anti_windup=job["anti_windup"], reversal=cost.REVERSAL[job["kind"]])
     bounds = cost.bounds_list()
@@ -45,12 +47,32 @@ def tune_point(job):
             "seconds": time.perf_counter() - t0}
 
 
-def jobs(kind, seed, corrected=False, anti_windup="none", maxiter=MAXITER, popsize=POPSIZE):
+def robust_point(job, t0):
+    """One grid point with the robust cost (robust.py): the same search, the
+    fitness summed over the uncertainty set plus the margin penalty."""
+    bounds = robust.bounds_list()
+    lo, hi = np.array(bounds).T
+    init = qmc.scale(qmc.LatinHypercube(d=4, rng=job["seed"]).random(job.get("popsize", POPSIZE)), lo, hi)
+    res = differential_evolution(robust.fitness(job), bounds, init=init, maxiter=job.get("maxiter", MAXITER),
+                                 polish=False, vectorized=True, updating="deferred", tol=0.0,
+                                 rng=job["seed"])
+    d = robust.describe(job, res.x)
+    gs = d["members"]["gs/pub/own/ref2"]
+    feasible = d["worst_ss_err"] <= cost.SS_FEASIBLE and any(
+        v is not None and v["stable"] for v in d["margins"].values())
+    return {"dV": job["model"] + 1, "A_r": job["A_r"], "cost_kind": "robust", "gains": res.x.tolist(),
+            "cost": float(res.fun), "metrics": gs, "robust": d, "on_bounds": robust.on_bounds(res.x),
+            "feasible": bool(feasible), "generations": int(res.nit), "evaluations": int(res.nfev),
+            "seconds": time.perf_counter() - t0}
+
+
+def jobs(kind, seed, corrected=False, anti_windup="none", maxiter=MAXITER, popsize=POPSIZE,
+         combination="mean"):
     out = []
     for n, (dv, ar) in enumerate(grid()):
         out.append({"model": dv - 1, "A_r": float(ar), "kind": kind, "seed": seed + n,
                     "corrected": corrected, "anti_windup": anti_windup, "maxiter": maxiter,
-                    "popsize": popsize})
+                    "popsize": popsize, "combination": combination})
     return out
 
 

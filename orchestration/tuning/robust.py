@@ -1,0 +1,170 @@
+"""The robust cost: every candidate gain set is scored on an uncertainty set of
+loops, not on the one loop it will be tuned in.
+
+Each member is one closed loop of pid_batch.c (the FMU's C code): a square
+period 0 -> A_r -> -A_r through the reference filter, PLATEAU seconds per
+plateau (the scenarios' square references hold 5 s), scored with the smooth
+cost of cost.py (error RMSE + W_DU * RMS voltage increment + W_SS * error over
+the last second of each plateau). The set spans what a user's loop changes:
+
+  latency      none (Gauss-Seidel, the paper's loop), jacobi (the output a
+               Jacobi master such as libcosim's reads: the controller answered
+               the previous sample's inputs), one whole sample (pipelined HIL,
+               delayed connection)
+  plant        Table 1 as published, and integrator-corrected; the model of
+               the neighbouring dV (the plant interpolates between models the
+               controller's grid point only approximates)
+  reference    first- and second-order filters, tau = 0.25 s
+
+Combination (measured, see README.md "Robust tuning"): mean + worst over the
+set. Worst case alone lets one hard member decide all four gains and leaves
+the easy members (the Gauss-Seidel loop) slower than they need to be; the mean
+alone accepts a member that limit-cycles when the others are good.
+"""
+
+import numpy as np
+
+from . import batch, cost
+
+PLATEAU = 5.0  # s per plateau (834 samples for a whole square period)
+W_DU = 2.0  # deg per V of RMS voltage increment (cost.py's smooth cost uses 10)
+COMBINATIONS = ("mean+worst", "worst", "mean")
+
+
+def neighbour(model):
+    """The neighbouring dV model (dV = 2 for dV = 1, else dV - 1)."""
+    return 1 if model == 0 else model - 1
+
+
+def members(model, full=False):
+    """[(name, make_spec kwargs)] of the uncertainty set for one Table 1 column.
+    full=False: the tuning's set (10 loops chosen so that every uncertainty
+    appears with the latencies it interacts with); full=True: all 24
+    combinations and the 2 stiffness steps (the verification after tuning)."""
+    lat = [("gs", dict(latency="none")), ("jacobi", dict(latency="jacobi")),
+           ("delay1", dict(latency="delay", delay=1.0))]
+    coef = [("pub", dict(corrected=False)), ("corr", dict(corrected=True))]
+    plant = [("own", dict(plant_model=-1)), ("nbr", dict(plant_model=neighbour(model)))]
+    ref = [("ref2", dict(ref_order=2)), ("ref1", dict(ref_order=1))]
+    out = []
+    for ln, lk in lat:
+        for cn, ck in coef:
+            for pn, pk in plant:
+                for rn, rk in ref:
+                    keep = full or (pn == "own" and rn == "ref2") or (ln != "gs" and pn == "nbr" and
+                                                                        rn == "ref1" and cn == "pub")
+                    if keep:
+                        out.append((f"{ln}/{cn}/{pn}/{rn}", {**lk, **ck, **pk, **rk}))
+    for ln, lk in lat[:2]:  # a stiffness step half way through each plateau
+        out.append((f"{ln}/pub/step/ref2", {**lk, "corrected": False, "plant_before": neighbour(model)}))
+    return out
+
+
+def specs(model, A_r, anti_windup="clamping", full=False, plateau=PLATEAU):
+    return [(name, batch.make_spec(model, A_r, anti_windup=anti_windup, reversal=True, duration=plateau,
+                                   **kw)) for name, kw in members(model, full)]
+
+
+def scores(spec_list, gains):
+    """(n_members, n_candidates) smooth costs and the (n_members, n, 6) metrics."""
+    m = np.stack([batch.evaluate(s, gains) for _, s in spec_list])
+    c = m[..., batch.PB_RMSE] + W_DU * m[..., batch.PB_DU_RMS] + cost.W_SS * m[..., batch.PB_SS_ERR]
+    return c, m
+
+
+def combine(kind, c):
+    """c: (n_members, n) -> (n,)."""
+    if kind == "mean+worst":
+        return c.mean(axis=0) + c.max(axis=0)
+    if kind == "worst":
+        return c.max(axis=0)
+    if kind == "mean":
+        return c.mean(axis=0)
+    raise ValueError(f"unknown combination '{kind}': use one of {', '.join(COMBINATIONS)}")
+
+
+# ---- the robust tuning's fitness --------------------------------------------
+
+# (low, high) per gain, paper units; README.md "Robust tuning" gives the reasons.
+#   P: one encoder count (0.35 deg) must not command more than ~1 V: |P| <= 3 V/deg.
+#   I: a 1 deg error may ramp the command to the full 12 V in no less than 1.2 s.
+#   D: |D| <= 0.5 V s/deg, with N <= 200 1/s: the derivative's response to an
+#      error jump of one count, D N / (1 + N Ts / 2) * 0.35 deg, stays below 16 V.
+#   N: the trapezoidal derivative pole (1 - N Ts/2) / (1 + N Ts/2) stays above
+#      -0.09 (no ringing at the sample rate) for N <= 200; N >= 1 1/s (a derivative
+#      filter slower than that is an integrator in disguise).
+BOUNDS = {"P": (-3.0, 0.0), "I": (-10.0, 0.0), "D": (-0.5, 0.0), "N": (1.0, 200.0)}
+DM_GOAL = 0.024  # s, two samples
+GM_GOAL_DB = 6.0
+W_MARGIN = 20.0  # cost per missing sample of delay margin / per missing 6 dB
+
+
+def bounds_list():
+    return [BOUNDS[k] for k in ("P", "I", "D", "N")]
+
+
+def margin_penalty(model, A_r, gains):
+    """W_MARGIN * (missing delay margin in samples + missing gain margin in units
+    of 6 dB), worst of the published and corrected coefficients (a set where
+    the point cannot be held is skipped)."""
+    from . import margins
+
+    pen = np.zeros(len(np.atleast_2d(gains)))
+    for corrected in (False, True):
+        m = margins.margins(model, A_r, gains, corrected)
+        if m is None:
+            continue
+        dm = np.maximum(0.0, DM_GOAL - m["dm"]) / 0.012
+        gm = np.maximum(0.0, GM_GOAL_DB - margins.margin_db(m)) / GM_GOAL_DB
+        pen = np.maximum(pen, W_MARGIN * (dm + gm))
+    return pen
+
+
+def fitness(job):
+    """x (4, S) -> (S,) for scipy's vectorized differential_evolution."""
+    sl = specs(job["model"], job["A_r"], job["anti_windup"])
+    how = job.get("combination", "mean")
+
+    def f(x):
+        g = np.ascontiguousarray(x.T)
+        return combine(how, scores(sl, g)[0]) + margin_penalty(job["model"], job["A_r"], g)
+    return f
+
+
+def describe(job, gains):
+    """What the report needs about one tuned point: per-member metrics on the
+    full set of 24 loops and the margins."""
+    from . import margins
+
+    g = np.asarray(gains, float)[None]
+    full = specs(job["model"], job["A_r"], job["anti_windup"], full=True)
+    c, m = scores(full, g)
+    names = [n for n, _ in full]
+    worst = int(np.argmax(m[:, 0, batch.PB_RMSE]))
+    out = {"members": {n: dict(zip(batch.METRIC_NAMES, map(float, m[i, 0]))) for i, n in enumerate(names)},
+           "worst_member": names[worst], "worst_rmse": float(m[worst, 0, batch.PB_RMSE]),
+           "worst_ss_err": float(m[:, 0, batch.PB_SS_ERR].max()),
+           "gs_rmse": float(m[names.index("gs/pub/own/ref2"), 0, batch.PB_RMSE]),
+           "jacobi_rmse": float(m[names.index("jacobi/pub/own/ref2"), 0, batch.PB_RMSE]),
+           "margins": {}}
+    for corrected in (False, True):
+        mm = margins.margins(job["model"], job["A_r"], g, corrected)
+        key = "corrected" if corrected else "published"
+        out["margins"][key] = None if mm is None else {
+            "u_star_V": float(mm["u_star"]), "slope_deg_per_V": float(mm["k"]),
+            "gm_dB": float(margins.margin_db(mm)[0]), "dm_s": float(mm["dm"][0]),
+            "stable": bool(mm["stable"][0])}
+    return out
+
+
+def on_bounds(gains, rel=1e-3):
+    """Names of the gains that ended on a search bound (within rel of its width)."""
+    out = []
+    for name, x in zip(("P", "I", "D", "N"), gains):
+        lo, hi = BOUNDS[name]
+        tol = rel * (hi - lo)
+        if x <= lo + tol:
+            out.append(f"{name}=low bound {lo:g}")
+        elif x >= hi - tol:
+            out.append(f"{name}=high bound {hi:g}")
+    return out
