@@ -74,6 +74,7 @@ static void run(const BatchSpec *spec, const double *gains, double *metrics, dou
     c.switch_pole = 3.0;
     c.switch_tol = 0.01;
     c.aw = (PidAntiWindup)spec->anti_windup;
+    c.soft_mode = SCHED_SOFT_FILTER; /* LS only */
     gain_table_fill(&c.table, &g);
     {
         int i;

@@ -66,15 +66,28 @@ static double ls(const SchedConfig *c, const SchedState *s, double dV, double e,
     bool soft = s->soft;
     for (i = 0; i < AVSA_NMODELS; i++)
         u_pid[i] = pid_sample(&s->pid[i], &c->ls[i], e, c->Ts, c->aw, c->v_max, &next->pid[i]);
-    if (k != s->active) { /* a switch: eq. 22 starts from the last output */
-        soft = true;
-        u_soft = s->u_prev;
+    if (c->soft_mode == SCHED_SOFT_BUMPLESS) {
+        /* only the jump of the switch decays through eq. 22; the new PID acts at once */
+        if (k != s->active) {
+            soft = true;
+            u_soft = s->u_prev - u_pid[k];
+        }
+        if (soft) {
+            u_soft *= lp_alpha(1.0 / c->switch_pole, c->Ts);
+            if (fabs(u_soft) < c->switch_tol) soft = false;
+        }
+        u = soft ? u_pid[k] + u_soft : u_pid[k];
+    } else {
+        if (k != s->active) { /* a switch: eq. 22 starts from the last output */
+            soft = true;
+            u_soft = s->u_prev;
+        }
+        if (soft) {
+            u_soft = lp_step(u_soft, u_pid[k], lp_alpha(1.0 / c->switch_pole, c->Ts));
+            if (fabs(u_soft - u_pid[k]) < c->switch_tol) soft = false;
+        }
+        u = soft ? u_soft : u_pid[k];
     }
-    if (soft) {
-        u_soft = lp_step(u_soft, u_pid[k], lp_alpha(1.0 / c->switch_pole, c->Ts));
-        if (fabs(u_soft - u_pid[k]) < c->switch_tol) soft = false;
-    }
-    u = soft ? u_soft : u_pid[k];
     next->active = k;
     next->soft = soft;
     next->u_soft = soft ? u_soft : 0.0;

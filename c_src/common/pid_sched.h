@@ -21,6 +21,11 @@ typedef enum {
     SCHED_SWITCHING = 2     /* LS */
 } SchedMode;
 
+typedef enum {
+    SCHED_SOFT_FILTER = 1,  /* eq. 22 on the output: 3/(s+3) follows the new PID from the last output */
+    SCHED_SOFT_BUMPLESS = 2 /* eq. 22 on the jump only: new PID output + the jump decaying through 3/(s+3) */
+} SchedSoft;
+
 typedef struct {
     SchedMode mode;
     double Ts;            /* s, controller sample time */
@@ -29,6 +34,7 @@ typedef struct {
     double switch_pole;   /* 1/s, eq. 22: G_S = p / (s + p) */
     double switch_tol;    /* V: eq. 22 is bypassed again once |u_S - u_PID| < switch_tol */
     PidAntiWindup aw;
+    SchedSoft soft_mode;  /* LS: how eq. 22 reads (0 is taken as SCHED_SOFT_FILTER) */
     PidGains ls[AVSA_NMODELS]; /* LS gains (Table 3), paper units */
     GainTable table;           /* GAHAM gains, paper units */
 } SchedConfig;
@@ -39,7 +45,7 @@ typedef struct {
     int active;                 /* LS: index 0..4 used in the last sample */
     double u_prev;              /* switch block output of the last sample, V */
     bool soft;                  /* LS: eq. 22 engaged in the last sample */
-    double u_soft;              /* LS: eq. 22 filter output of the last sample, V */
+    double u_soft;              /* LS: eq. 22 filter output (bumpless: the jump left) of the last sample, V */
 } SchedState;
 
 typedef struct {

@@ -59,6 +59,10 @@ LINK_PARAMETERS = [
     ("max_missed", 100009, dict(type="Integer", start=3, min=1,
                                 description="on_miss = error: the step returns Error at this "
                                             "many consecutive misses")),
+    ("pipelined", 100010, dict(type="Boolean", start=False,
+                               description="Pipelined exchange: the outputs over step k are the "
+                                           "target's answer to the inputs of step k-1 (a whole "
+                                           "sample to compute, one sample of latency)")),
 ]
 DIAGNOSTICS = [
     ("link_ok", 100101, dict(type="Boolean", description="The last exchange got a valid reply")),

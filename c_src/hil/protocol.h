@@ -29,6 +29,7 @@ typedef enum {
 #define HIL_FLAG_NO_SESSION 0x01u /* the target does not know this session: handshake again */
 #define HIL_FLAG_WATCHDOG 0x02u   /* the target's watchdog tripped since the last frame */
 #define HIL_FLAG_HAS_OUTPUTS 0x04u
+#define HIL_FLAG_PIPELINED 0x08u  /* STEP request: reply with the outputs at t (these inputs, before the step) */
 
 typedef struct {
     uint8_t type;

@@ -271,6 +271,7 @@ static Ex with_inputs(FmuModel *m, Slot *s, uint8_t type, double t, double h, do
     req.type = type;
     req.time = t;
     req.h = h;
+    if (type == HIL_STEP && m->v.pipelined) req.flags |= HIL_FLAG_PIPELINED;
     read_inputs(m, inputs);
     memcpy(req.values, inputs, f->n_inputs * sizeof(double));
     req.n_values = (uint16_t)f->n_inputs;
@@ -429,7 +430,8 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
     double inputs[HIL_IFACE_MAX];
     read_inputs(m, inputs);
     int fresh = m->s.cache_valid && memcmp(&t, &m->s.cache_time, sizeof t) == 0 &&
-                (!m->v.hil_feedthrough || same_bits(inputs, m->s.cache_in, f->n_inputs));
+                (!m->v.hil_feedthrough || (m->v.pipelined && m->s.stepping) ||
+                 same_bits(inputs, m->s.cache_in, f->n_inputs));
     if (!m->s.step_missed && !fresh) {
         char why[1600];
         Slot *s = slot_of(m, 0);

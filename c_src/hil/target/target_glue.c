@@ -159,12 +159,19 @@ void target_step(Target *t, const HilFrame *req, HilFrame *rep) {
         fmu_log(&t->fi, FMU_ERROR, "logStatusError", "STEP before INIT");
         s = FMU_ERROR;
     }
+    int pipelined = (req->flags & HIL_FLAG_PIPELINED) != 0;
     if (s == FMU_OK) s = set_inputs(t, req);
-    if (s == FMU_OK) s = model_step(&t->fi, &t->m, req->time, req->h);
+    if (s == FMU_OK && pipelined) s = outputs_into(t, req->time, rep); /* the answer to these inputs */
+    if (s <= FMU_WARNING) {
+        FmuStatus s1 = model_step(&t->fi, &t->m, req->time, req->h);
+        if (s1 > s) s = s1;
+    }
     if (s <= FMU_WARNING) {
         t->time = req->time + req->h;
-        FmuStatus s2 = outputs_into(t, t->time, rep);
-        if (s2 > s) s = s2;
+        if (!pipelined) {
+            FmuStatus s2 = outputs_into(t, t->time, rep);
+            if (s2 > s) s = s2;
+        }
     }
     reply_status(t, rep, s, "the step failed");
 }

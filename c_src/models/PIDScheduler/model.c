@@ -112,6 +112,7 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
     c->switch_pole = v->switch_pole;
     c->switch_tol = v->switch_tolerance;
     c->aw = v->anti_windup == AntiWindup_clamping ? PID_AW_CLAMP : PID_AW_NONE;
+    c->soft_mode = v->soft_switching == SoftSwitching_bumpless ? SCHED_SOFT_BUMPLESS : SCHED_SOFT_FILTER;
     ls_gains(v, c->ls);
     sched_init(c, &m->s.st, v->theta_ref * RAD2DEG, v->stiffness_ref);
     return FMU_OK;
