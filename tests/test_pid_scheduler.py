@@ -138,7 +138,7 @@ def test_table_lookup_exact_on_grid_points():
 
 def test_ls_switching_eq21_and_soft_switch_eq22(open_fmu):
     f = open_fmu(fmu_path("PIDScheduler"))
-    f.initialize(scheduling="switching", V_limit=1e9, stiffness_ref=8.0)
+    f.initialize(scheduling="switching", soft_switching="filter", V_limit=1e9, stiffness_ref=8.0)
     n = 600
     S = np.concatenate([np.full(100, 8.0), np.full(150, 22.0), np.full(150, 45.0), np.full(100, 12.0),
                         np.full(100, 33.0)])

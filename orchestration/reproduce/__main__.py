@@ -3,7 +3,7 @@ import importlib
 import sys
 from pathlib import Path
 
-SECTIONS = ["orchestration.reproduce.paper", "orchestration.reproduce.thesis"]
+SECTIONS = ["orchestration.reproduce.paper", "orchestration.reproduce.robustness", "orchestration.reproduce.thesis"]
 
 
 def main(argv=None):

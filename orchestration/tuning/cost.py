@@ -31,8 +31,8 @@ BOUNDS = {"P": (-10.0, 0.0), "I": (-10.0, 0.0), "D": (-1.0, 0.0), "N": (10.0, 20
 W_DU = 10.0  # deg per V
 W_SS = 2.0
 SS_FEASIBLE = 1.0  # deg: RMS error over the last second above this = infeasible point
-COSTS = ("smooth", "literal")
-REVERSAL = {"smooth": True, "literal": False}  # square period vs the paper's single step
+COSTS = ("robust", "smooth", "literal")  # robust: robust.py, the shipped one
+REVERSAL = {"robust": True, "smooth": True, "literal": False}  # square period vs the paper's single step
 
 
 def bounds_list():

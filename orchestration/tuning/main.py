@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import cost, figure, table, tune
+from . import cost, figure, report, robust, table, tune
 from .batch import ROOT
 
 SHIPPED = ROOT / "c_src/models/PIDScheduler/resources/gaham_gains.txt"
@@ -18,17 +18,20 @@ def _parser():
     p = argparse.ArgumentParser(prog="python -m orchestration.tuning", description=__doc__)
     p.add_argument("--out", default="results/tuning", help="folder for tables, tuning.json, figures")
     p.add_argument("--table", default=str(SHIPPED),
-                   help="where the shipped (smooth-cost) table goes (default: the FMU's resource file)")
-    p.add_argument("--costs", nargs="+", choices=cost.COSTS, default=list(cost.COSTS),
-                   help="which costs to run (the first one that is 'smooth' writes --table)")
+                   help="where the shipped (robust-cost) table goes (default: the FMU's resource file)")
+    p.add_argument("--costs", nargs="+", choices=cost.COSTS, default=["robust"],
+                   help="which costs to run (default robust, the shipped one, which writes --table; "
+                        "smooth and literal are the single-loop costs, for comparison)")
+    p.add_argument("--combination", choices=robust.COMBINATIONS, default="mean",
+                   help="robust cost: how the uncertainty set's member costs combine (default mean)")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     p.add_argument("--seed", type=int, default=20240501, help="seed of point 0; point n uses seed + n")
     p.add_argument("--maxiter", type=int, default=tune.MAXITER)
     p.add_argument("--popsize", type=int, default=tune.POPSIZE)
     p.add_argument("--coefficients", choices=("published", "integrator_corrected"), default="published",
                    help="Table 1 as printed (default) or with a3 := -(1 + a1 + a2)")
-    p.add_argument("--anti-windup", choices=("none", "clamping"), default="none",
-                   help="must match the FMU's anti_windup parameter (default none)")
+    p.add_argument("--anti-windup", choices=("none", "clamping"), default="clamping",
+                   help="must match the FMU's anti_windup parameter (default clamping, as the FMU)")
     p.add_argument("--no-figures", action="store_true")
     return p
 
@@ -39,6 +42,8 @@ def _rows(results):
         m = r["metrics"]
         note = (f"cost={r['cost']:.4g} rmse={m['rmse']:.3g}deg ss={m['ss_err']:.3g}deg "
                 f"du={m['du_rms']:.3g}V" + ("" if r["feasible"] else " INFEASIBLE"))
+        if r.get("on_bounds"):
+            note += " BOUND: " + "; ".join(r["on_bounds"])
         rows.append((r["dV"], r["A_r"], *r["gains"], note))
     return rows
 
@@ -50,6 +55,24 @@ def _gain_array(results):
     return g
 
 
+def _robust_outputs(out, results, args, run):
+    """margins.md (python-control margins per point, bounds, worst members) and
+    the Fig. 12-style trend figure of the robust table."""
+    lines, summary = report.margin_table(results)
+    gains = _gain_array(results)
+    sens = report.sensitivity(results, args.anti_windup)
+    tr = report.trends(gains, sens)
+    (out / "margins.md").write_text("\n".join(["# Robust GAHAM table: margins of the linearized loop\n", *lines, "",
+                                               "## The paper's Fig. 12 trends, measured\n",
+                                               *[f"- {k}: {v}" for k, v in tr.items()], ""]), encoding="utf-8")
+    run.update({"margins": summary, "trends": tr})
+    print(f"robust: smallest delay margin {1e3 * summary['worst_dm_s']:.1f} ms, gain margin "
+          f"{summary['worst_gm_db']:.1f} dB; misses: {', '.join(summary['misses']) or 'none'}; "
+          f"on a bound: {sum(bool(r['on_bounds']) for r in results)} of 45 points (margins.md)")
+    if not args.no_figures:
+        report.figure(out / "fig12_robust_trends.png", gains, sens, "Robust GAHAM gains over (dV, A_r)")
+
+
 def main(argv=None):
     args = _parser().parse_args(argv)
     out = Path(args.out)
@@ -59,21 +82,29 @@ def main(argv=None):
                            "workers": args.workers, "coefficients": args.coefficients,
                            "anti_windup": args.anti_windup, "bounds": cost.BOUNDS,
                            "w_du": cost.W_DU, "w_ss": cost.W_SS, "ss_feasible_deg": cost.SS_FEASIBLE,
-                           "reference": "step 0 -> A_r through 1/(0.25 s + 1)^2", "duration_s": 10.0},
+                           "reference": "step 0 -> A_r through 1/(0.25 s + 1)^2", "duration_s": 10.0,
+                           "robust": {"combination": args.combination, "plateau_s": robust.PLATEAU,
+                                      "w_du": robust.W_DU, "bounds": robust.BOUNDS,
+                                      "members": [n for n, _ in robust.members(0)],
+                                      "dm_goal_s": robust.DM_GOAL, "gm_goal_db": robust.GM_GOAL_DB}},
               "runs": {}}
     for kind in args.costs:
         t0 = time.perf_counter()
         results = tune.run_jobs(tune.jobs(kind, args.seed, corrected, args.anti_windup, args.maxiter,
-                                          args.popsize), args.workers)
+                                          args.popsize, args.combination), args.workers)
         wall = time.perf_counter() - t0
         infeasible = [(r["dV"], r["A_r"]) for r in results if not r["feasible"]]
-        header = [f"GAHAM gains tuned by `python -m orchestration.tuning` ({kind} cost, see orchestration/tuning/cost.py)",
+        what = ("robust cost over the uncertainty set of orchestration/tuning/robust.py, "
+                f"{args.combination} of its members + margin penalty" if kind == "robust"
+                else f"{kind} cost, see orchestration/tuning/cost.py")
+        header = [f"GAHAM gains tuned by `python -m orchestration.tuning` ({what})",
                   f"differential_evolution popsize {args.popsize} maxiter {args.maxiter} seed {args.seed}+n, "
-                  f"Table 1 {args.coefficients}, anti-windup {args.anti_windup}",
+                  + ("Table 1 published and corrected" if kind == "robust" else f"Table 1 {args.coefficients}")
+                  + f", anti-windup {args.anti_windup}",
                   "infeasible points (kept as tuned, marked INFEASIBLE): "
                   + (", ".join(f"dV={d} A_r={a:g}" for d, a in infeasible) or "none")]
         table.write(out / f"gaham_gains_{kind}.txt", _rows(results), header)
-        if kind == "smooth" and args.table:
+        if kind == "robust" and args.table:
             table.write(args.table, _rows(results), header)
         report["runs"][kind] = {"wall_time_s": wall, "infeasible": infeasible,
                                 "mean_cost": float(np.mean([r["cost"] for r in results])),
@@ -81,13 +112,15 @@ def main(argv=None):
         print(f"{kind}: 45 points in {wall:.1f} s on {args.workers} workers; "
               f"mean cost {report['runs'][kind]['mean_cost']:.4g}; infeasible: "
               + (", ".join(f"(dV={d}, A_r={a:g})" for d, a in infeasible) or "none"))
+        if kind == "robust":
+            _robust_outputs(out, results, args, report["runs"][kind])
         if not args.no_figures:
             figure.fig12(out / f"fig12_{kind}.png", _gain_array(results),
                          f"GAHAM gains, {kind} cost (cf. paper Fig. 12)")
             figure.step_responses(out / f"steps_{kind}.png", results, f"Tuned step responses, {kind} cost",
                                   corrected, args.anti_windup)
     (out / "tuning.json").write_text(json.dumps(report, indent=1), encoding="utf-8")
-    if args.table and "smooth" in args.costs:
+    if args.table and "robust" in args.costs:
         print(f"shipped table written to {args.table}")
     print(f"results in {out}/")
     return 0

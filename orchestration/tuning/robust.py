@@ -27,7 +27,7 @@ import numpy as np
 from . import batch, cost
 
 PLATEAU = 5.0  # s per plateau (834 samples for a whole square period)
-W_DU = 2.0  # deg per V of RMS voltage increment (cost.py's smooth cost uses 10)
+W_DU = 1.0  # deg per V of RMS voltage increment (cost.py's smooth cost uses 10)
 COMBINATIONS = ("mean+worst", "worst", "mean")
 
 
@@ -87,13 +87,19 @@ def combine(kind, c):
 
 # (low, high) per gain, paper units; README.md "Robust tuning" gives the reasons.
 #   P: one encoder count (0.35 deg) must not command more than ~1 V: |P| <= 3 V/deg.
-#   I: a 1 deg error may ramp the command to the full 12 V in no less than 1.2 s.
+#   I: a 1 deg error may ramp the command to the full 12 V in no less than 0.4 s
+#      (a stiffness step moves the holding voltage by up to ~15 V, see README.md).
 #   D: |D| <= 0.5 V s/deg, with N <= 200 1/s: the derivative's response to an
 #      error jump of one count, D N / (1 + N Ts / 2) * 0.35 deg, stays below 16 V.
 #   N: the trapezoidal derivative pole (1 - N Ts/2) / (1 + N Ts/2) stays above
 #      -0.09 (no ringing at the sample rate) for N <= 200; N >= 1 1/s (a derivative
 #      filter slower than that is an integrator in disguise).
-BOUNDS = {"P": (-3.0, 0.0), "I": (-10.0, 0.0), "D": (-0.5, 0.0), "N": (1.0, 200.0)}
+BOUNDS = {"P": (-3.0, 0.0), "I": (-30.0, 0.0), "D": (-0.5, 0.0), "N": (1.0, 200.0)}
+BOUND_REASONS = {"P": "one encoder count (0.35 deg) would command more than 1 V",
+                 "I": "a 1 deg error would ramp the full 12 V in less than 0.4 s",
+                 "D": "an error jump of one count would kick the derivative past 16 V",
+                 "N": "the trapezoidal derivative pole would ring at the sample rate (N > 200) or "
+                      "act as a second integrator (N < 1)"}
 DM_GOAL = 0.024  # s, two samples
 GM_GOAL_DB = 6.0
 W_MARGIN = 20.0  # cost per missing sample of delay margin / per missing 6 dB
@@ -164,7 +170,7 @@ def on_bounds(gains, rel=1e-3):
         lo, hi = BOUNDS[name]
         tol = rel * (hi - lo)
         if x <= lo + tol:
-            out.append(f"{name}=low bound {lo:g}")
+            out.append(f"{name} on its bound {lo:g} (beyond it {BOUND_REASONS[name]})")
         elif x >= hi - tol:
-            out.append(f"{name}=high bound {hi:g}")
+            out.append(f"{name} on its bound {hi:g} (beyond it {BOUND_REASONS[name]})")
     return out
