@@ -99,6 +99,7 @@ def cmd_check(args):
         print(f"  {name}: {comp.info.path} (FMI {comp.info.fmi}, {len(comp.settings)} values set)")
     for c in plan.connections:
         extra = "" if c.identity else f" (gain {c.gain:g}, offset {c.offset:g})"
+        extra += " (delay 1 step)" if c.delay else ""
         print(f"  {c.src_comp}.{c.src_var} -> {c.dst_comp}.{c.dst_var}{extra}")
     print(f"  {sim.algorithm}, step order: {', '.join(plan.order)}")
     if sim.algorithm == "gauss-seidel":

@@ -26,8 +26,10 @@ def _parser():
                    help="robust cost: how the uncertainty set's member costs combine (default mean)")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     p.add_argument("--seed", type=int, default=20240501, help="seed of point 0; point n uses seed + n")
-    p.add_argument("--maxiter", type=int, default=tune.MAXITER)
-    p.add_argument("--popsize", type=int, default=tune.POPSIZE)
+    p.add_argument("--maxiter", type=int, default=None,
+                   help=f"generations (default {tune.MAXITER}; robust cost {tune.ROBUST_MAXITER})")
+    p.add_argument("--popsize", type=int, default=None,
+                   help=f"population (default {tune.POPSIZE}; robust cost {tune.ROBUST_POPSIZE})")
     p.add_argument("--coefficients", choices=("published", "integrator_corrected"), default="published",
                    help="Table 1 as printed (default) or with a3 := -(1 + a1 + a2)")
     p.add_argument("--anti-windup", choices=("none", "clamping"), default="clamping",
@@ -42,6 +44,8 @@ def _rows(results):
         m = r["metrics"]
         note = (f"cost={r['cost']:.4g} rmse={m['rmse']:.3g}deg ss={m['ss_err']:.3g}deg "
                 f"du={m['du_rms']:.3g}V" + ("" if r["feasible"] else " INFEASIBLE"))
+        if r.get("robust", {}).get("unsettled"):
+            note += f" unsettled in {len(r['robust']['unsettled'])}/26 loops"
         if r.get("on_bounds"):
             note += " BOUND: " + "; ".join(r["on_bounds"])
         rows.append((r["dV"], r["A_r"], *r["gains"], note))
@@ -88,17 +92,21 @@ def main(argv=None):
                                       "members": [n for n, _ in robust.members(0)],
                                       "dm_goal_s": robust.DM_GOAL, "gm_goal_db": robust.GM_GOAL_DB}},
               "runs": {}}
+    given_pop, given_maxiter = args.popsize, args.maxiter
     for kind in args.costs:
         t0 = time.perf_counter()
-        results = tune.run_jobs(tune.jobs(kind, args.seed, corrected, args.anti_windup, args.maxiter,
-                                          args.popsize, args.combination), args.workers)
+        robust_kind = kind == "robust"
+        pop = given_pop or (tune.ROBUST_POPSIZE if robust_kind else tune.POPSIZE)
+        maxiter = given_maxiter or (tune.ROBUST_MAXITER if robust_kind else tune.MAXITER)
+        results = tune.run_jobs(tune.jobs(kind, args.seed, corrected, args.anti_windup, maxiter,
+                                          pop, args.combination), args.workers)
         wall = time.perf_counter() - t0
         infeasible = [(r["dV"], r["A_r"]) for r in results if not r["feasible"]]
         what = ("robust cost over the uncertainty set of orchestration/tuning/robust.py, "
                 f"{args.combination} of its members + margin penalty" if kind == "robust"
                 else f"{kind} cost, see orchestration/tuning/cost.py")
         header = [f"GAHAM gains tuned by `python -m orchestration.tuning` ({what})",
-                  f"differential_evolution popsize {args.popsize} maxiter {args.maxiter} seed {args.seed}+n, "
+                  f"differential_evolution popsize {pop} maxiter {maxiter} seed {args.seed}+n, "
                   + ("Table 1 published and corrected" if kind == "robust" else f"Table 1 {args.coefficients}")
                   + f", anti-windup {args.anti_windup}",
                   "infeasible points (kept as tuned, marked INFEASIBLE): "
@@ -106,7 +114,7 @@ def main(argv=None):
         table.write(out / f"gaham_gains_{kind}.txt", _rows(results), header)
         if kind == "robust" and args.table:
             table.write(args.table, _rows(results), header)
-        report["runs"][kind] = {"wall_time_s": wall, "infeasible": infeasible,
+        report["runs"][kind] = {"wall_time_s": wall, "popsize": pop, "maxiter": maxiter, "infeasible": infeasible,
                                 "mean_cost": float(np.mean([r["cost"] for r in results])),
                                 "points": results}
         print(f"{kind}: 45 points in {wall:.1f} s on {args.workers} workers; "

@@ -16,6 +16,10 @@ from .table import grid
 
 POPSIZE = 30
 MAXITER = 100
+# The robust cost runs 10 loops per candidate: a smaller search keeps `make tune`
+# near a minute on 2 cores; 30 x 100 gives the same table to ~1 % in RMSE (README.md).
+ROBUST_POPSIZE = 20
+ROBUST_MAXITER = 60
 
 
 def tune_point(job):
@@ -58,8 +62,9 @@ def robust_point(job, t0):
                                  rng=job["seed"])
     d = robust.describe(job, res.x)
     gs = d["members"]["gs/pub/own/ref2"]
-    feasible = d["worst_ss_err"] <= cost.SS_FEASIBLE and any(
+    feasible = gs["ss_err"] <= cost.SS_FEASIBLE and any(
         v is not None and v["stable"] for v in d["margins"].values())
+    d["unsettled"] = [n for n, m in d["members"].items() if m["ss_err"] > cost.SS_FEASIBLE]
     return {"dV": job["model"] + 1, "A_r": job["A_r"], "cost_kind": "robust", "gains": res.x.tolist(),
             "cost": float(res.fun), "metrics": gs, "robust": d, "on_bounds": robust.on_bounds(res.x),
             "feasible": bool(feasible), "generations": int(res.nit), "evaluations": int(res.nfev),

@@ -1,0 +1,47 @@
+"""Fast versions of the robustness goals on the shipped FMUs and table (the full
+matrix is in `make reproduce`, section "Robustness"): the paper's loop and the
+loops users meet, a Jacobi master and one sample of I/O latency.
+
+Bounds are the goals where the shipped table meets them (c_src/models/
+PIDScheduler/README.md "Robust tuning" lists the measured values, and where it
+does not: 5.1 under Gauss-Seidel, 5.4 and 5.5)."""
+import pytest
+
+from orchestration.reproduce import robustness as R
+
+GOAL_GS, GOAL_JACOBI = 1.5, 2.0  # deg
+
+
+def run(n, ctrl, loop, overrides=None):
+    import orchestration as co
+    return co.run(R.loop_config(R.CONFIGS / f"paper_5_{n}_{ctrl}.toml", loop, overrides), out=False)
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_gaham_meets_both_goals_in_5_2_and_5_3(n):
+    assert R.rmse(run(n, "gaham", "gauss-seidel")) <= GOAL_GS
+    assert R.rmse(run(n, "gaham", "jacobi")) <= GOAL_JACOBI
+
+
+def test_gaham_5_1_under_jacobi_has_no_limit_cycle():
+    res = run(1, "gaham", "jacobi")  # the table tuned on the exact loop gave 22.7 deg here
+    assert R.rmse(res) <= GOAL_JACOBI
+    assert R.rmse(run(1, "gaham", "latency")) <= GOAL_JACOBI
+
+
+@pytest.mark.parametrize("n", [1, 3])
+@pytest.mark.parametrize("loop", ["gauss-seidel", "jacobi"])
+def test_gaham_clearly_better_than_ls_where_the_paper_says_so(n, loop):
+    g, ls = R.rmse(run(n, "gaham", loop)), R.rmse(run(n, "ls", loop))
+    assert g < R.CLEARLY * ls, (g, ls)
+
+
+@pytest.mark.parametrize("S,order,loop", [(40, 1, "gauss-seidel"), (20, 2, "latency"), (5, 2, "jacobi"),
+                                          (50, 1, "jacobi")])
+def test_no_limit_cycle_at_constant_stiffness(S, order, loop):
+    """40 N.m/rad with a first-order reference filter limit-cycled at 11.2 deg RMSE with the
+    exactly tuned table; 20 N.m/rad with one sample of latency at 0 <-> 58 deg."""
+    ov = {"signals.stiffness_waveform": "constant", "signals.stiffness_offset": float(S),
+          "signals.stiffness_amplitude": 0.0, "signals.position_filter_order": order}
+    res = run(1, "gaham", loop, ov)
+    assert R.late_error(res) < R.HOLD_BOUND

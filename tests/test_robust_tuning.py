@@ -1,0 +1,104 @@
+"""The robust tuning's pieces against independent computations: the batch
+evaluator's latency loops (Jacobi's stale read, a whole-sample delay, a
+neighbouring plant) against a numpy simulation of eq. 10 + eq. 23, and the
+vectorized margins against python-control and a closed-loop simulation."""
+import numpy as np
+import pytest
+from scipy.signal import cont2discrete
+
+from pid_reference import TS, pid_lfilter
+from orchestration.tuning import batch, margins, robust
+from test_tuning import TABLE1
+
+GAINS = np.array([-0.6, -5.0, -0.02, 60.0])
+
+
+def independent_loop(model, A_r, gains, n, latency, plant=None, tau=0.25):
+    """theta, u over n samples with a step to A_r then -A_r half way; latency:
+    'none' | 'jacobi' (the output is the PID on e(0..k-1) with e(k-1) once more)
+    | 'delay' (the plant gets u(k-1))."""
+    a1, a2, a3, r1, r2, r3 = TABLE1[model if plant is None else plant]
+    A = np.array([[0.0, 1.0], [-1.0 / tau**2, -2.0 / tau]])
+    Ad, Bd, *_ = cont2discrete((A, np.array([[0.0], [1.0 / tau**2]]), np.eye(2), np.zeros((2, 1))), TS, "zoh")
+    x, y, e = np.zeros(2), np.zeros(n + 4), np.zeros(n)
+    u_ap = np.zeros(n)
+    u_prev = None
+    for k in range(n):
+        raw = A_r if k < n // 2 else -A_r
+        e[k] = x[0] - y[k + 3]
+        if latency == "jacobi":
+            seq = np.append(e[:k], e[k - 1]) if k else e[:1]
+            u = np.clip(pid_lfilter(gains, seq)[-1], -12, 12)
+        else:
+            u = np.clip(pid_lfilter(gains, e[:k + 1])[-1], -12, 12)
+        ua = u if latency != "delay" else (u if u_prev is None else u_prev)
+        u_prev = u
+        u_ap[k] = ua
+        y[k + 4] = np.clip(-a1 * y[k + 3] - a2 * y[k + 2] - a3 * y[k + 1] + r1 * ua + r2 * ua**2 + r3 * ua**3,
+                           -90, 90)
+        x = Ad @ x + Bd[:, 0] * raw
+    return y[3:-1], u_ap
+
+
+@pytest.mark.parametrize("latency,plant", [("jacobi", None), ("delay", None), ("none", 3), ("delay", 1)])
+def test_batch_latency_loops_match_an_independent_loop(latency, plant):
+    model, A_r = 2, 30.0
+    spec = batch.make_spec(model, A_r, duration=2.0, reversal=True, latency=latency,
+                           delay=1.0 if latency == "delay" else 0.0,
+                           plant_model=-1 if plant is None else plant)
+    t, r, th, u = batch.trace(spec, GAINS)
+    yy, uu = independent_loop(model, A_r, GAINS, spec.n_steps, latency, plant)
+    np.testing.assert_allclose(th, yy, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(u, uu, rtol=0, atol=1e-9)
+
+
+def test_fractional_delay_lies_between_its_whole_neighbours():
+    m = [batch.evaluate(batch.make_spec(1, 40.0, reversal=True, duration=5.0, latency="delay", delay=d),
+                        GAINS)[0] for d in (0.0, 0.5, 1.0)]
+    t0, th0, = batch.trace(batch.make_spec(1, 40.0, duration=1.0, latency="delay", delay=0.0), GAINS)[::2]
+    _, th5 = batch.trace(batch.make_spec(1, 40.0, duration=1.0, latency="delay", delay=0.5), GAINS)[::2]
+    _, th1 = batch.trace(batch.make_spec(1, 40.0, duration=1.0, latency="delay", delay=1.0), GAINS)[::2]
+    assert th0[1] == th5[1] == th1[1]  # the first command is the same in all three
+    assert min(th0[3], th1[3]) <= th5[3] <= max(th0[3], th1[3])
+    assert all(np.isfinite(x).all() for x in m)
+
+
+def _simulate_linear(model, k, gains, d, n=3000, corrected=False):
+    """max |y| of the linear loop with d extra samples of delay, kicked by an initial error."""
+    a1, a2, a3, *_ = margins.coefficients(model, corrected)
+    y = np.zeros(n + 4)
+    u = np.zeros(n + d + 1)
+    e = np.zeros(n)
+    for j in range(n):
+        e[j] = (1.0 if j == 0 else 0.0) - y[j + 3]
+        u[j + d] = pid_lfilter(gains, e[:j + 1])[-1]
+        y[j + 4] = -a1 * y[j + 3] - a2 * y[j + 2] - a3 * y[j + 1] + k * u[j]
+    return np.abs(y[-300:]).max()
+
+
+@pytest.mark.parametrize("model,A_r,corrected", [(0, 30.0, False), (2, 50.0, True), (3, 20.0, False)])
+def test_margins_agree_with_python_control_and_a_delayed_simulation(model, A_r, corrected):
+    u_star, k = margins.operating_point(model, A_r, corrected)
+    a1, a2, a3, r1, r2, r3 = margins.coefficients(model, corrected)
+    assert abs(r1 * u_star + r2 * u_star**2 + r3 * u_star**3 - (1 + a1 + a2 + a3) * A_r) < 1e-9
+    m = margins.margins(model, A_r, GAINS[None], corrected)
+    gm_db, dm, stable = margins.control_margins(model, A_r, GAINS, corrected)
+    assert stable == bool(m["stable"][0]) is True
+    assert dm == pytest.approx(m["dm"][0], rel=2e-2)  # the numpy grid interpolates linearly
+    # the delay margin in samples: a sample less than the margin decays, enough more diverges
+    d = int(np.floor(m["dm"][0] / TS))
+    assert _simulate_linear(model, k, GAINS, max(d - 1, 0), corrected=corrected) < 1e-2
+    assert _simulate_linear(model, k, GAINS, d + 2, corrected=corrected) > 1.0
+
+
+def test_infeasible_point_has_no_operating_point():
+    assert margins.operating_point(4, 90.0, corrected=False) is None  # dV = 5 cannot hold 90 deg
+    assert margins.operating_point(4, 90.0, corrected=True) is not None
+
+
+def test_uncertainty_set_and_bound_report():
+    names = [n for n, _ in robust.members(2)]
+    assert len(names) == 10 and "gs/pub/own/ref2" in names and "jacobi/pub/own/ref2" in names
+    assert len(robust.members(2, full=True)) == 26
+    assert robust.on_bounds([-3.0, -1.0, -0.1, 50.0])[0].startswith("P on its bound -3")
+    assert robust.on_bounds([-1.0, -1.0, -0.1, 50.0]) == []
