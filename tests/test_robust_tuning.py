@@ -102,3 +102,21 @@ def test_uncertainty_set_and_bound_report():
     assert len(robust.members(2, full=True)) == 26
     assert robust.on_bounds([-3.0, -1.0, -0.1, 50.0])[0].startswith("P on its bound -3")
     assert robust.on_bounds([-1.0, -1.0, -0.1, 50.0]) == []
+
+
+def test_robust_tuning_end_to_end_writes_table_margins_and_bounds(tmp_path):
+    from orchestration.tuning import main as tune_main, table
+
+    out, tab = tmp_path / "out", tmp_path / "t.txt"
+    assert tune_main(["--out", str(out), "--table", str(tab), "--maxiter", "1", "--popsize", "5",
+                      "--workers", "1", "--no-figures"]) == 0
+    g = table.read(tab)
+    lo, hi = np.array(robust.bounds_list()).T
+    assert np.all(g >= lo) and np.all(g <= hi)
+    text = tab.read_text()
+    assert "robust cost" in text and "anti-windup clamping" in text
+    md = (out / "margins.md").read_text()
+    assert md.count("\n| ") >= 46 and "Smallest over the feasible points" in md
+    import json
+    rep = json.loads((out / "tuning.json").read_text())
+    assert rep["runs"]["robust"]["popsize"] == 5 and len(rep["runs"]["robust"]["points"]) == 45
