@@ -98,7 +98,7 @@ def test_infeasible_point_has_no_operating_point():
 
 def test_uncertainty_set_and_bound_report():
     names = [n for n, _ in robust.members(2)]
-    assert len(names) == 10 and "gs/pub/own/ref2" in names and "jacobi/pub/own/ref2" in names
+    assert len(names) == 12 and "gs/pub/own/ref2" in names and "jacobi/pub/own/ref2" in names
     assert len(robust.members(2, full=True)) == 26
     assert robust.on_bounds([-3.0, -1.0, -0.1, 50.0])[0].startswith("P on its bound -3")
     assert robust.on_bounds([-1.0, -1.0, -0.1, 50.0]) == []

@@ -175,8 +175,9 @@ def run(out):
             "Position RMSE [deg] of the shipped configs in three loops: Gauss-Seidel (the paper's), Jacobi "
             "(libcosim's and other importers' order: the controller answers the previous sample's "
             "measurement) and one sample of I/O latency (Gauss-Seidel with delay = 1 on the controller's "
-            "connections: the loop of the HIL proxy's pipelined exchange). libcosim itself is not run "
-            "here; its fixed-step master gives the Jacobi loop (equal RMSE, measured before).\n",
+            "connections: the loop of the HIL proxy's pipelined exchange). libcosim is not run by this "
+            "report: its fixed-step master steps these FMUs in Jacobi order (it gave the Jacobi "
+            "RMSE in 5.1 when compared).\n",
             "### Goals, measured\n", *sc_goals, *sw_goals, *m_goals, "",
             "### Scenarios 5.1-5.5\n", *sc_lines, "",
             "### Constant-stiffness sweep (scenario 5.1's square positions, GAHAM)\n", *sw_lines, "",

@@ -52,7 +52,8 @@ def margin_table(results, rows=None):
         d = r.get("robust", {})
         P, I, D, N = r["gains"]
         lines.append(f"| {dv} | {ar:g} | {P:.3g} | {I:.3g} | {D:.3g} | {N:.3g} | {_fmt(per['published'])} | "
-                     f"{_fmt(per['corrected'])} | {d.get('worst_member', '')} ({d.get('worst_rmse', np.nan):.2f}) | "
+                     f"{_fmt(per['corrected'])} | "
+                     + (f"{d['worst_member']} ({d['worst_rmse']:.2f})" if d else "-") + " | "
                      f"{'; '.join(r.get('on_bounds', [])) or '-'} |")
     lines += ["", f"Smallest over the feasible points: delay margin {1e3 * worst_dm:.1f} ms, gain margin "
               f"{worst_gm:.1f} dB. Points that miss a goal: {', '.join(misses) or 'none'}."]

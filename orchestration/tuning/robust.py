@@ -38,8 +38,10 @@ def neighbour(model):
 
 def members(model, full=False):
     """[(name, make_spec kwargs)] of the uncertainty set for one Table 1 column.
-    full=False: the tuning's set (10 loops chosen so that every uncertainty
-    appears with the latencies it interacts with); full=True: all 24
+    full=False: the tuning's set (12 loops chosen so that every uncertainty
+    appears with the latencies it interacts with; the first-order reference
+    with one sample of latency on the point's own model was added after it
+    limit-cycled at 10 N.m/rad in the sweep without it); full=True: all 24
     combinations and the 2 stiffness steps (the verification after tuning)."""
     lat = [("gs", dict(latency="none")), ("jacobi", dict(latency="jacobi")),
            ("delay1", dict(latency="delay", delay=1.0))]
@@ -51,8 +53,8 @@ def members(model, full=False):
         for cn, ck in coef:
             for pn, pk in plant:
                 for rn, rk in ref:
-                    keep = full or (pn == "own" and rn == "ref2") or (ln != "gs" and pn == "nbr" and
-                                                                        rn == "ref1" and cn == "pub")
+                    keep = full or (pn == "own" and rn == "ref2") or (ln != "gs" and rn == "ref1" and
+                                                                        cn == "pub")
                     if keep:
                         out.append((f"{ln}/{cn}/{pn}/{rn}", {**lk, **ck, **pk, **rk}))
     for ln, lk in lat[:2]:  # a stiffness step half way through each plateau
