@@ -2,10 +2,14 @@
 
     python -m orchestration.tuning [--out results/tuning] [--table PATH]
 
-runs both costs (cost.py: the paper's literal one and the shipped smooth one)
-over the 45 (dV, A_r) points on 2 processes, writes the table the FMU ships
-(c_src/models/PIDScheduler/resources/gaham_gains.txt, from the smooth cost),
-both tables, tuning.json and Fig. 12-style figures into --out."""
+runs the robust cost (robust.py: each candidate on 12 loops with and without
+I/O latency, both Table 1 variants, the neighbouring model, both reference
+filters, a stiffness step; plus a penalty below the delay and gain margin
+goals, margins.py) over the 45 (dV, A_r) points on 2 processes and writes the
+table the FMU ships (c_src/models/PIDScheduler/resources/gaham_gains.txt),
+tuning.json, margins.md (python-control margins per point, gains on a bound,
+Fig. 12 trends) and Fig. 12-style figures into --out. --costs smooth literal
+run the single-loop costs of cost.py for comparison."""
 
 from .main import main
 
