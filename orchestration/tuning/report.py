@@ -106,7 +106,7 @@ def figure(path, gains, sens, title):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(2, 4, figsize=(15, 7))
+    fig, axes = plt.subplots(2, 4, figsize=(15, 8), gridspec_kw={"hspace": 0.35})
     for k, name in enumerate(("P [V/deg]", "I [V/(deg s)]", "D [V s/deg]", "N [1/s]")):
         ax = axes[0, k]
         for i, dv in enumerate(DV):
@@ -120,7 +120,7 @@ def figure(path, gains, sens, title):
         ax2 = axes[1, k]
         im = ax2.imshow(sens[:, :, k], origin="lower", aspect="auto", extent=(5, 95, 0.5, 5.5),
                         vmin=0, vmax=np.nanmax(sens))
-        ax2.set_title(f"relative cost change, {GAINS[k]} +-20 %")
+        ax2.set_title(f"{GAINS[k]} +-20 %: relative cost change", fontsize=9)
         ax2.set_xlabel("A_r [deg]")
         ax2.set_ylabel("dV [V]")
     fig.colorbar(im, ax=axes[1, :].tolist(), shrink=0.8)
