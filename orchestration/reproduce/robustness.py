@@ -59,12 +59,21 @@ def late_error(res):
 
 
 def scenarios():
-    """{(n, ctrl, loop): Result} for 5.1..5.5, GAHAM and LS, every loop."""
+    """{(n, ctrl, loop): Result} for 5.1..5.5, GAHAM and LS, every loop, and
+    loop 'libcosim' ({name: array}) when libcosimpy is installed."""
+    from . import libcosim_run
+
     out = {}
     for n in range(1, 6):
         for ctrl in ("gaham", "ls"):
+            path = CONFIGS / f"paper_5_{n}_{ctrl}.toml"
             for loop in LOOPS:
-                out[(n, ctrl, loop)] = co.run(loop_config(CONFIGS / f"paper_5_{n}_{ctrl}.toml", loop), out=False)
+                out[(n, ctrl, loop)] = co.run(loop_config(path, loop), out=False)
+            if libcosim_run.available():
+                try:
+                    out[(n, ctrl, "libcosim")] = libcosim_run.run(path)
+                except libcosim_run.Unsupported as e:
+                    out[(n, ctrl, "libcosim")] = str(e)
     return out
 
 
@@ -107,12 +116,18 @@ def _ok(flag):
 
 
 def scenario_lines(runs, out):
-    lines = ["| scenario | GAHAM GS | GAHAM Jacobi | GAHAM 1-sample latency | LS GS | LS Jacobi | "
-             "LS 1-sample latency |", "|---|---|---|---|---|---|---|"]
-    r = {k: rmse(v) for k, v in runs.items()}
+    loops = LOOPS + (("libcosim",) if (1, "gaham", "libcosim") in runs else ())
+    names = {"gauss-seidel": "GS", "jacobi": "Jacobi", "latency": "1-sample latency", "libcosim": "libcosim"}
+    lines = ["| scenario | " + " | ".join(f"{c} {names[lp]}" for c in ("GAHAM", "LS") for lp in loops) + " |",
+             "|---|" + "---|" * (2 * len(loops))]
+    r = {k: (rmse(v) if not isinstance(v, str) else float("nan")) for k, v in runs.items()}
+    cell = lambda k: f"{r[k]:.2f}" if r[k] == r[k] else "n/a"  # noqa: E731
     for n in range(1, 6):
-        lines.append(f"| 5.{n} | " + " | ".join(f"{r[(n, c, lp)]:.2f}" for c in ("gaham", "ls") for lp in LOOPS)
-                     + " |")
+        lines.append(f"| 5.{n} | " + " | ".join(cell((n, c, lp)) for c in ("gaham", "ls") for lp in loops) + " |")
+    skipped = sorted({v for v in runs.values() if isinstance(v, str)})
+    if skipped:
+        lines.append(f"\nlibcosim n/a: the config sets an enumeration away from its start value, which "
+                     f"libcosimpy's integer initial value does not reach ({'; '.join(skipped)}).")
     gs = max(r[(n, "gaham", "gauss-seidel")] for n in range(1, 6))
     jac = max(r[(n, "gaham", "jacobi")] for n in range(1, 6))
     better = {(n, lp): r[(n, "gaham", lp)] < CLEARLY * r[(n, "ls", lp)] for n in (1, 3) for lp in LOOPS}
@@ -127,6 +142,11 @@ def scenario_lines(runs, out):
                  f"5.{n} {lp} {r[(n, 'gaham', lp)]:.2f} vs {r[(n, 'ls', lp)]:.2f} {_ok(better[(n, lp)])}"
                  for n in (1, 3) for lp in LOOPS),
              f"- worst GAHAM case (plot worst_scenario.png): 5.{worst[0]} {worst[1]}"]
+    if "libcosim" in loops:
+        ran = {n: r[(n, "gaham", "libcosim")] for n in range(1, 6) if r[(n, "gaham", "libcosim")] == r[(n, "gaham", "libcosim")]}
+        goals.append("- GAHAM under libcosim (its fixed-step master, the same FMUs): " + ", ".join(
+            f"5.{n} {v:.2f} deg (our Jacobi {r[(n, 'gaham', 'jacobi')]:.2f})" for n, v in ran.items())
+            + f"; the other scenarios n/a (below)")
     return lines, goals, {"gs_worst": gs, "jacobi_worst": jac}
 
 
@@ -175,9 +195,9 @@ def run(out):
             "Position RMSE [deg] of the shipped configs in three loops: Gauss-Seidel (the paper's), Jacobi "
             "(libcosim's and other importers' order: the controller answers the previous sample's "
             "measurement) and one sample of I/O latency (Gauss-Seidel with delay = 1 on the controller's "
-            "connections: the loop of the HIL proxy's pipelined exchange). libcosim is not run by this "
-            "report: its fixed-step master steps these FMUs in Jacobi order (it gave the Jacobi "
-            "RMSE in 5.1 when compared).\n",
+            "connections: the loop of the HIL proxy's pipelined exchange), and, when the bench extras are "
+            "installed (requirements-bench.txt), libcosim's own fixed-step master on the same FMUs "
+            "and parameters (its RMSE is over the steps after t0).\n",
             "### Goals, measured\n", *sc_goals, *sw_goals, *m_goals, "",
             "### Scenarios 5.1-5.5\n", *sc_lines, "",
             "### Constant-stiffness sweep (scenario 5.1's square positions, GAHAM)\n", *sw_lines, "",
