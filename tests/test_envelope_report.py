@@ -1,4 +1,4 @@
-"""The envelope section of `make reproduce` (orchestration/reproduce/envelope.py):
+"""The envelope section of `make reproduce` (orchestration/studies/reproduce/envelope.py):
 one real cell through the loop, and the report's marking of each verdict."""
 import math
 

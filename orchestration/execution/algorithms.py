@@ -13,7 +13,9 @@ then the values at t_k+1 are propagated in dependency order (outputs read
 after the inputs they feed through from are set), so a controller with direct
 feedthrough answers the measurement of the same point, as on the rig.
 Jacobi: every FMU steps on the outputs read right after the previous step,
-with no propagation (one step of delay per feedthrough)."""
+with no propagation (one step of delay per feedthrough). A connection with
+delay = 1 carries its source's value of the previous communication point in
+either algorithm (one sample of I/O latency, as a pipelined HIL exchange has)."""
 
 from dataclasses import dataclass
 
@@ -73,14 +75,26 @@ class Algorithm:
         self._before = [b.run for b in execution.before]
         self._steps = execution.steps.run
         self._after = [b.run for b in execution.after]
+        self._hold = execution.hold
+        self.start_point(execution, sim.start)
+
+    def start_point(self, execution, t):
+        """The consistent values at the start point, in the pools and at the inputs; a
+        delayed connection starts on its source's value at the start point."""
         for batch in execution.start:
-            batch.run(sim.start)
+            batch.run(t)
+        if execution.hold is not None:
+            execution.hold()
+            for batch in execution.start:
+                batch.run(t)
 
     def step(self, t, t_next):
         self._time.value = t
         for run in self._before:
             run(t)
         self._steps(t)
+        if self._hold is not None:  # before the outputs of t_k+1 replace those of t_k
+            self._hold()
         for run in self._after:
             run(t_next)
 
@@ -95,6 +109,18 @@ class GaussSeidel(Algorithm):
 
 class Jacobi(Algorithm):
     name = "jacobi"
+
+    def start_point(self, execution, t):
+        """Every output read, (delayed sources held,) every input set."""
+        kinds = execution.start_kinds
+        for batch, kind in zip(execution.start, kinds):
+            if kind == "get":
+                batch.run(t)
+        if execution.hold is not None:
+            execution.hold()
+        for batch, kind in zip(execution.start, kinds):
+            if kind == "set":
+                batch.run(t)
 
     def plan(self, plan):
         sets, gets = one_batch_each(plan, needed_outputs(plan))

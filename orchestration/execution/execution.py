@@ -25,6 +25,8 @@ class Execution:
         self.out_pool = self.in_pool = None
         self.out_index = {}  # (component, output) -> index in out_pool
         self.before = self.after = self.start = ()
+        self.start_kinds = ()
+        self.held, self.hold = {}, None
         self.steps = None
 
     def instantiate(self, tmp):
@@ -44,7 +46,9 @@ class Execution:
         """Value pools and the prepared batches of the schedule."""
         plan = self.plan
         point = schedule.before + schedule.after
-        self.out_pool = np.zeros(sum(len(vs) for kind, _, vs in point if kind == "get"))
+        n_out = sum(len(vs) for kind, _, vs in point if kind == "get")
+        delayed = [c for c in plan.connections if c.delay]
+        self.out_pool = np.zeros(n_out + len(delayed))  # + the held values of delayed connections
         self.in_pool = np.zeros(sum(len(vs) for kind, _, vs in point if kind == "set"))
         made, start = {}, 0
         for entry in point:
@@ -55,6 +59,12 @@ class Execution:
                 for n, v in enumerate(order):
                     self.out_index[(name, v.name)] = start + n
                 made[id(entry)], start = batch, end
+        # a delayed connection reads a slot holding its source's value of the previous
+        # communication point (copied by hold() after the steps, before the new outputs)
+        self.held = {(c.dst_comp, c.dst.name): n_out + j for j, c in enumerate(delayed)}
+        self.hold_src = np.array([self.out_index[(c.src_comp, c.src_var)] for c in delayed], dtype=np.intp)
+        self.hold_dst = np.arange(n_out, n_out + len(delayed), dtype=np.intp)
+        self.hold = self._hold if delayed else None
         start = 0
         for entry in point:
             kind, name, names = entry
@@ -66,10 +76,16 @@ class Execution:
         self.before = [made[id(e)] for e in schedule.before]
         self.after = [made[id(e)] for e in schedule.after]
         self.start = [made[id(e)] for e in schedule.start]
+        self.start_kinds = [e[0] for e in schedule.start]
         self.steps = Batch((), [self.slaves[n].step_call(self.time, self.h) for n in plan.order])
 
     def source_index(self, connection):
-        return self.out_index[(connection.src_comp, connection.src_var)]
+        held = self.held.get((connection.dst_comp, connection.dst.name))
+        return held if held is not None else self.out_index[(connection.src_comp, connection.src_var)]
+
+    def _hold(self):
+        """Delayed connections: keep the sources' values of this point for the next one."""
+        self.out_pool[self.hold_dst] = self.out_pool[self.hold_src]
 
     def columns(self):
         """The recorder's columns: (name, unit, out_pool index, gain, offset);

@@ -3,8 +3,8 @@ import importlib
 import sys
 from pathlib import Path
 
-SECTIONS = ["orchestration.studies.reproduce.paper", "orchestration.studies.reproduce.thesis",
-            "orchestration.studies.reproduce.envelope"]
+SECTIONS = ["orchestration.studies.reproduce.paper", "orchestration.studies.reproduce.robustness",
+            "orchestration.studies.reproduce.thesis", "orchestration.studies.reproduce.envelope"]
 
 
 def main(argv=None):

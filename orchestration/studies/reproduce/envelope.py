@@ -253,7 +253,7 @@ def report(out, results, configs=CONFIGS):
     lines = ["## Thesis loop: envelope over trajectory period x amplitude\n",
              "Signals (ramped sine, ramp %g s) -> AdaptiveController -> FlexibleJoint, true K = 30 + 2200 phi^2, "
              "x(0) = [0, 0, 0.1, 0, 0], K_hat(0) = 30, %g s, coupled in a plain fmpy loop "
-             "(orchestration/reproduce/thesis_loop_fmpy.py) in three orders: same_instant (controller "
+             "(orchestration/studies/reproduce/thesis_loop_fmpy.py) in three orders: same_instant (controller "
              "inputs at t_k, its torque to the plant, all step), jacobi (every output read before any "
              "input is set), latency (the measurement one step late). A cell *tracks* when max |e| < %g rad "
              "for t >= %g s; *bounded* when it does not but every step succeeded (the controller's "
