@@ -1,0 +1,232 @@
+"""A sweep: spec + config -> checked runs -> Dask -> one table (and plots)."""
+
+import difflib
+import hashlib
+import pickle
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..config.schema import SIM_KEYS, Config, load_config
+from ..errors import CosimError
+from ..output.metrics import default_metrics
+from ..system.plan import build_plan
+from .cluster import CONNECT_TIMEOUT_S, open_client
+from .points import digest, overrides, runs
+from .spec import SweepSpec, load_spec
+from .table import TAIL, TAIL_TYPES, Table, value_kind
+
+
+@dataclass
+class SweepResult:
+    table: object  # pyarrow.Table, one row per run, in run order
+    out_dir: Path
+    counts: dict  # status -> number of runs
+    computed: int  # runs computed by this call (the rest came from --resume)
+
+    @property
+    def rows(self):
+        return self.table.to_pylist()
+
+
+def _fail(loc, what, hint):
+    return CosimError(str(loc), what, hint)
+
+
+def check_targets(spec, plan):
+    """Every varied or fixed value names a simulation key or a parameter / input of a component."""
+    items = [(a.target, a.unit, a.loc) for a in spec.axes]
+    items += [(t, v.get("unit") if isinstance(v, dict) else None, loc) for t, v, loc in spec.fixed]
+    for target, unit, loc in items:
+        comp, _, var = target.partition(".")
+        if comp == "simulation":
+            if var not in SIM_KEYS:
+                raise _fail(loc, f"unknown simulation key '{var}'", f"known keys: {', '.join(SIM_KEYS)}")
+            if unit is not None:
+                raise _fail(loc, f"'{target}' takes no unit (times are in s)", "remove the unit")
+            continue
+        if comp not in plan.components:
+            raise _fail(loc, f"unknown parameter '{target}': no component '{comp}' in the config",
+                        f"components are: {', '.join(plan.components)}")
+        variables = plan.components[comp].info.variables
+        if var not in variables:
+            close = difflib.get_close_matches(var, list(variables), n=3)
+            raise _fail(loc, f"unknown parameter '{target}': {comp} has no variable '{var}'",
+                        (f"did you mean {', '.join(close)}? " if close else "") + f"see `cosim info` of its FMU")
+        v = variables[var]
+        if v.causality not in ("parameter", "input") and getattr(v, "initial", None) not in ("exact", "approx"):
+            raise _fail(loc, f"'{target}' is an {v.causality}: a sweep can set only parameters and "
+                             "start values of inputs", "choose a parameter (see `cosim info`)")
+
+
+def metric_catalog(plan):
+    """{metric name: unit} that a run of this plan reports ("rmse.position", "max_abs.V1")."""
+    def unit(name):
+        comp, _, var = name.partition(".")
+        return plan.components[comp].var(var).unit or ""
+
+    m = plan.config.metrics
+    if m.given:
+        rmse = {k: act for k, (_, act, _) in m.rmse.items()}
+        peaks = {k: v for k, (v, _) in m.max_abs.items()}
+    else:
+        pairs, peaks = default_metrics([f"{c}.{v.name}" for c, v in plan.record])
+        rmse = {k: act for k, (_, act) in pairs.items()}
+    out = {f"rmse.{k}": unit(a) for k, a in rmse.items()}
+    out.update({f"max_abs.{k}": unit(v) for k, v in peaks.items()})
+    if "V1" in peaks and "V2" in peaks:
+        out["max_abs.V"] = "V"
+    return out
+
+
+def _config_digest(cfg):
+    h = hashlib.sha256(pickle.dumps((cfg.simulation.start, cfg.simulation.stop, cfg.simulation.step,
+                                     cfg.simulation.algorithm)))
+    h.update(repr(sorted((c, v, repr(s.value), s.unit) for c, v, s in cfg.overrides)).encode())
+    for name, comp in sorted(cfg.components.items()):
+        h.update(name.encode())
+        h.update(repr(sorted((k, repr(s.value), s.unit) for k, s in comp.parameters.items())).encode())
+        h.update(repr(sorted((k, repr(s.value), s.unit) for k, s in comp.start.items())).encode())
+        h.update(Path(comp.fmu).read_bytes())
+    h.update(repr([(c.src, c.dst, c.gain, c.offset) for c in cfg.connections]).encode())
+    return h.hexdigest()
+
+
+def prepare(config, spec):
+    """Load and check everything before any run: (spec, Config with [set], plan)."""
+    spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
+    if config is None:
+        if spec.config is None:
+            raise CosimError(str(spec.path), "no config given", 'give CONFIG, or config = "my.toml" in the sweep file')
+        config = spec.config
+    cfg = config.copy() if isinstance(config, Config) else load_config(config)
+    plan = build_plan(cfg)
+    check_targets(spec, plan)
+    for target, value, loc in spec.fixed:
+        cfg.set(target, value, where=str(loc))
+    plan = build_plan(cfg)
+    return spec, cfg, plan
+
+
+def _progress(total, initial, enabled):
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="run", disable=None if enabled is None else not enabled,
+                file=sys.stderr, dynamic_ncols=True, mininterval=0.5, smoothing=0.1)
+
+
+def _lost_row(run_id, status, error, metric_names):
+    row = {"run": run_id, "status": status, "error": error, "t_end": float("nan"), "run_time_s": float("nan"),
+           "wall_time_s": float("nan"), "worker": ""}
+    row.update({m: float("nan") for m in metric_names})
+    return row
+
+
+def sweep(config, spec, out=None, workers=None, scheduler=None, resume=False, progress=None,
+          timeout=CONNECT_TIMEOUT_S, plots=True):
+    """Run a sweep. config: a path, a Config, or None (the sweep file's config);
+    spec: a SWEEP.toml path or a SweepSpec. out: folder (default
+    results/sweeps/<sweep file name>/). workers: LocalCluster size (default:
+    the cores); scheduler: "tcp://HOST:PORT" of an existing Dask cluster.
+    resume: run only the runs missing from out. Returns a SweepResult."""
+    from distributed import as_completed
+    from distributed.client import FutureCancelledError
+
+    spec, cfg, plan = prepare(config, spec)
+    catalog = metric_catalog(plan)
+    metric_names = list(catalog) if spec.metrics is None else spec.metrics
+    for m in metric_names:
+        if m not in catalog:
+            close = difflib.get_close_matches(m, list(catalog), n=3)
+            raise _fail(spec.metrics_loc, f"unknown metric '{m}'",
+                        (f"did you mean {', '.join(close)}? " if close else "")
+                        + f"this config reports: {', '.join(catalog) or 'none'}")
+    points = runs(spec)
+    name = f"cosim-sweep-{digest(spec, _config_digest(cfg), points)}"
+    out_dir = Path(out) if out is not None else Path.cwd() / "results" / "sweeps" / spec.path.stem
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise CosimError(f"--out {out_dir}", f"cannot create the folder: {e.strerror or e}",
+                         "choose a folder you can write") from None
+    columns = {"run": "int64"}
+    for a in spec.axes:
+        columns[a.target] = "float64" if a.distribution else value_kind(a.values)
+    columns.update({m: "float64" for m in metric_names})
+    columns.update({t: TAIL_TYPES[t] for t in TAIL})
+    info = {"digest": name, "sweep": str(spec.path.resolve()), "config": str(Path(cfg.path).resolve()),
+            "runs": len(points), "seed": spec.seed, "samples": spec.samples if spec.random else None,
+            "parameters": [{"name": a.target, "unit": a.unit, "kind": "random" if a.distribution else "grid",
+                            **({"distribution": a.distribution, **a.args} if a.distribution else
+                               {"values": a.values})} for a in spec.axes],
+            "fixed": {t: v for t, v, _ in spec.fixed}, "metrics": {m: catalog[m] for m in metric_names},
+            "keep_csv": spec.keep_csv}
+    table = Table(out_dir, columns, info, resume=resume)
+    todo = [i for i in range(len(points)) if i not in table.done]
+    counts = {}
+    for r in table.rows.values():
+        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    bar = _progress(len(points), len(points) - len(todo), progress)
+    t0 = time.perf_counter()
+    interrupted = False
+    try:
+        if todo:
+            with open_client(workers, scheduler, timeout) as (client, remote):
+                _run_all(client, remote, name, cfg, spec, points, todo, metric_names, table, counts, bar,
+                         out_dir, as_completed, FutureCancelledError)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        bar.close()
+    wall = time.perf_counter() - t0
+    result = table.close({"counts": counts, "wall_time_s": wall, "computed": len(table.rows) - (len(points) - len(todo)),
+                          "interrupted": interrupted})
+    if plots and not interrupted:
+        from .plots import write_plots
+
+        write_plots(out_dir, spec, result.to_pylist(), info)
+    if interrupted:
+        raise KeyboardInterrupt
+    return SweepResult(result, out_dir, counts, len(table.rows) - (len(points) - len(todo)))
+
+
+def _run_all(client, remote, name, cfg, spec, points, todo, metric_names, table, counts, bar, out_dir,
+             as_completed, cancelled_error):
+    from distributed import KilledWorker
+
+    from .worker import SweepBundle, run_point
+
+    client.register_plugin(SweepBundle(name, cfg, upload=remote), name=name)
+    args = [overrides(spec, points[i]) for i in todo]
+    futures = client.map(run_point, [name] * len(todo), todo, args, [metric_names] * len(todo),
+                         [spec.keep_csv] * len(todo), key=[f"{name}-run-{i}" for i in todo], pure=False)
+    run_of = {f.key: i for f, i in zip(futures, todo)}
+    try:
+        for fut in as_completed(futures, loop=client.loop):
+            run_id = run_of[fut.key]
+            try:
+                row, csv_bytes = fut.result()
+            except KilledWorker as e:
+                row, csv_bytes = _lost_row(run_id, "lost", f"the worker running it died repeatedly: {e}",
+                                           metric_names), None
+            except cancelled_error:
+                continue
+            except Exception as e:
+                row, csv_bytes = _lost_row(run_id, "failed", f"{type(e).__name__}: {e}", metric_names), None
+            row.update(points[run_id])
+            table.add(row)
+            if csv_bytes is not None:
+                runs_dir = out_dir / "runs"
+                runs_dir.mkdir(exist_ok=True)
+                (runs_dir / f"run-{run_id:06d}.csv").write_bytes(csv_bytes)
+            counts[row["status"]] = counts.get(row["status"], 0) + 1
+            fut.release()
+            bar.update(1)
+            bar.set_postfix(done=counts.get("completed", 0), failed=sum(counts.values()) - counts.get("completed", 0),
+                            refresh=False)
+    finally:
+        for f in futures:
+            if not f.done():
+                f.cancel()
+        client.unregister_worker_plugin(name)

@@ -1,0 +1,174 @@
+"""What runs in a Dask worker process: the sweep's config and FMUs (set up once
+per worker by a WorkerPlugin), the FMU extraction cache, and one run -> one row.
+
+How FMUs and the config reach the workers:
+- LocalCluster (same machine): the plugin carries the checked Config; the
+  workers read the FMU files where the config names them (a shared path).
+- --scheduler (any machines): the plugin also carries every FMU's bytes. Dask
+  sends a registered plugin to each worker once, also to workers that join
+  later; setup() writes the FMUs into the worker's local directory and points
+  the Config at them. Nothing else must be shared but this Python package
+  (the workers run the same project environment).
+FMUs are extracted once per worker process: the master unzips each FMU per
+run through fmpy.extract, which install_extract_cache() wraps with a cache
+keyed by file, size and modification time (the unzipped FMU is only read)."""
+
+import hashlib
+import os
+import pickle
+import tempfile
+import threading
+import time
+import traceback
+from pathlib import Path
+
+import fmpy
+
+try:
+    from distributed.diagnostics.plugin import WorkerPlugin
+except ImportError:  # the sweep needs distributed; importing this module does not
+    WorkerPlugin = object
+
+_BUNDLES = {}  # plugin name -> Config, in this worker process
+_CACHE = {"dirs": {}, "extractions": 0, "hits": 0, "root": None, "original": None}
+_LOCK = threading.Lock()
+
+
+def install_extract_cache(root=None):
+    """Make fmpy.extract return one extraction per FMU file in this process."""
+    with _LOCK:
+        if _CACHE["original"] is not None:
+            return
+        _CACHE["root"] = Path(root or tempfile.mkdtemp(prefix="cosim-fmus-"))
+        _CACHE["root"].mkdir(parents=True, exist_ok=True)
+        _CACHE["original"] = fmpy.extract
+        fmpy.extract = _cached_extract
+
+
+def _cached_extract(filename, unzipdir=None, include=None):
+    original = _CACHE["original"]
+    if include is not None or not os.path.isfile(filename):
+        return original(filename, unzipdir=unzipdir, include=include)
+    st = os.stat(filename)
+    key = (os.path.realpath(filename), st.st_size, st.st_mtime_ns)
+    with _LOCK:
+        hit = _CACHE["dirs"].get(key)
+        if hit is not None:
+            _CACHE["hits"] += 1
+            return hit
+        target = _CACHE["root"] / f"fmu{len(_CACHE['dirs'])}"
+        path = str(original(filename, unzipdir=str(target)))
+        _CACHE["dirs"][key] = path
+        _CACHE["extractions"] += 1
+        return path
+
+
+def cache_stats():
+    """For tests and the bench: {file: unzip dir}, extractions, hits in this process."""
+    return {"dirs": {k[0]: v for k, v in _CACHE["dirs"].items()}, "extractions": _CACHE["extractions"],
+            "hits": _CACHE["hits"], "pid": os.getpid()}
+
+
+def file_digest(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+class SweepBundle(WorkerPlugin):
+    """The config of one sweep (pickled) and, for remote workers, its FMUs."""
+
+    def __init__(self, name, config, upload):
+        self.name = name
+        self.config_bytes = pickle.dumps(config)
+        self.fmus = {}  # component -> (file name, bytes, sha256)
+        if upload:
+            for comp_name, comp in config.components.items():
+                data = Path(comp.fmu).read_bytes()
+                self.fmus[comp_name] = (Path(comp.fmu).name, data, hashlib.sha256(data).hexdigest())
+
+    def setup(self, worker=None):
+        cfg = pickle.loads(self.config_bytes)
+        local = Path(worker.local_directory if worker is not None else tempfile.mkdtemp()) / self.name
+        install_extract_cache(Path(worker.local_directory if worker is not None else local) / "cosim-fmus")
+        if self.fmus:
+            by_digest = {}
+            for comp_name, (file_name, data, sha) in self.fmus.items():
+                if sha not in by_digest:
+                    path = local / sha[:16] / file_name
+                    path.parent.mkdir(parents=True, exist_ok=True)
+                    tmp = path.with_name(path.name + ".part")
+                    tmp.write_bytes(data)
+                    tmp.replace(path)
+                    by_digest[sha] = path
+                cfg.components[comp_name].fmu = by_digest[sha]
+        _BUNDLES[self.name] = cfg
+
+    def teardown(self, worker=None):
+        _BUNDLES.pop(self.name, None)
+
+
+def bundle_config(name):
+    """The Config of a sweep in this worker (set up by its plugin)."""
+    cfg = _BUNDLES.get(name)
+    if cfg is None:
+        raise RuntimeError(f"sweep {name} is not set up on this worker (its plugin did not run)")
+    return cfg
+
+
+def _metric_values(metrics, names):
+    out = {}
+    for name in names:
+        group, _, key = name.partition(".")
+        entry = metrics.get(group, {}).get(key)
+        out[name] = float(entry["value"]) if entry is not None else float("nan")
+    return out
+
+
+def run_point(bundle, run_id, overrides, metric_names, keep_csv):
+    """One whole co-simulation in this worker process -> one row (a dict):
+    status completed | error (the FMU failed: Error, Discard, ...) |
+    invalid (a value the config check refused) | interrupted | failed (other)."""
+    from ..errors import CosimError, StepError
+    from ..run import run_config
+
+    t0 = time.perf_counter()
+    row = {"run": run_id, "status": "completed", "error": "", "t_end": float("nan"),
+           "run_time_s": float("nan"), **{m: float("nan") for m in metric_names}}
+    csv_text = None
+    try:
+        cfg = bundle_config(bundle).copy()
+        for target, value in overrides:
+            cfg.set(target, value, where=f"sweep run {run_id}, {target}")
+        out = False
+        tmp = None
+        if keep_csv:
+            tmp = tempfile.TemporaryDirectory(prefix="cosim-run-")
+            out = tmp.name
+            cfg.outputs.mat = cfg.outputs.plots = False
+            cfg.outputs.csv = True
+        try:
+            res = run_config(cfg, out=out)
+            row["status"] = res.status
+            if res.status != "completed":
+                row["error"] = res.message
+            row.update(_metric_values(res.metrics, metric_names))
+            row["t_end"] = float(res.t_end)
+            row["run_time_s"] = float(res.metrics.get("run_time_s") or 0.0)
+        finally:
+            if tmp is not None:
+                csv = Path(tmp.name) / "results.csv"
+                csv_text = csv.read_bytes() if csv.is_file() else None
+                tmp.cleanup()
+    except StepError as e:
+        row["status"], row["error"] = "error", e.text()
+    except CosimError as e:
+        row["status"], row["error"] = "invalid", e.text()
+    except Exception as e:  # a row with the reason, never a lost sweep
+        row["status"] = "failed"
+        row["error"] = f"{type(e).__name__}: {e} | " + traceback.format_exc(limit=3).replace("\n", " ")
+    row["wall_time_s"] = time.perf_counter() - t0
+    row["worker"] = f"{os.uname().nodename}:{os.getpid()}"
+    return row, csv_text
