@@ -7,12 +7,14 @@ Notebook use:
     cfg.set("signals.pos_amplitude", 0.3)
     res = co.run(cfg, out=False)          # False: keep results in memory only
     res.time, res["signals.theta_ref"]    # numpy arrays
+    table = co.sweep(cfg, "my_sweep.toml", workers=2).table   # pyarrow, one row per run
 """
 
 from .config.schema import Config, load_config
 from .errors import CosimError, StepError
 from .output.results import Result
 from .run import run_config
+from .sweep import sweep
 from .system.plan import build_plan
 
 
@@ -32,4 +34,4 @@ def run(config, out=None, stop=None, overrides=None, progress=False):
     return run_config(cfg, out=out, progress=progress)
 
 
-__all__ = ["Config", "CosimError", "Result", "StepError", "check", "load_config", "run"]
+__all__ = ["Config", "CosimError", "Result", "StepError", "check", "load_config", "run", "sweep"]

@@ -38,6 +38,7 @@ def _parser():
 TOOLS = {
     "tune": ("orchestration.studies.tuning.main", "regenerate the 45 GAHAM gain sets (genetic tuning); --help for options"),
     "reproduce": ("orchestration.studies.reproduce.__main__", "run the sources' scenarios and write the reproduction report"),
+    "sweep": ("orchestration.sweep.main", "run a parameter sweep or Monte Carlo study on Dask; --help for options"),
 }
 
 

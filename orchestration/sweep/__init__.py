@@ -1,8 +1,17 @@
 """Parameter sweeps and Monte Carlo studies of a config on Dask: `cosim sweep`
-and orchestration.sweep(). See spec.py for the sweep file, table.py for the
-results, worker.py for how configs and FMUs reach the workers."""
+and orchestration.sweep(). spec.py reads the sweep file, points.py makes the
+runs, worker.py runs them (and says how configs and FMUs reach the workers),
+table.py writes the results, plots.py the figures, cluster.py opens Dask."""
 
-from .run import SweepResult, sweep
-from .spec import load_spec
 
-__all__ = ["SweepResult", "load_spec", "sweep"]
+def sweep(config, spec, out=None, workers=None, scheduler=None, resume=False, progress=None, timeout=10.0,
+          plots=True):
+    """Run a sweep (see run.sweep); imported on first use so that
+    `import orchestration` does not load Dask and pyarrow."""
+    from .run import sweep as run_sweep
+
+    return run_sweep(config, spec, out=out, workers=workers, scheduler=scheduler, resume=resume,
+                     progress=progress, timeout=timeout, plots=plots)
+
+
+__all__ = ["sweep"]

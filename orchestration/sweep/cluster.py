@@ -56,8 +56,12 @@ def open_client(workers=None, scheduler=None, timeout=CONNECT_TIMEOUT_S):
             client.close()
         return
     n = workers or default_workers()
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR, memory_limit=0)
+    import dask
+
+    # Each run is a root task: let a worker hold its next runs (no scheduler round trip between two).
+    with dask.config.set({"distributed.scheduler.worker-saturation": float("inf")}):
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.CRITICAL, memory_limit=0)
     try:
         client = Client(cluster, set_as_default=False)
         try:

@@ -94,7 +94,8 @@ def _config_digest(cfg):
 
 
 def prepare(config, spec):
-    """Load and check everything before any run: (spec, Config with [set], plan)."""
+    """Load and check everything before any run: (spec, Config with [set],
+    plan, names of the metrics kept, {metric: unit} of all the config reports)."""
     spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
     if config is None:
         if spec.config is None:
@@ -106,7 +107,15 @@ def prepare(config, spec):
     for target, value, loc in spec.fixed:
         cfg.set(target, value, where=str(loc))
     plan = build_plan(cfg)
-    return spec, cfg, plan
+    catalog = metric_catalog(plan)
+    metric_names = list(catalog) if spec.metrics is None else spec.metrics
+    for m in metric_names:
+        if m not in catalog:
+            close = difflib.get_close_matches(m, list(catalog), n=3)
+            raise _fail(spec.metrics_loc, f"unknown metric '{m}'",
+                        (f"did you mean {', '.join(close)}? " if close else "")
+                        + f"this config reports: {', '.join(catalog) or 'none'}")
+    return spec, cfg, plan, metric_names, catalog
 
 
 def _progress(total, initial, enabled):
@@ -133,15 +142,7 @@ def sweep(config, spec, out=None, workers=None, scheduler=None, resume=False, pr
     from distributed import as_completed
     from distributed.client import FutureCancelledError
 
-    spec, cfg, plan = prepare(config, spec)
-    catalog = metric_catalog(plan)
-    metric_names = list(catalog) if spec.metrics is None else spec.metrics
-    for m in metric_names:
-        if m not in catalog:
-            close = difflib.get_close_matches(m, list(catalog), n=3)
-            raise _fail(spec.metrics_loc, f"unknown metric '{m}'",
-                        (f"did you mean {', '.join(close)}? " if close else "")
-                        + f"this config reports: {', '.join(catalog) or 'none'}")
+    spec, cfg, plan, metric_names, catalog = prepare(config, spec)
     points = runs(spec)
     name = f"cosim-sweep-{digest(spec, _config_digest(cfg), points)}"
     out_dir = Path(out) if out is not None else Path.cwd() / "results" / "sweeps" / spec.path.stem
