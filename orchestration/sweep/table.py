@@ -168,11 +168,11 @@ class Table:
         self._flush_parts()
         self._csv.close()
         rows = self._rewrite_csv()
+        if info_update:
+            self.info.update(info_update)
         table = self.arrow(rows)
         ptmp = self.dir / (PARQUET_NAME + ".tmp")
         pq.write_table(table, ptmp)
         os.replace(ptmp, self.dir / PARQUET_NAME)
-        if info_update:
-            self.info.update(info_update)
         (self.dir / INFO_NAME).write_text(json.dumps(self.info, indent=1), encoding="utf-8")
         return table

@@ -1,0 +1,117 @@
+"""A sweep on a real Dask LocalCluster of 2 worker processes: every row equals
+the serial `cosim run` of the same values bit for bit; failed runs are rows
+with their error; the table is in Parquet and CSV; plots are drawn."""
+
+import csv
+import json
+import math
+import textwrap
+
+import pyarrow.parquet as pq
+import pytest
+
+import orchestration as co
+from support.cosim_helpers import ROOT, built_fmu, cosim, write_config
+
+PAPER = ROOT / "orchestration" / "configs" / "paper_5_1_gaham.toml"
+STOP = 2.4
+
+
+@pytest.fixture(scope="module")
+def paper_sweep(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("sweep")
+    spec = tmp / "sweep.toml"
+    spec.write_text(textwrap.dedent(f"""
+        [set]
+        "simulation.stop" = {STOP}
+        [grid]
+        "signals.position_amplitude" = {{ values = [10, 30], unit = "deg" }}
+        "pid.scheduling" = ["interpolated", "switching"]
+        "plant.theta0" = {{ values = [30, 200], unit = "deg" }}   # 200 deg: beyond the stops
+        [results]
+        keep_csv = true
+        """), encoding="utf-8")
+    res = co.sweep(PAPER, spec, out=tmp / "out", workers=2, progress=False)
+    return tmp, res
+
+
+def test_every_completed_row_equals_the_serial_cosim_run_bit_for_bit(paper_sweep):
+    tmp, res = paper_sweep
+    rows = res.rows
+    done = [r for r in rows if r["status"] == "completed"]
+    assert len(done) == 4 and {r["plant.theta0"] for r in done} == {30}
+    assert len({r["worker"] for r in rows}) == 2  # both worker processes ran some
+    for r in done:
+        out = tmp / f"serial{r['run']}"
+        p = cosim("run", PAPER, "--stop", STOP, "--out", out, "--no-progress",
+                  "--set", f"signals.position_amplitude={{ value = {r['signals.position_amplitude']}, unit = \"deg\" }}",
+                  "--set", f"pid.scheduling={r['pid.scheduling']}",
+                  "--set", f"plant.theta0={{ value = {r['plant.theta0']}, unit = \"deg\" }}")
+        assert p.returncode == 0, p.stderr
+        metrics = json.loads((out / "metrics.json").read_text())
+        kept = [k for k in r if k.startswith(("rmse.", "max_abs."))]
+        assert set(kept) == {"rmse.position", "rmse.stiffness", "max_abs.V1", "max_abs.V2", "max_abs.V"}
+        for name in kept:
+            group, _, key = name.partition(".")
+            assert r[name] == metrics[group][key]["value"], name  # exactly, not approximately
+        assert r["t_end"] == metrics["t_end"]
+        # keep_csv: the run's CSV is the serial run's results.csv, byte for byte
+        assert (res.out_dir / "runs" / f"run-{r['run']:06d}.csv").read_bytes() == (out / "results.csv").read_bytes()
+
+
+def test_a_refused_value_is_a_row_with_its_error_and_the_others_are_kept(paper_sweep):
+    _, res = paper_sweep
+    bad = [r for r in res.rows if r["plant.theta0"] == 200]
+    assert len(bad) == 4 and res.counts == {"completed": 4, "invalid": 4}
+    for r in bad:
+        assert r["status"] == "invalid" and "theta0" in r["error"] and "theta_limit" in r["error"]
+        assert math.isnan(r["rmse.position"])
+
+
+def test_the_table_is_in_parquet_and_csv_in_run_order_with_plots(paper_sweep):
+    _, res = paper_sweep
+    table = pq.read_table(res.out_dir / "sweep.parquet")
+    assert table.schema.equals(res.table.schema, check_metadata=True)
+    assert repr(table.to_pylist()) == repr(res.rows)  # NaN in the same places
+    assert table.column("run").to_pylist() == list(range(8))
+    with open(res.out_dir / "sweep.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r["run"]) for r in rows] == list(range(8))
+    for r, t in zip(rows, table.to_pylist()):
+        assert r["status"] == t["status"]
+        if t["status"] == "completed":
+            assert float(r["rmse.position"]) == t["rmse.position"]  # repr: exact round trip
+    info = json.loads((res.out_dir / "sweep.json").read_text())
+    assert info["metrics"]["rmse.position"] == "rad" and info["counts"] == {"completed": 4, "invalid": 4}
+    assert json.loads(table.schema.metadata[b"cosim"])["digest"] == info["digest"]
+    # two numeric axes (amplitude, theta0): a heat map, a panel per controller
+    assert (res.out_dir / "sweep_rmse.position.png").stat().st_size > 10_000
+
+
+def test_an_fmu_discard_during_a_run_is_a_row_with_the_fmu_message(tmp_path):
+    cfg = write_config(tmp_path, """
+        connections = ["f.y -> g.u"]
+        [simulation]
+        step = 0.1
+        stop = 1.0
+        [components.f]
+        fmu = "{FILTER}"
+        parameters = { T = 0.2, x0 = 1.5 }
+        [components.g]
+        fmu = "{GAIN}"
+        parameters = { k = 2.0 }
+        [metrics]
+        max_abs = { y = "g.y" }
+        """, FILTER=built_fmu("Filter"), GAIN=built_fmu("Gain"))
+    spec = tmp_path / "sweep.toml"
+    spec.write_text('[grid]\n"f.fail_at" = [-1.0, 0.35]\n"g.k" = { start = 1, stop = 3, step = 1 }\n')
+    res = co.sweep(cfg, spec, out=tmp_path / "out", workers=2, progress=False)
+    rows = res.rows
+    assert [r["status"] for r in rows] == ["completed"] * 3 + ["error"] * 3
+    for r in rows[3:]:
+        assert "Discard" in r["error"] and "fail_at" in r["error"] and "t = 0.3 s" in r["error"]
+    # the completed rows against the serial runs (in-process this time)
+    for r in rows[:3]:
+        serial = co.run(cfg, out=False, overrides={"g.k": r["g.k"]})
+        assert r["max_abs.y"] == serial.metrics["max_abs"]["y"]["value"]
+    assert (tmp_path / "out" / "sweep_max_abs.y.png").is_file()  # a heat map over (fail_at, k)
