@@ -3,11 +3,13 @@
 import argparse
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from ...errors import CosimError
 from . import cost, figure, table, tune
 from .batch import ROOT
 
@@ -21,7 +23,10 @@ def _parser():
                    help="where the shipped (smooth-cost) table goes (default: the FMU's resource file)")
     p.add_argument("--costs", nargs="+", choices=cost.COSTS, default=list(cost.COSTS),
                    help="which costs to run (the first one that is 'smooth' writes --table)")
-    p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                   help="LocalCluster worker processes (1: in this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the points on an existing Dask cluster, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--seed", type=int, default=20240501, help="seed of point 0; point n uses seed + n")
     p.add_argument("--maxiter", type=int, default=tune.MAXITER)
     p.add_argument("--popsize", type=int, default=tune.POPSIZE)
@@ -51,12 +56,20 @@ def _gain_array(results):
 
 
 def main(argv=None):
+    try:
+        return _main(argv)
+    except CosimError as e:  # e.g. an unreachable --scheduler
+        print(f"cosim tune: error: {e.text()}", file=sys.stderr)
+        return 2
+
+
+def _main(argv):
     args = _parser().parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     corrected = args.coefficients == "integrator_corrected"
     report = {"settings": {"popsize": args.popsize, "maxiter": args.maxiter, "seed": args.seed,
-                           "workers": args.workers, "coefficients": args.coefficients,
+                           "workers": args.workers, "scheduler": args.scheduler, "coefficients": args.coefficients,
                            "anti_windup": args.anti_windup, "bounds": cost.BOUNDS,
                            "w_du": cost.W_DU, "w_ss": cost.W_SS, "ss_feasible_deg": cost.SS_FEASIBLE,
                            "reference": "step 0 -> A_r through 1/(0.25 s + 1)^2", "duration_s": 10.0},
@@ -64,7 +77,7 @@ def main(argv=None):
     for kind in args.costs:
         t0 = time.perf_counter()
         results = tune.run_jobs(tune.jobs(kind, args.seed, corrected, args.anti_windup, args.maxiter,
-                                          args.popsize), args.workers)
+                                          args.popsize), args.workers, args.scheduler)
         wall = time.perf_counter() - t0
         infeasible = [(r["dV"], r["A_r"]) for r in results if not r["feasible"]]
         header = [f"GAHAM gains tuned by `python -m orchestration.studies.tuning` ({kind} cost, see orchestration/studies/tuning/cost.py)",
@@ -78,7 +91,8 @@ def main(argv=None):
         report["runs"][kind] = {"wall_time_s": wall, "infeasible": infeasible,
                                 "mean_cost": float(np.mean([r["cost"] for r in results])),
                                 "points": results}
-        print(f"{kind}: 45 points in {wall:.1f} s on {args.workers} workers; "
+        where = args.scheduler or f"{args.workers} workers"
+        print(f"{kind}: 45 points in {wall:.1f} s on {where}; "
               f"mean cost {report['runs'][kind]['mean_cost']:.4g}; infeasible: "
               + (", ".join(f"(dV={d}, A_r={a:g})" for d, a in infeasible) or "none"))
         if not args.no_figures:

@@ -2,9 +2,9 @@
 scipy.optimize.differential_evolution: population 30 (a Latin-hypercube
 initial population of exactly 30), at most 100 generations, no gradient
 polish, a fixed seed per point. Each generation is one call into the C batch
-evaluator (vectorized); the 45 independent points run in parallel processes."""
+evaluator (vectorized); the 45 independent points run in parallel, as Dask
+tasks (a LocalCluster, or a cluster given by --scheduler)."""
 
-import multiprocessing
 import time
 
 import numpy as np
@@ -54,11 +54,19 @@ def jobs(kind, seed, corrected=False, anti_windup="none", maxiter=MAXITER, popsi
     return out
 
 
-def run_jobs(job_list, workers=2):
-    """Results in job order; workers = 1 runs in this process."""
+def run_jobs(job_list, workers=2, scheduler=None):
+    """Results in job order. workers = 1 (and no scheduler) runs in this
+    process; else the points are Dask tasks, on a LocalCluster of `workers`
+    processes or on the cluster at scheduler ("tcp://HOST:PORT", whose
+    workers run this project's environment and build the batch library there
+    if they lack it). Each point has its own seed, so where it runs changes
+    nothing in its result."""
     batch.build()  # once, before the workers load it
-    if workers <= 1:
+    if workers <= 1 and not scheduler:
         return [tune_point(j) for j in job_list]
-    ctx = multiprocessing.get_context("fork")
-    with ctx.Pool(workers) as pool:
-        return pool.map(tune_point, job_list, chunksize=1)
+    from ...sweep.cluster import open_client
+
+    with open_client(workers, scheduler) as (client, _):
+        futures = client.map(tune_point, job_list, pure=False,
+                             key=[f"cosim-tune-{j['kind']}-{j['seed']}-{n}" for n, j in enumerate(job_list)])
+        return client.gather(futures)
