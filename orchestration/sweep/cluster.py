@@ -4,6 +4,7 @@ processes on this machine by default, or an existing cluster by address."""
 import contextlib
 import logging
 import os
+import warnings
 
 from ..errors import CosimError
 
@@ -23,13 +24,25 @@ def _check_workers(workers, where):
         raise CosimError(where, f"--workers {workers!r} must be a whole number >= 1", "e.g. --workers 2")
 
 
+def local_cluster(n):
+    """A LocalCluster of n single-threaded worker processes, no dashboard."""
+    import dask
+    from distributed import LocalCluster
+
+    # Each run is a root task: let a worker hold its next runs (no scheduler round trip between two).
+    with dask.config.set({"distributed.scheduler.worker-saturation": float("inf")}), warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Port .* is already in use")  # it takes another one
+        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                            dashboard_address=None, silence_logs=logging.CRITICAL, memory_limit=0)
+
+
 @contextlib.contextmanager
 def open_client(workers=None, scheduler=None, timeout=CONNECT_TIMEOUT_S):
     """Yield (client, remote). workers: LocalCluster size (default: the cores);
     scheduler: "tcp://HOST:PORT" of a running `dask scheduler` (then workers
     is not used). An unreachable scheduler is a CosimError after timeout s."""
     try:
-        from distributed import Client, LocalCluster
+        from distributed import Client
     except ImportError:
         raise CosimError("sweep", "the Dask backend needs the package distributed",
                          "install the project's requirements (make venv)") from None
@@ -55,13 +68,7 @@ def open_client(workers=None, scheduler=None, timeout=CONNECT_TIMEOUT_S):
         finally:
             client.close()
         return
-    n = workers or default_workers()
-    import dask
-
-    # Each run is a root task: let a worker hold its next runs (no scheduler round trip between two).
-    with dask.config.set({"distributed.scheduler.worker-saturation": float("inf")}):
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.CRITICAL, memory_limit=0)
+    cluster = local_cluster(workers or default_workers())
     try:
         client = Client(cluster, set_as_default=False)
         try:

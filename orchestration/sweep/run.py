@@ -127,7 +127,7 @@ def _progress(total, initial, enabled):
 
 def _lost_row(run_id, status, error, metric_names):
     row = {"run": run_id, "status": status, "error": error, "t_end": float("nan"), "run_time_s": float("nan"),
-           "wall_time_s": float("nan"), "worker": ""}
+           "wall_time_s": float("nan"), "cpu_time_s": float("nan"), "started": float("nan"), "worker": ""}
     row.update({m: float("nan") for m in metric_names})
     return row
 

@@ -27,9 +27,9 @@ from ..errors import CosimError
 CSV_NAME, PARQUET_NAME, INFO_NAME, PARTS = "sweep.csv", "sweep.parquet", "sweep.json", "parts"
 RERUN = {"lost", "failed"}  # statuses that --resume runs again
 FLUSH_S = 2.0
-TAIL = ["status", "t_end", "run_time_s", "wall_time_s", "worker", "error"]
+TAIL = ["status", "t_end", "run_time_s", "wall_time_s", "cpu_time_s", "started", "worker", "error"]
 TAIL_TYPES = {"status": "string", "t_end": "float64", "run_time_s": "float64", "wall_time_s": "float64",
-              "worker": "string", "error": "string"}
+              "cpu_time_s": "float64", "started": "float64", "worker": "string", "error": "string"}
 ARROW = {"int64": pa.int64(), "float64": pa.float64(), "bool": pa.bool_(), "string": pa.string()}
 
 

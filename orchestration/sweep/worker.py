@@ -11,7 +11,9 @@ How FMUs and the config reach the workers:
   (the workers run the same project environment).
 FMUs are extracted once per worker process: the master unzips each FMU per
 run through fmpy.extract, which install_extract_cache() wraps with a cache
-keyed by file, size and modification time (the unzipped FMU is only read)."""
+keyed by file, size and modification time (the unzipped FMU is only read).
+The other per-run costs are in the master (plan, instantiate, initialize,
+free); install_fmpy_signature_cache() removes fmpy's largest one."""
 
 import hashlib
 import os
@@ -48,6 +50,32 @@ def install_extract_cache(root=None):
         _CACHE["root"].mkdir(parents=True, exist_ok=True)
         _CACHE["original"] = fmpy.extract
         fmpy.extract = _cached_extract
+        install_fmpy_signature_cache()
+
+
+def install_fmpy_signature_cache():
+    """fmpy reads the signature of each of its ~50 FMI methods with
+    inspect.signature whenever it loads an FMU, every run: about 10 ms of a
+    run's set-up (a tenth of a 40 s scenario). A bound method's signature
+    depends only on its function, so this process keeps them per function, for
+    fmpy's methods only; every other call goes to inspect unchanged."""
+    import inspect
+
+    if getattr(inspect.signature, "_cosim_cached", False):
+        return
+    original, cache = inspect.signature, {}
+
+    def signature(obj, *args, **kwargs):
+        func = getattr(obj, "__func__", None)
+        if func is None or args or kwargs or not getattr(func, "__module__", "").startswith("fmpy."):
+            return original(obj, *args, **kwargs)
+        sig = cache.get(func)
+        if sig is None:
+            sig = cache[func] = original(obj)
+        return sig
+
+    signature._cosim_cached = True
+    inspect.signature = signature
 
 
 def _cached_extract(filename, unzipdir=None, include=None):
@@ -96,19 +124,19 @@ class SweepBundle(WorkerPlugin):
 
     def setup(self, worker=None):
         cfg = pickle.loads(self.config_bytes)
-        local = Path(worker.local_directory if worker is not None else tempfile.mkdtemp()) / self.name
-        install_extract_cache(Path(worker.local_directory if worker is not None else local) / "cosim-fmus")
-        if self.fmus:
-            by_digest = {}
-            for comp_name, (file_name, data, sha) in self.fmus.items():
-                if sha not in by_digest:
-                    path = local / sha[:16] / file_name
+        local = Path(worker.local_directory if worker is not None else tempfile.mkdtemp(prefix="cosim-"))
+        install_extract_cache(local / "cosim-unzipped")
+        by_digest = {}
+        for comp_name, (file_name, data, sha) in self.fmus.items():
+            if sha not in by_digest:  # by content: later sweeps with the same FMU reuse file and unzip
+                path = local / "cosim-uploaded" / sha[:16] / file_name
+                if not (path.is_file() and file_digest(path) == sha):
                     path.parent.mkdir(parents=True, exist_ok=True)
                     tmp = path.with_name(path.name + ".part")
                     tmp.write_bytes(data)
                     tmp.replace(path)
-                    by_digest[sha] = path
-                cfg.components[comp_name].fmu = by_digest[sha]
+                by_digest[sha] = path
+            cfg.components[comp_name].fmu = by_digest[sha]
         _BUNDLES[self.name] = cfg
 
     def teardown(self, worker=None):
@@ -139,8 +167,8 @@ def run_point(bundle, run_id, overrides, metric_names, keep_csv):
     from ..errors import CosimError, StepError
     from ..run import run_config
 
-    t0 = time.perf_counter()
-    row = {"run": run_id, "status": "completed", "error": "", "t_end": float("nan"),
+    t0, cpu0 = time.perf_counter(), time.thread_time()
+    row = {"run": run_id, "status": "completed", "error": "", "started": time.time(), "t_end": float("nan"),
            "run_time_s": float("nan"), **{m: float("nan") for m in metric_names}}
     csv_text = None
     try:
@@ -175,5 +203,6 @@ def run_point(bundle, run_id, overrides, metric_names, keep_csv):
         row["status"] = "failed"
         row["error"] = f"{type(e).__name__}: {e} | " + traceback.format_exc(limit=3).replace("\n", " ")
     row["wall_time_s"] = time.perf_counter() - t0
+    row["cpu_time_s"] = time.thread_time() - cpu0  # this worker thread's CPU: wall minus waiting for a core
     row["worker"] = f"{os.uname().nodename}:{os.getpid()}"
     return row, csv_text
