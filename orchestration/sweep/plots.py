@@ -52,12 +52,15 @@ def write_plots(out_dir, spec, rows, info):
     import matplotlib.pyplot as plt
 
     units = {p["name"]: p["unit"] for p in info["parameters"]}
+    shown = info.get("metric_display_units", {})
     written = []
     for metric, unit in info["metrics"].items():
+        unit, factor = shown.get(metric, (unit, 1.0))
+        rows_m = [{**r, metric: r[metric] * factor} for r in rows]  # in the display unit (e.g. deg)
         if spec.random:
             fig, ax = plt.subplots(figsize=(6.4, 4.2))
             for combo in combos:
-                x = np.array([r[metric] for r in _subset(rows, keys, combo)], dtype=float)
+                x = np.array([r[metric] for r in _subset(rows_m, keys, combo)], dtype=float)
                 x = x[np.isfinite(x)]
                 if x.size:
                     ax.hist(x, bins=max(5, min(40, int(math.sqrt(x.size)) * 2)), histtype="step",
@@ -71,7 +74,7 @@ def write_plots(out_dir, spec, rows, info):
             a = numeric[0]
             fig, ax = plt.subplots(figsize=(6.4, 4.2))
             for combo in combos:
-                sub = sorted(_subset(rows, keys, combo), key=lambda r: r[a.target])
+                sub = sorted(_subset(rows_m, keys, combo), key=lambda r: r[a.target])
                 ax.plot([r[a.target] for r in sub], [r[metric] for r in sub], "o-", label=_title(keys, combo) or None)
             ax.set_xlabel(_label(a.target, units.get(a.target)))
             ax.set_ylabel(_label(metric, unit))
@@ -85,7 +88,7 @@ def write_plots(out_dir, spec, rows, info):
             grids = []
             for combo in combos:
                 z = np.full((len(ys), len(xs)), np.nan)
-                for r in _subset(rows, keys, combo):
+                for r in _subset(rows_m, keys, combo):
                     z[ys.index(r[ax_y.target]), xs.index(r[ax_x.target])] = r[metric]
                 grids.append(z)
             finite = [g[np.isfinite(g)] for g in grids]

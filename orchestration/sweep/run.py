@@ -11,6 +11,7 @@ from pathlib import Path
 from ..config.schema import SIM_KEYS, Config, load_config
 from ..errors import CosimError
 from ..output.metrics import default_metrics
+from ..output.results import displays_for
 from ..system.plan import build_plan
 from .cluster import CONNECT_TIMEOUT_S, open_client
 from .points import digest, overrides, runs
@@ -77,6 +78,21 @@ def metric_catalog(plan):
     out.update({f"max_abs.{k}": unit(v) for k, v in peaks.items()})
     if "V1" in peaks and "V2" in peaks:
         out["max_abs.V"] = "V"
+    return out
+
+
+def metric_displays(plan):
+    """{metric: [display unit, factor]} for RMSEs whose variable has a display unit
+    (the table stays in SI; plots show e.g. deg)."""
+    displays = displays_for(plan)
+    m = plan.config.metrics
+    acts = {k: act for k, (_, act, _) in m.rmse.items()} if m.given else \
+        {k: act for k, (_, act) in default_metrics(list(displays))[0].items()}
+    out = {}
+    for k, act in acts.items():
+        d = displays.get(act)
+        if d and d[0] != plan.components[act.partition(".")[0]].var(act.partition(".")[2]).unit:
+            out[f"rmse.{k}"] = [d[0], d[1]]
     return out
 
 
@@ -162,6 +178,7 @@ def sweep(config, spec, out=None, workers=None, scheduler=None, resume=False, pr
                             **({"distribution": a.distribution, **a.args} if a.distribution else
                                {"values": a.values})} for a in spec.axes],
             "fixed": {t: v for t, v, _ in spec.fixed}, "metrics": {m: catalog[m] for m in metric_names},
+            "metric_display_units": {m: d for m, d in metric_displays(plan).items() if m in metric_names},
             "keep_csv": spec.keep_csv}
     table = Table(out_dir, columns, info, resume=resume)
     todo = [i for i in range(len(points)) if i not in table.done]
