@@ -184,3 +184,18 @@ def test_resume_after_a_killed_sweep_recomputes_nothing_that_finished(tmp_path, 
     spec.write_text(spec.read_text().replace("step = 5", "step = 2.5"))
     other = subprocess.run(args + ["--resume"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert other.returncode == 2 and "results there are of another sweep" in other.stderr
+
+
+def test_ctrl_c_stops_the_sweep_and_keeps_the_finished_runs(tmp_path, processes):
+    spec = _spec(tmp_path, stop=12.0, n_amplitudes=10)  # 20 runs
+    out = tmp_path / "out"
+    sweep = processes.start([PYTHON, "-m", "orchestration.cli", "sweep", CONFIGS / "paper_5_1_gaham.toml", spec,
+                             "--out", out, "--workers", "2", "--no-progress", "--no-plots"], cwd=tmp_path)
+    _wait(lambda: len(_csv_rows(out / "sweep.csv")) >= 2, 120, "2 finished runs")
+    os.kill(sweep.pid, signal.SIGINT)
+    assert sweep.wait(timeout=60) == 130
+    assert "the finished runs are kept" in sweep.stderr.read().decode()
+    rows = _csv_rows(out / "sweep.csv")
+    assert 2 <= len(rows) < 20 and {r["status"] for r in rows} == {"completed"}
+    assert pq.read_table(out / "sweep.parquet").num_rows == len(rows)
+    assert '"interrupted": true' in (out / "sweep.json").read_text()

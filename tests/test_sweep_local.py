@@ -5,6 +5,8 @@ with their error; the table is in Parquet and CSV; plots are drawn."""
 import csv
 import json
 import math
+import subprocess
+import sys
 import textwrap
 
 import pyarrow.parquet as pq
@@ -88,7 +90,7 @@ def test_the_table_is_in_parquet_and_csv_in_run_order_with_plots(paper_sweep):
     assert (res.out_dir / "sweep_rmse.position.png").stat().st_size > 10_000
 
 
-def test_an_fmu_discard_during_a_run_is_a_row_with_the_fmu_message(tmp_path):
+def test_an_fmu_discard_during_a_run_is_a_row_with_the_fmu_message(tmp_path, capsys):
     cfg = write_config(tmp_path, """
         connections = ["f.y -> g.u"]
         [simulation]
@@ -105,7 +107,9 @@ def test_an_fmu_discard_during_a_run_is_a_row_with_the_fmu_message(tmp_path):
         """, FILTER=built_fmu("Filter"), GAIN=built_fmu("Gain"))
     spec = tmp_path / "sweep.toml"
     spec.write_text('[grid]\n"f.fail_at" = [-1.0, 0.35]\n"g.k" = { start = 1, stop = 3, step = 1 }\n')
-    res = co.sweep(cfg, spec, out=tmp_path / "out", workers=2, progress=False)
+    res = co.sweep(cfg, spec, out=tmp_path / "out", workers=2, progress=True)
+    bar = capsys.readouterr().err
+    assert "6/6" in bar and "failed=3" in bar and "run/s" in bar  # done / failed / rate (and ETA while running)
     rows = res.rows
     assert [r["status"] for r in rows] == ["completed"] * 3 + ["error"] * 3
     for r in rows[3:]:
@@ -115,3 +119,23 @@ def test_an_fmu_discard_during_a_run_is_a_row_with_the_fmu_message(tmp_path):
         serial = co.run(cfg, out=False, overrides={"g.k": r["g.k"]})
         assert r["max_abs.y"] == serial.metrics["max_abs"]["y"]["value"]
     assert (tmp_path / "out" / "sweep_max_abs.y.png").is_file()  # a heat map over (fail_at, k)
+
+
+def test_a_worker_unzips_each_fmu_once_however_many_runs(tmp_path):
+    # in a fresh interpreter: the cache wraps fmpy.extract process-wide, as in a worker
+    script = textwrap.dedent(f"""
+        from orchestration.sweep.run import prepare
+        from orchestration.sweep.worker import SweepBundle, cache_stats, run_point
+        spec = open({str(tmp_path / "s.toml")!r}, "w").write('[grid]\\n"plant.theta0" = [0.0]\\n')
+        _, cfg, *_ = prepare({str(PAPER)!r}, {str(tmp_path / "s.toml")!r})
+        cfg.set("simulation.stop", 0.12)
+        SweepBundle("b", cfg, upload=False).setup(None)
+        rows = [run_point("b", n, [("signals.position_amplitude", 0.1 * n)], ["rmse.position"], False)[0]
+                for n in range(4)]
+        assert [r["status"] for r in rows] == ["completed"] * 4, rows
+        s = cache_stats()
+        print(s["extractions"], s["hits"], len(set(s["dirs"].values())))
+        """)
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["3", "9", "3"]  # 3 FMUs unzipped once; runs 2..4 reuse them
