@@ -139,3 +139,13 @@ def test_a_worker_unzips_each_fmu_once_however_many_runs(tmp_path):
     r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["3", "9", "3"]  # 3 FMUs unzipped once; runs 2..4 reuse them
+
+
+def test_a_worker_with_another_package_version_fails_its_runs_with_the_reason(tmp_path):
+    from orchestration.sweep.worker import SweepBundle, run_point
+
+    bundle = SweepBundle("mismatch", co.load_config(PAPER), upload=False)
+    bundle.source = "0" * 64  # as if the client ran other sources
+    bundle.setup(None)  # returns before touching fmpy: nothing to undo in this process
+    row, _ = run_point("mismatch", 0, [], ["rmse.position"], False)
+    assert row["status"] == "failed" and "another version of the orchestration package" in row["error"]

@@ -110,11 +110,25 @@ def file_digest(path):
     return h.hexdigest()
 
 
+def source_digest():
+    """A digest of this package's Python sources: a worker whose package
+    differs from the client's would run other code on the same config."""
+    if "source" not in _CACHE:
+        root = Path(__file__).resolve().parents[1]
+        h = hashlib.sha256()
+        for path in sorted(root.rglob("*.py")):
+            h.update(str(path.relative_to(root)).encode())
+            h.update(path.read_bytes())
+        _CACHE["source"] = h.hexdigest()
+    return _CACHE["source"]
+
+
 class SweepBundle(WorkerPlugin):
     """The config of one sweep (pickled) and, for remote workers, its FMUs."""
 
     def __init__(self, name, config, upload):
         self.name = name
+        self.source = source_digest()
         self.config_bytes = pickle.dumps(config)
         self.fmus = {}  # component -> (file name, bytes, sha256)
         if upload:
@@ -123,6 +137,10 @@ class SweepBundle(WorkerPlugin):
                 self.fmus[comp_name] = (Path(comp.fmu).name, data, hashlib.sha256(data).hexdigest())
 
     def setup(self, worker=None):
+        if source_digest() != self.source:
+            _BUNDLES[self.name] = ("this worker runs another version of the orchestration package than the "
+                                   "client; start the workers from the same project checkout and environment")
+            return
         cfg = pickle.loads(self.config_bytes)
         local = Path(worker.local_directory if worker is not None else tempfile.mkdtemp(prefix="cosim-"))
         install_extract_cache(local / "cosim-unzipped")
@@ -148,6 +166,8 @@ def bundle_config(name):
     cfg = _BUNDLES.get(name)
     if cfg is None:
         raise RuntimeError(f"sweep {name} is not set up on this worker (its plugin did not run)")
+    if isinstance(cfg, str):
+        raise RuntimeError(cfg)
     return cfg
 
 
