@@ -139,3 +139,17 @@ def test_the_cli_reports_an_unreachable_scheduler(tmp_path):
               "--timeout", "2", "--no-progress", timeout=60)
     assert r.returncode == 2 and "no Dask scheduler answered within 2 s" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("name, runs_expected", [("paper_5_1_stiffness_amplitude.toml", 56),
+                                                 ("gaham_monte_carlo.toml", 200)])
+def test_the_shipped_sweeps_pass_every_check(name, runs_expected):
+    spec, cfg, plan, metrics, _ = prepare(None, ROOT / "orchestration" / "configs" / "sweeps" / name)
+    assert spec.n_runs == len(runs(spec)) == runs_expected
+    assert metrics == ["rmse.position", "rmse.stiffness", "max_abs.V"]
+
+
+def test_a_sweep_file_without_config_needs_one_on_the_command_line(tmp_path):
+    path = spec_file(tmp_path, '[grid]\n"plant.theta0" = [0.0]\n')
+    r = cosim("sweep", path, "--out", tmp_path / "out")
+    assert r.returncode == 2 and "no config given" in r.stderr

@@ -13,8 +13,9 @@ EXIT_CONFIG, EXIT_INTERRUPTED = 2, 130
 def _parser():
     p = argparse.ArgumentParser(prog="cosim sweep", description="Run a parameter sweep or Monte Carlo study "
                                 "of a config on Dask (see orchestration/README.md).")
-    p.add_argument("files", nargs="+", metavar="[CONFIG] SWEEP.toml",
-                   help="the config and the sweep file (the config may be named in the sweep file instead)")
+    p.add_argument("config", nargs="?", metavar="CONFIG",
+                   help="the config (default: the one the sweep file names with config = ...)")
+    p.add_argument("spec", metavar="SWEEP.toml", help="the sweep file: what varies, what is kept")
     p.add_argument("--out", metavar="DIR", help="output folder (default: results/sweeps/<sweep file name>/)")
     p.add_argument("--workers", metavar="N", type=int, help="LocalCluster worker processes (default: the cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://10.0.0.5:8786")
@@ -28,12 +29,8 @@ def _parser():
 
 def main(argv=None):
     args = _parser().parse_args(argv)
-    if len(args.files) > 2:
-        print("cosim sweep: error: give CONFIG SWEEP.toml (or SWEEP.toml alone)", file=sys.stderr)
-        return EXIT_CONFIG
-    config, spec = (None, args.files[0]) if len(args.files) == 1 else args.files
     try:
-        res = sweep(config, spec, out=args.out, workers=args.workers, scheduler=args.scheduler,
+        res = sweep(args.config, args.spec, out=args.out, workers=args.workers, scheduler=args.scheduler,
                     resume=args.resume, progress=False if args.no_progress else None, timeout=args.timeout,
                     plots=not args.no_plots)
     except CosimError as e:
