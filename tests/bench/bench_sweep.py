@@ -15,13 +15,19 @@ Per-run overhead, from the table (means): wall_time_s (the whole task in the wor
 config copy and overrides, plan, FMU instantiation, initialization, the loop,
 free, metrics) minus run_time_s (the step loop); and end to end: the
 best 1-worker sweep's wall time per run minus its mean loop, which adds Dask's task
-round trip and the table writes."""
+round trip and the table writes.
+
+On a host shared with other jobs the wall-clock figures mostly measure the
+others; the CPU seconds of all the sweep's processes (client, scheduler,
+nannies, workers) per run do not, and give the projection for 2 free cores."""
 
 import json
 import os
 import statistics
 import textwrap
 import time
+
+import psutil
 
 from orchestration.sweep import sweep
 from orchestration.sweep.cluster import local_cluster
@@ -51,12 +57,25 @@ def _warm_spec(path):
     return path
 
 
+def _cpu_all():
+    """CPU seconds of this process (client, scheduler) and all its children (nannies, workers)."""
+    me = psutil.Process()
+    total = 0.0
+    for p in [me] + me.children(recursive=True):
+        try:
+            t = p.cpu_times()
+            total += t.user + t.system
+        except psutil.NoSuchProcess:
+            pass
+    return total
+
+
 def _timed(address, spec, out):
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), _cpu_all()
     res = sweep(PAPER, spec, out=out, scheduler=address, progress=False, plots=False)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, _cpu_all() - c0
     assert res.counts == {"completed": res.table.num_rows}, res.counts
-    return wall, res.rows
+    return wall, cpu, res.rows
 
 
 def test_sweep_throughput_overhead_and_10000_runs(tmp_path):
@@ -67,19 +86,20 @@ def test_sweep_throughput_overhead_and_10000_runs(tmp_path):
         t0 = time.perf_counter()
         clusters[n] = local_cluster(n)
         started[n] = time.perf_counter() - t0
-    walls, rows = {1: [], 2: []}, {1: [], 2: []}
+    walls, cpus, rows = {1: [], 2: []}, {1: [], 2: []}, {1: [], 2: []}
     try:
         for n, c in clusters.items():
             sweep(PAPER, warm, out=tmp_path / f"warm{n}", scheduler=c.scheduler_address, progress=False, plots=False)
         for k in range(REPEATS):
             for n, c in clusters.items():
-                wall, r = _timed(c.scheduler_address, spec, tmp_path / f"w{n}-{k}")
+                wall, cpu_all, r = _timed(c.scheduler_address, spec, tmp_path / f"w{n}-{k}")
                 walls[n].append(wall)
+                cpus[n].append(cpu_all)
                 rows[n] += r
         full = None
         if os.environ.get("BENCH_SWEEP_10K"):
             big = _spec(tmp_path / "big.toml", full=True)
-            wall, r = _timed(clusters[2].scheduler_address, big, tmp_path / "big")
+            wall, _, r = _timed(clusters[2].scheduler_address, big, tmp_path / "big")
             full = {"runs": len(r), "wall_s": wall}
     finally:
         for c in clusters.values():
@@ -105,8 +125,9 @@ def test_sweep_throughput_overhead_and_10000_runs(tmp_path):
     # what the runs cost in CPU (their thread's time): the same with 1 and 2 workers when nothing but the
     # cores limits the scaling; on a host shared with other jobs the wall-clock ratio says little
     cpu = {n: statistics.mean(r["cpu_time_s"] for r in rows[n]) for n in rows}
+    cpu_all = {n: min(c) / n_runs for n, c in cpus.items()}  # every process of the sweep, per run
     cores = len(os.sched_getaffinity(0))
-    projected_idle = started[2] + fixed + 10_000 * cpu[2] / min(2, cores)
+    projected_idle = started[2] + fixed + 10_000 * cpu_all[2] / min(2, cores)
     report = {
         "scenario": "paper 5.1, 40.008 s simulated (3334 steps of 12 ms), GAHAM and LS",
         "runs_per_sweep": n_runs, "repeats": REPEATS, "sweep_wall_s": walls,
@@ -117,7 +138,7 @@ def test_sweep_throughput_overhead_and_10000_runs(tmp_path):
         "end_to_end_overhead_fraction": end_to_end / (best[1] / n_runs), "goal_overhead_fraction": GOAL_OVERHEAD,
         "cluster_start_s": started, "projected_10000_runs_s": projected, "measured_10000": full,
         "goal_10000_s": GOAL_10K_S, "cores": cores, "load_average": os.getloadavg(),
-        "mean_cpu_per_run_s": cpu, "projected_10000_runs_idle_host_s": projected_idle,
+        "mean_cpu_per_run_s": cpu, "cpu_all_processes_per_run_s": cpu_all, "projected_10000_runs_idle_host_s": projected_idle,
     }
     out = ROOT / "results" / "bench"
     out.mkdir(parents=True, exist_ok=True)
@@ -130,9 +151,10 @@ def test_sweep_throughput_overhead_and_10000_runs(tmp_path):
           f"overhead {med_over * 1e3:.1f} ms = {med_over / med_task:.1%} (goal < {GOAL_OVERHEAD:.0%})")
     print(f"  end to end (Dask, table writes): {end_to_end * 1e3:.1f} ms per run = "
           f"{end_to_end / (best[1] / n_runs):.1%} of a run")
-    print(f"  CPU per run: {cpu[1] * 1e3:.0f} ms on 1 worker, {cpu[2] * 1e3:.0f} ms on 2; host load average "
+    print(f"  CPU per run: the run's thread {cpu[1] * 1e3:.0f} ms (1 worker), {cpu[2] * 1e3:.0f} ms (2); all the "
+          f"sweep's processes {cpu_all[1] * 1e3:.0f} and {cpu_all[2] * 1e3:.0f} ms; host load average "
           f"{os.getloadavg()[0]:.1f} on {cores} cores")
     print(f"  10,000 runs on 2 workers: projected {projected:.0f} s from this host's throughput, "
-          f"{projected_idle:.0f} s from the CPU per run on 2 free cores (goal < {GOAL_10K_S:.0f} s)"
+          f"{projected_idle:.0f} s from the sweep's CPU per run on 2 free cores (goal < {GOAL_10K_S:.0f} s)"
           + (f"; measured {full['wall_s']:.0f} s for {full['runs']} runs" if full else
              " (BENCH_SWEEP_10K=1 runs it)"))
