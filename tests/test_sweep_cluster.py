@@ -102,6 +102,9 @@ def processes():
 def test_a_sweep_on_a_dask_cluster_survives_a_killed_worker(tmp_path, processes):
     from distributed import Client
 
+    if not (BIN / "dask").is_file():
+        pytest.skip(f"no `dask` command beside {sys.executable}: install requirements.txt (make venv)")
+
     config = _copy_paper_config(tmp_path / "src")
     spec = _spec(tmp_path, stop=12.0, n_amplitudes=10)  # 20 runs
     port = _free_port()
