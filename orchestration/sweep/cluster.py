@@ -30,7 +30,10 @@ def local_cluster(n):
     from distributed import LocalCluster
 
     # Each run is a root task: let a worker hold its next runs (no scheduler round trip between two).
-    with dask.config.set({"distributed.scheduler.worker-saturation": float("inf")}), warnings.catch_warnings():
+    # No sampling profiler in the workers: its thread reads the running task's stack every 10 ms under
+    # the GIL, a few ms of each run.
+    with dask.config.set({"distributed.scheduler.worker-saturation": float("inf"),
+                          "distributed.worker.profile.enabled": False}), warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="Port .* is already in use")  # it takes another one
         return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                             dashboard_address=None, silence_logs=logging.CRITICAL, memory_limit=0)
