@@ -11,6 +11,7 @@ Notebook use:
 Packages: config/ (files, format, units), system/ (FMUs, checks, Plan),
 execution/ (FMI call boundary, algorithms, master), output/ (recorder,
 results, metrics, plots, FMI trace), studies/ (tuning, reproduction, fits).
+    table = co.sweep(cfg, "my_sweep.toml", workers=2).table   # pyarrow, one row per run
 """
 
 from .config.schema import Config, load_config
@@ -18,6 +19,7 @@ from .errors import CosimError, StepError
 from .execution.fmi import FmiStatus
 from .output.results import Result
 from .run import run_config
+from .sweep import sweep
 from .system.plan import build_plan
 
 
@@ -39,4 +41,4 @@ def run(config, out=None, stop=None, overrides=None, progress=False, fmi_hook=No
     return run_config(cfg, out=out, progress=progress, fmi_hook=fmi_hook, trace_fmi=trace_fmi)
 
 
-__all__ = ["Config", "CosimError", "FmiStatus", "Result", "StepError", "check", "load_config", "run"]
+__all__ = ["Config", "CosimError", "FmiStatus", "Result", "StepError", "check", "load_config", "run", "sweep"]

@@ -46,6 +46,7 @@ TOOLS = {
     "reproduce": ("orchestration.studies.reproduce.__main__", "run the sources' scenarios and write the reproduction report"),
     "export-ssp": ("orchestration.ssp.export", "write a config as an SSP 1.0 archive (CONFIG OUT.ssp); --help"),
     "identify": ("orchestration.studies.identify.main", "stiffness map and PRBS identification on the virtual rig or a rig's logs"),
+    "sweep": ("orchestration.sweep.main", "run a parameter sweep or Monte Carlo study on Dask; --help for options"),
 }
 
 

@@ -3,11 +3,13 @@
 import argparse
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from ...errors import CosimError
 from . import cost, figure, report, robust, table, tune
 from .batch import ROOT
 
@@ -24,7 +26,10 @@ def _parser():
                         "smooth and literal are the single-loop costs, for comparison)")
     p.add_argument("--combination", choices=robust.COMBINATIONS, default="mean",
                    help="robust cost: how the uncertainty set's member costs combine (default mean)")
-    p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                   help="LocalCluster worker processes (1: in this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the points on an existing Dask cluster, e.g. tcp://HOST:8786")
     p.add_argument("--seed", type=int, default=20240501, help="seed of point 0; point n uses seed + n")
     p.add_argument("--maxiter", type=int, default=None,
                    help=f"generations (default {tune.MAXITER}; robust cost {tune.ROBUST_MAXITER})")
@@ -80,12 +85,20 @@ def _robust_outputs(out, results, args, run):
 
 
 def main(argv=None):
+    try:
+        return _main(argv)
+    except CosimError as e:  # e.g. an unreachable --scheduler
+        print(f"cosim tune: error: {e.text()}", file=sys.stderr)
+        return 2
+
+
+def _main(argv):
     args = _parser().parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     corrected = args.coefficients == "integrator_corrected"
     report = {"settings": {"popsize": args.popsize, "maxiter": args.maxiter, "seed": args.seed,
-                           "workers": args.workers, "coefficients": args.coefficients,
+                           "workers": args.workers, "scheduler": args.scheduler, "coefficients": args.coefficients,
                            "anti_windup": args.anti_windup, "bounds": cost.BOUNDS,
                            "w_du": cost.W_DU, "w_ss": cost.W_SS, "ss_feasible_deg": cost.SS_FEASIBLE,
                            "reference": "step 0 -> A_r through 1/(0.25 s + 1)^2", "duration_s": 10.0,
@@ -107,7 +120,7 @@ def main(argv=None):
         pop = given_pop or (tune.ROBUST_POPSIZE if robust_kind else tune.POPSIZE)
         maxiter = given_maxiter or (tune.ROBUST_MAXITER if robust_kind else tune.MAXITER)
         results = tune.run_jobs(tune.jobs(kind, args.seed, corrected, args.anti_windup, maxiter,
-                                          pop, args.combination, coeffs), args.workers)
+                                          pop, args.combination, coeffs), args.workers, args.scheduler)
         wall = time.perf_counter() - t0
         infeasible = [(r["dV"], r["A_r"]) for r in results if not r["feasible"]]
         what = ("robust cost over the uncertainty set of orchestration/studies/tuning/robust.py, "
@@ -126,7 +139,8 @@ def main(argv=None):
         report["runs"][kind] = {"wall_time_s": wall, "popsize": pop, "maxiter": maxiter, "infeasible": infeasible,
                                 "mean_cost": float(np.mean([r["cost"] for r in results])),
                                 "points": results}
-        print(f"{kind}: 45 points in {wall:.1f} s on {args.workers} workers; "
+        where = args.scheduler or f"{args.workers} workers"
+        print(f"{kind}: 45 points in {wall:.1f} s on {where}; "
               f"mean cost {report['runs'][kind]['mean_cost']:.4g}; infeasible: "
               + (", ".join(f"(dV={d}, A_r={a:g})" for d, a in infeasible) or "none"))
         if kind == "robust":
