@@ -105,7 +105,7 @@ def _config_digest(cfg):
         h.update(repr(sorted((k, repr(s.value), s.unit) for k, s in comp.parameters.items())).encode())
         h.update(repr(sorted((k, repr(s.value), s.unit) for k, s in comp.start.items())).encode())
         h.update(Path(comp.fmu).read_bytes())
-    h.update(repr([(c.src, c.dst, c.gain, c.offset) for c in cfg.connections]).encode())
+    h.update(repr([(c.src_name, c.dst_name, c.gain, c.offset, c.delay) for c in cfg.connections]).encode())
     return h.hexdigest()
 
 

@@ -15,8 +15,8 @@ import numpy as np
 import orchestration as co
 
 DEG = 180.0 / math.pi
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
-TABLE = Path(__file__).resolve().parents[2] / "c_src/models/PIDScheduler/resources/gaham_gains.txt"
+CONFIGS = Path(__file__).resolve().parents[2] / "configs"
+TABLE = Path(__file__).resolve().parents[3] / "c_src/models/PIDScheduler/resources/gaham_gains.txt"
 LOOPS = ("gauss-seidel", "jacobi", "latency")
 SWEEP_STIFFNESS = (5, 10, 20, 30, 40, 50)
 GOAL_GS, GOAL_JACOBI = 1.5, 2.0   # deg, GAHAM position RMSE in every scenario
