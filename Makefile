@@ -41,10 +41,10 @@ test: $(STAMP)
 	$(MAKE) --no-print-directory test-fmus asan-fmus
 	$(PY) -m pytest -m "not slow" $(PYTEST_ARGS)
 
-# Long randomized FMI call sequences (the test suite runs a few thousand).
+# Fuzzing at scale (c_src/fuzz/README.md); the test suite runs the same at small scale.
 fuzz: $(STAMP)
 	$(MAKE) --no-print-directory fmus test-fmus asan-fmus
-	VSA_FUZZ_SEQUENCES=20000 $(PY) -m pytest tests/test_fmi_fuzz.py tests/test_sanitizer.py $(PYTEST_ARGS)
+	$(FUZZ_ENV) $(PY) -m pytest -s -p no:cacheprovider $(FUZZ_TESTS) $(PYTEST_ARGS)
 
 bench: fmus test-fmus
 	$(VENV)/bin/pip install --disable-pip-version-check -q -r requirements-bench.txt

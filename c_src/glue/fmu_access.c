@@ -45,8 +45,10 @@ static bool is_computed(const FmuVarInfo *v) {
                           v->causality == FMU_LOCAL);
 }
 
-/* Outputs are computed lazily: after a step, after an input changed. */
-static FmuStatus ensure_outputs(FmuInstance *fi, const char *fn) {
+/* Outputs are computed lazily: after a step, after an input changed. Every
+ * computed Real (outputs and the values derived from them, such as a stiffness
+ * or a deformation) must be finite, or the call fails. */
+FmuStatus fmu_ensure_outputs(FmuInstance *fi, const char *fn) {
     if (fi->d.outputs_valid || !(fi->d.phase & (PH_INIT | PH_STEP | PH_STEP_FAILED)))
         return FMU_OK;
     FmuStatus s = FMU_OK;
@@ -83,7 +85,7 @@ FmuStatus fmu_get(FmuInstance *fi, const char *fn, FmuType want, const uint32_t 
         const FmuVarInfo *v;
         if (lookup(fi, fn, want, elem, vr[i], &v) != FMU_OK) return FMU_ERROR;
         if (is_computed(v) && !fi->d.outputs_valid) {
-            status = ensure_outputs(fi, fn);
+            status = fmu_ensure_outputs(fi, fn);
             if (status > FMU_WARNING) return status;
         }
     }
@@ -97,6 +99,11 @@ FmuStatus fmu_get(FmuInstance *fi, const char *fn, FmuType want, const uint32_t 
         case EL_DOUBLE:
             if (v->vr == 0) d = fi->d.time;
             else memcpy(&d, p, sizeof d);
+            if (!isfinite(d)) {  /* e.g. left over from a computation that failed */
+                fmu_error(fi, "%s: '%s' is %g: a non-finite value is never returned; reset the "
+                              "FMU or restore an earlier FMU state", fn, v->name, d);
+                return fmu_fail(fi, FMU_ERROR);
+            }
             ((double *)out)[i] = d;
             break;
         case EL_INT32: memcpy(&k, p, sizeof k); ((int32_t *)out)[i] = k; break;

@@ -199,6 +199,10 @@ FmuStatus fmu_exit_init(FmuInstance *fi) {
     if (s > FMU_WARNING) return fmu_fail(fi, s >= FMU_DISCARD ? FMU_ERROR : s);
     fi->d.outputs_valid = false;
     fi->d.phase = PH_STEP;
+    /* Start values whose outputs overflow are refused here, not at the first read. */
+    FmuStatus so = fmu_ensure_outputs(fi, "exitInitializationMode");
+    if (so > FMU_WARNING) return so;
+    if (so > s) s = so;
     fmu_event(fi, "initialized at t = %g", fi->d.time);
     return s;
 }

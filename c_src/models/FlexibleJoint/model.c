@@ -71,6 +71,65 @@ static void set_initial_state(FmuModel *m)
     }
 }
 
+/* The largest |phi| for which every term of the stiffness polynomial stays
+ * below FJ_BIG / 4, so that K(phi) and K(phi) * (qd - thetad) stay finite. */
+#define FJ_BIG 1e150
+static double deformation_limit(const FjStiffness *k)
+{
+    double lim = INFINITY;
+    for (int i = 1; i < FJ_NCOEF; i++)
+        if (k->c[i] != 0.0) lim = fmin(lim, pow(FJ_BIG / (4.0 * fabs(k->c[i])), 1.0 / i));
+    return lim;
+}
+
+/* Refuse start values whose consequences overflow, naming them and the range
+ * that works with the other parameters as they are. */
+static FmuStatus check_initial_state(FmuInstance *fi, const FmuModel *m, const FjParams *p)
+{
+    const FmuVars *v = &m->v;
+    const double *x = m->s.x;
+    int anta = p->antagonistic;
+    const char *th[2] = {anta ? "theta1_0" : "theta0", "theta2_0"};
+    const char *thd[2] = {anta ? "thetad1_0" : "thetad0", "thetad2_0"};
+    const int ith[2] = {FJ_TH1, FJ_TH2}, ithd[2] = {FJ_THD1, FJ_THD2}, ite[2] = {FJ_TE1, FJ_TE2};
+    for (int i = 0; i < (anta ? 2 : 1); i++) {
+        double phi = x[FJ_Q] - x[ith[i]], lim = deformation_limit(&p->K[i]);
+        if (!(fabs(phi) <= lim) || fabs(p->K[i].c[0]) > FJ_BIG) {
+            fmu_error(fi, "start values q0 = %g rad and %s = %g rad: the deformation %g rad makes "
+                          "the stiffness polynomial overflow; with these coefficients |q0 - %s| "
+                          "must be below %g rad (and |c0| below %g)",
+                      v->q0, th[i], x[ith[i]], phi, th[i], lim, FJ_BIG);
+            return FMU_ERROR;
+        }
+        double k = fj_stiffness(&p->K[i], phi), rate = x[FJ_QD] - x[ithd[i]];
+        if (fabs(k) > 1.0 && !(fabs(rate) <= FJ_BIG / fabs(k))) {
+            fmu_error(fi, "start values qd0 = %g rad/s and %s = %g rad/s: with K = %g N.m/rad at "
+                          "the initial deformation the torque rate overflows; |qd0 - %s| must be "
+                          "below %g rad/s", v->qd0, thd[i], x[ithd[i]], k, thd[i], FJ_BIG / fabs(k));
+            return FMU_ERROR;
+        }
+        if (!(fabs(x[ite[i]]) <= FJ_BIG)) {
+            fmu_error(fi, "start value %s = %g N.m: a transmission torque must be below %g in "
+                          "magnitude", anta ? (i ? "tau_e2_0" : "tau_e1_0") : "tau_e0",
+                      x[ite[i]], FJ_BIG);
+            return FMU_ERROR;
+        }
+    }
+    double dx[FJ_MAX_STATES];
+    FjInput in = {p, {0.0, 0.0}};
+    fj_rhs(0.0, x, dx, &in);
+    for (int i = 0; i < fj_nstates(p); i++) {
+        if (!isfinite(dx[i])) {
+            fmu_error(fi, "the initial state gives a non-finite derivative of state %d: the "
+                          "products m g L = %g, K phi and the velocities over the inertias M = %g, "
+                          "B = %g must stay finite; bring them below %g", i, p->m * p->g * p->L,
+                      p->M, p->B[0], FJ_BIG);
+            return FMU_ERROR;
+        }
+    }
+    return FMU_OK;
+}
+
 FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
 {
     (void)t0;
@@ -78,6 +137,7 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
     m->s.h_next = 0.0;
     m->s.warned_stiffness = 0;
     FjParams p = params_of(&m->v);
+    if (check_initial_state(fi, m, &p) != FMU_OK) return FMU_ERROR;
     double k = fj_stiffness_total(&p, m->s.x);
     if (!(k > 0.0)) {
         fmu_error(fi, "total stiffness K = %g N.m/rad at the initial deformation: the model needs "

@@ -1,0 +1,29 @@
+# Fuzz drivers (c_src/fuzz/README.md), included by the top-level Makefile.
+# build/fuzz/fmi_fuzz drives any FMU binary through dlopen; the -asan build
+# loads the FMUs of `make asan-fmus` (an ASan binary needs an ASan program).
+
+FUZZ_DIR := build/fuzz
+FUZZ_CC ?= cc
+FUZZ_CFLAGS := -std=c99 -O2 -Wall -Wextra -Ic_src/fmi/fmi2 -Ic_src/fmi/fmi3
+FUZZ_SAN := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -g -O1
+FMI_FUZZ_SRC := c_src/fuzz/fmi_fuzz.c c_src/fuzz/fmi_api.c
+FMI_FUZZ_DEPS := $(FMI_FUZZ_SRC) c_src/fuzz/fmi_api.h
+
+.PHONY: fuzz-drivers
+
+fuzz-drivers: $(FUZZ_DIR)/fmi_fuzz $(FUZZ_DIR)/fmi_fuzz-asan
+
+$(FUZZ_DIR)/fmi_fuzz: $(FMI_FUZZ_DEPS)
+	@mkdir -p $(FUZZ_DIR)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) $(FMI_FUZZ_SRC) -o $@ -ldl -lm
+
+$(FUZZ_DIR)/fmi_fuzz-asan: $(FMI_FUZZ_DEPS)
+	@mkdir -p $(FUZZ_DIR)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) $(FUZZ_SAN) $(FMI_FUZZ_SRC) -o $@ -ldl -lm
+
+test-fmus: fuzz-drivers
+
+# What `make fuzz` runs, and at which scale.
+FUZZ_TESTS := tests/test_fmi_fuzz_c.py tests/test_fmi_fuzz.py tests/test_sanitizer.py \
+              tests/test_fuzz_regressions.py
+FUZZ_ENV := VSA_FUZZ_C_SEQUENCES=100000 VSA_FUZZ_SEQUENCES=2000
