@@ -27,3 +27,24 @@ test-fmus: fuzz-drivers
 FUZZ_TESTS := tests/test_fmi_fuzz_c.py tests/test_fmi_fuzz.py tests/test_sanitizer.py \
               tests/test_fuzz_regressions.py
 FUZZ_ENV := VSA_FUZZ_C_SEQUENCES=100000 VSA_FUZZ_SEQUENCES=2000
+
+# The hil-target's frame handling (hil_target.c, included) with GlueProbe as
+# the controller, plain and with ASan + UBSan; needs `make hil-test` first.
+HIL_FUZZ_CTRL := tests/models/GlueProbe
+HIL_FUZZ_GEN := build/hil/gen/GlueProbe/gen
+HIL_FUZZ_INC := -I$(HIL_FUZZ_GEN) -Ic_src/glue -Ic_src/hil -Ic_src/hil/target -I$(HIL_FUZZ_CTRL) \
+                -Ic_src/fuzz -DHIL_DEFAULT_RESOURCES='""'
+HIL_FUZZ_SRC := c_src/fuzz/hil_fuzz_target.c c_src/fuzz/wire_model.c c_src/hil/target/target_glue.c \
+                c_src/hil/protocol.c c_src/hil/link.c c_src/hil/iface.c c_src/glue/fmu_vartable.c \
+                $(HIL_FUZZ_CTRL)/model.c $(HIL_FUZZ_GEN)/fmu_vars.c
+HIL_FUZZ_DEPS := $(HIL_FUZZ_SRC) $(wildcard c_src/fuzz/*.h c_src/hil/*.h c_src/hil/target/*.[ch])
+
+fuzz-drivers: $(FUZZ_DIR)/hil_fuzz_target $(FUZZ_DIR)/hil_fuzz_target-asan
+
+$(FUZZ_DIR)/hil_fuzz_target: $(HIL_FUZZ_DEPS) | hil-test
+	@mkdir -p $(FUZZ_DIR)
+	$(FUZZ_CC) -std=c99 -O2 -Wall -Wextra $(HIL_FUZZ_INC) $(HIL_FUZZ_SRC) -o $@ -lm
+
+$(FUZZ_DIR)/hil_fuzz_target-asan: $(HIL_FUZZ_DEPS) | hil-test
+	@mkdir -p $(FUZZ_DIR)
+	$(FUZZ_CC) -std=c99 -Wall -Wextra $(FUZZ_SAN) $(HIL_FUZZ_INC) $(HIL_FUZZ_SRC) -o $@ -lm

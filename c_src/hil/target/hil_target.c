@@ -114,6 +114,7 @@ typedef struct {
     int has_held;
     double watchdog_s, last_frame;
     int watchdog_tripped;
+    long bad_frames;  /* bytes that were no valid frame, dropped */
 } Server;
 
 static uint32_t new_session(Server *s) {
@@ -336,6 +337,38 @@ static void watchdog(Server *s, double now) {
             now - s->last_frame);
 }
 
+/* Wait up to wait_s (less when a late reply is due) for one frame and handle
+ * it. Returns -1 when the link failed for good. */
+static int serve_once(Server *s, double wait_s) {
+    double now = hil_now(), wake = now + wait_s;
+    for (int i = 0; i < s->n_late; i++)
+        if (s->late[i].release < wake) wake = s->late[i].release;
+    HilFrame req;
+    HilDecode bad;
+    HilRecv r = hil_link_recv(&s->link, &req, wake, &bad);
+    now = hil_now();
+    send_pending(&s->link, s->late, &s->n_late, now);
+    if (r == HIL_RECV_FRAME) {
+        s->last_frame = now;
+        handle(s, &req);
+    } else if (r == HIL_RECV_BAD) {
+        s->bad_frames++;
+        if (s->bad_frames <= 100 || s->bad_frames % 10000 == 0)
+            fprintf(stderr, "hil-target: dropped a bad frame: %s (%ld so far)\n",
+                    hil_decode_error(bad), s->bad_frames);
+    } else if (r == HIL_RECV_ERROR) {
+        if (s->link.serial && (errno == EIO || errno == ENXIO)) {  /* the other side closed */
+            struct timespec pause = {0, 10000000};
+            nanosleep(&pause, NULL);
+        } else if (errno != ECONNREFUSED) {
+            fprintf(stderr, "hil-target: %s: %s\n", s->link.where, strerror(errno));
+            return -1;
+        }
+    }
+    watchdog(s, now);
+    return 0;
+}
+
 int main(int argc, char **argv) {
     static Server s;
     const char *udp_port = NULL, *bind = "127.0.0.1", *serial = NULL, *why;
@@ -363,31 +396,8 @@ int main(int argc, char **argv) {
            (unsigned long long)s.target.iface.hash, s.link.where);
     fflush(stdout);
     s.last_frame = hil_now();
-    while (!stop_requested) {
-        double now = hil_now(), wake = now + 0.02;
-        for (int i = 0; i < s.n_late; i++)
-            if (s.late[i].release < wake) wake = s.late[i].release;
-        HilFrame req;
-        HilDecode bad;
-        HilRecv r = hil_link_recv(&s.link, &req, wake, &bad);
-        now = hil_now();
-        send_pending(&s.link, s.late, &s.n_late, now);
-        if (r == HIL_RECV_FRAME) {
-            s.last_frame = now;
-            handle(&s, &req);
-        } else if (r == HIL_RECV_BAD) {
-            fprintf(stderr, "hil-target: dropped a bad frame: %s\n", hil_decode_error(bad));
-        } else if (r == HIL_RECV_ERROR) {
-            if (s.link.serial && (errno == EIO || errno == ENXIO)) {  /* the other side closed */
-                struct timespec pause = {0, 10000000};
-                nanosleep(&pause, NULL);
-            } else if (errno != ECONNREFUSED) {
-                fprintf(stderr, "hil-target: %s: %s\n", s.link.where, strerror(errno));
-                return 1;
-            }
-        }
-        watchdog(&s, now);
-    }
+    while (!stop_requested)
+        if (serve_once(&s, 0.02) != 0) return 1;
     hil_link_close(&s.link);
     return 0;
 }
