@@ -8,14 +8,21 @@ feeds VSA_HIL_FUZZ_FRAMES (1,000,000)."""
 import os
 import subprocess
 
-import pytest
+from pathlib import Path
 
-from fmu_harness import REPO
+import pytest
+from fmpy import read_model_description
+
+from fmu_harness import REPO, extract
 
 FRAMES = int(os.environ.get("VSA_HIL_FUZZ_FRAMES", "20000"))
 FUZZ = REPO / "build" / "fuzz"
 SANITIZER_ENV = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:exitcode=86",
                  "UBSAN_OPTIONS": "halt_on_error=1:print_stacktrace=1:exitcode=87"}
+
+
+PROXY = {"": REPO / "build" / "hil" / "test-fmus" / "GlueProbeProxy.fmu",
+         "-asan": REPO / "build" / "hil" / "asan-fmus" / "GlueProbeProxy.fmu"}
 
 
 def run_fuzzer(binary, *args):
@@ -28,7 +35,8 @@ def run_fuzzer(binary, *args):
         assert marker not in r.stderr, r.stderr[-6000:]
     findings = [line for line in r.stderr.splitlines() if "FINDING" in line]
     assert r.returncode == 0 and not findings, (r.returncode, findings, r.stderr[-3000:])
-    assert f"{FRAMES} frames injected" in r.stdout and "0 findings" in r.stdout, r.stdout
+    injected = int(r.stdout.split(" frames injected")[0].split()[-1])
+    assert injected >= FRAMES and "0 findings" in r.stdout, r.stdout
     return r.stdout
 
 
@@ -37,3 +45,18 @@ def run_fuzzer(binary, *args):
 def test_target_survives_lying_wire(build, transport):
     out = run_fuzzer(f"hil_fuzz_target{build}", *(["--serial"] if transport == "serial" else []))
     assert "(exact)" in out
+
+
+@pytest.mark.parametrize("build", ["", "-asan"])
+def test_proxy_survives_lying_wire(build):
+    fmu = PROXY[build]
+    assert fmu.is_file(), f"{fmu} is missing: run `make test-fmus asan-fmus` (make test does)"
+    unzipped = extract(fmu)
+    md = read_model_description(str(Path(unzipped) / "modelDescription.xml"))
+    vr = {v.name: str(v.valueReference) for v in md.modelVariables}
+    out = run_fuzzer(f"hil_fuzz_proxy{build}", "--dir", unzipped,
+                     "--id", md.coSimulation.modelIdentifier, "--token", md.guid,
+                     "--vr-host", vr["host"], "--vr-port", vr["port"],
+                     "--vr-deadline", vr["deadline"], "--vr-corrupt", vr["corrupt_total"],
+                     "--vr-stale", vr["stale_total"])
+    assert "counters exact" in out

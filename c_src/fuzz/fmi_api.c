@@ -207,6 +207,15 @@ int fmi_get_reals(FmiApi *a, const uint32_t *vr, size_t n, double *out) {
                            : (int)a->get_real3(a->inst, vr, n, out, n);
 }
 
+int fmi_get_ints(FmiApi *a, const uint32_t *vr, size_t n, int32_t *out) {
+    if (a->version == 3) return (int)a->get_int3(a->inst, vr, n, out, n);
+    fmi2Integer k[64];
+    if (n > 64) return 3;
+    int s = (int)a->get_int2(a->inst, vr, n, k);
+    for (size_t i = 0; i < n; i++) out[i] = (int32_t)k[i];
+    return s;
+}
+
 int fmi_get_other(FmiApi *a, char type, uint32_t vr) {
     if (a->version == 2) {
         fmi2Integer k;

@@ -24,6 +24,7 @@ int fmi_set_int(FmiApi *a, char type, uint32_t vr, int64_t x);
 int fmi_set_bool(FmiApi *a, uint32_t vr, int x);
 int fmi_set_string(FmiApi *a, uint32_t vr, const char *s);
 int fmi_get_reals(FmiApi *a, const uint32_t *vr, size_t n, double *out);
+int fmi_get_ints(FmiApi *a, const uint32_t *vr, size_t n, int32_t *out);  /* Integer */
 int fmi_get_other(FmiApi *a, char type, uint32_t vr);  /* Integer, Enumeration, Boolean, String */
 
 int fmi_enter_init(FmiApi *a, double start);

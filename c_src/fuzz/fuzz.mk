@@ -24,9 +24,9 @@ $(FUZZ_DIR)/fmi_fuzz-asan: $(FMI_FUZZ_DEPS)
 test-fmus: fuzz-drivers
 
 # What `make fuzz` runs, and at which scale.
-FUZZ_TESTS := tests/test_fmi_fuzz_c.py tests/test_fmi_fuzz.py tests/test_sanitizer.py \
-              tests/test_fuzz_regressions.py
-FUZZ_ENV := VSA_FUZZ_C_SEQUENCES=100000 VSA_FUZZ_SEQUENCES=2000
+FUZZ_TESTS := tests/test_fmi_fuzz_c.py tests/test_hil_fuzz.py tests/test_fmi_fuzz.py \
+              tests/test_sanitizer.py tests/test_fuzz_regressions.py
+FUZZ_ENV := VSA_FUZZ_C_SEQUENCES=100000 VSA_HIL_FUZZ_FRAMES=1000000 VSA_FUZZ_SEQUENCES=2000
 
 # The hil-target's frame handling (hil_target.c, included) with GlueProbe as
 # the controller, plain and with ASan + UBSan; needs `make hil-test` first.
@@ -48,3 +48,18 @@ $(FUZZ_DIR)/hil_fuzz_target: $(HIL_FUZZ_DEPS) | hil-test
 $(FUZZ_DIR)/hil_fuzz_target-asan: $(HIL_FUZZ_DEPS) | hil-test
 	@mkdir -p $(FUZZ_DIR)
 	$(FUZZ_CC) -std=c99 -Wall -Wextra $(FUZZ_SAN) $(HIL_FUZZ_INC) $(HIL_FUZZ_SRC) -o $@ -lm
+
+# A proxy FMU (any, dlopen) against GlueProbe's real target behind a lying relay.
+HIL_PROXY_FUZZ_SRC := c_src/fuzz/hil_fuzz_proxy.c c_src/fuzz/fmi_api.c $(filter-out c_src/fuzz/hil_fuzz_target.c,$(HIL_FUZZ_SRC))
+
+fuzz-drivers: $(FUZZ_DIR)/hil_fuzz_proxy $(FUZZ_DIR)/hil_fuzz_proxy-asan
+
+$(FUZZ_DIR)/hil_fuzz_proxy: $(HIL_FUZZ_DEPS) c_src/fuzz/hil_fuzz_proxy.c | hil-test
+	@mkdir -p $(FUZZ_DIR)
+	$(FUZZ_CC) -std=c99 -O2 -Wall -Wextra -pthread $(HIL_FUZZ_INC) -Ic_src/fmi/fmi2 -Ic_src/fmi/fmi3 \
+	    $(HIL_PROXY_FUZZ_SRC) -o $@ -ldl -lm
+
+$(FUZZ_DIR)/hil_fuzz_proxy-asan: $(HIL_FUZZ_DEPS) c_src/fuzz/hil_fuzz_proxy.c | hil-test
+	@mkdir -p $(FUZZ_DIR)
+	$(FUZZ_CC) -std=c99 -Wall -Wextra -pthread $(FUZZ_SAN) $(HIL_FUZZ_INC) -Ic_src/fmi/fmi2 \
+	    -Ic_src/fmi/fmi3 $(HIL_PROXY_FUZZ_SRC) -o $@ -ldl -lm

@@ -1,0 +1,284 @@
+/* hil_fuzz_proxy.c - a proxy FMU (loaded with dlopen, FMI 2) stepping against a
+ * real hil-target whose replies cross a wire that lies.
+ *
+ *   hil_fuzz_proxy --dir UNZIPPED --id ID --token T --vr-host N --vr-port N
+ *                  --vr-deadline N --vr-corrupt N --vr-stale N --frames N [--burst B]
+ *                  [--seed S]
+ *
+ * A relay thread owns the UDP address the proxy talks to. It hands each
+ * request to the target's real frame handling (hil_target.c, included, on a
+ * socket pair) and, before the target's reply, sends the proxy B frames made
+ * from the replies: bit flips, truncations, extensions, wrong counts, magic,
+ * version or type with a matching CRC, random bytes, and valid frames that
+ * are not the awaited reply (other session, other sequence number, other
+ * type, replays of older replies). wire_model.c (the protocol written again)
+ * says which are corrupt and which stale; after every step the proxy's
+ * corrupt_total and stale_total outputs must equal those counts, the step
+ * must return OK, and it must not take longer than the proxy's deadline.
+ * A request the proxy repeats (setup resends after 50 ms without a reply)
+ * makes the target's cached reply arrive twice; such repeats are counted and
+ * allowed for in stale_total, and reported. */
+#define main hil_target_main
+#include "hil_target.c"
+#undef main
+
+#include <fcntl.h>
+#include <math.h>
+#include <poll.h>
+#include <pthread.h>
+#include <stdarg.h>
+
+#include "fmi_api.h"
+#include "wire_model.h"
+
+#define KEEP 32
+
+typedef struct {
+    Server s;
+    int udp, pair;  /* the proxy's peer; the driver's end of the target's socket pair */
+    struct sockaddr_storage proxy;
+    socklen_t proxy_len;
+    long burst;
+    uint64_t rng;
+    uint8_t old[KEEP][WM_MAX_FRAME];
+    size_t old_n[KEEP];
+    int n_old;
+    long corrupt, stale, injected, repeats, requests;
+    long snap_corrupt, snap_stale;  /* as of the last reply sent */
+    uint32_t last_seq;
+    volatile int stop;
+    char finding[512];
+} Relay;
+
+static uint64_t rnd(Relay *r) {
+    r->rng ^= r->rng << 13;
+    r->rng ^= r->rng >> 7;
+    r->rng ^= r->rng << 17;
+    return r->rng;
+}
+static size_t below(Relay *r, size_t n) { return n ? (size_t)(rnd(r) % n) : 0; }
+
+static void to_proxy(Relay *r, const uint8_t *p, size_t n) {
+    if (sendto(r->udp, p, n, 0, (struct sockaddr *)&r->proxy, r->proxy_len) != (ssize_t)n)
+        snprintf(r->finding, sizeof r->finding, "sendto the proxy: %s", strerror(errno));
+}
+
+/* One frame made from the reply rep (n bytes), sent to the proxy and
+ * classified: corrupt, or valid but not the reply to req. */
+static void inject(Relay *r, const WmFrame *req, const uint8_t *rep, size_t n) {
+    static uint8_t out[WM_MAX_FRAME + 128];
+    WmFrame f;
+    size_t m = n;
+    memcpy(out, rep, n);
+    switch (below(r, 10)) {
+    case 0: {
+        int k = 1 + (int)below(r, 8);
+        for (int i = 0; i < k; i++) {
+            size_t bit = below(r, n * 8);
+            out[bit / 8] ^= (uint8_t)(1u << (bit % 8));
+        }
+        break;
+    }
+    case 1: m = below(r, n); break;
+    case 2: {
+        size_t k = 1 + below(r, 16);
+        for (size_t i = 0; i < k; i++) out[n + i] = (uint8_t)rnd(r);
+        m = n + k;
+        break;
+    }
+    case 3: {
+        size_t at = below(r, 2) ? 6 : WM_HEADER + 8u * (size_t)(out[6] | out[7] << 8);
+        unsigned v = (unsigned)(out[at] | out[at + 1] << 8) + 1u + (unsigned)below(r, 600);
+        out[at] = (uint8_t)v;
+        out[at + 1] = (uint8_t)(v >> 8);
+        wm_fix_crc(out, n);
+        break;
+    }
+    case 4: {
+        size_t at = below(r, 4);
+        out[at] = at == 3 ? (uint8_t)(8 + below(r, 248)) : (uint8_t)(out[at] ^ (1 + below(r, 255)));
+        wm_fix_crc(out, n);
+        break;
+    }
+    case 5:
+        m = below(r, 20) == 0 ? WM_MAX_FRAME + 1 + below(r, 64) : below(r, 200);
+        for (size_t i = 0; i < m; i++) out[i] = (uint8_t)rnd(r);
+        break;
+    case 6:  /* an older reply again */
+        if (r->n_old) {
+            size_t i = below(r, (size_t)r->n_old);
+            memcpy(out, r->old[i], r->old_n[i]);
+            m = r->old_n[i];
+            break;
+        }
+        /* fall through */
+    default:  /* the reply with another session, sequence number or type, CRC matching */
+        if (!wm_parse(rep, n, &f)) {
+            snprintf(r->finding, sizeof r->finding, "the target sent an invalid reply");
+            return;
+        }
+        switch (below(r, 3)) {
+        case 0: f.session ^= 1u + (uint32_t)below(r, 0xfffffffe); break;
+        case 1: f.seq += 1u + (uint32_t)below(r, 1000); break;
+        default: f.type = 1u + (unsigned)below(r, 7); break;
+        }
+        m = wm_build(&f, out);
+    }
+    int valid = wm_parse(out, m, &f);
+    unsigned want = req->type == HIL_HELLO ? HIL_WELCOME : HIL_REPLY;
+    if (valid && f.type == want && f.seq == req->seq &&
+        (req->type == HIL_HELLO || f.session == req->session))
+        return;  /* would be taken as the reply itself: not a lie a CRC can catch */
+    to_proxy(r, out, m);
+    r->injected++;
+    if (valid) r->stale++;
+    else r->corrupt++;
+}
+
+static void *relay_main(void *arg) {
+    Relay *r = arg;
+    static uint8_t buf[WM_MAX_FRAME + 1], rep[WM_MAX_FRAME];
+    while (!r->stop && !r->finding[0]) {
+        struct pollfd pf = {r->udp, POLLIN, 0};
+        if (poll(&pf, 1, 50) <= 0) continue;
+        r->proxy_len = sizeof r->proxy;
+        ssize_t n = recvfrom(r->udp, buf, sizeof buf, 0, (struct sockaddr *)&r->proxy,
+                             &r->proxy_len);
+        WmFrame req;
+        if (n < 0 || !wm_parse(buf, (size_t)n, &req)) {
+            snprintf(r->finding, sizeof r->finding, "the proxy sent an invalid frame");
+            break;
+        }
+        int repeat = r->requests > 0 && req.seq == r->last_seq;
+        r->last_seq = req.seq;
+        r->requests++;
+        if (send(r->pair, buf, (size_t)n, 0) != n) break;
+        if (serve_once(&r->s, 0.5) != 0) break;
+        ssize_t k = recv(r->pair, rep, sizeof rep, MSG_DONTWAIT);
+        if (k <= 0) continue;  /* the target dropped it (an older request) */
+        if (repeat) {
+            r->repeats++;
+            r->stale++;  /* one of the two copies of this reply will be stale */
+        } else {
+            for (long i = 0; i < r->burst; i++) inject(r, &req, rep, (size_t)k);
+        }
+        int slot = r->n_old < KEEP ? r->n_old++ : (int)below(r, KEEP);
+        memcpy(r->old[slot], rep, (size_t)k);
+        r->old_n[slot] = (size_t)k;
+        __atomic_store_n(&r->snap_corrupt, r->corrupt, __ATOMIC_SEQ_CST);
+        __atomic_store_n(&r->snap_stale, r->stale, __ATOMIC_SEQ_CST);
+        to_proxy(r, rep, (size_t)k);
+    }
+    return NULL;
+}
+
+static long opt_long(int argc, char **argv, const char *name, long dflt) {
+    for (int i = 1; i + 1 < argc; i++)
+        if (!strcmp(argv[i], name)) return atol(argv[i + 1]);
+    return dflt;
+}
+static const char *opt_str(int argc, char **argv, const char *name) {
+    for (int i = 1; i + 1 < argc; i++)
+        if (!strcmp(argv[i], name)) return argv[i + 1];
+    return NULL;
+}
+
+int main(int argc, char **argv) {
+    static Relay r;
+    const char *dir = opt_str(argc, argv, "--dir"), *id = opt_str(argc, argv, "--id"),
+               *token = opt_str(argc, argv, "--token"), *why;
+    long frames = opt_long(argc, argv, "--frames", 100000);
+    uint32_t vr_host = (uint32_t)opt_long(argc, argv, "--vr-host", -1),
+             vr_port = (uint32_t)opt_long(argc, argv, "--vr-port", -1),
+             vr_out[2] = {(uint32_t)opt_long(argc, argv, "--vr-corrupt", -1),
+                          (uint32_t)opt_long(argc, argv, "--vr-stale", -1)};
+    r.burst = opt_long(argc, argv, "--burst", 20);
+    r.rng = (uint64_t)opt_long(argc, argv, "--seed", 1) * 0x2545F4914F6CDD1Dull + 7;
+    if (!dir || !id || !token) {
+        fprintf(stderr, "usage: see the head of hil_fuzz_proxy.c\n");
+        return 2;
+    }
+    int sp[2];
+    if (target_load(&r.s.target, HIL_DEFAULT_RESOURCES, 0, &why) != 0) {
+        fprintf(stderr, "hil_fuzz_proxy: %s\n", why);
+        return 2;
+    }
+    if (socketpair(AF_UNIX, SOCK_DGRAM, 0, sp) != 0) return 2;
+    hil_link_init(&r.s.link);
+    r.s.link.fd = sp[0];
+    fcntl(sp[0], F_SETFL, O_NONBLOCK);
+    r.pair = sp[1];
+    r.s.faults.until = 0x7fffffffL;
+    r.s.faults.crash_after = -1;
+    r.s.faults.rng = r.rng;
+    struct sockaddr_in a = {0};
+    socklen_t len = sizeof a;
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    r.udp = socket(AF_INET, SOCK_DGRAM, 0);
+    int big = 1 << 22;
+    setsockopt(r.udp, SOL_SOCKET, SO_SNDBUF, &big, sizeof big);
+    if (r.udp < 0 || bind(r.udp, (struct sockaddr *)&a, sizeof a) != 0) return 2;
+    getsockname(r.udp, (struct sockaddr *)&a, &len);
+    pthread_t th;
+    pthread_create(&th, NULL, relay_main, &r);
+
+    char err[4600];
+    FmiApi *f = fmi_open(dir, id, token, 2, err, sizeof err);
+    if (!f) {
+        fprintf(stderr, "hil_fuzz_proxy: %s\n", err);
+        return 2;
+    }
+    /* A deadline of 1 s instead of the 5 ms default: the wire lies, the host is not real time. */
+    uint32_t vr_deadline = (uint32_t)opt_long(argc, argv, "--vr-deadline", -1);
+    int status = fmi_set_string(f, vr_host, "127.0.0.1");
+    if (status == 0) status = fmi_set_real(f, vr_deadline, 1.0);
+    if (status == 0) status = fmi_set_int(f, 'I', vr_port, ntohs(a.sin_port));
+    if (status == 0) status = fmi_enter_init(f, 0.0);
+    if (status == 0) status = fmi_exit_init(f);
+    if (status != 0) {
+        fprintf(stderr, "FINDING: the proxy did not initialize (%d): %s\n", status,
+                fmi_last_log(f));
+        return 1;
+    }
+    double t = 0.0, t0 = hil_now(), worst = 0.0;
+    long steps = 0;
+    int32_t counts[2];
+    const char *problem = NULL;
+    while (!problem && __atomic_load_n(&r.injected, __ATOMIC_SEQ_CST) < frames) {
+        double s0 = hil_now();
+        status = fmi_do_step(f, t, 0.012);
+        worst = fmax(worst, hil_now() - s0);
+        t += 0.012;
+        steps++;
+        if (status != 0) {
+            problem = "a step did not return OK";
+            break;
+        }
+        if (fmi_get_ints(f, vr_out, 2, counts) != 0) problem = "reading the counters failed";
+        long want_c = __atomic_load_n(&r.snap_corrupt, __ATOMIC_SEQ_CST);
+        long want_s = __atomic_load_n(&r.snap_stale, __ATOMIC_SEQ_CST);
+        long rep = __atomic_load_n(&r.repeats, __ATOMIC_SEQ_CST);
+        if (!problem && counts[0] != want_c) problem = "corrupt_total differs from the frames sent";
+        if (!problem && (counts[1] > want_s || counts[1] < want_s - rep))
+            problem = "stale_total differs from the frames sent";
+        if (problem)
+            fprintf(stderr, "corrupt_total %d (sent %ld), stale_total %d (sent %ld, %ld repeats)\n",
+                    counts[0], want_c, counts[1], want_s, rep);
+        if (r.finding[0]) problem = r.finding;
+    }
+    r.stop = 1;
+    pthread_join(th, NULL);
+    if (problem) {
+        fprintf(stderr, "FINDING proxy after %ld injected frames, step %ld: %s (status %d; %s)\n",
+                r.injected, steps, problem, status, fmi_last_log(f));
+        return 1;
+    }
+    fmi_terminate(f);
+    fmi_close(f);
+    printf("hil_fuzz_proxy datagram: %ld frames injected (%ld corrupt, %ld stale), counters "
+           "exact, %ld steps all OK (slowest %.1f ms), %ld repeated requests, 0 findings, %.2f s\n",
+           r.injected, r.corrupt, r.stale - r.repeats, steps, worst * 1e3, r.repeats,
+           hil_now() - t0);
+    return 0;
+}
