@@ -1,6 +1,12 @@
 """The one error type users see: where it happened, what is wrong, what to do."""
 
 
+def _printable(text):
+    """Control characters a user's file may hold (in a key, a value) are shown
+    escaped, so that the message stays one paragraph on any terminal."""
+    return "".join(c if c.isprintable() or c == " " else repr(c)[1:-1] for c in text)
+
+
 class CosimError(Exception):
     """A problem in a config, an FMU or a run, reported without a traceback.
 
@@ -20,7 +26,7 @@ class CosimError(Exception):
         msg = f"{self.where}: {self.what}" if self.where else self.what
         if self.hint:
             msg += f" ({self.hint})"
-        return msg
+        return _printable(msg)
 
 
 class StepError(CosimError):
