@@ -56,7 +56,7 @@ def run(rtol, atol):
     return np.array(rows), 1e6 * step_time / N, substeps / N
 
 
-def test_accuracy_and_cost_per_step():
+def test_accuracy_and_cost_per_step(goal):
     ref = radau_reference()
     report = {}
     for rtol, atol in [(1e-8, 1e-10), (1e-10, 1e-12), (1e-12, 1e-14)]:
@@ -74,5 +74,5 @@ def test_accuracy_and_cost_per_step():
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "flexible_joint.json").write_text(json.dumps(report, indent=2))
     default = report["rtol=1e-10"]
-    assert default["angle_error_rad"] < 1e-8
-    assert default["us_per_step"] < 20.0
+    goal("FlexibleJoint max angle error (rtol 1e-10)", default["angle_error_rad"], 1e-8, "rad")
+    goal("FlexibleJoint cost per 12 ms doStep", default["us_per_step"], 20.0, "us")

@@ -86,7 +86,7 @@ def libcosim(system):
     return STEPS / (time.perf_counter() - t)
 
 
-def test_master_steps_per_second_against_libcosim(tmp_path):
+def test_master_steps_per_second_against_libcosim(tmp_path, goal):
     pytest.importorskip("libcosimpy", reason="pip install -r requirements-bench.txt")
     system = paper_loop()
     cases = {
@@ -114,4 +114,6 @@ def test_master_steps_per_second_against_libcosim(tmp_path):
     print("\n" + json.dumps(report, indent=2))
     # libcosim's per-step thread-pool hand-over makes its speed vary several-fold on
     # shared cores: the goal is judged on medians, both statistics are reported
-    assert report["ratio_gauss_seidel_median"] >= GOAL_RATIO, report
+    goal("master steps/s over libcosim's (Gauss-Seidel, median)",
+         report["ratio_gauss_seidel_median"], GOAL_RATIO, "x", higher_is_better=True,
+         note=f"best-of ratio {report['ratio_gauss_seidel_best']:.3g}")

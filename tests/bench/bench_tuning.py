@@ -10,7 +10,7 @@ from orchestration.tuning import tune
 GOAL_S = 60.0
 
 
-def test_tuning_45_points_on_2_cores():
+def test_tuning_45_points_on_2_cores(goal):
     t0 = time.perf_counter()
     results = tune.run_jobs(tune.jobs("smooth", seed=20240501), workers=2)
     wall = time.perf_counter() - t0
@@ -21,5 +21,5 @@ def test_tuning_45_points_on_2_cores():
             "infeasible": [(r["dV"], r["A_r"]) for r in results if not r["feasible"]]}
     (out / "tuning.json").write_text(json.dumps(info, indent=1))
     print(f"\n45-point tuning: {wall:.1f} s on 2 workers (goal < {GOAL_S:g} s)")
-    assert len(results) == 45
-    assert wall < GOAL_S
+    assert len(results) == 45  # the benchmark ran
+    goal("45-point GAHAM tuning wall time, 2 workers", wall, GOAL_S, "s")
