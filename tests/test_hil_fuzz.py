@@ -6,6 +6,7 @@ each reply is the one the protocol asks for and that the session keeps
 working. The test suite feeds a few ten thousand frames per side; `make fuzz`
 feeds VSA_HIL_FUZZ_FRAMES (1,000,000)."""
 import os
+import shutil
 import subprocess
 
 from pathlib import Path
@@ -60,3 +61,43 @@ def test_proxy_survives_lying_wire(build):
                      "--vr-deadline", vr["deadline"], "--vr-corrupt", vr["corrupt_total"],
                      "--vr-stale", vr["stale_total"])
     assert "counters exact" in out
+
+
+def test_decoders_agree_with_the_protocol_deterministic():
+    """protocol.c's frame and COBS decoders against wire_model.c, over valid
+    frames and their mutations (the corpus run that needs no clang)."""
+    out = run_fuzzer_runs("hil_decode_fuzz", FRAMES)
+    assert "decoders agree" in out
+
+
+def run_fuzzer_runs(binary, runs):
+    path = FUZZ / binary
+    assert path.is_file(), f"{path} is missing: run `make test-fmus` (make test does)"
+    r = subprocess.run([str(path), "--runs", str(runs)], capture_output=True, text=True,
+                       env=dict(os.environ, **SANITIZER_ENV), timeout=1800)
+    print(r.stdout.strip())
+    assert r.returncode == 0 and "0 findings" in r.stdout, r.stderr[-3000:]
+    return r.stdout
+
+
+def test_decoders_under_libfuzzer(tmp_path):
+    """Coverage-guided: libFuzzer (Debian's clang) mutates a corpus of valid
+    frames and COBS encodings for FRAMES runs."""
+    if shutil.which("clang") is None:
+        pytest.skip("libFuzzer needs the Debian package clang (.ci/apt/fuzz.txt)")
+    build = subprocess.run(["make", "--no-print-directory", "build/fuzz/hil_decode_libfuzzer"],
+                           cwd=REPO, capture_output=True, text=True)
+    if build.returncode != 0 and "fsanitize=fuzzer" in build.stderr:
+        pytest.skip(f"this clang cannot build a libFuzzer target: {build.stderr[-300:]}")
+    assert build.returncode == 0, build.stderr[-3000:]
+    corpus = tmp_path / "corpus"
+    corpus.mkdir()
+    subprocess.run([str(FUZZ / "hil_decode_fuzz"), "--write-corpus", str(corpus)], check=True)
+    r = subprocess.run([str(FUZZ / "hil_decode_libfuzzer"), f"-runs={FRAMES}", "-seed=17",
+                        "-max_len=4096", f"-artifact_prefix={tmp_path}/", str(corpus)],
+                       capture_output=True, text=True, timeout=3600,
+                       env=dict(os.environ, **SANITIZER_ENV))
+    tail = r.stderr[-4000:]
+    print(next((line for line in r.stderr.splitlines() if line.startswith("Done ")), tail))
+    assert r.returncode == 0 and f"Done {FRAMES} runs" in r.stderr, tail
+    assert "FINDING" not in r.stderr and not list(tmp_path.glob("crash-*")), tail

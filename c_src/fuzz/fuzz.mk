@@ -64,3 +64,21 @@ $(FUZZ_DIR)/hil_fuzz_proxy-asan: $(HIL_FUZZ_DEPS) c_src/fuzz/hil_fuzz_proxy.c | 
 	@mkdir -p $(FUZZ_DIR)
 	$(FUZZ_CC) -std=c99 -Wall -Wextra -pthread $(FUZZ_SAN) $(HIL_FUZZ_INC) -Ic_src/fmi/fmi2 \
 	    -Ic_src/fmi/fmi3 $(HIL_PROXY_FUZZ_SRC) -o $@ -ldl -lm
+
+# The decoders against wire_model.c: a standalone deterministic run (any cc),
+# and the same target under libFuzzer when clang is there (.ci/apt/fuzz.txt).
+HIL_DECODE_SRC := c_src/fuzz/hil_decode_fuzz.c c_src/fuzz/wire_model.c c_src/hil/protocol.c
+HIL_DECODE_DEPS := $(HIL_DECODE_SRC) c_src/fuzz/wire_model.h c_src/hil/protocol.h
+FUZZ_CLANG ?= clang
+
+fuzz-drivers: $(FUZZ_DIR)/hil_decode_fuzz
+
+$(FUZZ_DIR)/hil_decode_fuzz: $(HIL_DECODE_DEPS)
+	@mkdir -p $(FUZZ_DIR)
+	$(FUZZ_CC) -std=c99 -Wall -Wextra -DSTANDALONE $(FUZZ_SAN) -Ic_src/hil -Ic_src/fuzz \
+	    $(HIL_DECODE_SRC) -o $@
+
+$(FUZZ_DIR)/hil_decode_libfuzzer: $(HIL_DECODE_DEPS)
+	@mkdir -p $(FUZZ_DIR)
+	$(FUZZ_CLANG) -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+	    -Ic_src/hil -Ic_src/fuzz $(HIL_DECODE_SRC) -o $@
