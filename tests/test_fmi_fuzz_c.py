@@ -100,7 +100,8 @@ def _one(job):
     for marker in ("AddressSanitizer", "runtime error:", "LeakSanitizer"):
         if marker in err:
             problems.append(f"{label}: sanitizer report:\n{err[-6000:]}")
-    return label, time.monotonic() - t0, problems
+    cpu = float(out.split("cpu ")[1].split(" s")[0]) if "cpu " in out else 0.0
+    return label, (time.monotonic() - t0, cpu), problems
 
 
 def test_c_driver_call_sequences_every_fmu():
@@ -114,13 +115,15 @@ def test_c_driver_call_sequences_every_fmu():
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:
         results = list(pool.map(_one, jobs))
     wall = time.monotonic() - t0
-    cpu = {}
-    for label, secs, _ in results:
-        cpu[label] = cpu.get(label, 0.0) + secs
+    per = {}
+    for label, (secs, cpu), _ in results:
+        w, c = per.get(label, (0.0, 0.0))
+        per[label] = (w + secs, c + cpu)
+    total_cpu = sum(c for _, c in per.values())
     print(f"\nFMI call sequences, C driver, seed {SEED}: {SEQUENCES} sequences per FMU")
-    for label, secs in cpu.items():
-        print(f"  {label:32s} {secs:8.1f} s")
+    for label, (secs, cpu) in per.items():
+        print(f"  {label:32s} {secs:8.1f} s wall {cpu:8.1f} s cpu")
     print(f"  {len(pairs)} FMU builds, {len(pairs) * SEQUENCES} sequences in {wall:.1f} s wall "
-          f"on {os.cpu_count()} cores")
+          f"on {os.cpu_count()} cores ({total_cpu:.1f} s cpu: {total_cpu / 2:.0f} s on 2 idle cores)")
     problems = [p for _, _, ps in results for p in ps]
     assert not problems, "\n\n".join(problems)

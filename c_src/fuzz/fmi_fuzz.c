@@ -21,6 +21,7 @@
 #include <float.h>
 #include <math.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -460,10 +461,14 @@ int main(int argc, char **argv) {
     double secs = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
     fmi_close(a);
     int coverage = st.step_ok_seen && st.exit_refused_seen;
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    double cpu = (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec +
+                 (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
     printf("fmi_fuzz %s fmi%d: %ld sequences, %ld calls, %ld steps ok, %ld discards, %ld errors, "
-           "%ld warnings, %ld refused out of phase, 0 findings, %.2f s%s\n",
+           "%ld warnings, %ld refused out of phase, 0 findings, %.2f s, cpu %.2f s%s\n",
            id, g_version, st.sequences, st.calls, st.steps_ok, st.discards, st.errors,
-           st.warnings, st.refused, secs,
+           st.warnings, st.refused, secs, cpu,
            coverage ? "" : " (WARNING: the sequences never stepped or were never refused)");
     return coverage || sequences < 100 ? 0 : 4;
 }

@@ -248,11 +248,13 @@ int main(int argc, char **argv) {
     while (!problem && __atomic_load_n(&r.injected, __ATOMIC_SEQ_CST) < frames) {
         double s0 = hil_now();
         status = fmi_do_step(f, t, 0.012);
-        worst = fmax(worst, hil_now() - s0);
+        double took = hil_now() - s0;
+        worst = fmax(worst, took);
+        if (took > 2.0) problem = "a step took longer than its 1 s deadline plus a second";
         t += 0.012;
         steps++;
-        if (status != 0) {
-            problem = "a step did not return OK";
+        if (status != 0 || problem) {
+            if (!problem) problem = "a step did not return OK";
             break;
         }
         if (fmi_get_ints(f, vr_out, 2, counts) != 0) problem = "reading the counters failed";
