@@ -124,6 +124,8 @@ def mutated_configs(draw):
     doc = base_config()
     for _ in range(draw(st.integers(1, 4))):
         paths = [p for p in _paths(doc) if p]
+        if not paths:  # everything dropped already
+            break
         path = draw(st.sampled_from(paths))
         parent = doc
         for k in path[:-1]:
@@ -135,7 +137,7 @@ def mutated_configs(draw):
             del parent[path[-1]]
         elif action == "add" and isinstance(parent, dict):
             parent[draw(st.sampled_from(KEYS) | st.text(max_size=8))] = draw(values)
-    return to_toml(doc) if isinstance(doc, dict) else ""
+    return to_toml(doc)
 
 
 @st.composite
