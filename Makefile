@@ -44,7 +44,7 @@ test: $(STAMP)
 # Fuzzing at scale (c_src/fuzz/README.md); the test suite runs the same at small scale.
 fuzz: $(STAMP)
 	$(MAKE) --no-print-directory fmus test-fmus asan-fmus
-	$(FUZZ_ENV) $(PY) -m pytest -s -p no:cacheprovider $(FUZZ_TESTS) $(PYTEST_ARGS)
+	$(FUZZ_ENV) $(PY) -m pytest -s -p no:cacheprovider --durations=0 $(FUZZ_TESTS) $(PYTEST_ARGS)
 
 bench: fmus test-fmus
 	$(VENV)/bin/pip install --disable-pip-version-check -q -r requirements-bench.txt
