@@ -42,6 +42,10 @@ HIL_FUZZ_DEPS := $(HIL_FUZZ_SRC) $(wildcard c_src/fuzz/*.h c_src/hil/*.h c_src/h
 
 fuzz-drivers: $(FUZZ_DIR)/hil_fuzz_target $(FUZZ_DIR)/hil_fuzz_target-asan
 
+# GlueProbe's generated variable table comes from `make hil-test` (a clean clone has none yet).
+$(HIL_FUZZ_GEN)/fmu_vars.c: | hil-test
+	@true
+
 $(FUZZ_DIR)/hil_fuzz_target: $(HIL_FUZZ_DEPS) | hil-test
 	@mkdir -p $(FUZZ_DIR)
 	$(FUZZ_CC) -std=c99 -O2 -Wall -Wextra $(HIL_FUZZ_INC) $(HIL_FUZZ_SRC) -o $@ -lm
