@@ -41,3 +41,8 @@ class StepError(CosimError):
             f"{function} returned {label} at t = {time:.6g} s: {logged}",
             "the results up to that time were written; check the FMU's inputs and parameters",
         )
+
+
+class Terminated(StepError):
+    """An FMU ended the simulation (FMI 3 terminateSimulation, FMI 2 Discard
+    with fmi2Terminated): the run stops as 'terminated', not as a failure."""

@@ -22,7 +22,7 @@ DEFAULT_STEP = 0.012  # the paper's HIL sample time
 TOP_KEYS = ("include", "simulation", "components", "connections", "record", "outputs", "metrics", "plot")
 SIM_KEYS = ("start", "stop", "step", "algorithm", "realtime")
 COMPONENT_KEYS = ("fmu", "parameters", "start", "description")
-CONNECTION_KEYS = ("connect", "gain", "offset")
+CONNECTION_KEYS = ("connect", "gain", "offset", "convert")
 RECORD_KEYS = ("interval", "variables")
 OUTPUT_KEYS = ("csv", "mat", "metrics", "plots")
 METRIC_KEYS = ("rmse", "max_abs")
@@ -58,6 +58,7 @@ class ConnectionConfig:
     offset: float
     transformed: bool  # the config gave gain or offset
     loc: Loc
+    convert: bool = False  # integer types of different ranges: every value range-checked
 
     @property
     def src_name(self):
@@ -332,7 +333,7 @@ def parse_connections(doc):
     out = []
     for n, item in enumerate(raw):
         loc = doc.loc("connections", n)
-        gain, offset, transformed = 1.0, 0.0, False
+        gain, offset, transformed, convert = 1.0, 0.0, False, False
         if isinstance(item, dict):
             _check_keys(item, CONNECTION_KEYS, doc, ("connections", n), "a connection")
             if "connect" not in item:
@@ -342,6 +343,7 @@ def parse_connections(doc):
             gain = _number(item.get("gain", 1.0), loc, "gain")
             offset = _number(item.get("offset", 0.0), loc, "offset")
             text = _string(item["connect"], loc, "connect")
+            convert = _bool(item.get("convert", False), loc, "convert")
         elif isinstance(item, str):
             text = item
         else:
@@ -351,7 +353,7 @@ def parse_connections(doc):
         if not m:
             raise CosimError(str(loc), f"cannot read connection '{text}'",
                              'write it as "component.output -> component.input"')
-        out.append(ConnectionConfig(*m.groups(), gain, offset, transformed, loc))
+        out.append(ConnectionConfig(*m.groups(), gain, offset, transformed, loc, convert))
     return out
 
 

@@ -17,6 +17,7 @@ with no propagation (one step of delay per feedthrough)."""
 
 from dataclasses import dataclass
 
+from ..errors import CosimError
 from .schedule import needed_outputs, one_batch_each, propagation_graph, propagation_schedule
 
 
@@ -37,12 +38,20 @@ class Schedule:
         return " | ".join(parts)
 
 
-def _to_type(var, value):
+def _to_type(var, value, c):
+    """The value a connection gives var during initialization (exact for
+    integers: no gain/offset there; a converted value is range-checked)."""
     if var.family == "Real":
-        return float(value)
+        return float(value) * c.gain + c.offset
     if var.family == "Boolean":
         return bool(value)
-    return int(round(value))
+    value = int(value)
+    if var.int_range is not None and not var.int_range[0] <= value <= var.int_range[1]:
+        lo, hi = var.int_range
+        raise CosimError(f"connection {c.src_comp}.{c.src_var} -> {c.dst_comp}.{c.dst_var}",
+                         f"value {value} at initialization is outside the input's range [{lo}, {hi}]",
+                         "check the source's values or connect an input of a wider type")
+    return value
 
 
 class Algorithm:
@@ -63,10 +72,10 @@ class Algorithm:
             var = plan.components[cname].var(vname)
             slave = execution.slaves[cname]
             if var.causality == "output":
-                values[(cname, vname)] = float(slave.get_value(var))
+                values[(cname, vname)] = slave.get_value(var)
             elif (cname, vname) in plan.feeding:
                 c = plan.feeding[(cname, vname)]
-                slave.set_value(var, _to_type(var, values[(c.src_comp, c.src_var)] * c.gain + c.offset))
+                slave.set_value(var, _to_type(var, values[(c.src_comp, c.src_var)], c))
         for s in execution.slaves.values():
             s.exit_initialization()
         self._time = execution.time

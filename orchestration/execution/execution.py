@@ -9,7 +9,7 @@ import fmpy
 import numpy as np
 
 from .fmi import Batch
-from .slave import Slave
+from .slave import Slave, representation
 
 
 class Execution:
@@ -23,6 +23,7 @@ class Execution:
         self.time = ctypes.c_double(self.sim.start)  # the doStep time of every instance
         self.out_pool = self.in_pool = None
         self.out_index = {}  # (component, output) -> index in out_pool
+        self.out_rep = {}  # out_pool index -> representation ('f', 'i', 'u'; slave.representation)
         self.before = self.after = self.start = ()
         self.steps = None
 
@@ -53,6 +54,7 @@ class Execution:
                 batch, end, order = self.slaves[name].get_batch([comp.var(v) for v in names], self.out_pool, start)
                 for n, v in enumerate(order):
                     self.out_index[(name, v.name)] = start + n
+                    self.out_rep[start + n] = representation(comp.info.fmi, v)
                 made[id(entry)], start = batch, end
         start = 0
         for entry in point:
@@ -61,26 +63,48 @@ class Execution:
                 conns = sorted((plan.feeding[(name, v)] for v in names), key=lambda c: self.source_index(c))
                 made[id(entry)], start, _ = self.slaves[name].set_batch(
                     [c.dst for c in conns], self.in_pool, start, self.out_pool,
-                    [self.source_index(c) for c in conns], [c.gain for c in conns], [c.offset for c in conns])
+                    [self.source_index(c) for c in conns], [c.gain for c in conns], [c.offset for c in conns],
+                    [self.conversion(c) for c in conns], self.time)
         self.before = [made[id(e)] for e in schedule.before]
         self.after = [made[id(e)] for e in schedule.after]
         self.start = [made[id(e)] for e in schedule.start]
         self.steps = Batch((), [self.slaves[n].step_call(self.time, self.sim.step) for n in plan.order])
 
+    def conversion(self, c):
+        """None for a connection whose values go through unchanged (same type
+        and pool representation), else (source representation, lo, hi,
+        label) of the range-checked integer conversion."""
+        src_rep = self.out_rep[self.source_index(c)]
+        dst_rep = representation(self.plan.components[c.dst_comp].info.fmi, c.dst)
+        if c.src.fmi_type == c.dst.fmi_type and src_rep == dst_rep:
+            return None
+        if c.src.family != "Integer" and src_rep == dst_rep:
+            return None  # Real -> Real of another width (Float32 <-> Float64), enumerations, booleans
+        rng = c.dst.int_range or (None, None)
+        return src_rep, rng[0], rng[1], f"{c.src_comp}.{c.src_var} -> {c.dst_comp}.{c.dst_var}"
+
     def source_index(self, connection):
         return self.out_index[(connection.src_comp, connection.src_var)]
 
     def columns(self):
-        """The recorder's columns: (name, unit, out_pool index, gain, offset);
-        a connected input is recorded through its source."""
+        """The recorder's columns: (name, unit, out_pool index, gain, offset,
+        kind); a connected input is recorded through its source."""
         cols = []
         for cname, v in self.plan.record:
             c = self.plan.feeding.get((cname, v.name))
             if c is not None:
-                cols.append((f"{cname}.{v.name}", v.unit or "", self.source_index(c), c.gain, c.offset))
+                i = self.source_index(c)
+                cols.append((f"{cname}.{v.name}", v.unit or "", i, c.gain, c.offset, self._kind(v, i)))
             else:
-                cols.append((f"{cname}.{v.name}", v.unit or "", self.out_index[(cname, v.name)], 1.0, 0.0))
+                i = self.out_index[(cname, v.name)]
+                cols.append((f"{cname}.{v.name}", v.unit or "", i, 1.0, 0.0, self._kind(v, i)))
         return cols
+
+    def _kind(self, var, index):
+        """A column's kind for the recorder: 'r' a real, 'n' a whole number
+        held as float64 (exact), 'i'/'u' int64/uint64 bits."""
+        rep = self.out_rep[index]
+        return rep if rep != "f" else ("r" if var.family == "Real" else "n")
 
     def close(self):
         for s in self.slaves.values():

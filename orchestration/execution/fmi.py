@@ -134,8 +134,8 @@ class FmiCalls:
     def do_step(self, time_c, h, on_terminate):
         """doStep(c, time_c, h, ...) prepared: (callable, name). time_c is the
         execution's current time, set once per step for every instance. FMI 3:
-        a terminate request makes the call's status Error (on_terminate()
-        logs why)."""
+        terminateSimulation calls on_terminate() and keeps the call's status
+        (with OK the step is complete and its outputs valid)."""
         h_c = ctypes.c_double(h)
         name = f"{self.prefix}DoStep"
         if self.fmi == 2:
@@ -147,9 +147,8 @@ class FmiCalls:
 
         def step_checked():
             status = step()
-            if status <= WARNING and terminate.value:
+            if terminate.value:
                 on_terminate()
-                return int(FmiStatus.ERROR)
             return status
 
         return step_checked, name

@@ -8,17 +8,21 @@ import tempfile
 import threading
 import time
 
-from ..errors import CosimError
+from ..errors import CosimError, Terminated
 from .algorithms import algorithm
 from .execution import Execution
 from .observers import OnStart, PacerObserver, ProgressObserver, RecorderObserver
+
+
+TERMINATE_REQUEST = "terminate request"
 
 
 class _Stop:
     """SIGINT/SIGTERM ask the loop to stop at the end of the current step."""
 
     def __init__(self):
-        self.signal = None
+        self.signal = None  # the signal's name, or TERMINATE_REQUEST
+        self.by = None  # the component that asked to terminate
         self._old = {}
 
     def __enter__(self):
@@ -39,7 +43,8 @@ class _Stop:
 
 
 class RunState:
-    """What happened: status is running | completed | interrupted | error."""
+    """What happened: status is running | completed | interrupted | terminated
+    (an FMU ended the simulation) | error."""
 
     def __init__(self):
         self.status = "running"
@@ -48,6 +53,7 @@ class RunState:
         self.steps = 0
         self.wall = 0.0
         self.realtime = None  # the Pacer's report (lateness, overruns) of a real-time run
+        self.record_last = False  # the run ended on a complete point that may not be a record point
 
 
 class Master:
@@ -63,6 +69,9 @@ class Master:
         self.execution = Execution(plan, fmi_hook)
         self.slaves = self.execution.slaves
         self.state = RunState()
+        self.stop = _Stop()
+        for s in self.slaves.values():
+            s.on_terminate = self._terminate_request
         self.recorder = None
         self.observers = [RecorderObserver(csv_path)]
         if on_start is not None:
@@ -72,6 +81,13 @@ class Master:
             self.observers.append(PacerObserver(self.sim.step, self.sim.n_steps))
         if progress is not None:
             self.observers.append(ProgressObserver(progress))
+
+    def _terminate_request(self, slave):
+        """An FMU finished its step and asks to end the simulation (FMI 3
+        terminateSimulation with OK): the loop stops after this step, whose
+        values are complete and recorded."""
+        if self.stop.signal is None:
+            self.stop.signal, self.stop.by = TERMINATE_REQUEST, slave.name
 
     def run(self):
         state, ex = self.state, self.execution
@@ -87,10 +103,15 @@ class Master:
                 state.t_end = self.sim.start
                 for o in self.observers:
                     o.start(self)
-                with _Stop() as stop:
+                with self.stop as stop:
                     self._loop(stop)
                 if state.status == "running":
                     state.status = "completed"
+            except Terminated as e:  # Discard from doStep meaning "terminated": the last complete point stays
+                state.status = "terminated"
+                state.message = (f"component '{e.component}' ended the simulation: {e.function} returned Discard "
+                                 f"at t = {e.time:.6g} s and reports it terminated"
+                                 + (f" ({'; '.join(e.messages)})" if e.messages else ""))
             except CosimError as e:  # StepError too: an FMU failed
                 state.status, state.message = "error", e.text()
                 raise
@@ -116,6 +137,12 @@ class Master:
                 k += 1
                 for observe in after_step:
                     observe(k, t_next)
+                if stop.signal is TERMINATE_REQUEST:
+                    state.status = "terminated"
+                    state.message = (f"component '{stop.by}' ended the simulation at t = {t_next:.6g} s "
+                                     "(terminateSimulation)")
+                    state.record_last = True
+                    break
                 if stop.signal is not None:
                     state.status = "interrupted"
                     state.message = f"stopped by {stop.signal} at t = {t_next:.6g} s"

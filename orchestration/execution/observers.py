@@ -45,6 +45,9 @@ class RecorderObserver(Observer):
 
     def finish(self, master):
         if self.recorder is not None:
+            st = master.state
+            if st.record_last and st.steps % master.plan.record_every:
+                self.recorder.record(st.t_end, master.execution.out_pool)
             self.recorder.close()
 
 

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from ..errors import CosimError, StepError
+from ..errors import CosimError, StepError, Terminated
 from .fmi import Batch, FmiCalls, FmiStatus, instantiate
 
 # FMI type -> (function suffix, ctypes type) per FMI version
@@ -28,6 +28,24 @@ FMI3_TYPES = {"Float64": ("Float64", ctypes.c_double), "Float32": ("Float32", ct
               "Enumeration": ("Int64", ctypes.c_int64), "Boolean": ("Boolean", ctypes.c_bool),
               "String": ("String", ctypes.c_char_p)}
 MAX_MESSAGES = 200
+# 64-bit integer types live in the float64 pools as their bit patterns (never
+# converted through float64, which holds only 53 bits): pool slots of these
+# representations are read through an int64/uint64 view
+WIDE = {ctypes.c_int64: "i", ctypes.c_uint64: "u"}
+VIEW_DTYPE = {"i": np.int64, "u": np.uint64}
+FMI2_TERMINATED = 3  # fmi2StatusKind fmi2Terminated
+
+
+def representation(fmi, var):
+    """How var's values sit in a pool slot: 'f' float64 value (Real, and every
+    type float64 holds exactly), 'i' int64 bits, 'u' uint64 bits."""
+    types = FMI2_TYPES if fmi == 2 else FMI3_TYPES
+    return WIDE.get(types[var.fmi_type][1], "f")
+
+
+def pool_values(pool, rep):
+    """The pool seen in representation rep (same memory)."""
+    return pool if rep == "f" else pool.view(VIEW_DTYPE[rep])
 
 
 def pool_view(pool, start, n, ctype=ctypes.c_double):
@@ -43,8 +61,11 @@ class Channel:
         self.n = len(variables)
         self.vrs = (ctypes.c_uint * self.n)(*[v.vr for v in variables])
         self.pool_slice = pool[start:start + self.n]
-        self.native = ctype is not ctypes.c_double
-        if self.native:
+        self.native = ctype is not ctypes.c_double and ctype not in WIDE
+        if ctype in WIDE:  # exact: the FMU reads and writes the pool's bits
+            self.buffer = pool_view(pool, start, self.n, ctype)
+            self.view = self.pool_slice.view(VIEW_DTYPE[WIDE[ctype]])
+        elif self.native:
             self.buffer = (ctype * self.n)()
             self.view = np.ctypeslib.as_array(self.buffer) if self.n else np.empty(0)
         else:
@@ -63,6 +84,8 @@ class Slave:
         self.prefix = f"fmi{self.fmi}"
         self.messages = []
         self.alive = False
+        self.on_terminate = None  # callable(slave) when the FMU asks to end the simulation (FMI 3)
+        self.terminated = None  # why the FMU ended the simulation, once it did
         t0 = time.perf_counter()
         try:
             self.fmu = instantiate(self.fmi, comp.info.guid, unzip_dir, comp.info.model_identifier, comp.name,
@@ -85,9 +108,20 @@ class Slave:
         return "; ".join(msgs) if msgs else "(no message logged)"
 
     def failure(self, function, status, time):
-        """The StepError of a hot-path call that returned status at time."""
+        """The StepError of a hot-path call that returned status at time; a
+        Terminated when a doStep's Discard means the FMU ended the simulation
+        (FMI 2: fmi2GetBooleanStatus(fmi2Terminated); FMI 3: terminateSimulation)."""
         msgs = [m for s, _, m in self.messages if s >= FmiStatus.DISCARD][-3:]
+        if function.endswith("DoStep") and status == FmiStatus.DISCARD and self._asked_to_terminate():
+            return Terminated(self.name, function, status, time, msgs)
         return StepError(self.name, function, status, time, msgs)
+
+    def _asked_to_terminate(self):
+        if self.fmi == 3:
+            return self.terminated is not None
+        flag = ctypes.c_int(0)
+        status = self.calls.call("fmi2GetBooleanStatus", ctypes.c_int(FMI2_TERMINATED), ctypes.byref(flag))
+        return status <= FmiStatus.WARNING and bool(flag.value)
 
     # -- calls outside the hot path ----------------------------------------
     def _checked(self, what, name, *args):
@@ -107,11 +141,17 @@ class Slave:
                       *((n,) if self.fmi == 3 else ()))
 
     def get_value(self, var):
+        """The value as Python float, int (exact), bool or str."""
         suffix, ctype = self.types[var.fmi_type]
         vrs, n, buf = (ctypes.c_uint * 1)(var.vr), ctypes.c_size_t(1), (ctype * 1)()
         self._checked(f"getting '{var.name}'", f"{self.prefix}Get{suffix}", vrs, n, buf,
                       *((n,) if self.fmi == 3 else ()))
-        return buf[0]
+        value = buf[0]
+        if var.family == "Boolean":
+            return bool(value)
+        if ctype is ctypes.c_char_p:
+            return (value or b"").decode("utf-8", "replace")
+        return value
 
     def enter_initialization(self, start, stop):
         d = ctypes.c_double
@@ -148,7 +188,9 @@ class Slave:
         return call, name, self.failure, None
 
     def _terminate_requested(self):
-        self._keep(int(FmiStatus.ERROR), "master", "the FMU asked to terminate the simulation")
+        self.terminated = "the FMU asked to terminate the simulation (terminateSimulation)"
+        if self.on_terminate is not None:
+            self.on_terminate(self)
 
     def _channels(self, variables, pool, start):
         groups = {}
@@ -184,7 +226,7 @@ class Slave:
         entries, _ = self._entries("Get", chans)
         return Batch((), entries), end, order
 
-    def set_batch(self, variables, in_pool, start, out_pool, sources, gains, offsets):
+    def set_batch(self, variables, in_pool, start, out_pool, sources, gains, offsets, conversions=None, time_c=None):
         """A Batch setting connected inputs, placed from in_pool[start]:
         one numpy take from the output pool (plus gain/offset where given),
         then one call per type. sources[i] is the out_pool index that feeds
@@ -195,6 +237,13 @@ class Slave:
         o = np.array([offsets[i] for i in perm], dtype=float)
         transform = np.any(g != 1.0) or np.any(o != 0.0)
         src = np.array([sources[i] for i in perm], dtype=np.intp)
+        if conversions is not None and any(conversions):
+            in_slice = in_pool[start:end]
+            fill = [Conversion(in_pool, start, out_pool, [sources[i] for i in perm],
+                               [conversions[i] for i in perm], [representation(self.fmi, v) for v in order],
+                               self.name, time_c)]
+            entries, copies = self._entries("Set", chans)
+            return Batch(fill + copies, entries), end, order
         if not transform and all(not ch.native for ch in chans) and \
                 np.array_equal(src, np.arange(src[0], src[0] + len(src))):
             # the sources are one run of the output pool, in order: the set call
@@ -209,3 +258,34 @@ class Slave:
                      functools.partial(np.add, in_slice, o, out=in_slice)]
         entries, copies = self._entries("Set", chans)
         return Batch(fill + copies, entries), end, order
+
+
+class Conversion:
+    """Inputs fed from outputs of another integer type (or another pool
+    representation), one value at a time, exactly (Python ints): each value is
+    checked against the input's range; one outside raises a StepError naming
+    the connection. Used only where a config connects different types, so
+    systems without such connections never run it."""
+
+    def __init__(self, in_pool, start, out_pool, sources, conversions, reps, component, time_c):
+        self.component, self.time_c = component, time_c
+        self.out = {rep: pool_values(out_pool, rep) for rep in ("f", "i", "u")}
+        self.into = {rep: pool_values(in_pool, rep) for rep in ("f", "i", "u")}
+        # (source index, source rep, destination index, destination rep, lo, hi, label)
+        self.items = []
+        for n, (src, conv, rep) in enumerate(zip(sources, conversions, reps)):
+            src_rep, lo, hi, label = conv if conv else (rep, None, None, "")
+            self.items.append((src, src_rep, start + n, rep, lo, hi, label))
+
+    def __call__(self):
+        out, into = self.out, self.into
+        for src, src_rep, dst, rep, lo, hi, label in self.items:
+            value = out[src_rep][src]
+            if lo is not None:
+                value = int(value)
+                if not lo <= value <= hi:
+                    t = self.time_c.value if self.time_c is not None else float("nan")
+                    raise StepError(self.component, f"the connection {label}", int(FmiStatus.ERROR), t,
+                                    [f"value {value} is outside the input's range [{lo}, {hi}] (in the step "
+                                     f"from t = {t:.6g} s)"])
+            into[rep][dst] = value

@@ -8,11 +8,16 @@ import numpy as np
 
 FLUSH_SECONDS = 0.5
 BLOCK_ROWS = 2048
-CSV_FORMAT = "%.15g"
+CSV_FORMAT = "%r"  # shortest repr: reads back as the same float64, bit for bit
+WHOLE_FORMAT = "%d"
+VIEWS = {"i": np.int64, "u": np.uint64}
 
 
 class Recorder:
-    """columns: [(name, unit, output pool index, gain, offset)].
+    """columns: [(name, unit, output pool index, gain, offset, kind)], kind
+    'r' real, 'n' whole number held as float64, 'i'/'u' int64/uint64 bits
+    (64-bit integers are kept as their bits in the float64 rows and written
+    exactly, never through float64).
 
     A connected input is recorded as the value its connection gives it at the
     communication point: the source output with the connection's gain and
@@ -31,7 +36,9 @@ class Recorder:
         self.total = 0
         self._new_block()
         self.csv = None
-        self._row_format = ",".join([CSV_FORMAT] * self.width) + "\n"
+        self.kinds = ["r"] + [c[5] if len(c) > 5 else "r" for c in columns]
+        self.all_real = all(k == "r" for k in self.kinds)
+        self._row_format = ",".join(CSV_FORMAT if k == "r" else WHOLE_FORMAT for k in self.kinds) + "\n"
         if csv_path is not None:
             # unbuffered: each flush is one write of whole rows, so a killed run
             # never leaves half a row behind
@@ -83,8 +90,27 @@ class Recorder:
         if self.csv is None or self.written == self.total:
             return
         rows = self._rows(self.written)
-        self._write(((self._row_format * len(rows)) % tuple(rows.ravel().tolist())).encode())
+        if self.all_real:
+            values = tuple(rows.ravel().tolist())
+        else:
+            cols = [self._exact(rows[:, j], k) for j, k in enumerate(self.kinds)]
+            values = tuple(x for row in zip(*cols) for x in row)
+        self._write(((self._row_format * len(rows)) % values).encode())
         self.written = self.total
+
+    @staticmethod
+    def _exact(column, kind):
+        """A column as Python values: floats, or exact ints."""
+        if kind in VIEWS:
+            return np.ascontiguousarray(column).view(VIEWS[kind]).tolist()
+        if kind == "n":
+            return column.astype(np.int64).tolist()
+        return column.tolist()
+
+    def exact_columns(self):
+        """{column number: exact numpy int array} of the 64-bit integer columns."""
+        rows = self._rows(0)
+        return {j: np.ascontiguousarray(rows[:, j]).view(VIEWS[k]) for j, k in enumerate(self.kinds) if k in VIEWS}
 
     def _write(self, data):
         view = memoryview(data)
@@ -98,5 +124,9 @@ class Recorder:
             self.csv = None
 
     def data(self):
-        """All recorded rows (time first, then the columns in order)."""
-        return self._rows(0)
+        """All recorded rows (time first, then the columns in order); 64-bit
+        integer columns as float64 values (exactly: exact_columns())."""
+        rows = self._rows(0)
+        for j, exact in self.exact_columns().items():
+            rows[:, j] = exact
+        return rows

@@ -25,6 +25,7 @@ class Result:
         self.wall_time = state.wall
         self.out_dir = out_dir
         self.metrics = {}
+        self.exact = {}  # name -> int64/uint64 array of a 64-bit integer column (data holds float64)
 
     @property
     def time(self):
@@ -33,6 +34,8 @@ class Result:
     def __getitem__(self, name):
         if name not in self._col:
             raise KeyError(f"'{name}' was not recorded; recorded: {', '.join(self.names)}")
+        if name in self.exact:
+            return self.exact[name]
         return self.data[:, self._col[name]]
 
     def __contains__(self, name):

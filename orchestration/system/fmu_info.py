@@ -40,10 +40,46 @@ class Variable:
     items: list  # enumeration item names, in value order
     item_values: list
     description: str
+    dimensions: list = None  # FMI 3 arrays: [(fixed size or None, structural parameter vr or None)]
+
+    @property
+    def is_array(self):
+        return bool(self.dimensions)
+
+    @property
+    def int_range(self):
+        """(lo, hi) of an integer type (exact Python ints), else None."""
+        return INT_RANGES.get(self.fmi_type)
 
 
-def _bound(text):
-    return None if text is None else float(text)
+# each integer type's range (FMI 2 Integer and Enumeration are C int, FMI 3 Enumeration Int64)
+INT_RANGES = {"Integer": (-2**31, 2**31 - 1), "Int8": (-2**7, 2**7 - 1), "UInt8": (0, 2**8 - 1),
+              "Int16": (-2**15, 2**15 - 1), "UInt16": (0, 2**16 - 1), "Int32": (-2**31, 2**31 - 1),
+              "UInt32": (0, 2**32 - 1), "Int64": (-2**63, 2**63 - 1), "UInt64": (0, 2**64 - 1)}
+
+
+def _bound(text, fmi_type):
+    """min/max exactly: a Python int for integer types (no float64 in between)."""
+    if text is None:
+        return None
+    if fmi_type in INT_RANGES or fmi_type == "Enumeration":
+        try:
+            return int(str(text))
+        except ValueError:
+            return int(float(text))
+    return float(text)
+
+
+def _dimensions(v):
+    dims = getattr(v, "dimensions", None) or []
+    out = []
+    for d in dims:
+        size = getattr(d, "start", None)
+        ref = getattr(d, "valueReference", None)
+        var = getattr(d, "variable", None)
+        out.append((int(size) if size is not None else None,
+                    ref if ref is not None else (var.valueReference if var is not None else None)))
+    return out
 
 
 def _variable(v):
@@ -56,9 +92,9 @@ def _variable(v):
     values = [int(it.value) for it in dt.items] if dt is not None and dt.items else []
     return Variable(v.name, v.valueReference, v.type, FAMILY.get(v.type, v.type), v.causality or "local",
                     v.variability or "continuous", v.initial, unit, display, v.start,
-                    _bound(vmin) if v.type != "Boolean" else None,
-                    _bound(vmax) if v.type != "Boolean" else None,
-                    items, values, v.description or "")
+                    _bound(vmin, v.type) if v.type != "Boolean" else None,
+                    _bound(vmax, v.type) if v.type != "Boolean" else None,
+                    items, values, v.description or "", _dimensions(v))
 
 
 class FmuInfo:
@@ -71,6 +107,11 @@ class FmuInfo:
         self.model_identifier = md.coSimulation.modelIdentifier
         self.guid = md.guid
         self.units = unit_table(md)
+        de = md.defaultExperiment
+        # DefaultExperiment: {start, stop, step} the FMU proposes (floats; absent keys left out)
+        self.default_experiment = {} if de is None else {
+            k: float(getattr(de, a)) for k, a in (("start", "startTime"), ("stop", "stopTime"), ("step", "stepSize"))
+            if getattr(de, a, None) is not None}
         self.variables = {v.name: _variable(v) for v in md.modelVariables}
         self.inputs = [n for n, v in self.variables.items() if v.causality == "input"]
         self.outputs = [n for n, v in self.variables.items() if v.causality == "output"]

@@ -13,6 +13,18 @@ from .graph import check_algebraic_loops, step_order, topological_nodes
 from ..config.units import connection_transform, convert_to_unit, dimension_text
 
 CONNECTABLE = ("Real", "Integer", "Boolean", "Enumeration")
+SETTABLE = CONNECTABLE + ("String",)
+ARRAY_REFUSAL = ("it is an FMI 3 array; the master sets, connects and records scalar variables only "
+                 "(arrays and structural parameters are not supported)")
+
+
+def unsupported(var):
+    """Why the master cannot exchange or record var at all, or None."""
+    if var.is_array:
+        return ARRAY_REFUSAL
+    if var.family not in CONNECTABLE:
+        return f"{var.fmi_type} variables cannot be connected or recorded (only Real, Integer, Boolean, Enumeration)"
+    return None
 
 
 @dataclass
@@ -97,9 +109,15 @@ def _coerce(var, setting, comp):
         if not math.isfinite(v):
             raise CosimError(where, f"{what} must be finite, not {v}", "give a finite number")
     elif var.family == "Integer":
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or float(v) != int(v):
+        # exact: TOML integers are Python ints; a float only when it is a whole number below 2^53
+        if isinstance(v, float) and v.is_integer() and abs(v) <= 2**53:
+            v = int(v)
+        if isinstance(v, bool) or not isinstance(v, int):
             raise CosimError(where, f"{what} needs a whole number, not {v!r}", f"write {var.name} = 1")
-        v = int(v)
+        lo, hi = var.int_range
+        if not lo <= v <= hi:
+            raise CosimError(where, f"{what} = {v} is outside the range of {var.fmi_type} [{lo}, {hi}]",
+                             f"give a whole number from {lo} to {hi}")
     elif var.family == "Boolean":
         if not isinstance(v, bool):
             raise CosimError(where, f"{what} needs true or false, not {v!r}", f"write {var.name} = true")
@@ -116,7 +134,12 @@ def _coerce(var, setting, comp):
             raise CosimError(where, f"{what} needs a string, not {v!r}", f'write {var.name} = "..."')
     else:
         raise CosimError(where, f"{what} cannot be set from a config", "remove it")
-    if var.family in ("Real", "Integer") and (var.min is not None and v < var.min or
+    if var.family == "Integer" and (var.min is not None and v < var.min or var.max is not None and v > var.max):
+        lo = "-inf" if var.min is None else var.min
+        hi = "inf" if var.max is None else var.max
+        raise CosimError(where, f"{what} = {v} is outside its range [{lo}, {hi}]",
+                         "give a value inside the range the FMU declares")
+    if var.family == "Real" and (var.min is not None and v < var.min or
                                               var.max is not None and v > var.max):
         lo = "-inf" if var.min is None else f"{var.min:g}"
         hi = "inf" if var.max is None else f"{var.max:g}"
@@ -127,6 +150,10 @@ def _coerce(var, setting, comp):
 
 def _settable(var, table):
     """Why var cannot be set from table ('parameters' or 'start'), or None."""
+    if var.is_array:
+        return ARRAY_REFUSAL
+    if var.family not in SETTABLE:
+        return f"{var.fmi_type} variables cannot be set from a config"
     if var.variability == "constant":
         return "it is a constant"
     if table == "parameters":
@@ -177,7 +204,19 @@ def _connection(c, comps):
     if dst.causality != "input":
         raise CosimError(where, f"'{c.dst_name}' is {'an' if dst.causality[0] in 'aeiou' else 'a'} {dst.causality}: "
                          f"a connection ends at an input ({c.src_name} -> {c.dst_name})", "connect from an output to an input")
-    if src.family != dst.family:
+    for name, var in ((c.src_name, src), (c.dst_name, dst)):
+        why = unsupported(var)
+        if why:
+            raise CosimError(where, f"cannot connect '{name}': {why}", "connect scalar Real, Integer, Boolean "
+                             "or Enumeration variables")
+    if src.family == dst.family == "Integer" and src.fmi_type != dst.fmi_type:
+        (slo, shi), (dlo, dhi) = src.int_range, dst.int_range
+        if (slo < dlo or shi > dhi) and not c.convert:
+            raise CosimError(where, f"{c.src_name} is {src.fmi_type} [{slo}, {shi}], {c.dst_name} is {dst.fmi_type} "
+                             f"[{dlo}, {dhi}]: a value could be out of range",
+                             'add convert = true to the connection: then every value is range-checked and one '
+                             'outside stops the run with an error')
+    elif src.family != dst.family:
         raise CosimError(where, f"type mismatch: {c.src_name} is {src.fmi_type}, {c.dst_name} is {dst.fmi_type}",
                          "connect variables of the same type")
     if src.family not in CONNECTABLE:
@@ -209,7 +248,7 @@ def _recorded_variables(cfg, comps, step):
     chosen = []
     if rec.variables is None:
         for name, comp in comps.items():
-            chosen += [(name, comp.var(v)) for v in comp.info.outputs if comp.var(v).family in CONNECTABLE]
+            chosen += [(name, comp.var(v)) for v in comp.info.outputs if unsupported(comp.var(v)) is None]
     else:
         for pattern, loc in zip(rec.variables, rec.variable_locs):
             cname, dot, vpat = pattern.partition(".")
@@ -218,10 +257,10 @@ def _recorded_variables(cfg, comps, step):
             if not matched:
                 raise CosimError(str(loc), f"'{pattern}' matches no variable",
                                  "write component.variable (wildcards * allowed), e.g. plant.theta or signals.*")
-            if not any(ch in pattern for ch in "*?[") and matched[0][1].family not in CONNECTABLE:
-                raise CosimError(str(loc), f"{matched[0][1].family} variable '{pattern}' cannot be recorded",
-                                 "record Real, Integer, Boolean or Enumeration variables")
-            chosen += [(n, v) for n, v in matched if v.family in CONNECTABLE and (n, v) not in chosen]
+            if not any(ch in pattern for ch in "*?[") and unsupported(matched[0][1]):
+                raise CosimError(str(loc), f"'{pattern}' cannot be recorded: {unsupported(matched[0][1])}",
+                                 "record scalar Real, Integer, Boolean or Enumeration variables")
+            chosen += [(n, v) for n, v in matched if unsupported(v) is None and (n, v) not in chosen]
     interval = rec.interval if rec.interval is not None else step
     n = interval / step
     if interval <= 0 or n < 1 - 1e-9 or abs(n - round(n)) > 1e-9 * max(1, n):
