@@ -89,6 +89,8 @@ def _summary(res):
     sps = m.get("steps_per_second")
     lines = [f"{res.status}: {m['steps']} steps to t = {m['t_end']:.6g} s in {m['run_time_s']:.3g} s"
              + (f" ({sps:,.0f} steps/s)" if sps else "")]
+    if res.status == "terminated":
+        lines.append(f"  {res.message}")
     for key, e in m.get("rmse", {}).items():
         shown = f"{e['display_value']:.4g} {e['display_unit']}" if "display_value" in e else \
             f"{e['value']:.4g} {e['unit']}"

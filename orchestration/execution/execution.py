@@ -37,8 +37,12 @@ class Execution:
                 dirs[key] = fmpy.extract(key, unzipdir=str(Path(tmp) / f"fmu{len(dirs)}"))
             slave = Slave(comp, dirs[key], self.hook)
             self.slaves[name] = slave
+            structural = [(v, x) for v, x in comp.settings if v.causality == "structuralParameter"]
+            if structural:  # FMI 3: structural parameters are set in Configuration Mode
+                slave.configure(structural)
             for var, value in comp.settings:
-                slave.set_value(var, value)
+                if var.causality != "structuralParameter":
+                    slave.set_value(var, value)
 
     def prepare(self, schedule):
         """Value pools and the prepared batches of the schedule."""

@@ -70,8 +70,6 @@ class Master:
         self.slaves = self.execution.slaves
         self.state = RunState()
         self.stop = _Stop()
-        for s in self.slaves.values():
-            s.on_terminate = self._terminate_request
         self.recorder = None
         self.observers = [RecorderObserver(csv_path)]
         if on_start is not None:
@@ -95,6 +93,8 @@ class Master:
         with tempfile.TemporaryDirectory(prefix="cosim-") as tmp:
             try:
                 ex.instantiate(tmp)
+                for s in ex.slaves.values():
+                    s.on_terminate = self._terminate_request
                 ex.prepare(self.algorithm.plan(self.plan))
                 for o in self.observers:
                     prepared.append(o)

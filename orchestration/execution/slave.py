@@ -153,6 +153,13 @@ class Slave:
             return (value or b"").decode("utf-8", "replace")
         return value
 
+    def configure(self, settings):
+        """FMI 3 Configuration Mode: set structural parameters [(Variable, value)]."""
+        self._checked("fmi3EnterConfigurationMode", "fmi3EnterConfigurationMode")
+        for var, value in settings:
+            self.set_value(var, value)
+        self._checked("fmi3ExitConfigurationMode", "fmi3ExitConfigurationMode")
+
     def enter_initialization(self, start, stop):
         d = ctypes.c_double
         if self.fmi == 2:

@@ -97,6 +97,24 @@ def _variable(v):
                     items, values, v.description or "", _dimensions(v))
 
 
+def _integer_bounds(path, variables):
+    """min/max of FMI 3 integer variables from the XML itself (fmpy leaves
+    them out), exactly."""
+    import xml.etree.ElementTree as ET
+
+    with zipfile.ZipFile(path) as zf:
+        root = ET.fromstring(zf.read("modelDescription.xml"))
+    mv = root.find("ModelVariables")
+    for el in (mv if mv is not None else []):
+        var = variables.get(el.get("name"))
+        if var is None or el.tag not in INT_RANGES:
+            continue
+        if var.min is None and el.get("min") is not None:
+            var.min = int(el.get("min"))
+        if var.max is None and el.get("max") is not None:
+            var.max = int(el.get("max"))
+
+
 class FmuInfo:
     """One FMU file: its variables and structure (no instance)."""
 
@@ -113,6 +131,8 @@ class FmuInfo:
             k: float(getattr(de, a)) for k, a in (("start", "startTime"), ("stop", "stopTime"), ("step", "stepSize"))
             if getattr(de, a, None) is not None}
         self.variables = {v.name: _variable(v) for v in md.modelVariables}
+        if self.fmi == 3:
+            _integer_bounds(self.path, self.variables)
         self.inputs = [n for n, v in self.variables.items() if v.causality == "input"]
         self.outputs = [n for n, v in self.variables.items() if v.causality == "output"]
         self.feedthrough = self._dependencies(md.outputs)

@@ -182,7 +182,7 @@ def _settings(comp, cfg, overrides):
         if cname != comp.name:
             continue
         var = _find_var(comp, name, setting.loc)
-        why = _settable(var, "parameters" if var.causality == "parameter" else "start")
+        why = _settable(var, "parameters" if var.causality in ("parameter", "structuralParameter") else "start")
         if why:
             raise CosimError(str(setting.loc), f"cannot set '{comp.name}.{name}': {why}",
                              "set only parameters, inputs and start values")

@@ -57,3 +57,15 @@ def cosim(*args, cwd=None, timeout=120):
     """Run the real CLI in a subprocess."""
     return subprocess.run([PYTHON, "-m", "orchestration.cli", *map(str, args)], capture_output=True, text=True,
                           cwd=cwd or ROOT, timeout=timeout)
+
+
+def typed_fmu(name):
+    """A hand-written test FMU of tests/fixture_fmus/typed/ (TypesProbe3,
+    TermProbe2), built here on first use like `make test-fmus` does."""
+    path = TEST_FMUS / f"{name}.fmu"
+    src = ROOT / "tests" / "fixture_fmus" / "typed" / name
+    newest = max(p.stat().st_mtime for p in src.iterdir())
+    if not path.is_file() or path.stat().st_mtime < newest:
+        subprocess.run([PYTHON, str(ROOT / "tests" / "fixture_fmus" / "typed" / "build_typed_fmu.py"), str(src),
+                        str(path)], check=True, capture_output=True, cwd=ROOT)
+    return path

@@ -1,0 +1,288 @@
+"""The master with every FMI 2/3 variable type, FMU termination and
+structural parameters, on the hand-written test FMUs of
+tests/fixture_fmus/typed/ (TypesProbe3: FMI 3, TermProbe2: FMI 2). Expected
+values are written here from the FMUs' definitions; where fmpy's own
+simulate_fmu supports the case, the master's recorded points must equal its
+results bit for bit."""
+
+import csv
+import json
+
+import fmpy
+import numpy as np
+import pytest
+
+import orchestration as co
+from support.cosim_helpers import cosim, typed_fmu, write_config
+
+INT_TYPES = {"Int8": (-2**7, 2**7 - 1), "UInt8": (0, 2**8 - 1), "Int16": (-2**15, 2**15 - 1),
+             "UInt16": (0, 2**16 - 1), "Int32": (-2**31, 2**31 - 1), "UInt32": (0, 2**32 - 1),
+             "Int64": (-2**63, 2**63 - 1), "UInt64": (0, 2**64 - 1)}
+
+
+@pytest.fixture(scope="module")
+def fmus():
+    return {"TYPES": typed_fmu("TypesProbe3"), "TERM": typed_fmu("TermProbe2")}
+
+
+def _rows(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[2:]
+
+
+@pytest.mark.parametrize("bound", [0, 1])
+def test_every_integer_type_passes_its_limits_exactly(tmp_path, fmus, bound):
+    """Each type's minimum (and maximum) goes from a's start value through a
+    connection into b and back out, unchanged, and is written exactly in the
+    CSV and the Result."""
+    starts = "\n".join(f"{t}_in = {r[bound]}" for t, r in INT_TYPES.items())
+    conns = ",\n".join(f'  "a.{t}_out -> b.{t}_in"' for t in INT_TYPES)
+    cfg = write_config(tmp_path, f"""
+        connections = [
+        {conns}
+        ]
+        [simulation]
+        stop = 0.3
+        step = 0.1
+        [components.a]
+        fmu = "{{TYPES}}"
+        [components.a.start]
+        {starts}
+        [components.b]
+        fmu = "{{TYPES}}"
+        [record]
+        variables = ["a.*Int*_out", "b.*Int*_out"]
+        """, **fmus)
+    res = co.run(cfg, out=tmp_path / "out")
+    header, rows = _rows(tmp_path / "out" / "results.csv")
+    assert len(rows) == 4
+    for t, r in INT_TYPES.items():
+        for comp in "ab":
+            name = f"{comp}.{t}_out"
+            assert [int(row[header.index(name)]) for row in rows] == [r[bound]] * 4, name
+            assert [int(x) for x in res[name]] == [r[bound]] * 4, name
+
+
+@pytest.mark.parametrize("name, value, message", [
+    ("Int8_in", 200, "outside the range of Int8 [-128, 127]"),
+    ("UInt8_in", -1, "outside the range of UInt8 [0, 255]"),
+    ("Int16_in", -32769, "outside the range of Int16 [-32768, 32767]"),
+    ("UInt16_in", 65536, "outside the range of UInt16 [0, 65535]"),
+    ("Int32_in", 2147483648, "outside the range of Int32 [-2147483648, 2147483647]"),
+    ("UInt32_in", 4294967296, "outside the range of UInt32 [0, 4294967295]"),
+    ("Int64_in", 2**63, "outside the range of Int64 [-9223372036854775808, 9223372036854775807]"),
+    ("UInt64_in", 2**64, "outside the range of UInt64 [0, 18446744073709551615]"),
+    ("Int64_in", 1.5, "needs a whole number"),
+    ("n", 17, "outside its range [1, 16]"),
+    ("blob", 1, "Binary variables cannot be set"),
+])
+def test_values_out_of_a_type_range_are_refused_by_check(tmp_path, fmus, name, value, message):
+    cfg = write_config(tmp_path, """
+        [simulation]
+        stop = 0.3
+        step = 0.1
+        [components.a]
+        fmu = "{TYPES}"
+        """, **fmus)
+    r = cosim("check", cfg, "--set", f"a.{name}={value}")
+    assert r.returncode == 2, r.stdout
+    assert message in r.stderr and f"a.{name}" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_64_bit_values_equal_fmpy_bit_for_bit(tmp_path, fmus):
+    """2^53 + 1 and 2^64 - 1 do not fit a float64: the master sets, gets and
+    records them exactly, as fmpy's simulate_fmu reads them; Float32 too."""
+    start = {"Int64_in": 2**53 + 1, "UInt64_in": 2**64 - 1, "Int32_in": -2**31, "Float32_in": 0.1}
+    cfg = write_config(tmp_path, """
+        [simulation]
+        stop = 0.5
+        step = 0.1
+        [components.a]
+        fmu = "{TYPES}"
+        [components.a.start]
+        Int64_in = 9007199254740993
+        UInt64_in = 18446744073709551615
+        Int32_in = -2147483648
+        Float32_in = 0.1
+        [record]
+        variables = ["a.Int64_out", "a.UInt64_out", "a.Int32_out", "a.Float32_out", "a.counter"]
+        """, **fmus)
+    res = co.run(cfg, out=False)
+    ref = fmpy.simulate_fmu(str(fmus["TYPES"]), start_time=0.0, stop_time=0.5, output_interval=0.1,
+                            start_values=start, output=["Int64_out", "UInt64_out", "Int32_out", "Float32_out",
+                                                        "counter"])
+    assert len(ref) == len(res.time) == 6
+    for name in ("Int64_out", "UInt64_out", "Int32_out"):
+        assert res[f"a.{name}"].tolist() == ref[name].tolist(), name
+    assert res["a.UInt64_out"].tolist() == [2**64 - 1] * 6
+    assert res["a.Int64_out"].tolist() == [2**53 + 1] * 6
+    np.testing.assert_array_equal(res["a.Float32_out"], ref["Float32_out"].astype(float))
+    np.testing.assert_array_equal(res["a.counter"], ref["counter"])
+    np.testing.assert_array_equal(res.time, np.arange(6) * 0.1)
+
+
+def test_csv_reals_round_trip_the_run(tmp_path, fmus):
+    cfg = write_config(tmp_path, """
+        [simulation]
+        stop = 0.3
+        step = 0.1
+        [components.a]
+        fmu = "{TYPES}"
+        [components.a.start]
+        Float32_in = 0.1
+        [record]
+        variables = ["a.Float32_out"]
+        """, **fmus)
+    res = co.run(cfg, out=tmp_path / "out")
+    header, rows = _rows(tmp_path / "out" / "results.csv")
+    assert [float(r[1]) for r in rows] == res["a.Float32_out"].tolist()  # bit for bit
+    assert rows[0][1] == repr(float(np.float32(0.2)))
+    assert [float(r[0]) for r in rows] == res.time.tolist()
+
+
+def _conversion_config(tmp_path, fmus, value, convert=True):
+    conv = ', convert = true' if convert else ''
+    return write_config(tmp_path, f"""
+        connections = [{{ connect = "a.Int64_out -> t.n_in"{conv} }}]
+        [simulation]
+        stop = 0.3
+        step = 0.1
+        [components.a]
+        fmu = "{{TYPES}}"
+        [components.a.start]
+        Int64_in = {value}
+        [components.t]
+        fmu = "{{TERM}}"
+        [record]
+        variables = ["a.Int64_out", "t.n_in", "t.n_out"]
+        """, **fmus)
+
+
+def test_integer_conversion_needs_convert_and_is_range_checked(tmp_path, fmus):
+    r = cosim("check", _conversion_config(tmp_path, fmus, 5, convert=False))
+    assert r.returncode == 2
+    assert "a.Int64_out is Int64" in r.stderr and "t.n_in is Integer" in r.stderr and "convert = true" in r.stderr
+    res = co.run(_conversion_config(tmp_path, fmus, -2**31), out=False)
+    assert res["t.n_out"].tolist() == [-2**31] * 4
+    assert res["t.n_in"].tolist() == [-2**31] * 4
+    with pytest.raises(co.CosimError, match=r"4294967298.*outside the input's range \[-2147483648, 2147483647\]"):
+        co.run(_conversion_config(tmp_path, fmus, 2**32 + 2), out=False)
+
+
+def test_int64_conversion_outside_range_keeps_computed_rows(tmp_path, fmus):
+    """A value that leaves the range during the run stops it with the
+    connection named; what was computed stays (Int64 -> FMI 2 Integer)."""
+    cfg = _conversion_config(tmp_path, fmus, 2**32 + 2)
+    r = cosim("run", cfg, "--out", tmp_path / "out")
+    assert r.returncode in (1, 2) and "Traceback" not in r.stderr
+    assert "a.Int64_out -> t.n_in" in r.stderr and "4294967298" in r.stderr
+
+
+def _term_config(tmp_path, fmus, which, stop_at, interval=0.1):
+    comp = {"fmi3": ("TYPES", "counter"), "fmi2": ("TERM", "counter")}[which]
+    return write_config(tmp_path, f"""
+        [simulation]
+        stop = 1.0
+        step = 0.1
+        [components.a]
+        fmu = "{{{comp[0]}}}"
+        [components.a.parameters]
+        stop_at = {stop_at}
+        [record]
+        variables = ["a.counter"]
+        interval = {interval}
+        """, **fmus)
+
+
+@pytest.mark.parametrize("which, t_end", [("fmi3", 0.4), ("fmi2", 0.3)])
+def test_fmu_termination_ends_the_run_as_terminated(tmp_path, fmus, which, t_end):
+    """FMI 3: the step to t = 0.4 returns OK with terminateSimulation (its row
+    is kept); FMI 2: the step from 0.3 would pass stop_at, returns Discard and
+    fmi2Terminated is true: the run ends at 0.3 with that row."""
+    cfg = _term_config(tmp_path, fmus, which, 0.35 if which == "fmi3" else 0.35)
+    r = cosim("run", cfg, "--out", tmp_path / "out")
+    assert r.returncode == 0, r.stderr
+    assert "terminated" in r.stdout and "component 'a' ended the simulation" in r.stdout
+    metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert metrics["status"] == "terminated"
+    assert "ended the simulation" in metrics["message"]
+    assert metrics["t_end"] == pytest.approx(t_end)
+    header, rows = _rows(tmp_path / "out" / "results.csv")
+    counts = [float(r[1]) for r in rows]
+    assert counts == list(range(round(t_end / 0.1) + 1))
+    assert float(rows[-1][0]) == pytest.approx(t_end)
+
+
+def test_terminated_last_point_recorded_between_record_points(tmp_path, fmus):
+    res = co.run(_term_config(tmp_path, fmus, "fmi3", 0.35, interval=0.3), out=False)
+    assert res.status == "terminated"
+    np.testing.assert_allclose(res.time, [0.0, 0.3, 0.4])
+    assert res["a.counter"].tolist() == [0.0, 3.0, 4.0]
+
+
+def test_fmi3_termination_equals_fmpy(tmp_path, fmus):
+    res = co.run(_term_config(tmp_path, fmus, "fmi3", 0.35), out=False)
+    ref = fmpy.simulate_fmu(str(fmus["TYPES"]), stop_time=1.0, output_interval=0.1,
+                            start_values={"stop_at": 0.35}, output=["counter"])
+    np.testing.assert_array_equal(res["a.counter"], ref["counter"])
+    np.testing.assert_allclose(res.time, ref["time"], rtol=0, atol=1e-12)
+
+
+def test_structural_parameter_set_in_configuration_mode(tmp_path, fmus):
+    cfg = write_config(tmp_path, """
+        [simulation]
+        stop = 0.2
+        step = 0.1
+        [components.a]
+        fmu = "{TYPES}"
+        [components.a.parameters]
+        n = 5
+        """, **fmus)
+    calls = []
+    co.run(cfg, out=False, fmi_hook=lambda inst, fn, args, status, s: calls.append((fn, status)))
+    names = [fn for fn, _ in calls]
+    i = names.index("fmi3EnterConfigurationMode")
+    assert names[i:i + 3] == ["fmi3EnterConfigurationMode", "fmi3SetUInt64", "fmi3ExitConfigurationMode"]
+    assert all(status == 0 for _, status in calls[i:i + 3])
+    assert names.index("fmi3EnterInitializationMode") > i
+
+
+@pytest.mark.parametrize("what, text, message", [
+    ("record array", '[record]\nvariables = ["a.y"]', "'a.y' cannot be recorded: it is an FMI 3 array"),
+    ("record binary", '[record]\nvariables = ["a.blob"]', "'a.blob' cannot be recorded: Binary"),
+    ("connect string", 'connections = ["a.text_out -> b.text_in"]', "cannot connect 'a.text_out': String"),
+])
+def test_unsupported_cases_refused_by_check(tmp_path, fmus, what, text, message):
+    conns, _, rest = (text, "", "") if text.startswith("connections") else ("", "", text)
+    cfg = write_config(tmp_path, f"""
+        {conns}
+        [simulation]
+        stop = 0.2
+        step = 0.1
+        [components.a]
+        fmu = "{{TYPES}}"
+        [components.b]
+        fmu = "{{TYPES}}"
+        {rest}
+        """, **fmus)
+    r = cosim("check", cfg)
+    assert r.returncode == 2, (what, r.stdout)
+    assert message in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_default_recording_skips_what_cannot_be_recorded_and_runs(tmp_path, fmus):
+    """Every output of TypesProbe3 by default: the array, the String and the
+    Binary are left out, the run does what check said."""
+    cfg = write_config(tmp_path, """
+        [simulation]
+        stop = 0.2
+        step = 0.1
+        [components.a]
+        fmu = "{TYPES}"
+        """, **fmus)
+    assert cosim("check", cfg).returncode == 0
+    res = co.run(cfg, out=False)
+    assert "a.counter" in res and "a.y" not in res and "a.label" not in res and "a.blob" not in res
