@@ -143,11 +143,20 @@ def cmd_check(args):
     return 0
 
 
+def _bound_text(x):
+    """min/max as the FMU gives it: integers exactly, reals with %g."""
+    return "" if x is None else (str(x) if isinstance(x, int) else f"{x:g}")
+
+
 def cmd_info(args):
     info = load_fmu_info(args.fmu, args.fmu)
     md = info.md
     print(f"{info.path.name}: {md.modelName}, FMI {md.fmiVersion} co-simulation"
           + (f" - {md.description}" if md.description else ""))
+    de = info.default_experiment
+    if de:
+        shown = ", ".join(f"{k} = {de[k]:g} s" for k in ("start", "stop", "step") if k in de)
+        print(f"  DefaultExperiment: {shown} (used where a config gives no [simulation] value)")
     rows = [("name", "causality", "variability", "type", "unit", "start", "min", "max", "depends on", "description")]
     for v in info.variables.values():
         unit = (v.unit or "") + (f" ({v.display_unit})" if v.display_unit and v.display_unit != v.unit else "")
@@ -155,8 +164,10 @@ def cmd_info(args):
         start = v.start or ""
         if v.items and start and start.lstrip("-").isdigit() and int(start) in v.item_values:
             start = v.items[v.item_values.index(int(start))]
-        rows.append((v.name, v.causality, v.variability, v.fmi_type, unit, start,
-                     "" if v.min is None else f"{v.min:g}", "" if v.max is None else f"{v.max:g}",
+        fmi_type = v.fmi_type + ("[" + ", ".join(str(n) if n is not None else f"vr {r}" for n, r in v.dimensions) + "]"
+                                 if v.is_array else "")
+        rows.append((v.name, v.causality, v.variability, fmi_type, unit, start,
+                     _bound_text(v.min), _bound_text(v.max),
                      "" if deps is None else (" ".join(sorted(deps)) or "-"),
                      v.description + (f" [{', '.join(v.items)}]" if v.items else "")))
     widths = [max(len(str(r[i])) for r in rows) for i in range(len(rows[0]) - 1)]

@@ -286,3 +286,38 @@ def test_default_recording_skips_what_cannot_be_recorded_and_runs(tmp_path, fmus
     assert cosim("check", cfg).returncode == 0
     res = co.run(cfg, out=False)
     assert "a.counter" in res and "a.y" not in res and "a.label" not in res and "a.blob" not in res
+
+
+def test_default_experiment_gives_what_the_config_does_not(tmp_path, fmus):
+    """TypesProbe3 says start 0, stop 0.5, step 0.1: used when [simulation]
+    is empty; a config value wins; cosim info and check show them."""
+    cfg = write_config(tmp_path, """
+        [simulation]
+        [components.a]
+        fmu = "{TYPES}"
+        [record]
+        variables = ["a.counter"]
+        """, **fmus)
+    r = cosim("check", cfg)
+    assert r.returncode == 0, r.stderr
+    assert "5 steps of 0.1 s from 0 to 0.5 s" in r.stdout
+    res = co.run(cfg, out=False)
+    assert res["a.counter"].tolist() == [0, 1, 2, 3, 4, 5]
+    res = co.run(cfg, out=False, stop=0.2)
+    assert res["a.counter"].tolist() == [0, 1, 2]
+    info = cosim("info", fmus["TYPES"])
+    assert "DefaultExperiment: start = 0 s, stop = 0.5 s, step = 0.1 s" in info.stdout
+
+
+def test_no_stop_anywhere_is_refused(tmp_path, fmus):
+    cfg = write_config(tmp_path, """
+        [simulation]
+        step = 0.1
+        [components.a]
+        fmu = "{TERM}"
+        [components.b]
+        fmu = "{TYPES}"
+        """, **fmus)
+    r = cosim("check", cfg)  # TermProbe2 says stop 1, TypesProbe3 0.5
+    assert r.returncode == 2
+    assert "has no 'stop' and the FMUs' DefaultExperiments disagree (a: 1 s, b: 0.5 s)" in r.stderr

@@ -78,6 +78,7 @@ class SimulationConfig:
     algorithm: str
     realtime: bool
     locs: dict
+    given: set = field(default_factory=set)  # keys the config (or --set) gave: they win over DefaultExperiment
 
     @property
     def n_steps(self):
@@ -238,7 +239,8 @@ def _setting(value, loc, name):
 
 def _set_simulation(sim, key, value, loc):
     _assign_simulation(sim, key, value, loc)
-    check_timing(sim)
+    if {"stop", "step"} <= sim.given:  # else checked once the FMUs' DefaultExperiment is known
+        check_timing(sim)
 
 
 def _assign_simulation(sim, key, value, loc):
@@ -254,6 +256,7 @@ def _assign_simulation(sim, key, value, loc):
     else:
         sim.realtime = _bool(value, loc, key)
     sim.locs[key] = loc
+    sim.given.add(key)
 
 
 def check_timing(sim):
@@ -276,14 +279,14 @@ def _simulation(doc):
     if raw is None:
         raise CosimError(str(doc.default), "missing [simulation] table", "add [simulation] with at least stop = ...")
     _check_keys(raw, SIM_KEYS, doc, ("simulation",), "[simulation]")
-    if "stop" not in raw:
-        raise CosimError(str(doc.loc("simulation")), "[simulation] has no 'stop'", "add e.g. stop = 20.0")
     locs = {k: doc.loc("simulation", k) for k in SIM_KEYS}
-    sim = SimulationConfig(0.0, 0.0, DEFAULT_STEP, "gauss-seidel", False, locs)
+    # stop None: the FMUs' DefaultExperiment gives it (system/plan.py), or the plan refuses the config
+    sim = SimulationConfig(0.0, None, DEFAULT_STEP, "gauss-seidel", False, locs)
     for key in SIM_KEYS:
         if key in raw:
             _assign_simulation(sim, key, raw[key], locs[key])
-    check_timing(sim)
+    if {"stop", "step"} <= sim.given:  # else checked once the FMUs' DefaultExperiment is known
+        check_timing(sim)
     return sim
 
 

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from ..errors import CosimError
 from .fmu_info import load_fmu_info
 from .graph import check_algebraic_loops, step_order, topological_nodes
+from ..config.schema import check_timing
 from ..config.units import connection_transform, convert_to_unit, dimension_text
 
 CONNECTABLE = ("Real", "Integer", "Boolean", "Enumeration")
@@ -292,6 +293,25 @@ def _check_plots_and_metrics(cfg, comps, recorded):
     return m
 
 
+def default_experiment(sim, comps):
+    """start, stop and step the config does not give, from the FMUs'
+    DefaultExperiment when every FMU that states one agrees (config values
+    win; without agreement: start 0, the master's default step, and stop must
+    be given)."""
+    for key in ("start", "stop", "step"):
+        if key in sim.given:
+            continue
+        stated = {c.info.default_experiment[key]: n for n, c in comps.items() if key in c.info.default_experiment}
+        if len(stated) == 1:
+            setattr(sim, key, next(iter(stated)))
+        elif key == "stop":
+            said = ", ".join(f"{n}: {v:g} s" for v, n in stated.items())
+            raise CosimError(str(sim.locs.get("stop")), "[simulation] has no 'stop'" +
+                             (f" and the FMUs' DefaultExperiments disagree ({said})" if stated else
+                              " and no FMU's DefaultExperiment gives one"), "add e.g. stop = 20.0")
+    check_timing(sim)
+
+
 def build_plan(cfg):
     """Config -> Plan, or CosimError naming the first problem."""
     for cname, _, setting in cfg.overrides:
@@ -313,6 +333,7 @@ def build_plan(cfg):
         return any(c.dst_var in ins and (c.dst_comp, out) in sources for out, ins in deps.items())
 
     order = step_order(list(comps), conns, strong)
+    default_experiment(cfg.simulation, comps)
     recorded, every = _recorded_variables(cfg, comps, cfg.simulation.step)
     metrics = _check_plots_and_metrics(cfg, comps, recorded)
     return Plan(cfg, comps, conns, order, topological_nodes(edges), recorded, every, metrics)
