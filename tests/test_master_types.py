@@ -138,7 +138,7 @@ def test_csv_reals_round_trip_the_run(tmp_path, fmus):
     res = co.run(cfg, out=tmp_path / "out")
     header, rows = _rows(tmp_path / "out" / "results.csv")
     assert [float(r[1]) for r in rows] == res["a.Float32_out"].tolist()  # bit for bit
-    assert rows[0][1] == repr(float(np.float32(0.2)))
+    assert rows[0][1] == "%.17g" % float(np.float32(0.2))
     assert [float(r[0]) for r in rows] == res.time.tolist()
 
 
