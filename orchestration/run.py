@@ -100,6 +100,7 @@ def run_config(cfg, out=None, progress=False, fmi_hook=None, trace_fmi=None):
     result = Result(master.recorder.names, master.recorder.units, master.recorder.data(), displays_for(plan),
                     master.state, out_dir)
     result.exact = {master.recorder.names[j]: col for j, col in master.recorder.exact_columns().items()}
+    result.texts = master.recorder.texts()
     info = run_info(plan, master.state, cfg.path)
     info.update(compute(result, plan.metrics))
     result.metrics = info

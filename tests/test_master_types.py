@@ -251,7 +251,6 @@ def test_structural_parameter_set_in_configuration_mode(tmp_path, fmus):
 
 @pytest.mark.parametrize("what, text, message", [
     ("record array", '[record]\nvariables = ["a.y"]', "'a.y' cannot be recorded: it is an FMI 3 array"),
-    ("record binary", '[record]\nvariables = ["a.blob"]', "'a.blob' cannot be recorded: Binary"),
     ("connect string", 'connections = ["a.text_out -> b.text_in"]', "cannot connect 'a.text_out': String"),
 ])
 def test_unsupported_cases_refused_by_check(tmp_path, fmus, what, text, message):
@@ -274,8 +273,8 @@ def test_unsupported_cases_refused_by_check(tmp_path, fmus, what, text, message)
 
 
 def test_default_recording_skips_what_cannot_be_recorded_and_runs(tmp_path, fmus):
-    """Every output of TypesProbe3 by default: the array, the String and the
-    Binary are left out, the run does what check said."""
+    """Every output of TypesProbe3 by default: the array is left out, the run
+    does what check said."""
     cfg = write_config(tmp_path, """
         [simulation]
         stop = 0.2
@@ -285,7 +284,7 @@ def test_default_recording_skips_what_cannot_be_recorded_and_runs(tmp_path, fmus
         """, **fmus)
     assert cosim("check", cfg).returncode == 0
     res = co.run(cfg, out=False)
-    assert "a.counter" in res and "a.y" not in res and "a.label" not in res and "a.blob" not in res
+    assert "a.counter" in res and "a.y" not in res and "a.label" in res and "a.blob" in res
 
 
 def test_default_experiment_gives_what_the_config_does_not(tmp_path, fmus):
@@ -321,3 +320,51 @@ def test_no_stop_anywhere_is_refused(tmp_path, fmus):
     r = cosim("check", cfg)  # TermProbe2 says stop 1, TypesProbe3 0.5
     assert r.returncode == 2
     assert "has no 'stop' and the FMUs' DefaultExperiments disagree (a: 1 s, b: 0.5 s)" in r.stderr
+
+
+def test_strings_and_binaries_recorded_in_csv_and_mat(tmp_path, fmus):
+    """label = "step k", blob = {k, 0xAB, 0}, text_out = text_in (with a
+    quote and a comma): the CSV quotes Strings as CSV does and writes Binaries
+    in hex; the MAT file holds them as cell arrays; an FMI 3 termination
+    keeps the last row, texts too."""
+    import scipy.io
+
+    cfg = write_config(tmp_path, """
+        [simulation]
+        stop = 1.0
+        step = 0.1
+        [components.a]
+        fmu = "{TYPES}"
+        [components.a.parameters]
+        stop_at = 0.25
+        [components.a.start]
+        text_in = 'say "hi", then go'
+        [record]
+        variables = ["a.counter", "a.label", "a.blob", "a.text_out"]
+        interval = 0.2
+        """, **fmus)
+    res = co.run(cfg, out=tmp_path / "out")
+    assert res.status == "terminated"
+    assert res["a.label"] == ["step 0", "step 2", "step 3"]
+    assert res["a.blob"] == [bytes([k, 0xAB, 0]) for k in (0, 2, 3)]
+    assert res["a.text_out"] == ['say "hi", then go'] * 3
+    header, rows = _rows(tmp_path / "out" / "results.csv")
+    assert header == ["time", "a.counter", "a.label", "a.blob", "a.text_out"]
+    assert [r[2:] for r in rows] == [[f"step {k}", f"{k:02x}ab00", 'say "hi", then go'] for k in (0, 2, 3)]
+    raw = (tmp_path / "out" / "results.csv").read_text().splitlines()[2]
+    assert raw.endswith('"step 0",00ab00,"say ""hi"", then go"')
+    mat = scipy.io.loadmat(tmp_path / "out" / "results.mat")
+    labels = [str(x[0]) for x in mat["a"]["label"][0, 0].ravel()]
+    assert labels == ["step 0", "step 2", "step 3"]
+    blobs = [x.ravel().tolist() for x in mat["a"]["blob"][0, 0].ravel()]
+    assert blobs == [[0, 171, 0], [2, 171, 0], [3, 171, 0]]
+    res2 = co.run(write_config(tmp_path, """
+        [simulation]
+        stop = 0.5
+        step = 0.25
+        [components.t]
+        fmu = "{TERM}"
+        [record]
+        variables = ["t.label"]
+        """, name="two.toml", **fmus), out=False)
+    assert res2["t.label"] == ["k=0", "k=1", "k=2"]  # FMI 2 String (fmpy's simulate_fmu records no Strings)

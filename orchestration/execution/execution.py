@@ -104,6 +104,11 @@ class Execution:
                 cols.append((f"{cname}.{v.name}", v.unit or "", i, 1.0, 0.0, self._kind(v, i)))
         return cols
 
+    def text_columns(self):
+        """The recorder's String/Binary columns: (name, unit, kind, reader)."""
+        return [(f"{c}.{v.name}", v.unit or "", v.family, self.slaves[c].text_reader(v))
+                for c, v in self.plan.record_text]
+
     def _kind(self, var, index):
         """A column's kind for the recorder: 'r' a real, 'n' a whole number
         held as float64 (exact), 'i'/'u' int64/uint64 bits."""

@@ -53,7 +53,6 @@ class RunState:
         self.steps = 0
         self.wall = 0.0
         self.realtime = None  # the Pacer's report (lateness, overruns) of a real-time run
-        self.record_last = False  # the run ended on a complete point that may not be a record point
 
 
 class Master:
@@ -141,7 +140,9 @@ class Master:
                     state.status = "terminated"
                     state.message = (f"component '{stop.by}' ended the simulation at t = {t_next:.6g} s "
                                      "(terminateSimulation)")
-                    state.record_last = True
+                    for o in self.observers:
+                        if hasattr(o, "record_final"):
+                            o.record_final(self, k, t_next)
                     break
                 if stop.signal is not None:
                     state.status = "interrupted"

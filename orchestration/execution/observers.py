@@ -29,7 +29,8 @@ class RecorderObserver(Observer):
         self.recorder = None
 
     def prepare(self, master):  # the CSV header exists even if initialization fails
-        self.recorder = master.recorder = Recorder(master.execution.columns(), self.csv_path)
+        self.recorder = master.recorder = Recorder(master.execution.columns(), self.csv_path,
+                                                   master.execution.text_columns())
 
     def start(self, master):
         ex = master.execution
@@ -43,11 +44,14 @@ class RecorderObserver(Observer):
 
         self.after_step = after_step
 
+    def record_final(self, master, k, t):
+        """The run ends on a complete point k (an FMU asked to terminate): it
+        is recorded even between record points (the instances still live)."""
+        if k % master.plan.record_every:
+            self.recorder.record(t, master.execution.out_pool)
+
     def finish(self, master):
         if self.recorder is not None:
-            st = master.state
-            if st.record_last and st.steps % master.plan.record_every:
-                self.recorder.record(st.t_end, master.execution.out_pool)
             self.recorder.close()
 
 

@@ -160,6 +160,20 @@ class Slave:
             self.set_value(var, value)
         self._checked("fmi3ExitConfigurationMode", "fmi3ExitConfigurationMode")
 
+    def text_reader(self, var):
+        """A callable reading var now: str for a String, bytes for a Binary
+        (FMI 3); used at record points only."""
+        vrs, one = (ctypes.c_uint * 1)(var.vr), ctypes.c_size_t(1)
+        if var.family == "String":
+            return functools.partial(self.get_value, var)
+        sizes, values = (ctypes.c_size_t * 1)(), (ctypes.c_void_p * 1)()
+
+        def read():
+            self._checked(f"getting '{var.name}'", "fmi3GetBinary", vrs, one, sizes, values, one)
+            return ctypes.string_at(values[0], sizes[0]) if values[0] else b""
+
+        return read
+
     def enter_initialization(self, start, stop):
         d = ctypes.c_double
         if self.fmi == 2:

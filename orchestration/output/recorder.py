@@ -16,6 +16,13 @@ WHOLE_FORMAT = "%d"  # 64-bit integers, from their exact values
 VIEWS = {"i": np.int64, "u": np.uint64}
 
 
+def csv_text(value, kind):
+    """A String quoted as CSV does ("" for "), a Binary as hex digits."""
+    if kind == "Binary":
+        return value.hex()
+    return '"' + value.replace('"', '""') + '"'
+
+
 class Recorder:
     """columns: [(name, unit, output pool index, gain, offset, kind)], kind
     'r' real, 'n' whole number held as float64, 'i'/'u' int64/uint64 bits
@@ -27,9 +34,14 @@ class Recorder:
     offset (applied when rows are written, with the same operations the master
     uses, so the values are identical)."""
 
-    def __init__(self, columns, csv_path=None):
+    def __init__(self, columns, csv_path=None, text_columns=()):
         self.names = ["time"] + [c[0] for c in columns]
         self.units = ["s"] + [c[1] for c in columns]
+        # String/Binary columns after the numeric ones: (name, unit, "String" | "Binary", reader)
+        self.text_names = [c[0] for c in text_columns]
+        self.text_kinds = [c[2] for c in text_columns]
+        self.text_readers = tuple(c[3] for c in text_columns)
+        self.text_rows = []
         self.index = np.array([c[2] for c in columns], dtype=np.intp)
         self.scaled = [(n + 1, c[3], c[4]) for n, c in enumerate(columns) if (c[3], c[4]) != (1.0, 0.0)]
         self.width = len(self.names)
@@ -46,7 +58,8 @@ class Recorder:
             # unbuffered: each flush is one write of whole rows, so a killed run
             # never leaves half a row behind
             self.csv = open(csv_path, "wb", buffering=0)
-            self._write((",".join(self.names) + "\n" + ",".join(self.units) + "\n").encode())
+            units = self.units + [c[1] for c in text_columns]
+            self._write((",".join(self.names + self.text_names) + "\n" + ",".join(units) + "\n").encode())
         self.last_flush = time.monotonic()
 
     def _new_block(self):
@@ -66,6 +79,8 @@ class Recorder:
             out_pool.take(self.index, None, self._row_values[i], "clip")
         self.rows = i + 1
         self.total += 1
+        if self.text_readers:
+            self.text_rows.append([read() for read in self.text_readers])
 
     def _finished(self, rows):
         rows = rows.copy()
@@ -93,12 +108,20 @@ class Recorder:
         if self.csv is None or self.written == self.total:
             return
         rows = self._rows(self.written)
-        if self.all_real:
+        if self.all_real and not self.text_readers:
             values = tuple(rows.ravel().tolist())
+            text = (self._row_format * len(rows)) % values
         else:
             cols = [self._exact(rows[:, j], k) for j, k in enumerate(self.kinds)]
-            values = tuple(x for row in zip(*cols) for x in row)
-        self._write(((self._row_format * len(rows)) % values).encode())
+            fmt = self._row_format[:-1]
+            lines = []
+            for n, row in enumerate(zip(*cols)):
+                line = fmt % row
+                if self.text_readers:
+                    line += "," + ",".join(map(csv_text, self.text_rows[self.written + n], self.text_kinds))
+                lines.append(line + "\n")
+            text = "".join(lines)
+        self._write(text.encode("utf-8"))
         self.written = self.total
 
     @staticmethod
@@ -123,6 +146,10 @@ class Recorder:
         if self.csv is not None:
             self.csv.close()
             self.csv = None
+
+    def texts(self):
+        """{name: [values]} of the String/Binary columns (str / bytes)."""
+        return {name: [row[j] for row in self.text_rows] for j, name in enumerate(self.text_names)}
 
     def data(self):
         """All recorded rows (time first, then the columns in order); 64-bit

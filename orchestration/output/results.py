@@ -26,12 +26,15 @@ class Result:
         self.out_dir = out_dir
         self.metrics = {}
         self.exact = {}  # name -> int64/uint64 array of a 64-bit integer column (data holds float64)
+        self.texts = {}  # name -> [str] of a String column, [bytes] of a Binary one (not in names/data)
 
     @property
     def time(self):
         return self.data[:, 0]
 
     def __getitem__(self, name):
+        if name in self.texts:
+            return self.texts[name]
         if name not in self._col:
             raise KeyError(f"'{name}' was not recorded; recorded: {', '.join(self.names)}")
         if name in self.exact:
@@ -39,7 +42,7 @@ class Result:
         return self.data[:, self._col[name]]
 
     def __contains__(self, name):
-        return name in self._col
+        return name in self._col or name in self.texts
 
     def unit(self, name):
         return self.units[name]
@@ -81,6 +84,14 @@ def write_mat(path, result):
         comp, _, var = name.partition(".")
         comps.setdefault(_mat_name(comp), {})[_mat_name(var)] = result[name].copy()
         units.setdefault(_mat_name(comp), {})[_mat_name(var)] = result.unit(name)
+    import numpy as np
+
+    for name, values in result.texts.items():  # cell arrays: char rows, uint8 rows for Binary
+        comp, _, var = name.partition(".")
+        cells = np.empty(len(values), dtype=object)
+        cells[:] = [np.frombuffer(v, dtype=np.uint8) if isinstance(v, bytes) else v for v in values]
+        comps.setdefault(_mat_name(comp), {})[_mat_name(var)] = cells
+        units.setdefault(_mat_name(comp), {})[_mat_name(var)] = ""
     content.update(comps)
     content["units"] = units
     import scipy.io

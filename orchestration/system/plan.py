@@ -19,6 +19,18 @@ ARRAY_REFUSAL = ("it is an FMI 3 array; the master sets, connects and records sc
                  "(arrays and structural parameters are not supported)")
 
 
+TEXT = ("String", "Binary")  # recorded (read at each record point), not connected
+
+
+def recordable(var):
+    """Why var cannot be recorded, or None (scalar String and Binary are)."""
+    if var.is_array:
+        return ARRAY_REFUSAL
+    if var.family not in CONNECTABLE + TEXT:
+        return f"{var.fmi_type} variables cannot be recorded (a Clock has no value between events)"
+    return None
+
+
 def unsupported(var):
     """Why the master cannot exchange or record var at all, or None."""
     if var.is_array:
@@ -75,6 +87,7 @@ class Plan:
     record: list  # [(component, Variable)]
     record_every: int  # record every n-th communication point
     metrics: object  # resolved MetricsConfig (names -> recorded variables)
+    record_text: list = field(default_factory=list)  # [(component, Variable)] String/Binary, read when recorded
     feeding: dict = field(init=False)  # (component, input) -> the Connection that feeds it
 
     def __post_init__(self):
@@ -249,7 +262,7 @@ def _recorded_variables(cfg, comps, step):
     chosen = []
     if rec.variables is None:
         for name, comp in comps.items():
-            chosen += [(name, comp.var(v)) for v in comp.info.outputs if unsupported(comp.var(v)) is None]
+            chosen += [(name, comp.var(v)) for v in comp.info.outputs if recordable(comp.var(v)) is None]
     else:
         for pattern, loc in zip(rec.variables, rec.variable_locs):
             cname, dot, vpat = pattern.partition(".")
@@ -258,10 +271,10 @@ def _recorded_variables(cfg, comps, step):
             if not matched:
                 raise CosimError(str(loc), f"'{pattern}' matches no variable",
                                  "write component.variable (wildcards * allowed), e.g. plant.theta or signals.*")
-            if not any(ch in pattern for ch in "*?[") and unsupported(matched[0][1]):
-                raise CosimError(str(loc), f"'{pattern}' cannot be recorded: {unsupported(matched[0][1])}",
-                                 "record scalar Real, Integer, Boolean or Enumeration variables")
-            chosen += [(n, v) for n, v in matched if unsupported(v) is None and (n, v) not in chosen]
+            if not any(ch in pattern for ch in "*?[") and recordable(matched[0][1]):
+                raise CosimError(str(loc), f"'{pattern}' cannot be recorded: {recordable(matched[0][1])}",
+                                 "record scalar Real, Integer, Boolean, Enumeration, String or Binary variables")
+            chosen += [(n, v) for n, v in matched if recordable(v) is None and (n, v) not in chosen]
     interval = rec.interval if rec.interval is not None else step
     n = interval / step
     if interval <= 0 or n < 1 - 1e-9 or abs(n - round(n)) > 1e-9 * max(1, n):
@@ -335,5 +348,7 @@ def build_plan(cfg):
     order = step_order(list(comps), conns, strong)
     default_experiment(cfg.simulation, comps)
     recorded, every = _recorded_variables(cfg, comps, cfg.simulation.step)
+    text = [(n, v) for n, v in recorded if v.family in TEXT]
+    recorded = [(n, v) for n, v in recorded if v.family not in TEXT]
     metrics = _check_plots_and_metrics(cfg, comps, recorded)
-    return Plan(cfg, comps, conns, order, topological_nodes(edges), recorded, every, metrics)
+    return Plan(cfg, comps, conns, order, topological_nodes(edges), recorded, every, metrics, text)
