@@ -250,7 +250,7 @@ def test_structural_parameter_set_in_configuration_mode(tmp_path, fmus):
 
 
 @pytest.mark.parametrize("what, text, message", [
-    ("record array", '[record]\nvariables = ["a.y"]', "'a.y' cannot be recorded: it is an FMI 3 array"),
+    ("connect array", 'connections = ["a.y -> b.Float32_in"]', "cannot connect 'a.y': it is an FMI 3 array"),
     ("connect string", 'connections = ["a.text_out -> b.text_in"]', "cannot connect 'a.text_out': String"),
 ])
 def test_unsupported_cases_refused_by_check(tmp_path, fmus, what, text, message):
@@ -273,8 +273,8 @@ def test_unsupported_cases_refused_by_check(tmp_path, fmus, what, text, message)
 
 
 def test_default_recording_skips_what_cannot_be_recorded_and_runs(tmp_path, fmus):
-    """Every output of TypesProbe3 by default: the array is left out, the run
-    does what check said."""
+    """Every output of TypesProbe3 by default (the array too), the run does
+    what check said."""
     cfg = write_config(tmp_path, """
         [simulation]
         stop = 0.2
@@ -284,7 +284,7 @@ def test_default_recording_skips_what_cannot_be_recorded_and_runs(tmp_path, fmus
         """, **fmus)
     assert cosim("check", cfg).returncode == 0
     res = co.run(cfg, out=False)
-    assert "a.counter" in res and "a.y" not in res and "a.label" in res and "a.blob" in res
+    assert "a.counter" in res and "a.y[3]" in res and "a.label" in res and "a.blob" in res
 
 
 def test_default_experiment_gives_what_the_config_does_not(tmp_path, fmus):
@@ -368,3 +368,41 @@ def test_strings_and_binaries_recorded_in_csv_and_mat(tmp_path, fmus):
         variables = ["t.label"]
         """, name="two.toml", **fmus), out=False)
     assert res2["t.label"] == ["k=0", "k=1", "k=2"]  # FMI 2 String (fmpy's simulate_fmu records no Strings)
+
+
+def test_array_sized_by_structural_parameter_recorded_per_element(tmp_path, fmus):
+    """n = 5 set in Configuration Mode: y has 5 elements, y[i] = i k,
+    recorded as columns y[1] .. y[5] (fmpy's simulate_fmu sets structural
+    parameters outside Configuration Mode, so it cannot run this case)."""
+    cfg = write_config(tmp_path, """
+        [simulation]
+        stop = 0.3
+        step = 0.1
+        [components.a]
+        fmu = "{TYPES}"
+        [components.a.parameters]
+        n = 5
+        [record]
+        variables = ["a.y", "a.counter"]
+        """, **fmus)
+    res = co.run(cfg, out=tmp_path / "out")
+    header, rows = _rows(tmp_path / "out" / "results.csv")
+    assert header == ["time"] + [f"a.y[{i}]" for i in range(1, 6)] + ["a.counter"]
+    for i in range(1, 6):
+        assert res[f"a.y[{i}]"].tolist() == [i * k for k in range(4)]
+
+
+def test_array_with_default_size_equals_fmpy(tmp_path, fmus):
+    cfg = write_config(tmp_path, """
+        [simulation]
+        stop = 0.3
+        step = 0.1
+        [components.a]
+        fmu = "{TYPES}"
+        [record]
+        variables = ["a.y"]
+        """, **fmus)
+    res = co.run(cfg, out=False)  # n's start value: 3
+    assert [n for n in res.names if n.startswith("a.y")] == ["a.y[1]", "a.y[2]", "a.y[3]"]
+    ref = fmpy.simulate_fmu(str(fmus["TYPES"]), stop_time=0.3, output_interval=0.1, output=["y"])
+    np.testing.assert_array_equal(np.array([res[f"a.y[{i}]"] for i in range(1, 4)]).T, ref["y"])

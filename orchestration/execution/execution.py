@@ -48,7 +48,8 @@ class Execution:
         """Value pools and the prepared batches of the schedule."""
         plan = self.plan
         point = schedule.before + schedule.after
-        self.out_pool = np.zeros(sum(len(vs) for kind, _, vs in point if kind == "get"))
+        sizes = {n: c.sizes for n, c in plan.components.items()}
+        self.out_pool = np.zeros(sum(sizes[c].get(v, 1) for kind, c, vs in point if kind == "get" for v in vs))
         self.in_pool = np.zeros(sum(len(vs) for kind, _, vs in point if kind == "set"))
         made, start = {}, 0
         for entry in point:
@@ -56,9 +57,13 @@ class Execution:
             if kind == "get":
                 comp = plan.components[name]
                 batch, end, order = self.slaves[name].get_batch([comp.var(v) for v in names], self.out_pool, start)
-                for n, v in enumerate(order):
-                    self.out_index[(name, v.name)] = start + n
-                    self.out_rep[start + n] = representation(comp.info.fmi, v)
+                at = start
+                for v in order:
+                    size = comp.sizes.get(v.name)
+                    for key in ([v.name] if size is None else [f"{v.name}[{i}]" for i in range(1, size + 1)]):
+                        self.out_index[(name, key)] = at
+                        self.out_rep[at] = representation(comp.info.fmi, v)
+                        at += 1
                 made[id(entry)], start = batch, end
         start = 0
         for entry in point:
@@ -99,6 +104,10 @@ class Execution:
             if c is not None:
                 i = self.source_index(c)
                 cols.append((f"{cname}.{v.name}", v.unit or "", i, c.gain, c.offset, self._kind(v, i)))
+            elif v.name in self.plan.components[cname].sizes:  # an array: one column per element, name[i]
+                for e in range(1, self.plan.components[cname].sizes[v.name] + 1):
+                    i = self.out_index[(cname, f"{v.name}[{e}]")]
+                    cols.append((f"{cname}.{v.name}[{e}]", v.unit or "", i, 1.0, 0.0, self._kind(v, i)))
             else:
                 i = self.out_index[(cname, v.name)]
                 cols.append((f"{cname}.{v.name}", v.unit or "", i, 1.0, 0.0, self._kind(v, i)))

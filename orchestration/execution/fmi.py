@@ -124,11 +124,12 @@ class FmiCalls:
         if self.hook is not None:
             self.hook(self.instance, name, (), status, seconds)
 
-    def io(self, kind, suffix, vrs, n, buffer):
-        """fmiXGet/Set<T>(c, vrs, n, buffer[, n]) prepared: (callable, name)."""
+    def io(self, kind, suffix, vrs, n, buffer, n_values=None):
+        """fmiXGet/Set<T>(c, vrs, n, buffer[, n_values]) prepared: (callable,
+        name); n_values (FMI 3) counts every array element, default n."""
         name = f"{self.prefix}{kind}{suffix}"
         size = ctypes.c_size_t(n)
-        extra = (size,) if self.fmi == 3 else ()
+        extra = (ctypes.c_size_t(n if n_values is None else n_values),) if self.fmi == 3 else ()
         return self.prepared(name, vrs, size, buffer, *extra), name
 
     def do_step(self, time_c, h, on_terminate):

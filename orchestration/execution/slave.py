@@ -56,10 +56,12 @@ def pool_view(pool, start, n, ctype=ctypes.c_double):
 class Channel:
     """The variables of one FMI type that one call gets or sets."""
 
-    def __init__(self, suffix, ctype, variables, pool, start):
+    def __init__(self, suffix, ctype, variables, pool, start, sizes=None):
         self.suffix = suffix
-        self.n = len(variables)
-        self.vrs = (ctypes.c_uint * self.n)(*[v.vr for v in variables])
+        self.n_vrs = len(variables)
+        # values: one per scalar, every element of an FMI 3 array (sizes: name -> elements)
+        self.n = sum((sizes or {}).get(v.name, 1) for v in variables)
+        self.vrs = (ctypes.c_uint * self.n_vrs)(*[v.vr for v in variables])
         self.pool_slice = pool[start:start + self.n]
         self.native = ctype is not ctypes.c_double and ctype not in WIDE
         if ctype in WIDE:  # exact: the FMU reads and writes the pool's bits
@@ -79,6 +81,7 @@ class Slave:
     def __init__(self, comp, unzip_dir, hook=None):
         self.name = comp.name
         self.info = comp.info
+        self.sizes = comp.sizes  # FMI 3 array variable -> number of elements
         self.fmi = comp.info.fmi
         self.types = FMI2_TYPES if self.fmi == 2 else FMI3_TYPES
         self.prefix = f"fmi{self.fmi}"
@@ -219,8 +222,8 @@ class Slave:
             groups.setdefault(self.types[v.fmi_type], []).append(v)
         chans = []
         for (suffix, ctype), vs in groups.items():
-            chans.append(Channel(suffix, ctype, vs, pool, start))
-            start += len(vs)
+            chans.append(Channel(suffix, ctype, vs, pool, start, self.sizes))
+            start += chans[-1].n
         return chans, start, [v for (_, _), vs in groups.items() for v in vs]
 
     def _entries(self, kind, channels):
@@ -231,7 +234,7 @@ class Slave:
         for ch in channels:
             if not ch.n:
                 continue
-            call, name = self.calls.io(kind, ch.suffix, ch.vrs, ch.n, ch.buffer)
+            call, name = self.calls.io(kind, ch.suffix, ch.vrs, ch.n_vrs, ch.buffer, ch.n)
             after = None
             if ch.native and kind == "Get":
                 after = functools.partial(np.copyto, ch.pool_slice, ch.view, casting="unsafe")

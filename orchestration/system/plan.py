@@ -15,17 +15,20 @@ from ..config.units import connection_transform, convert_to_unit, dimension_text
 
 CONNECTABLE = ("Real", "Integer", "Boolean", "Enumeration")
 SETTABLE = CONNECTABLE + ("String",)
-ARRAY_REFUSAL = ("it is an FMI 3 array; the master sets, connects and records scalar variables only "
-                 "(arrays and structural parameters are not supported)")
+ARRAY_REFUSAL = ("it is an FMI 3 array; the master sets and connects scalar variables only "
+                 "(arrays are recorded, one column per element)")
 
 
 TEXT = ("String", "Binary")  # recorded (read at each record point), not connected
 
 
-def recordable(var):
-    """Why var cannot be recorded, or None (scalar String and Binary are)."""
+def recordable(var, comp=None):
+    """Why var cannot be recorded, or None (scalar String and Binary are;
+    numeric arrays, one column per element, when their size is known)."""
     if var.is_array:
-        return ARRAY_REFUSAL
+        if comp is None or var.family not in CONNECTABLE:
+            return ARRAY_REFUSAL
+        return comp.array_size(var)[1]
     if var.family not in CONNECTABLE + TEXT:
         return f"{var.fmi_type} variables cannot be recorded (a Clock has no value between events)"
     return None
@@ -45,6 +48,24 @@ class Component:
     name: str
     info: object  # FmuInfo
     settings: list = field(default_factory=list)  # [(Variable, value)] set before initialization
+    sizes: dict = field(default_factory=dict)  # FMI 3 array variable -> number of elements (recorded arrays)
+
+    def array_size(self, var):
+        """Elements of an array variable with this component's structural
+        parameters, or why it is not known."""
+        n = 1
+        values = {v.vr: x for v, x in self.settings}
+        by_vr = {v.vr: v for v in self.info.variables.values()}
+        for size, vr in var.dimensions:
+            if size is None:
+                if vr in values:
+                    size = values[vr]
+                elif vr in by_vr and by_vr[vr].start is not None:
+                    size = int(by_vr[vr].start)
+                else:
+                    return None, f"the size of '{var.name}' is not known (dimension value reference {vr})"
+            n *= int(size)
+        return n, None
 
     def var(self, name):
         return self.info.variables[name]
@@ -262,7 +283,7 @@ def _recorded_variables(cfg, comps, step):
     chosen = []
     if rec.variables is None:
         for name, comp in comps.items():
-            chosen += [(name, comp.var(v)) for v in comp.info.outputs if recordable(comp.var(v)) is None]
+            chosen += [(name, comp.var(v)) for v in comp.info.outputs if recordable(comp.var(v), comp) is None]
     else:
         for pattern, loc in zip(rec.variables, rec.variable_locs):
             cname, dot, vpat = pattern.partition(".")
@@ -271,10 +292,11 @@ def _recorded_variables(cfg, comps, step):
             if not matched:
                 raise CosimError(str(loc), f"'{pattern}' matches no variable",
                                  "write component.variable (wildcards * allowed), e.g. plant.theta or signals.*")
-            if not any(ch in pattern for ch in "*?[") and recordable(matched[0][1]):
-                raise CosimError(str(loc), f"'{pattern}' cannot be recorded: {recordable(matched[0][1])}",
+            why = recordable(matched[0][1], comps[matched[0][0]])
+            if not any(ch in pattern for ch in "*?[") and why:
+                raise CosimError(str(loc), f"'{pattern}' cannot be recorded: {why}",
                                  "record scalar Real, Integer, Boolean, Enumeration, String or Binary variables")
-            chosen += [(n, v) for n, v in matched if recordable(v) is None and (n, v) not in chosen]
+            chosen += [(n, v) for n, v in matched if recordable(v, comps[n]) is None and (n, v) not in chosen]
     interval = rec.interval if rec.interval is not None else step
     n = interval / step
     if interval <= 0 or n < 1 - 1e-9 or abs(n - round(n)) > 1e-9 * max(1, n):
@@ -348,6 +370,9 @@ def build_plan(cfg):
     order = step_order(list(comps), conns, strong)
     default_experiment(cfg.simulation, comps)
     recorded, every = _recorded_variables(cfg, comps, cfg.simulation.step)
+    for n, v in recorded:
+        if v.is_array:
+            comps[n].sizes[v.name] = comps[n].array_size(v)[0]
     text = [(n, v) for n, v in recorded if v.family in TEXT]
     recorded = [(n, v) for n, v in recorded if v.family not in TEXT]
     metrics = _check_plots_and_metrics(cfg, comps, recorded)
