@@ -62,7 +62,7 @@ def cosim(*args, cwd=None, timeout=120):
 def typed_fmu(name):
     """A hand-written test FMU of tests/fixture_fmus/typed/ (TypesProbe3,
     TermProbe2), built here on first use like `make test-fmus` does."""
-    path = TEST_FMUS / f"{name}.fmu"
+    path = TEST_FMUS / "typed" / f"{name}.fmu"  # apart: the glue's tests take every FMU of TEST_FMUS
     src = ROOT / "tests" / "fixture_fmus" / "typed" / name
     newest = max(p.stat().st_mtime for p in src.iterdir())
     if not path.is_file() or path.stat().st_mtime < newest:
