@@ -31,8 +31,9 @@ def _rows(path):
     return rows[0], rows[2:]
 
 
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 @pytest.mark.parametrize("bound", [0, 1])
-def test_every_integer_type_passes_its_limits_exactly(tmp_path, fmus, bound):
+def test_every_integer_type_passes_its_limits_exactly(tmp_path, fmus, bound, algorithm):
     """Each type's minimum (and maximum) goes from a's start value through a
     connection into b and back out, unchanged, and is written exactly in the
     CSV and the Result."""
@@ -45,6 +46,7 @@ def test_every_integer_type_passes_its_limits_exactly(tmp_path, fmus, bound):
         [simulation]
         stop = 0.3
         step = 0.1
+        algorithm = "{algorithm}"
         [components.a]
         fmu = "{{TYPES}}"
         [components.a.start]
@@ -406,3 +408,18 @@ def test_array_with_default_size_equals_fmpy(tmp_path, fmus):
     assert [n for n in res.names if n.startswith("a.y")] == ["a.y[1]", "a.y[2]", "a.y[3]"]
     ref = fmpy.simulate_fmu(str(fmus["TYPES"]), stop_time=0.3, output_interval=0.1, output=["y"])
     np.testing.assert_array_equal(np.array([res[f"a.y[{i}]"] for i in range(1, 4)]).T, ref["y"])
+
+
+def test_wildcards_record_text_outputs_not_text_inputs_or_parameters(tmp_path, fmus):
+    cfg = write_config(tmp_path, """
+        [simulation]
+        stop = 0.1
+        step = 0.1
+        [components.a]
+        fmu = "{TYPES}"
+        [record]
+        variables = ["a.*"]
+        """, **fmus)
+    res = co.run(cfg, out=False)
+    assert "a.label" in res and "a.text_out" in res and "a.text_in" not in res
+    assert "a.Int8_in" in res  # numeric inputs are recorded as before

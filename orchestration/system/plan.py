@@ -296,7 +296,11 @@ def _recorded_variables(cfg, comps, step):
             if not any(ch in pattern for ch in "*?[") and why:
                 raise CosimError(str(loc), f"'{pattern}' cannot be recorded: {why}",
                                  "record scalar Real, Integer, Boolean, Enumeration, String or Binary variables")
-            chosen += [(n, v) for n, v in matched if recordable(v, comps[n]) is None and (n, v) not in chosen]
+            wild = any(ch in pattern for ch in "*?[")
+            # a wildcard takes String/Binary outputs only: text parameters are constant, and
+            # reading them at every record point costs a call each
+            chosen += [(n, v) for n, v in matched if recordable(v, comps[n]) is None and (n, v) not in chosen
+                       and not (wild and v.family in TEXT and v.causality != "output")]
     interval = rec.interval if rec.interval is not None else step
     n = interval / step
     if interval <= 0 or n < 1 - 1e-9 or abs(n - round(n)) > 1e-9 * max(1, n):

@@ -92,6 +92,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance i, fmi3Boolean tol_def, fmi3
     Probe *p = i;
     if (p->mode != MODE_INSTANTIATED) return fail(p, "fmi3EnterInitializationMode: wrong state");
     p->mode = MODE_INIT, p->time = start, p->k = 0;
+    outputs(p);
     return fmi3OK;
 }
 fmi3Status fmi3ExitInitializationMode(fmi3Instance i) {
@@ -155,7 +156,7 @@ fmi3Status fmi3DoStep(fmi3Instance i, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
                 p->n = (uint64_t)v[j];                                                                  \
             } else return fail(p, "fmi3Set" #T ": no settable " #T " variable with value reference %u", vr[j]); \
         }                                                                                               \
-        if (p->mode == MODE_STEP) outputs(p);                                                           \
+        if (p->mode == MODE_STEP || p->mode == MODE_INIT) outputs(p);                                   \
         return fmi3OK;                                                                                  \
     }
 
@@ -185,7 +186,7 @@ fmi3Status fmi3SetFloat32(fmi3Instance i, const fmi3ValueReference vr[], size_t 
         if (vr[j] == VR_F32_IN) p->f32_in = v[j];
         else return fail(p, "fmi3SetFloat32: no settable Float32 variable with value reference %u", vr[j]);
     }
-    if (p->mode == MODE_STEP) outputs(p);
+    if (p->mode == MODE_STEP || p->mode == MODE_INIT) outputs(p);
     return fmi3OK;
 }
 
@@ -245,7 +246,7 @@ fmi3Status fmi3SetString(fmi3Instance i, const fmi3ValueReference vr[], size_t n
         if (strlen(v[j]) >= TEXT_MAX) return fail(p, "fmi3SetString: text_in longer than %d bytes", TEXT_MAX - 1);
         strcpy(p->text_in, v[j]);
     }
-    if (p->mode == MODE_STEP) outputs(p);
+    if (p->mode == MODE_STEP || p->mode == MODE_INIT) outputs(p);
     return fmi3OK;
 }
 
