@@ -72,7 +72,8 @@ class Algorithm:
             var = plan.components[cname].var(vname)
             slave = execution.slaves[cname]
             if var.causality == "output":
-                values[(cname, vname)] = slave.get_value(var)
+                if var.family in ("Real", "Integer", "Boolean", "Enumeration") and not var.is_array:
+                    values[(cname, vname)] = slave.get_value(var)  # others are never connected
             elif (cname, vname) in plan.feeding:
                 c = plan.feeding[(cname, vname)]
                 slave.set_value(var, _to_type(var, values[(c.src_comp, c.src_var)], c))
