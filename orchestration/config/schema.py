@@ -23,7 +23,7 @@ DEFAULT_STEP = 0.012  # the paper's HIL sample time
 TOP_KEYS = ("include", "simulation", "components", "connections", "record", "outputs", "metrics", "plot")
 SIM_KEYS = ("start", "stop", "step", "algorithm", "realtime", "time_points")
 COMPONENT_KEYS = ("fmu", "parameters", "start", "description")
-CONNECTION_KEYS = ("connect", "gain", "offset", "delay")
+CONNECTION_KEYS = ("connect", "gain", "offset", "delay", "convert")
 RECORD_KEYS = ("interval", "variables")
 OUTPUT_KEYS = ("csv", "mat", "metrics", "plots")
 METRIC_KEYS = ("rmse", "max_abs")
@@ -60,6 +60,7 @@ class ConnectionConfig:
     transformed: bool  # the config gave gain or offset
     loc: Loc
     delay: int = 0  # communication steps between the source's output and the input (0 or 1)
+    convert: bool = False  # integer types of different ranges: every value range-checked
 
     @property
     def src_name(self):
@@ -80,6 +81,7 @@ class SimulationConfig:
     realtime: bool
     locs: dict
     time_points: str = "product"
+    given: set = field(default_factory=set)  # keys the config (or --set) gave: they win over DefaultExperiment
 
     @property
     def n_steps(self):
@@ -240,7 +242,8 @@ def _setting(value, loc, name):
 
 def _set_simulation(sim, key, value, loc):
     _assign_simulation(sim, key, value, loc)
-    check_timing(sim)
+    if {"stop", "step"} <= sim.given:  # else checked once the FMUs' DefaultExperiment is known
+        check_timing(sim)
 
 
 def _assign_simulation(sim, key, value, loc):
@@ -261,6 +264,7 @@ def _assign_simulation(sim, key, value, loc):
     else:
         sim.realtime = _bool(value, loc, key)
     sim.locs[key] = loc
+    sim.given.add(key)
 
 
 def check_timing(sim):
@@ -283,14 +287,14 @@ def _simulation(doc):
     if raw is None:
         raise CosimError(str(doc.default), "missing [simulation] table", "add [simulation] with at least stop = ...")
     _check_keys(raw, SIM_KEYS, doc, ("simulation",), "[simulation]")
-    if "stop" not in raw:
-        raise CosimError(str(doc.loc("simulation")), "[simulation] has no 'stop'", "add e.g. stop = 20.0")
     locs = {k: doc.loc("simulation", k) for k in SIM_KEYS}
-    sim = SimulationConfig(0.0, 0.0, DEFAULT_STEP, "gauss-seidel", False, locs)
+    # stop None: the FMUs' DefaultExperiment gives it (system/plan.py), or the plan refuses the config
+    sim = SimulationConfig(0.0, None, DEFAULT_STEP, "gauss-seidel", False, locs)
     for key in SIM_KEYS:
         if key in raw:
             _assign_simulation(sim, key, raw[key], locs[key])
-    check_timing(sim)
+    if {"stop", "step"} <= sim.given:  # else checked once the FMUs' DefaultExperiment is known
+        check_timing(sim)
     return sim
 
 
@@ -340,7 +344,7 @@ def parse_connections(doc):
     out = []
     for n, item in enumerate(raw):
         loc = doc.loc("connections", n)
-        gain, offset, transformed, delay = 1.0, 0.0, False, 0
+        gain, offset, transformed, delay, convert = 1.0, 0.0, False, 0, False
         if isinstance(item, dict):
             _check_keys(item, CONNECTION_KEYS, doc, ("connections", n), "a connection")
             if "connect" not in item:
@@ -355,6 +359,7 @@ def parse_connections(doc):
                 raise CosimError(str(loc), f"connection delay = {delay!r}: must be 0 or 1 (steps)",
                                  "write delay = 1 for a connection that carries the value of the "
                                  "previous communication point (one sample of I/O latency)")
+            convert = _bool(item.get("convert", False), loc, "convert")
         elif isinstance(item, str):
             text = item
         else:
@@ -364,7 +369,7 @@ def parse_connections(doc):
         if not m:
             raise CosimError(str(loc), f"cannot read connection '{text}'",
                              'write it as "component.output -> component.input"')
-        out.append(ConnectionConfig(*m.groups(), gain, offset, transformed, loc, delay))
+        out.append(ConnectionConfig(*m.groups(), gain, offset, transformed, loc, delay, convert))
     return out
 
 

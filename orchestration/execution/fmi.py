@@ -124,19 +124,20 @@ class FmiCalls:
         if self.hook is not None:
             self.hook(self.instance, name, (), status, seconds)
 
-    def io(self, kind, suffix, vrs, n, buffer):
-        """fmiXGet/Set<T>(c, vrs, n, buffer[, n]) prepared: (callable, name)."""
+    def io(self, kind, suffix, vrs, n, buffer, n_values=None):
+        """fmiXGet/Set<T>(c, vrs, n, buffer[, n_values]) prepared: (callable,
+        name); n_values (FMI 3) counts every array element, default n."""
         name = f"{self.prefix}{kind}{suffix}"
         size = ctypes.c_size_t(n)
-        extra = (size,) if self.fmi == 3 else ()
+        extra = (ctypes.c_size_t(n if n_values is None else n_values),) if self.fmi == 3 else ()
         return self.prepared(name, vrs, size, buffer, *extra), name
 
     def do_step(self, time_c, h_c, on_terminate):
         """doStep(c, time_c, h_c, ...) prepared: (callable, name). time_c and h_c
         are the execution's current time and step, set once per step for every
-        instance. FMI 3:
-        a terminate request makes the call's status Error (on_terminate()
-        logs why)."""
+        instance (execution/time_grid.py). FMI 3: terminateSimulation calls
+        on_terminate() and keeps the call's status (with OK the step is
+        complete and its outputs valid)."""
         name = f"{self.prefix}DoStep"
         if self.fmi == 2:
             return self.prepared(name, time_c, h_c, ctypes.c_int(1)), name
@@ -147,9 +148,8 @@ class FmiCalls:
 
         def step_checked():
             status = step()
-            if status <= WARNING and terminate.value:
+            if terminate.value:
                 on_terminate()
-                return int(FmiStatus.ERROR)
             return status
 
         return step_checked, name

@@ -8,18 +8,22 @@ import tempfile
 import threading
 import time
 
-from ..errors import CosimError
+from ..errors import CosimError, Terminated
 from .algorithms import algorithm
 from .execution import Execution
 from .time_grid import time_grid
 from .observers import OnStart, PacerObserver, ProgressObserver, RecorderObserver
 
 
+TERMINATE_REQUEST = "terminate request"
+
+
 class _Stop:
     """SIGINT/SIGTERM ask the loop to stop at the end of the current step."""
 
     def __init__(self):
-        self.signal = None
+        self.signal = None  # the signal's name, or TERMINATE_REQUEST
+        self.by = None  # the component that asked to terminate
         self._old = {}
 
     def __enter__(self):
@@ -40,7 +44,8 @@ class _Stop:
 
 
 class RunState:
-    """What happened: status is running | completed | interrupted | error."""
+    """What happened: status is running | completed | interrupted | terminated
+    (an FMU ended the simulation) | error."""
 
     def __init__(self):
         self.status = "running"
@@ -64,6 +69,7 @@ class Master:
         self.execution = Execution(plan, fmi_hook)
         self.slaves = self.execution.slaves
         self.state = RunState()
+        self.stop = _Stop()
         self.recorder = None
         self.observers = [RecorderObserver(csv_path)]
         if on_start is not None:
@@ -74,12 +80,21 @@ class Master:
         if progress is not None:
             self.observers.append(ProgressObserver(progress))
 
+    def _terminate_request(self, slave):
+        """An FMU finished its step and asks to end the simulation (FMI 3
+        terminateSimulation with OK): the loop stops after this step, whose
+        values are complete and recorded."""
+        if self.stop.signal is None:
+            self.stop.signal, self.stop.by = TERMINATE_REQUEST, slave.name
+
     def run(self):
         state, ex = self.state, self.execution
         prepared = []
         with tempfile.TemporaryDirectory(prefix="cosim-") as tmp:
             try:
                 ex.instantiate(tmp)
+                for s in ex.slaves.values():
+                    s.on_terminate = self._terminate_request
                 ex.prepare(self.algorithm.plan(self.plan))
                 for o in self.observers:
                     prepared.append(o)
@@ -88,10 +103,15 @@ class Master:
                 state.t_end = self.sim.start
                 for o in self.observers:
                     o.start(self)
-                with _Stop() as stop:
+                with self.stop as stop:
                     self._loop(stop)
                 if state.status == "running":
                     state.status = "completed"
+            except Terminated as e:  # Discard from doStep meaning "terminated": the last complete point stays
+                state.status = "terminated"
+                state.message = (f"component '{e.component}' ended the simulation: {e.function} returned Discard "
+                                 f"at t = {e.time:.6g} s and reports it terminated"
+                                 + (f" ({'; '.join(e.messages)})" if e.messages else ""))
             except CosimError as e:  # StepError too: an FMU failed
                 state.status, state.message = "error", e.text()
                 raise
@@ -120,6 +140,14 @@ class Master:
                 k, t_k = k + 1, t_next
                 for observe in after_step:
                     observe(k, t_next)
+                if stop.signal is TERMINATE_REQUEST:
+                    state.status = "terminated"
+                    state.message = (f"component '{stop.by}' ended the simulation at t = {t_next:.6g} s "
+                                     "(terminateSimulation)")
+                    for o in self.observers:
+                        if hasattr(o, "record_final"):
+                            o.record_final(self, k, t_next)
+                    break
                 if stop.signal is not None:
                     state.status = "interrupted"
                     state.message = f"stopped by {stop.signal} at t = {t_next:.6g} s"

@@ -10,9 +10,37 @@ from dataclasses import dataclass, field
 from ..errors import CosimError
 from .fmu_info import load_fmu_info
 from .graph import check_algebraic_loops, step_order, topological_nodes
+from ..config.schema import check_timing
 from ..config.units import connection_transform, convert_to_unit, dimension_text
 
 CONNECTABLE = ("Real", "Integer", "Boolean", "Enumeration")
+SETTABLE = CONNECTABLE + ("String",)
+ARRAY_REFUSAL = ("it is an FMI 3 array; the master sets and connects scalar variables only "
+                 "(arrays are recorded, one column per element)")
+
+
+TEXT = ("String", "Binary")  # recorded (read at each record point), not connected
+
+
+def recordable(var, comp=None):
+    """Why var cannot be recorded, or None (scalar String and Binary are;
+    numeric arrays, one column per element, when their size is known)."""
+    if var.is_array:
+        if comp is None or var.family not in CONNECTABLE:
+            return ARRAY_REFUSAL
+        return comp.array_size(var)[1]
+    if var.family not in CONNECTABLE + TEXT:
+        return f"{var.fmi_type} variables cannot be recorded (a Clock has no value between events)"
+    return None
+
+
+def unsupported(var):
+    """Why the master cannot exchange or record var at all, or None."""
+    if var.is_array:
+        return ARRAY_REFUSAL
+    if var.family not in CONNECTABLE:
+        return f"{var.fmi_type} variables cannot be connected or recorded (only Real, Integer, Boolean, Enumeration)"
+    return None
 
 
 @dataclass
@@ -20,6 +48,24 @@ class Component:
     name: str
     info: object  # FmuInfo
     settings: list = field(default_factory=list)  # [(Variable, value)] set before initialization
+    sizes: dict = field(default_factory=dict)  # FMI 3 array variable -> number of elements (recorded arrays)
+
+    def array_size(self, var):
+        """Elements of an array variable with this component's structural
+        parameters, or why it is not known."""
+        n = 1
+        values = {v.vr: x for v, x in self.settings}
+        by_vr = {v.vr: v for v in self.info.variables.values()}
+        for size, vr in var.dimensions:
+            if size is None:
+                if vr in values:
+                    size = values[vr]
+                elif vr in by_vr and by_vr[vr].start is not None:
+                    size = int(by_vr[vr].start)
+                else:
+                    return None, f"the size of '{var.name}' is not known (dimension value reference {vr})"
+            n *= int(size)
+        return n, None
 
     def var(self, name):
         return self.info.variables[name]
@@ -63,6 +109,7 @@ class Plan:
     record: list  # [(component, Variable)]
     record_every: int  # record every n-th communication point
     metrics: object  # resolved MetricsConfig (names -> recorded variables)
+    record_text: list = field(default_factory=list)  # [(component, Variable)] String/Binary, read when recorded
     feeding: dict = field(init=False)  # (component, input) -> the Connection that feeds it
 
     def __post_init__(self):
@@ -98,9 +145,15 @@ def _coerce(var, setting, comp):
         if not math.isfinite(v):
             raise CosimError(where, f"{what} must be finite, not {v}", "give a finite number")
     elif var.family == "Integer":
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or float(v) != int(v):
+        # exact: TOML integers are Python ints; a float only when it is a whole number below 2^53
+        if isinstance(v, float) and v.is_integer() and abs(v) <= 2**53:
+            v = int(v)
+        if isinstance(v, bool) or not isinstance(v, int):
             raise CosimError(where, f"{what} needs a whole number, not {v!r}", f"write {var.name} = 1")
-        v = int(v)
+        lo, hi = var.int_range
+        if not lo <= v <= hi:
+            raise CosimError(where, f"{what} = {v} is outside the range of {var.fmi_type} [{lo}, {hi}]",
+                             f"give a whole number from {lo} to {hi}")
     elif var.family == "Boolean":
         if not isinstance(v, bool):
             raise CosimError(where, f"{what} needs true or false, not {v!r}", f"write {var.name} = true")
@@ -117,7 +170,12 @@ def _coerce(var, setting, comp):
             raise CosimError(where, f"{what} needs a string, not {v!r}", f'write {var.name} = "..."')
     else:
         raise CosimError(where, f"{what} cannot be set from a config", "remove it")
-    if var.family in ("Real", "Integer") and (var.min is not None and v < var.min or
+    if var.family == "Integer" and (var.min is not None and v < var.min or var.max is not None and v > var.max):
+        lo = "-inf" if var.min is None else var.min
+        hi = "inf" if var.max is None else var.max
+        raise CosimError(where, f"{what} = {v} is outside its range [{lo}, {hi}]",
+                         "give a value inside the range the FMU declares")
+    if var.family == "Real" and (var.min is not None and v < var.min or
                                               var.max is not None and v > var.max):
         lo = "-inf" if var.min is None else f"{var.min:g}"
         hi = "inf" if var.max is None else f"{var.max:g}"
@@ -128,6 +186,10 @@ def _coerce(var, setting, comp):
 
 def _settable(var, table):
     """Why var cannot be set from table ('parameters' or 'start'), or None."""
+    if var.is_array:
+        return ARRAY_REFUSAL
+    if var.family not in SETTABLE:
+        return f"{var.fmi_type} variables cannot be set from a config"
     if var.variability == "constant":
         return "it is a constant"
     if table == "parameters":
@@ -156,7 +218,7 @@ def _settings(comp, cfg, overrides):
         if cname != comp.name:
             continue
         var = _find_var(comp, name, setting.loc)
-        why = _settable(var, "parameters" if var.causality == "parameter" else "start")
+        why = _settable(var, "parameters" if var.causality in ("parameter", "structuralParameter") else "start")
         if why:
             raise CosimError(str(setting.loc), f"cannot set '{comp.name}.{name}': {why}",
                              "set only parameters, inputs and start values")
@@ -178,7 +240,19 @@ def _connection(c, comps):
     if dst.causality != "input":
         raise CosimError(where, f"'{c.dst_name}' is {'an' if dst.causality[0] in 'aeiou' else 'a'} {dst.causality}: "
                          f"a connection ends at an input ({c.src_name} -> {c.dst_name})", "connect from an output to an input")
-    if src.family != dst.family:
+    for name, var in ((c.src_name, src), (c.dst_name, dst)):
+        why = unsupported(var)
+        if why:
+            raise CosimError(where, f"cannot connect '{name}': {why}", "connect scalar Real, Integer, Boolean "
+                             "or Enumeration variables")
+    if src.family == dst.family == "Integer" and src.fmi_type != dst.fmi_type:
+        (slo, shi), (dlo, dhi) = src.int_range, dst.int_range
+        if (slo < dlo or shi > dhi) and not c.convert:
+            raise CosimError(where, f"{c.src_name} is {src.fmi_type} [{slo}, {shi}], {c.dst_name} is {dst.fmi_type} "
+                             f"[{dlo}, {dhi}]: a value could be out of range",
+                             'add convert = true to the connection: then every value is range-checked and one '
+                             'outside stops the run with an error')
+    elif src.family != dst.family:
         raise CosimError(where, f"type mismatch: {c.src_name} is {src.fmi_type}, {c.dst_name} is {dst.fmi_type}",
                          "connect variables of the same type")
     if src.family not in CONNECTABLE:
@@ -187,6 +261,9 @@ def _connection(c, comps):
     if src.family == "Enumeration" and src.items != dst.items:
         raise CosimError(where, f"type mismatch: {c.src_name} and {c.dst_name} are different enumerations",
                          "connect enumerations with the same items")
+    if c.delay and src.family != "Real":
+        raise CosimError(where, f"delay = {c.delay} on an {src.family} connection ({c.src_name} -> {c.dst_name})",
+                         "a delayed connection carries Real values only: remove delay")
     if c.transformed and src.family != "Real":
         raise CosimError(where, f"gain/offset given on an {src.family} connection ({c.src_name} -> {c.dst_name})",
                          "a linear transformation applies to Real variables only: remove gain and offset")
@@ -210,7 +287,7 @@ def _recorded_variables(cfg, comps, step):
     chosen = []
     if rec.variables is None:
         for name, comp in comps.items():
-            chosen += [(name, comp.var(v)) for v in comp.info.outputs if comp.var(v).family in CONNECTABLE]
+            chosen += [(name, comp.var(v)) for v in comp.info.outputs if recordable(comp.var(v), comp) is None]
     else:
         for pattern, loc in zip(rec.variables, rec.variable_locs):
             cname, dot, vpat = pattern.partition(".")
@@ -219,10 +296,15 @@ def _recorded_variables(cfg, comps, step):
             if not matched:
                 raise CosimError(str(loc), f"'{pattern}' matches no variable",
                                  "write component.variable (wildcards * allowed), e.g. plant.theta or signals.*")
-            if not any(ch in pattern for ch in "*?[") and matched[0][1].family not in CONNECTABLE:
-                raise CosimError(str(loc), f"{matched[0][1].family} variable '{pattern}' cannot be recorded",
-                                 "record Real, Integer, Boolean or Enumeration variables")
-            chosen += [(n, v) for n, v in matched if v.family in CONNECTABLE and (n, v) not in chosen]
+            why = recordable(matched[0][1], comps[matched[0][0]])
+            if not any(ch in pattern for ch in "*?[") and why:
+                raise CosimError(str(loc), f"'{pattern}' cannot be recorded: {why}",
+                                 "record scalar Real, Integer, Boolean, Enumeration, String or Binary variables")
+            wild = any(ch in pattern for ch in "*?[")
+            # a wildcard takes String/Binary outputs only: text parameters are constant, and
+            # reading them at every record point costs a call each
+            chosen += [(n, v) for n, v in matched if recordable(v, comps[n]) is None and (n, v) not in chosen
+                       and not (wild and v.family in TEXT and v.causality != "output")]
     interval = rec.interval if rec.interval is not None else step
     n = interval / step
     if interval <= 0 or n < 1 - 1e-9 or abs(n - round(n)) > 1e-9 * max(1, n):
@@ -254,6 +336,25 @@ def _check_plots_and_metrics(cfg, comps, recorded):
     return m
 
 
+def default_experiment(sim, comps):
+    """start, stop and step the config does not give, from the FMUs'
+    DefaultExperiment when every FMU that states one agrees (config values
+    win; without agreement: start 0, the master's default step, and stop must
+    be given)."""
+    for key in ("start", "stop", "step"):
+        if key in sim.given:
+            continue
+        stated = {c.info.default_experiment[key]: n for n, c in comps.items() if key in c.info.default_experiment}
+        if len(stated) == 1:
+            setattr(sim, key, next(iter(stated)))
+        elif key == "stop":
+            said = ", ".join(f"{n}: {v:g} s" for v, n in stated.items())
+            raise CosimError(str(sim.locs.get("stop")), "[simulation] has no 'stop'" +
+                             (f" and the FMUs' DefaultExperiments disagree ({said})" if stated else
+                              " and no FMU's DefaultExperiment gives one"), "add e.g. stop = 20.0")
+    check_timing(sim)
+
+
 def build_plan(cfg):
     """Config -> Plan, or CosimError naming the first problem."""
     for cname, _, setting in cfg.overrides:
@@ -275,6 +376,12 @@ def build_plan(cfg):
         return any(c.dst_var in ins and (c.dst_comp, out) in sources for out, ins in deps.items())
 
     order = step_order(list(comps), conns, strong)
+    default_experiment(cfg.simulation, comps)
     recorded, every = _recorded_variables(cfg, comps, cfg.simulation.step)
+    for n, v in recorded:
+        if v.is_array:
+            comps[n].sizes[v.name] = comps[n].array_size(v)[0]
+    text = [(n, v) for n, v in recorded if v.family in TEXT]
+    recorded = [(n, v) for n, v in recorded if v.family not in TEXT]
     metrics = _check_plots_and_metrics(cfg, comps, recorded)
-    return Plan(cfg, comps, conns, order, topological_nodes(edges), recorded, every, metrics)
+    return Plan(cfg, comps, conns, order, topological_nodes(edges), recorded, every, metrics, text)
