@@ -31,7 +31,7 @@ FUZZ_ENV := VSA_FUZZ_C_SEQUENCES=100000 VSA_HIL_FUZZ_FRAMES=1000000 VSA_FUZZ_SEQ
 
 # The hil-target's frame handling (hil_target.c, included) with GlueProbe as
 # the controller, plain and with ASan + UBSan; needs `make hil-test` first.
-HIL_FUZZ_CTRL := tests/models/GlueProbe
+HIL_FUZZ_CTRL := tests/fixture_fmus/GlueProbe
 HIL_FUZZ_GEN := build/hil/gen/GlueProbe/gen
 HIL_FUZZ_INC := -I$(HIL_FUZZ_GEN) -Ic_src/glue -Ic_src/hil -Ic_src/hil/target -I$(HIL_FUZZ_CTRL) \
                 -Ic_src/fuzz -DHIL_DEFAULT_RESOURCES='""'
