@@ -75,6 +75,8 @@ class Execution:
         self.held = {(c.dst_comp, c.dst.name): n_out + j for j, c in enumerate(delayed)}
         self.hold_src = np.array([self.out_index[(c.src_comp, c.src_var)] for c in delayed], dtype=np.intp)
         self.hold_dst = np.arange(n_out, n_out + len(delayed), dtype=np.intp)
+        for j, c in enumerate(delayed):  # held slots are Reals like their sources (plan.py)
+            self.out_rep[n_out + j] = self.out_rep[self.hold_src[j]]
         self.hold = self._hold if delayed else None
         start = 0
         for entry in point:
