@@ -7,7 +7,7 @@
 #ifndef MATRIX_EXP_H
 #define MATRIX_EXP_H
 
-#define MEXP_MAX 4
+#define MEXP_MAX 6
 
 /* E = exp(A) for the n x n matrix A (row-major, leading dimension MEXP_MAX).
  * Returns 0, or -1 if A is not finite or n is out of range. */

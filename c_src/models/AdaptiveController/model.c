@@ -71,6 +71,13 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m)
                   (int)v->delay_steps);
         return FMU_ERROR;
     }
+    if (v->estimator_integrator == EstimatorIntegrator_exact_linear &&
+        v->error_signal != ErrorSignal_augmented) {
+        fmu_error(fi, "parameter 'estimator_integrator' = exact_linear needs error_signal = "
+                      "augmented (it solves the augmented error's update law); use rk45 for "
+                      "error_signal = tracking");
+        return FMU_ERROR;
+    }
     if (!(v->K_max > v->K_min) || !(v->K_hat0 <= v->K_max)) {
         fmu_error(fi, "parameter 'K_max' = %g must be above 'K_min' = %g and at or above "
                       "'K_hat0' = %g", v->K_max, v->K_min, v->K_hat0);
@@ -87,6 +94,7 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
     ac_init(&p, m->v.K_hat0, m->v.ls_P0, m->s.z);
     m->s.h_next = 0.0;
     m->s.warned_floor = 0;
+    memset(&m->s.foh, 0, sizeof m->s.foh);
     const double poles[4] = {m->v.pole1, m->v.pole2, m->v.pole3, m->v.pole4};
     ac_discrete_gains(poles, m->v.sample_time, m->s.Kd);
     m->s.u_hold = m->s.u_demand = 0.0;
@@ -301,7 +309,19 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
     Rk45Options opt = {v->rtol, v->atol, (long)v->max_substeps};
     Rk45Stats st;
     memset(&st, 0, sizeof st);
-    Rk45Result r = skip ? RK45_OK : rk45_integrate(ac_rhs, &held, AC_NZ, z, t0, t1, &opt, &hs, &st);
+    Rk45Result r = RK45_OK;
+    if (skip) {
+    } else if (v->estimator_integrator == EstimatorIntegrator_exact_linear) {
+        if (ac_integrate_exact(&held, &m->s.foh, (int)v->estimator_substeps, t0, t1, z) != 0) {
+            fmu_error(fi, "estimator step from t = %.9g s: the filters' transition over %g s could "
+                          "not be computed; check pole1..pole4 and filter_pole", t, t1 - t0);
+            m->s.outside = outside0;
+            m->s.warnings = warnings0;
+            return FMU_DISCARD;
+        }
+    } else {
+        r = rk45_integrate(ac_rhs, &held, AC_NZ, z, t0, t1, &opt, &hs, &st);
+    }
     if (r != RK45_OK) {
         fmu_error(fi, "estimator step from t = %.9g s to %.9g s not completed: %s (stopped at "
                       "t = %.9g s after %ld accepted and %ld rejected substeps, max_substeps = %d); "

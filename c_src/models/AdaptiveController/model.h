@@ -2,7 +2,7 @@
 #ifndef MODEL_H
 #define MODEL_H
 
-#include "adaptive_core.h"
+#include "adaptive_exact.h"
 
 #define MAX_DELAY_STEPS 4
 
@@ -26,6 +26,7 @@ typedef struct {
     int outside;      /* the loop was outside its envelope at the last step */
     int warnings;     /* envelope entries logged so far */
     int warned_h;     /* communication step != sample_time reported once */
+    AcFoh foh;        /* exact_linear: the filter's transition for the last interval length */
 } ModelState;
 
 #endif

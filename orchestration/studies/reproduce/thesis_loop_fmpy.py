@@ -22,7 +22,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
-FMUS = Path(__file__).resolve().parents[2] / "fmus"
+FMUS = Path(__file__).resolve().parents[3] / "fmus"
 MEAS = ["q", "qd", "theta", "thetad", "tau_e"]
 YD = ["yd", "yd_d1", "yd_d2", "yd_d3", "yd_d4"]
 ORDERS = ("same_instant", "jacobi", "latency")
