@@ -17,11 +17,16 @@ M, B, MGL = 5.0575, 0.5, 7.0 * 9.81 * 0.85
 TRAJ = dict(traj_kind="ramped_sine", traj_amplitude=1.2, traj_period=4.0, traj_ramp=2.0)
 
 
+# the thesis's method (the FMU's defaults are the sampled-data design with the polynomial
+# estimator; README.md): the law and estimator these tests check against the thesis
+THESIS = dict(estimator="scalar", law="normalized", sampling="continuous", estimator_input="held")
+
+
 def closed_loop(open_fmu, version, T=5.0, h=H, ctrl=None, plant=None, signals=None, yd_zero=False):
     plant_f = open_fmu(fmu_path("FlexibleJoint", version), instance_name="plant")
     ctrl_f = open_fmu(fmu_path("AdaptiveController", version), instance_name="controller")
     plant_f.initialize(**(plant or {}))
-    ctrl_f.initialize(**(ctrl or {}))
+    ctrl_f.initialize(**dict(THESIS, **(ctrl or {})))
     sig_f = None
     if not yd_zero:
         sig_f = open_fmu(fmu_path("Signals", version), instance_name="signals")
@@ -114,7 +119,7 @@ def test_nan_measurement_is_refused(open_fmu, version):
 @pytest.mark.parametrize("version", [2, 3])
 def test_estimator_step_beyond_its_limit_is_discarded_with_a_message(open_fmu, version):
     f = open_fmu(fmu_path("AdaptiveController", version))
-    f.initialize(max_substeps=2)
+    f.initialize(max_substeps=2, **THESIS)
     for name, value in zip(MEAS + YD, [0.02, 0.1, 0.1, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]):
         assert f.set(name, value) == OK
     assert f.do_step(0.0, H) == DISCARD

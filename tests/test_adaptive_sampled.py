@@ -16,6 +16,7 @@ M, MGL = 5.0575, 7.0 * 9.81 * 0.85
 POLY = dict(estimator="polynomial", n_coef=3, law="least_squares", ls_P0=1e6,
             **{f"pole{i}": 40.0 for i in range(1, 5)})
 SAMPLED = dict(POLY, sampling="one_step_ahead", estimator_input="interpolated")
+SCALAR = dict(estimator="scalar", law="normalized")  # the thesis's estimator (not the FMU default)
 
 
 def late_error(r, t_min=1.0):
@@ -45,7 +46,7 @@ def test_discrete_gains_give_the_sampled_loop_the_chosen_poles():
 
     errs = {}
     for sampling in ("discrete", "continuous"):
-        r = run_loop(0.0, 4.0, dict(gamma=0.0, K_hat0=K, sampling=sampling,
+        r = run_loop(0.0, 4.0, dict(SCALAR, gamma=0.0, K_hat0=K, sampling=sampling,
                                     **{f"pole{i + 1}": p for i, p in enumerate(poles)}),
                      step=H, stop=1.2, plant=dict(K_c2=0.0, K_c0=K, q0=q0))
         assert r.status == "ok"
@@ -61,7 +62,7 @@ def test_discrete_gains_give_the_sampled_loop_the_chosen_poles():
 def test_the_law_residual_keeps_the_estimate_consistent_for_other_laws(sampling):
     """A constant true K = 60 learnt from K_hat(0) = 30 while the torque is not the
     continuous law's (the augmented error subtracts the filtered residual)."""
-    r = run_loop(1.2, 4.0, dict(K_hat0=30.0, sampling=sampling, estimator_input="interpolated"),
+    r = run_loop(1.2, 4.0, dict(SCALAR, K_hat0=30.0, sampling=sampling, estimator_input="interpolated"),
                  ramp=2.0, plant=dict(K_c0=60.0, K_c2=0.0))
     late = r.t > 3.0
     assert r.status == "ok"
@@ -82,7 +83,8 @@ def test_representative_cells_track_and_fit_within_5_percent_in_every_master_ord
 
 
 def test_the_held_continuous_law_leaves_the_envelope_in_jacobi_order_and_says_so():
-    r = run_loop(0.5, 6.0, dict(POLY, sampling="continuous"), ramp=1.0, order="jacobi")
+    r = run_loop(0.5, 6.0, dict(POLY, sampling="continuous", estimator_input="held"), ramp=1.0,
+                 order="jacobi")
     assert r.status == "ok"                 # bounded: no Discard, no 1e12 N.m
     assert np.max(np.abs(r["tau"])) <= 500.0 + 1e-9
     assert late_error(r) > 0.01             # it does not track: the one-step latency
@@ -114,7 +116,7 @@ def test_period_2_s_stays_bounded_with_a_warning_and_no_discard(sampling):
 
 
 def test_torque_limit_and_the_estimate_held_while_saturated():
-    r = run_loop(1.2, 4.0, dict(POLY, sampling="discrete", tau_max=20.0), ramp=2.0,
+    r = run_loop(1.2, 4.0, dict(POLY, sampling="discrete", estimator_input="held", tau_max=20.0), ramp=2.0,
                  extra_record=("tau_demand",))
     assert r.status == "ok"
     assert np.max(np.abs(r["tau"])) <= 20.0 + 1e-12
@@ -129,7 +131,7 @@ def test_torque_limit_and_the_estimate_held_while_saturated():
 
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("params, words", [
-    (dict(delay_steps=1), ["'delay_steps' = 1", "one_step_ahead"]),
+    (dict(sampling="discrete", delay_steps=1), ["'delay_steps' = 1", "one_step_ahead"]),
     (dict(K_max=0.5), ["'K_max' = 0.5", "K_min"]),
     (dict(tau_max=0.0), ["tau_max"]),
 ], ids=["delay-needs-prediction", "K_max-below-K_min", "tau_max-zero"])

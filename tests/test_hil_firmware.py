@@ -102,6 +102,29 @@ def test_thesis_loop_adaptive_controller_on_the_firmware(qemu, tmp_path):
     assert float(np.max(np.abs(np.asarray(swapped["controller.K_hat"]) - 30.0))) > 1.0  # it adapted
 
 
+def test_the_due_option_exact_linear_through_the_proxy(qemu, tmp_path):
+    """The FMU's default design (polynomial least squares, one_step_ahead, interpolated) with
+    the option that fits the Due's 12 ms (AdaptiveController README): the proxy sends the
+    parameters in its CONFIG frame, the firmware runs them as the in-process FMU does."""
+    target = qemu("AdaptiveController")
+    due = {"controller.estimator_integrator": "exact_linear", "controller.estimator_substeps": 2,
+           "controller.predict_substeps": 2}
+    ref, swapped, diff = run_pair(CONFIGS / "thesis_polynomial_12ms_one_step_ahead.toml",
+                                  "controller", "AdaptiveController", target, tmp_path, 1.2, **due)
+    # no step control and no exp on this path: only sin and cos (1 ulp apart) differ
+    bounds = {"plant.q": 1e-12, "controller.e": 1e-12, "plant.theta": 1e-12, "plant.phi": 1e-12,
+              "controller.tau": 1e-8, "controller.K_hat": 1e-8, "controller.c0_hat": 1e-8,
+              "controller.c1_hat": 1e-8, "controller.c2_hat": 1e-7, "controller.e_aug": 1e-8,
+              "plant.K": 1e-8, "plant.tau_e": 1e-9}
+    for name, (n, worst) in diff.items():
+        assert worst <= bounds.get(name, 0.0), (name, n, worst)
+    assert abs(float(np.asarray(swapped["controller.c2_hat"])[-1])) > 1000.0  # it identified K(phi)
+    rk45 = co.run(CONFIGS / "thesis_polynomial_12ms_one_step_ahead.toml", out=False, stop=1.2)
+    # against the rk45 default: the option's accuracy cost (README: 0.4 N.m/rad, 0.05 N.m)
+    assert float(np.max(np.abs(np.asarray(swapped["controller.K_hat"]) -
+                               np.asarray(rk45["controller.K_hat"])))) < 1.0
+
+
 # ------------------------------------------------------------ faults, frame by frame
 
 def interface(controller):

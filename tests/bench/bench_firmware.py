@@ -35,7 +35,12 @@ CPI = 2.0
 OPTIONS = [("qemu", {}),
            ("qemu", {"rtol": 1e-4, "atol": 1e-6}),
            ("qemu", {"gamma": 150.0, "rtol": 1e-4, "atol": 1e-6}),
-           ("qemu-m7", {})]
+           ("qemu-m7", {}),
+           ("qemu", {"estimator_integrator": "exact_linear", "estimator_substeps": 4})]
+# the FMU's default design on the Due with the option that fits (AdaptiveController README)
+DUE_DEFAULT = (CONFIGS / "thesis_polynomial_12ms_one_step_ahead.toml",
+               [{}, {"estimator_integrator": "exact_linear", "estimator_substeps": 2,
+                     "predict_substeps": 2}])
 MACHINES = {"qemu": "mps2-an385", "qemu-m7": "mps2-an500"}
 
 
@@ -74,6 +79,18 @@ def test_firmware_step_cost_and_accuracy():
             swapped, row = through_firmware("AdaptiveController", cfg, "controller", over,
                                             Path(tmp) / f"ac{i}", board)
             row.update(board=board, parameters=params)
+            for name in ("controller.K_hat", "controller.tau", "plant.q"):
+                row[f"max_abs_d_{name}"] = float(np.max(np.abs(
+                    np.asarray(swapped[name]) - np.asarray(ref[name]))))
+            row["rms_e"] = float(np.sqrt(np.mean(np.asarray(swapped["controller.e"]) ** 2)))
+            rows.append(row)
+        cfg, options = DUE_DEFAULT
+        ref = co.run(cfg, out=False)
+        for i, params in enumerate(options):
+            over = {f"controller.{k}": v for k, v in params.items()}
+            swapped, row = through_firmware("AdaptiveController", cfg, "controller", over,
+                                            Path(tmp) / f"due{i}")
+            row.update(board="qemu", parameters=dict(params, config=cfg.name))
             for name in ("controller.K_hat", "controller.tau", "plant.q"):
                 row[f"max_abs_d_{name}"] = float(np.max(np.abs(
                     np.asarray(swapped[name]) - np.asarray(ref[name]))))

@@ -19,7 +19,7 @@ import time
 import tty
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 FIRMWARE = ROOT / "build" / "firmware"
 BUILD = ROOT / "c_src" / "hil" / "firmware" / "build_firmware.py"
 PACKAGES = "gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm"

@@ -90,7 +90,8 @@ int ac_integrate_exact(const AcHeld *h, AcFoh *f, int substeps, double t0, doubl
     int n = p->n, N = substeps < 1 ? 1 : substeps;
     double dt = (t1 - t0) / N, tau = 0.5 * dt, et[4];
     if (!(dt > 0.0)) return 0;
-    if (f->tau != tau || memcmp(f->a, p->a, sizeof f->a) != 0)
+    /* the same length up to rounding (t1 - t0 is not h to the last bit): keep the matrices */
+    if (!(fabs(f->tau - tau) <= 1e-9 * tau) || memcmp(f->a, p->a, sizeof f->a) != 0)
         if (ac_foh_prepare(p->a, tau, f) != 0) return -1;
     for (int j = 0; j < 4; j++) { /* eta~ = eta - theta.xi */
         et[j] = z[AC_ETA + j];

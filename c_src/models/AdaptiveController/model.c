@@ -8,7 +8,6 @@
 #include "fmu_model.h"
 #include "rk45.h"
 
-#define PREDICT_SUBSTEPS 8 /* RK4 substeps of the one-step-ahead prediction */
 #define MAX_ENVELOPE_MESSAGES 20
 
 static AcParams params_of(const FmuVars *v)
@@ -88,13 +87,18 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m)
 
 FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
 {
-    (void)fi;
     (void)t0;
     AcParams p = params_of(&m->v);
     ac_init(&p, m->v.K_hat0, m->v.ls_P0, m->s.z);
     m->s.h_next = 0.0;
     m->s.warned_floor = 0;
     memset(&m->s.foh, 0, sizeof m->s.foh);
+    if (m->v.estimator_integrator == EstimatorIntegrator_exact_linear &&
+        ac_foh_prepare(p.a, 0.5 * m->v.sample_time / (double)m->v.estimator_substeps, &m->s.foh) != 0) {
+        fmu_error(fi, "the estimator filter's transition over sample_time / estimator_substeps "
+                      "could not be computed; check pole1..pole4, filter_pole and sample_time");
+        return FMU_ERROR;
+    }
     const double poles[4] = {m->v.pole1, m->v.pole2, m->v.pole3, m->v.pole4};
     ac_discrete_gains(poles, m->v.sample_time, m->s.Kd);
     m->s.u_hold = m->s.u_demand = 0.0;
@@ -342,7 +346,7 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
         AcChain nch;
         for (int i = d; i >= 0; i--) {
             if (i == 0) memcpy(x.yd, now.yd, sizeof x.yd);
-            ac_predict(&p, z, &x, u_sent[i], h, PREDICT_SUBSTEPS, &next);
+            ac_predict(&p, z, &x, u_sent[i], h, (int)v->predict_substeps, &next);
             x = next;
         }
         ac_chain(&p, z, &x, &nch);

@@ -23,8 +23,9 @@ RAMP = 1.0                            # s: the Signals default a new user gets (
 STOP = 5.0                            # s, the thesis's run length
 T_LATE = 1.0                          # s: tracking and fit judged after the start-up
 E_TRACK = 0.01                        # rad: "tracks" when |e| stays below this after T_LATE
-POLY = dict(estimator="polynomial", n_coef=3, law="least_squares", ls_P0=1e6)
-SCALAR = dict(estimator="scalar", law="normalized")
+HELD = dict(estimator_input="held")   # stated: the FMU's default is interpolated
+POLY = dict(estimator="polynomial", n_coef=3, law="least_squares", ls_P0=1e6, **HELD)
+SCALAR = dict(estimator="scalar", law="normalized", **HELD)
 
 
 def poles(p):
