@@ -9,7 +9,8 @@ instructions), for the goals of c_src/hil/README.md "Firmware":
    with 4 wait states stays below that); and the difference to the in-process run.
 2. AdaptiveController, the thesis loop (scalar estimator, 5 s, 417 steps) at its
    defaults and with the options measured for a step that fits (looser
-   tolerances, a lower gain; a Cortex-M7 with a double precision FPU in QEMU's
+   tolerances, a lower gain; estimator_integrator = exact_linear, also for the FMU's
+   default design; a Cortex-M7 with a double precision FPU in QEMU's
    mps2-an500): instructions per step, margin (goal >= 2x), and the accuracy
    cost: the difference to the in-process run at the defaults, and the tracking
    error of the loop itself.
