@@ -148,6 +148,13 @@ def interface(controller):
     return glueprobe_hash(MODELS / controller), params + outputs, inputs
 
 
+def n_strings(controller):
+    """How many String parameters the CONFIG text carries (each NUL-terminated)."""
+    d = tomllib.loads((MODELS / controller / "model.toml").read_text())
+    return sum(v["causality"] == "parameter" and v["type"] == "String" and
+               v.get("variability") != "constant" for v in d["var"])
+
+
 class Wire:
     """Raw COBS frames on the firmware's pty (no proxy running)."""
 
@@ -186,12 +193,13 @@ def test_firmware_rejects_bad_frames_and_trips_its_watchdog(qemu):
     sid = r["session"]
     r = w.reply(0.0) if w.buf else None
     assert r is None
-    w.frame(frame(3, 3, sid, values=config, text=b"\0"))  # gain_table "" = /rom/gaham_gains.txt
+    strings = b"\0" * n_strings("PIDScheduler")  # all "": gain_table = /rom/gaham_gains.txt, no map
+    w.frame(frame(3, 3, sid, values=config, text=strings))
     r = w.reply()
-    assert (r["type"], r["seq"], r["status"]) == (7, 3, 0), r
+    assert (r["type"], r["seq"], r["status"]) == (7, 3, 0), r["text"]
     bad = list(config)
     bad[1] = -1.0  # Ts
-    r = (w.frame(frame(3, 4, sid, values=bad, text=b"\0")), w.reply())[1]
+    r = (w.frame(frame(3, 4, sid, values=bad, text=strings)), w.reply())[1]
     assert r["status"] == 3 and b"'Ts'" in r["text"], r  # the model's own message
     w.frame(frame(4, 5, sid, 0.0, values=inputs))
     r = w.reply()

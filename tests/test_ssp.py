@@ -27,9 +27,10 @@ from orchestration.ssp.names import SSV
 SCHEMAS = Path(__file__).parent / "ssp_schema"
 CONFIGS = REPO / "orchestration" / "configs"
 LIBCOSIM_RUN = Path(__file__).parent / "compat" / "libcosim_run.py"
-# The thesis loop in Jacobi order (one step of delay in every connection) leaves the
-# plant's substep limit at t = 0.372 s (libcosim: 0.348 s): compared over the first 0.3 s.
-LOOPS = {"paper": ("paper_loop.toml", 3334), "thesis": ("thesis_loop.toml", 25)}
+# libcosim cannot set FMI 2 Enumeration parameters, so the AdaptiveController runs its
+# defaults there: the thesis loop with them is the one-step-ahead config (its other
+# enumerations are the defaults too), compared over its first 0.3 s.
+LOOPS = {"paper": ("paper_loop.toml", 3334), "thesis": ("thesis_polynomial_12ms_one_step_ahead.toml", 25)}
 
 
 def _config(loop, **sets):
