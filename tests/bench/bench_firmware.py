@@ -9,7 +9,8 @@ instructions), for the goals of c_src/hil/README.md "Firmware":
    with 4 wait states stays below that); and the difference to the in-process run.
 2. AdaptiveController, the thesis loop (scalar estimator, 5 s, 417 steps) at its
    defaults and with the options measured for a step that fits (looser
-   tolerances, a lower gain; a Cortex-M7 with a double precision FPU in QEMU's
+   tolerances, a lower gain; estimator_integrator = exact_linear, also for the FMU's
+   default design; a Cortex-M7 with a double precision FPU in QEMU's
    mps2-an500): instructions per step, margin (goal >= 2x), and the accuracy
    cost: the difference to the in-process run at the defaults, and the tracking
    error of the loop itself.
@@ -35,7 +36,12 @@ CPI = 2.0
 OPTIONS = [("qemu", {}),
            ("qemu", {"rtol": 1e-4, "atol": 1e-6}),
            ("qemu", {"gamma": 150.0, "rtol": 1e-4, "atol": 1e-6}),
-           ("qemu-m7", {})]
+           ("qemu-m7", {}),
+           ("qemu", {"estimator_integrator": "exact_linear", "estimator_substeps": 4})]
+# the FMU's default design on the Due with the option that fits (AdaptiveController README)
+DUE_DEFAULT = (CONFIGS / "thesis_polynomial_12ms_one_step_ahead.toml",
+               [{}, {"estimator_integrator": "exact_linear", "estimator_substeps": 2,
+                     "predict_substeps": 2}])
 MACHINES = {"qemu": "mps2-an385", "qemu-m7": "mps2-an500"}
 
 
@@ -74,6 +80,18 @@ def test_firmware_step_cost_and_accuracy():
             swapped, row = through_firmware("AdaptiveController", cfg, "controller", over,
                                             Path(tmp) / f"ac{i}", board)
             row.update(board=board, parameters=params)
+            for name in ("controller.K_hat", "controller.tau", "plant.q"):
+                row[f"max_abs_d_{name}"] = float(np.max(np.abs(
+                    np.asarray(swapped[name]) - np.asarray(ref[name]))))
+            row["rms_e"] = float(np.sqrt(np.mean(np.asarray(swapped["controller.e"]) ** 2)))
+            rows.append(row)
+        cfg, options = DUE_DEFAULT
+        ref = co.run(cfg, out=False)
+        for i, params in enumerate(options):
+            over = {f"controller.{k}": v for k, v in params.items()}
+            swapped, row = through_firmware("AdaptiveController", cfg, "controller", over,
+                                            Path(tmp) / f"due{i}")
+            row.update(board="qemu", parameters=dict(params, config=cfg.name))
             for name in ("controller.K_hat", "controller.tau", "plant.q"):
                 row[f"max_abs_d_{name}"] = float(np.max(np.abs(
                     np.asarray(swapped[name]) - np.asarray(ref[name]))))

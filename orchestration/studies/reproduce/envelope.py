@@ -23,8 +23,9 @@ RAMP = 1.0                            # s: the Signals default a new user gets (
 STOP = 5.0                            # s, the thesis's run length
 T_LATE = 1.0                          # s: tracking and fit judged after the start-up
 E_TRACK = 0.01                        # rad: "tracks" when |e| stays below this after T_LATE
-POLY = dict(estimator="polynomial", n_coef=3, law="least_squares", ls_P0=1e6)
-SCALAR = dict(estimator="scalar", law="normalized")
+HELD = dict(estimator_input="held")   # stated: the FMU's default is interpolated
+POLY = dict(estimator="polynomial", n_coef=3, law="least_squares", ls_P0=1e6, **HELD)
+SCALAR = dict(estimator="scalar", law="normalized", **HELD)
 
 
 def poles(p):
@@ -52,6 +53,10 @@ CONFIGS = [
            dict(POLY, sampling="one_step_ahead", **poles(40))),
     Config("polynomial, one-step-ahead, interpolated estimator, 12 ms", "polynomial", 0.012,
            dict(POLY, sampling="one_step_ahead", **INTERP, **poles(40))),
+    Config("polynomial, one-step-ahead, interpolated, exact_linear 2 substeps, predict 2 (the Due option), 12 ms",
+           "polynomial", 0.012, dict(POLY, sampling="one_step_ahead", **INTERP, **poles(40),
+                                     estimator_integrator="exact_linear", estimator_substeps=2,
+                                     predict_substeps=2)),
     Config("polynomial, one-step-ahead, interpolated, delay_steps 1, 12 ms", "polynomial", 0.012,
            dict(POLY, sampling="one_step_ahead", delay_steps=1, **INTERP, **poles(40)), ("latency",)),
     Config("polynomial, continuous law, 3 ms", "polynomial", 0.003,
