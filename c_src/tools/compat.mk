@@ -1,7 +1,7 @@
 # compat.mk - the compatibility table of README.md, from a run of the interoperability
 # tests (each records what it measured in results/compat/, tests/compat/record.py).
 COMPAT_TESTS := tests/test_validate.py tests/test_default_experiment.py tests/test_platforms.py \
-                tests/test_ssp.py
+                tests/test_ssp.py tests/test_fmi_sim.py
 
 .PHONY: compat-table
 
