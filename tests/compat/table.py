@@ -16,7 +16,7 @@ sys.path.insert(0, str(HERE.parent))
 from compat.record import OUT  # noqa: E402
 
 START, END = "<!-- compat-table:start -->", "<!-- compat-table:end -->"
-TOOL_ORDER = ("fmpy validate", "fmutool -check", "fmpy simulate (", "libcosim", "fmutool fmucontainer",
+TOOL_ORDER = ("fmpy validate", "fmutool -check", "fmpy simulate (", "fmi-sim", "libcosim", "fmutool fmucontainer",
               "fmpy simulate_ssp", "cosim run", "x86_64-windows", "aarch64-linux")
 
 
