@@ -52,8 +52,7 @@ def _read_csv(path):
         rows = list(csv.reader(f))
     head = [h.strip().strip('"') for h in rows[0]]
     flags = {"true": 1.0, "false": 0.0}
-    return head, np.array([[flags.get(x, None) if x in flags else float(x) for x in r] for r in rows[1:] if r],
-                          dtype=float)
+    return head, np.array([[flags[x] if x in flags else float(x) for x in r] for r in rows[1:] if r], dtype=float)
 
 
 def _first_error(text):
