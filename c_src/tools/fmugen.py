@@ -20,7 +20,7 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from units import BASE_ORDER, UNITS  # noqa: E402
+from unit_catalog import BASE_ORDER, UNITS  # noqa: E402
 
 GLUE_SOURCES = {2: ["fmu_core.c", "fmu_access.c", "fmu_vartable.c", "fmi2_glue.c"],
                 3: ["fmu_core.c", "fmu_access.c", "fmu_vartable.c", "fmi3_glue.c"]}
@@ -151,7 +151,7 @@ def parse_var(path, raw, enums, index):
         var.unit = raw.get("unit")
         if var.unit not in UNITS:
             fail(path, f"variable '{name}': unit {var.unit!r} unknown; known: {sorted(UNITS)}"
-                       " (add it to c_src/tools/units.py)")
+                       " (add it to c_src/tools/unit_catalog.py)")
         var.display_unit = raw.get("display_unit")
         if var.display_unit is not None and var.display_unit not in UNITS[var.unit][1]:
             fail(path, f"variable '{name}': display unit {var.display_unit!r} is not defined for"
