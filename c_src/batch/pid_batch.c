@@ -9,25 +9,23 @@
 #include "pid_sched.h"
 #include "ref_filter.h"
 
-static int spec_ok(const BatchSpec *s)
-{
+static int spec_ok(const BatchSpec *s) {
     return s->model >= 0 && s->model < AVSA_NMODELS && s->n_steps > 0 && s->Ts > 0.0 &&
            s->v_max > 0.0 && s->limit_deg > 0.0 && s->ref_tau >= 0.0 &&
            (s->ref_order == 1 || s->ref_order == 2) &&
            (s->anti_windup == PID_AW_NONE || s->anti_windup == PID_AW_CLAMP) &&
            (s->latency_mode == BATCH_LAT_NONE || s->latency_mode == BATCH_LAT_JACOBI ||
             s->latency_mode == BATCH_LAT_DELAY) &&
-           s->latency >= 0.0 && s->latency <= BATCH_MAX_DELAY &&
-           s->plant_model >= -1 && s->plant_model < AVSA_NMODELS && s->plant_w >= 0.0 &&
-           s->plant_w < 1.0 && (s->plant_w == 0.0 || s->plant_model < AVSA_NMODELS - 1) &&
-           s->plant_before >= -1 && s->plant_before < AVSA_NMODELS;
+           s->latency >= 0.0 && s->latency <= BATCH_MAX_DELAY && s->plant_model >= -1 &&
+           s->plant_model < AVSA_NMODELS && s->plant_w >= 0.0 && s->plant_w < 1.0 &&
+           (s->plant_w == 0.0 || s->plant_model < AVSA_NMODELS - 1) && s->plant_before >= -1 &&
+           s->plant_before < AVSA_NMODELS;
 }
 
 /* One plant sample with the command u_new held for the fraction 1 - f of it and
  * u_old for f: the linear part sees the mean of the two static outputs. */
 static void plant_step(HamState *hs, const HamTable *ham, AvsaPick pick, double u_new, double u_old,
-                       double f, double limit_deg)
-{
+                       double f, double limit_deg) {
     HamState a = *hs, b = *hs;
     double ya, yb;
     if (f == 0.0) {
@@ -45,8 +43,7 @@ static void plant_step(HamState *hs, const HamTable *ham, AvsaPick pick, double 
 }
 
 static void run(const BatchSpec *spec, const double *gains, double *metrics, double *r_out,
-                double *theta_out, double *u_out)
-{
+                double *theta_out, double *u_out) {
     SchedConfig c;
     SchedState s;
     SchedOut o, scratch_out;
@@ -74,7 +71,7 @@ static void run(const BatchSpec *spec, const double *gains, double *metrics, dou
     c.switch_pole = 3.0;
     c.switch_tol = 0.01;
     c.aw = (PidAntiWindup)spec->anti_windup;
-    c.has_map = 0; /* eq. 4: S_ref below only selects the model's dV */
+    c.has_map = 0;                   /* eq. 4: S_ref below only selects the model's dV */
     c.soft_mode = SCHED_SOFT_FILTER; /* LS only */
     gain_table_fill(&c.table, &g);
     {
@@ -142,7 +139,8 @@ static void run(const BatchSpec *spec, const double *gains, double *metrics, dou
         {
             int kk = k < half ? k : k - half, first = spec->plant_before >= 0 && kk < half / 2;
             AvsaPick before = {spec->plant_before, 0.0};
-            plant_step(&hs, &ham, first ? before : pick, hist[lag], hist[lag + 1], frac, spec->limit_deg);
+            plant_step(&hs, &ham, first ? before : pick, hist[lag], hist[lag + 1], frac,
+                       spec->limit_deg);
         }
         ref_filter_step(&rf, raw, spec->Ts);
     }
@@ -154,8 +152,7 @@ static void run(const BatchSpec *spec, const double *gains, double *metrics, dou
     metrics[PB_SAT_FRAC] = (double)n_sat / spec->n_steps;
 }
 
-int pid_batch_eval(const BatchSpec *spec, int n, const double *gains, double *metrics)
-{
+int pid_batch_eval(const BatchSpec *spec, int n, const double *gains, double *metrics) {
     int i;
     if (!spec_ok(spec) || n < 0) return -1;
     for (i = 0; i < n; i++)
@@ -164,8 +161,7 @@ int pid_batch_eval(const BatchSpec *spec, int n, const double *gains, double *me
 }
 
 int pid_batch_trace(const BatchSpec *spec, const double *gains, double *r, double *theta,
-                    double *u)
-{
+                    double *u) {
     double metrics[PB_NMETRICS];
     if (!spec_ok(spec) || !r || !theta || !u) return -1;
     run(spec, gains, metrics, r, theta, u);

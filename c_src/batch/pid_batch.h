@@ -19,26 +19,26 @@
 #define PID_BATCH_H
 
 typedef struct {
-    int model;          /* Table 1 column 0..4 (dV = 1..5 V) */
-    int corrected;      /* 0: Table 1 as published, 1: integrator-corrected */
-    int anti_windup;    /* PID_AW_NONE = 1, PID_AW_CLAMP = 2 */
-    int ref_order;      /* 1 or 2 */
-    int n_steps;        /* samples per evaluation */
-    int reversal;       /* 1: the raw reference steps to -A_r at sample n_steps / 2 */
-    double A_r;         /* deg, step amplitude (CW positive) */
-    double ref_tau;     /* s, reference filter time constant (0: raw step) */
-    double v_max;       /* V */
-    double Ts;          /* s */
-    double limit_deg;   /* deg, link stops */
-    double settle_time; /* s, final window of the steady-state metric */
+    int model;            /* Table 1 column 0..4 (dV = 1..5 V) */
+    int corrected;        /* 0: Table 1 as published, 1: integrator-corrected */
+    int anti_windup;      /* PID_AW_NONE = 1, PID_AW_CLAMP = 2 */
+    int ref_order;        /* 1 or 2 */
+    int n_steps;          /* samples per evaluation */
+    int reversal;         /* 1: the raw reference steps to -A_r at sample n_steps / 2 */
+    double A_r;           /* deg, step amplitude (CW positive) */
+    double ref_tau;       /* s, reference filter time constant (0: raw step) */
+    double v_max;         /* V */
+    double Ts;            /* s */
+    double limit_deg;     /* deg, link stops */
+    double settle_time;   /* s, final window of the steady-state metric */
     const double *coeffs; /* NULL: Table 1; else 30 values a1 a2 a3 r1 r2 r3 for dV = 1..5
                              (identified models, e.g. cosim identify's parameter set) */
     /* appended: the uncertainty the robust tuning scores each candidate over */
-    int latency_mode;   /* BATCH_LAT_NONE, BATCH_LAT_JACOBI or BATCH_LAT_DELAY */
-    double latency;     /* BATCH_LAT_DELAY: samples, 0 <= latency <= BATCH_MAX_DELAY (fractional ok) */
-    int plant_model;    /* Table 1 column of the plant (-1: the same as model) */
-    double plant_w;     /* plant = (1 - w) model[plant_model] + w model[plant_model + 1], 0 <= w < 1 */
-    int plant_before;   /* -1, or the Table 1 column of the plant over the first half of each
+    int latency_mode; /* BATCH_LAT_NONE, BATCH_LAT_JACOBI or BATCH_LAT_DELAY */
+    double latency;  /* BATCH_LAT_DELAY: samples, 0 <= latency <= BATCH_MAX_DELAY (fractional ok) */
+    int plant_model; /* Table 1 column of the plant (-1: the same as model) */
+    double plant_w;  /* plant = (1 - w) model[plant_model] + w model[plant_model + 1], 0 <= w < 1 */
+    int plant_before; /* -1, or the Table 1 column of the plant over the first half of each
                            plateau (a stiffness step half way: the holding voltage jumps) */
 } BatchSpec;
 
@@ -57,12 +57,12 @@ enum { BATCH_LAT_NONE = 0, BATCH_LAT_JACOBI = 1, BATCH_LAT_DELAY = 2 };
 
 /* metrics per gain set, in this order */
 enum {
-    PB_LITERAL = 0,  /* RMSE of the eq. (24)-filtered error, deg */
-    PB_RMSE = 1,     /* RMSE of the error, deg */
-    PB_DU_RMS = 2,   /* RMS of the applied voltage increment u(k) - u(k-1), V */
-    PB_SS_ERR = 3,   /* RMS error over the last settle_time (of each half with reversal), deg */
-    PB_OVERSHOOT = 4,/* max(|theta| - A_r, 0), deg */
-    PB_SAT_FRAC = 5, /* fraction of samples with |u| > v_max */
+    PB_LITERAL = 0,   /* RMSE of the eq. (24)-filtered error, deg */
+    PB_RMSE = 1,      /* RMSE of the error, deg */
+    PB_DU_RMS = 2,    /* RMS of the applied voltage increment u(k) - u(k-1), V */
+    PB_SS_ERR = 3,    /* RMS error over the last settle_time (of each half with reversal), deg */
+    PB_OVERSHOOT = 4, /* max(|theta| - A_r, 0), deg */
+    PB_SAT_FRAC = 5,  /* fraction of samples with |u| > v_max */
     PB_NMETRICS = 6
 };
 

@@ -9,28 +9,19 @@ static const double EQ4[2][4] = {
     {3.199e-5, -3.313e-3, 0.199, 0.05393},     /* CCW */
 };
 
-static double eq4(const double *c, double S)
-{
-    return ((c[0] * S + c[1]) * S + c[2]) * S + c[3];
-}
+static double eq4(const double *c, double S) { return ((c[0] * S + c[1]) * S + c[2]) * S + c[3]; }
 
-static double eq4_slope(const double *c, double S)
-{
+static double eq4_slope(const double *c, double S) {
     return (3.0 * c[0] * S + 2.0 * c[1]) * S + c[2];
 }
 
-double avsa_cubic(const double c[4], double S)
-{
-    return eq4(c, S);
-}
+double avsa_cubic(const double c[4], double S) { return eq4(c, S); }
 
-double avsa_dv_from_stiffness(AvsaBranch branch, double S)
-{
+double avsa_dv_from_stiffness(AvsaBranch branch, double S) {
     return eq4(EQ4[branch == AVSA_CW ? 0 : 1], S);
 }
 
-double avsa_stiffness_from_dv(AvsaBranch branch, double dV)
-{
+double avsa_stiffness_from_dv(AvsaBranch branch, double dV) {
     const double *c = EQ4[branch == AVSA_CW ? 0 : 1];
     double lo = 0.0, hi = 50.0, S;
     int i;
@@ -54,14 +45,25 @@ double avsa_stiffness_from_dv(AvsaBranch branch, double dV)
     return S;
 }
 
-int avsa_split(double u, double dV, double v_max, double *V1, double *V2)
-{
+int avsa_split(double u, double dV, double v_max, double *V1, double *V2) {
     int clamped = 0;
     double lead;
-    if (u > v_max) { u = v_max; clamped = 1; }
-    if (u < -v_max) { u = -v_max; clamped = 1; }
-    if (dV > v_max) { dV = v_max; clamped = 1; }
-    if (dV < 0.0) { dV = 0.0; clamped = 1; }
+    if (u > v_max) {
+        u = v_max;
+        clamped = 1;
+    }
+    if (u < -v_max) {
+        u = -v_max;
+        clamped = 1;
+    }
+    if (dV > v_max) {
+        dV = v_max;
+        clamped = 1;
+    }
+    if (dV < 0.0) {
+        dV = 0.0;
+        clamped = 1;
+    }
     lead = fabs(u);
     if (u >= 0.0) {
         *V1 = lead;
@@ -73,8 +75,7 @@ int avsa_split(double u, double dV, double v_max, double *V1, double *V2)
     return clamped;
 }
 
-void avsa_combine(double V1, double V2, double *u, double *dV)
-{
+void avsa_combine(double V1, double V2, double *u, double *dV) {
     if (V1 >= V2) {
         *u = V1;
         *dV = V1 - V2;

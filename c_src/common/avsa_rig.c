@@ -15,8 +15,7 @@ typedef struct {
     int moving[2];
 } RigCtx;
 
-double avsa_spring_force(const AvsaRigParams *p, double x)
-{
+double avsa_spring_force(const AvsaRigParams *p, double x) {
     const double *c = p->c;
     if (x >= 0.0) return c[0] + x * (c[1] + x * (c[2] + x * c[3]));
     /* tangent continuation below x = 0 until the force reaches zero */
@@ -24,15 +23,13 @@ double avsa_spring_force(const AvsaRigParams *p, double x)
     return f > 0.0 ? f : 0.0;
 }
 
-double avsa_spring_slope(const AvsaRigParams *p, double x)
-{
+double avsa_spring_slope(const AvsaRigParams *p, double x) {
     const double *c = p->c;
     if (x >= 0.0) return c[1] + x * (2.0 * c[2] + 3.0 * c[3] * x);
     return c[0] + c[1] * x > 0.0 ? c[1] : 0.0;
 }
 
-double avsa_spring_x_at_slope(const AvsaRigParams *p, double k)
-{
+double avsa_spring_x_at_slope(const AvsaRigParams *p, double k) {
     const double *c = p->c;
     double a = 3.0 * c[3], b = 2.0 * c[2], cc = c[1] - k;
     double disc = b * b - 4.0 * a * cc;
@@ -41,8 +38,7 @@ double avsa_spring_x_at_slope(const AvsaRigParams *p, double k)
     return x > 0.0 ? x : 0.0;
 }
 
-static void deflections(const AvsaRigParams *p, const double *x, double d[2])
-{
+static void deflections(const AvsaRigParams *p, const double *x, double d[2]) {
     d[0] = p->x_pre + p->r_pulley * x[RIG_Q1] + p->r_link * x[RIG_TH];
     d[1] = p->x_pre - p->r_pulley * x[RIG_Q2] - p->r_link * x[RIG_TH];
 }
@@ -51,15 +47,13 @@ static void deflections(const AvsaRigParams *p, const double *x, double d[2])
  * against the tendon: friction and the tendon load, the worm's friction
  * growing with that load (mu). Paying out: the tendon's pull cannot drive a
  * self-locking worm, so it does not help; only friction is left. */
-static double resisting(const AvsaRigParams *p, int i, int s, double tension)
-{
+static double resisting(const AvsaRigParams *p, int i, int s, double tension) {
     double k = p->k_t / p->R_a;
     if (s == WIND_DIR[i]) return k * p->V_wind[i] + (1.0 + p->mu[i]) * p->r_pulley * tension;
     return k * p->V_pay[i];
 }
 
-static double stop_torque(const AvsaRigParams *p, double th, double om)
-{
+static double stop_torque(const AvsaRigParams *p, double th, double om) {
     double pen = 0.0, tq;
     if (th > p->theta_lim) pen = th - p->theta_lim;
     else if (th < -p->theta_lim) pen = th + p->theta_lim;
@@ -71,8 +65,7 @@ static double stop_torque(const AvsaRigParams *p, double th, double om)
     return tq;
 }
 
-static void rig_rhs(double t, const double *x, double *dx, void *vctx)
-{
+static void rig_rhs(double t, const double *x, double *dx, void *vctx) {
     const RigCtx *c = vctx;
     const AvsaRigParams *p = c->p;
     double d[2], F[2];
@@ -94,11 +87,11 @@ static void rig_rhs(double t, const double *x, double *dx, void *vctx)
     }
     dx[RIG_TH] = x[RIG_OM];
     dx[RIG_OM] = (p->r_link * (F[1] - F[0]) + p->r_lever * c->F_dist - p->b_l * x[RIG_OM] +
-                  stop_torque(p, x[RIG_TH], x[RIG_OM])) / p->J_l;
+                  stop_torque(p, x[RIG_TH], x[RIG_OM])) /
+                 p->J_l;
 }
 
-void avsa_rig_rest(AvsaRigState *s, const AvsaRigParams *p, double theta0)
-{
+void avsa_rig_rest(AvsaRigState *s, const AvsaRigParams *p, double theta0) {
     memset(s, 0, sizeof *s);
     s->x[RIG_TH] = theta0;
     /* motor angles that leave both springs at x_pre with the link at theta0 */
@@ -106,8 +99,7 @@ void avsa_rig_rest(AvsaRigState *s, const AvsaRigParams *p, double theta0)
     s->x[RIG_Q2] = -p->r_link * theta0 / p->r_pulley;
 }
 
-void avsa_rig_voltages(double V1, double V2, double e[2])
-{
+void avsa_rig_voltages(double V1, double V2, double e[2]) {
     double sgn = V1 >= V2 ? 1.0 : -1.0;
     e[0] = sgn * V1;
     e[1] = sgn * V2;
@@ -116,8 +108,7 @@ void avsa_rig_voltages(double V1, double V2, double e[2])
 /* Mode changes at a sub-interval boundary: a moving gearbox that has come to
  * rest (or reversed) sticks; a stuck one breaks away when the motor torque
  * beats what resists it in the direction it pushes. */
-static void update_modes(AvsaRigState *s, const AvsaRigParams *p)
-{
+static void update_modes(AvsaRigState *s, const AvsaRigParams *p) {
     double d[2];
     int i;
     double th = s->x[RIG_TH];
@@ -138,9 +129,8 @@ static void update_modes(AvsaRigState *s, const AvsaRigParams *p)
     }
 }
 
-Rk45Result avsa_rig_step(AvsaRigState *s, const AvsaRigParams *p, const double e[2],
-                         double F_dist, double t, double h, const Rk45Options *opt)
-{
+Rk45Result avsa_rig_step(AvsaRigState *s, const AvsaRigParams *p, const double e[2], double F_dist,
+                         double t, double h, const Rk45Options *opt) {
     const double t_end = t + h, eps = 1e-9 * AVSA_RIG_MODE_DT;
     double ta = t;
     RigCtx c;
@@ -174,12 +164,12 @@ Rk45Result avsa_rig_step(AvsaRigState *s, const AvsaRigParams *p, const double e
     return RK45_OK;
 }
 
-void avsa_rig_outputs(const AvsaRigState *s, const AvsaRigParams *p, AvsaRigOut *o)
-{
+void avsa_rig_outputs(const AvsaRigState *s, const AvsaRigParams *p, AvsaRigOut *o) {
     int i;
     deflections(p, s->x, o->deflection);
     for (i = 0; i < 2; i++) o->tension[i] = avsa_spring_force(p, o->deflection[i]);
     o->link_torque = p->r_link * (o->tension[1] - o->tension[0]);
-    o->stiffness = p->r_link * p->r_link *
-                   (avsa_spring_slope(p, o->deflection[0]) + avsa_spring_slope(p, o->deflection[1]));
+    o->stiffness =
+        p->r_link * p->r_link *
+        (avsa_spring_slope(p, o->deflection[0]) + avsa_spring_slope(p, o->deflection[1]));
 }

@@ -20,41 +20,41 @@
 
 #include "rk45.h"
 
-#define AVSA_RIG_NX 8
+#define AVSA_RIG_NX      8
 #define AVSA_RIG_MODE_DT 1e-3 /* s: longest interval between mode / switch checks */
 
 enum { RIG_I1, RIG_I2, RIG_Q1, RIG_Q2, RIG_W1, RIG_W2, RIG_TH, RIG_OM };
 
 typedef struct {
-    double c[4];        /* eq. 1 spring force F(x) = c0 + c1 x + c2 x^2 + c3 x^3 (N, x in m) */
-    double r_pulley;    /* m, motor pulley radius */
-    double r_link;      /* m, link pulley radius */
-    double r_lever;     /* m, where F_dist acts */
-    double x_pre;       /* m, spring pre-deflection at the start */
-    double R_a, L_a;    /* ohm, H: armature */
-    double k_t;         /* N.m/A at the gearbox output = back-EMF constant V.s/rad */
-    double J_m, b_m;    /* kg.m^2, N.m.s/rad at the gearbox output */
-    double V_wind[2];   /* V: breakaway voltage of motor i winding its tendon */
-    double V_pay[2];    /* V: breakaway voltage of motor i paying its tendon out */
-    double mu[2];       /* worm friction growth with the tendon load it winds against */
-    double J_l, b_l;    /* kg.m^2, N.m.s/rad: link and its pulley */
-    double theta_lim;   /* rad: stops and limit switches at +-theta_lim */
+    double c[4];           /* eq. 1 spring force F(x) = c0 + c1 x + c2 x^2 + c3 x^3 (N, x in m) */
+    double r_pulley;       /* m, motor pulley radius */
+    double r_link;         /* m, link pulley radius */
+    double r_lever;        /* m, where F_dist acts */
+    double x_pre;          /* m, spring pre-deflection at the start */
+    double R_a, L_a;       /* ohm, H: armature */
+    double k_t;            /* N.m/A at the gearbox output = back-EMF constant V.s/rad */
+    double J_m, b_m;       /* kg.m^2, N.m.s/rad at the gearbox output */
+    double V_wind[2];      /* V: breakaway voltage of motor i winding its tendon */
+    double V_pay[2];       /* V: breakaway voltage of motor i paying its tendon out */
+    double mu[2];          /* worm friction growth with the tendon load it winds against */
+    double J_l, b_l;       /* kg.m^2, N.m.s/rad: link and its pulley */
+    double theta_lim;      /* rad: stops and limit switches at +-theta_lim */
     double k_stop, c_stop; /* N.m/rad, N.m.s/rad: the stops' contact */
 } AvsaRigParams;
 
 typedef struct {
     double x[AVSA_RIG_NX];
-    int moving[2];   /* 0 stuck, +1 / -1 moving CCW / CW */
-    int switch_hit;  /* 0, +1 (CW switch at +theta_lim), -1 (CCW switch) */
-    double h_next;   /* RK45 step size suggestion carried between calls */
-    long substeps;   /* accepted RK45 substeps of the last step */
+    int moving[2];  /* 0 stuck, +1 / -1 moving CCW / CW */
+    int switch_hit; /* 0, +1 (CW switch at +theta_lim), -1 (CCW switch) */
+    double h_next;  /* RK45 step size suggestion carried between calls */
+    long substeps;  /* accepted RK45 substeps of the last step */
 } AvsaRigState;
 
 typedef struct {
-    double tension[2];   /* N */
-    double deflection[2];/* m */
-    double link_torque;  /* N.m, the tendons' torque on the link, CW positive */
-    double stiffness;    /* N.m/rad, with both gearboxes locked */
+    double tension[2];    /* N */
+    double deflection[2]; /* m */
+    double link_torque;   /* N.m, the tendons' torque on the link, CW positive */
+    double stiffness;     /* N.m/rad, with both gearboxes locked */
 } AvsaRigOut;
 
 /* Spring force with tension only: eq. 1 for x >= 0, continued below 0 by its
@@ -72,8 +72,8 @@ void avsa_rig_rest(AvsaRigState *s, const AvsaRigParams *p, double theta0);
  * of AVSA_RIG_MODE_DT inside the step (a grid fixed in time, so the result does
  * not depend on how a run is cut into communication steps). Returns RK45_OK or
  * the solver's failure (state left at the last good sub-interval). */
-Rk45Result avsa_rig_step(AvsaRigState *s, const AvsaRigParams *p, const double e[2],
-                         double F_dist, double t, double h, const Rk45Options *opt);
+Rk45Result avsa_rig_step(AvsaRigState *s, const AvsaRigParams *p, const double e[2], double F_dist,
+                         double t, double h, const Rk45Options *opt);
 
 void avsa_rig_outputs(const AvsaRigState *s, const AvsaRigParams *p, AvsaRigOut *o);
 

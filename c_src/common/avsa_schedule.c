@@ -3,8 +3,7 @@
 
 #include <math.h>
 
-AvsaPick avsa_schedule(AvsaSchedule schedule, double dV)
-{
+AvsaPick avsa_schedule(AvsaSchedule schedule, double dV) {
     AvsaPick p = {0, 0.0};
     if (schedule == AVSA_SCHEDULE_NEAREST) {
         /* eq. 21, written as thresholds so that x.5 goes up as the paper says */

@@ -6,23 +6,20 @@
 #include <stdlib.h>
 #include <string.h>
 
-void gain_table_fill(GainTable *t, const PidGains *g)
-{
+void gain_table_fill(GainTable *t, const PidGains *g) {
     int i, j;
     for (i = 0; i < GT_NDV; i++)
         for (j = 0; j < GT_NAR; j++) t->g[i][j] = *g;
 }
 
 /* the grid index of x (x0 + k dx), or -1 if x is not within 1e-9 of a grid point */
-static int grid_index(double x, double x0, double dx, int n)
-{
+static int grid_index(double x, double x0, double dx, int n) {
     double k = floor((x - x0) / dx + 0.5);
     if (k < 0.0 || k >= n || fabs(x - (x0 + k * dx)) > 1e-9 * dx) return -1;
     return (int)k;
 }
 
-static int parse_line(char *line, double v[6], const char **why)
-{
+static int parse_line(char *line, double v[6], const char **why) {
     char *hash = strchr(line, '#'), *p = line, *end;
     int n = 0;
     if (hash) *hash = '\0';
@@ -34,8 +31,8 @@ static int parse_line(char *line, double v[6], const char **why)
             return -1;
         }
         v[n] = strtod(p, &end);
-        if (end == p || !(*end == '\0' || *end == ' ' || *end == '\t' || *end == '\r' ||
-                          *end == '\n')) {
+        if (end == p ||
+            !(*end == '\0' || *end == ' ' || *end == '\t' || *end == '\r' || *end == '\n')) {
             *why = "not a number (expected: dV A_r P I D N)";
             return -1;
         }
@@ -54,8 +51,7 @@ static int parse_line(char *line, double v[6], const char **why)
 }
 
 int gain_table_read(GainTable *t, const char *path, const char **why, int *missing_dv,
-                    int *missing_ar)
-{
+                    int *missing_ar) {
     char line[512];
     int seen[GT_NDV][GT_NAR] = {{0}};
     int lineno = 0, i, j;
@@ -82,7 +78,8 @@ int gain_table_read(GainTable *t, const char *path, const char **why, int *missi
         i = grid_index(v[0], GT_DV0, GT_DDV, GT_NDV);
         j = grid_index(v[1], GT_AR0, GT_DAR, GT_NAR);
         if (i < 0 || j < 0) {
-            *why = i < 0 ? "dV is not one of 1, 2, 3, 4, 5 V" : "A_r is not one of 10, 20, ..., 90 deg";
+            *why = i < 0 ? "dV is not one of 1, 2, 3, 4, 5 V"
+                         : "A_r is not one of 10, 20, ..., 90 deg";
             fclose(f);
             return lineno;
         }
@@ -115,8 +112,7 @@ int gain_table_read(GainTable *t, const char *path, const char **why, int *missi
 }
 
 /* lower index and weight of x on the grid x0 + k dx, k = 0..n-1, clamped */
-static void bracket(double x, double x0, double dx, int n, int *lo, double *w)
-{
+static void bracket(double x, double x0, double dx, int n, int *lo, double *w) {
     double k = (x - x0) / dx;
     if (!(k > 0.0)) { /* also NaN: the lowest point */
         *lo = 0;
@@ -132,15 +128,13 @@ static void bracket(double x, double x0, double dx, int n, int *lo, double *w)
     *w = k - *lo;
 }
 
-static double mix(double a, double b, double w)
-{
+static double mix(double a, double b, double w) {
     if (w == 0.0) return a;
     if (w == 1.0) return b;
     return (1.0 - w) * a + w * b;
 }
 
-static PidGains mix_gains(const PidGains *a, const PidGains *b, double w)
-{
+static PidGains mix_gains(const PidGains *a, const PidGains *b, double w) {
     PidGains g;
     g.P = mix(a->P, b->P, w);
     g.I = mix(a->I, b->I, w);
@@ -149,8 +143,7 @@ static PidGains mix_gains(const PidGains *a, const PidGains *b, double w)
     return g;
 }
 
-PidGains gain_table_lookup(const GainTable *t, double dV, double A_r)
-{
+PidGains gain_table_lookup(const GainTable *t, double dV, double A_r) {
     int i, j;
     double wv, wa;
     PidGains lo, hi;

@@ -6,8 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-int ham_file_read(const char *path, HamTable *t, char *err, size_t errlen)
-{
+int ham_file_read(const char *path, HamTable *t, char *err, size_t errlen) {
     FILE *f = fopen(path, "r");
     char line[512];
     int seen[AVSA_NMODELS] = {0}, lineno = 0, i;
@@ -25,8 +24,10 @@ int ham_file_read(const char *path, HamTable *t, char *err, size_t errlen)
         for (k = 0; k < 7; k++) {
             v[k] = strtod(p, &end);
             if (end == p || !isfinite(v[k])) {
-                snprintf(err, errlen, "line %d: value %d is missing or not a finite number"
-                         " (rows are 'dV a1 a2 a3 r1 r2 r3')", lineno, k + 1);
+                snprintf(err, errlen,
+                         "line %d: value %d is missing or not a finite number"
+                         " (rows are 'dV a1 a2 a3 r1 r2 r3')",
+                         lineno, k + 1);
                 fclose(f);
                 return -1;
             }
@@ -40,7 +41,8 @@ int ham_file_read(const char *path, HamTable *t, char *err, size_t errlen)
         }
         dv = (int)v[0];
         if ((double)dv != v[0] || dv < 1 || dv > AVSA_NMODELS) {
-            snprintf(err, errlen, "line %d: dV = %g; the models are for dV = 1, 2, 3, 4, 5 V", lineno, v[0]);
+            snprintf(err, errlen, "line %d: dV = %g; the models are for dV = 1, 2, 3, 4, 5 V",
+                     lineno, v[0]);
             fclose(f);
             return -1;
         }

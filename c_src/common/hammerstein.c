@@ -10,36 +10,31 @@ static const HamCoeffs TABLE1[AVSA_NMODELS] = {
     {{-1.94, 1.17, -0.234}, {0.00497, 6.37e-4, -1.95e-4}},
 };
 
-void ham_table_published(HamTable *t)
-{
+void ham_table_published(HamTable *t) {
     int i;
     for (i = 0; i < AVSA_NMODELS; i++) t->m[i] = TABLE1[i];
 }
 
-void ham_table_integrator_corrected(HamTable *t)
-{
+void ham_table_integrator_corrected(HamTable *t) {
     int i;
     for (i = 0; i < AVSA_NMODELS; i++) t->m[i].a[2] = -(1.0 + t->m[i].a[0] + t->m[i].a[1]);
 }
 
-void ham_rest(HamState *s, double y0_deg, double limit_deg)
-{
+void ham_rest(HamState *s, double y0_deg, double limit_deg) {
     if (y0_deg >= limit_deg) y0_deg = limit_deg;
     if (y0_deg <= -limit_deg) y0_deg = -limit_deg;
     s->y[0] = s->y[1] = s->y[2] = y0_deg;
     s->at_stop = (y0_deg == limit_deg || y0_deg == -limit_deg);
 }
 
-double ham_eq10(const HamCoeffs *c, const HamState *s, double u)
-{
+double ham_eq10(const HamCoeffs *c, const HamState *s, double u) {
     double u2 = u * u;
     double u3 = u2 * u;
-    return -c->a[0] * s->y[0] - c->a[1] * s->y[1] - c->a[2] * s->y[2]
-           + c->r[0] * u + c->r[1] * u2 + c->r[2] * u3;
+    return -c->a[0] * s->y[0] - c->a[1] * s->y[1] - c->a[2] * s->y[2] + c->r[0] * u + c->r[1] * u2 +
+           c->r[2] * u3;
 }
 
-double ham_step(HamState *s, const HamTable *t, AvsaPick pick, double u, double limit_deg)
-{
+double ham_step(HamState *s, const HamTable *t, AvsaPick pick, double u, double limit_deg) {
     double y = ham_eq10(&t->m[pick.lo], s, u);
     if (pick.w != 0.0) {
         double y_hi = ham_eq10(&t->m[pick.lo + 1], s, u);

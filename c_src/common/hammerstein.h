@@ -26,8 +26,8 @@ typedef struct {
 
 /* The past outputs the next sample needs (degrees), newest first. */
 typedef struct {
-    double y[3];   /* y(t-1), y(t-2), y(t-3) */
-    bool at_stop;  /* the last sample ended on a stop */
+    double y[3];  /* y(t-1), y(t-2), y(t-3) */
+    bool at_stop; /* the last sample ended on a stop */
 } HamState;
 
 /* Table 1 as published. */

@@ -6,8 +6,7 @@
 
 #include "matrix_exp.h"
 
-void lin_tf_published(LinTf g[AVSA_NMODELS])
-{
+void lin_tf_published(LinTf g[AVSA_NMODELS]) {
     static const LinTf EQ5[AVSA_NMODELS] = {
         {{-6.791e4, 286.2, -1.123}, {69.71, 5278.0, 30.46, 1.0}},
         {{-2.896e4, -789.1, 3.614}, {-197.7, 3298.0, 131.7, 1.0}},
@@ -18,8 +17,7 @@ void lin_tf_published(LinTf g[AVSA_NMODELS])
     memcpy(g, EQ5, sizeof EQ5);
 }
 
-int lin_to_obs(const LinTf *g, double pad_pole, LinObs *o)
-{
+int lin_to_obs(const LinTf *g, double pad_pole, LinObs *o) {
     int k;
     if (g->den[3] != 0.0) {
         for (k = 0; k < 3; k++) {
@@ -44,8 +42,7 @@ int lin_to_obs(const LinTf *g, double pad_pole, LinObs *o)
     return 0;
 }
 
-LinObs lin_blend(const LinObs o[AVSA_NMODELS], AvsaPick pick)
-{
+LinObs lin_blend(const LinObs o[AVSA_NMODELS], AvsaPick pick) {
     LinObs r = o[pick.lo];
     int k;
     if (pick.w == 0.0) return r;
@@ -56,15 +53,13 @@ LinObs lin_blend(const LinObs o[AVSA_NMODELS], AvsaPick pick)
     return r;
 }
 
-void lin_rest(LinState *s, const LinObs *o, double y, double u)
-{
+void lin_rest(LinState *s, const LinObs *o, double y, double u) {
     s->x[0] = y;
     s->x[1] = o->a[2] * y - o->b[2] * u; /* makes x1' = 0 */
     s->x[2] = o->a[1] * y - o->b[1] * u; /* makes x2' = 0, hence y'' = 0 */
 }
 
-int lin_step(LinState *s, const LinObs *o, double h, double u)
-{
+int lin_step(LinState *s, const LinObs *o, double h, double u) {
     double M[MEXP_MAX][MEXP_MAX], E[MEXP_MAX][MEXP_MAX], x[3];
     int i;
     memset(M, 0, sizeof M);

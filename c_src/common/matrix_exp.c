@@ -6,8 +6,7 @@
 
 typedef double Mat[MEXP_MAX][MEXP_MAX];
 
-static void mat_mul(int n, Mat A, Mat B, Mat C)
-{
+static void mat_mul(int n, Mat A, Mat B, Mat C) {
     Mat T;
     int i, j, k;
     for (i = 0; i < n; i++)
@@ -19,8 +18,7 @@ static void mat_mul(int n, Mat A, Mat B, Mat C)
     memcpy(C, T, sizeof T);
 }
 
-static double norm1(int n, Mat A)
-{
+static double norm1(int n, Mat A) {
     double best = 0.0;
     int i, j;
     for (j = 0; j < n; j++) {
@@ -34,8 +32,7 @@ static double norm1(int n, Mat A)
 /* Parlett-Reinsch balancing by powers of two (exact): B = D^-1 A D with the
  * row and column norms of B of similar size. exp(A) = D exp(B) D^-1; the
  * observer-form matrices of eq. 5 span five orders of magnitude without it. */
-static void balance(int n, Mat A, double d[MEXP_MAX])
-{
+static void balance(int n, Mat A, double d[MEXP_MAX]) {
     int i, j, done = 0, rounds = 0;
     for (i = 0; i < n; i++) d[i] = 1.0;
     while (!done && rounds++ < 100) {
@@ -49,12 +46,23 @@ static void balance(int n, Mat A, double d[MEXP_MAX])
                 }
             if (c == 0.0 || r == 0.0) continue;
             s = c + r;
-            while (c < r / 2.0) { c *= 2.0; r /= 2.0; f *= 2.0; }
-            while (c >= r * 2.0) { c /= 2.0; r *= 2.0; f /= 2.0; }
+            while (c < r / 2.0) {
+                c *= 2.0;
+                r /= 2.0;
+                f *= 2.0;
+            }
+            while (c >= r * 2.0) {
+                c /= 2.0;
+                r *= 2.0;
+                f /= 2.0;
+            }
             if (c + r < 0.95 * s) {
                 done = 0;
                 d[i] *= f;
-                for (j = 0; j < n; j++) { A[i][j] /= f; A[j][i] *= f; }
+                for (j = 0; j < n; j++) {
+                    A[i][j] /= f;
+                    A[j][i] *= f;
+                }
             }
         }
     }
@@ -62,8 +70,7 @@ static void balance(int n, Mat A, double d[MEXP_MAX])
 
 /* X = D^-1 N by Gaussian elimination with partial pivoting. D is destroyed.
  * D = q(A) of the Pade approximant is well conditioned for ||A|| <= 0.5. */
-static int solve(int n, Mat D, Mat N, Mat X)
-{
+static int solve(int n, Mat D, Mat N, Mat X) {
     int i, j, k;
     for (k = 0; k < n; k++) {
         int p = k;
@@ -94,11 +101,10 @@ static int solve(int n, Mat D, Mat N, Mat X)
     return 0;
 }
 
-int matrix_exp(int n, double A[MEXP_MAX][MEXP_MAX], double E[MEXP_MAX][MEXP_MAX])
-{
+int matrix_exp(int n, double A[MEXP_MAX][MEXP_MAX], double E[MEXP_MAX][MEXP_MAX]) {
     /* [6/6] Pade coefficients c_k = (12-k)! 6! / (12! k! (6-k)!) */
-    static const double c[7] = {1.0, 0.5, 5.0 / 44.0, 1.0 / 66.0, 1.0 / 792.0,
-                                1.0 / 15840.0, 1.0 / 665280.0};
+    static const double c[7] = {1.0,         0.5,           5.0 / 44.0,    1.0 / 66.0,
+                                1.0 / 792.0, 1.0 / 15840.0, 1.0 / 665280.0};
     Mat X, P, Nm, Dm, R;
     double d[MEXP_MAX], norm, scale = 1.0;
     int i, j, k, s = 0;

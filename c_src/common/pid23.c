@@ -3,16 +3,14 @@
 
 #include <math.h>
 
-void pid_reset(PidState *s)
-{
+void pid_reset(PidState *s) {
     s->integ = 0.0;
     s->deriv = 0.0;
     s->e_prev = 0.0;
 }
 
-double pid_sample(const PidState *s, const PidGains *g, double e, double Ts,
-                  PidAntiWindup aw, double v_max, PidState *next)
-{
+double pid_sample(const PidState *s, const PidGains *g, double e, double Ts, PidAntiWindup aw,
+                  double v_max, PidState *next) {
     double a = g->N * Ts * 0.5;
     double dI = g->I * (Ts * 0.5) * (e + s->e_prev);
     double integ = s->integ + dI;
@@ -28,13 +26,9 @@ double pid_sample(const PidState *s, const PidGains *g, double e, double Ts,
     return u;
 }
 
-double lp_alpha(double tau, double Ts)
-{
-    return tau > 0.0 ? exp(-Ts / tau) : 0.0;
-}
+double lp_alpha(double tau, double Ts) { return tau > 0.0 ? exp(-Ts / tau) : 0.0; }
 
-double lp_step(double y_prev, double x, double alpha)
-{
+double lp_step(double y_prev, double x, double alpha) {
     if (alpha == 0.0) return x;
     return y_prev + (1.0 - alpha) * (x - y_prev);
 }

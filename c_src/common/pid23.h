@@ -26,8 +26,8 @@ typedef struct {
 } PidState;
 
 typedef enum {
-    PID_AW_NONE = 1,  /* the paper: integrate always */
-    PID_AW_CLAMP = 2  /* conditional integration: hold x_I while |u| > v_max and the
+    PID_AW_NONE = 1, /* the paper: integrate always */
+    PID_AW_CLAMP = 2 /* conditional integration: hold x_I while |u| > v_max and the
                          increment would push u further out */
 } PidAntiWindup;
 
@@ -35,8 +35,8 @@ void pid_reset(PidState *s);
 
 /* u(k) (unsaturated, V) for the error e (deg) of this sample; the state after
  * the sample goes to *next (s is not changed; next may equal s). */
-double pid_sample(const PidState *s, const PidGains *g, double e, double Ts,
-                  PidAntiWindup aw, double v_max, PidState *next);
+double pid_sample(const PidState *s, const PidGains *g, double e, double Ts, PidAntiWindup aw,
+                  double v_max, PidState *next);
 
 /* One-pole low-pass with unit DC gain and no delay,
  *   y(k) = y(k-1) + (1 - alpha) (x(k) - y(k-1)),   alpha = exp(-Ts / tau)

@@ -5,35 +5,25 @@
 
 #include "avsa_map.h"
 
-double sched_dv(double theta_ref_deg, double stiffness_ref)
-{
+double sched_dv(double theta_ref_deg, double stiffness_ref) {
     return avsa_dv_from_stiffness(theta_ref_deg > 0.0 ? AVSA_CW : AVSA_CCW, stiffness_ref);
 }
 
 /* the configured map: eq. (4), or the identified one, same branch rule */
-static double config_dv(const SchedConfig *c, double theta_ref_deg, double stiffness_ref)
-{
+static double config_dv(const SchedConfig *c, double theta_ref_deg, double stiffness_ref) {
     if (!c->has_map) return sched_dv(theta_ref_deg, stiffness_ref);
     return avsa_cubic(c->dv_map[theta_ref_deg > 0.0 ? 0 : 1], stiffness_ref);
 }
 
-static double clamp(double x, double lo, double hi)
-{
-    return x < lo ? lo : (x > hi ? hi : x);
-}
+static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
 
-static int ls_index(double dV)
-{
-    return avsa_schedule(AVSA_SCHEDULE_NEAREST, dV).lo;
-}
+static int ls_index(double dV) { return avsa_schedule(AVSA_SCHEDULE_NEAREST, dV).lo; }
 
-static PidGains gaham_target(const SchedConfig *c, double theta_ref_deg, double dV)
-{
+static PidGains gaham_target(const SchedConfig *c, double theta_ref_deg, double dV) {
     return gain_table_lookup(&c->table, dV, fabs(theta_ref_deg));
 }
 
-void sched_init(const SchedConfig *c, SchedState *s, double theta_ref_deg, double stiffness_ref)
-{
+void sched_init(const SchedConfig *c, SchedState *s, double theta_ref_deg, double stiffness_ref) {
     int i;
     double dV = clamp(config_dv(c, theta_ref_deg, stiffness_ref), 0.0, c->v_max);
     for (i = 0; i < AVSA_NMODELS; i++) pid_reset(&s->pid[i]);
@@ -44,8 +34,7 @@ void sched_init(const SchedConfig *c, SchedState *s, double theta_ref_deg, doubl
     s->u_soft = 0.0;
 }
 
-static PidGains smooth(const PidGains *prev, const PidGains *target, double alpha)
-{
+static PidGains smooth(const PidGains *prev, const PidGains *target, double alpha) {
     PidGains g;
     g.P = lp_step(prev->P, target->P, alpha);
     g.I = lp_step(prev->I, target->I, alpha);
@@ -55,8 +44,7 @@ static PidGains smooth(const PidGains *prev, const PidGains *target, double alph
 }
 
 static double gaham(const SchedConfig *c, const SchedState *s, double theta_ref_deg, double dV,
-                    double e, SchedOut *out, SchedState *next)
-{
+                    double e, SchedOut *out, SchedState *next) {
     PidGains target = gaham_target(c, theta_ref_deg, dV);
     next->g = smooth(&s->g, &target, lp_alpha(c->gain_tau, c->Ts));
     out->g = next->g;
@@ -66,8 +54,7 @@ static double gaham(const SchedConfig *c, const SchedState *s, double theta_ref_
 }
 
 static double ls(const SchedConfig *c, const SchedState *s, double dV, double e, SchedOut *out,
-                 SchedState *next)
-{
+                 SchedState *next) {
     double u_pid[AVSA_NMODELS], u_soft = s->u_soft, u;
     int i, k = ls_index(dV);
     bool soft = s->soft;
@@ -105,15 +92,14 @@ static double ls(const SchedConfig *c, const SchedState *s, double dV, double e,
 }
 
 void sched_sample(const SchedConfig *c, const SchedState *s, double theta_ref_deg,
-                  double stiffness_ref, double theta_deg, SchedOut *out, SchedState *next)
-{
+                  double stiffness_ref, double theta_deg, SchedOut *out, SchedState *next) {
     double e = theta_ref_deg - theta_deg;
     double dV = clamp(config_dv(c, theta_ref_deg, stiffness_ref), 0.0, c->v_max);
     SchedState n = *s;
     out->dV = dV;
     out->A_r = fabs(theta_ref_deg);
     out->u_raw = c->mode == SCHED_SWITCHING ? ls(c, s, dV, e, out, &n)
-                                             : gaham(c, s, theta_ref_deg, dV, e, out, &n);
+                                            : gaham(c, s, theta_ref_deg, dV, e, out, &n);
     n.u_prev = out->u_raw;
     avsa_split(out->u_raw, dV, c->v_max, &out->V1, &out->V2);
     out->u = clamp(out->u_raw, -c->v_max, c->v_max);

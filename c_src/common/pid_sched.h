@@ -22,19 +22,21 @@ typedef enum {
 } SchedMode;
 
 typedef enum {
-    SCHED_SOFT_FILTER = 1,  /* eq. 22 on the output: 3/(s+3) follows the new PID from the last output */
-    SCHED_SOFT_BUMPLESS = 2 /* eq. 22 on the jump only: new PID output + the jump decaying through 3/(s+3) */
+    SCHED_SOFT_FILTER =
+        1, /* eq. 22 on the output: 3/(s+3) follows the new PID from the last output */
+    SCHED_SOFT_BUMPLESS =
+        2 /* eq. 22 on the jump only: new PID output + the jump decaying through 3/(s+3) */
 } SchedSoft;
 
 typedef struct {
     SchedMode mode;
-    double Ts;            /* s, controller sample time */
-    double v_max;         /* V, motor voltage limit */
-    double gain_tau;      /* s, eq. 25 time constant (0: no smoothing) */
-    double switch_pole;   /* 1/s, eq. 22: G_S = p / (s + p) */
-    double switch_tol;    /* V: eq. 22 is bypassed again once |u_S - u_PID| < switch_tol */
+    double Ts;          /* s, controller sample time */
+    double v_max;       /* V, motor voltage limit */
+    double gain_tau;    /* s, eq. 25 time constant (0: no smoothing) */
+    double switch_pole; /* 1/s, eq. 22: G_S = p / (s + p) */
+    double switch_tol;  /* V: eq. 22 is bypassed again once |u_S - u_PID| < switch_tol */
     PidAntiWindup aw;
-    SchedSoft soft_mode;  /* LS: how eq. 22 reads (0 is taken as SCHED_SOFT_FILTER) */
+    SchedSoft soft_mode;       /* LS: how eq. 22 reads (0 is taken as SCHED_SOFT_FILTER) */
     PidGains ls[AVSA_NMODELS]; /* LS gains (Table 3), paper units */
     GainTable table;           /* GAHAM gains, paper units */
     int has_map;               /* 0: eq. (4); 1: dv_map (an identified stiffness map) */
@@ -47,18 +49,18 @@ typedef struct {
     int active;                 /* LS: index 0..4 used in the last sample */
     double u_prev;              /* switch block output of the last sample, V */
     bool soft;                  /* LS: eq. 22 engaged in the last sample */
-    double u_soft;              /* LS: eq. 22 filter output (bumpless: the jump left) of the last sample, V */
+    double u_soft; /* LS: eq. 22 filter output (bumpless: the jump left) of the last sample, V */
 } SchedState;
 
 typedef struct {
-    double u;       /* V, applied (clamped to +-v_max) */
-    double u_raw;   /* V, before the clamp */
-    double dV;      /* V, from eq. 4, clamped to [0, v_max] */
-    double V1, V2;  /* V */
-    double A_r;     /* deg, |theta_ref| */
-    PidGains g;     /* gains in use (paper units) */
-    int active;     /* LS: 1..5, GAHAM: 0 */
-    bool soft;      /* LS: eq. 22 engaged */
+    double u;      /* V, applied (clamped to +-v_max) */
+    double u_raw;  /* V, before the clamp */
+    double dV;     /* V, from eq. 4, clamped to [0, v_max] */
+    double V1, V2; /* V */
+    double A_r;    /* deg, |theta_ref| */
+    PidGains g;    /* gains in use (paper units) */
+    int active;    /* LS: 1..5, GAHAM: 0 */
+    bool soft;     /* LS: eq. 22 engaged */
 } SchedOut;
 
 /* eq. (4) with the branch of the desired position: CW if theta_ref > 0. */

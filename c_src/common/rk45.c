@@ -13,25 +13,23 @@ static const double A31 = 3.0 / 40, A32 = 9.0 / 40;
 static const double A41 = 44.0 / 45, A42 = -56.0 / 15, A43 = 32.0 / 9;
 static const double A51 = 19372.0 / 6561, A52 = -25360.0 / 2187, A53 = 64448.0 / 6561,
                     A54 = -212.0 / 729;
-static const double A61 = 9017.0 / 3168, A62 = -355.0 / 33, A63 = 46732.0 / 5247,
-                    A64 = 49.0 / 176, A65 = -5103.0 / 18656;
+static const double A61 = 9017.0 / 3168, A62 = -355.0 / 33, A63 = 46732.0 / 5247, A64 = 49.0 / 176,
+                    A65 = -5103.0 / 18656;
 static const double B1 = 35.0 / 384, B3 = 500.0 / 1113, B4 = 125.0 / 192, B5 = -2187.0 / 6784,
                     B6 = 11.0 / 84;
 /* b - b_hat: weights of the error estimate */
-static const double E1 = 71.0 / 57600, E3 = -71.0 / 16695, E4 = 71.0 / 1920,
-                    E5 = -17253.0 / 339200, E6 = 22.0 / 525, E7 = -1.0 / 40;
+static const double E1 = 71.0 / 57600, E3 = -71.0 / 16695, E4 = 71.0 / 1920, E5 = -17253.0 / 339200,
+                    E6 = 22.0 / 525, E7 = -1.0 / 40;
 
 static const double SAFETY = 0.9, GROW_MAX = 5.0, SHRINK_MIN = 0.2;
 
-static int all_finite(int n, const double *v)
-{
+static int all_finite(int n, const double *v) {
     for (int i = 0; i < n; i++)
         if (!isfinite(v[i])) return 0;
     return 1;
 }
 
-static double initial_step(int n, const double *x, const double *f0, const Rk45Options *o)
-{
+static double initial_step(int n, const double *x, const double *f0, const Rk45Options *o) {
     double d0 = 0.0, d1 = 0.0;
     for (int i = 0; i < n; i++) {
         double sc = o->atol + o->rtol * fabs(x[i]);
@@ -44,8 +42,7 @@ static double initial_step(int n, const double *x, const double *f0, const Rk45O
 }
 
 Rk45Result rk45_integrate(Rk45Rhs f, void *ctx, int n, double *x, double t0, double t1,
-                          const Rk45Options *opt, double *h, Rk45Stats *stats)
-{
+                          const Rk45Options *opt, double *h, Rk45Stats *stats) {
     double k1[RK45_MAX_DIM], k2[RK45_MAX_DIM], k3[RK45_MAX_DIM], k4[RK45_MAX_DIM];
     double k5[RK45_MAX_DIM], k6[RK45_MAX_DIM], k7[RK45_MAX_DIM], y[RK45_MAX_DIM];
     double xn[RK45_MAX_DIM];
@@ -82,19 +79,19 @@ Rk45Result rk45_integrate(Rk45Rhs f, void *ctx, int n, double *x, double t0, dou
             y[i] = x[i] + step * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
         f(t + C5 * step, y, k5, ctx);
         for (i = 0; i < n; i++)
-            y[i] = x[i] + step * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] +
-                                  A65 * k5[i]);
+            y[i] =
+                x[i] + step * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
         f(t + step, y, k6, ctx);
         for (i = 0; i < n; i++)
-            xn[i] = x[i] + step * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] +
-                                   B6 * k6[i]);
+            xn[i] = x[i] + step * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i]);
         f(t + step, xn, k7, ctx);
 
         double err = 0.0;
         for (i = 0; i < n; i++) {
             double sc = opt->atol + opt->rtol * fmax(fabs(x[i]), fabs(xn[i]));
-            double ei = step * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] +
-                                E6 * k6[i] + E7 * k7[i]) / sc;
+            double ei =
+                step *
+                (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]) / sc;
             err += ei * ei;
         }
         err = sqrt(err / n);
@@ -128,8 +125,7 @@ Rk45Result rk45_integrate(Rk45Rhs f, void *ctx, int n, double *x, double t0, dou
     return RK45_OK;
 }
 
-const char *rk45_result_text(Rk45Result r)
-{
+const char *rk45_result_text(Rk45Result r) {
     switch (r) {
     case RK45_OK: return "ok";
     case RK45_TOO_MANY_STEPS: return "the substep limit was reached before the end of the step";

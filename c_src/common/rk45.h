@@ -9,9 +9,9 @@
 typedef void (*Rk45Rhs)(double t, const double *x, double *dxdt, void *ctx);
 
 typedef struct {
-    double rtol;     /* relative tolerance per component (> 0) */
-    double atol;     /* absolute tolerance per component (> 0) */
-    long max_steps;  /* accepted + rejected substeps allowed for one call (>= 1) */
+    double rtol;    /* relative tolerance per component (> 0) */
+    double atol;    /* absolute tolerance per component (> 0) */
+    long max_steps; /* accepted + rejected substeps allowed for one call (>= 1) */
 } Rk45Options;
 
 typedef enum {

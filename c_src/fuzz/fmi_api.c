@@ -76,14 +76,14 @@ static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String c
     keep(env, message);
 }
 
-#define LOAD(field, name)                                                  \
-    do {                                                                   \
-        *(void **)(&a->field) = dlsym(a->so, name);                        \
-        if (!a->field) {                                                   \
-            snprintf(why, n, "%s: the binary does not export %s", path, name); \
-            fmi_close(a);                                                  \
-            return NULL;                                                   \
-        }                                                                  \
+#define LOAD(field, name)                                                                          \
+    do {                                                                                           \
+        *(void **)(&a->field) = dlsym(a->so, name);                                                \
+        if (!a->field) {                                                                           \
+            snprintf(why, n, "%s: the binary does not export %s", path, name);                     \
+            fmi_close(a);                                                                          \
+            return NULL;                                                                           \
+        }                                                                                          \
     } while (0)
 
 FmiApi *fmi_open(const char *dir, const char *id, const char *token, int version, char *why,
@@ -125,8 +125,8 @@ FmiApi *fmi_open(const char *dir, const char *id, const char *token, int version
         a->cb2.allocateMemory = calloc;
         a->cb2.freeMemory = free;
         a->cb2.componentEnvironment = a;
-        a->inst = a->instantiate2("fuzz", fmi2CoSimulation, token, resources, &a->cb2,
-                                  fmi2False, fmi2False);
+        a->inst = a->instantiate2("fuzz", fmi2CoSimulation, token, resources, &a->cb2, fmi2False,
+                                  fmi2False);
     } else {
         LOAD(instantiate3, "fmi3InstantiateCoSimulation");
         LOAD(free3, "fmi3FreeInstance");
@@ -236,8 +236,7 @@ int fmi_get_other(FmiApi *a, char type, uint32_t vr) {
 }
 
 int fmi_enter_init(FmiApi *a, double start) {
-    if (a->version == 3)
-        return (int)a->enter3(a->inst, fmi3False, 0.0, start, fmi3False, 0.0);
+    if (a->version == 3) return (int)a->enter3(a->inst, fmi3False, 0.0, start, fmi3False, 0.0);
     int s = (int)a->setup2(a->inst, fmi2False, 0.0, start, fmi2False, 0.0);
     return s > 1 ? s : (int)a->enter2(a->inst);
 }

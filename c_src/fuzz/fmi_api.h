@@ -15,7 +15,7 @@ FmiApi *fmi_open(const char *dir, const char *id, const char *token, int version
                  size_t n);
 void fmi_close(FmiApi *a);
 
-long fmi_log_count(const FmiApi *a);      /* messages logged so far */
+long fmi_log_count(const FmiApi *a); /* messages logged so far */
 const char *fmi_last_log(const FmiApi *a);
 
 /* type: 'R' Real, 'I' Integer, 'E' Enumeration, 'B' Boolean, 'S' String */
@@ -24,8 +24,8 @@ int fmi_set_int(FmiApi *a, char type, uint32_t vr, int64_t x);
 int fmi_set_bool(FmiApi *a, uint32_t vr, int x);
 int fmi_set_string(FmiApi *a, uint32_t vr, const char *s);
 int fmi_get_reals(FmiApi *a, const uint32_t *vr, size_t n, double *out);
-int fmi_get_ints(FmiApi *a, const uint32_t *vr, size_t n, int32_t *out);  /* Integer */
-int fmi_get_other(FmiApi *a, char type, uint32_t vr);  /* Integer, Enumeration, Boolean, String */
+int fmi_get_ints(FmiApi *a, const uint32_t *vr, size_t n, int32_t *out); /* Integer */
+int fmi_get_other(FmiApi *a, char type, uint32_t vr); /* Integer, Enumeration, Boolean, String */
 
 int fmi_enter_init(FmiApi *a, double start);
 int fmi_exit_init(FmiApi *a);

@@ -21,30 +21,30 @@
 #include <float.h>
 #include <math.h>
 #include <signal.h>
-#include <sys/resource.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
 
 #include "fmi_api.h"
 
-#define MAX_VARS 512
+#define MAX_VARS  512
 #define MAX_SNAPS 8
-#define HANG_S 60
+#define HANG_S    60
 #define TRACE_MAX 65536
 
 enum { INST = 1, INIT = 2, STEP = 4, FAILED = 8, TERM = 16, ERR = 32 };
-#define ALIVE (INST | INIT | STEP | FAILED | TERM | ERR)
+#define ALIVE    (INST | INIT | STEP | FAILED | TERM | ERR)
 #define READABLE (INIT | STEP | FAILED | TERM | ERR)
 
 typedef struct {
     unsigned vr;
-    char type;         /* R I E B S */
-    char causality;    /* p parameter, c calculatedParameter, i input, o output, l local */
-    char variability;  /* C constant, F fixed, T tunable, D discrete, X continuous */
+    char type;        /* R I E B S */
+    char causality;   /* p parameter, c calculatedParameter, i input, o output, l local */
+    char variability; /* C constant, F fixed, T tunable, D discrete, X continuous */
     int has_start, has_min, has_max;
     double start, min, max;
     char start_s[256];
@@ -72,7 +72,7 @@ static int g_version;
 static unsigned long long g_seed;
 static long g_sequence;
 
-static uint64_t next_u64(void) {  /* splitmix64 */
+static uint64_t next_u64(void) { /* splitmix64 */
     uint64_t z = (rng_state += 0x9E3779B97F4A7C15ull);
     z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
     z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
@@ -137,8 +137,8 @@ static int load_vars(const char *path, Vars *vs) {
         Var *v = &vs->v[vs->n];
         char type[8], caus[8], var[8], start[256], lo[64], hi[64];
         memset(v, 0, sizeof *v);
-        if (sscanf(line, "%u %7s %7s %7s %255s %63s %63s %127s", &v->vr, type, caus, var, start,
-                   lo, hi, v->name) != 8)
+        if (sscanf(line, "%u %7s %7s %7s %255s %63s %63s %127s", &v->vr, type, caus, var, start, lo,
+                   hi, v->name) != 8)
             continue;
         v->type = type[0];
         v->causality = caus[0];
@@ -216,7 +216,8 @@ static int64_t int_value(const Var *v, int extreme) {
         static const int64_t items[] = {1, 2, 3, 0, 99, -3, 2147483647LL, 4294967296LL};
         return items[pick(8)];
     }
-    int64_t lo = v->has_min ? (int64_t)v->min : INT32_MIN, hi = v->has_max ? (int64_t)v->max : INT32_MAX;
+    int64_t lo = v->has_min ? (int64_t)v->min : INT32_MIN,
+            hi = v->has_max ? (int64_t)v->max : INT32_MAX;
     switch (pick(6)) {
     case 0: return lo;
     case 1: return hi;
@@ -230,8 +231,9 @@ static int64_t int_value(const Var *v, int extreme) {
 static const char *string_value(const Var *v) {
     static char longest[2100];
     if (!longest[0]) memset(longest, 'x', sizeof longest - 1);
-    const char *choices[] = {v->start_s, v->start_s, "", "0 1; 2 3", "garbage", longest,
-                             "1 2; 0 5", "1e308 1e308; -1e308 5", "nan", "\xff\xfe"};
+    const char *choices[] = {v->start_s, v->start_s, "",         "0 1; 2 3",
+                             "garbage",  longest,    "1 2; 0 5", "1e308 1e308; -1e308 5",
+                             "nan",      "\xff\xfe"};
     return choices[pick(10)];
 }
 
@@ -294,18 +296,22 @@ static void run_sequence(FmiApi *a, const Vars *vs, int calls, Stats *st) {
         {"get", "reset"},
         {"get", "reset"}};
     static const int n_guided[6] = {4, 3, 7, 4, 2, 2};
-    static const char *const any[] = {"set", "set", "get", "get_all", "enter_init", "exit_init",
-                                      "do_step", "terminate", "reset", "get_state", "set_state",
-                                      "terminate"};
+    static const char *const any[] = {"set",        "set",       "get",       "get_all",
+                                      "enter_init", "exit_init", "do_step",   "terminate",
+                                      "reset",      "get_state", "set_state", "terminate"};
     int phase = INST, extreme = chance(0.3), n_snaps = 0;
     double time = 0.0;
     Snap snaps[MAX_SNAPS];
     double values[MAX_VARS];
     note("sequence: %s values", extreme ? "extreme" : "near-start");
     for (int c = 0; c < calls; c++) {
-        int pi = phase == INST ? 0 : phase == INIT ? 1 : phase == STEP ? 2 : phase == FAILED ? 3
-                                                                         : phase == TERM ? 4 : 5;
-        int follow = chance(0.85);  /* mostly follow the standard, to reach deep phases */
+        int pi = phase == INST     ? 0
+                 : phase == INIT   ? 1
+                 : phase == STEP   ? 2
+                 : phase == FAILED ? 3
+                 : phase == TERM   ? 4
+                                   : 5;
+        int follow = chance(0.85); /* mostly follow the standard, to reach deep phases */
         const char *act = follow ? guided[pi][pick(n_guided[pi])] : any[pick(12)];
         long logged = fmi_log_count(a);
         int allowed = 0, s;
@@ -334,7 +340,8 @@ static void run_sequence(FmiApi *a, const Vars *vs, int calls, Stats *st) {
             note("get all %d Real outputs -> %d", vs->n_real_out, s);
             for (int i = 0; s <= 1 && i < vs->n_real_out; i++)
                 if (!isfinite(values[i]))
-                    finding(a, "getting every Real output returned status %d with output vr %u = %g",
+                    finding(a,
+                            "getting every Real output returned status %d with output vr %u = %g",
                             s, vs->real_out[i], values[i]);
         } else if (!strcmp(act, "do_step")) {
             double t, h;
@@ -410,7 +417,10 @@ int main(int argc, char **argv) {
     g_seed = 1;
     for (int i = 1; i < argc; i++) {
         const char *o = argv[i], *v = i + 1 < argc ? argv[i + 1] : "";
-        if (!strcmp(o, "--trace")) { trace_live = 1; continue; }
+        if (!strcmp(o, "--trace")) {
+            trace_live = 1;
+            continue;
+        }
         i++;
         if (!strcmp(o, "--dir")) dir = v;
         else if (!strcmp(o, "--id")) id = v;
@@ -467,8 +477,8 @@ int main(int argc, char **argv) {
                  (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
     printf("fmi_fuzz %s fmi%d: %ld sequences, %ld calls, %ld steps ok, %ld discards, %ld errors, "
            "%ld warnings, %ld refused out of phase, 0 findings, %.2f s, cpu %.2f s%s\n",
-           id, g_version, st.sequences, st.calls, st.steps_ok, st.discards, st.errors,
-           st.warnings, st.refused, secs, cpu,
+           id, g_version, st.sequences, st.calls, st.steps_ok, st.discards, st.errors, st.warnings,
+           st.refused, secs, cpu,
            coverage ? "" : " (WARNING: the sequences never stepped or were never refused)");
     return coverage || sequences < 100 ? 0 : 4;
 }

@@ -29,8 +29,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     static uint8_t again[HIL_MAX_COBS * 2], out[HIL_MAX_COBS], ref[HIL_MAX_COBS];
     int ok = hil_decode(data, size, &f) == HIL_DECODE_OK;
     int ok_ref = wm_parse(data, size, &w);
-    if (ok != ok_ref) broken(ok ? "protocol.c accepts a frame the protocol refuses"
-                                : "protocol.c refuses a valid frame");
+    if (ok != ok_ref)
+        broken(ok ? "protocol.c accepts a frame the protocol refuses"
+                  : "protocol.c refuses a valid frame");
     if (ok) {
         if (f.type != w.type || f.status != w.status || f.flags != w.flags ||
             f.session != w.session || f.seq != w.seq || f.n_values != w.n_values ||
@@ -46,7 +47,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     size_t m = wm_cobs_decode(data, size, ref, sizeof ref);
     /* protocol.c returns 0 for a malformed input (and for an empty one) */
     int bad = n == 0 && size > 0, bad_ref = m == (size_t)-1;
-    if (size > 0 && !bad_ref && m == 0 && n == 0) bad = 0;  /* decodes to nothing: both fine */
+    if (size > 0 && !bad_ref && m == 0 && n == 0) bad = 0; /* decodes to nothing: both fine */
     if (bad != bad_ref) broken("the two COBS decoders disagree on whether the input is valid");
     if (!bad && size > 0) {
         if (n != m || memcmp(out, ref, n) != 0) broken("the two COBS decoders give other bytes");
@@ -110,16 +111,24 @@ int main(int argc, char **argv) {
             switch (next() % 5) {
             case 0: buf[next() % n] ^= (uint8_t)(1u << (next() % 8)); break;
             case 1: n = (size_t)(next() % n); break;
-            case 2: buf[6 + next() % 2] ^= (uint8_t)next(); wm_fix_crc(buf, n); break;
-            case 3: for (size_t i = 0; i < n; i++) buf[i] = (uint8_t)next(); break;
-            default: n = wm_cobs_encode(buf, n, enc), memcpy(buf, enc, n), buf[next() % n] = (uint8_t)next();
+            case 2:
+                buf[6 + next() % 2] ^= (uint8_t)next();
+                wm_fix_crc(buf, n);
+                break;
+            case 3:
+                for (size_t i = 0; i < n; i++) buf[i] = (uint8_t)next();
+                break;
+            default:
+                n = wm_cobs_encode(buf, n, enc), memcpy(buf, enc, n),
+                buf[next() % n] = (uint8_t)next();
             }
         }
         valid += wm_parse(buf, n, &(WmFrame){0});
         LLVMFuzzerTestOneInput(buf, n);
     }
-    printf("hil_decode_fuzz standalone: %ld inputs (%ld valid frames), decoders agree, 0 findings\n",
-           runs, valid);
+    printf(
+        "hil_decode_fuzz standalone: %ld inputs (%ld valid frames), decoders agree, 0 findings\n",
+        runs, valid);
     return 0;
 }
 #endif

@@ -35,7 +35,7 @@
 
 typedef struct {
     Server s;
-    int udp, pair;  /* the proxy's peer; the driver's end of the target's socket pair */
+    int udp, pair; /* the proxy's peer; the driver's end of the target's socket pair */
     struct sockaddr_storage proxy;
     socklen_t proxy_len;
     long burst;
@@ -44,7 +44,7 @@ typedef struct {
     size_t old_n[KEEP];
     int n_old;
     long corrupt, stale, injected, repeats, requests;
-    long snap_corrupt, snap_stale;  /* as of the last reply sent */
+    long snap_corrupt, snap_stale; /* as of the last reply sent */
     uint32_t last_seq;
     volatile int stop;
     char finding[512];
@@ -104,7 +104,7 @@ static void inject(Relay *r, const WmFrame *req, const uint8_t *rep, size_t n) {
         m = below(r, 20) == 0 ? WM_MAX_FRAME + 1 + below(r, 64) : below(r, 200);
         for (size_t i = 0; i < m; i++) out[i] = (uint8_t)rnd(r);
         break;
-    case 6:  /* an older reply again */
+    case 6: /* an older reply again */
         if (r->n_old) {
             size_t i = below(r, (size_t)r->n_old);
             memcpy(out, r->old[i], r->old_n[i]);
@@ -112,7 +112,7 @@ static void inject(Relay *r, const WmFrame *req, const uint8_t *rep, size_t n) {
             break;
         }
         /* fall through */
-    default:  /* the reply with another session, sequence number or type, CRC matching */
+    default: /* the reply with another session, sequence number or type, CRC matching */
         if (!wm_parse(rep, n, &f)) {
             snprintf(r->finding, sizeof r->finding, "the target sent an invalid reply");
             return;
@@ -128,7 +128,7 @@ static void inject(Relay *r, const WmFrame *req, const uint8_t *rep, size_t n) {
     unsigned want = req->type == HIL_HELLO ? HIL_WELCOME : HIL_REPLY;
     if (valid && f.type == want && f.seq == req->seq &&
         (req->type == HIL_HELLO || f.session == req->session))
-        return;  /* would be taken as the reply itself: not a lie a CRC can catch */
+        return; /* would be taken as the reply itself: not a lie a CRC can catch */
     to_proxy(r, out, m);
     r->injected++;
     if (valid) r->stale++;
@@ -142,8 +142,8 @@ static void *relay_main(void *arg) {
         struct pollfd pf = {r->udp, POLLIN, 0};
         if (poll(&pf, 1, 50) <= 0) continue;
         r->proxy_len = sizeof r->proxy;
-        ssize_t n = recvfrom(r->udp, buf, sizeof buf, 0, (struct sockaddr *)&r->proxy,
-                             &r->proxy_len);
+        ssize_t n =
+            recvfrom(r->udp, buf, sizeof buf, 0, (struct sockaddr *)&r->proxy, &r->proxy_len);
         WmFrame req;
         if (n < 0 || !wm_parse(buf, (size_t)n, &req)) {
             snprintf(r->finding, sizeof r->finding, "the proxy sent an invalid frame");
@@ -155,10 +155,10 @@ static void *relay_main(void *arg) {
         if (send(r->pair, buf, (size_t)n, 0) != n) break;
         if (serve_once(&r->s, 0.5) != 0) break;
         ssize_t k = recv(r->pair, rep, sizeof rep, MSG_DONTWAIT);
-        if (k <= 0) continue;  /* the target dropped it (an older request) */
+        if (k <= 0) continue; /* the target dropped it (an older request) */
         if (repeat) {
             r->repeats++;
-            r->stale++;  /* one of the two copies of this reply will be stale */
+            r->stale++; /* one of the two copies of this reply will be stale */
         } else {
             for (long i = 0; i < r->burst; i++) inject(r, &req, rep, (size_t)k);
         }

@@ -22,20 +22,20 @@
 #include "hil_target.c"
 #undef main
 
+#include <arpa/inet.h>
 #include <fcntl.h>
 #include <math.h>
-#include <arpa/inet.h>
 #include <poll.h>
 #include <stdarg.h>
 
 #include "wire_model.h"
 
-#define HISTORY 64
+#define HISTORY      64
 #define OLD_SESSIONS 8
 
 typedef struct {
     Server *s;
-    int fd;          /* the driver's end */
+    int fd; /* the driver's end */
     int serial;
     uint64_t rng;
     uint32_t seq, session;
@@ -44,7 +44,7 @@ typedef struct {
     uint8_t hist[HISTORY][WM_MAX_FRAME];
     size_t hist_n[HISTORY];
     int n_hist;
-    uint8_t old_req[HISTORY][WM_MAX_FRAME];  /* requests of earlier sessions */
+    uint8_t old_req[HISTORY][WM_MAX_FRAME]; /* requests of earlier sessions */
     size_t old_req_n[HISTORY];
     int n_old_req;
     uint8_t last_reply[WM_MAX_FRAME];
@@ -53,7 +53,7 @@ typedef struct {
     size_t rx_len;
     long injected, expected_bad, valid_injected, steps, sessions;
     double t;
-    WmFrame inputs;  /* the inputs frame template (start values) */
+    WmFrame inputs; /* the inputs frame template (start values) */
 } Driver;
 
 static void fail(Driver *d, const char *fmt, ...) {
@@ -78,10 +78,10 @@ static size_t below(Driver *d, size_t n) { return n ? (size_t)(rnd(d) % n) : 0; 
 /* ---- the wire, driver side ------------------------------------------------ */
 
 static void write_raw(Driver *d, const uint8_t *p, size_t n) {
-    while (n > 0 || !d->serial) {  /* a datagram may be empty */
+    while (n > 0 || !d->serial) { /* a datagram may be empty */
         ssize_t w = d->serial ? write(d->fd, p, n) : send(d->fd, p, n, 0);
         if (w < 0 && errno == EAGAIN) {
-            serve_once(d->s, 0.001);  /* let the target read */
+            serve_once(d->s, 0.001); /* let the target read */
             continue;
         }
         if (w < 0) fail(d, "write: %s", strerror(errno));
@@ -180,7 +180,7 @@ static void request(Driver *d, WmFrame *req, WmFrame *rep) {
 static void open_session(Driver *d) {
     Target *t = &d->s->target;
     WmFrame req, rep;
-    for (int i = 0; i < d->n_hist && d->n_old_req < HISTORY; i++) {  /* keep a few for replays */
+    for (int i = 0; i < d->n_hist && d->n_old_req < HISTORY; i++) { /* keep a few for replays */
         memcpy(d->old_req[d->n_old_req], d->hist[i], d->hist_n[i]);
         d->old_req_n[d->n_old_req++] = d->hist_n[i];
     }
@@ -193,7 +193,7 @@ static void open_session(Driver *d) {
     if (rep.type != HIL_WELCOME || rep.session == 0) fail(d, "HELLO not welcomed");
     d->session = rep.session;
     d->sessions++;
-    memset(&req, 0, sizeof req);  /* CONFIG: the start values, safe outputs 0 */
+    memset(&req, 0, sizeof req); /* CONFIG: the start values, safe outputs 0 */
     req.type = HIL_CONFIG;
     for (size_t i = 0; i < t->iface.n_params; i++)
         req.values[i] = hil_get_number(&t->m.v, t->iface.params[i]);
@@ -245,7 +245,7 @@ static Expect mutate(Driver *d, uint8_t *out, size_t *n, int *raw_stream) {
     *raw_stream = 0;
     WmFrame f;
     switch (below(d, d->serial ? 10 : 9)) {
-    case 0: {  /* 1..8 bit flips, CRC left as it was */
+    case 0: { /* 1..8 bit flips, CRC left as it was */
         int k = 1 + (int)below(d, 8);
         for (int i = 0; i < k; i++) {
             size_t bit = below(d, sn * 8);
@@ -253,16 +253,14 @@ static Expect mutate(Driver *d, uint8_t *out, size_t *n, int *raw_stream) {
         }
         break;
     }
-    case 1:  /* truncated */
-        *n = below(d, sn);
-        break;
-    case 2: {  /* extended with random bytes */
+    case 1: /* truncated */ *n = below(d, sn); break;
+    case 2: { /* extended with random bytes */
         size_t k = 1 + below(d, 16);
         for (size_t i = 0; i < k; i++) out[sn + i] = (uint8_t)rnd(d);
         *n = sn + k;
         break;
     }
-    case 3: {  /* a count that disagrees with the size, CRC made to match */
+    case 3: { /* a count that disagrees with the size, CRC made to match */
         size_t at = below(d, 2) ? 6 : WM_HEADER + 8u * (size_t)(out[6] | out[7] << 8);
         uint16_t wrong = (uint16_t)(out[at] | out[at + 1] << 8);
         wrong = (uint16_t)(wrong + 1 + below(d, 600));
@@ -271,48 +269,50 @@ static Expect mutate(Driver *d, uint8_t *out, size_t *n, int *raw_stream) {
         wm_fix_crc(out, sn);
         break;
     }
-    case 4: {  /* wrong magic, version or type, CRC made to match */
+    case 4: { /* wrong magic, version or type, CRC made to match */
         size_t at = below(d, 4);
-        out[at] = at == 3 ? (uint8_t)(below(d, 2) ? 0 : 8 + below(d, 248)) : (uint8_t)(out[at] ^ (1 + below(d, 255)));
+        out[at] = at == 3 ? (uint8_t)(below(d, 2) ? 0 : 8 + below(d, 248))
+                          : (uint8_t)(out[at] ^ (1 + below(d, 255)));
         wm_fix_crc(out, sn);
         break;
     }
-    case 5: {  /* random bytes of a random size */
+    case 5: { /* random bytes of a random size */
         size_t k = below(d, 20) == 0 ? WM_MAX_FRAME + 1 + below(d, 64) : below(d, 200);
         for (size_t i = 0; i < k; i++) out[i] = (uint8_t)rnd(d);
         *n = k;
         break;
     }
-    case 6: {  /* other content, matching CRC, but a session the target does not run */
+    case 6: { /* other content, matching CRC, but a session the target does not run */
         if (!wm_parse(src, sn, &f)) fail(d, "history holds a bad frame");
-        f.type = HIL_CONFIG + (unsigned)below(d, 4);  /* CONFIG, INIT, OUTPUTS, STEP */
+        f.type = HIL_CONFIG + (unsigned)below(d, 4); /* CONFIG, INIT, OUTPUTS, STEP */
         f.seq = (uint32_t)rnd(d);
-        do f.session = (uint32_t)rnd(d); while (f.session == d->session);
+        do f.session = (uint32_t)rnd(d);
+        while (f.session == d->session);
         if (below(d, 4) == 0) f.session = 0;
-        if (below(d, 2)) for (unsigned i = 0; i < f.n_values; i++) f.values[i] = (double)(int64_t)rnd(d);
+        if (below(d, 2))
+            for (unsigned i = 0; i < f.n_values; i++) f.values[i] = (double)(int64_t)rnd(d);
         *n = wm_build(&f, out);
         return NO_SESSION;
     }
-    case 7:  /* a request of this session again */
-        return REPLAY;
-    case 8: {  /* a request of an earlier session again */
+    case 7: /* a request of this session again */ return REPLAY;
+    case 8: { /* a request of an earlier session again */
         if (d->n_old_req == 0) return REPLAY;
         size_t i = below(d, (size_t)d->n_old_req);
         memcpy(out, d->old_req[i], d->old_req_n[i]);
         *n = d->old_req_n[i];
         if (wm_parse(out, *n, &f) && f.type != HIL_HELLO) return NO_SESSION;
-        memcpy(out, src, sn);  /* an old HELLO would open a session: replay this one's */
+        memcpy(out, src, sn); /* an old HELLO would open a session: replay this one's */
         *n = sn;
         return REPLAY;
     }
-    default: {  /* serial: COBS-level damage, sent as raw stream bytes */
+    default: { /* serial: COBS-level damage, sent as raw stream bytes */
         static uint8_t enc[WM_MAX_FRAME * 2 + 16];
         size_t m = wm_cobs_encode(out, sn, enc);
         switch (below(d, 4)) {
-        case 0: enc[below(d, m)] = (uint8_t)(m + 1 + below(d, 200)); break;  /* code overruns */
-        case 1: enc[1 + below(d, m - 1)] = 0; break;                          /* extra delimiter */
-        case 2: m = 1 + below(d, m); break;                                   /* cut short */
-        default:                                                              /* overlong run */
+        case 0: enc[below(d, m)] = (uint8_t)(m + 1 + below(d, 200)); break; /* code overruns */
+        case 1: enc[1 + below(d, m - 1)] = 0; break;                        /* extra delimiter */
+        case 2: m = 1 + below(d, m); break;                                 /* cut short */
+        default:                                                            /* overlong run */
             m = sizeof d->s->link.rx + below(d, 300);
             for (size_t i = 0; i < m; i++) enc[i] = (uint8_t)(1 + below(d, 255));
         }
@@ -338,7 +338,8 @@ static long stream_bad(const uint8_t *p, size_t n, int *valid) {
         if (p[i] != 0) continue;
         size_t k = i - start;
         if (k > 0) {
-            size_t m = k >= HIL_MAX_COBS ? (size_t)-1 : wm_cobs_decode(p + start, k, frame, WM_MAX_FRAME);
+            size_t m =
+                k >= HIL_MAX_COBS ? (size_t)-1 : wm_cobs_decode(p + start, k, frame, WM_MAX_FRAME);
             if (m != (size_t)-1 && m > 0 && wm_parse(frame, m, &f)) (*valid)++;
             else bad++;
         }
@@ -358,11 +359,11 @@ static void inject(Driver *d) {
         want_bad = stream_bad(buf, n, &valid_chunks);
     } else {
         int ok = wm_parse(buf, n, &f);
-        if (e == BAD && ok) return;  /* a mutation that happens to be a valid frame: not sent */
+        if (e == BAD && ok) return; /* a mutation that happens to be a valid frame: not sent */
         if (e != BAD && !ok) fail(d, "driver: a replay is not a valid frame");
         want_bad = e == BAD;
     }
-    if (valid_chunks) return;  /* cut COBS that still decodes to a frame: skip, it would act */
+    if (valid_chunks) return; /* cut COBS that still decodes to a frame: skip, it would act */
     long before = d->s->bad_frames;
     if (raw) write_raw(d, buf, n);
     else send_frame(d, buf, n);
@@ -393,7 +394,8 @@ static void inject(Driver *d) {
     }
     if (e == REPLAY && (f.type == HIL_HELLO || f.seq == d->seq) && replies != 1)
         fail(d, "%d replies to a repeated request that must be answered once", replies);
-    if (e == NO_SESSION && replies != 1) fail(d, "%d replies to a frame of another session", replies);
+    if (e == NO_SESSION && replies != 1)
+        fail(d, "%d replies to a frame of another session", replies);
     if (e == REPLAY && replies > 1) fail(d, "%d replies to a replayed request", replies);
     if (e != BAD) d->valid_injected++;
 }
@@ -408,7 +410,8 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--burst") && i + 1 < argc) burst = atol(argv[++i]);
         else if (!strcmp(argv[i], "--seed") && i + 1 < argc) seed = strtoull(argv[++i], NULL, 10);
         else {
-            fprintf(stderr, "usage: hil_fuzz_target --frames N [--serial] [--seed S] [--burst B]\n");
+            fprintf(stderr,
+                    "usage: hil_fuzz_target --frames N [--serial] [--seed S] [--burst B]\n");
             return 2;
         }
     }
@@ -421,13 +424,13 @@ int main(int argc, char **argv) {
         return 2;
     }
     hil_link_init(&s.link);
-    if (serial) {  /* a byte stream, as a serial port is */
+    if (serial) { /* a byte stream, as a serial port is */
         if (socketpair(AF_UNIX, SOCK_STREAM, 0, sv) != 0) return 2;
         fcntl(sv[0], F_SETFL, O_NONBLOCK);
         s.link.fd = sv[0];
         s.link.serial = 1;
         snprintf(s.link.where, sizeof s.link.where, "socket pair");
-    } else {  /* the target's own UDP server on loopback, the driver a client */
+    } else { /* the target's own UDP server on loopback, the driver a client */
         char err[512];
         struct sockaddr_in a;
         socklen_t len = sizeof a;
@@ -460,7 +463,8 @@ int main(int argc, char **argv) {
     double secs = hil_now() - t0;
     printf("hil_fuzz_target %s: %ld frames injected (%ld bad, %ld valid but foreign or replayed), "
            "bad-frame count %ld (exact), %ld steps and %ld sessions all answered, 0 findings, "
-           "%.2f s\n", serial ? "serial" : "datagram", d.injected, d.expected_bad,
-           d.valid_injected, s.bad_frames, d.steps, d.sessions, secs);
+           "%.2f s\n",
+           serial ? "serial" : "datagram", d.injected, d.expected_bad, d.valid_injected,
+           s.bad_frames, d.steps, d.sessions, secs);
     return s.bad_frames == d.expected_bad ? 0 : 1;
 }

@@ -88,7 +88,7 @@ size_t wm_cobs_encode(const uint8_t *in, size_t n, uint8_t *out) {
             continue;
         }
         out[o++] = in[i];
-        if (++code == 0xFF) {  /* 254 bytes without a zero: a block of its own */
+        if (++code == 0xFF) { /* 254 bytes without a zero: a block of its own */
             out[code_at] = code;
             code_at = o++;
             code = 1;

@@ -7,10 +7,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define WM_HEADER 32u
+#define WM_HEADER     32u
 #define WM_MAX_VALUES 256u
-#define WM_MAX_TEXT 1024u
-#define WM_MAX_FRAME (WM_HEADER + 8u * WM_MAX_VALUES + 2u + WM_MAX_TEXT + 4u)
+#define WM_MAX_TEXT   1024u
+#define WM_MAX_FRAME  (WM_HEADER + 8u * WM_MAX_VALUES + 2u + WM_MAX_TEXT + 4u)
 
 typedef struct {
     unsigned type, status, flags, n_values, text_len;

@@ -5,9 +5,9 @@
 #include "fmu_core.h"
 
 #define INST ((FmuInstance *)c)
-#define GUARD()          \
-    do {                 \
-        if (!c) return fmi2Error; \
+#define GUARD()                                                                                    \
+    do {                                                                                           \
+        if (!c) return fmi2Error;                                                                  \
     } while (0)
 
 static fmi2Status st(FmuStatus s) { return (fmi2Status)s; }
@@ -23,9 +23,8 @@ const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String guid,
-                              fmi2String resourceLocation,
-                              const fmi2CallbackFunctions *functions, fmi2Boolean visible,
-                              fmi2Boolean loggingOn) {
+                              fmi2String resourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn) {
     (void)visible;
     if (fmuType != fmi2CoSimulation) {
         if (functions && functions->logger)
@@ -48,8 +47,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
-                               fmi2Real startTime, fmi2Boolean stopTimeDefined,
-                               fmi2Real stopTime) {
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
     (void)toleranceDefined;
     (void)tolerance;
     GUARD();
@@ -184,7 +182,8 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
-                      fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+                      fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     (void)noSetFMUStatePriorToCurrentPoint;
     GUARD();
     return st(fmu_do_step(INST, currentCommunicationPoint, communicationStepSize));
@@ -204,7 +203,8 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *va
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
     GUARD();
-    if (s != fmi2LastSuccessfulTime || !value) return st(fmu_unsupported(INST, "fmi2GetRealStatus"));
+    if (s != fmi2LastSuccessfulTime || !value)
+        return st(fmu_unsupported(INST, "fmi2GetRealStatus"));
     *value = INST->d.time;
     return fmi2OK;
 }

@@ -7,9 +7,9 @@
 #include "fmu_core.h"
 
 #define INST ((FmuInstance *)instance)
-#define GUARD()                                    \
-    do {                                           \
-        if (!instance) return fmi3Error;           \
+#define GUARD()                                                                                    \
+    do {                                                                                           \
+        if (!instance) return fmi3Error;                                                           \
     } while (0)
 
 static fmi3Status st(FmuStatus s) { return (fmi3Status)s; }
@@ -119,18 +119,18 @@ fmi3Status fmi3Reset(fmi3Instance instance) {
 
 /* ---- the value types this project uses -------------------------------- */
 
-#define ACCESS(NAME, WANT, CTYPE, ELEM)                                                        \
-    fmi3Status fmi3Get##NAME(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,  \
-                             CTYPE values[], size_t nValues) {                                 \
-        GUARD();                                                                               \
-        if (counts(instance, "fmi3Get" #NAME, nvr, nValues) != fmi3OK) return fmi3Error;        \
-        return st(fmu_get(INST, "fmi3Get" #NAME, WANT, vr, nvr, (void *)values, ELEM));          \
-    }                                                                                          \
-    fmi3Status fmi3Set##NAME(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,  \
-                             const CTYPE values[], size_t nValues) {                           \
-        GUARD();                                                                               \
-        if (counts(instance, "fmi3Set" #NAME, nvr, nValues) != fmi3OK) return fmi3Error;        \
-        return st(fmu_set(INST, "fmi3Set" #NAME, WANT, vr, nvr, values, ELEM));                  \
+#define ACCESS(NAME, WANT, CTYPE, ELEM)                                                            \
+    fmi3Status fmi3Get##NAME(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,     \
+                             CTYPE values[], size_t nValues) {                                     \
+        GUARD();                                                                                   \
+        if (counts(instance, "fmi3Get" #NAME, nvr, nValues) != fmi3OK) return fmi3Error;           \
+        return st(fmu_get(INST, "fmi3Get" #NAME, WANT, vr, nvr, (void *)values, ELEM));            \
+    }                                                                                              \
+    fmi3Status fmi3Set##NAME(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,     \
+                             const CTYPE values[], size_t nValues) {                               \
+        GUARD();                                                                                   \
+        if (counts(instance, "fmi3Set" #NAME, nvr, nValues) != fmi3OK) return fmi3Error;           \
+        return st(fmu_set(INST, "fmi3Set" #NAME, WANT, vr, nvr, values, ELEM));                    \
     }
 
 ACCESS(Float64, FMU_REAL, fmi3Float64, EL_DOUBLE)
@@ -141,16 +141,16 @@ ACCESS(String, FMU_STRING, fmi3String, EL_STRING)
 
 /* ---- the value types no variable has ------------------------------------ */
 
-#define NO_TYPE(NAME, CTYPE)                                                                    \
-    fmi3Status fmi3Get##NAME(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,  \
-                             CTYPE values[], size_t nValues) {                                 \
-        (void)values, (void)nValues;                                                           \
-        return no_such_type(instance, "fmi3Get" #NAME, nvr, vr);                                \
-    }                                                                                          \
-    fmi3Status fmi3Set##NAME(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,  \
-                             const CTYPE values[], size_t nValues) {                           \
-        (void)values, (void)nValues;                                                           \
-        return no_such_type(instance, "fmi3Set" #NAME, nvr, vr);                                \
+#define NO_TYPE(NAME, CTYPE)                                                                       \
+    fmi3Status fmi3Get##NAME(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,     \
+                             CTYPE values[], size_t nValues) {                                     \
+        (void)values, (void)nValues;                                                               \
+        return no_such_type(instance, "fmi3Get" #NAME, nvr, vr);                                   \
+    }                                                                                              \
+    fmi3Status fmi3Set##NAME(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,     \
+                             const CTYPE values[], size_t nValues) {                               \
+        (void)values, (void)nValues;                                                               \
+        return no_such_type(instance, "fmi3Set" #NAME, nvr, vr);                                   \
     }
 
 NO_TYPE(Float32, fmi3Float32)
@@ -202,8 +202,7 @@ fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     return st(fmu_state_free(INST, FMUState));
 }
 
-fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState,
-                                      size_t *size) {
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
     (void)FMUState;
     GUARD();
     if (!size) return fmi3Error;
@@ -256,15 +255,15 @@ fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueRefere
 
 /* ---- everything else is refused ------------------------------------------ */
 
-#define REFUSE(NAME, ...)                                                                       \
-    fmi3Status NAME(fmi3Instance instance, __VA_ARGS__) {                                       \
-        GUARD();                                                                                \
-        return st(fmu_unsupported(INST, #NAME));                                                \
+#define REFUSE(NAME, ...)                                                                          \
+    fmi3Status NAME(fmi3Instance instance, __VA_ARGS__) {                                          \
+        GUARD();                                                                                   \
+        return st(fmu_unsupported(INST, #NAME));                                                   \
     }
-#define REFUSE0(NAME)                                                                           \
-    fmi3Status NAME(fmi3Instance instance) {                                                    \
-        GUARD();                                                                                \
-        return st(fmu_unsupported(INST, #NAME));                                                \
+#define REFUSE0(NAME)                                                                              \
+    fmi3Status NAME(fmi3Instance instance) {                                                       \
+        GUARD();                                                                                   \
+        return st(fmu_unsupported(INST, #NAME));                                                   \
     }
 
 #if defined(__GNUC__)
@@ -272,9 +271,10 @@ fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueRefere
 #pragma GCC diagnostic ignored "-Wunused-parameter"
 #endif
 REFUSE(fmi3GetNumberOfVariableDependencies, fmi3ValueReference valueReference, size_t *n)
-REFUSE(fmi3GetVariableDependencies, fmi3ValueReference dependent, size_t elementIndicesOfDependent[],
-       fmi3ValueReference independents[], size_t elementIndicesOfIndependents[],
-       fmi3DependencyKind dependencyKinds[], size_t nDependencies)
+REFUSE(fmi3GetVariableDependencies, fmi3ValueReference dependent,
+       size_t elementIndicesOfDependent[], fmi3ValueReference independents[],
+       size_t elementIndicesOfIndependents[], fmi3DependencyKind dependencyKinds[],
+       size_t nDependencies)
 REFUSE(fmi3GetDirectionalDerivative, const fmi3ValueReference unknowns[], size_t nUnknowns,
        const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,
        fmi3Float64 sensitivity[], size_t nSensitivity)
@@ -295,8 +295,8 @@ REFUSE(fmi3SetIntervalDecimal, const fmi3ValueReference vr[], size_t nvr,
 REFUSE(fmi3SetIntervalFraction, const fmi3ValueReference vr[], size_t nvr,
        const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
 REFUSE(fmi3SetShiftDecimal, const fmi3ValueReference vr[], size_t nvr, const fmi3Float64 shifts[])
-REFUSE(fmi3SetShiftFraction, const fmi3ValueReference vr[], size_t nvr,
-       const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
+REFUSE(fmi3SetShiftFraction, const fmi3ValueReference vr[], size_t nvr, const fmi3UInt64 counters[],
+       const fmi3UInt64 resolutions[])
 REFUSE0(fmi3EvaluateDiscreteStates)
 REFUSE(fmi3UpdateDiscreteStates, fmi3Boolean *discreteStatesNeedUpdate,
        fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,

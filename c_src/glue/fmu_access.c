@@ -9,8 +9,8 @@
 #include "fmu_core.h"
 #include "fmu_internal.h"
 
-static const FmuVarInfo TIME_VAR = {0u, "time", FMU_REAL, FMU_LOCAL, FMU_CONTINUOUS, 0, 0.0, 0,
-                                    false, "", false, 0.0, false, 0.0};
+static const FmuVarInfo TIME_VAR = {0u,    "time", FMU_REAL, FMU_LOCAL, FMU_CONTINUOUS, 0,  0.0, 0,
+                                    false, "",     false,    0.0,       false,          0.0};
 
 static const char *type_name(FmuType t) {
     static const char *const names[] = {"Real", "Integer", "Boolean", "String", "Enumeration"};
@@ -24,8 +24,8 @@ static bool type_ok(FmuType want, FmuType have, FmuElem elem) {
     return want == have || (elem == EL_FMI2_INT && have == FMU_ENUMERATION);
 }
 
-static FmuStatus lookup(FmuInstance *fi, const char *fn, FmuType want, FmuElem elem,
-                        uint32_t vr, const FmuVarInfo **out) {
+static FmuStatus lookup(FmuInstance *fi, const char *fn, FmuType want, FmuElem elem, uint32_t vr,
+                        const FmuVarInfo **out) {
     const FmuVarInfo *v = find_var(vr);
     if (!v) {
         fmu_error(fi, "%s: unknown value reference %u (see modelDescription.xml)", fn, vr);
@@ -44,8 +44,7 @@ static FmuStatus lookup(FmuInstance *fi, const char *fn, FmuType want, FmuElem e
  * computed Real (outputs and the values derived from them, such as a stiffness
  * or a deformation) must be finite, or the call fails. */
 FmuStatus fmu_ensure_outputs(FmuInstance *fi, const char *fn) {
-    if (fi->d.outputs_valid || !(fi->d.phase & (PH_INIT | PH_STEP | PH_STEP_FAILED)))
-        return FMU_OK;
+    if (fi->d.outputs_valid || !(fi->d.phase & (PH_INIT | PH_STEP | PH_STEP_FAILED))) return FMU_OK;
     FmuStatus s = FMU_OK;
     if (fi->d.phase == PH_INIT) s = fmu_initialize_model(fi);
     if (s <= FMU_WARNING) {
@@ -85,18 +84,35 @@ FmuStatus fmu_get(FmuInstance *fi, const char *fn, FmuType want, const uint32_t 
         case EL_DOUBLE:
             if (v->vr == 0) d = fi->d.time;
             else memcpy(&d, p, sizeof d);
-            if (!isfinite(d)) {  /* e.g. left over from a computation that failed */
-                fmu_error(fi, "%s: '%s' is %g: a non-finite value is never returned; reset the "
-                              "FMU or restore an earlier FMU state", fn, v->name, d);
+            if (!isfinite(d)) { /* e.g. left over from a computation that failed */
+                fmu_error(fi,
+                          "%s: '%s' is %g: a non-finite value is never returned; reset the "
+                          "FMU or restore an earlier FMU state",
+                          fn, v->name, d);
                 return fmu_fail(fi, FMU_ERROR);
             }
             ((double *)out)[i] = d;
             break;
-        case EL_INT32: memcpy(&k, p, sizeof k); ((int32_t *)out)[i] = k; break;
-        case EL_FMI2_INT: memcpy(&k, p, sizeof k); ((int *)out)[i] = k; break;
-        case EL_INT64: memcpy(&k, p, sizeof k); ((int64_t *)out)[i] = k; break;
-        case EL_INT_BOOL: memcpy(&b, p, sizeof b); ((int *)out)[i] = b ? 1 : 0; break;
-        case EL_BOOL: memcpy(&b, p, sizeof b); ((bool *)out)[i] = b; break;
+        case EL_INT32:
+            memcpy(&k, p, sizeof k);
+            ((int32_t *)out)[i] = k;
+            break;
+        case EL_FMI2_INT:
+            memcpy(&k, p, sizeof k);
+            ((int *)out)[i] = k;
+            break;
+        case EL_INT64:
+            memcpy(&k, p, sizeof k);
+            ((int64_t *)out)[i] = k;
+            break;
+        case EL_INT_BOOL:
+            memcpy(&b, p, sizeof b);
+            ((int *)out)[i] = b ? 1 : 0;
+            break;
+        case EL_BOOL:
+            memcpy(&b, p, sizeof b);
+            ((bool *)out)[i] = b;
+            break;
         case EL_STRING: ((const char **)out)[i] = p; break;
         }
     }
@@ -112,14 +128,18 @@ static const char *settable(const FmuInstance *fi, const FmuVarInfo *v) {
     case FMU_CALCULATED_PARAMETER: return "is a calculated parameter: the FMU computes it";
     case FMU_LOCAL: return "is a local variable: the FMU computes it";
     case FMU_INPUT:
-        return (phase & (PH_INSTANTIATED | PH_INIT | PH_STEP)) ? NULL
-               : "is an input: it can be set before and during the simulation only";
+        return (phase & (PH_INSTANTIATED | PH_INIT | PH_STEP))
+                   ? NULL
+                   : "is an input: it can be set before and during the simulation only";
     case FMU_PARAMETER:
         if (v->variability == FMU_TUNABLE)
-            return (phase & (PH_INSTANTIATED | PH_INIT | PH_STEP)) ? NULL
-                   : "is a tunable parameter: it can be set before and during the simulation only";
-        return (phase & (PH_INSTANTIATED | PH_INIT)) ? NULL
-               : "is a fixed parameter: it can only be set before initialization ends";
+            return (phase & (PH_INSTANTIATED | PH_INIT | PH_STEP))
+                       ? NULL
+                       : "is a tunable parameter: it can be set before and during the simulation "
+                         "only";
+        return (phase & (PH_INSTANTIATED | PH_INIT))
+                   ? NULL
+                   : "is a fixed parameter: it can only be set before initialization ends";
     }
     return "cannot be set";
 }
@@ -134,8 +154,8 @@ static double read_number(const void *in, size_t i, FmuElem elem) {
     }
 }
 
-static FmuStatus check_value(FmuInstance *fi, const char *fn, const FmuVarInfo *v,
-                             const void *in, size_t i, FmuElem elem) {
+static FmuStatus check_value(FmuInstance *fi, const char *fn, const FmuVarInfo *v, const void *in,
+                             size_t i, FmuElem elem) {
     if (elem == EL_STRING) {
         const char *s = ((const char *const *)in)[i];
         if (!s || strlen(s) >= FMU_STRING_MAX) {
@@ -160,12 +180,30 @@ static void store(FmuInstance *fi, const FmuVarInfo *v, const void *in, size_t i
     int32_t k;
     bool b;
     switch (elem) {
-    case EL_DOUBLE: d = ((const double *)in)[i]; memcpy(p, &d, sizeof d); break;
-    case EL_INT32: k = ((const int32_t *)in)[i]; memcpy(p, &k, sizeof k); break;
-    case EL_FMI2_INT: k = ((const int *)in)[i]; memcpy(p, &k, sizeof k); break;
-    case EL_INT64: k = (int32_t)((const int64_t *)in)[i]; memcpy(p, &k, sizeof k); break;
-    case EL_INT_BOOL: b = ((const int *)in)[i] != 0; memcpy(p, &b, sizeof b); break;
-    case EL_BOOL: b = ((const bool *)in)[i]; memcpy(p, &b, sizeof b); break;
+    case EL_DOUBLE:
+        d = ((const double *)in)[i];
+        memcpy(p, &d, sizeof d);
+        break;
+    case EL_INT32:
+        k = ((const int32_t *)in)[i];
+        memcpy(p, &k, sizeof k);
+        break;
+    case EL_FMI2_INT:
+        k = ((const int *)in)[i];
+        memcpy(p, &k, sizeof k);
+        break;
+    case EL_INT64:
+        k = (int32_t)((const int64_t *)in)[i];
+        memcpy(p, &k, sizeof k);
+        break;
+    case EL_INT_BOOL:
+        b = ((const int *)in)[i] != 0;
+        memcpy(p, &b, sizeof b);
+        break;
+    case EL_BOOL:
+        b = ((const bool *)in)[i];
+        memcpy(p, &b, sizeof b);
+        break;
     case EL_STRING: snprintf(p, FMU_STRING_MAX, "%s", ((const char *const *)in)[i]); break;
     }
 }
@@ -178,7 +216,7 @@ FmuStatus fmu_set(FmuInstance *fi, const char *fn, FmuType want, const uint32_t 
         return fmu_fail(fi, FMU_ERROR);
     }
     bool tunables = false;
-    for (size_t i = 0; i < n; i++) {  /* check everything before changing anything */
+    for (size_t i = 0; i < n; i++) { /* check everything before changing anything */
         const FmuVarInfo *v;
         if (lookup(fi, fn, want, elem, vr[i], &v) != FMU_OK) return FMU_ERROR;
         const char *why = settable(fi, v);
@@ -203,7 +241,7 @@ FmuStatus fmu_set(FmuInstance *fi, const char *fn, FmuType want, const uint32_t 
     FmuStatus s = FMU_OK;
     if (saved) {
         s = model_check(fi, &fi->d.m);
-        if (s > FMU_WARNING) memcpy(&fi->d.m, saved, sizeof *saved);  /* keep the old values */
+        if (s > FMU_WARNING) memcpy(&fi->d.m, saved, sizeof *saved); /* keep the old values */
         free(saved);
         if (s > FMU_WARNING) return fmu_fail(fi, FMU_ERROR);
     }

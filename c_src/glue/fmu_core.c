@@ -63,7 +63,7 @@ static void resource_path(char *dst, size_t size, const char *src, bool is_uri) 
     if (is_uri) {
         if (strncmp(src, "file://", 7) == 0) {
             src += 7;
-            if (*src != '/') src = strchr(src, '/') ? strchr(src, '/') : "";  /* drop host */
+            if (*src != '/') src = strchr(src, '/') ? strchr(src, '/') : ""; /* drop host */
         } else if (strncmp(src, "file:", 5) == 0) {
             src += 5;
         }
@@ -109,8 +109,9 @@ FmuInstance *fmu_create(const char *name, const char *token, const char *resourc
         return NULL;
     }
     if (!token || strcmp(token, FMU_INSTANTIATION_TOKEN) != 0) {
-        fmu_error(fi, "instantiate: token %s does not match this binary's %s: the "
-                      "modelDescription.xml and the binary come from different builds",
+        fmu_error(fi,
+                  "instantiate: token %s does not match this binary's %s: the "
+                  "modelDescription.xml and the binary come from different builds",
                   token ? token : "(null)", FMU_INSTANTIATION_TOKEN);
         free(fi);
         return NULL;
@@ -154,8 +155,9 @@ FmuStatus fmu_set_logging(FmuInstance *fi, bool on, size_t n, const char *const 
         while (c < N_CATEGORIES && categories[i] && strcmp(LOG_CATEGORIES[c], categories[i]) != 0)
             c++;
         if (c == N_CATEGORIES) {
-            fmu_error(fi, "setDebugLogging: unknown log category '%s'; known: logEvents, "
-                          "logStatusWarning, logStatusError, logAll",
+            fmu_error(fi,
+                      "setDebugLogging: unknown log category '%s'; known: logEvents, "
+                      "logStatusWarning, logStatusError, logAll",
                       categories[i] ? categories[i] : "(null)");
             return fmu_fail(fi, FMU_ERROR);
         }
@@ -169,8 +171,10 @@ FmuStatus fmu_set_logging(FmuInstance *fi, bool on, size_t n, const char *const 
 FmuStatus fmu_setup_experiment(FmuInstance *fi, double start, bool stop_defined, double stop) {
     if (fmu_require(fi, "setupExperiment", PH_INSTANTIATED) != FMU_OK) return FMU_ERROR;
     if (!isfinite(start) || (stop_defined && (!isfinite(stop) || stop < start))) {
-        fmu_error(fi, "setupExperiment: start time %g and stop time %g must be finite with "
-                      "stop >= start", start, stop);
+        fmu_error(fi,
+                  "setupExperiment: start time %g and stop time %g must be finite with "
+                  "stop >= start",
+                  start, stop);
         return fmu_fail(fi, FMU_ERROR);
     }
     fi->d.start_time = start;
@@ -219,8 +223,8 @@ FmuStatus fmu_do_step(FmuInstance *fi, double t, double h) {
         return fmu_fail(fi, FMU_ERROR);
     }
     if (!isfinite(t) || fabs(t - fi->d.time) > tol) {
-        fmu_error(fi, "doStep: communication point %.17g does not match the FMU's time %.17g",
-                  t, fi->d.time);
+        fmu_error(fi, "doStep: communication point %.17g does not match the FMU's time %.17g", t,
+                  fi->d.time);
         return fmu_fail(fi, FMU_ERROR);
     }
     if (fi->d.stop_defined && t + h > fi->d.stop_time + 1e-9 * fmax(1.0, fabs(fi->d.stop_time))) {

@@ -16,7 +16,8 @@ typedef enum {
     PH_FATAL = 1 << 6
 } FmuPhase;
 
-#define PH_ANY_ALIVE (PH_INSTANTIATED | PH_INIT | PH_STEP | PH_STEP_FAILED | PH_TERMINATED | PH_ERROR)
+#define PH_ANY_ALIVE                                                                               \
+    (PH_INSTANTIATED | PH_INIT | PH_STEP | PH_STEP_FAILED | PH_TERMINATED | PH_ERROR)
 #define PH_READABLE (PH_INIT | PH_STEP | PH_STEP_FAILED | PH_TERMINATED | PH_ERROR)
 
 /* Passes one formatted message to the importer's callback (cb_env, cb_fn). */
@@ -39,10 +40,10 @@ struct FmuInstance {
     FmuData d;
     char name[256];
     FmuLogSink sink;
-    void *cb_env;       /* the importer's environment pointer */
-    FmuCallback cb_fn;  /* the importer's logger, as the front end needs it */
+    void *cb_env;      /* the importer's environment pointer */
+    FmuCallback cb_fn; /* the importer's logger, as the front end needs it */
     bool logging_on;
-    unsigned categories;  /* bit i: LOG_CATEGORIES[i] enabled */
+    unsigned categories; /* bit i: LOG_CATEGORIES[i] enabled */
     char resource_dir[4096];
 };
 

@@ -31,8 +31,8 @@ typedef enum {
 
 /* Everything a model owns. Plain data: snapshots copy it whole. */
 typedef struct {
-    FmuVars v;     /* all variables, by name: m->v.theta_ref */
-    ModelState s;  /* the model's internal state */
+    FmuVars v;    /* all variables, by name: m->v.theta_ref */
+    ModelState s; /* the model's internal state */
 } FmuModel;
 
 typedef struct FmuInstance FmuInstance;
@@ -40,8 +40,7 @@ typedef struct FmuInstance FmuInstance;
 /* Log through the importer's callback. category: "logStatusError",
  * "logStatusWarning", "logEvents" or "logAll". Errors and warnings are always
  * passed on; the others only when the importer turned logging on. */
-void fmu_log(FmuInstance *fi, FmuStatus status, const char *category,
-             const char *fmt, ...)
+void fmu_log(FmuInstance *fi, FmuStatus status, const char *category, const char *fmt, ...)
 #if defined(__MINGW32__)
     /* mingw-w64 builds use its C99 printf (__USE_MINGW_ANSI_STDIO), not msvcrt's */
     __attribute__((format(gnu_printf, 4, 5)))
@@ -50,9 +49,9 @@ void fmu_log(FmuInstance *fi, FmuStatus status, const char *category,
 #endif
     ;
 
-#define fmu_error(fi, ...) fmu_log((fi), FMU_ERROR, "logStatusError", __VA_ARGS__)
+#define fmu_error(fi, ...)   fmu_log((fi), FMU_ERROR, "logStatusError", __VA_ARGS__)
 #define fmu_warning(fi, ...) fmu_log((fi), FMU_WARNING, "logStatusWarning", __VA_ARGS__)
-#define fmu_event(fi, ...) fmu_log((fi), FMU_OK, "logEvents", __VA_ARGS__)
+#define fmu_event(fi, ...)   fmu_log((fi), FMU_OK, "logEvents", __VA_ARGS__)
 
 /* FMU_OK if x > 0, else an error naming the parameter (for model_check). */
 static inline FmuStatus fmu_check_positive(FmuInstance *fi, const char *name, double x) {

@@ -2,13 +2,17 @@
 #ifndef FMU_VARTABLE_H
 #define FMU_VARTABLE_H
 
-#include <stddef.h>
 #include "fmu_model.h"
+#include <stddef.h>
 
 typedef enum { FMU_REAL, FMU_INTEGER, FMU_BOOLEAN, FMU_STRING, FMU_ENUMERATION } FmuType;
 
 typedef enum {
-    FMU_PARAMETER, FMU_CALCULATED_PARAMETER, FMU_INPUT, FMU_OUTPUT, FMU_LOCAL
+    FMU_PARAMETER,
+    FMU_CALCULATED_PARAMETER,
+    FMU_INPUT,
+    FMU_OUTPUT,
+    FMU_LOCAL
 } FmuCausality;
 
 typedef enum { FMU_CONSTANT, FMU_FIXED, FMU_TUNABLE, FMU_DISCRETE, FMU_CONTINUOUS } FmuVariability;
@@ -19,9 +23,9 @@ typedef struct {
     FmuType type;
     FmuCausality causality;
     FmuVariability variability;
-    size_t offset;          /* of the field in FmuVars */
+    size_t offset; /* of the field in FmuVars */
     double start_real;
-    int32_t start_int;      /* Integer and Enumeration */
+    int32_t start_int; /* Integer and Enumeration */
     bool start_bool;
     const char *start_string;
     bool has_min;
@@ -30,7 +34,7 @@ typedef struct {
     double max;
 } FmuVarInfo;
 
-extern const FmuVarInfo fmu_var_table[];  /* sorted by value reference */
+extern const FmuVarInfo fmu_var_table[]; /* sorted by value reference */
 extern const size_t fmu_var_count;
 
 /* The variable with value reference vr, or NULL. */

@@ -6,10 +6,10 @@
 #include "protocol.h"
 
 static uint64_t hash_var(uint64_t h, const FmuVarInfo *v) {
-    uint8_t tag[6] = {(uint8_t)v->vr, (uint8_t)(v->vr >> 8), (uint8_t)(v->vr >> 16),
-                      (uint8_t)(v->vr >> 24), (uint8_t)v->type, (uint8_t)v->causality};
+    uint8_t tag[6] = {(uint8_t)v->vr,         (uint8_t)(v->vr >> 8), (uint8_t)(v->vr >> 16),
+                      (uint8_t)(v->vr >> 24), (uint8_t)v->type,      (uint8_t)v->causality};
     h = hil_hash_bytes(h, tag, sizeof tag);
-    return hil_hash_bytes(h, v->name, strlen(v->name) + 1);  /* with its NUL: names stay apart */
+    return hil_hash_bytes(h, v->name, strlen(v->name) + 1); /* with its NUL: names stay apart */
 }
 
 int hil_iface_load(HilIface *f, const char **why) {
@@ -22,7 +22,8 @@ int hil_iface_load(HilIface *f, const char **why) {
         if (v->vr >= HIL_VR_BASE || v->variability == FMU_CONSTANT) continue;
         size_t *n;
         const FmuVarInfo **list;
-        if (v->causality == FMU_PARAMETER && v->type == FMU_STRING) n = &f->n_strings, list = f->strings;
+        if (v->causality == FMU_PARAMETER && v->type == FMU_STRING)
+            n = &f->n_strings, list = f->strings;
         else if (v->causality == FMU_PARAMETER) n = &f->n_params, list = f->params;
         else if (v->causality == FMU_INPUT) n = &f->n_inputs, list = f->inputs;
         else if (v->causality == FMU_OUTPUT) n = &f->n_outputs, list = f->outputs;

@@ -10,11 +10,11 @@
 
 #define HIL_IFACE_MAX 256u
 
-#define HIL_VR_BASE 100000u  /* the proxy's own variables: 100001.. */
-#define HIL_VR_SAFE 200000u  /* safe value of output vr X: parameter HIL_VR_SAFE + X */
+#define HIL_VR_BASE 100000u /* the proxy's own variables: 100001.. */
+#define HIL_VR_SAFE 200000u /* safe value of output vr X: parameter HIL_VR_SAFE + X */
 
 typedef struct {
-    const FmuVarInfo *params[HIL_IFACE_MAX]; /* numeric parameters, vr order */
+    const FmuVarInfo *params[HIL_IFACE_MAX];  /* numeric parameters, vr order */
     const FmuVarInfo *strings[HIL_IFACE_MAX]; /* String parameters, vr order */
     const FmuVarInfo *inputs[HIL_IFACE_MAX];
     const FmuVarInfo *outputs[HIL_IFACE_MAX];
@@ -25,7 +25,6 @@ typedef struct {
 /* Fill from fmu_var_table; returns 0, or -1 (with why) when the interface
  * cannot cross the link (String inputs/outputs, too many values). */
 int hil_iface_load(HilIface *iface, const char **why);
-
 
 /* A variable's value as the float64 on the wire, and back (checked: integral
  * and in range for Integer/Enumeration, 0 or 1 for Boolean). */

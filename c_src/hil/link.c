@@ -55,8 +55,9 @@ static int udp_open(HilLink *l, const char *host, int port, int server, char *er
         return -1;
     }
     int fd = socket(res->ai_family, res->ai_socktype, res->ai_protocol);
-    if (fd < 0 || (server ? bind(fd, res->ai_addr, res->ai_addrlen)
-                          : connect(fd, res->ai_addr, res->ai_addrlen)) != 0 ||
+    if (fd < 0 ||
+        (server ? bind(fd, res->ai_addr, res->ai_addrlen)
+                : connect(fd, res->ai_addr, res->ai_addrlen)) != 0 ||
         set_nonblocking(fd) != 0) {
         snprintf(err, n, "%s %s: %s", server ? "cannot listen on" : "cannot open", l->where,
                  strerror(errno));
@@ -100,8 +101,10 @@ int hil_serial_fd(HilLink *l, int fd, int baud, char *err, size_t n) {
     l->fd = fd;
     l->serial = 1;
     if (!hil_baud_supported(baud)) {
-        snprintf(err, n, "baud %d is not supported: use 9600, 19200, 38400, 57600, 115200, "
-                         "230400, 460800 or 921600", baud);
+        snprintf(err, n,
+                 "baud %d is not supported: use 9600, 19200, 38400, 57600, 115200, "
+                 "230400, 460800 or 921600",
+                 baud);
         hil_link_close(l);
         return -1;
     }
@@ -124,7 +127,7 @@ int hil_serial_fd(HilLink *l, int fd, int baud, char *err, size_t n) {
         hil_link_close(l);
         return -1;
     }
-    tcflush(fd, TCIOFLUSH);  /* bytes of an earlier session are not ours */
+    tcflush(fd, TCIOFLUSH); /* bytes of an earlier session are not ours */
     return 0;
 }
 
@@ -217,7 +220,7 @@ static int take_delimited(HilLink *l, HilFrame *f, HilDecode *bad, HilRecv *out)
         size_t i = 0;
         while (i < l->rx_len && l->rx[i] != 0) i++;
         if (i == l->rx_len) {
-            if (l->rx_len == sizeof l->rx) {  /* no delimiter in a full buffer: garbage */
+            if (l->rx_len == sizeof l->rx) { /* no delimiter in a full buffer: garbage */
                 l->rx_len = 0;
                 l->rx_skip = 1;
             }
@@ -229,7 +232,7 @@ static int take_delimited(HilLink *l, HilFrame *f, HilDecode *bad, HilRecv *out)
         memmove(l->rx, l->rx + i + 1, l->rx_len - i - 1);
         l->rx_len -= i + 1;
         l->rx_skip = 0;
-        if (i == 0 && !skipped) continue;  /* two delimiters in a row: no frame */
+        if (i == 0 && !skipped) continue; /* two delimiters in a row: no frame */
         *bad = skipped ? HIL_DECODE_LENGTH : n == 0 ? HIL_DECODE_SHORT : hil_decode(frame, n, f);
         *out = *bad == HIL_DECODE_OK ? HIL_RECV_FRAME : HIL_RECV_BAD;
         return 1;
@@ -251,7 +254,7 @@ HilRecv hil_link_recv(HilLink *l, HilFrame *f, double deadline, HilDecode *bad) 
         if (l->serial) {
             ssize_t r = read(l->fd, l->rx + l->rx_len, sizeof l->rx - l->rx_len);
             if (r == 0) {
-                errno = EIO;  /* readable with nothing to read: the device hung up */
+                errno = EIO; /* readable with nothing to read: the device hung up */
                 return HIL_RECV_ERROR;
             }
             if (r < 0) {

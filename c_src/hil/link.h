@@ -11,29 +11,29 @@
 
 typedef struct {
     int fd;
-    int serial;            /* 1: byte stream with COBS framing */
-    int server;            /* UDP: reply to the last sender */
+    int serial;              /* 1: byte stream with COBS framing */
+    int server;              /* UDP: reply to the last sender */
     unsigned char peer[128]; /* struct sockaddr_storage of the last sender */
     unsigned peer_len;
     uint8_t rx[HIL_MAX_COBS]; /* serial: bytes of a frame not yet delimited */
     size_t rx_len;
-    int rx_skip;           /* serial: drop bytes up to the next delimiter (overlong) */
-    char where[320];       /* "udp 127.0.0.1:47012" or "serial /dev/ttyACM0" for messages */
+    int rx_skip;     /* serial: drop bytes up to the next delimiter (overlong) */
+    char where[320]; /* "udp 127.0.0.1:47012" or "serial /dev/ttyACM0" for messages */
 } HilLink;
 
 typedef enum {
-    HIL_RECV_FRAME = 1,    /* a frame decoded into *f */
-    HIL_RECV_TIMEOUT = 0,  /* nothing before the deadline */
-    HIL_RECV_BAD = -2,     /* bytes arrived that are no valid frame (*bad says why) */
-    HIL_RECV_ERROR = -1    /* the link failed: errno says why (ECONNREFUSED, EIO, ...) */
+    HIL_RECV_FRAME = 1,   /* a frame decoded into *f */
+    HIL_RECV_TIMEOUT = 0, /* nothing before the deadline */
+    HIL_RECV_BAD = -2,    /* bytes arrived that are no valid frame (*bad says why) */
+    HIL_RECV_ERROR = -1   /* the link failed: errno says why (ECONNREFUSED, EIO, ...) */
 } HilRecv;
 
-double hil_now(void);      /* monotonic clock, s */
+double hil_now(void); /* monotonic clock, s */
 void hil_link_init(HilLink *l);
 int hil_udp_client(HilLink *l, const char *host, int port, char *err, size_t n);
 int hil_udp_server(HilLink *l, const char *host, int port, char *err, size_t n);
 int hil_serial_open(HilLink *l, const char *device, int baud, char *err, size_t n);
-int hil_serial_fd(HilLink *l, int fd, int baud, char *err, size_t n);  /* an open fd */
+int hil_serial_fd(HilLink *l, int fd, int baud, char *err, size_t n); /* an open fd */
 void hil_link_close(HilLink *l);
 int hil_baud_supported(int baud);
 

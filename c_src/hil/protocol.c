@@ -93,7 +93,8 @@ HilDecode hil_decode(const uint8_t *in, size_t n, HilFrame *f) {
     if (nv > HIL_MAX_VALUES || n < HIL_HEADER_SIZE + 8u * nv + 2u + 4u) return HIL_DECODE_LENGTH;
     const uint8_t *p = in + HIL_HEADER_SIZE + 8u * nv;
     uint16_t tl = get_u16(p);
-    if (tl > HIL_MAX_TEXT || n != HIL_HEADER_SIZE + 8u * nv + 2u + tl + 4u) return HIL_DECODE_LENGTH;
+    if (tl > HIL_MAX_TEXT || n != HIL_HEADER_SIZE + 8u * nv + 2u + tl + 4u)
+        return HIL_DECODE_LENGTH;
     f->type = in[3];
     f->status = in[4];
     f->flags = in[5];
@@ -103,7 +104,8 @@ HilDecode hil_decode(const uint8_t *in, size_t n, HilFrame *f) {
     f->time = double_of(get_u64(in + 16));
     f->hash = get_u64(in + 24);
     f->h = double_of(f->hash);
-    for (uint16_t i = 0; i < nv; i++) f->values[i] = double_of(get_u64(in + HIL_HEADER_SIZE + 8u * i));
+    for (uint16_t i = 0; i < nv; i++)
+        f->values[i] = double_of(get_u64(in + HIL_HEADER_SIZE + 8u * i));
     f->text_len = tl;
     memcpy(f->text, p + 2, tl);
     f->text[tl] = '\0';

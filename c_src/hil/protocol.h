@@ -6,12 +6,12 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define HIL_MAGIC 0x4856u        /* bytes 'V' 'H' on the wire */
-#define HIL_VERSION 1u
+#define HIL_MAGIC       0x4856u /* bytes 'V' 'H' on the wire */
+#define HIL_VERSION     1u
 #define HIL_HEADER_SIZE 32u
-#define HIL_MAX_VALUES 256u
-#define HIL_MAX_TEXT 1024u
-#define HIL_MAX_FRAME (HIL_HEADER_SIZE + 8u * HIL_MAX_VALUES + 2u + HIL_MAX_TEXT + 4u)
+#define HIL_MAX_VALUES  256u
+#define HIL_MAX_TEXT    1024u
+#define HIL_MAX_FRAME   (HIL_HEADER_SIZE + 8u * HIL_MAX_VALUES + 2u + HIL_MAX_TEXT + 4u)
 /* COBS adds one byte per 254 plus the code byte; +1 for the 0x00 delimiter. */
 #define HIL_MAX_COBS (HIL_MAX_FRAME + HIL_MAX_FRAME / 254u + 2u)
 
@@ -26,33 +26,34 @@ typedef enum {
 } HilType;
 
 /* flags of a REPLY */
-#define HIL_FLAG_NO_SESSION 0x01u /* the target does not know this session: handshake again */
-#define HIL_FLAG_WATCHDOG 0x02u   /* the target's watchdog tripped since the last frame */
+#define HIL_FLAG_NO_SESSION  0x01u /* the target does not know this session: handshake again */
+#define HIL_FLAG_WATCHDOG    0x02u /* the target's watchdog tripped since the last frame */
 #define HIL_FLAG_HAS_OUTPUTS 0x04u
-#define HIL_FLAG_PIPELINED 0x08u  /* STEP request: reply with the outputs at t (these inputs, before the step) */
+#define HIL_FLAG_PIPELINED                                                                         \
+    0x08u /* STEP request: reply with the outputs at t (these inputs, before the step) */
 
 typedef struct {
     uint8_t type;
-    uint8_t status;      /* replies: FMU status 0 ok .. 4 fatal */
+    uint8_t status; /* replies: FMU status 0 ok .. 4 fatal */
     uint8_t flags;
     uint32_t session;
     uint32_t seq;
     double time;
-    double h;            /* STEP: step size */
-    uint64_t hash;       /* HELLO, WELCOME: interface hash (same 8 bytes as h) */
+    double h;      /* STEP: step size */
+    uint64_t hash; /* HELLO, WELCOME: interface hash (same 8 bytes as h) */
     uint16_t n_values;
     double values[HIL_MAX_VALUES];
     uint16_t text_len;
-    char text[HIL_MAX_TEXT + 1];  /* NUL-terminated copy; may hold inner NULs (CONFIG) */
+    char text[HIL_MAX_TEXT + 1]; /* NUL-terminated copy; may hold inner NULs (CONFIG) */
 } HilFrame;
 
 typedef enum {
     HIL_DECODE_OK = 0,
-    HIL_DECODE_SHORT,    /* shorter than a header + CRC */
-    HIL_DECODE_CRC,      /* CRC-32 mismatch */
+    HIL_DECODE_SHORT, /* shorter than a header + CRC */
+    HIL_DECODE_CRC,   /* CRC-32 mismatch */
     HIL_DECODE_MAGIC,
     HIL_DECODE_VERSION,
-    HIL_DECODE_LENGTH,   /* counts disagree with the size */
+    HIL_DECODE_LENGTH, /* counts disagree with the size */
     HIL_DECODE_TYPE
 } HilDecode;
 

@@ -98,7 +98,8 @@ typedef struct {
 
 static int read_list(FILE *f, const char *key, int *n, unsigned *vr) {
     char word[32];
-    if (fscanf(f, "%31s %d", word, n) != 2 || strcmp(word, key) != 0 || *n < 0 || *n > MAXV) return 0;
+    if (fscanf(f, "%31s %d", word, n) != 2 || strcmp(word, key) != 0 || *n < 0 || *n > MAXV)
+        return 0;
     for (int i = 0; i < *n; i++)
         if (fscanf(f, "%u", &vr[i]) != 1) return 0;
     return 1;
@@ -108,11 +109,13 @@ static int read_script(FILE *f, Script *s) {
     char word[32], hex[32];
     if (fscanf(f, "%31s %d", word, &s->fmi) != 2 || strcmp(word, "fmi") != 0) return 0;
     if (fscanf(f, "%31s %255s", word, s->token) != 2 || strcmp(word, "token") != 0) return 0;
-    if (fscanf(f, "%31s %4095s", word, s->resources) != 2 || strcmp(word, "resources") != 0) return 0;
+    if (fscanf(f, "%31s %4095s", word, s->resources) != 2 || strcmp(word, "resources") != 0)
+        return 0;
     if (fscanf(f, "%31s %31s", word, hex) != 2 || strcmp(word, "step") != 0) return 0;
     s->h = from_hex(hex);
     if (fscanf(f, "%31s %d", word, &s->steps) != 2 || strcmp(word, "steps") != 0) return 0;
-    if (!read_list(f, "inputs", &s->nin, s->in) || !read_list(f, "outputs", &s->nout, s->out)) return 0;
+    if (!read_list(f, "inputs", &s->nin, s->in) || !read_list(f, "outputs", &s->nout, s->out))
+        return 0;
     if (!read_list(f, "reals", &s->npar, s->par)) return 0;
     for (int i = 0; i < s->npar; i++) {
         if (fscanf(f, "%31s", hex) != 1) return 0;
@@ -142,8 +145,10 @@ static int run2(FILE *f, const Script *s) {
     fmi2CallbackFunctions cb = {log2cb, calloc, free, NULL, NULL};
     fmi2InstantiateTYPE *inst = (fmi2InstantiateTYPE *)sym("fmi2Instantiate");
     fmi2SetupExperimentTYPE *setup = (fmi2SetupExperimentTYPE *)sym("fmi2SetupExperiment");
-    fmi2EnterInitializationModeTYPE *enter = (fmi2EnterInitializationModeTYPE *)sym("fmi2EnterInitializationMode");
-    fmi2ExitInitializationModeTYPE *exit_ = (fmi2ExitInitializationModeTYPE *)sym("fmi2ExitInitializationMode");
+    fmi2EnterInitializationModeTYPE *enter =
+        (fmi2EnterInitializationModeTYPE *)sym("fmi2EnterInitializationMode");
+    fmi2ExitInitializationModeTYPE *exit_ =
+        (fmi2ExitInitializationModeTYPE *)sym("fmi2ExitInitializationMode");
     fmi2SetRealTYPE *set = (fmi2SetRealTYPE *)sym("fmi2SetReal");
     fmi2GetRealTYPE *get = (fmi2GetRealTYPE *)sym("fmi2GetReal");
     fmi2DoStepTYPE *step = (fmi2DoStepTYPE *)sym("fmi2DoStep");
@@ -151,14 +156,16 @@ static int run2(FILE *f, const Script *s) {
     fmi2SetIntegerTYPE *seti = (fmi2SetIntegerTYPE *)sym("fmi2SetInteger");
     double u[MAXV], y[MAXV];
     fmi2Integer e[MAXV];
-    fmi2Component c = inst("replay", fmi2CoSimulation, s->token, s->resources, &cb, fmi2False, fmi2False);
+    fmi2Component c =
+        inst("replay", fmi2CoSimulation, s->token, s->resources, &cb, fmi2False, fmi2False);
     int st;
     if (!c) return fail(3, -1);
     for (int i = 0; i < s->nenum; i++) e[i] = (fmi2Integer)s->en_value[i];
     if ((s->npar && (st = set(c, s->par, (size_t)s->npar, s->par_value))) ||
         (s->nenum && (st = seti(c, s->en, (size_t)s->nenum, e))))
         return fail(st, -1);
-    if ((st = setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0)) || (st = enter(c))) return fail(st, -1);
+    if ((st = setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0)) || (st = enter(c)))
+        return fail(st, -1);
     if (s->steps > 0 && !read_inputs(f, s, u)) return fail(9, 0);
     if ((s->nin && (st = set(c, s->in, (size_t)s->nin, u))) || (st = exit_(c))) return fail(st, -1);
     for (int n = 0; n <= s->steps; n++) {
@@ -177,8 +184,10 @@ static int run2(FILE *f, const Script *s) {
 static int run3(FILE *f, const Script *s) {
     fmi3InstantiateCoSimulationTYPE *inst =
         (fmi3InstantiateCoSimulationTYPE *)sym("fmi3InstantiateCoSimulation");
-    fmi3EnterInitializationModeTYPE *enter = (fmi3EnterInitializationModeTYPE *)sym("fmi3EnterInitializationMode");
-    fmi3ExitInitializationModeTYPE *exit_ = (fmi3ExitInitializationModeTYPE *)sym("fmi3ExitInitializationMode");
+    fmi3EnterInitializationModeTYPE *enter =
+        (fmi3EnterInitializationModeTYPE *)sym("fmi3EnterInitializationMode");
+    fmi3ExitInitializationModeTYPE *exit_ =
+        (fmi3ExitInitializationModeTYPE *)sym("fmi3ExitInitializationMode");
     fmi3SetFloat64TYPE *set = (fmi3SetFloat64TYPE *)sym("fmi3SetFloat64");
     fmi3GetFloat64TYPE *get = (fmi3GetFloat64TYPE *)sym("fmi3GetFloat64");
     fmi3DoStepTYPE *step = (fmi3DoStepTYPE *)sym("fmi3DoStep");
@@ -189,8 +198,8 @@ static int run3(FILE *f, const Script *s) {
     fmi3Boolean event, terminate, early;
     fmi3Float64 last;
     int st;
-    fmi3Instance c = inst("replay", s->token, s->resources, fmi3False, fmi3False, fmi3False, fmi3False,
-                          NULL, 0, NULL, log3cb, NULL);
+    fmi3Instance c = inst("replay", s->token, s->resources, fmi3False, fmi3False, fmi3False,
+                          fmi3False, NULL, 0, NULL, log3cb, NULL);
     if (!c) return fail(3, -1);
     for (int i = 0; i < s->nenum; i++) e[i] = (fmi3Int64)s->en_value[i];
     if ((s->npar && (st = set(c, s->par, (size_t)s->npar, s->par_value, (size_t)s->npar))) ||
@@ -207,7 +216,8 @@ static int run3(FILE *f, const Script *s) {
         if (n == s->steps) break;
         if (n > 0 && !read_inputs(f, s, u)) return fail(9, n);
         if (s->nin && (st = set(c, s->in, (size_t)s->nin, u, (size_t)s->nin))) return fail(st, n);
-        if ((st = step(c, n * s->h, s->h, fmi3True, &event, &terminate, &early, &last))) return fail(st, n);
+        if ((st = step(c, n * s->h, s->h, fmi3True, &event, &terminate, &early, &last)))
+            return fail(st, n);
     }
     freei(c);
     return 0;

@@ -36,21 +36,22 @@ static void put(const char *f, double x, double y) {
 int main(void) {
     board_init();
     setvbuf(stdout, NULL, _IONBF, 0);
-    volatile double ts = 0.012, tau = 0.05;  /* not folded by the compiler (it rounds exactly) */
-    put("exp", -ts / tau, exp(-ts / tau));     /* PIDScheduler's default gain smoothing */
+    volatile double ts = 0.012, tau = 0.05; /* not folded by the compiler (it rounds exactly) */
+    put("exp", -ts / tau, exp(-ts / tau));  /* PIDScheduler's default gain smoothing */
     for (int i = 0; i < N; i++) {
-        double x = uniform(-2.0, 0.0);  /* exp(-Ts / tau) */
+        double x = uniform(-2.0, 0.0); /* exp(-Ts / tau) */
         put("exp", x, exp(x));
     }
     for (int i = 0; i < N; i++) {
-        double x = uniform(-3.2, 3.2);  /* joint angles */
+        double x = uniform(-3.2, 3.2); /* joint angles */
         put("sin", x, sin(x));
         put("cos", x, cos(x));
     }
     for (int i = 0; i < N; i++) {
-        double x = exp(uniform(-12.0, 6.0));  /* an error norm */
+        double x = exp(uniform(-12.0, 6.0)); /* an error norm */
         put("pow", x, pow(x, -0.2));
     }
     printf("end\n");
-    for (;;) {}
+    for (;;) {
+    }
 }

@@ -8,13 +8,13 @@
 #include <stdint.h>
 
 extern const char board_name[];
-extern const uint32_t board_cpu_hz;  /* core clock: the unit of board_ticks() */
+extern const uint32_t board_cpu_hz; /* core clock: the unit of board_ticks() */
 
-void board_init(void);               /* clocks, UART at FW_BAUD, cycle counter, SysTick */
-int board_uart_getc(void);           /* the next received byte, or -1 if none */
-void board_uart_putc(uint8_t c);     /* blocks while the transmitter is full */
-void board_debug_write(const char *s, size_t n);  /* text; may drop it (no console) */
-uint64_t board_ticks(void);          /* core clock cycles since board_init */
+void board_init(void);           /* clocks, UART at FW_BAUD, cycle counter, SysTick */
+int board_uart_getc(void);       /* the next received byte, or -1 if none */
+void board_uart_putc(uint8_t c); /* blocks while the transmitter is full */
+void board_debug_write(const char *s, size_t n); /* text; may drop it (no console) */
+uint64_t board_ticks(void);                      /* core clock cycles since board_init */
 void board_idle(void);               /* nothing received: wait a little (or not at all) */
 uint64_t ticks_extend(uint32_t now); /* cortexm.c: a 32-bit counter made 64-bit */
 void systick_start(void);            /* cortexm.c: 1 kHz interrupt */

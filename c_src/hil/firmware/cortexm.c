@@ -7,7 +7,7 @@
 
 #include "board.h"
 
-#define REG(a) (*(volatile uint32_t *)(a))
+#define REG(a)   (*(volatile uint32_t *)(a))
 #define SYST_CSR REG(0xE000E010u)
 #define SYST_RVR REG(0xE000E014u)
 #define SYST_CVR REG(0xE000E018u)
@@ -19,7 +19,7 @@ int main(void);
 
 void Reset_Handler(void) {
 #ifdef __ARM_FP
-    REG(0xE000ED88u) |= 0xFu << 20;  /* CPACR: the FPU on (CP10, CP11) before any FP code */
+    REG(0xE000ED88u) |= 0xFu << 20; /* CPACR: the FPU on (CP10, CP11) before any FP code */
     __asm volatile("dsb\n\tisb");
 #endif
     const uint32_t *src = &_sidata;
@@ -27,13 +27,15 @@ void Reset_Handler(void) {
     for (uint32_t *dst = &_sbss; dst < &_ebss;) *dst++ = 0;
     SCB_VTOR = (uint32_t)(uintptr_t)fw_vectors;
     main();
-    for (;;) {}
+    for (;;) {
+    }
 }
 
-static void SysTick_Handler(void) {}  /* a wake-up only */
+static void SysTick_Handler(void) {} /* a wake-up only */
 
 static void Default_Handler(void) {
-    for (;;) {}  /* a fault: the host's deadline and the board's reset button take over */
+    for (;;) {
+    } /* a fault: the host's deadline and the board's reset button take over */
 }
 
 /* Device interrupts go to board_irq(n), n = the IRQ number. */
@@ -46,16 +48,40 @@ static void Irq_Handler(void) {
 
 #define IRQ4 Irq_Handler, Irq_Handler, Irq_Handler, Irq_Handler
 __attribute__((section(".vectors"), used)) const void *const fw_vectors[16 + 48] = {
-    &_estack, Reset_Handler, Default_Handler, Default_Handler, /* NMI, HardFault */
-    Default_Handler, Default_Handler, Default_Handler, 0, 0, 0, 0,   /* MemManage .. */
-    Default_Handler, Default_Handler, 0, Default_Handler, SysTick_Handler, /* SVC .. SysTick */
-    IRQ4, IRQ4, IRQ4, IRQ4, IRQ4, IRQ4, IRQ4, IRQ4, IRQ4, IRQ4, IRQ4, IRQ4,
+    &_estack,
+    Reset_Handler,
+    Default_Handler,
+    Default_Handler, /* NMI, HardFault */
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    0,
+    0,
+    0,
+    0, /* MemManage .. */
+    Default_Handler,
+    Default_Handler,
+    0,
+    Default_Handler,
+    SysTick_Handler, /* SVC .. SysTick */
+    IRQ4,
+    IRQ4,
+    IRQ4,
+    IRQ4,
+    IRQ4,
+    IRQ4,
+    IRQ4,
+    IRQ4,
+    IRQ4,
+    IRQ4,
+    IRQ4,
+    IRQ4,
 };
 
 void systick_start(void) {
     SYST_RVR = board_cpu_hz / 1000u - 1u;
     SYST_CVR = 0;
-    SYST_CSR = 7u;  /* processor clock, interrupt, enable */
+    SYST_CSR = 7u; /* processor clock, interrupt, enable */
 }
 
 /* A board's free-running 32-bit up-counter at the core clock, made 64-bit:

@@ -16,7 +16,7 @@
 #include "target_glue.h"
 
 #ifndef FW_WATCHDOG_MS
-#define FW_WATCHDOG_MS 100  /* as hil-target's --watchdog 0.1 */
+#define FW_WATCHDOG_MS 100 /* as hil-target's --watchdog 0.1 */
 #endif
 #ifndef FW_STATS_EVERY
 #define FW_STATS_EVERY 100
@@ -31,14 +31,14 @@ typedef struct {
 static struct {
     Target target;
     uint32_t session, last_seq, hello_seq;
-    uint8_t welcome[HIL_MAX_FRAME];     /* a repeated HELLO gets the same WELCOME */
+    uint8_t welcome[HIL_MAX_FRAME]; /* a repeated HELLO gets the same WELCOME */
     size_t welcome_n;
-    uint8_t last_reply[HIL_MAX_FRAME];  /* for a repeated request */
+    uint8_t last_reply[HIL_MAX_FRAME]; /* for a repeated request */
     size_t last_reply_n;
     uint64_t last_frame;
     int watchdog_tripped;
     uint64_t rng;
-    Ticks step, request;  /* controller step alone; a whole STEP request, decode to encode */
+    Ticks step, request; /* controller step alone; a whole STEP request, decode to encode */
     uint32_t steps, bad_frames;
 } fw;
 
@@ -75,15 +75,15 @@ static void report(void) {
     uint32_t sm = fw.step.n ? (uint32_t)(fw.step.sum / fw.step.n) : 0;
     uint32_t rm = fw.request.n ? (uint32_t)(fw.request.sum / fw.request.n) : 0;
     debug("hil-fw stats steps=%lu step_min=%lu step_mean=%lu step_max=%lu request_mean=%lu "
-          "request_max=%lu cpu_hz=%lu bad_frames=%lu\n", (unsigned long)fw.steps,
-          (unsigned long)fw.step.min, (unsigned long)sm, (unsigned long)fw.step.max,
-          (unsigned long)rm, (unsigned long)fw.request.max, (unsigned long)board_cpu_hz,
-          (unsigned long)fw.bad_frames);
+          "request_max=%lu cpu_hz=%lu bad_frames=%lu\n",
+          (unsigned long)fw.steps, (unsigned long)fw.step.min, (unsigned long)sm,
+          (unsigned long)fw.step.max, (unsigned long)rm, (unsigned long)fw.request.max,
+          (unsigned long)board_cpu_hz, (unsigned long)fw.bad_frames);
 }
 
 static uint32_t new_session(void) {
     uint32_t id;
-    do {  /* xorshift64 over the clock: a new id per handshake, never 0 */
+    do { /* xorshift64 over the clock: a new id per handshake, never 0 */
         fw.rng ^= board_ticks();
         fw.rng ^= fw.rng << 13;
         fw.rng ^= fw.rng >> 7;
@@ -124,15 +124,16 @@ static void handle(uint64_t t0) {
     if (req.type == HIL_HELLO) {
         if (fw.session && req.seq == fw.hello_seq && req.hash == t->iface.hash)
             send_bytes(fw.welcome, fw.welcome_n);
-        else
-            hello();
+        else hello();
         return;
     }
     if (req.session == 0 || req.session != fw.session) {
         rep.status = FMU_ERROR;
         rep.flags = HIL_FLAG_NO_SESSION;
-        rep.text_len = (uint16_t)snprintf(rep.text, sizeof rep.text, "this target does not know "
-                                          "session %lu: handshake again", (unsigned long)req.session);
+        rep.text_len = (uint16_t)snprintf(rep.text, sizeof rep.text,
+                                          "this target does not know "
+                                          "session %lu: handshake again",
+                                          (unsigned long)req.session);
         send_bytes(frame_buf, encode_reply(frame_buf));
         return;
     }
@@ -140,7 +141,7 @@ static void handle(uint64_t t0) {
         send_bytes(fw.last_reply, fw.last_reply_n);
         return;
     }
-    if (req.seq - fw.last_seq > 0x7fffffffu || req.seq == fw.last_seq) return;  /* older: drop */
+    if (req.seq - fw.last_seq > 0x7fffffffu || req.seq == fw.last_seq) return; /* older: drop */
     fw.last_seq = req.seq;
     if (fw.watchdog_tripped) rep.flags |= HIL_FLAG_WATCHDOG;
     fw.watchdog_tripped = 0;
@@ -196,14 +197,15 @@ int main(void) {
     if (target_load(&fw.target, FW_ROM_DIR, 0, &why) != 0) {
         for (;;) {
             debug("hil-fw: %s cannot run behind the HIL link: %s\n", FMU_MODEL_IDENTIFIER, why);
-            for (uint64_t t = board_ticks(); board_ticks() - t < board_cpu_hz;) {}
+            for (uint64_t t = board_ticks(); board_ticks() - t < board_cpu_hz;) {
+            }
         }
     }
     uint64_t h = fw.target.iface.hash;
     debug("hil-fw %s on %s interface %08lx%08lx cpu_hz %lu\n", FMU_MODEL_IDENTIFIER, board_name,
           (unsigned long)(h >> 32), (unsigned long)(h & 0xffffffffu), (unsigned long)board_cpu_hz);
     size_t n = 0;
-    int skip = 0;  /* an overlong frame: drop bytes up to the next delimiter */
+    int skip = 0; /* an overlong frame: drop bytes up to the next delimiter */
     fw.last_frame = board_ticks();
     for (;;) {
         int c = board_uart_getc();

@@ -5,10 +5,10 @@
 
 #include <stddef.h>
 
-#define FW_ROM_DIR "/rom"  /* what fmu_resource_dir() gives the model */
+#define FW_ROM_DIR "/rom" /* what fmu_resource_dir() gives the model */
 
 typedef struct {
-    const char *name;            /* flat, as in the FMU's resources/ folder */
+    const char *name; /* flat, as in the FMU's resources/ folder */
     const unsigned char *data;
     size_t size;
 } FwFile;

@@ -74,7 +74,7 @@ int _close(int fd) {
 
 int _read(int fd, char *buf, int n) {
     const FwFile *f = rom_file(fd);
-    if (!f) return 0;  /* stdin: nothing */
+    if (!f) return 0; /* stdin: nothing */
     size_t *pos = &open_files[fd - FIRST_FD].pos, left = f->size - *pos;
     size_t k = (size_t)n < left ? (size_t)n : left;
     memcpy(buf, f->data + *pos, k);
@@ -94,8 +94,9 @@ int _write(int fd, const char *buf, int n) {
 int _lseek(int fd, int offset, int whence) {
     const FwFile *f = rom_file(fd);
     if (!f) return 0;
-    long base = whence == SEEK_SET ? 0 : whence == SEEK_CUR ? (long)open_files[fd - FIRST_FD].pos
-                                                            : (long)f->size;
+    long base = whence == SEEK_SET   ? 0
+                : whence == SEEK_CUR ? (long)open_files[fd - FIRST_FD].pos
+                                     : (long)f->size;
     long pos = base + offset;
     if (pos < 0 || pos > (long)f->size) {
         errno = EINVAL;
@@ -138,5 +139,6 @@ int _getpid(void) { return 1; }
 
 void _exit(int status) {
     (void)status;
-    for (;;) {}
+    for (;;) {
+    }
 }

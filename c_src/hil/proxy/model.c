@@ -21,8 +21,8 @@
 #include "iface.h"
 #include "link.h"
 
-#define SETUP_RESEND 0.05  /* s between repeats of a handshake, CONFIG or INIT frame */
-#define N_SLOTS 128
+#define SETUP_RESEND 0.05 /* s between repeats of a handshake, CONFIG or INIT frame */
+#define N_SLOTS      128
 
 /* The link of one instance, outside ModelState: snapshots copy ModelState. */
 typedef struct {
@@ -41,7 +41,7 @@ static const HilIface *iface(void) {
     static HilIface f;
     static int loaded = 0;
     const char *why;
-    if (!loaded && hil_iface_load(&f, &why) == 0) loaded = 1;  /* build_hil.py checked it */
+    if (!loaded && hil_iface_load(&f, &why) == 0) loaded = 1; /* build_hil.py checked it */
     return &f;
 }
 
@@ -91,7 +91,8 @@ static int reply_values_ok(const HilFrame *req, const HilFrame *rep) {
         if (!isfinite(x)) return 0;
         if (v->type != FMU_REAL && (x != floor(x) || fabs(x) > 2147483647.0)) return 0;
         if (v->type == FMU_BOOLEAN && x != 0.0 && x != 1.0) return 0;
-        if (v->type == FMU_ENUMERATION && ((v->has_min && x < v->min) || (v->has_max && x > v->max)))
+        if (v->type == FMU_ENUMERATION &&
+            ((v->has_min && x < v->min) || (v->has_max && x > v->max)))
             return 0;
     }
     return 1;
@@ -140,16 +141,16 @@ static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double de
         }
         if (resend <= 0.0 || now_s() >= deadline) {
             if (now_s() >= deadline) return EX_MISSED;
-            continue;  /* woke a little early */
+            continue; /* woke a little early */
         }
-        hil_link_send_bytes(&s->link, bytes, n, deadline);  /* time to repeat the request */
+        hil_link_send_bytes(&s->link, bytes, n, deadline); /* time to repeat the request */
         next += resend;
     }
 }
 
 static void link_signature(const FmuModel *m, char *out, size_t n) {
-    snprintf(out, n, "%d|%s|%d|%s|%d", (int)m->v.transport, m->v.host, (int)m->v.port,
-             m->v.device, (int)m->v.baud);
+    snprintf(out, n, "%d|%s|%d|%s|%d", (int)m->v.transport, m->v.host, (int)m->v.port, m->v.device,
+             (int)m->v.baud);
 }
 
 static int open_link(FmuModel *m, Slot *s, char *why, size_t n) {
@@ -175,19 +176,23 @@ static void describe_failure(const FmuModel *m, const Slot *s, Ex e, int err, co
                              char *why, size_t n) {
     const char *where = s->link.where;
     if (e == EX_MISSED)
-        snprintf(why, n, "no valid reply to %s from the hil-target at %.300s within the deadline", what,
-                 where);
+        snprintf(why, n, "no valid reply to %s from the hil-target at %.300s within the deadline",
+                 what, where);
     else if (e == EX_NO_SESSION)
-        snprintf(why, n, "the hil-target at %.300s restarted (it does not know this session): the "
-                 "proxy handshakes again and the controller restarts from its initial state", where);
+        snprintf(why, n,
+                 "the hil-target at %.300s restarted (it does not know this session): the "
+                 "proxy handshakes again and the controller restarts from its initial state",
+                 where);
     else if (err == ECONNREFUSED)
-        snprintf(why, n, "nobody listens at %.300s: start `hil-target-%.100s --udp %d` (or check 'host' "
-                 "and 'port')", where, m->v.hil_controller, (int)m->v.port);
+        snprintf(why, n,
+                 "nobody listens at %.300s: start `hil-target-%.100s --udp %d` (or check 'host' "
+                 "and 'port')",
+                 where, m->v.hil_controller, (int)m->v.port);
     else if (s->link.serial && (err == EIO || err == ENXIO || err == ENODEV || err == EBADF))
-        snprintf(why, n, "serial device '%.300s' is gone (%s): check the cable; the proxy reopens it",
+        snprintf(why, n,
+                 "serial device '%.300s' is gone (%s): check the cable; the proxy reopens it",
                  m->v.device, strerror(err));
-    else
-        snprintf(why, n, "%s failed on %.300s: %s", what, where, strerror(err));
+    else snprintf(why, n, "%s failed on %.300s: %s", what, where, strerror(err));
 }
 
 /* HELLO: a new session on a target that runs the same interface. */
@@ -200,7 +205,8 @@ static Ex hello(FmuModel *m, Slot *s, double deadline, double resend, char *why,
     req.text_len = (uint16_t)snprintf(req.text, sizeof req.text, "%s", m->v.hil_controller);
     Ex e = exchange(m, s, &req, &rep, deadline, resend, &err);
     if (e == EX_REFUSED) {
-        snprintf(why, n, "interface mismatch: this proxy forwards %.100s (interface %016llx) but the "
+        snprintf(why, n,
+                 "interface mismatch: this proxy forwards %.100s (interface %016llx) but the "
                  "hil-target at %.300s runs %.100s (interface %016llx): start hil-target-%.100s "
                  "there",
                  m->v.hil_controller, (unsigned long long)iface()->hash, s->link.where, rep.text,
@@ -243,8 +249,7 @@ static Ex config(FmuModel *m, Slot *s, double deadline, double resend, char *why
     Ex e = exchange(m, s, &req, &rep, deadline, resend, &err);
     if (e == EX_REFUSED)
         snprintf(why, n, "the hil-target refused the parameters: %.1024s", rep.text);
-    else if (e != EX_OK)
-        describe_failure(m, s, e, err, "the parameters (CONFIG)", why, n);
+    else if (e != EX_OK) describe_failure(m, s, e, err, "the parameters (CONFIG)", why, n);
     return e;
 }
 
@@ -281,14 +286,13 @@ static Ex with_inputs(FmuModel *m, Slot *s, uint8_t type, double t, double h, do
     if (e == EX_OK) {
         keep_outputs(m, &rep, inputs, type == HIL_STEP ? t + h : t);
         if (rep.flags & HIL_FLAG_WATCHDOG) {
-            snprintf(why, n, "the hil-target's watchdog tripped before this %s (no frame for "
-                     "longer than its timeout): its actuators were at their safe values", what);
+            snprintf(why, n,
+                     "the hil-target's watchdog tripped before this %s (no frame for "
+                     "longer than its timeout): its actuators were at their safe values",
+                     what);
             if (*status < FMU_WARNING) *status = FMU_WARNING;
-        }
-        else if (rep.status == FMU_WARNING)
-            snprintf(why, n, "hil-target: %.1024s", rep.text);
-        else
-            why[0] = '\0';
+        } else if (rep.status == FMU_WARNING) snprintf(why, n, "hil-target: %.1024s", rep.text);
+        else why[0] = '\0';
     } else if (e == EX_REFUSED) {
         snprintf(why, n, "hil-target (%s at t = %.17g): %.1024s", what, t, rep.text);
     } else {
@@ -308,9 +312,10 @@ static FmuStatus missed(FmuInstance *fi, FmuModel *m, const char *why) {
     m->s.step_missed = 1;
     show_diagnostics(m);
     if (m->v.on_miss == HilPolicy_error && m->s.missed_consecutive >= m->v.max_missed) {
-        fmu_error(fi, "%s; that is %d consecutive misses (max_missed = %d, on_miss = error, "
-                  "deadline %g s; missed %d, corrupt %d, stale %d in all)", why,
-                  (int)m->s.missed_consecutive, (int)m->v.max_missed, m->v.deadline,
+        fmu_error(fi,
+                  "%s; that is %d consecutive misses (max_missed = %d, on_miss = error, "
+                  "deadline %g s; missed %d, corrupt %d, stale %d in all)",
+                  why, (int)m->s.missed_consecutive, (int)m->v.max_missed, m->v.deadline,
                   (int)m->s.missed_total, (int)m->s.corrupt_total, (int)m->s.stale_total);
         return FMU_ERROR;
     }
@@ -334,14 +339,15 @@ static Slot *ready_slot(FmuInstance *fi, FmuModel *m) {
 void model_free(FmuModel *m) { slot_release(m); }
 
 void model_reset(FmuModel *m) {
-    slot_release(m);  /* also the link of an earlier instance at this address */
+    slot_release(m); /* also the link of an earlier instance at this address */
     memset(&m->s, 0, sizeof m->s);
 }
 
 static FmuStatus check_link_parameters(FmuInstance *fi, const FmuModel *m) {
     const char *why = NULL;
     if (iface()->hash == 0) why = "the controller's interface cannot cross the link";
-    else if (!(m->v.deadline > 0.0 && m->v.deadline <= 10.0)) why = "'deadline' must be in (0, 10] s";
+    else if (!(m->v.deadline > 0.0 && m->v.deadline <= 10.0))
+        why = "'deadline' must be in (0, 10] s";
     else if (!(m->v.setup_timeout > 0.0 && m->v.setup_timeout <= 600.0))
         why = "'setup_timeout' must be in (0, 600] s";
     else if (m->v.transport == HilTransport_udp && m->v.host[0] == '\0')
@@ -351,9 +357,11 @@ static FmuStatus check_link_parameters(FmuInstance *fi, const FmuModel *m) {
     else if (m->v.transport == HilTransport_serial && !hil_baud_supported((int)m->v.baud))
         why = "'baud' must be one of 9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600";
     if (!why) return FMU_OK;
-    fmu_error(fi, "bad parameter: %s (deadline = %g, setup_timeout = %g, host = '%s', port = %d, "
-              "device = '%s', baud = %d)", why, m->v.deadline, m->v.setup_timeout, m->v.host,
-              (int)m->v.port, m->v.device, (int)m->v.baud);
+    fmu_error(fi,
+              "bad parameter: %s (deadline = %g, setup_timeout = %g, host = '%s', port = %d, "
+              "device = '%s', baud = %d)",
+              why, m->v.deadline, m->v.setup_timeout, m->v.host, (int)m->v.port, m->v.device,
+              (int)m->v.baud);
     return FMU_ERROR;
 }
 
@@ -419,7 +427,7 @@ static void present(FmuModel *m) {
         const FmuVarInfo *out = f->outputs[i];
         const FmuVarInfo *sv = fmu_var_find(HIL_VR_SAFE + out->vr);
         double x = safe && sv ? hil_get_number(&m->v, sv) : m->s.out[i];
-        hil_set_number(&m->v, out, x);  /* checked when the reply came */
+        hil_set_number(&m->v, out, x); /* checked when the reply came */
     }
     show_diagnostics(m);
 }
@@ -440,8 +448,7 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
         if (s && s->open && s->session && !m->s.need_sync)
             e = with_inputs(m, s, HIL_OUTPUTS, t, 0.0, now_s() + budget,
                             m->s.stepping ? 0.0 : SETUP_RESEND, why, sizeof why, &status);
-        else
-            snprintf(why, sizeof why, "no session with the hil-target to compute the outputs");
+        else snprintf(why, sizeof why, "no session with the hil-target to compute the outputs");
         if (e == EX_REFUSED || (e != EX_OK && !m->s.stepping)) {
             fmu_error(fi, "%s", why);
             return FMU_ERROR;
@@ -472,11 +479,13 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     m->s.stepping = 1;
     Slot *s = ready_slot(fi, m);
     if (!s) return FMU_ERROR;
-    if ((m->s.need_sync || !s->open || !s->session) && resync(m, s, t, deadline, why, sizeof why) != 0)
+    if ((m->s.need_sync || !s->open || !s->session) &&
+        resync(m, s, t, deadline, why, sizeof why) != 0)
         return missed(fi, m, why);
     Ex e = with_inputs(m, s, HIL_STEP, t, h, deadline, 0.0, why, sizeof why, &status);
     if (e == EX_REFUSED) {
-        fmu_log(fi, status, status == FMU_DISCARD ? "logStatusWarning" : "logStatusError", "%s", why);
+        fmu_log(fi, status, status == FMU_DISCARD ? "logStatusWarning" : "logStatusError", "%s",
+                why);
         return status;
     }
     if (e != EX_OK) {

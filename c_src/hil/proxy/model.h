@@ -7,7 +7,7 @@
 
 #include <stdint.h>
 
-#define HIL_PROXY_MAX 256
+#define HIL_PROXY_MAX  256
 #define MODEL_HAS_FREE /* model_free closes the link when the instance is freed */
 
 typedef struct {
@@ -16,9 +16,9 @@ typedef struct {
     double cache_time;              /* and the time */
     int32_t cache_valid;
     int32_t have_out;
-    int32_t step_missed;            /* the last step got no valid reply */
-    int32_t stepping;               /* a step was made: exchanges use the step deadline */
-    int32_t need_sync;              /* handshake, CONFIG and INIT again before the next step */
+    int32_t step_missed; /* the last step got no valid reply */
+    int32_t stepping;    /* a step was made: exchanges use the step deadline */
+    int32_t need_sync;   /* handshake, CONFIG and INIT again before the next step */
     int32_t missed_total, missed_consecutive, corrupt_total, stale_total, resync_total;
     int32_t link_ok;
     double rtt;

@@ -4,12 +4,12 @@
 #define _POSIX_C_SOURCE 200809L
 
 #include <errno.h>
+#include <netinet/in.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
-#include <netinet/in.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -23,8 +23,8 @@
 typedef struct {
     double drop, late, corrupt, duplicate, reorder; /* probabilities per STEP reply */
     double late_s;
-    long from, until;  /* STEP frames (1-based) the faults apply to */
-    long crash_after;  /* exit without a reply on STEP frame crash_after + 1 */
+    long from, until; /* STEP frames (1-based) the faults apply to */
+    long crash_after; /* exit without a reply on STEP frame crash_after + 1 */
     uint64_t rng;
     FILE *log;
 } Faults;
@@ -38,7 +38,10 @@ typedef struct {
 #define MAX_PENDING 64
 
 static volatile sig_atomic_t stop_requested;
-static void on_signal(int sig) { (void)sig; stop_requested = 1; }
+static void on_signal(int sig) {
+    (void)sig;
+    stop_requested = 1;
+}
 
 static void usage(const char *prog) {
     fprintf(stderr,
@@ -103,18 +106,18 @@ typedef struct {
     Faults faults;
     uint32_t session;
     uint32_t last_seq;
-    uint32_t hello_seq;              /* a repeated HELLO gets the same WELCOME, no new session */
+    uint32_t hello_seq; /* a repeated HELLO gets the same WELCOME, no new session */
     HilFrame welcome;
     uint8_t last_reply[HIL_MAX_FRAME]; /* for a repeated request */
     size_t last_reply_n;
     long steps;
     Pending late[MAX_PENDING];
     int n_late;
-    Pending held;  /* a reordered reply, sent after the next one */
+    Pending held; /* a reordered reply, sent after the next one */
     int has_held;
     double watchdog_s, last_frame;
     int watchdog_tripped;
-    long bad_frames;  /* bytes that were no valid frame, dropped */
+    long bad_frames; /* bytes that were no valid frame, dropped */
 } Server;
 
 static uint32_t new_session(Server *s) {
@@ -132,9 +135,11 @@ static void hello(Server *s, const HilFrame *req, HilFrame *rep) {
     snprintf(rep->text, sizeof rep->text, "%s", FMU_MODEL_IDENTIFIER);
     if (req->hash != s->target.iface.hash) {
         rep->status = FMU_ERROR;
-        fprintf(stderr, "hil-target: refused a proxy for '%s' (interface %016llx): this target "
-                "runs %s (interface %016llx)\n", req->text, (unsigned long long)req->hash,
-                FMU_MODEL_IDENTIFIER, (unsigned long long)s->target.iface.hash);
+        fprintf(stderr,
+                "hil-target: refused a proxy for '%s' (interface %016llx): this target "
+                "runs %s (interface %016llx)\n",
+                req->text, (unsigned long long)req->hash, FMU_MODEL_IDENTIFIER,
+                (unsigned long long)s->target.iface.hash);
     } else {
         s->session = new_session(s);
         s->last_seq = req->seq;
@@ -173,7 +178,7 @@ static void send_step_reply(Server *s, const HilFrame *req, const uint8_t *bytes
     } else if (r < f->drop + f->late + f->corrupt + f->duplicate + f->reorder && !s->has_held) {
         memcpy(s->held.bytes, bytes, n);
         s->held.n = n;
-        s->has_held = 2;  /* sent after the next STEP reply */
+        s->has_held = 2; /* sent after the next STEP reply */
         log_fault(f, "reorder", s->steps, req);
     } else {
         hil_link_send_bytes(&s->link, bytes, n, now + 0.1);
@@ -209,7 +214,7 @@ static void handle(Server *s, const HilFrame *req) {
         hil_link_send(&s->link, &rep, hil_now() + 0.1);
         return;
     }
-    if (req->seq == s->last_seq && s->last_reply_n > 0) {  /* the same request again */
+    if (req->seq == s->last_seq && s->last_reply_n > 0) { /* the same request again */
         hil_link_send_bytes(&s->link, s->last_reply, s->last_reply_n, hil_now() + 0.1);
         return;
     }
@@ -251,7 +256,10 @@ static int parse_args(int argc, char **argv, Server *s, const char **udp_port, c
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         int bad = 0;
-        if (!strcmp(a, "--verbose")) { *verbose = 1; continue; }
+        if (!strcmp(a, "--verbose")) {
+            *verbose = 1;
+            continue;
+        }
         if (!strcmp(a, "--help")) return -1;
         if (!v) {
             fprintf(stderr, "hil-target: option %s needs a value\n", a);
@@ -332,7 +340,7 @@ static int open_link(Server *s, const char *udp_port, const char *bind, const ch
 static void watchdog(Server *s, double now) {
     if (s->watchdog_s <= 0.0 || !s->target.initialized || s->watchdog_tripped) return;
     if (now - s->last_frame < s->watchdog_s) return;
-    s->watchdog_tripped = 1;  /* the actuators would now get s->target.safe */
+    s->watchdog_tripped = 1; /* the actuators would now get s->target.safe */
     fprintf(stderr, "hil-target: watchdog: no frame for %.3f s: outputs at their safe values\n",
             now - s->last_frame);
 }
@@ -357,7 +365,7 @@ static int serve_once(Server *s, double wait_s) {
             fprintf(stderr, "hil-target: dropped a bad frame: %s (%ld so far)\n",
                     hil_decode_error(bad), s->bad_frames);
     } else if (r == HIL_RECV_ERROR) {
-        if (s->link.serial && (errno == EIO || errno == ENXIO)) {  /* the other side closed */
+        if (s->link.serial && (errno == EIO || errno == ENXIO)) { /* the other side closed */
             struct timespec pause = {0, 10000000};
             nanosleep(&pause, NULL);
         } else if (errno != ECONNREFUSED) {
@@ -384,8 +392,8 @@ int main(int argc, char **argv) {
         return 2;
     }
     if (target_load(&s.target, resources, verbose, &why) != 0) {
-        fprintf(stderr, "hil-target: %s cannot run behind the HIL link: %s\n",
-                FMU_MODEL_IDENTIFIER, why);
+        fprintf(stderr, "hil-target: %s cannot run behind the HIL link: %s\n", FMU_MODEL_IDENTIFIER,
+                why);
         return 2;
     }
     if (open_link(&s, udp_port, bind, serial, serial_fd, baud) != 0) return 1;

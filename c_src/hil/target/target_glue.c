@@ -67,8 +67,10 @@ static FmuStatus set_value(Target *t, const FmuVarInfo *v, double x) {
 
 static FmuStatus set_inputs(Target *t, const HilFrame *req) {
     if (req->n_values != t->iface.n_inputs) {
-        fmu_log(&t->fi, FMU_ERROR, "logStatusError", "frame has %u input values, the controller "
-                "has %zu inputs", (unsigned)req->n_values, t->iface.n_inputs);
+        fmu_log(&t->fi, FMU_ERROR, "logStatusError",
+                "frame has %u input values, the controller "
+                "has %zu inputs",
+                (unsigned)req->n_values, t->iface.n_inputs);
         return FMU_ERROR;
     }
     for (size_t i = 0; i < t->iface.n_inputs; i++) {
@@ -97,18 +99,22 @@ void target_config(Target *t, const HilFrame *req, HilFrame *rep) {
     FmuStatus s = FMU_OK;
     t->fi.last_message[0] = '\0';
     if (req->n_values != f->n_params + f->n_outputs) {
-        fmu_log(&t->fi, FMU_ERROR, "logStatusError", "CONFIG has %u values, the controller needs "
-                "%zu parameters + %zu safe outputs", (unsigned)req->n_values, f->n_params,
-                f->n_outputs);
+        fmu_log(&t->fi, FMU_ERROR, "logStatusError",
+                "CONFIG has %u values, the controller needs "
+                "%zu parameters + %zu safe outputs",
+                (unsigned)req->n_values, f->n_params, f->n_outputs);
         s = FMU_ERROR;
     }
-    for (size_t i = 0; s == FMU_OK && i < f->n_params; i++) s = set_value(t, f->params[i], req->values[i]);
-    size_t at = 0;  /* String parameters: NUL-terminated, one after the other */
+    for (size_t i = 0; s == FMU_OK && i < f->n_params; i++)
+        s = set_value(t, f->params[i], req->values[i]);
+    size_t at = 0; /* String parameters: NUL-terminated, one after the other */
     for (size_t i = 0; s == FMU_OK && i < f->n_strings; i++) {
         size_t n = at < req->text_len ? strnlen(req->text + at, req->text_len - at) : 0;
         if (at + n >= req->text_len || n >= FMU_STRING_MAX) {
-            fmu_log(&t->fi, FMU_ERROR, "logStatusError", "CONFIG text does not hold String "
-                    "parameter '%s'", f->strings[i]->name);
+            fmu_log(&t->fi, FMU_ERROR, "logStatusError",
+                    "CONFIG text does not hold String "
+                    "parameter '%s'",
+                    f->strings[i]->name);
             s = FMU_ERROR;
             break;
         }
@@ -117,7 +123,7 @@ void target_config(Target *t, const HilFrame *req, HilFrame *rep) {
     }
     if (s == FMU_OK) s = model_check(&t->fi, &t->m);
     if (s > FMU_WARNING) {
-        t->m = saved;  /* like fmu_access.c: a refused value leaves the old ones */
+        t->m = saved; /* like fmu_access.c: a refused value leaves the old ones */
     } else {
         for (size_t i = 0; i < f->n_outputs; i++) t->safe[i] = req->values[f->n_params + i];
     }
@@ -153,7 +159,8 @@ void target_step(Target *t, const HilFrame *req, HilFrame *rep) {
     }
     int pipelined = (req->flags & HIL_FLAG_PIPELINED) != 0;
     if (s == FMU_OK) s = set_inputs(t, req);
-    if (s == FMU_OK && pipelined) s = outputs_into(t, req->time, rep); /* the answer to these inputs */
+    if (s == FMU_OK && pipelined)
+        s = outputs_into(t, req->time, rep); /* the answer to these inputs */
     if (s <= FMU_WARNING) {
         FmuStatus s1 = model_step(&t->fi, &t->m, req->time, req->h);
         if (s1 > s) s = s1;

@@ -20,12 +20,12 @@ typedef struct {
     FmuModel m;
     HilIface iface;
     double time;
-    double safe[HIL_IFACE_MAX];  /* per output, from the last CONFIG */
+    double safe[HIL_IFACE_MAX]; /* per output, from the last CONFIG */
     int initialized;
 } Target;
 
 int target_load(Target *t, const char *resources, int verbose, const char **why);
-void target_restart(Target *t);   /* start values + model_reset: a new session */
+void target_restart(Target *t); /* start values + model_reset: a new session */
 
 /* Each handles one request frame and fills the reply (status, values, text). */
 void target_config(Target *t, const HilFrame *req, HilFrame *rep);

@@ -6,9 +6,9 @@
 #include <math.h>
 #include <string.h>
 
-#include "fmu_model.h"
 #include "avsa_map.h"
 #include "avsa_rig.h"
+#include "fmu_model.h"
 #include "ham_file.h"
 
 #define DEG2RAD 0.017453292519943295 /* pi / 180 */
@@ -17,8 +17,7 @@
 #define STEP_TOLERANCE (1e-6 * HAM_TS)
 
 /* The parameters of one Table 1 column, in declaration order a1 a2 a3 r1 r2 r3. */
-static HamCoeffs table1_column(const FmuVars *v, int i)
-{
+static HamCoeffs table1_column(const FmuVars *v, int i) {
     HamCoeffs c;
     const double *p[AVSA_NMODELS][6] = {
         {&v->a1_dV1, &v->a2_dV1, &v->a3_dV1, &v->r1_dV1, &v->r2_dV1, &v->r3_dV1},
@@ -35,8 +34,7 @@ static HamCoeffs table1_column(const FmuVars *v, int i)
     return c;
 }
 
-static LinTf eq5_model(const FmuVars *v, int i)
-{
+static LinTf eq5_model(const FmuVars *v, int i) {
     const double *p[AVSA_NMODELS][7] = {
         {&v->G1_num0, &v->G1_num1, &v->G1_num2, &v->G1_den0, &v->G1_den1, &v->G1_den2, &v->G1_den3},
         {&v->G2_num0, &v->G2_num1, &v->G2_num2, &v->G2_den0, &v->G2_den1, &v->G2_den2, &v->G2_den3},
@@ -51,29 +49,20 @@ static LinTf eq5_model(const FmuVars *v, int i)
     return g;
 }
 
-static double limit_deg(const FmuModel *m)
-{
-    return m->v.theta_limit * RAD2DEG;
-}
+static double limit_deg(const FmuModel *m) { return m->v.theta_limit * RAD2DEG; }
 
-static double position_deg(const FmuModel *m)
-{
+static double position_deg(const FmuModel *m) {
     return m->v.model == PlantModel_linear ? m->s.ls.x[0] : m->s.hs.y[0];
 }
 
-static bool at_stop(const FmuModel *m)
-{
+static bool at_stop(const FmuModel *m) {
     return m->v.model == PlantModel_linear ? m->s.lin_at_stop : m->s.hs.at_stop;
 }
 
-static double saturate(double x, double lim)
-{
-    return x > lim ? lim : (x < -lim ? -lim : x);
-}
+static double saturate(double x, double lim) { return x > lim ? lim : (x < -lim ? -lim : x); }
 
 /* The rig's parameters from the FMU's (model = physical; README.md). */
-static AvsaRigParams rig_params(const FmuVars *v)
-{
+static AvsaRigParams rig_params(const FmuVars *v) {
     AvsaRigParams p;
     p.c[0] = v->spring_c0;
     p.c[1] = v->spring_c1;
@@ -104,22 +93,20 @@ static AvsaRigParams rig_params(const FmuVars *v)
 }
 
 /* what an incremental encoder with encoder_ppr pulses per revolution counts */
-static double encoder_reading(const FmuVars *v, double theta)
-{
+static double encoder_reading(const FmuVars *v, double theta) {
     double q = 2.0 * 3.14159265358979323846 / (double)v->encoder_ppr;
     return q * floor(theta / q);
 }
 
-static FmuStatus check_physical(FmuInstance *fi, const FmuVars *v)
-{
-    const char *names[] = {"r_pulley", "r_link", "R_a", "L_a", "k_t", "J_m", "J_link",
-                           "spring_c1", "spring_c3", "rtol", "atol"};
-    const double vals[] = {v->r_pulley, v->r_link, v->R_a, v->L_a, v->k_t, v->J_m, v->J_link,
-                           v->spring_c1, v->spring_c3, v->rtol, v->atol};
-    const char *nn[] = {"b_m", "b_link", "V_wind1", "V_wind2", "V_pay1", "V_pay2", "mu1", "mu2",
-                        "k_stop", "c_stop", "spring_c0"};
-    const double nv[] = {v->b_m, v->b_link, v->V_wind1, v->V_wind2, v->V_pay1, v->V_pay2, v->mu1,
-                         v->mu2, v->k_stop, v->c_stop, v->spring_c0};
+static FmuStatus check_physical(FmuInstance *fi, const FmuVars *v) {
+    const char *names[] = {"r_pulley", "r_link",    "R_a",       "L_a",  "k_t", "J_m",
+                           "J_link",   "spring_c1", "spring_c3", "rtol", "atol"};
+    const double vals[] = {v->r_pulley, v->r_link,    v->R_a,       v->L_a,  v->k_t, v->J_m,
+                           v->J_link,   v->spring_c1, v->spring_c3, v->rtol, v->atol};
+    const char *nn[] = {"b_m", "b_link", "V_wind1", "V_wind2", "V_pay1",   "V_pay2",
+                        "mu1", "mu2",    "k_stop",  "c_stop",  "spring_c0"};
+    const double nv[] = {v->b_m, v->b_link, v->V_wind1, v->V_wind2, v->V_pay1,   v->V_pay2,
+                         v->mu1, v->mu2,    v->k_stop,  v->c_stop,  v->spring_c0};
     size_t i;
     for (i = 0; i < sizeof vals / sizeof vals[0]; i++)
         if (fmu_check_positive(fi, names[i], vals[i])) return FMU_ERROR;
@@ -130,36 +117,32 @@ static FmuStatus check_physical(FmuInstance *fi, const FmuVars *v)
         }
     }
     if (v->encoder_ppr < 1 || v->max_substeps < 1) {
-        fmu_error(fi, "parameter '%s' = %d: must be >= 1", v->encoder_ppr < 1 ? "encoder_ppr"
-                  : "max_substeps", v->encoder_ppr < 1 ? (int)v->encoder_ppr : (int)v->max_substeps);
+        fmu_error(fi, "parameter '%s' = %d: must be >= 1",
+                  v->encoder_ppr < 1 ? "encoder_ppr" : "max_substeps",
+                  v->encoder_ppr < 1 ? (int)v->encoder_ppr : (int)v->max_substeps);
         return FMU_ERROR;
     }
     return FMU_OK;
 }
 
 /* (u, dV) as the model sees them: V1, V2 saturated, then the section 3.1 rule. */
-static void model_input(const FmuModel *m, double *u, double *dV)
-{
+static void model_input(const FmuModel *m, double *u, double *dV) {
     avsa_combine(saturate(m->v.V1, m->v.V_limit), saturate(m->v.V2, m->v.V_limit), u, dV);
 }
 
-static double stiffness_of(const FmuModel *m, double u, double dV)
-{
+static double stiffness_of(const FmuModel *m, double u, double dV) {
     bool cw = m->v.stiffness_branch == StiffnessBranch_direction ? u < 0.0 : position_deg(m) > 0.0;
     return avsa_stiffness_from_dv(cw ? AVSA_CW : AVSA_CCW, dV);
 }
 
-void model_reset(FmuModel *m)
-{
-    memset(&m->s, 0, sizeof m->s);
-}
+void model_reset(FmuModel *m) { memset(&m->s, 0, sizeof m->s); }
 
-FmuStatus model_check(FmuInstance *fi, FmuModel *m)
-{
+FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
     const FmuVars *v = &m->v;
     int i;
     if (!(v->V_limit > 0.0)) {
-        fmu_error(fi, "parameter 'V_limit' = %g V: must be > 0 (the rig's motors take 12 V)", v->V_limit);
+        fmu_error(fi, "parameter 'V_limit' = %g V: must be > 0 (the rig's motors take 12 V)",
+                  v->V_limit);
         return FMU_ERROR;
     }
     if (!(v->theta_limit > 0.0)) {
@@ -168,15 +151,18 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m)
         return FMU_ERROR;
     }
     if (!(fabs(v->theta0) <= v->theta_limit)) {
-        fmu_error(fi, "parameter 'theta0' = %g rad: must lie within the stops +-theta_limit = %g rad",
+        fmu_error(fi,
+                  "parameter 'theta0' = %g rad: must lie within the stops +-theta_limit = %g rad",
                   v->theta0, v->theta_limit);
         return FMU_ERROR;
     }
     if (!(v->stiffness_min > 0.0) || !(v->stiffness_start > 0.0) || !(v->pad_pole > 0.0)) {
-        const char *name = !(v->stiffness_min > 0.0) ? "stiffness_min"
-                           : !(v->stiffness_start > 0.0) ? "stiffness_start" : "pad_pole";
-        double val = !(v->stiffness_min > 0.0) ? v->stiffness_min
-                     : !(v->stiffness_start > 0.0) ? v->stiffness_start : v->pad_pole;
+        const char *name = !(v->stiffness_min > 0.0)     ? "stiffness_min"
+                           : !(v->stiffness_start > 0.0) ? "stiffness_start"
+                                                         : "pad_pole";
+        double val = !(v->stiffness_min > 0.0)     ? v->stiffness_min
+                     : !(v->stiffness_start > 0.0) ? v->stiffness_start
+                                                   : v->pad_pole;
         fmu_error(fi, "parameter '%s' = %g: must be > 0", name, val);
         return FMU_ERROR;
     }
@@ -185,17 +171,18 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m)
         LinTf g = eq5_model(v, i);
         LinObs o;
         if (lin_to_obs(&g, v->pad_pole, &o) != 0) {
-            fmu_error(fi, "parameters 'G%d_num*', 'G%d_den*': G%d must be strictly proper of order 2 or 3"
-                      " (G%d_den3 != 0, or G%d_den3 = 0 with G%d_den2 != 0 and G%d_num2 = 0)",
-                      i + 1, i + 1, i + 1, i + 1, i + 1, i + 1, i + 1);
+            fmu_error(
+                fi,
+                "parameters 'G%d_num*', 'G%d_den*': G%d must be strictly proper of order 2 or 3"
+                " (G%d_den3 != 0, or G%d_den3 = 0 with G%d_den2 != 0 and G%d_num2 = 0)",
+                i + 1, i + 1, i + 1, i + 1, i + 1, i + 1, i + 1);
             return FMU_ERROR;
         }
     }
     return FMU_OK;
 }
 
-FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
-{
+FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
     double y0 = m->v.theta0 * RAD2DEG, lim = limit_deg(m), u, dV;
     LinObs o;
     int i;
@@ -209,7 +196,8 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
     if (m->v.hammerstein_file[0] != '\0') {
         char why[256];
         if (ham_file_read(m->v.hammerstein_file, &m->s.ham, why, sizeof why) != 0) {
-            fmu_error(fi, "parameter 'hammerstein_file' = '%s': %s; give a file as `cosim identify`"
+            fmu_error(fi,
+                      "parameter 'hammerstein_file' = '%s': %s; give a file as `cosim identify`"
                       " writes it (hammerstein_models.txt) or leave it empty for Table 1",
                       m->v.hammerstein_file, why);
             return FMU_ERROR;
@@ -232,8 +220,7 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
     return FMU_OK;
 }
 
-static FmuStatus outputs_physical(FmuInstance *fi, FmuModel *m)
-{
+static FmuStatus outputs_physical(FmuInstance *fi, FmuModel *m) {
     FmuVars *v = &m->v;
     AvsaRigParams p = rig_params(v);
     AvsaRigOut o;
@@ -259,8 +246,7 @@ static FmuStatus outputs_physical(FmuInstance *fi, FmuModel *m)
     return FMU_OK;
 }
 
-static FmuStatus step_physical(FmuInstance *fi, FmuModel *m, double t, double h)
-{
+static FmuStatus step_physical(FmuInstance *fi, FmuModel *m, double t, double h) {
     const FmuVars *v = &m->v;
     AvsaRigParams p = rig_params(v);
     Rk45Options opt = {v->rtol, v->atol, (long)v->max_substeps};
@@ -275,7 +261,8 @@ static FmuStatus step_physical(FmuInstance *fi, FmuModel *m, double t, double h)
     r = avsa_rig_step(&m->s.rig, &p, e, v->F_dist, t, h, &opt);
     if (r != RK45_OK) {
         m->s.rig = keep;
-        fmu_error(fi, "physical rig: step from t = %.9g s to %.9g s not completed: %s (rtol = %g,"
+        fmu_error(fi,
+                  "physical rig: step from t = %.9g s to %.9g s not completed: %s (rtol = %g,"
                   " atol = %g, max_substeps = %d); the state is left at t = %.9g s. Raise"
                   " max_substeps, loosen the tolerances or check the parameters",
                   t, t + h, rk45_result_text(r), v->rtol, v->atol, (int)v->max_substeps, t);
@@ -284,8 +271,7 @@ static FmuStatus step_physical(FmuInstance *fi, FmuModel *m, double t, double h)
     return FMU_OK;
 }
 
-FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t)
-{
+FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
     FmuVars *v = &m->v;
     double u, dV, y, deflection, theta, S;
     (void)t;
@@ -313,8 +299,7 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t)
 }
 
 static void warn_saturation(FmuInstance *fi, FmuModel *m, const char *name, double value,
-                            bool *warned, FmuStatus *status)
-{
+                            bool *warned, FmuStatus *status) {
     if (*warned || fabs(value) <= m->v.V_limit) return;
     fmu_warning(fi, "input %s = %g V is outside +-V_limit = %g V: saturated (reported once for %s)",
                 name, value, m->v.V_limit, name);
@@ -322,14 +307,15 @@ static void warn_saturation(FmuInstance *fi, FmuModel *m, const char *name, doub
     *status = FMU_WARNING;
 }
 
-static FmuStatus step_hammerstein(FmuInstance *fi, FmuModel *m, double h, AvsaPick pick, double u)
-{
+static FmuStatus step_hammerstein(FmuInstance *fi, FmuModel *m, double h, AvsaPick pick, double u) {
     double n = floor(h / HAM_TS + 0.5), lim = limit_deg(m);
     long k;
     if (!(n >= 1.0) || fabs(h - n * HAM_TS) > STEP_TOLERANCE || n > 1e9) {
-        fmu_error(fi, "communication step %.17g s refused: model = hammerstein runs eq. (10) at its"
+        fmu_error(fi,
+                  "communication step %.17g s refused: model = hammerstein runs eq. (10) at its"
                   " identified sample time of 0.012 s, so the step must be a whole multiple of"
-                  " 0.012 s (0.012, 0.024, ...); use such a step or model = linear", h);
+                  " 0.012 s (0.012, 0.024, ...); use such a step or model = linear",
+                  h);
         return FMU_ERROR;
     }
     for (k = 0; k < (long)n; k++) ham_step(&m->s.hs, &m->s.ham, pick, u, lim);
@@ -338,8 +324,7 @@ static FmuStatus step_hammerstein(FmuInstance *fi, FmuModel *m, double h, AvsaPi
 
 /* Exact ZOH in substeps of at most 12 ms so the stops are checked that often;
  * substeps of an input held over the step give the same result as one. */
-static FmuStatus step_linear(FmuInstance *fi, FmuModel *m, double h, AvsaPick pick, double u)
-{
+static FmuStatus step_linear(FmuInstance *fi, FmuModel *m, double h, AvsaPick pick, double u) {
     LinObs o = lin_blend(m->s.lin, pick);
     double n = ceil(h / HAM_TS - 1e-6), lim = limit_deg(m);
     long k;
@@ -354,14 +339,13 @@ static FmuStatus step_linear(FmuInstance *fi, FmuModel *m, double h, AvsaPick pi
             return FMU_ERROR;
         }
         m->s.lin_at_stop = fabs(m->s.ls.x[0]) >= lim;
-        if (m->s.lin_at_stop)  /* an inelastic stop: the link rests against it */
+        if (m->s.lin_at_stop) /* an inelastic stop: the link rests against it */
             lin_rest(&m->s.ls, &o, m->s.ls.x[0] > 0.0 ? lim : -lim, u);
     }
     return FMU_OK;
 }
 
-FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
-{
+FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     FmuStatus status = FMU_OK, st;
     double u, dV;
     AvsaPick pick;
@@ -370,7 +354,7 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
     pick = avsa_schedule((AvsaSchedule)m->v.schedule, dV);
     st = m->v.model == PlantModel_physical ? step_physical(fi, m, t, h)
          : m->v.model == PlantModel_linear ? step_linear(fi, m, h, pick, u)
-                                            : step_hammerstein(fi, m, h, pick, u);
+                                           : step_hammerstein(fi, m, h, pick, u);
     if (st != FMU_OK) return st;
     warn_saturation(fi, m, "V1", m->v.V1, &m->s.warned_V1, &status);
     warn_saturation(fi, m, "V2", m->v.V2, &m->s.warned_V2, &status);

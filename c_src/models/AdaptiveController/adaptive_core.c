@@ -3,8 +3,7 @@
 
 #include "adaptive_core.h"
 
-void ac_coeffs_from_poles(const double p[4], double a[4])
-{
+void ac_coeffs_from_poles(const double p[4], double a[4]) {
     /* expand (s + p0)(s + p1)(s + p2)(s + p3) */
     double c[5] = {1.0, 0.0, 0.0, 0.0, 0.0}; /* c[k]: coefficient of s^(4-k) */
     for (int i = 0; i < 4; i++)
@@ -12,16 +11,14 @@ void ac_coeffs_from_poles(const double p[4], double a[4])
     for (int k = 0; k < 4; k++) a[k] = c[k + 1];
 }
 
-void ac_init(const AcParams *p, double K_hat0, double P0, double z[AC_NZ])
-{
+void ac_init(const AcParams *p, double K_hat0, double P0, double z[AC_NZ]) {
     memset(z, 0, AC_NZ * sizeof z[0]);
     z[AC_TH] = K_hat0;
     for (int i = 0; i < p->n; i++) z[AC_P + i * AC_MAXP + i] = P0;
 }
 
 /* k_i(phi) and dk_i/dphi */
-static void basis(const AcParams *p, double phi, double k[AC_MAXP], double dk[AC_MAXP])
-{
+static void basis(const AcParams *p, double phi, double k[AC_MAXP], double dk[AC_MAXP]) {
     memset(k, 0, AC_MAXP * sizeof k[0]);
     memset(dk, 0, AC_MAXP * sizeof dk[0]);
     if (p->estimator == AC_SCALAR) {
@@ -37,8 +34,7 @@ static void basis(const AcParams *p, double phi, double k[AC_MAXP], double dk[AC
     }
 }
 
-void ac_chain(const AcParams *p, const double z[AC_NZ], const AcInputs *in, AcChain *c)
-{
+void ac_chain(const AcParams *p, const double z[AC_NZ], const AcInputs *in, AcChain *c) {
     const double *th = z + AC_TH;
     double dk[AC_MAXP];
     double ag = p->m * p->g * p->L / p->M;
@@ -67,15 +63,14 @@ void ac_chain(const AcParams *p, const double z[AC_NZ], const AcInputs *in, AcCh
     c->K_hat = c->floored ? p->K_min : (K > p->K_max ? p->K_max : K);
 }
 
-double ac_torque(const AcParams *p, const AcChain *c, const double gains[4], double yd4)
-{
-    double v = yd4 - gains[0] * c->E[0] - gains[1] * c->E[1] - gains[2] * c->E[2] - gains[3] * c->E[3];
+double ac_torque(const AcParams *p, const AcChain *c, const double gains[4], double yd4) {
+    double v =
+        yd4 - gains[0] * c->E[0] - gains[1] * c->E[1] - gains[2] * c->E[2] - gains[3] * c->E[3];
     return (v - c->lf4) * p->M * p->B / c->K_hat;
 }
 
 void ac_regressor(const AcParams *p, const AcChain *c, double u, double yd4, double W[AC_MAXP],
-                  double *r)
-{
+                  double *r) {
     const double *a = p->a;
     for (int i = 0; i < AC_MAXP; i++)
         W[i] = i < p->n ? -(c->w1[i] + c->k[i] * u / (p->M * p->B) + a[0] * c->w3[i]) : 0.0;
@@ -83,8 +78,7 @@ void ac_regressor(const AcParams *p, const AcChain *c, double u, double yd4, dou
          a[2] * c->E[1] + a[3] * c->E[0];
 }
 
-void ac_law(const AcParams *p, const double z[AC_NZ], const AcInputs *in, AcLaw *out)
-{
+void ac_law(const AcParams *p, const double z[AC_NZ], const AcInputs *in, AcLaw *out) {
     AcChain c;
     double gains[4] = {p->a[3], p->a[2], p->a[1], p->a[0]}, r;
     ac_chain(p, z, in, &c);
@@ -95,8 +89,7 @@ void ac_law(const AcParams *p, const double z[AC_NZ], const AcInputs *in, AcLaw 
     ac_regressor(p, &c, out->u, in->yd[4], out->W, &r);
 }
 
-void ac_coefficients(const AcParams *p, const double z[AC_NZ], double c[AC_MAXP])
-{
+void ac_coefficients(const AcParams *p, const double z[AC_NZ], double c[AC_MAXP]) {
     double s = 1.0;
     for (int i = 0; i < AC_MAXP; i++) {
         c[i] = i < p->n ? z[AC_TH + i] / s : 0.0;
@@ -105,16 +98,14 @@ void ac_coefficients(const AcParams *p, const double z[AC_NZ], double c[AC_MAXP]
 }
 
 /* unit-DC-gain filter a4 / (s^4 + a1 s^3 + a2 s^2 + a3 s + a4), controllable form, s[0] = output */
-static void filter_rhs(const double a[4], const double *s, double input, double *ds)
-{
+static void filter_rhs(const double a[4], const double *s, double input, double *ds) {
     ds[0] = s[1];
     ds[1] = s[2];
     ds[2] = s[3];
     ds[3] = a[3] * (input - s[0]) - a[2] * s[1] - a[1] * s[2] - a[0] * s[3];
 }
 
-void ac_rhs(double t, const double *z, double *dz, void *ctx)
-{
+void ac_rhs(double t, const double *z, double *dz, void *ctx) {
     const AcHeld *h = (const AcHeld *)ctx;
     const AcParams *p = h->p;
     const double *th = z + AC_TH;
@@ -164,8 +155,7 @@ void ac_rhs(double t, const double *z, double *dz, void *ctx)
     if (p->estimator == AC_SCALAR && th[0] >= p->K_max && dz[AC_TH] > 0.0) dz[AC_TH] = 0.0;
 }
 
-void ac_project(const AcParams *p, double z[AC_NZ])
-{
+void ac_project(const AcParams *p, double z[AC_NZ]) {
     if (p->estimator == AC_SCALAR && z[AC_TH] < p->K_min) z[AC_TH] = p->K_min;
     if (p->estimator == AC_SCALAR && z[AC_TH] > p->K_max) z[AC_TH] = p->K_max;
 }

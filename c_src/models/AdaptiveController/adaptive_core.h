@@ -30,7 +30,7 @@
 #define ADAPTIVE_CORE_H
 
 #define AC_MAXP 4 /* estimated parameters: 1 (scalar) or up to 4 coefficients */
-#define AC_NZ (AC_MAXP * 4 + 4 + AC_MAXP + AC_MAXP * AC_MAXP + 4)
+#define AC_NZ   (AC_MAXP * 4 + 4 + AC_MAXP + AC_MAXP * AC_MAXP + 4)
 
 enum { AC_SCALAR = 1, AC_POLYNOMIAL = 2 };
 enum { AC_NORMALIZED = 1, AC_UNNORMALIZED = 2, AC_LEAST_SQUARES = 3 };
@@ -52,10 +52,10 @@ typedef struct {
 /* Estimator state, one flat vector for the integrator:
  * xi[i][0..3] at 4 i, eta[0..3] at 4 AC_MAXP, theta at AC_TH, P at AC_P (row-major). */
 #define AC_XI(i) (4 * (i))
-#define AC_ETA (4 * AC_MAXP)
-#define AC_TH (AC_ETA + 4)
-#define AC_P (AC_TH + AC_MAXP)
-#define AC_ZETA (AC_P + AC_MAXP * AC_MAXP) /* F[r], 4 states */
+#define AC_ETA   (4 * AC_MAXP)
+#define AC_TH    (AC_ETA + 4)
+#define AC_P     (AC_TH + AC_MAXP)
+#define AC_ZETA  (AC_P + AC_MAXP * AC_MAXP) /* F[r], 4 states */
 
 typedef struct {
     double q, qd, theta, thetad, tau_e; /* measurements */
@@ -79,12 +79,12 @@ void ac_init(const AcParams *p, double K_hat0, double P0, double z[AC_NZ]);
 /* What the model with the current estimate says at the measured state:
  * the error chain E_hat = [e, e', e'', e'''_hat], y''''_hat = lf4 + g u. */
 typedef struct {
-    double E[4];       /* e, e', e'', e'''_hat (y''' from the model with theta_hat) */
-    double lf4;        /* f0 + theta_hat.w1 */
-    double K_raw;      /* theta_hat.k(phi) */
-    double K_hat;      /* K_raw limited to [K_min, K_max]: what the law divides by */
-    int floored;       /* K_raw < K_min */
-    double thetad;     /* measured motor velocity (the fallback damps it) */
+    double E[4];   /* e, e', e'', e'''_hat (y''' from the model with theta_hat) */
+    double lf4;    /* f0 + theta_hat.w1 */
+    double K_raw;  /* theta_hat.k(phi) */
+    double K_hat;  /* K_raw limited to [K_min, K_max]: what the law divides by */
+    int floored;   /* K_raw < K_min */
+    double thetad; /* measured motor velocity (the fallback damps it) */
     double k[AC_MAXP], w1[AC_MAXP], w3[AC_MAXP];
 } AcChain;
 

@@ -4,8 +4,7 @@
 #include "adaptive_exact.h"
 #include "matrix_exp.h"
 
-int ac_foh_prepare(const double a[4], double tau, AcFoh *f)
-{
+int ac_foh_prepare(const double a[4], double tau, AcFoh *f) {
     double M[MEXP_MAX][MEXP_MAX], E[MEXP_MAX][MEXP_MAX];
     memset(M, 0, sizeof M);
     for (int i = 0; i < 3; i++) M[i][i + 1] = tau; /* controllable form of F, s[0] = output */
@@ -27,8 +26,7 @@ int ac_foh_prepare(const double a[4], double tau, AcFoh *f)
 }
 
 /* s <- Phi s + G0 u + G1 du over one half substep */
-static void foh(const AcFoh *f, double *s, double u, double du)
-{
+static void foh(const AcFoh *f, double *s, double u, double du) {
     double x[4];
     for (int i = 0; i < 4; i++)
         x[i] = f->Phi[i][0] * s[0] + f->Phi[i][1] * s[1] + f->Phi[i][2] * s[2] +
@@ -37,16 +35,14 @@ static void foh(const AcFoh *f, double *s, double u, double du)
 }
 
 /* The linear part over a half substep from time offset s0 (inputs at t0 + s0). */
-static void linear_half(const AcHeld *h, const AcFoh *f, double s0, double *z, double *et)
-{
+static void linear_half(const AcHeld *h, const AcFoh *f, double s0, double *z, double *et) {
     for (int i = 0; i < h->p->n; i++) foh(f, z + AC_XI(i), h->W[i] + h->dW[i] * s0, h->dW[i]);
     foh(f, z + AC_ZETA, h->r + h->dr * s0, h->dr);
     foh(f, et, 0.0, 0.0);
 }
 
 /* The update law over dt with the regressor frozen; returns nothing, moves theta, P, eta~. */
-static void update_exact(const AcHeld *h, double e, double dt, double *z, double *et)
-{
+static void update_exact(const AcHeld *h, double e, double dt, double *z, double *et) {
     const AcParams *p = h->p;
     int n = p->n;
     double reg[AC_MAXP], dth[AC_MAXP], rr = 0.0;
@@ -84,8 +80,7 @@ static void update_exact(const AcHeld *h, double e, double dt, double *z, double
 }
 
 int ac_integrate_exact(const AcHeld *h, AcFoh *f, int substeps, double t0, double t1,
-                       double z[AC_NZ])
-{
+                       double z[AC_NZ]) {
     const AcParams *p = h->p;
     int n = p->n, N = substeps < 1 ? 1 : substeps;
     double dt = (t1 - t0) / N, tau = 0.5 * dt, et[4];

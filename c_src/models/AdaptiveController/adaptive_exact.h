@@ -19,8 +19,8 @@
 #include "adaptive_core.h"
 
 typedef struct {
-    double tau;                  /* half-substep length the matrices are for (0: none yet) */
-    double a[4];                 /* the filter they are for */
+    double tau;  /* half-substep length the matrices are for (0: none yet) */
+    double a[4]; /* the filter they are for */
     double Phi[4][4], G0[4], G1[4];
 } AcFoh;
 

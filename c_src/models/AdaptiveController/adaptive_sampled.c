@@ -3,10 +3,10 @@
 
 #include "adaptive_sampled.h"
 
-int ac_discrete_gains(const double poles[4], double h, double Kd[4])
-{
+int ac_discrete_gains(const double poles[4], double h, double Kd[4]) {
     if (!(h > 0.0)) return -1;
-    double Ad[4][4] = {{0}}, Bd[4], f[5] = {1.0, h, h * h / 2.0, h * h * h / 6.0, h * h * h * h / 24.0};
+    double Ad[4][4] = {{0}}, Bd[4],
+           f[5] = {1.0, h, h * h / 2.0, h * h * h / 6.0, h * h * h * h / 24.0};
     for (int i = 0; i < 4; i++) {
         for (int j = i; j < 4; j++) Ad[i][j] = f[j - i];
         Bd[i] = f[4 - i];
@@ -76,8 +76,7 @@ typedef struct {
     double u;
 } PredCtx;
 
-static void model_rhs(const PredCtx *c, const double *x, double *dx)
-{
+static void model_rhs(const PredCtx *c, const double *x, double *dx) {
     const AcParams *p = c->p;
     double phi = x[0] - x[2], K = c->th[0], r = phi / p->phi_scale, ri = 1.0;
     if (p->estimator == AC_POLYNOMIAL)
@@ -94,10 +93,10 @@ static void model_rhs(const PredCtx *c, const double *x, double *dx)
 }
 
 void ac_predict(const AcParams *p, const double z[AC_NZ], const AcInputs *in, double u, double h,
-                int substeps, AcInputs *next)
-{
+                int substeps, AcInputs *next) {
     PredCtx c = {p, z + AC_TH, u};
-    double x[5] = {in->q, in->qd, in->theta, in->thetad, in->tau_e}, k1[5], k2[5], k3[5], k4[5], y[5];
+    double x[5] = {in->q, in->qd, in->theta, in->thetad, in->tau_e}, k1[5], k2[5], k3[5], k4[5],
+           y[5];
     double hs = h / substeps;
     for (int s = 0; s < substeps; s++) {
         model_rhs(&c, x, k1);

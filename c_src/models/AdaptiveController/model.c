@@ -10,8 +10,7 @@
 
 #define MAX_ENVELOPE_MESSAGES 20
 
-static AcParams params_of(const FmuVars *v)
-{
+static AcParams params_of(const FmuVars *v) {
     AcParams p;
     const double poles[4] = {v->pole1, v->pole2, v->pole3, v->pole4};
     memset(&p, 0, sizeof p);
@@ -23,10 +22,11 @@ static AcParams params_of(const FmuVars *v)
     const double fp[4] = {v->filter_pole, v->filter_pole, v->filter_pole, v->filter_pole};
     /* the estimator's error filter: the law's poles, or its own (sampled laws only: their gains
      * are Kd, so the filter need not match them, the law residual accounts for the difference) */
-    ac_coeffs_from_poles(v->filter_pole > 0.0 && v->sampling != Sampling_continuous ? fp : poles, p.a);
+    ac_coeffs_from_poles(v->filter_pole > 0.0 && v->sampling != Sampling_continuous ? fp : poles,
+                         p.a);
     p.estimator = v->estimator == Estimator_polynomial ? AC_POLYNOMIAL : AC_SCALAR;
     p.n = p.estimator == AC_POLYNOMIAL ? (int)v->n_coef : 1;
-    p.law = v->law == AdaptationLaw_least_squares ? AC_LEAST_SQUARES
+    p.law = v->law == AdaptationLaw_least_squares  ? AC_LEAST_SQUARES
             : v->law == AdaptationLaw_unnormalized ? AC_UNNORMALIZED
                                                    : AC_NORMALIZED;
     p.error_signal = v->error_signal == ErrorSignal_tracking ? AC_TRACKING : AC_AUGMENTED;
@@ -37,36 +37,35 @@ static AcParams params_of(const FmuVars *v)
     return p;
 }
 
-static AcInputs inputs_of(const FmuVars *v)
-{
-    AcInputs in = {v->q, v->qd, v->theta, v->thetad, v->tau_e,
-                   {v->yd, v->yd_d1, v->yd_d2, v->yd_d3, v->yd_d4}};
+static AcInputs inputs_of(const FmuVars *v) {
+    AcInputs in = {v->q,      v->qd,    v->theta,
+                   v->thetad, v->tau_e, {v->yd, v->yd_d1, v->yd_d2, v->yd_d3, v->yd_d4}};
     return in;
 }
 
-void model_reset(FmuModel *m)
-{
-    memset(&m->s, 0, sizeof m->s);
-}
+void model_reset(FmuModel *m) { memset(&m->s, 0, sizeof m->s); }
 
-FmuStatus model_check(FmuInstance *fi, FmuModel *m)
-{
+FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
     const FmuVars *v = &m->v;
-    const char *names[] = {"M", "B", "pole1", "pole2", "pole3", "pole4", "K_min", "phi_scale",
-                           "ls_P0", "rtol", "atol", "sample_time", "tau_max", "e_max"};
-    const double values[] = {v->M, v->B, v->pole1, v->pole2, v->pole3, v->pole4, v->K_min,
-                             v->phi_scale, v->ls_P0, v->rtol, v->atol, v->sample_time,
-                             v->tau_max, v->e_max};
+    const char *names[] = {"M",     "B",           "pole1",     "pole2", "pole3",
+                           "pole4", "K_min",       "phi_scale", "ls_P0", "rtol",
+                           "atol",  "sample_time", "tau_max",   "e_max"};
+    const double values[] = {v->M,     v->B,           v->pole1,     v->pole2, v->pole3,
+                             v->pole4, v->K_min,       v->phi_scale, v->ls_P0, v->rtol,
+                             v->atol,  v->sample_time, v->tau_max,   v->e_max};
     for (size_t i = 0; i < sizeof values / sizeof values[0]; i++)
         if (fmu_check_positive(fi, names[i], values[i])) return FMU_ERROR;
     if (!(v->K_hat0 >= v->K_min)) {
-        fmu_error(fi, "parameter 'K_hat0' = %g is below 'K_min' = %g: start the estimate at or "
-                      "above the floor", v->K_hat0, v->K_min);
+        fmu_error(fi,
+                  "parameter 'K_hat0' = %g is below 'K_min' = %g: start the estimate at or "
+                  "above the floor",
+                  v->K_hat0, v->K_min);
         return FMU_ERROR;
     }
     if (v->delay_steps > 0 && v->sampling != Sampling_one_step_ahead) {
-        fmu_error(fi, "parameter 'delay_steps' = %d needs sampling = one_step_ahead (only that "
-                      "law predicts across a latency); set delay_steps = 0 or change 'sampling'",
+        fmu_error(fi,
+                  "parameter 'delay_steps' = %d needs sampling = one_step_ahead (only that "
+                  "law predicts across a latency); set delay_steps = 0 or change 'sampling'",
                   (int)v->delay_steps);
         return FMU_ERROR;
     }
@@ -78,15 +77,16 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m)
         return FMU_ERROR;
     }
     if (!(v->K_max > v->K_min) || !(v->K_hat0 <= v->K_max)) {
-        fmu_error(fi, "parameter 'K_max' = %g must be above 'K_min' = %g and at or above "
-                      "'K_hat0' = %g", v->K_max, v->K_min, v->K_hat0);
+        fmu_error(fi,
+                  "parameter 'K_max' = %g must be above 'K_min' = %g and at or above "
+                  "'K_hat0' = %g",
+                  v->K_max, v->K_min, v->K_hat0);
         return FMU_ERROR;
     }
     return FMU_OK;
 }
 
-FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
-{
+FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
     (void)t0;
     AcParams p = params_of(&m->v);
     ac_init(&p, m->v.K_hat0, m->v.ls_P0, m->s.z);
@@ -94,7 +94,8 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
     m->s.warned_floor = 0;
     memset(&m->s.foh, 0, sizeof m->s.foh);
     if (m->v.estimator_integrator == EstimatorIntegrator_exact_linear &&
-        ac_foh_prepare(p.a, 0.5 * m->v.sample_time / (double)m->v.estimator_substeps, &m->s.foh) != 0) {
+        ac_foh_prepare(p.a, 0.5 * m->v.sample_time / (double)m->v.estimator_substeps, &m->s.foh) !=
+            0) {
         fmu_error(fi, "the estimator filter's transition over sample_time / estimator_substeps "
                       "could not be computed; check pole1..pole4, filter_pole and sample_time");
         return FMU_ERROR;
@@ -106,16 +107,17 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
     return FMU_OK;
 }
 
-static FmuStatus finite_inputs(FmuInstance *fi, const FmuVars *v)
-{
-    const char *names[10] = {"q", "qd", "theta", "thetad", "tau_e",
-                             "yd", "yd_d1", "yd_d2", "yd_d3", "yd_d4"};
-    const double vals[10] = {v->q, v->qd, v->theta, v->thetad, v->tau_e,
-                             v->yd, v->yd_d1, v->yd_d2, v->yd_d3, v->yd_d4};
+static FmuStatus finite_inputs(FmuInstance *fi, const FmuVars *v) {
+    const char *names[10] = {"q",  "qd",    "theta", "thetad", "tau_e",
+                             "yd", "yd_d1", "yd_d2", "yd_d3",  "yd_d4"};
+    const double vals[10] = {v->q,  v->qd,    v->theta, v->thetad, v->tau_e,
+                             v->yd, v->yd_d1, v->yd_d2, v->yd_d3,  v->yd_d4};
     for (int i = 0; i < 10; i++) {
         if (!isfinite(vals[i])) {
-            fmu_error(fi, "input '%s' = %g: a measurement or reference must be finite; check the "
-                          "connection that feeds it", names[i], vals[i]);
+            fmu_error(fi,
+                      "input '%s' = %g: a measurement or reference must be finite; check the "
+                      "connection that feeds it",
+                      names[i], vals[i]);
             return FMU_ERROR;
         }
     }
@@ -123,8 +125,7 @@ static FmuStatus finite_inputs(FmuInstance *fi, const FmuVars *v)
 }
 
 /* Whether the fallback acts at tracking error e: on beyond e_max, off again below e_max / 2. */
-static int fallback_on(const FmuModel *m, double e)
-{
+static int fallback_on(const FmuModel *m, double e) {
     const FmuVars *v = &m->v;
     if (!(v->fallback_damping > 0.0)) return 0;
     return m->s.fallback ? !(fabs(e) < 0.5 * v->e_max) : !(fabs(e) <= v->e_max);
@@ -133,13 +134,12 @@ static int fallback_on(const FmuModel *m, double e)
 /* The torque at the inputs now (continuous or discrete gains, or the fallback's motor
  * damping), before and after the limit. */
 static void torque_now(const FmuModel *m, const AcParams *p, const AcChain *c, double yd4,
-                       double *demand, double *u)
-{
+                       double *demand, double *u) {
     double cont[4] = {p->a[3], p->a[2], p->a[1], p->a[0]};
     const double *gains = m->v.sampling == Sampling_continuous ? cont : m->s.Kd;
     double lim = m->v.tau_max;
-    *demand = fallback_on(m, c->E[0]) ? -m->v.fallback_damping * c->thetad
-                                      : ac_torque(p, c, gains, yd4);
+    *demand =
+        fallback_on(m, c->E[0]) ? -m->v.fallback_damping * c->thetad : ac_torque(p, c, gains, yd4);
     if (!isfinite(*demand)) *demand = 0.0; /* a non-finite prediction: no torque, not NaN */
     *u = *demand > lim ? lim : (*demand < -lim ? -lim : *demand);
 }
@@ -147,8 +147,7 @@ static void torque_now(const FmuModel *m, const AcParams *p, const AcChain *c, d
 /* The torque acting from the current time on: held from the last step (one_step_ahead) or
  * computed from the inputs now. */
 static void applied_torque(const FmuModel *m, const AcParams *p, const AcChain *c, double yd4,
-                           double *demand, double *u)
-{
+                           double *demand, double *u) {
     if (m->v.sampling == Sampling_one_step_ahead && m->s.have_u) {
         *demand = m->s.u_demand;
         *u = m->s.u_hold;
@@ -161,15 +160,13 @@ typedef struct {
     int saturated, big_error, K_out;
 } Envelope;
 
-static Envelope envelope_of(const FmuVars *v, const AcParams *p, const AcChain *c, double demand)
-{
+static Envelope envelope_of(const FmuVars *v, const AcParams *p, const AcChain *c, double demand) {
     Envelope env = {fabs(demand) > v->tau_max, !(fabs(c->E[0]) <= v->e_max),
                     c->floored || c->K_raw > p->K_max};
     return env;
 }
 
-FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t)
-{
+FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
     FmuVars *v = &m->v;
     (void)t;
     if (finite_inputs(fi, v)) return FMU_ERROR;
@@ -202,28 +199,27 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t)
 
 /* Log the loop's entry into the region outside its envelope, with the reasons. */
 static FmuStatus report_envelope(FmuInstance *fi, FmuModel *m, double t, const Envelope *env,
-                                 const AcChain *ch, double demand)
-{
+                                 const AcChain *ch, double demand) {
     int outside = env->saturated || env->big_error || env->K_out;
     int entered = outside && !m->s.outside;
     m->s.outside = outside;
     if (!entered) return FMU_OK;
     if (m->s.warnings++ >= MAX_ENVELOPE_MESSAGES) return FMU_WARNING;
     const FmuVars *v = &m->v;
-    fmu_warning(fi, "t = %.9g s: the loop left its envelope:%s%s%s (tau_demand = %g N.m, tau_max = "
-                    "%g; e = %g rad, e_max = %g; K_hat = %g N.m/rad in [%g, %g]). The torque is "
-                    "limited and the estimate held until it is back; a slower or smaller "
-                    "trajectory, or a shorter step, keeps the loop inside%s",
+    fmu_warning(fi,
+                "t = %.9g s: the loop left its envelope:%s%s%s (tau_demand = %g N.m, tau_max = "
+                "%g; e = %g rad, e_max = %g; K_hat = %g N.m/rad in [%g, %g]). The torque is "
+                "limited and the estimate held until it is back; a slower or smaller "
+                "trajectory, or a shorter step, keeps the loop inside%s",
                 t, env->saturated ? " torque saturated," : "",
                 env->big_error ? " tracking error beyond e_max," : "",
-                env->K_out ? " stiffness estimate outside [K_min, K_max]," : "", demand,
-                v->tau_max, ch->E[0], v->e_max, ch->K_raw, v->K_min, v->K_max,
+                env->K_out ? " stiffness estimate outside [K_min, K_max]," : "", demand, v->tau_max,
+                ch->E[0], v->e_max, ch->K_raw, v->K_min, v->K_max,
                 m->s.warnings == MAX_ENVELOPE_MESSAGES ? " (further entries not logged)" : "");
     return FMU_WARNING;
 }
 
-FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
-{
+FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     const FmuVars *v = &m->v;
     if (finite_inputs(fi, v)) return FMU_ERROR;
     AcParams p = params_of(v);
@@ -252,17 +248,20 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
     if (ch.floored && !m->s.warned_floor) {
         m->s.warned_floor = 1;
         status = FMU_WARNING;
-        fmu_warning(fi, "t = %.9g s: the stiffness estimate fell below K_min = %g N.m/rad at phi = "
-                        "%g rad; the law uses K_min (reported once)",
+        fmu_warning(fi,
+                    "t = %.9g s: the stiffness estimate fell below K_min = %g N.m/rad at phi = "
+                    "%g rad; the law uses K_min (reported once)",
                     t, p.K_min, in.q - in.theta);
     }
     if (v->sampling != Sampling_continuous && !m->s.warned_h &&
         fabs(h - v->sample_time) > 1e-6 * v->sample_time) {
         m->s.warned_h = 1;
         status = FMU_WARNING;
-        fmu_warning(fi, "t = %.9g s: communication step %g s differs from sample_time = %g s the "
-                        "discrete gains are designed for; set sample_time to the step (reported "
-                        "once)", t, h, v->sample_time);
+        fmu_warning(fi,
+                    "t = %.9g s: communication step %g s differs from sample_time = %g s the "
+                    "discrete gains are designed for; set sample_time to the step (reported "
+                    "once)",
+                    t, h, v->sample_time);
     }
     Envelope env = envelope_of(v, &p, &ch, demand);
     int outside0 = m->s.outside, warnings0 = m->s.warnings; /* restored if the step fails */
@@ -270,12 +269,14 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
     int fb = fallback_on(m, ch.E[0]);
     if (fb != m->s.fallback && m->s.warnings <= MAX_ENVELOPE_MESSAGES) {
         if (fb)
-            fmu_warning(fi, "t = %.9g s: |e| = %g rad > e_max = %g: the law is replaced by motor "
-                            "damping (fallback_damping = %g N.m.s/rad) until |e| < e_max / 2; the "
-                            "arm comes to rest instead of being driven at the torque limit",
+            fmu_warning(fi,
+                        "t = %.9g s: |e| = %g rad > e_max = %g: the law is replaced by motor "
+                        "damping (fallback_damping = %g N.m.s/rad) until |e| < e_max / 2; the "
+                        "arm comes to rest instead of being driven at the torque limit",
                         t, fabs(ch.E[0]), v->e_max, v->fallback_damping);
         else
-            fmu_event(fi, "t = %.9g s: |e| = %g rad < e_max / 2: the law is back", t, fabs(ch.E[0]));
+            fmu_event(fi, "t = %.9g s: |e| = %g rad < e_max / 2: the law is back", t,
+                      fabs(ch.E[0]));
         if (fb) status = FMU_WARNING;
     }
     AcHeld held;
@@ -317,8 +318,10 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
     if (skip) {
     } else if (v->estimator_integrator == EstimatorIntegrator_exact_linear) {
         if (ac_integrate_exact(&held, &m->s.foh, (int)v->estimator_substeps, t0, t1, z) != 0) {
-            fmu_error(fi, "estimator step from t = %.9g s: the filters' transition over %g s could "
-                          "not be computed; check pole1..pole4 and filter_pole", t, t1 - t0);
+            fmu_error(fi,
+                      "estimator step from t = %.9g s: the filters' transition over %g s could "
+                      "not be computed; check pole1..pole4 and filter_pole",
+                      t, t1 - t0);
             m->s.outside = outside0;
             m->s.warnings = warnings0;
             return FMU_DISCARD;
@@ -327,10 +330,11 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
         r = rk45_integrate(ac_rhs, &held, AC_NZ, z, t0, t1, &opt, &hs, &st);
     }
     if (r != RK45_OK) {
-        fmu_error(fi, "estimator step from t = %.9g s to %.9g s not completed: %s (stopped at "
-                      "t = %.9g s after %ld accepted and %ld rejected substeps, max_substeps = %d); "
-                      "the state is left at t = %.9g s. Raise max_substeps, lower gamma, or "
-                      "shorten the communication step",
+        fmu_error(fi,
+                  "estimator step from t = %.9g s to %.9g s not completed: %s (stopped at "
+                  "t = %.9g s after %ld accepted and %ld rejected substeps, max_substeps = %d); "
+                  "the state is left at t = %.9g s. Raise max_substeps, lower gamma, or "
+                  "shorten the communication step",
                   t, t + h, rk45_result_text(r), st.t_reached, st.accepted, st.rejected,
                   (int)v->max_substeps, t);
         m->s.outside = outside0;

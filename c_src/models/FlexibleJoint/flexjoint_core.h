@@ -13,7 +13,7 @@
 #ifndef FLEXJOINT_CORE_H
 #define FLEXJOINT_CORE_H
 
-#define FJ_NCOEF 4 /* stiffness K(phi) = c0 + c1 phi + c2 phi^2 + c3 phi^3 */
+#define FJ_NCOEF      4 /* stiffness K(phi) = c0 + c1 phi + c2 phi^2 + c3 phi^3 */
 #define FJ_MAX_STATES 8
 
 enum { FJ_Q, FJ_QD, FJ_TH1, FJ_THD1, FJ_TE1, FJ_TH2, FJ_THD2, FJ_TE2 };
@@ -23,12 +23,12 @@ typedef struct {
 } FjStiffness;
 
 typedef struct {
-    int antagonistic;     /* 0: one motor and transmission, 1: two */
-    double M, m, g, L;    /* link inertia, mass, gravity, centre-of-mass distance */
-    double d_link;        /* link viscous friction, N.m.s/rad */
-    double d_motor;       /* motor viscous friction (each motor), N.m.s/rad */
-    double B[2];          /* motor inertia(s) */
-    FjStiffness K[2];     /* stiffness polynomial(s) */
+    int antagonistic;  /* 0: one motor and transmission, 1: two */
+    double M, m, g, L; /* link inertia, mass, gravity, centre-of-mass distance */
+    double d_link;     /* link viscous friction, N.m.s/rad */
+    double d_motor;    /* motor viscous friction (each motor), N.m.s/rad */
+    double B[2];       /* motor inertia(s) */
+    FjStiffness K[2];  /* stiffness polynomial(s) */
 } FjParams;
 
 typedef struct {

@@ -6,8 +6,7 @@
 #include "fmu_model.h"
 #include "rk45.h"
 
-static FjParams params_of(const FmuVars *v)
-{
+static FjParams params_of(const FmuVars *v) {
     FjParams p;
     memset(&p, 0, sizeof p);
     p.antagonistic = v->mode == JointMode_antagonistic;
@@ -32,13 +31,9 @@ static FjParams params_of(const FmuVars *v)
     return p;
 }
 
-void model_reset(FmuModel *m)
-{
-    memset(&m->s, 0, sizeof m->s);
-}
+void model_reset(FmuModel *m) { memset(&m->s, 0, sizeof m->s); }
 
-FmuStatus model_check(FmuInstance *fi, FmuModel *m)
-{
+FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
     const FmuVars *v = &m->v;
     int anta = v->mode == JointMode_antagonistic;
     if (fmu_check_positive(fi, "M", v->M) || fmu_check_positive(fi, "rtol", v->rtol) ||
@@ -50,8 +45,7 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m)
     return FMU_OK;
 }
 
-static void set_initial_state(FmuModel *m)
-{
+static void set_initial_state(FmuModel *m) {
     const FmuVars *v = &m->v;
     double *x = m->s.x;
     memset(x, 0, sizeof m->s.x);
@@ -74,8 +68,7 @@ static void set_initial_state(FmuModel *m)
 /* The largest |phi| for which every term of the stiffness polynomial stays
  * below FJ_BIG / 4, so that K(phi) and K(phi) * (qd - thetad) stay finite. */
 #define FJ_BIG 1e150
-static double deformation_limit(const FjStiffness *k)
-{
+static double deformation_limit(const FjStiffness *k) {
     double lim = INFINITY;
     for (int i = 1; i < FJ_NCOEF; i++)
         if (k->c[i] != 0.0) lim = fmin(lim, pow(FJ_BIG / (4.0 * fabs(k->c[i])), 1.0 / i));
@@ -84,8 +77,7 @@ static double deformation_limit(const FjStiffness *k)
 
 /* Refuse start values whose consequences overflow, naming them and the range
  * that works with the other parameters as they are. */
-static FmuStatus check_initial_state(FmuInstance *fi, const FmuModel *m, const FjParams *p)
-{
+static FmuStatus check_initial_state(FmuInstance *fi, const FmuModel *m, const FjParams *p) {
     const FmuVars *v = &m->v;
     const double *x = m->s.x;
     int anta = p->antagonistic;
@@ -95,23 +87,27 @@ static FmuStatus check_initial_state(FmuInstance *fi, const FmuModel *m, const F
     for (int i = 0; i < (anta ? 2 : 1); i++) {
         double phi = x[FJ_Q] - x[ith[i]], lim = deformation_limit(&p->K[i]);
         if (!(fabs(phi) <= lim) || fabs(p->K[i].c[0]) > FJ_BIG) {
-            fmu_error(fi, "start values q0 = %g rad and %s = %g rad: the deformation %g rad makes "
-                          "the stiffness polynomial overflow; with these coefficients |q0 - %s| "
-                          "must be below %g rad (and |c0| below %g)",
+            fmu_error(fi,
+                      "start values q0 = %g rad and %s = %g rad: the deformation %g rad makes "
+                      "the stiffness polynomial overflow; with these coefficients |q0 - %s| "
+                      "must be below %g rad (and |c0| below %g)",
                       v->q0, th[i], x[ith[i]], phi, th[i], lim, FJ_BIG);
             return FMU_ERROR;
         }
         double k = fj_stiffness(&p->K[i], phi), rate = x[FJ_QD] - x[ithd[i]];
         if (fabs(k) > 1.0 && !(fabs(rate) <= FJ_BIG / fabs(k))) {
-            fmu_error(fi, "start values qd0 = %g rad/s and %s = %g rad/s: with K = %g N.m/rad at "
-                          "the initial deformation the torque rate overflows; |qd0 - %s| must be "
-                          "below %g rad/s", v->qd0, thd[i], x[ithd[i]], k, thd[i], FJ_BIG / fabs(k));
+            fmu_error(fi,
+                      "start values qd0 = %g rad/s and %s = %g rad/s: with K = %g N.m/rad at "
+                      "the initial deformation the torque rate overflows; |qd0 - %s| must be "
+                      "below %g rad/s",
+                      v->qd0, thd[i], x[ithd[i]], k, thd[i], FJ_BIG / fabs(k));
             return FMU_ERROR;
         }
         if (!(fabs(x[ite[i]]) <= FJ_BIG)) {
-            fmu_error(fi, "start value %s = %g N.m: a transmission torque must be below %g in "
-                          "magnitude", anta ? (i ? "tau_e2_0" : "tau_e1_0") : "tau_e0",
-                      x[ite[i]], FJ_BIG);
+            fmu_error(fi,
+                      "start value %s = %g N.m: a transmission torque must be below %g in "
+                      "magnitude",
+                      anta ? (i ? "tau_e2_0" : "tau_e1_0") : "tau_e0", x[ite[i]], FJ_BIG);
             return FMU_ERROR;
         }
     }
@@ -120,18 +116,18 @@ static FmuStatus check_initial_state(FmuInstance *fi, const FmuModel *m, const F
     fj_rhs(0.0, x, dx, &in);
     for (int i = 0; i < fj_nstates(p); i++) {
         if (!isfinite(dx[i])) {
-            fmu_error(fi, "the initial state gives a non-finite derivative of state %d: the "
-                          "products m g L = %g, K phi and the velocities over the inertias M = %g, "
-                          "B = %g must stay finite; bring them below %g", i, p->m * p->g * p->L,
-                      p->M, p->B[0], FJ_BIG);
+            fmu_error(fi,
+                      "the initial state gives a non-finite derivative of state %d: the "
+                      "products m g L = %g, K phi and the velocities over the inertias M = %g, "
+                      "B = %g must stay finite; bring them below %g",
+                      i, p->m * p->g * p->L, p->M, p->B[0], FJ_BIG);
             return FMU_ERROR;
         }
     }
     return FMU_OK;
 }
 
-FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
-{
+FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
     (void)t0;
     set_initial_state(m);
     m->s.h_next = 0.0;
@@ -140,16 +136,17 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
     if (check_initial_state(fi, m, &p) != FMU_OK) return FMU_ERROR;
     double k = fj_stiffness_total(&p, m->s.x);
     if (!(k > 0.0)) {
-        fmu_error(fi, "total stiffness K = %g N.m/rad at the initial deformation: the model needs "
-                      "K > 0 (thesis eq. 2.0.6/2.0.7); change the stiffness coefficients or the "
-                      "initial angles", k);
+        fmu_error(fi,
+                  "total stiffness K = %g N.m/rad at the initial deformation: the model needs "
+                  "K > 0 (thesis eq. 2.0.6/2.0.7); change the stiffness coefficients or the "
+                  "initial angles",
+                  k);
         return FMU_ERROR;
     }
     return FMU_OK;
 }
 
-FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t)
-{
+FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
     FmuVars *v = &m->v;
     const double *x = m->s.x;
     FjParams p = params_of(v);
@@ -176,8 +173,7 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t)
     return FMU_OK;
 }
 
-FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
-{
+FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     const FmuVars *v = &m->v;
     FjParams p = params_of(v);
     int anta = p.antagonistic;
@@ -185,8 +181,10 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
     const char *names[2] = {anta ? "tau1" : "tau", "tau2"};
     for (int i = 0; i < (anta ? 2 : 1); i++) {
         if (!isfinite(in.tau[i])) {
-            fmu_error(fi, "input '%s' = %g: NaN and infinite torques are refused; set a finite "
-                          "value", names[i], in.tau[i]);
+            fmu_error(fi,
+                      "input '%s' = %g: NaN and infinite torques are refused; set a finite "
+                      "value",
+                      names[i], in.tau[i]);
             return FMU_ERROR;
         }
     }
@@ -198,10 +196,11 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
     Rk45Result r = rk45_integrate(fj_rhs, &in, fj_nstates(&p), x, t, t + h, &opt, &hs, &st);
     m->v.substeps = (int32_t)st.accepted;
     if (r != RK45_OK) {
-        fmu_error(fi, "step from t = %.9g s to %.9g s not completed: %s (stopped at t = %.9g s "
-                      "after %ld accepted and %ld rejected substeps, max_substeps = %d, rtol = %g, "
-                      "atol = %g); the state is left at t = %.9g s. Raise max_substeps, loosen "
-                      "the tolerances, or check the inputs and the stiffness coefficients",
+        fmu_error(fi,
+                  "step from t = %.9g s to %.9g s not completed: %s (stopped at t = %.9g s "
+                  "after %ld accepted and %ld rejected substeps, max_substeps = %d, rtol = %g, "
+                  "atol = %g); the state is left at t = %.9g s. Raise max_substeps, loosen "
+                  "the tolerances, or check the inputs and the stiffness coefficients",
                   t, t + h, rk45_result_text(r), st.t_reached, st.accepted, st.rejected,
                   (int)v->max_substeps, v->rtol, v->atol, t);
         return FMU_DISCARD;
@@ -211,9 +210,10 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
     double k = fj_stiffness_total(&p, x);
     if (!(k > 0.0) && !m->s.warned_stiffness) {
         m->s.warned_stiffness = 1;
-        fmu_warning(fi, "total stiffness K = %g N.m/rad <= 0 at t = %.9g s (phi = %g rad): outside "
-                        "the thesis model (eq. 2.0.6 needs K > 0); the polynomial coefficients do "
-                        "not describe a spring at this deformation (reported once)",
+        fmu_warning(fi,
+                    "total stiffness K = %g N.m/rad <= 0 at t = %.9g s (phi = %g rad): outside "
+                    "the thesis model (eq. 2.0.6 needs K > 0); the polynomial coefficients do "
+                    "not describe a spring at this deformation (reported once)",
                     k, t + h, x[FJ_Q] - x[FJ_TH1]);
         return FMU_WARNING;
     }

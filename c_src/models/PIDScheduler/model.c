@@ -9,14 +9,13 @@
 
 #include "fmu_model.h"
 
-#define DEG2RAD 0.017453292519943295 /* pi / 180 */
-#define RAD2DEG 57.29577951308232    /* 180 / pi */
+#define DEG2RAD    0.017453292519943295 /* pi / 180 */
+#define RAD2DEG    57.29577951308232    /* 180 / pi */
 #define TABLE_FILE "gaham_gains.txt"
 /* how far a step may be from a whole number of samples (rounding of h) */
 #define STEP_TOLERANCE 1e-6
 
-static void ls_gains(const FmuVars *v, PidGains g[AVSA_NMODELS])
-{
+static void ls_gains(const FmuVars *v, PidGains g[AVSA_NMODELS]) {
     const double P[AVSA_NMODELS] = {v->P1, v->P2, v->P3, v->P4, v->P5};
     const double I[AVSA_NMODELS] = {v->I1, v->I2, v->I3, v->I4, v->I5};
     const double D[AVSA_NMODELS] = {v->D1, v->D2, v->D3, v->D4, v->D5};
@@ -30,15 +29,13 @@ static void ls_gains(const FmuVars *v, PidGains g[AVSA_NMODELS])
     }
 }
 
-static FmuStatus positive(FmuInstance *fi, const char *name, double x, const char *unit)
-{
+static FmuStatus positive(FmuInstance *fi, const char *name, double x, const char *unit) {
     if (x > 0.0) return FMU_OK;
     fmu_error(fi, "parameter '%s' = %g %s: must be > 0", name, x, unit);
     return FMU_ERROR;
 }
 
-static FmuStatus load_table(FmuInstance *fi, FmuModel *m)
-{
+static FmuStatus load_table(FmuInstance *fi, FmuModel *m) {
     char path[FMU_STRING_MAX + 64];
     const char *why = "";
     int missing_dv = 0, missing_ar = 0, r;
@@ -47,9 +44,10 @@ static FmuStatus load_table(FmuInstance *fi, FmuModel *m)
     } else {
         const char *dir = fmu_resource_dir(fi);
         if (dir[0] == '\0') {
-            fmu_error(fi, "parameter 'gain_table' is empty and the importer gave no resources folder:"
-                          " set 'gain_table' to the path of a table file (e.g. the FMU's"
-                          " resources/" TABLE_FILE ")");
+            fmu_error(fi,
+                      "parameter 'gain_table' is empty and the importer gave no resources folder:"
+                      " set 'gain_table' to the path of a table file (e.g. the FMU's"
+                      " resources/" TABLE_FILE ")");
             return FMU_ERROR;
         }
         snprintf(path, sizeof path, "%s/" TABLE_FILE, dir);
@@ -57,24 +55,24 @@ static FmuStatus load_table(FmuInstance *fi, FmuModel *m)
     r = gain_table_read(&m->s.cfg.table, path, &why, &missing_dv, &missing_ar);
     if (r == 0) return FMU_OK;
     if (r == -1)
-        fmu_error(fi, "GAHAM gain table '%s' (parameter 'gain_table'): %s; give an existing file"
-                      " or leave 'gain_table' empty for the shipped one", path, why);
+        fmu_error(fi,
+                  "GAHAM gain table '%s' (parameter 'gain_table'): %s; give an existing file"
+                  " or leave 'gain_table' empty for the shipped one",
+                  path, why);
     else if (r == -2)
-        fmu_error(fi, "GAHAM gain table '%s': no row for dV = %d V, A_r = %d deg; all 45 points"
-                      " (dV 1..5 V x A_r 10..90 deg) are needed (`make tune` writes a full table)",
+        fmu_error(fi,
+                  "GAHAM gain table '%s': no row for dV = %d V, A_r = %d deg; all 45 points"
+                  " (dV 1..5 V x A_r 10..90 deg) are needed (`make tune` writes a full table)",
                   path, missing_dv + 1, 10 * (missing_ar + 1));
     else
-        fmu_error(fi, "GAHAM gain table '%s' line %d: %s; each row is 'dV A_r P I D N'", path, r, why);
+        fmu_error(fi, "GAHAM gain table '%s' line %d: %s; each row is 'dV A_r P I D N'", path, r,
+                  why);
     return FMU_ERROR;
 }
 
-void model_reset(FmuModel *m)
-{
-    memset(&m->s, 0, sizeof m->s);
-}
+void model_reset(FmuModel *m) { memset(&m->s, 0, sizeof m->s); }
 
-FmuStatus model_check(FmuInstance *fi, FmuModel *m)
-{
+FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
     const FmuVars *v = &m->v;
     if (positive(fi, "Ts", v->Ts, "s") || positive(fi, "V_limit", v->V_limit, "V") ||
         positive(fi, "switch_pole", v->switch_pole, "1/s") ||
@@ -90,8 +88,7 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m)
 
 /* A stiffness map file: 'CW c3 c2 c1 c0' and 'CCW c3 c2 c1 c0' (comments after '#').
  * Returns 0, or -1 with the reason in why. */
-static int read_stiffness_map(const char *path, double map[2][4], char *why, size_t n)
-{
+static int read_stiffness_map(const char *path, double map[2][4], char *why, size_t n) {
     FILE *f = fopen(path, "r");
     char line[512];
     int seen[2] = {0, 0}, lineno = 0;
@@ -125,8 +122,7 @@ static int read_stiffness_map(const char *path, double map[2][4], char *why, siz
     return 0;
 }
 
-FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
-{
+FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
     SchedConfig *c = &m->s.cfg;
     const FmuVars *v = &m->v;
     (void)t0;
@@ -138,15 +134,18 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
     c->switch_pole = v->switch_pole;
     c->switch_tol = v->switch_tolerance;
     c->aw = v->anti_windup == AntiWindup_clamping ? PID_AW_CLAMP : PID_AW_NONE;
-    c->soft_mode = v->soft_switching == SoftSwitching_bumpless ? SCHED_SOFT_BUMPLESS : SCHED_SOFT_FILTER;
+    c->soft_mode =
+        v->soft_switching == SoftSwitching_bumpless ? SCHED_SOFT_BUMPLESS : SCHED_SOFT_FILTER;
     ls_gains(v, c->ls);
     c->has_map = 0;
     if (v->stiffness_map[0] != '\0') {
         char why[160];
         if (read_stiffness_map(v->stiffness_map, c->dv_map, why, sizeof why) != 0) {
-            fmu_error(fi, "stiffness map '%s' (parameter 'stiffness_map'): %s; give a file as"
-                      " `cosim identify` writes it (stiffness_map.txt) or leave it empty for eq. (4)",
-                      v->stiffness_map, why);
+            fmu_error(
+                fi,
+                "stiffness map '%s' (parameter 'stiffness_map'): %s; give a file as"
+                " `cosim identify` writes it (stiffness_map.txt) or leave it empty for eq. (4)",
+                v->stiffness_map, why);
             return FMU_ERROR;
         }
         c->has_map = 1;
@@ -155,15 +154,13 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0)
     return FMU_OK;
 }
 
-static void sample(FmuModel *m, SchedOut *out, SchedState *next)
-{
+static void sample(FmuModel *m, SchedOut *out, SchedState *next) {
     const FmuVars *v = &m->v;
-    sched_sample(&m->s.cfg, &m->s.st, v->theta_ref * RAD2DEG, v->stiffness_ref,
-                 v->theta * RAD2DEG, out, next);
+    sched_sample(&m->s.cfg, &m->s.st, v->theta_ref * RAD2DEG, v->stiffness_ref, v->theta * RAD2DEG,
+                 out, next);
 }
 
-FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t)
-{
+FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
     FmuVars *v = &m->v;
     SchedOut out;
     SchedState next;
@@ -185,15 +182,16 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t)
     return FMU_OK;
 }
 
-FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h)
-{
+FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     double n = floor(h / m->v.Ts + 0.5);
     SchedOut out;
     long k;
     (void)t;
     if (!(n >= 1.0) || fabs(h - n * m->v.Ts) > STEP_TOLERANCE * m->v.Ts || n > 1e9) {
-        fmu_error(fi, "communication step %.17g s refused: the controller samples every Ts = %g s,"
-                      " so the step must be a whole multiple of Ts; change the step or Ts", h, m->v.Ts);
+        fmu_error(fi,
+                  "communication step %.17g s refused: the controller samples every Ts = %g s,"
+                  " so the step must be a whole multiple of Ts; change the step or Ts",
+                  h, m->v.Ts);
         return FMU_ERROR;
     }
     for (k = 0; k < (long)n; k++) sample(m, &out, &m->s.st);

@@ -22,7 +22,8 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
     const FmuVars *v = &m->v;
     if (fmu_check_positive(fi, "position_period", v->position_period) ||
         fmu_check_positive(fi, "stiffness_period", v->stiffness_period) ||
-        fmu_check_positive(fi, "traj_period", v->traj_period) || fmu_check_positive(fi, "traj_ramp", v->traj_ramp))
+        fmu_check_positive(fi, "traj_period", v->traj_period) ||
+        fmu_check_positive(fi, "traj_ramp", v->traj_ramp))
         return FMU_ERROR;
     if (v->stiffness_min > v->stiffness_max) {
         fmu_error(fi, "parameters 'stiffness_min' = %g > 'stiffness_max' = %g", v->stiffness_min,
@@ -76,8 +77,8 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
     v->theta_ref = ref_filter_output(&m->s.filter, v->theta_ref_raw);
     v->stiffness_ref = stiffness(m, t);
     v->F_dist = disturbance(v, t);
-    TrajectorySpec spec = {v->traj_kind, v->traj_amplitude, v->traj_offset, v->traj_period,
-                           v->traj_ramp, v->traj_delay};
+    TrajectorySpec spec = {v->traj_kind,   v->traj_amplitude, v->traj_offset,
+                           v->traj_period, v->traj_ramp,      v->traj_delay};
     double d[5];
     trajectory_eval(&spec, t, d);
     v->yd = d[0];
@@ -99,4 +100,6 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
 typedef char waveform_items_match[((int)Waveform_constant == (int)WAVE_CONSTANT &&
                                    (int)Waveform_table == (int)WAVE_TABLE &&
                                    (int)Trajectory_constant == (int)TRAJ_CONSTANT &&
-                                   (int)Trajectory_smoothstep == (int)TRAJ_SMOOTHSTEP) ? 1 : -1];
+                                   (int)Trajectory_smoothstep == (int)TRAJ_SMOOTHSTEP)
+                                      ? 1
+                                      : -1];

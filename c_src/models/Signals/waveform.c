@@ -50,7 +50,7 @@ int table_parse(Table *tab, const char *text, const char **why) {
 double table_eval(const Table *tab, double t) {
     if (t < tab->t[0]) return tab->v[0];
     int i = tab->n - 1;
-    while (i > 0 && tab->t[i] > t) i--;  /* last point with t_i <= t */
+    while (i > 0 && tab->t[i] > t) i--; /* last point with t_i <= t */
     if (i == tab->n - 1) return tab->v[i];
     double dt = tab->t[i + 1] - tab->t[i];
     return tab->v[i] + (tab->v[i + 1] - tab->v[i]) * (t - tab->t[i]) / dt;

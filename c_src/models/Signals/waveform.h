@@ -5,8 +5,15 @@
 
 #include <stddef.h>
 
-enum { WAVE_CONSTANT = 1, WAVE_STEP, WAVE_SQUARE, WAVE_SINE, WAVE_SAWTOOTH, WAVE_TRIANGLE,
-       WAVE_TABLE };
+enum {
+    WAVE_CONSTANT = 1,
+    WAVE_STEP,
+    WAVE_SQUARE,
+    WAVE_SINE,
+    WAVE_SAWTOOTH,
+    WAVE_TRIANGLE,
+    WAVE_TABLE
+};
 
 #define TABLE_MAX 256
 
