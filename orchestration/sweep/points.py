@@ -13,6 +13,8 @@ import math
 
 import numpy as np
 
+from ..errors import CosimError
+
 
 def draw(spec):
     """{target: [value per sample]} for the random axes."""
@@ -26,6 +28,9 @@ def draw(spec):
             x = rng.normal(a.args["mean"], a.args["std"], n)
         else:  # log-uniform
             x = np.exp(rng.uniform(math.log(a.args["low"]), math.log(a.args["high"]), n))
+        if not np.all(np.isfinite(x)):  # a normal of huge mean or std
+            raise CosimError(str(a.loc), f"'{a.target}': the {a.distribution} distribution drew a value that is "
+                                         "not a finite number", "give a smaller mean and std")
         out[a.target] = [float(v) for v in x]
     return out
 

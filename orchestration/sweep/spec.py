@@ -34,7 +34,9 @@ TOP_KEYS = ("config", "set", "grid", "random", "results")
 GRID_KEYS = {"values", "start", "stop", "step", "num", "unit"}
 DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std"), "log-uniform": ("low", "high")}
 RESULT_KEYS = ("metrics", "keep_csv")
-MAX_RUNS = 10_000_000
+# Every run's point is built in memory before the first run (about 0.5 kB each)
+# and a sweep of more would take days on any cluster: refused at parse time.
+MAX_RUNS = 1_000_000
 
 
 @dataclass
@@ -86,6 +88,8 @@ def _err(loc, what, hint=None):
 
 
 def _number(value, loc, name):
+    if isinstance(value, int) and not isinstance(value, bool) and not -2**63 <= value < 2**63:
+        raise _err(loc, f"'{name}' = {value} does not fit in a 64-bit integer", "give a smaller number")
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise _err(loc, f"'{name}' must be a finite number, not {value!r}", "write a number, e.g. 2.5")
     return value
@@ -144,6 +148,9 @@ def _grid_axis(spec, path, value):
         if isinstance(v, (list, dict)) or (isinstance(v, float) and not math.isfinite(v)):
             raise _err(loc, f"grid value {v!r} of '{target}' is not a single finite number, string or boolean",
                        "give plain values; a unit goes once beside them: { values = [...], unit = \"deg\" }")
+        if isinstance(v, int) and not -2**63 <= v < 2**63:
+            raise _err(loc, f"grid value {v} of '{target}' does not fit in a 64-bit integer",
+                       "give a smaller whole number, or a float")
     return Axis(target, unit, loc, values=list(values))
 
 
@@ -158,8 +165,14 @@ def _range(value, loc, target):
         if isinstance(num, bool) or not isinstance(num, int) or num < 1:
             raise _err(loc, f"num = {num!r} in the range of '{target}' must be a whole number >= 1",
                        "num is how many evenly spaced values, ends included")
+        if num > MAX_RUNS:
+            raise _err(loc, f"num = {num} in the range of '{target}' is more than {MAX_RUNS} values",
+                       "use a smaller num, or split the sweep")
         if num == 1:
             return [start]
+        if not math.isfinite(stop - start):
+            raise _err(loc, f"the range of '{target}' from {start:g} to {stop:g} is too wide to compute",
+                       "give bounds whose difference is a finite number")
         return [start + (stop - start) * k / (num - 1) for k in range(num)]
     step = _number(value["step"], loc, "step")
     if step == 0:
@@ -167,9 +180,11 @@ def _range(value, loc, target):
     if (stop - start) * step < 0:
         raise _err(loc, f"the range of '{target}' goes from {start:g} to {stop:g} with step {step:g}: "
                         "the step has the wrong sign", f"use step = {-step:g}")
-    n = math.floor((stop - start) / step * (1 + 1e-12) + 1e-9)
-    if n + 1 > MAX_RUNS:
-        raise _err(loc, f"the range of '{target}' has {n + 1} values", "use a larger step")
+    count = (stop - start) / step * (1 + 1e-12) + 1e-9  # inf when the bounds are too far apart
+    if not count + 1 <= MAX_RUNS:
+        raise _err(loc, f"the range of '{target}' from {start:g} to {stop:g} with step {step:g} has more "
+                        f"than {MAX_RUNS} values", "use a larger step, or split the sweep")
+    n = math.floor(count)
     all_int = all(isinstance(x, int) for x in (start, step))
     return [start + k * step if all_int else float(start + k * step) for k in range(n + 1)]
 
@@ -196,6 +211,9 @@ def _random_axis(spec, path, value):
         raise _err(loc, f"'{target}': std = {b:g} must be >= 0", "give a standard deviation >= 0")
     if dist != "normal" and not a < b:
         raise _err(loc, f"'{target}': low = {a:g} must be below high = {b:g}", "swap or widen the bounds")
+    if dist == "uniform" and not math.isfinite(b - a):
+        raise _err(loc, f"'{target}': the bounds {a:g} to {b:g} are too far apart to draw from",
+                   "give bounds whose difference is a finite number")
     if dist == "log-uniform" and a <= 0:
         raise _err(loc, f"'{target}': a log-uniform distribution needs low > 0, not {a:g}",
                    "use a uniform distribution for ranges that include 0")

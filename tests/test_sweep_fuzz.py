@@ -1,0 +1,249 @@
+"""Property-based tests (Hypothesis) of sweep files (`cosim sweep`). Whatever
+the document, reading it (load_spec), checking it against a config (prepare)
+and making its runs (points.runs) either succeed or raise a CosimError whose
+text is one line naming the file (with a line number inside the file where
+one is given); no other exception, and nothing that hangs or fills memory
+(sweeps of more than MAX_RUNS runs are refused before any point is built).
+Documents are generated three ways: a working sweep with values replaced,
+keys dropped or added at any depth; sweeps built from the format's own keys
+with arbitrary values; and text damaged at the byte level (non-UTF-8 bytes,
+NULs, control characters). A few are run for real with `cosim sweep
+--workers 1` on a 0.2 s config. The test suite runs a few hundred; `make
+fuzz` runs VSA_CONFIG_EXAMPLES (10,000)."""
+import contextlib
+import io
+import signal
+import time
+import tomllib
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from orchestration.errors import CosimError
+from orchestration.sweep import main as sweep_main
+from orchestration.sweep.points import runs
+from orchestration.sweep.run import prepare
+from orchestration.sweep.spec import MAX_RUNS, load_spec
+from test_config_fuzz import EXAMPLES, SETTINGS, _paths, base_config, to_toml
+
+TARGETS = ["f.T", "g.k", "f.x0", "simulation.stop", "simulation.step", "simulation.algorithm",
+           "g.u", "f.y", "nope.x", "f.nope", "f", ".", "", "f.", "simulation.nope", "g.n_in"]
+KEYS = ["config", "set", "grid", "random", "results", "values", "start", "stop", "step", "num",
+        "unit", "distribution", "low", "high", "mean", "std", "seed", "samples", "metrics",
+        "keep_csv", "value", *TARGETS]
+SPECIAL = [0, -1, 1, 2**63 - 1, -2**63, 10**12, 10**30, 0.0, -0.0, 1e-300, 1e300, -1e308, 1e308,
+           float("nan"), float("inf"), -float("inf"), "uniform", "normal", "log-uniform", "gauss",
+           "deg", "rad", "N.m/rad", "s", "furlong", "jacobi", "gauss-seidel", "system.toml",
+           "~nosuchuser/x.toml", "../x.toml", "/", "", "rmse.f.y", "max_abs.g.y", "\x00", "\ufeff"]
+scalars = st.one_of(
+    st.integers(), st.floats(), st.booleans(), st.text(max_size=20), st.sampled_from(SPECIAL))
+grid_tables = st.fixed_dictionaries({}, optional={
+    "start": scalars, "stop": scalars, "step": scalars, "num": scalars, "unit": scalars,
+    "values": st.lists(scalars, max_size=4)})
+dist_tables = st.fixed_dictionaries({"distribution": st.sampled_from(SPECIAL[16:20]) | scalars}, optional={
+    "low": scalars, "high": scalars, "mean": scalars, "std": scalars, "unit": scalars})
+values = st.recursive(scalars | grid_tables | dist_tables, lambda inner: st.one_of(
+    st.lists(inner, max_size=4),
+    st.dictionaries(st.sampled_from(KEYS) | st.text(max_size=8), inner, max_size=4)),
+    max_leaves=10)
+
+
+def base_sweep():
+    """8 runs of the fixture config (Filter and Gain in a loop): 2 x 2 grid x 2 samples."""
+    return {
+        "set": {"simulation.stop": 0.2},
+        "grid": {"f.T": [0.2, 0.5], "g.k": {"start": 1, "stop": 2, "step": 1}},
+        "random": {"seed": 1, "samples": 2, "f.x0": {"distribution": "uniform", "low": 0.0, "high": 1.0}},
+    }
+
+
+@st.composite
+def mutated_sweeps(draw):
+    doc = base_sweep()
+    for _ in range(draw(st.integers(1, 4))):
+        paths = [p for p in _paths(doc) if p]
+        if not paths:
+            break
+        path = draw(st.sampled_from(paths))
+        parent = doc
+        for k in path[:-1]:
+            parent = parent[k]
+        action = draw(st.sampled_from(["replace", "replace", "drop", "add"]))
+        if action == "replace":
+            parent[path[-1]] = draw(values)
+        elif action == "drop" and isinstance(parent, dict):
+            del parent[path[-1]]
+        elif action == "add" and isinstance(parent, dict):
+            parent[draw(st.sampled_from(KEYS) | st.text(max_size=8))] = draw(values)
+    return to_toml(doc).encode("utf-8", "surrogatepass")
+
+
+@st.composite
+def built_sweeps(draw):
+    doc = draw(st.dictionaries(st.sampled_from(KEYS[:5]), values, max_size=5))
+    return to_toml(doc).encode("utf-8", "surrogatepass")
+
+
+@st.composite
+def damaged_bytes(draw):
+    data = to_toml(base_sweep()).encode()
+    for _ in range(draw(st.integers(1, 3))):
+        i = draw(st.integers(0, len(data)))
+        kind = draw(st.sampled_from(["cut", "insert", "insert", "delete"]))
+        if kind == "cut":
+            data = data[:i]
+        elif kind == "insert":
+            junk = draw(st.binary(max_size=4) | st.sampled_from(
+                [b"\xff", b"\xc3", b"\x00", b"\x1b[2J", b"\r", b"\n[grid]\n", b"=", b'"', b"'''", b"{", b"]",
+                 b"\xef\xbb\xbf", b"\xed\xa0\x80", b"9" * 30]))
+            data = data[:i] + junk + data[i:]
+        else:
+            data = data[:i] + data[i + draw(st.integers(1, 20)):]
+    return data
+
+
+documents = st.one_of(mutated_sweeps(), built_sweeps(), damaged_bytes())
+
+
+# ---- the property -------------------------------------------------------------------
+
+GENERATE_LIMIT = 20_000  # points beyond this are counted, not built, in the test (MAX_RUNS is the product's cap)
+
+
+def _files(tmp_path_factory, data):
+    d = tmp_path_factory.mktemp("sweep")
+    config = d / "system.toml"
+    config.write_text(to_toml({**base_config(), "simulation": {"step": 0.1, "stop": 0.2}}), encoding="utf-8")
+    sweep = d / "sweep.toml"
+    sweep.write_bytes(data)
+    return config, sweep
+
+
+def check_error(err, files, data):
+    text = err.text()
+    context = f"document:\n{data!r}\nerror: {text}"
+    assert "\n" not in text and "\r" not in text, f"more than one line\n{context}"
+    where = next((f for f in files if text.startswith(str(f))), None)
+    assert where is not None, f"the error does not name the file\n{context}"
+    rest = text[len(str(where)):]
+    if rest[:1] == ":" and rest[1:2].isdigit():
+        line = int(rest[1:].partition(":")[0])
+        n_lines = where.read_bytes().count(b"\n") + 1
+        assert 1 <= line <= n_lines, f"line {line} is not in the file ({n_lines} lines)\n{context}"
+    assert rest.startswith(": ") or rest[:1] == ":", context
+
+
+def plan_or_explain(config, sweep, data):
+    """Returns the spec when the sweep is valid, None when refused in one line."""
+    t0 = time.monotonic()
+    try:
+        spec = load_spec(sweep)
+        assert spec.n_runs <= MAX_RUNS
+        points = runs(spec) if spec.n_runs <= GENERATE_LIMIT else None
+        assert points is None or len(points) == spec.n_runs
+        spec = prepare(None if spec.config is not None else config, sweep)[0]
+    except CosimError as e:
+        check_error(e, (sweep, config, sweep.parent / "system.toml"), data)
+        return None
+    finally:
+        assert time.monotonic() - t0 < 30, f"took {time.monotonic() - t0:.0f} s\n{data!r}"
+    return spec
+
+
+@SETTINGS
+@given(data=documents)
+def test_generated_sweeps_plan_or_explain(tmp_path_factory, data):
+    config, sweep = _files(tmp_path_factory, data)
+    plan_or_explain(config, sweep, data)
+
+
+RUN_LIMIT_S = 60.0  # a generated stop time may ask for 1e10 steps: such sweeps get a Ctrl-C
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _cosim_sweep(argv):
+    out, err = io.StringIO(), io.StringIO()
+    previous = signal.signal(signal.SIGALRM, _interrupt)
+    signal.setitimer(signal.ITIMER_REAL, RUN_LIMIT_S)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            rc = sweep_main.main(argv)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+    return rc, out.getvalue(), err.getvalue()
+
+
+def run_or_explain(config, sweep, data):
+    rc, out, err = _cosim_sweep([str(config), str(sweep), "--out", str(sweep.parent / "out"), "--workers", "1",
+                                 "--no-progress", "--no-plots"])
+    context = f"document:\n{data!r}\nexit {rc}\nstdout:\n{out}\nstderr:\n{err}"
+    assert "Traceback" not in out + err, context
+    if rc in (0, 1):  # 1: the sweep ran, some runs failed or were invalid (rows in the table)
+        assert "results in" in out, context
+        return rc
+    assert rc in (2, 130), context
+    message = err.strip()
+    assert message.startswith("cosim:") and "\n" not in message, context
+    return rc
+
+
+REAL_RUNS = max(3, EXAMPLES // 250)
+
+
+@settings(SETTINGS, max_examples=REAL_RUNS)
+@given(data=mutated_sweeps())
+def test_generated_sweeps_run_or_explain(tmp_path_factory, data):
+    config, sweep = _files(tmp_path_factory, data)
+    try:
+        spec = load_spec(sweep)
+    except CosimError:
+        spec = None
+    if spec is not None and spec.n_runs > 8:  # runs are for small sweeps; the plan was judged above
+        return
+    run_or_explain(config, sweep, data)
+
+
+def test_the_base_sweep_runs(tmp_path_factory):
+    """The generator starts from a sweep that works, so mutations are near it."""
+    data = to_toml(base_sweep()).encode()
+    tomllib.loads(data.decode())
+    config, sweep = _files(tmp_path_factory, data)
+    assert plan_or_explain(config, sweep, data).n_runs == 8
+    assert run_or_explain(config, sweep, data) == 0
+
+
+# ---- what the fuzzing found, kept -----------------------------------------------------
+
+@pytest.mark.parametrize("body, words", [
+    # a num or a step that would build 10^12 values: refused at once, not built
+    ('[grid]\n"f.T" = { start = 0, stop = 1, num = 1000000000000 }\n', "more than 1000000 values"),
+    ('[grid]\n"f.T" = { start = 0, stop = 1e12, step = 1e-6 }\n', "more than 1000000 values"),
+    # bounds whose difference overflows: OverflowError from floor(inf), nan grid values, numpy's OverflowError
+    ('[grid]\n"f.T" = { start = -1e308, stop = 1e308, step = 1 }\n', "more than 1000000 values"),
+    ('[grid]\n"f.T" = { start = -1e308, stop = 1e308, num = 3 }\n', "too wide"),
+    ('[random]\nseed = 1\nsamples = 2\n"f.T" = { distribution = "uniform", low = -1e308, high = 1e308 }\n',
+     "too far apart"),
+    # integers past 64 bits: OverflowError in math.isfinite, and in the table's int64 column
+    ('[grid]\n"f.T" = { start = 0, stop = 100000000000000000000000, step = 1 }\n', "64-bit"),
+    ('[grid]\n"g.k" = [1, 100000000000000000000000]\n', "64-bit"),
+])
+def test_found_sweeps_are_refused_in_one_line(tmp_path_factory, body, words):
+    config, sweep = _files(tmp_path_factory, body.encode())
+    with pytest.raises(CosimError) as err:
+        prepare(config, sweep)
+    assert words in err.value.text()
+    check_error(err.value, (sweep,), body)
+    assert err.value.text().startswith(f"{sweep}:2: ") or err.value.text().startswith(f"{sweep}:4: ")
+
+
+def test_a_normal_that_draws_past_the_floats_is_refused(tmp_path_factory):
+    body = '[random]\nseed = 1\nsamples = 50\n"f.T" = { distribution = "normal", mean = 1e308, std = 1e308 }\n'
+    config, sweep = _files(tmp_path_factory, body.encode())
+    with pytest.raises(CosimError) as err:
+        runs(load_spec(sweep))
+    assert err.value.text().startswith(f"{sweep}:4: ") and "not a finite number" in err.value.text()
