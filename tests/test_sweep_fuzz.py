@@ -17,7 +17,7 @@ import time
 import tomllib
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
 from orchestration.errors import CosimError
@@ -145,9 +145,11 @@ def plan_or_explain(config, sweep, data):
         spec = prepare(None if spec.config is not None else config, sweep)[0]
     except CosimError as e:
         check_error(e, (sweep, config, sweep.parent / "system.toml"), data)
+        event("refused")
         return None
     finally:
         assert time.monotonic() - t0 < 30, f"took {time.monotonic() - t0:.0f} s\n{data!r}"
+    event("valid plan")
     return spec
 
 
@@ -205,7 +207,7 @@ def test_generated_sweeps_run_or_explain(tmp_path_factory, data):
         spec = None
     if spec is not None and spec.n_runs > 8:  # runs are for small sweeps; the plan was judged above
         return
-    run_or_explain(config, sweep, data)
+    event(f"cosim sweep exit {run_or_explain(config, sweep, data)}")
 
 
 def test_the_base_sweep_runs(tmp_path_factory):

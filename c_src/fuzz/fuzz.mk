@@ -25,7 +25,8 @@ test-fmus: fuzz-drivers
 
 # What `make fuzz` runs, and at which scale.
 FUZZ_TESTS := tests/test_fmi_fuzz_c.py tests/test_hil_fuzz.py tests/test_fmi_fuzz.py \
-              tests/test_sanitizer.py tests/test_fuzz_regressions.py tests/test_config_fuzz.py
+              tests/test_sanitizer.py tests/test_fuzz_regressions.py tests/test_config_fuzz.py \
+              tests/test_sweep_fuzz.py
 FUZZ_ENV := VSA_FUZZ_C_SEQUENCES=100000 VSA_HIL_FUZZ_FRAMES=1000000 VSA_FUZZ_SEQUENCES=2000 \
             VSA_CONFIG_EXAMPLES=10000
 

@@ -34,8 +34,8 @@ TOP_KEYS = ("config", "set", "grid", "random", "results")
 GRID_KEYS = {"values", "start", "stop", "step", "num", "unit"}
 DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std"), "log-uniform": ("low", "high")}
 RESULT_KEYS = ("metrics", "keep_csv")
-# Every run's point is built in memory before the first run (about 0.5 kB each)
-# and a sweep of more would take days on any cluster: refused at parse time.
+# Every run's point is built in memory before the first run (1e6 points of three
+# values: 240 MB, 14 s with the digest): larger sweeps are refused while reading.
 MAX_RUNS = 1_000_000
 
 
