@@ -145,11 +145,9 @@ def plan_or_explain(config, sweep, data):
         spec = prepare(None if spec.config is not None else config, sweep)[0]
     except CosimError as e:
         check_error(e, (sweep, config, sweep.parent / "system.toml"), data)
-        event("refused")
         return None
     finally:
         assert time.monotonic() - t0 < 30, f"took {time.monotonic() - t0:.0f} s\n{data!r}"
-    event("valid plan")
     return spec
 
 
@@ -157,7 +155,7 @@ def plan_or_explain(config, sweep, data):
 @given(data=documents)
 def test_generated_sweeps_plan_or_explain(tmp_path_factory, data):
     config, sweep = _files(tmp_path_factory, data)
-    plan_or_explain(config, sweep, data)
+    event("valid plan" if plan_or_explain(config, sweep, data) else "refused in one line")
 
 
 RUN_LIMIT_S = 60.0  # a generated stop time may ask for 1e10 steps: such sweeps get a Ctrl-C
