@@ -4,8 +4,9 @@ and making its runs (points.runs) either succeed or raise a CosimError whose
 text is one line naming the file (with a line number inside the file where
 one is given); no other exception, and nothing that hangs or fills memory
 (sweeps of more than MAX_RUNS runs are refused before any point is built).
-Documents are generated three ways: a working sweep with values replaced,
-keys dropped or added at any depth; sweeps built from the format's own keys
+Documents are generated four ways: a working sweep with values replaced,
+keys dropped or added at any depth; the same with values a user would
+plausibly write (most stay valid: these are the ones run); sweeps built from the format's own keys
 with arbitrary values; and text damaged at the byte level (non-UTF-8 bytes,
 NULs, control characters). A few are run for real with `cosim sweep
 --workers 1` on a 0.2 s config. The test suite runs a few hundred; `make
@@ -48,6 +49,19 @@ values = st.recursive(scalars | grid_tables | dist_tables, lambda inner: st.one_
     st.dictionaries(st.sampled_from(KEYS) | st.text(max_size=8), inner, max_size=4)),
     max_leaves=10)
 
+# values a user would plausibly write, so that many mutated sweeps stay valid and are planned and run
+tenths = st.sampled_from([0.1, 0.2, 0.3, 0.5, 1.0, 2.0])
+plausible = st.one_of(
+    tenths, st.integers(1, 3), st.sampled_from(["deg", "s", "ms", "rad", "jacobi", "gauss-seidel"]),
+    st.lists(tenths, min_size=1, max_size=3, unique=True),
+    st.builds(lambda a, n, u: {"start": a, "stop": a + 1.0, "num": n, **({"unit": u} if u else {})},
+              st.floats(0.05, 1.0), st.integers(1, 3), st.sampled_from([None, "s", "ms", "deg"])),
+    st.builds(lambda a, step: {"start": a, "stop": a + 0.5, "step": step}, st.floats(0.05, 1.0),
+              st.sampled_from([0.25, 0.5, -0.25])),
+    st.builds(lambda d, lo: {"distribution": d, **({"mean": lo, "std": lo / 10} if d == "normal"
+                                                    else {"low": lo, "high": 2 * lo})},
+              st.sampled_from(["uniform", "normal", "log-uniform"]), st.floats(0.05, 1.0)))
+
 
 def base_sweep():
     """8 runs of the fixture config (Filter and Gain in a loop): 2 x 2 grid x 2 samples."""
@@ -59,10 +73,10 @@ def base_sweep():
 
 
 @st.composite
-def mutated_sweeps(draw):
+def mutated_sweeps(draw, values=values | plausible, keys=st.sampled_from(KEYS) | st.text(max_size=8), depth=1):
     doc = base_sweep()
     for _ in range(draw(st.integers(1, 4))):
-        paths = [p for p in _paths(doc) if p]
+        paths = [p for p in _paths(doc) if len(p) >= depth and (depth == 1 or len(p) == depth)]
         if not paths:
             break
         path = draw(st.sampled_from(paths))
@@ -75,8 +89,11 @@ def mutated_sweeps(draw):
         elif action == "drop" and isinstance(parent, dict):
             del parent[path[-1]]
         elif action == "add" and isinstance(parent, dict):
-            parent[draw(st.sampled_from(KEYS) | st.text(max_size=8))] = draw(values)
+            parent[draw(keys)] = draw(values)
     return to_toml(doc).encode("utf-8", "surrogatepass")
+
+
+near_valid = mutated_sweeps(values=plausible, keys=st.sampled_from(TARGETS), depth=2)
 
 
 @st.composite
@@ -103,7 +120,7 @@ def damaged_bytes(draw):
     return data
 
 
-documents = st.one_of(mutated_sweeps(), built_sweeps(), damaged_bytes())
+documents = st.one_of(near_valid, mutated_sweeps(), near_valid, built_sweeps(), damaged_bytes())
 
 
 # ---- the property -------------------------------------------------------------------
@@ -192,11 +209,11 @@ def run_or_explain(config, sweep, data):
     return rc
 
 
-REAL_RUNS = max(3, EXAMPLES // 250)
+REAL_RUNS = max(5, EXAMPLES // 250)
 
 
 @settings(SETTINGS, max_examples=REAL_RUNS)
-@given(data=mutated_sweeps())
+@given(data=near_valid)
 def test_generated_sweeps_run_or_explain(tmp_path_factory, data):
     config, sweep = _files(tmp_path_factory, data)
     try:
