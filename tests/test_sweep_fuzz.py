@@ -264,3 +264,12 @@ def test_a_normal_that_draws_past_the_floats_is_refused(tmp_path_factory):
     with pytest.raises(CosimError) as err:
         runs(load_spec(sweep))
     assert err.value.text().startswith(f"{sweep}:4: ") and "not a finite number" in err.value.text()
+
+
+def test_a_missing_config_named_by_the_sweep_file_names_its_line(tmp_path_factory):
+    """Found at 10,000 examples: config = "deg" was reported as ".../deg: config file not found"."""
+    body = '# a sweep\nconfig = "deg"\n[grid]\n"f.T" = [0.2]\n'
+    config, sweep = _files(tmp_path_factory, body.encode())
+    with pytest.raises(CosimError) as err:
+        prepare(None, sweep)
+    assert err.value.text().startswith(f"{sweep}:2: the config {sweep.parent / 'deg'} is not a file")

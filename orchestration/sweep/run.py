@@ -117,6 +117,9 @@ def prepare(config, spec):
         if spec.config is None:
             raise CosimError(str(spec.path), "no config given", 'give CONFIG, or config = "my.toml" in the sweep file')
         config = spec.config
+        if not config.is_file():  # name the sweep file's line, not only a path the user never typed
+            raise CosimError(str(spec.loc("config")), f"the config {config} is not a file",
+                             "config = ... is relative to the sweep file's folder")
     cfg = config.copy() if isinstance(config, Config) else load_config(config)
     plan = build_plan(cfg)
     check_targets(spec, plan)
