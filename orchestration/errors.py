@@ -51,4 +51,7 @@ class StepError(CosimError):
 
 class Terminated(StepError):
     """An FMU ended the simulation (FMI 3 terminateSimulation, FMI 2 Discard
-    with fmi2Terminated): the run stops as 'terminated', not as a failure."""
+    with fmi2Terminated) before completing its step: the run stops as
+    'terminated' at the last complete point, not as a failure."""
+
+    last_time = None  # the FMU's last successful time in the step, when it tells

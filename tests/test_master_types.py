@@ -183,7 +183,8 @@ def test_int64_conversion_outside_range_keeps_computed_rows(tmp_path, fmus):
 
 
 def _term_config(tmp_path, fmus, which, stop_at, interval=0.1):
-    comp = {"fmi3": ("TYPES", "counter"), "fmi2": ("TERM", "counter")}[which]
+    comp = {"fmi3": ("TYPES", "counter"), "fmi2": ("TERM", "counter"), "fmi2-finish": ("TERM", "counter")}[which]
+    finish = "finish_step = 1" if which == "fmi2-finish" else ""
     return write_config(tmp_path, f"""
         [simulation]
         stop = 1.0
@@ -192,24 +193,30 @@ def _term_config(tmp_path, fmus, which, stop_at, interval=0.1):
         fmu = "{{{comp[0]}}}"
         [components.a.parameters]
         stop_at = {stop_at}
+        {finish}
         [record]
         variables = ["a.counter"]
         interval = {interval}
         """, **fmus)
 
 
-@pytest.mark.parametrize("which, t_end", [("fmi3", 0.4), ("fmi2", 0.3)])
-def test_fmu_termination_ends_the_run_as_terminated(tmp_path, fmus, which, t_end):
+@pytest.mark.parametrize("which, t_end, why", [
+    ("fmi3", 0.4, "(terminateSimulation)"),
+    ("fmi2", 0.3, "its last successful time 0.35 s; the run ends at the last complete point"),
+    ("fmi2-finish", 0.4, "after completing the step to t = 0.4 s and fmi2Terminated is true")])
+def test_fmu_termination_ends_the_run_as_terminated(tmp_path, fmus, which, t_end, why):
     """FMI 3: the step to t = 0.4 returns OK with terminateSimulation (its row
-    is kept); FMI 2: the step from 0.3 would pass stop_at, returns Discard and
-    fmi2Terminated is true: the run ends at 0.3 with that row."""
-    cfg = _term_config(tmp_path, fmus, which, 0.35 if which == "fmi3" else 0.35)
+    is kept). FMI 2: the step from 0.3 would pass stop_at = 0.35 and returns
+    Discard with fmi2Terminated true; fmi2LastSuccessfulTime says whether the
+    FMU stopped at 0.35 (partial step: the run ends at 0.3 with that row) or
+    completed the step (finish_step = 1: the row of 0.4 is read and kept)."""
+    cfg = _term_config(tmp_path, fmus, which, 0.35)
     r = cosim("run", cfg, "--out", tmp_path / "out")
     assert r.returncode == 0, r.stderr
     assert "terminated" in r.stdout and "component 'a' ended the simulation" in r.stdout
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert metrics["status"] == "terminated"
-    assert "ended the simulation" in metrics["message"]
+    assert "ended the simulation" in metrics["message"] and why in metrics["message"]
     assert metrics["t_end"] == pytest.approx(t_end)
     header, rows = _rows(tmp_path / "out" / "results.csv")
     counts = [float(r[1]) for r in rows]

@@ -40,7 +40,7 @@ def test_feedthrough_every_type_runs(tmp_path, version):
     assert res["m.String_output"][0] == "Set me!"
 
 
-@pytest.mark.parametrize("version, t_end", [(3, 9.0)])
+@pytest.mark.parametrize("version, t_end", [(2, 9.0), (3, 9.0)])
 def test_stair_terminates(tmp_path, version, t_end):
     cfg = write_config(tmp_path, """
         [simulation]
@@ -49,6 +49,7 @@ def test_stair_terminates(tmp_path, version, t_end):
         """, FMU=ref(version, "Stair"))
     res = co.run(cfg, out=False)
     assert res.status == "terminated" and res.t_end == pytest.approx(t_end)
+    assert res.time[-1] == pytest.approx(t_end)  # the row of the completed last step is kept
 
 
 @pytest.mark.parametrize("version", [2, 3])

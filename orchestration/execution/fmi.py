@@ -143,6 +143,7 @@ class FmiCalls:
             return self.prepared(name, time_c, h_c, ctypes.c_int(1)), name
         # outputs: eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime
         event, terminate, early, last = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double()
+        self.last_successful_time = last  # read when doStep returned Discard
         step = self.prepared(name, time_c, h_c, ctypes.c_bool(True),
                              *[ctypes.byref(x) for x in (event, terminate, early, last)])
 
@@ -161,7 +162,8 @@ class Batch:
     type conversions); after each call, an optional copy out of its buffer.
 
     run(t) is the one checked call path of the hot loop: a status above
-    Warning raises fail(function, status, t) of the instance called."""
+    Warning raises fail(function, status, t) of the instance called (unless
+    fail returns None: a doStep's Discard after a completed step)."""
 
     def __init__(self, before, calls):
         self.before = tuple(before)  # callables without arguments
@@ -173,6 +175,8 @@ class Batch:
         for call, name, fail, after in self.calls:
             status = call()
             if status > _warning:
-                raise fail(name, status, t)
+                error = fail(name, status, t)
+                if error is not None:  # None: the status means the run goes on (a completed last step)
+                    raise error
             if after is not None:
                 after()

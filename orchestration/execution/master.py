@@ -24,6 +24,7 @@ class _Stop:
     def __init__(self):
         self.signal = None  # the signal's name, or TERMINATE_REQUEST
         self.by = None  # the component that asked to terminate
+        self.reason = ""  # how it asked
         self._old = {}
 
     def __enter__(self):
@@ -85,7 +86,7 @@ class Master:
         terminateSimulation with OK): the loop stops after this step, whose
         values are complete and recorded."""
         if self.stop.signal is None:
-            self.stop.signal, self.stop.by = TERMINATE_REQUEST, slave.name
+            self.stop.signal, self.stop.by, self.stop.reason = TERMINATE_REQUEST, slave.name, slave.terminated
 
     def run(self):
         state, ex = self.state, self.execution
@@ -109,8 +110,10 @@ class Master:
                     state.status = "completed"
             except Terminated as e:  # Discard from doStep meaning "terminated": the last complete point stays
                 state.status = "terminated"
+                reached = "" if e.last_time is None else f", its last successful time {e.last_time:.6g} s"
                 state.message = (f"component '{e.component}' ended the simulation: {e.function} returned Discard "
-                                 f"at t = {e.time:.6g} s and reports it terminated"
+                                 f"in the step from t = {e.time:.6g} s and reports it terminated{reached}; "
+                                 f"the run ends at the last complete point"
                                  + (f" ({'; '.join(e.messages)})" if e.messages else ""))
             except CosimError as e:  # StepError too: an FMU failed
                 state.status, state.message = "error", e.text()
@@ -142,8 +145,7 @@ class Master:
                     observe(k, t_next)
                 if stop.signal is TERMINATE_REQUEST:
                     state.status = "terminated"
-                    state.message = (f"component '{stop.by}' ended the simulation at t = {t_next:.6g} s "
-                                     "(terminateSimulation)")
+                    state.message = f"component '{stop.by}' ended the simulation at t = {t_next:.6g} s ({stop.reason})"
                     for o in self.observers:
                         if hasattr(o, "record_final"):
                             o.record_final(self, k, t_next)

@@ -9,6 +9,7 @@ numpy into the (float64) pools."""
 
 import ctypes
 import functools
+import math
 import time
 
 import numpy as np
@@ -34,6 +35,16 @@ MAX_MESSAGES = 200
 WIDE = {ctypes.c_int64: "i", ctypes.c_uint64: "u"}
 VIEW_DTYPE = {"i": np.int64, "u": np.uint64}
 FMI2_TERMINATED = 3  # fmi2StatusKind fmi2Terminated
+FMI2_LAST_SUCCESSFUL_TIME = 2  # fmi2StatusKind fmi2LastSuccessfulTime
+
+
+def step_completed(last, t, h):
+    """Whether a doStep from t by h that reports `last` as its last
+    successful time reached t + h: equal up to the rounding an FMU's own time
+    arithmetic (t + h, or a sum of internal steps) gives, a millionth of h
+    at most; a real partial step stops measurably short."""
+    end = t + h
+    return abs(last - end) <= max(4 * math.ulp(end), 1e-6 * abs(h))
 
 
 def representation(fmi, var):
@@ -113,11 +124,32 @@ class Slave:
     def failure(self, function, status, time):
         """The StepError of a hot-path call that returned status at time; a
         Terminated when a doStep's Discard means the FMU ended the simulation
-        (FMI 2: fmi2GetBooleanStatus(fmi2Terminated); FMI 3: terminateSimulation)."""
+        (FMI 2: fmi2GetBooleanStatus(fmi2Terminated); FMI 3: terminateSimulation)
+        before completing the step; None when it completed the step all the
+        same (its last successful time is t + h): the step's point is kept,
+        the other FMUs step too, and the run ends there."""
         msgs = [m for s, _, m in self.messages if s >= FmiStatus.DISCARD][-3:]
         if function.endswith("DoStep") and status == FmiStatus.DISCARD and self._asked_to_terminate():
-            return Terminated(self.name, function, status, time, msgs)
+            last = self._last_successful_time()
+            if last is not None and step_completed(last, time, self._h_c.value):
+                if self.fmi == 2:  # FMI 3 told on_terminate in the call already
+                    self._terminate_requested(f"{function} returned Discard after completing the step to "
+                                              f"t = {last:.6g} s and fmi2Terminated is true")
+                return None
+            error = Terminated(self.name, function, status, time, msgs)
+            error.last_time = last
+            return error
         return StepError(self.name, function, status, time, msgs)
+
+    def _last_successful_time(self):
+        """The last successful time of the discarded step (FMI 3: doStep's
+        output; FMI 2: fmi2GetRealStatus(fmi2LastSuccessfulTime)), None when
+        the FMU cannot tell."""
+        if self.fmi == 3:
+            return self.calls.last_successful_time.value
+        value = ctypes.c_double()
+        status = self.calls.call("fmi2GetRealStatus", ctypes.c_int(FMI2_LAST_SUCCESSFUL_TIME), ctypes.byref(value))
+        return value.value if status <= FmiStatus.WARNING else None
 
     def _asked_to_terminate(self):
         if self.fmi == 3:
@@ -208,11 +240,12 @@ class Slave:
     # -- preparing the hot path ----------------------------------------------
     def step_call(self, time_c, h_c):
         """The prepared doStep as a Batch entry."""
+        self._h_c = h_c
         call, name = self.calls.do_step(time_c, h_c, self._terminate_requested)
         return call, name, self.failure, None
 
-    def _terminate_requested(self):
-        self.terminated = "the FMU asked to terminate the simulation (terminateSimulation)"
+    def _terminate_requested(self, reason="terminateSimulation"):
+        self.terminated = reason
         if self.on_terminate is not None:
             self.on_terminate(self)
 

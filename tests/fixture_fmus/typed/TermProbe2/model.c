@@ -1,21 +1,24 @@
 /* TermProbe2: a hand-written FMI 2.0 co-simulation FMU for the master's
  * termination and conversion tests. counter = number of steps k; n_out = n_in
  * (Integer); label = "k=<k>" (String). A step that would pass stop_at returns
- * fmi2Discard and from then on fmi2GetBooleanStatus(fmi2Terminated) is true:
- * the FMU ends the simulation at the last point before stop_at. */
+ * fmi2Discard and from then on fmi2GetBooleanStatus(fmi2Terminated) is true.
+ * finish_step = 0: the step stops at stop_at (fmi2LastSuccessfulTime =
+ * stop_at, short of t + h), so the simulation ends at the last point before
+ * stop_at; finish_step = 1: the step is completed first (last successful time
+ * t + h, outputs of t + h), as an FMU does that ends after its step. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi2FunctionTypes.h"
 
-enum { VR_STOP_AT = 1, VR_COUNTER = 2, VR_N_IN = 3, VR_N_OUT = 4, VR_LABEL = 5 };
+enum { VR_STOP_AT = 1, VR_COUNTER = 2, VR_N_IN = 3, VR_N_OUT = 4, VR_LABEL = 5, VR_FINISH = 6 };
 
 typedef struct {
     fmi2CallbackFunctions cb;
     fmi2String name;
     double time, stop_at;
-    int k, n_in, terminated, stepping;
+    int k, n_in, terminated, stepping, finish_step;
     char label[64];
 } Probe;
 
@@ -55,7 +58,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) { ((Probe *)c)->stepping 
 fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
 fmi2Status fmi2Reset(fmi2Component c) {
     Probe *p = c;
-    p->k = 0, p->n_in = 0, p->terminated = 0, p->stepping = 0, p->stop_at = 1e300;
+    p->k = 0, p->n_in = 0, p->terminated = 0, p->stepping = 0, p->finish_step = 0, p->stop_at = 1e300;
     outputs(p);
     return fmi2OK;
 }
@@ -67,6 +70,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
     if (p->terminated) return fail(p, "fmi2DoStep after the FMU terminated");
     if (t + h > p->stop_at + 1e-9) {
         p->terminated = 1;
+        if (p->finish_step) p->time = t + h, p->k++, outputs(p);
+        else p->time = p->stop_at;
         if (p->cb.logger) p->cb.logger(p->cb.componentEnvironment, p->name, fmi2Discard, "info",
                                        "stop_at would be passed: terminating");
         return fmi2Discard;
@@ -110,6 +115,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     Probe *p = c;
     for (size_t j = 0; j < n; j++) {
         if (vr[j] == VR_N_IN || vr[j] == VR_N_OUT) v[j] = p->n_in;
+        else if (vr[j] == VR_FINISH) v[j] = p->finish_step;
         else return fail(p, "fmi2GetInteger: unknown value reference");
     }
     return fmi2OK;
@@ -117,8 +123,9 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) {
     Probe *p = c;
     for (size_t j = 0; j < n; j++) {
-        if (vr[j] != VR_N_IN) return fail(p, "fmi2SetInteger: unknown value reference");
-        p->n_in = v[j];
+        if (vr[j] == VR_FINISH && !p->stepping) p->finish_step = v[j] != 0;
+        else if (vr[j] == VR_N_IN) p->n_in = v[j];
+        else return fail(p, "fmi2SetInteger: unknown value reference or not settable now");
     }
     return fmi2OK;
 }

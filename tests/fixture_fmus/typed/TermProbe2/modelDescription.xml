@@ -22,6 +22,10 @@
     <ScalarVariable name="label" valueReference="5" causality="output" variability="discrete" initial="exact">
       <String start="k=0"/>
     </ScalarVariable>
+    <ScalarVariable name="finish_step" valueReference="6" causality="parameter" variability="fixed" initial="exact"
+      description="1: the step that passes stop_at is completed before the FMU reports it terminated">
+      <Integer start="0"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
