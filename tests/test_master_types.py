@@ -260,7 +260,6 @@ def test_structural_parameter_set_in_configuration_mode(tmp_path, fmus):
 
 @pytest.mark.parametrize("what, text, message", [
     ("connect array", 'connections = ["a.y -> b.Float32_in"]', "cannot connect 'a.y': it is an FMI 3 array"),
-    ("connect string", 'connections = ["a.text_out -> b.text_in"]', "cannot connect 'a.text_out': String"),
 ])
 def test_unsupported_cases_refused_by_check(tmp_path, fmus, what, text, message):
     conns, _, rest = (text, "", "") if text.startswith("connections") else ("", "", text)

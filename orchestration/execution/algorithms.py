@@ -87,6 +87,8 @@ class Algorithm:
         self._after = [b.run for b in execution.after]
         self._hold = execution.hold
         self.start_point(execution, sim.start)
+        if execution.text is not None:  # String/Binary connections at the start point
+            execution.text.run(sim.start)
 
     def start_point(self, execution, t):
         """The consistent values at the start point, in the pools and at the inputs; a

@@ -10,6 +10,7 @@ import numpy as np
 
 from .fmi import Batch
 from .slave import Slave, representation
+from .text_links import text_links
 
 
 class Execution:
@@ -29,6 +30,7 @@ class Execution:
         self.start_kinds = ()
         self.held, self.hold = {}, None
         self.steps = None
+        self.text = None
 
     def instantiate(self, tmp):
         """Instantiate every component (one extraction per FMU file) and set
@@ -90,6 +92,9 @@ class Execution:
         self.start = [made[id(e)] for e in schedule.start]
         self.start_kinds = [e[0] for e in schedule.start]
         self.steps = Batch((), [self.slaves[n].step_call(self.time, self.h) for n in plan.order])
+        self.text = text_links(plan.text_connections, self.slaves)  # String/Binary connections, or None
+        if self.text is not None:  # after the numeric values of each point
+            self.after.append(self.text)
 
     def conversion(self, c):
         """None for a connection whose values go through unchanged (same type

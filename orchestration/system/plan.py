@@ -12,6 +12,7 @@ from .fmu_info import load_fmu_info
 from .graph import check_algebraic_loops, step_order, topological_nodes
 from ..config.schema import check_timing
 from ..config.units import connection_transform, convert_to_unit, dimension_text
+from .text_connections import check_text_connection, is_text
 
 CONNECTABLE = ("Real", "Integer", "Boolean", "Enumeration")
 SETTABLE = CONNECTABLE + ("String",)
@@ -110,6 +111,7 @@ class Plan:
     record_every: int  # record every n-th communication point
     metrics: object  # resolved MetricsConfig (names -> recorded variables)
     record_text: list = field(default_factory=list)  # [(component, Variable)] String/Binary, read when recorded
+    text_connections: list = field(default_factory=list)  # String/Binary connections (not in `connections`)
     feeding: dict = field(init=False)  # (component, input) -> the Connection that feeds it
 
     def __post_init__(self):
@@ -240,6 +242,8 @@ def _connection(c, comps):
     if dst.causality != "input":
         raise CosimError(where, f"'{c.dst_name}' is {'an' if dst.causality[0] in 'aeiou' else 'a'} {dst.causality}: "
                          f"a connection ends at an input ({c.src_name} -> {c.dst_name})", "connect from an output to an input")
+    if is_text(src) or is_text(dst):
+        return check_text_connection(c, src, dst, lambda: Connection(c.src_comp, src, c.dst_comp, dst, 1.0, 0.0, c.loc))
     for name, var in ((c.src_name, src), (c.dst_name, dst)):
         why = unsupported(var)
         if why:
@@ -366,6 +370,8 @@ def build_plan(cfg):
     for name, cc in cfg.components.items():
         comps[name].settings = _settings(comps[name], cc, cfg.overrides)
     conns = [_connection(c, comps) for c in cfg.connections]
+    text_conns = [c for c in conns if is_text(c.src)]
+    conns = [c for c in conns if not is_text(c.src)]
     check_algebraic_loops(comps, conns, lambda c: c.info.feedthrough, "")
     init_deps = {n: {**c.info.feedthrough, **c.info.initial_dependencies} for n, c in comps.items()}
     edges = check_algebraic_loops(comps, conns, lambda c: init_deps[c.name], " during initialization")
@@ -384,4 +390,4 @@ def build_plan(cfg):
     text = [(n, v) for n, v in recorded if v.family in TEXT]
     recorded = [(n, v) for n, v in recorded if v.family not in TEXT]
     metrics = _check_plots_and_metrics(cfg, comps, recorded)
-    return Plan(cfg, comps, conns, order, topological_nodes(edges), recorded, every, metrics, text)
+    return Plan(cfg, comps, conns, order, topological_nodes(edges), recorded, every, metrics, text, text_conns)

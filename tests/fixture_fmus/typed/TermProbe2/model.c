@@ -1,6 +1,6 @@
 /* TermProbe2: a hand-written FMI 2.0 co-simulation FMU for the master's
  * termination and conversion tests. counter = number of steps k; n_out = n_in
- * (Integer); label = "k=<k>" (String). A step that would pass stop_at returns
+ * (Integer); label = "k=<k>" (String); text_out = text_in (String, start ""). A step that would pass stop_at returns
  * fmi2Discard and from then on fmi2GetBooleanStatus(fmi2Terminated) is true.
  * finish_step = 0: the step stops at stop_at (fmi2LastSuccessfulTime =
  * stop_at, short of t + h), so the simulation ends at the last point before
@@ -12,14 +12,14 @@
 
 #include "fmi2FunctionTypes.h"
 
-enum { VR_STOP_AT = 1, VR_COUNTER = 2, VR_N_IN = 3, VR_N_OUT = 4, VR_LABEL = 5, VR_FINISH = 6 };
+enum { VR_STOP_AT = 1, VR_COUNTER = 2, VR_N_IN = 3, VR_N_OUT = 4, VR_LABEL = 5, VR_FINISH = 6, VR_TEXT_IN = 7, VR_TEXT_OUT = 8 };
 
 typedef struct {
     fmi2CallbackFunctions cb;
     fmi2String name;
     double time, stop_at;
     int k, n_in, terminated, stepping, finish_step;
-    char label[64];
+    char label[64], text_in[64];
 } Probe;
 
 static fmi2Status fail(Probe *p, const char *msg) {
@@ -58,7 +58,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) { ((Probe *)c)->stepping 
 fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
 fmi2Status fmi2Reset(fmi2Component c) {
     Probe *p = c;
-    p->k = 0, p->n_in = 0, p->terminated = 0, p->stepping = 0, p->finish_step = 0, p->stop_at = 1e300;
+    p->text_in[0] = 0, p->k = 0, p->n_in = 0, p->terminated = 0, p->stepping = 0, p->finish_step = 0, p->stop_at = 1e300;
     outputs(p);
     return fmi2OK;
 }
@@ -140,14 +140,20 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
     Probe *p = c;
     for (size_t j = 0; j < n; j++) {
-        if (vr[j] != VR_LABEL) return fail(p, "fmi2GetString: unknown value reference");
-        v[j] = p->label;
+        if (vr[j] == VR_LABEL) v[j] = p->label;
+        else if (vr[j] == VR_TEXT_IN || vr[j] == VR_TEXT_OUT) v[j] = p->text_in;
+        else return fail(p, "fmi2GetString: unknown value reference");
     }
     return fmi2OK;
 }
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
-    (void)vr, (void)v;
-    return n ? fail(c, "fmi2SetString: no settable String variables") : fmi2OK;
+    Probe *p = c;
+    for (size_t j = 0; j < n; j++) {
+        if (vr[j] != VR_TEXT_IN) return fail(p, "fmi2SetString: unknown value reference");
+        if (!v[j] || strlen(v[j]) >= sizeof p->text_in) return fail(p, "fmi2SetString: NULL or longer than 63 bytes");
+        strcpy(p->text_in, v[j]);
+    }
+    return fmi2OK;
 }
 
 #define UNSUPPORTED(name)                                                                               \

@@ -26,15 +26,24 @@
       description="1: the step that passes stop_at is completed before the FMU reports it terminated">
       <Integer start="0"/>
     </ScalarVariable>
+    <ScalarVariable name="text_in" valueReference="7" causality="input" variability="discrete">
+      <String start=""/>
+    </ScalarVariable>
+    <ScalarVariable name="text_out" valueReference="8" causality="output" variability="discrete" initial="calculated"
+      description="text_in">
+      <String/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
       <Unknown index="2" dependencies=""/>
       <Unknown index="4" dependencies="3"/>
       <Unknown index="5" dependencies=""/>
+      <Unknown index="8" dependencies="7"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="4" dependencies="3"/>
+      <Unknown index="8" dependencies="7"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -1,7 +1,8 @@
 /* TypesProbe3: a hand-written FMI 3.0 co-simulation FMU for the master's type
  * tests (fmugen makes only Float64/Int32 variables). Each integer type's input
  * comes back unchanged on its output; Float32_out = 2 Float32_in; text_out
- * echoes text_in; label = "step <k>" and blob = {k mod 256, 0xAB, 0x00} after
+ * echoes text_in, blob_out echoes blob_in (Binary, at most BLOB_MAX bytes);
+ * label = "step <k>" and blob = {k mod 256, 0xAB, 0x00} after
  * k steps; y[i] = (i + 1) k, an array sized by the structural parameter n
  * (settable in Configuration Mode); once t >= stop_at the step returns OK with
  * terminateSimulation. */
@@ -14,9 +15,11 @@
 
 #define N_MAX 16
 #define TEXT_MAX 256
+#define BLOB_MAX 64
 
 enum { VR_TIME = 0, VR_INT_IN = 1, VR_INT_OUT = 11, VR_F32_IN = 21, VR_F32_OUT = 22, VR_COUNTER = 23,
-       VR_LABEL = 24, VR_BLOB = 25, VR_STOP_AT = 26, VR_N = 27, VR_Y = 28, VR_TEXT_IN = 30, VR_TEXT_OUT = 31 };
+       VR_LABEL = 24, VR_BLOB = 25, VR_STOP_AT = 26, VR_N = 27, VR_Y = 28, VR_TEXT_IN = 30, VR_TEXT_OUT = 31,
+       VR_BLOB_IN = 32, VR_BLOB_OUT = 33 };
 enum { MODE_INSTANTIATED, MODE_CONFIG, MODE_INIT, MODE_STEP, MODE_TERMINATED };
 
 typedef struct {
@@ -28,7 +31,8 @@ typedef struct {
     float f32_in, f32_out;
     uint64_t n;
     char text_in[TEXT_MAX], text_out[TEXT_MAX], label[TEXT_MAX];
-    uint8_t blob[3];
+    uint8_t blob[3], blob_in[BLOB_MAX], blob_out[BLOB_MAX];
+    size_t blob_in_size, blob_out_size;
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback log;
 } Probe;
@@ -48,6 +52,7 @@ static void outputs(Probe *p) {
     p->i32[1] = p->i32[0]; p->u32[1] = p->u32[0]; p->i64[1] = p->i64[0]; p->u64[1] = p->u64[0];
     p->f32_out = 2.0f * p->f32_in;
     memcpy(p->text_out, p->text_in, TEXT_MAX);
+    memcpy(p->blob_out, p->blob_in, BLOB_MAX), p->blob_out_size = p->blob_in_size;
     snprintf(p->label, TEXT_MAX, "step %lld", p->k);
     p->blob[0] = (uint8_t)(p->k & 0xff), p->blob[1] = 0xAB, p->blob[2] = 0x00;
 }
@@ -255,15 +260,26 @@ fmi3Status fmi3GetBinary(fmi3Instance i, const fmi3ValueReference vr[], size_t n
     Probe *p = i;
     CHECK_N("fmi3GetBinary");
     for (size_t j = 0; j < nvr; j++) {
-        if (vr[j] != VR_BLOB) return fail(p, "fmi3GetBinary: no Binary variable with value reference %u", vr[j]);
-        v[j] = p->blob, sizes[j] = sizeof p->blob;
+        if (vr[j] == VR_BLOB) v[j] = p->blob, sizes[j] = sizeof p->blob;
+        else if (vr[j] == VR_BLOB_IN) v[j] = p->blob_in, sizes[j] = p->blob_in_size;
+        else if (vr[j] == VR_BLOB_OUT) v[j] = p->blob_out, sizes[j] = p->blob_out_size;
+        else return fail(p, "fmi3GetBinary: no Binary variable with value reference %u", vr[j]);
     }
     return fmi3OK;
 }
 fmi3Status fmi3SetBinary(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr, const size_t sizes[],
                          const fmi3Binary v[], size_t nv) {
-    (void)vr, (void)sizes, (void)v, (void)nv;
-    return nvr ? fail(i, "fmi3SetBinary: no settable Binary variable") : fmi3OK;
+    Probe *p = i;
+    CHECK_N("fmi3SetBinary");
+    for (size_t j = 0; j < nvr; j++) {
+        if (vr[j] != VR_BLOB_IN) return fail(p, "fmi3SetBinary: no settable Binary variable with value reference %u", vr[j]);
+        if (sizes[j] > BLOB_MAX) return fail(p, "fmi3SetBinary: blob_in longer than %d bytes", BLOB_MAX);
+        if (sizes[j] && !v[j]) return fail(p, "fmi3SetBinary: NULL value of %zu bytes", sizes[j]);
+        if (sizes[j]) memcpy(p->blob_in, v[j], sizes[j]);
+        p->blob_in_size = sizes[j];
+    }
+    if (p->mode == MODE_STEP || p->mode == MODE_INIT) outputs(p);
+    return fmi3OK;
 }
 
 /* Everything else this FMU does not support: the call fails with a message. */

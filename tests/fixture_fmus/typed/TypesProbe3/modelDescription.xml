@@ -38,6 +38,10 @@
       <Start value="none"/>
     </String>
     <String name="text_out" valueReference="31" causality="output" variability="discrete" description="text_in"/>
+    <Binary name="blob_in" valueReference="32" causality="input" variability="discrete" maxSize="64" description="empty at start">
+      <Start value=""/>
+    </Binary>
+    <Binary name="blob_out" valueReference="33" causality="output" variability="discrete" description="blob_in"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="11" dependencies="1"/>
@@ -54,6 +58,7 @@
     <Output valueReference="25" dependencies=""/>
     <Output valueReference="28" dependencies=""/>
     <Output valueReference="31" dependencies="30"/>
+    <Output valueReference="33" dependencies="32"/>
     <InitialUnknown valueReference="11" dependencies="1"/>
     <InitialUnknown valueReference="12" dependencies="2"/>
     <InitialUnknown valueReference="13" dependencies="3"/>
@@ -68,5 +73,6 @@
     <InitialUnknown valueReference="25" dependencies=""/>
     <InitialUnknown valueReference="28" dependencies=""/>
     <InitialUnknown valueReference="31" dependencies="30"/>
+    <InitialUnknown valueReference="33" dependencies="32"/>
   </ModelStructure>
 </fmiModelDescription>

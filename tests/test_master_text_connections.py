@@ -1,0 +1,94 @@
+"""String and Binary connections (same type at both ends) on the hand-written
+test FMUs of tests/fixture_fmus/typed/: TypesProbe3 (FMI 3: label = "step k",
+blob = {k, 0xAB, 0}, text_out = text_in, blob_out = blob_in) and TermProbe2
+(FMI 2: label = "k=<k>", text_out = text_in). The values expected at point k
+are written from those definitions; gain, offset, convert and delay on them
+are refused by `cosim check`."""
+
+import pytest
+
+import orchestration as co
+from support.cosim_helpers import cosim, typed_fmu, write_config
+
+
+@pytest.fixture(scope="module")
+def fmus():
+    return {"TYPES": typed_fmu("TypesProbe3"), "TERM": typed_fmu("TermProbe2")}
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_strings_and_binaries_pass_every_point(tmp_path, fmus, algorithm):
+    """FMI 3 String -> FMI 2 String -> FMI 3 String, FMI 2 String -> FMI 3
+    String and FMI 3 Binary -> Binary: each input gets its source's value of
+    the same point (the start point included), so at point k
+    t.text_out = b.text_out = "step k", b.blob_out = {k, 0xAB, 0} and
+    a.text_out = "k=k"."""
+    cfg = write_config(tmp_path, f"""
+        connections = [
+          "a.label -> t.text_in",
+          "t.text_out -> b.text_in",
+          "a.blob -> b.blob_in",
+          "t.label -> a.text_in",
+        ]
+        [simulation]
+        stop = 0.4
+        step = 0.1
+        algorithm = "{algorithm}"
+        [components.a]
+        fmu = "{{TYPES}}"
+        [components.b]
+        fmu = "{{TYPES}}"
+        [components.t]
+        fmu = "{{TERM}}"
+        [record]
+        variables = ["a.counter", "t.text_out", "b.text_out", "b.blob_out", "a.text_out"]
+        """, **fmus)
+    assert cosim("check", cfg).returncode == 0
+    res = co.run(cfg, out=tmp_path / "out")
+    assert res.status == "completed"
+    ks = range(5)
+    assert res["a.counter"].tolist() == list(ks)
+    assert res["t.text_out"] == [f"step {k}" for k in ks]
+    assert res["b.text_out"] == [f"step {k}" for k in ks]
+    assert res["b.blob_out"] == [bytes([k, 0xAB, 0]) for k in ks]
+    assert res["a.text_out"] == [f"k={k}" for k in ks]
+    rows = (tmp_path / "out" / "results.csv").read_text().splitlines()[2:]
+    assert rows[3].endswith('"step 3","step 3",03ab00,"k=3"')
+
+
+def test_unconnected_binary_input_is_empty(tmp_path, fmus):
+    cfg = write_config(tmp_path, """
+        [simulation]
+        stop = 0.1
+        step = 0.1
+        [components.b]
+        fmu = "{TYPES}"
+        [record]
+        variables = ["b.blob_out"]
+        """, **fmus)
+    assert co.run(cfg, out=False)["b.blob_out"] == [b"", b""]
+
+
+@pytest.mark.parametrize("connection, message", [
+    ('"a.label -> b.blob_in"', "type mismatch: a.label is String, b.blob_in is Binary"),
+    ('"a.label -> b.Float32_in"', "type mismatch: a.label is String, b.Float32_in is Float32"),
+    ('"a.counter -> b.text_in"', "type mismatch: a.counter is Float64, b.text_in is String"),
+    ('{ connect = "a.label -> b.text_in", gain = 2.0 }',
+     "gain/offset given on a String connection (a.label -> b.text_in)"),
+    ('{ connect = "a.blob -> b.blob_in", delay = 1 }', "delay = 1 given on a Binary connection (a.blob -> b.blob_in)"),
+    ('{ connect = "a.blob -> b.blob_in", convert = true }', "convert given on a Binary connection"),
+])
+def test_text_connections_refused_by_check(tmp_path, fmus, connection, message):
+    cfg = write_config(tmp_path, f"""
+        connections = [{connection}]
+        [simulation]
+        stop = 0.2
+        step = 0.1
+        [components.a]
+        fmu = "{{TYPES}}"
+        [components.b]
+        fmu = "{{TYPES}}"
+        """, **fmus)
+    r = cosim("check", cfg)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert message in r.stderr, r.stderr
