@@ -2,8 +2,8 @@
 test FMUs of tests/fixture_fmus/typed/: TypesProbe3 (FMI 3: label = "step k",
 blob = {k, 0xAB, 0}, text_out = text_in, blob_out = blob_in) and TermProbe2
 (FMI 2: label = "k=<k>", text_out = text_in). The values expected at point k
-are written from those definitions; gain, offset, convert and delay on them
-are refused by `cosim check`."""
+are written from those definitions. The refusals (type mismatch, gain,
+offset, convert, delay) are in test_master_types.py with the other check cases."""
 
 import pytest
 
@@ -67,28 +67,3 @@ def test_unconnected_binary_input_is_empty(tmp_path, fmus):
         variables = ["b.blob_out"]
         """, **fmus)
     assert co.run(cfg, out=False)["b.blob_out"] == [b"", b""]
-
-
-@pytest.mark.parametrize("connection, message", [
-    ('"a.label -> b.blob_in"', "type mismatch: a.label is String, b.blob_in is Binary"),
-    ('"a.label -> b.Float32_in"', "type mismatch: a.label is String, b.Float32_in is Float32"),
-    ('"a.counter -> b.text_in"', "type mismatch: a.counter is Float64, b.text_in is String"),
-    ('{ connect = "a.label -> b.text_in", gain = 2.0 }',
-     "gain/offset given on a String connection (a.label -> b.text_in)"),
-    ('{ connect = "a.blob -> b.blob_in", delay = 1 }', "delay = 1 given on a Binary connection (a.blob -> b.blob_in)"),
-    ('{ connect = "a.blob -> b.blob_in", convert = true }', "convert given on a Binary connection"),
-])
-def test_text_connections_refused_by_check(tmp_path, fmus, connection, message):
-    cfg = write_config(tmp_path, f"""
-        connections = [{connection}]
-        [simulation]
-        stop = 0.2
-        step = 0.1
-        [components.a]
-        fmu = "{{TYPES}}"
-        [components.b]
-        fmu = "{{TYPES}}"
-        """, **fmus)
-    r = cosim("check", cfg)
-    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
-    assert message in r.stderr, r.stderr

@@ -260,6 +260,15 @@ def test_structural_parameter_set_in_configuration_mode(tmp_path, fmus):
 
 @pytest.mark.parametrize("what, text, message", [
     ("connect array", 'connections = ["a.y -> b.Float32_in"]', "cannot connect 'a.y': it is an FMI 3 array"),
+    ("string to binary", 'connections = ["a.label -> b.blob_in"]', "type mismatch: a.label is String, b.blob_in is Binary"),
+    ("string to real", 'connections = ["a.label -> b.Float32_in"]', "a.label is String, b.Float32_in is Float32"),
+    ("real to string", 'connections = ["a.counter -> b.text_in"]', "a.counter is Float64, b.text_in is String"),
+    ("gain on string", 'connections = [{ connect = "a.label -> b.text_in", gain = 2.0 }]',
+     "gain/offset given on a String connection (a.label -> b.text_in)"),
+    ("delay on binary", 'connections = [{ connect = "a.blob -> b.blob_in", delay = 1 }]',
+     "delay = 1 given on a Binary connection (a.blob -> b.blob_in)"),
+    ("convert on binary", 'connections = [{ connect = "a.blob -> b.blob_in", convert = true }]',
+     "convert given on a Binary connection"),
 ])
 def test_unsupported_cases_refused_by_check(tmp_path, fmus, what, text, message):
     conns, _, rest = (text, "", "") if text.startswith("connections") else ("", "", text)
