@@ -183,16 +183,17 @@ def test_int64_conversion_outside_range_keeps_computed_rows(tmp_path, fmus):
 
 
 def _term_config(tmp_path, fmus, which, stop_at, interval=0.1):
-    comp = {"fmi3": ("TYPES", "counter"), "fmi2": ("TERM", "counter"), "fmi2-finish": ("TERM", "counter")}[which]
+    comp = {"fmi3": "TYPES", "fmi3-discard": "TYPES", "fmi2": "TERM", "fmi2-finish": "TERM"}[which]
     finish = "finish_step = 1" if which == "fmi2-finish" else ""
+    param = "discard_at" if which == "fmi3-discard" else "stop_at"
     return write_config(tmp_path, f"""
         [simulation]
         stop = 1.0
         step = 0.1
         [components.a]
-        fmu = "{{{comp[0]}}}"
+        fmu = "{{{comp}}}"
         [components.a.parameters]
-        stop_at = {stop_at}
+        {param} = {stop_at}
         {finish}
         [record]
         variables = ["a.counter"]
@@ -200,17 +201,23 @@ def _term_config(tmp_path, fmus, which, stop_at, interval=0.1):
         """, **fmus)
 
 
-@pytest.mark.parametrize("which, t_end, why", [
-    ("fmi3", 0.4, "(terminateSimulation)"),
-    ("fmi2", 0.3, "its last successful time 0.35 s; the run ends at the last complete point"),
-    ("fmi2-finish", 0.4, "after completing the step to t = 0.4 s and fmi2Terminated is true")])
-def test_fmu_termination_ends_the_run_as_terminated(tmp_path, fmus, which, t_end, why):
+@pytest.mark.parametrize("which, at, t_end, why", [
+    ("fmi3", 0.35, 0.4, "(terminateSimulation)"),
+    ("fmi3-discard", 0.35, 0.3, "fmi3DoStep returned Discard in the step from t = 0.3 s and reports it terminated, "
+                                "its last successful time 0.35 s"),
+    ("fmi3-discard", 0.4, 0.4, "(terminateSimulation)"),
+    ("fmi2", 0.35, 0.3, "its last successful time 0.35 s; the run ends at the last complete point"),
+    ("fmi2-finish", 0.35, 0.4, "after completing the step to t = 0.4 s and fmi2Terminated is true")])
+def test_fmu_termination_ends_the_run_as_terminated(tmp_path, fmus, which, at, t_end, why):
     """FMI 3: the step to t = 0.4 returns OK with terminateSimulation (its row
-    is kept). FMI 2: the step from 0.3 would pass stop_at = 0.35 and returns
-    Discard with fmi2Terminated true; fmi2LastSuccessfulTime says whether the
-    FMU stopped at 0.35 (partial step: the run ends at 0.3 with that row) or
-    completed the step (finish_step = 1: the row of 0.4 is read and kept)."""
-    cfg = _term_config(tmp_path, fmus, which, 0.35)
+    is kept); with discard_at it returns Discard and terminateSimulation, and
+    lastSuccessfulTime says whether the step stopped inside (0.35: the run
+    ends at 0.3) or was done (0.4: its row is read and kept). FMI 2: the step
+    from 0.3 would pass stop_at = 0.35 and returns Discard with fmi2Terminated
+    true; fmi2LastSuccessfulTime says whether the FMU stopped at 0.35 (partial
+    step: the run ends at 0.3 with that row) or completed the step
+    (finish_step = 1: the row of 0.4 is read and kept)."""
+    cfg = _term_config(tmp_path, fmus, which, at)
     r = cosim("run", cfg, "--out", tmp_path / "out")
     assert r.returncode == 0, r.stderr
     assert "terminated" in r.stdout and "component 'a' ended the simulation" in r.stdout

@@ -5,7 +5,10 @@
  * label = "step <k>" and blob = {k mod 256, 0xAB, 0x00} after
  * k steps; y[i] = (i + 1) k, an array sized by the structural parameter n
  * (settable in Configuration Mode); once t >= stop_at the step returns OK with
- * terminateSimulation. */
+ * terminateSimulation. A step that ends at discard_at is done and returns
+ * Discard with terminateSimulation (lastSuccessfulTime t + h); one that would
+ * pass it stops there: Discard, terminateSimulation, lastSuccessfulTime =
+ * discard_at, outputs of t. */
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -19,12 +22,12 @@
 
 enum { VR_TIME = 0, VR_INT_IN = 1, VR_INT_OUT = 11, VR_F32_IN = 21, VR_F32_OUT = 22, VR_COUNTER = 23,
        VR_LABEL = 24, VR_BLOB = 25, VR_STOP_AT = 26, VR_N = 27, VR_Y = 28, VR_TEXT_IN = 30, VR_TEXT_OUT = 31,
-       VR_BLOB_IN = 32, VR_BLOB_OUT = 33 };
+       VR_BLOB_IN = 32, VR_BLOB_OUT = 33, VR_DISCARD_AT = 34 };
 enum { MODE_INSTANTIATED, MODE_CONFIG, MODE_INIT, MODE_STEP, MODE_TERMINATED };
 
 typedef struct {
     int mode;
-    double time, stop_at;
+    double time, stop_at, discard_at;
     long long k;
     int8_t i8[2]; uint8_t u8[2]; int16_t i16[2]; uint16_t u16[2]; int32_t i32[2]; uint32_t u32[2];
     int64_t i64[2]; uint64_t u64[2]; /* [0] input, [1] output */
@@ -71,7 +74,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
     if (event_mode || !token || strcmp(token, "{6a4c1e52-typesprobe3-0001}") != 0) return NULL;
     Probe *p = calloc(1, sizeof *p);
     if (!p) return NULL;
-    p->env = env, p->log = log, p->stop_at = 1e300, p->n = 3;
+    p->env = env, p->log = log, p->stop_at = 1e300, p->discard_at = 1e300, p->n = 3;
     strcpy(p->text_in, "none");
     outputs(p);
     return p;
@@ -113,7 +116,7 @@ fmi3Status fmi3Reset(fmi3Instance i) {
     fmi3InstanceEnvironment env = p->env;
     fmi3LogMessageCallback log = p->log;
     memset(p, 0, sizeof *p);
-    p->env = env, p->log = log, p->stop_at = 1e300, p->n = 3;
+    p->env = env, p->log = log, p->stop_at = 1e300, p->discard_at = 1e300, p->n = 3;
     strcpy(p->text_in, "none");
     outputs(p);
     return fmi3OK;
@@ -126,9 +129,20 @@ fmi3Status fmi3DoStep(fmi3Instance i, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     Probe *p = i;
     if (p->mode != MODE_STEP) return fail(p, "fmi3DoStep: not in Step Mode");
     if (h <= 0) return fail(p, "fmi3DoStep: step size %g must be > 0", h);
+    *event = fmi3False, *early = fmi3False;
+    if (t + h > p->discard_at + 1e-9) { /* stops inside the step */
+        p->time = *last = p->discard_at, *terminate = fmi3True;
+        if (p->log) p->log(p->env, fmi3Discard, "info", "discard_at reached inside the step: terminating");
+        return fmi3Discard;
+    }
     p->time = t + h, p->k++;
     outputs(p);
     *event = fmi3False, *early = fmi3False, *last = p->time;
+    if (p->time >= p->discard_at - 1e-9) {
+        *terminate = fmi3True;
+        if (p->log) p->log(p->env, fmi3Discard, "info", "discard_at reached at the step's end: terminating");
+        return fmi3Discard;
+    }
     *terminate = p->time >= p->stop_at - 1e-9;
     if (*terminate && p->log) p->log(p->env, fmi3OK, "info", "stop_at reached: asking to terminate");
     return fmi3OK;
@@ -207,6 +221,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance i, const fmi3ValueReference vr[], size_t 
         if (vr[j] == VR_TIME) v[at++] = p->time;
         else if (vr[j] == VR_COUNTER) v[at++] = (double)p->k;
         else if (vr[j] == VR_STOP_AT) v[at++] = p->stop_at;
+        else if (vr[j] == VR_DISCARD_AT) v[at++] = p->discard_at;
         else if (vr[j] == VR_Y) for (uint64_t e = 0; e < p->n; e++) v[at++] = (double)(e + 1) * (double)p->k;
         else return fail(p, "fmi3GetFloat64: no Float64 variable with value reference %u", vr[j]);
     }
@@ -217,6 +232,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance i, const fmi3ValueReference vr[], size_t 
     CHECK_N("fmi3SetFloat64");
     for (size_t j = 0; j < nvr; j++) {
         if (vr[j] == VR_STOP_AT && p->mode != MODE_STEP) p->stop_at = v[j];
+        else if (vr[j] == VR_DISCARD_AT && p->mode != MODE_STEP) p->discard_at = v[j];
         else return fail(p, "fmi3SetFloat64: no settable Float64 variable with value reference %u", vr[j]);
     }
     return fmi3OK;

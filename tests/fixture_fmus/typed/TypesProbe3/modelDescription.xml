@@ -42,6 +42,7 @@
       <Start value=""/>
     </Binary>
     <Binary name="blob_out" valueReference="33" causality="output" variability="discrete" description="blob_in"/>
+    <Float64 name="discard_at" valueReference="34" causality="parameter" variability="fixed" start="1e300" unit="s" description="doStep returns Discard with terminateSimulation at (or inside the step reaching) this time"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="11" dependencies="1"/>
