@@ -136,6 +136,9 @@ def cmd_check(args):
         extra = "" if c.identity else f" (gain {c.gain:g}, offset {c.offset:g})"
         extra += " (delay 1 step)" if c.delay else ""
         print(f"  {c.src_comp}.{c.src_var} -> {c.dst_comp}.{c.dst_var}{extra}")
+    for c in plan.text_connections:
+        print(f"  {c.src_comp}.{c.src_var} -> {c.dst_comp}.{c.dst_var} ({c.src.family}: passed after the numeric "
+              "values of each point)")
     print(f"  {sim.algorithm}, step order: {', '.join(plan.order)}")
     for name, algo in ALGORITHMS.items():  # the configured one first
         if name == sim.algorithm:

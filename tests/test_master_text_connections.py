@@ -43,7 +43,9 @@ def test_strings_and_binaries_pass_every_point(tmp_path, fmus, algorithm):
         [record]
         variables = ["a.counter", "t.text_out", "b.text_out", "b.blob_out", "a.text_out"]
         """, **fmus)
-    assert cosim("check", cfg).returncode == 0
+    r = cosim("check", cfg)
+    assert r.returncode == 0, r.stderr
+    assert "a.blob -> b.blob_in (Binary: passed after the numeric values of each point)" in r.stdout
     res = co.run(cfg, out=tmp_path / "out")
     assert res.status == "completed"
     ks = range(5)
