@@ -239,6 +239,7 @@ def _experiment(archive, root, comps, hints):
     if algorithm not in ("jacobi", "gauss-seidel"):
         raise CosimError(str(locs["algorithm"]), f"unknown algorithm '{algorithm}'", "use jacobi or gauss-seidel")
     sim = SimulationConfig(start, stop, step, algorithm, False, locs)
+    sim.given = {"start", "stop", "step", "algorithm"}  # the system's experiment wins over its FMUs' defaults
     return sim
 
 
