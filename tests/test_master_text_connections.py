@@ -69,3 +69,31 @@ def test_unconnected_binary_input_is_empty(tmp_path, fmus):
         variables = ["b.blob_out"]
         """, **fmus)
     assert co.run(cfg, out=False)["b.blob_out"] == [b"", b""]
+
+
+def test_text_connections_survive_the_ssp_round_trip(tmp_path, fmus):
+    """An SSP connection has no type: the export writes the String/Binary
+    connections beside the others and the imported system passes them too."""
+    from orchestration.config.schema import load_config
+    from orchestration.run import run_config
+    from orchestration.ssp import load_system
+    from orchestration.ssp.export import export_ssp
+
+    cfg = write_config(tmp_path, """
+        connections = ["a.label -> b.text_in", "a.blob -> b.blob_in"]
+        [simulation]
+        stop = 0.2
+        step = 0.1
+        [components.a]
+        fmu = "{TYPES}"
+        [components.b]
+        fmu = "{TYPES}"
+        [record]
+        variables = ["b.text_out", "b.blob_out"]
+        """, **fmus)
+    export_ssp(load_config(cfg), tmp_path / "s.ssp")
+    res = run_config(load_system(tmp_path / "s.ssp"), out=False)
+    ks = range(3)  # stop 0.2 s, step 0.1 s: the SSP's experiment
+    assert len(res.time) == 3
+    assert res["b.text_out"] == [f"step {k}" for k in ks]
+    assert res["b.blob_out"] == [bytes([k, 0xAB, 0]) for k in ks]

@@ -129,9 +129,9 @@ def system_description(cfg, plan, sources):
     units = {}
     for cname, comp in plan.components.items():
         _component(elements, cname, comp, sources[cname], units, warnings)
-    if plan.connections:
+    if plan.connections or plan.text_connections:
         conns = _sub(system, SSD, "Connections")
-        for c in plan.connections:
+        for c in plan.connections + plan.text_connections:
             el = _sub(conns, SSD, "Connection", startElement=c.src_comp, startConnector=c.src.name,
                       endElement=c.dst_comp, endConnector=c.dst.name)
             if c.gain != 1.0 or c.offset != 0.0:
