@@ -75,6 +75,7 @@ class Execution:
         # a delayed connection reads a slot holding its source's value of the previous
         # communication point (copied by hold() after the steps, before the new outputs)
         self.held = {(c.dst_comp, c.dst.name): n_out + j for j, c in enumerate(delayed)}
+        self.out_rep.update({n_out + j: "f" for j in range(len(delayed))})  # delayed connections are Real only
         self.hold_src = np.array([self.out_index[(c.src_comp, c.src_var)] for c in delayed], dtype=np.intp)
         self.hold_dst = np.arange(n_out, n_out + len(delayed), dtype=np.intp)
         self.hold = self._hold if delayed else None
