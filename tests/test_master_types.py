@@ -183,33 +183,47 @@ def test_int64_conversion_outside_range_keeps_computed_rows(tmp_path, fmus):
 
 
 def _term_config(tmp_path, fmus, which, stop_at, interval=0.1):
-    comp = {"fmi3": ("TYPES", "counter"), "fmi2": ("TERM", "counter")}[which]
+    comp = {"fmi3": "TYPES", "fmi3-discard": "TYPES", "fmi2": "TERM", "fmi2-finish": "TERM"}[which]
+    finish = "finish_step = 1" if which == "fmi2-finish" else ""
+    param = "discard_at" if which == "fmi3-discard" else "stop_at"
     return write_config(tmp_path, f"""
         [simulation]
         stop = 1.0
         step = 0.1
         [components.a]
-        fmu = "{{{comp[0]}}}"
+        fmu = "{{{comp}}}"
         [components.a.parameters]
-        stop_at = {stop_at}
+        {param} = {stop_at}
+        {finish}
         [record]
         variables = ["a.counter"]
         interval = {interval}
         """, **fmus)
 
 
-@pytest.mark.parametrize("which, t_end", [("fmi3", 0.4), ("fmi2", 0.3)])
-def test_fmu_termination_ends_the_run_as_terminated(tmp_path, fmus, which, t_end):
+@pytest.mark.parametrize("which, at, t_end, why", [
+    ("fmi3", 0.35, 0.4, "(terminateSimulation)"),
+    ("fmi3-discard", 0.35, 0.3, "fmi3DoStep returned Discard in the step from t = 0.3 s and reports it terminated, "
+                                "its last successful time 0.35 s"),
+    ("fmi3-discard", 0.4, 0.4, "(terminateSimulation)"),
+    ("fmi2", 0.35, 0.3, "its last successful time 0.35 s; the run ends at the last complete point"),
+    ("fmi2-finish", 0.35, 0.4, "after completing the step to t = 0.4 s and fmi2Terminated is true")])
+def test_fmu_termination_ends_the_run_as_terminated(tmp_path, fmus, which, at, t_end, why):
     """FMI 3: the step to t = 0.4 returns OK with terminateSimulation (its row
-    is kept); FMI 2: the step from 0.3 would pass stop_at, returns Discard and
-    fmi2Terminated is true: the run ends at 0.3 with that row."""
-    cfg = _term_config(tmp_path, fmus, which, 0.35 if which == "fmi3" else 0.35)
+    is kept); with discard_at it returns Discard and terminateSimulation, and
+    lastSuccessfulTime says whether the step stopped inside (0.35: the run
+    ends at 0.3) or was done (0.4: its row is read and kept). FMI 2: the step
+    from 0.3 would pass stop_at = 0.35 and returns Discard with fmi2Terminated
+    true; fmi2LastSuccessfulTime says whether the FMU stopped at 0.35 (partial
+    step: the run ends at 0.3 with that row) or completed the step
+    (finish_step = 1: the row of 0.4 is read and kept)."""
+    cfg = _term_config(tmp_path, fmus, which, at)
     r = cosim("run", cfg, "--out", tmp_path / "out")
     assert r.returncode == 0, r.stderr
     assert "terminated" in r.stdout and "component 'a' ended the simulation" in r.stdout
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert metrics["status"] == "terminated"
-    assert "ended the simulation" in metrics["message"]
+    assert "ended the simulation" in metrics["message"] and why in metrics["message"]
     assert metrics["t_end"] == pytest.approx(t_end)
     header, rows = _rows(tmp_path / "out" / "results.csv")
     counts = [float(r[1]) for r in rows]
@@ -253,7 +267,15 @@ def test_structural_parameter_set_in_configuration_mode(tmp_path, fmus):
 
 @pytest.mark.parametrize("what, text, message", [
     ("connect array", 'connections = ["a.y -> b.Float32_in"]', "cannot connect 'a.y': it is an FMI 3 array"),
-    ("connect string", 'connections = ["a.text_out -> b.text_in"]', "cannot connect 'a.text_out': String"),
+    ("string to binary", 'connections = ["a.label -> b.blob_in"]', "type mismatch: a.label is String, b.blob_in is Binary"),
+    ("string to real", 'connections = ["a.label -> b.Float32_in"]', "a.label is String, b.Float32_in is Float32"),
+    ("real to string", 'connections = ["a.counter -> b.text_in"]', "a.counter is Float64, b.text_in is String"),
+    ("gain on string", 'connections = [{ connect = "a.label -> b.text_in", gain = 2.0 }]',
+     "gain/offset given on a String connection (a.label -> b.text_in)"),
+    ("delay on binary", 'connections = [{ connect = "a.blob -> b.blob_in", delay = 1 }]',
+     "delay = 1 given on a Binary connection (a.blob -> b.blob_in)"),
+    ("convert on binary", 'connections = [{ connect = "a.blob -> b.blob_in", convert = true }]',
+     "convert given on a Binary connection"),
 ])
 def test_unsupported_cases_refused_by_check(tmp_path, fmus, what, text, message):
     conns, _, rest = (text, "", "") if text.startswith("connections") else ("", "", text)

@@ -10,6 +10,7 @@ import numpy as np
 
 from .fmi import Batch
 from .slave import Slave, representation
+from .text_links import text_links
 
 
 class Execution:
@@ -29,6 +30,7 @@ class Execution:
         self.start_kinds = ()
         self.held, self.hold = {}, None
         self.steps = None
+        self.text = None
 
     def instantiate(self, tmp):
         """Instantiate every component (one extraction per FMU file) and set
@@ -73,10 +75,9 @@ class Execution:
         # a delayed connection reads a slot holding its source's value of the previous
         # communication point (copied by hold() after the steps, before the new outputs)
         self.held = {(c.dst_comp, c.dst.name): n_out + j for j, c in enumerate(delayed)}
+        self.out_rep.update({n_out + j: "f" for j in range(len(delayed))})  # delayed connections are Real only
         self.hold_src = np.array([self.out_index[(c.src_comp, c.src_var)] for c in delayed], dtype=np.intp)
         self.hold_dst = np.arange(n_out, n_out + len(delayed), dtype=np.intp)
-        for j, c in enumerate(delayed):  # held slots are Reals like their sources (plan.py)
-            self.out_rep[n_out + j] = self.out_rep[self.hold_src[j]]
         self.hold = self._hold if delayed else None
         start = 0
         for entry in point:
@@ -92,6 +93,9 @@ class Execution:
         self.start = [made[id(e)] for e in schedule.start]
         self.start_kinds = [e[0] for e in schedule.start]
         self.steps = Batch((), [self.slaves[n].step_call(self.time, self.h) for n in plan.order])
+        self.text = text_links(plan.text_connections, self.slaves)  # String/Binary connections, or None
+        if self.text is not None:  # after the numeric values of each point
+            self.after.append(self.text)
 
     def conversion(self, c):
         """None for a connection whose values go through unchanged (same type
