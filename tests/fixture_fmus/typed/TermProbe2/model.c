@@ -12,7 +12,16 @@
 
 #include "fmi2FunctionTypes.h"
 
-enum { VR_STOP_AT = 1, VR_COUNTER = 2, VR_N_IN = 3, VR_N_OUT = 4, VR_LABEL = 5, VR_FINISH = 6, VR_TEXT_IN = 7, VR_TEXT_OUT = 8 };
+enum {
+    VR_STOP_AT = 1,
+    VR_COUNTER = 2,
+    VR_N_IN = 3,
+    VR_N_OUT = 4,
+    VR_LABEL = 5,
+    VR_FINISH = 6,
+    VR_TEXT_IN = 7,
+    VR_TEXT_OUT = 8
+};
 
 typedef struct {
     fmi2CallbackFunctions cb;
@@ -37,9 +46,11 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const 
 }
 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String res,
-                              const fmi2CallbackFunctions *cb, fmi2Boolean vis, fmi2Boolean logging) {
+                              const fmi2CallbackFunctions *cb, fmi2Boolean vis,
+                              fmi2Boolean logging) {
     (void)res, (void)vis, (void)logging;
-    if (type != fmi2CoSimulation || !guid || strcmp(guid, "{0d3f9b7a-termprobe2-0001}") != 0) return NULL;
+    if (type != fmi2CoSimulation || !guid || strcmp(guid, "{0d3f9b7a-termprobe2-0001}") != 0)
+        return NULL;
     Probe *p = calloc(1, sizeof *p);
     if (!p) return NULL;
     p->cb = *cb, p->name = name, p->stop_at = 1e300;
@@ -53,12 +64,22 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_def, fmi2Real to
     ((Probe *)c)->time = start;
     return fmi2OK;
 }
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) { ((Probe *)c)->stepping = 1; return fmi2OK; }
-fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    (void)c;
+    return fmi2OK;
+}
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    ((Probe *)c)->stepping = 1;
+    return fmi2OK;
+}
+fmi2Status fmi2Terminate(fmi2Component c) {
+    (void)c;
+    return fmi2OK;
+}
 fmi2Status fmi2Reset(fmi2Component c) {
     Probe *p = c;
-    p->text_in[0] = 0, p->k = 0, p->n_in = 0, p->terminated = 0, p->stepping = 0, p->finish_step = 0, p->stop_at = 1e300;
+    p->text_in[0] = 0, p->k = 0, p->n_in = 0, p->terminated = 0, p->stepping = 0,
+    p->finish_step = 0, p->stop_at = 1e300;
     outputs(p);
     return fmi2OK;
 }
@@ -72,8 +93,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
         p->terminated = 1;
         if (p->finish_step) p->time = t + h, p->k++, outputs(p);
         else p->time = p->stop_at;
-        if (p->cb.logger) p->cb.logger(p->cb.componentEnvironment, p->name, fmi2Discard, "info",
-                                       "stop_at would be passed: terminating");
+        if (p->cb.logger)
+            p->cb.logger(p->cb.componentEnvironment, p->name, fmi2Discard, "info",
+                         "stop_at would be passed: terminating");
         return fmi2Discard;
     }
     p->time = t + h, p->k++;
@@ -89,7 +111,8 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
 }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *v) {
     Probe *p = c;
-    if (s != fmi2LastSuccessfulTime) return fail(p, "fmi2GetRealStatus: only fmi2LastSuccessfulTime is known");
+    if (s != fmi2LastSuccessfulTime)
+        return fail(p, "fmi2GetRealStatus: only fmi2LastSuccessfulTime is known");
     *v = p->time;
     return fmi2OK;
 }
@@ -103,7 +126,8 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     }
     return fmi2OK;
 }
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                       const fmi2Real v[]) {
     Probe *p = c;
     for (size_t j = 0; j < n; j++) {
         if (vr[j] != VR_STOP_AT || p->stepping) return fail(p, "fmi2SetReal: not settable now");
@@ -111,7 +135,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     }
     return fmi2OK;
 }
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                          fmi2Integer v[]) {
     Probe *p = c;
     for (size_t j = 0; j < n; j++) {
         if (vr[j] == VR_N_IN || vr[j] == VR_N_OUT) v[j] = p->n_in;
@@ -120,7 +145,8 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     }
     return fmi2OK;
 }
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) {
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                          const fmi2Integer v[]) {
     Probe *p = c;
     for (size_t j = 0; j < n; j++) {
         if (vr[j] == VR_FINISH && !p->stepping) p->finish_step = v[j] != 0;
@@ -129,11 +155,13 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     }
     return fmi2OK;
 }
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                          fmi2Boolean v[]) {
     (void)vr, (void)v;
     return n ? fail(c, "fmi2GetBoolean: no Boolean variables") : fmi2OK;
 }
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) {
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                          const fmi2Boolean v[]) {
     (void)vr, (void)v;
     return n ? fail(c, "fmi2SetBoolean: no Boolean variables") : fmi2OK;
 }
@@ -146,17 +174,19 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     }
     return fmi2OK;
 }
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                         const fmi2String v[]) {
     Probe *p = c;
     for (size_t j = 0; j < n; j++) {
         if (vr[j] != VR_TEXT_IN) return fail(p, "fmi2SetString: unknown value reference");
-        if (!v[j] || strlen(v[j]) >= sizeof p->text_in) return fail(p, "fmi2SetString: NULL or longer than 63 bytes");
+        if (!v[j] || strlen(v[j]) >= sizeof p->text_in)
+            return fail(p, "fmi2SetString: NULL or longer than 63 bytes");
         strcpy(p->text_in, v[j]);
     }
     return fmi2OK;
 }
 
-#define UNSUPPORTED(name)                                                                               \
+#define UNSUPPORTED(name)                                                                          \
     fmi2Status name(fmi2Component c) { return fail(c, #name " is not supported by TermProbe2"); }
 UNSUPPORTED(fmi2GetStatus)
 UNSUPPORTED(fmi2GetIntegerStatus)
