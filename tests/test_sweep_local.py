@@ -33,7 +33,8 @@ def paper_sweep(tmp_path_factory):
         [results]
         keep_csv = true
         """), encoding="utf-8")
-    res = co.sweep(PAPER, spec, out=tmp / "out", workers=2, progress=False)
+    # 2 runs per task: every task holds a completed and a refused run (theta0 varies fastest)
+    res = co.sweep(PAPER, spec, out=tmp / "out", workers=2, progress=False, chunk=2)
     return tmp, res
 
 
@@ -149,3 +150,31 @@ def test_a_worker_with_another_package_version_fails_its_runs_with_the_reason(tm
     bundle.setup(None)  # returns before touching fmpy: nothing to undo in this process
     row, _ = run_point("mismatch", 0, [], ["rmse.position"], False)
     assert row["status"] == "failed" and "another version of the orchestration package" in row["error"]
+
+
+def test_runs_are_batched_a_few_tasks_per_worker_and_the_chunk_size_is_checked(tmp_path):
+    from orchestration.sweep.run import MAX_CHUNK, chunk_size
+
+    assert chunk_size(8, 2) == 1 and chunk_size(40, 2) == 5 and chunk_size(40, 1) == 10
+    assert chunk_size(10_000, 2) == MAX_CHUNK and chunk_size(1, 4) == 1 and chunk_size(100, 2, chunk=7) == 7
+    spec = tmp_path / "s.toml"
+    spec.write_text('[grid]\n"plant.theta0" = [0.0]\n')
+    for bad in (0, -2, 1.5, True):
+        with pytest.raises(co.CosimError, match="runs per task"):
+            co.sweep(PAPER, spec, out=tmp_path / "out", chunk=bad)
+
+
+def test_a_run_copy_owns_what_its_overrides_change_and_leaves_the_base_alone():
+    from orchestration.sweep.worker import run_copy
+
+    base = co.load_config(PAPER)
+    before = (base.simulation.stop, set(base.simulation.given), dict(base.simulation.locs), list(base.overrides),
+              base.outputs.csv)
+    cfg = run_copy(base)
+    cfg.set("simulation.stop", 1.2)
+    cfg.set("simulation.algorithm", "jacobi")
+    cfg.set("plant.theta0", 0.1)
+    cfg.outputs.csv = not base.outputs.csv
+    assert cfg.simulation.stop == 1.2 and cfg.overrides[-1][:2] == ("plant", "theta0")
+    assert (base.simulation.stop, set(base.simulation.given), dict(base.simulation.locs), list(base.overrides),
+            base.outputs.csv) == before

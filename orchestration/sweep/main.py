@@ -19,6 +19,8 @@ def _parser():
     p.add_argument("--out", metavar="DIR", help="output folder (default: results/sweeps/<sweep file name>/)")
     p.add_argument("--workers", metavar="N", type=int, help="LocalCluster worker processes (default: the cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    p.add_argument("--chunk", metavar="N", type=int,
+                   help="runs per Dask task (default: 4 tasks per worker, at most 16 runs each)")
     p.add_argument("--resume", action="store_true", help="run only the runs missing from --out")
     p.add_argument("--timeout", type=float, default=CONNECT_TIMEOUT_S, metavar="S",
                    help=f"seconds to wait for the scheduler (default {CONNECT_TIMEOUT_S:g})")
@@ -32,7 +34,7 @@ def main(argv=None):
     try:
         res = sweep(args.config, args.spec, out=args.out, workers=args.workers, scheduler=args.scheduler,
                     resume=args.resume, progress=False if args.no_progress else None, timeout=args.timeout,
-                    plots=not args.no_plots)
+                    plots=not args.no_plots, chunk=args.chunk)
     except CosimError as e:
         print(f"cosim: error: {e.text()}", file=sys.stderr)
         return EXIT_CONFIG

@@ -152,15 +152,19 @@ def _lost_row(run_id, status, error, metric_names):
 
 
 def sweep(config, spec, out=None, workers=None, scheduler=None, resume=False, progress=None,
-          timeout=CONNECT_TIMEOUT_S, plots=True):
+          timeout=CONNECT_TIMEOUT_S, plots=True, chunk=None):
     """Run a sweep. config: a path, a Config, or None (the sweep file's config);
     spec: a SWEEP.toml path or a SweepSpec. out: folder (default
     results/sweeps/<sweep file name>/). workers: LocalCluster size (default:
     the cores); scheduler: "tcp://HOST:PORT" of an existing Dask cluster.
-    resume: run only the runs missing from out. Returns a SweepResult."""
+    resume: run only the runs missing from out. chunk: runs per Dask task
+    (default: chunk_size()). Returns a SweepResult."""
     from distributed import as_completed
     from distributed.client import FutureCancelledError
 
+    if chunk is not None and (isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1):
+        raise CosimError("--chunk", f"the runs per task must be a whole number >= 1, not {chunk!r}",
+                         "leave it out for the automatic size, or give e.g. --chunk 8")
     spec, cfg, plan, metric_names, catalog = prepare(config, spec)
     points = runs(spec)
     name = f"cosim-sweep-{digest(spec, _config_digest(cfg), points)}"
@@ -195,7 +199,7 @@ def sweep(config, spec, out=None, workers=None, scheduler=None, resume=False, pr
         if todo:
             with open_client(workers, scheduler, timeout) as (client, remote):
                 _run_all(client, remote, name, cfg, spec, points, todo, metric_names, table, counts, bar,
-                         out_dir, as_completed, FutureCancelledError)
+                         out_dir, as_completed, FutureCancelledError, chunk)
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -212,38 +216,52 @@ def sweep(config, spec, out=None, workers=None, scheduler=None, resume=False, pr
     return SweepResult(result, out_dir, counts, len(table.rows) - (len(points) - len(todo)))
 
 
+MAX_CHUNK = 16  # runs per Dask task at most: ~0.7 s of a 40 s scenario 5.1 run each
+TASKS_PER_WORKER = 4  # at least this many tasks per worker, so a slow or lost worker delays little
+
+
+def chunk_size(n_runs, n_workers, chunk=None):
+    """Runs per Dask task: `chunk` when given, else as many as keep
+    TASKS_PER_WORKER tasks per worker, at most MAX_CHUNK."""
+    if chunk is not None:
+        return chunk
+    return max(1, min(MAX_CHUNK, -(-n_runs // (TASKS_PER_WORKER * max(1, n_workers)))))
+
+
 def _run_all(client, remote, name, cfg, spec, points, todo, metric_names, table, counts, bar, out_dir,
-             as_completed, cancelled_error):
+             as_completed, cancelled_error, chunk=None):
     from distributed import KilledWorker
 
-    from .worker import SweepBundle, run_point
+    from .worker import SweepBundle, run_chunk
 
     client.register_plugin(SweepBundle(name, cfg, upload=remote), name=name)
-    args = [overrides(spec, points[i]) for i in todo]
-    futures = client.map(run_point, [name] * len(todo), todo, args, [metric_names] * len(todo),
-                         [spec.keep_csv] * len(todo), key=[f"{name}-run-{i}" for i in todo], pure=False)
-    run_of = {f.key: i for f, i in zip(futures, todo)}
+    size = chunk_size(len(todo), sum(client.nthreads().values()), chunk)
+    chunks = [todo[k:k + size] for k in range(0, len(todo), size)]
+    futures = [client.submit(run_chunk, name, ids, [overrides(spec, points[i]) for i in ids], metric_names,
+                             spec.keep_csv, key=f"{name}-runs-{ids[0]}-{ids[-1]}", pure=False) for ids in chunks]
+    runs_of = {f.key: ids for f, ids in zip(futures, chunks)}
     try:
         for fut in as_completed(futures, loop=client.loop):
-            run_id = run_of[fut.key]
+            ids = runs_of[fut.key]
             try:
-                row, csv_bytes = fut.result()
+                results = fut.result()
             except KilledWorker as e:
-                row, csv_bytes = _lost_row(run_id, "lost", f"the worker running it died repeatedly: {e}",
-                                           metric_names), None
+                results = [(_lost_row(i, "lost", f"the worker running it died repeatedly: {e}", metric_names), None)
+                           for i in ids]
             except cancelled_error:
                 continue
             except Exception as e:
-                row, csv_bytes = _lost_row(run_id, "failed", f"{type(e).__name__}: {e}", metric_names), None
-            row.update(points[run_id])
-            table.add(row)
-            if csv_bytes is not None:
-                runs_dir = out_dir / "runs"
-                runs_dir.mkdir(exist_ok=True)
-                (runs_dir / f"run-{run_id:06d}.csv").write_bytes(csv_bytes)
-            counts[row["status"]] = counts.get(row["status"], 0) + 1
+                results = [(_lost_row(i, "failed", f"{type(e).__name__}: {e}", metric_names), None) for i in ids]
+            for run_id, (row, csv_bytes) in zip(ids, results):
+                row.update(points[run_id])
+                table.add(row)
+                if csv_bytes is not None:
+                    runs_dir = out_dir / "runs"
+                    runs_dir.mkdir(exist_ok=True)
+                    (runs_dir / f"run-{run_id:06d}.csv").write_bytes(csv_bytes)
+                counts[row["status"]] = counts.get(row["status"], 0) + 1
             fut.release()
-            bar.update(1)
+            bar.update(len(ids))
             bar.set_postfix(done=counts.get("completed", 0), failed=sum(counts.values()) - counts.get("completed", 0),
                             refresh=False)
     finally:

@@ -15,6 +15,7 @@ keyed by file, size and modification time (the unzipped FMU is only read).
 The other per-run costs are in the master (plan, instantiate, initialize,
 free); install_fmpy_signature_cache() removes fmpy's largest one."""
 
+import copy
 import hashlib
 import os
 import pickle
@@ -171,6 +172,29 @@ def bundle_config(name):
     return cfg
 
 
+def run_copy(base):
+    """A Config for one run that shares with the worker's base Config everything
+    a run's overrides and the master leave alone (components, connections,
+    record, metrics, plots: read only) and owns what they change: the
+    simulation settings, the outputs switches and the list of overrides. A
+    deep copy per run cost ~3 ms, 7 % of a 40 s scenario's run."""
+    cfg = copy.copy(base)
+    sim = cfg.simulation = copy.copy(base.simulation)
+    sim.locs, sim.given = dict(sim.locs), set(sim.given)
+    cfg.outputs = copy.copy(base.outputs)
+    cfg.overrides = list(base.overrides)
+    return cfg
+
+
+def run_chunk(bundle, run_ids, overrides_list, metric_names, keep_csv):
+    """Several runs in one Dask task, one after the other: [(row, csv), ...] in
+    the order of run_ids. Each run is its own row, a failing run does not stop
+    the others. A Dask task costs the sweep ~15 ms end to end (scheduler round
+    trip, results back to the client), a third of a 40 s scenario's run; a
+    chunk pays it once for all its runs."""
+    return [run_point(bundle, i, o, metric_names, keep_csv) for i, o in zip(run_ids, overrides_list)]
+
+
 def _metric_values(metrics, names):
     out = {}
     for name in names:
@@ -192,7 +216,7 @@ def run_point(bundle, run_id, overrides, metric_names, keep_csv):
            "run_time_s": float("nan"), **{m: float("nan") for m in metric_names}}
     csv_text = None
     try:
-        cfg = bundle_config(bundle).copy()
+        cfg = run_copy(bundle_config(bundle))
         for target, value in overrides:
             cfg.set(target, value, where=f"sweep run {run_id}, {target}")
         out = False
