@@ -286,6 +286,23 @@ def _connection(c, comps):
     return Connection(c.src_comp, src, c.dst_comp, dst, c.gain, c.offset, c.loc, c.delay)
 
 
+_matches = {}  # (component names and FMU infos, pattern) -> [(component, variable name)]
+
+
+def _matching(comps, cname, vpat):
+    """The (component, variable) pairs a record pattern names. Which names match
+    depends only on the component names and their FMUs (FmuInfo objects are
+    loaded once per file), so a process that plans the same config many times
+    (a sweep worker: ~0.7 ms of a 40 s scenario's run) matches them once."""
+    key = (tuple((n, id(c.info)) for n, c in comps.items()), cname, vpat)
+    hit = _matches.get(key)
+    if hit is None or any(c.info is not info for c, info in zip(comps.values(), hit[0])):
+        names = [(n, vn) for n, comp in comps.items() if fnmatch.fnmatchcase(n, cname)
+                 for vn in comp.info.variables if vpat is not None and fnmatch.fnmatchcase(vn, vpat)]
+        hit = _matches[key] = ([c.info for c in comps.values()], names)
+    return [(n, comps[n].info.variables[vn]) for n, vn in hit[1]]
+
+
 def _recorded_variables(cfg, comps, step):
     rec = cfg.record
     chosen = []
@@ -295,8 +312,7 @@ def _recorded_variables(cfg, comps, step):
     else:
         for pattern, loc in zip(rec.variables, rec.variable_locs):
             cname, dot, vpat = pattern.partition(".")
-            matched = [(n, v) for n, comp in comps.items() if fnmatch.fnmatchcase(n, cname)
-                       for vn, v in comp.info.variables.items() if dot and fnmatch.fnmatchcase(vn, vpat)]
+            matched = _matching(comps, cname, vpat if dot else None)
             if not matched:
                 raise CosimError(str(loc), f"'{pattern}' matches no variable",
                                  "write component.variable (wildcards * allowed), e.g. plant.theta or signals.*")
