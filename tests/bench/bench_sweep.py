@@ -114,6 +114,7 @@ def test_sweep_throughput_overhead_and_10000_runs(tmp_path):
     overhead = [w - l for w, l in zip(task, loop)]
     # means, not medians: run times spread (the host's load comes and goes) and the sums must add up
     med_task, med_loop, med_over = statistics.mean(task), statistics.mean(loop), statistics.mean(overhead)
+    typical_over = statistics.median(overhead)  # beside the mean: how much of it is the host's stalls
     best_k = walls[1].index(best[1])
     end_to_end = best[1] / n_runs - statistics.mean(loop[best_k * n_runs:(best_k + 1) * n_runs])
     # steady state, from the runs' own clocks: first start to last finish, per repeat (fixed costs apart)
@@ -134,6 +135,7 @@ def test_sweep_throughput_overhead_and_10000_runs(tmp_path):
         "throughput_runs_per_s": thr, "ratio_2_to_1": ratio, "goal_ratio": GOAL_RATIO,
         "steady_runs_per_s": steady, "steady_ratio_2_to_1": steady[2] / steady[1], "fixed_per_sweep_s": fixed,
         "mean_task_s": med_task, "mean_loop_s": med_loop, "mean_overhead_s": med_over,
+        "median_overhead_s": typical_over,
         "overhead_fraction": med_over / med_task, "end_to_end_overhead_s": end_to_end,
         "end_to_end_overhead_fraction": end_to_end / (best[1] / n_runs), "goal_overhead_fraction": GOAL_OVERHEAD,
         "cluster_start_s": started, "projected_10000_runs_s": projected, "measured_10000": full,
@@ -148,7 +150,8 @@ def test_sweep_throughput_overhead_and_10000_runs(tmp_path):
     print(f"  steady state (first start to last finish): {steady[1]:.2f} and {steady[2]:.2f} runs/s, "
           f"ratio {steady[2] / steady[1]:.2f}; fixed cost per sweep {fixed:.2f} s")
     print(f"  per run in the worker (mean): {med_task * 1e3:.0f} ms, of which the step loop {med_loop * 1e3:.0f} ms; "
-          f"overhead {med_over * 1e3:.1f} ms = {med_over / med_task:.1%} (goal < {GOAL_OVERHEAD:.0%})")
+          f"overhead {med_over * 1e3:.1f} ms = {med_over / med_task:.1%} (goal < {GOAL_OVERHEAD:.0%}); median "
+          f"overhead {typical_over * 1e3:.1f} ms = {typical_over / statistics.median(task):.1%} of the median run")
     print(f"  end to end (Dask, table writes): {end_to_end * 1e3:.1f} ms per run = "
           f"{end_to_end / (best[1] / n_runs):.1%} of a run")
     print(f"  CPU per run: the run's thread {cpu[1] * 1e3:.0f} ms (1 worker), {cpu[2] * 1e3:.0f} ms (2); all the "
