@@ -1,11 +1,11 @@
 """The compatibility table of README.md is the one `make compat-table` generates: it
 cites exactly the tests that record interoperability results, each of which exists,
-and it has the shape tests/compat/table.py writes."""
+and it has the shape tests/support/compat/table.py writes."""
 import ast
 import re
 from pathlib import Path
 
-from compat import table
+from support.compat import table
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -7,7 +7,7 @@ import zipfile
 import pytest
 from fmpy import read_model_description, simulate_fmu
 
-from compat.record import record
+from support.compat.record import record
 from support.fmu_harness import OK, Fmu, all_fmus
 
 FMUS = all_fmus()

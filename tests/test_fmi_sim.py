@@ -17,7 +17,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from compat.record import record
+from support.compat.record import record
 from support.fmu_harness import OK, Fmu, all_fmus
 
 FMI_SIM = shutil.which("fmi-sim")

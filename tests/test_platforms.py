@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compat.record import record
+from support.compat.record import record
 from cross import replay
 from support.fmu_harness import FMU_DIR, REPO
 

@@ -13,7 +13,7 @@ import pytest
 import xmlschema
 from lxml import etree
 
-from compat.record import record
+from support.compat.record import record
 from support.cosim_helpers import PYTHON, cosim
 from support.fmu_harness import FMU_DIR, REPO
 
@@ -26,7 +26,7 @@ from orchestration.ssp.names import SSV
 
 SCHEMAS = Path(__file__).parent / "ssp_schema"
 CONFIGS = REPO / "orchestration" / "configs"
-LIBCOSIM_RUN = Path(__file__).parent / "compat" / "libcosim_run.py"
+LIBCOSIM_RUN = Path(__file__).parent / "support" / "compat" / "libcosim_run.py"
 # libcosim cannot set FMI 2 Enumeration parameters, so the AdaptiveController runs its
 # defaults there: the thesis loop with them is the one-step-ahead config (its other
 # enumerations are the defaults too), compared over its first 0.3 s.

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 from fmpy.validation import validate_fmu
 
-from compat.record import record
+from support.compat.record import record
 from support.fmu_harness import all_fmus
 
 FMUS = all_fmus(test_models=True)

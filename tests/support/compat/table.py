@@ -1,7 +1,7 @@
 """The compatibility table of README.md, from what the tests measured
-(results/compat/*.json, written by tests/compat/record.py).
+(results/compat/*.json, written by tests/support/compat/record.py).
 
-    python tests/compat/table.py [--write README.md | --check README.md]
+    python tests/support/compat/table.py [--write README.md | --check README.md]
 
 prints the table; --write replaces the part of README.md between the
 compat-table markers with it; --check exits 1 when that part differs (or when
@@ -12,8 +12,8 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
-from compat.record import OUT  # noqa: E402
+sys.path.insert(0, str(HERE.parents[1]))  # tests/, for support.compat
+from support.compat.record import OUT  # noqa: E402
 
 START, END = "<!-- compat-table:start -->", "<!-- compat-table:end -->"
 TOOL_ORDER = ("fmpy validate", "fmutool -check", "fmpy simulate (", "fmi-sim", "libcosim", "fmutool fmucontainer",

@@ -1,5 +1,5 @@
 """What the interoperability tests measured, one JSON file per test and row, in
-results/compat/ (git-ignored). `make compat-table` (tests/compat/table.py) turns
+results/compat/ (git-ignored). `make compat-table` (tests/support/compat/table.py) turns
 them into the compatibility table of README.md, so the table says what a test
 run saw, not what someone wrote."""
 import hashlib
@@ -7,7 +7,7 @@ import json
 import os
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 OUT = Path(os.environ.get("VSA_COMPAT_DIR", ROOT / "results" / "compat"))
 
 
