@@ -7,16 +7,15 @@ configs built from the format's own keys with arbitrary values; and text
 damaged at the byte level. The test suite runs a few hundred; `make fuzz`
 runs VSA_CONFIG_EXAMPLES (10,000). A run still going after RUN_LIMIT_S gets
 what a user's Ctrl-C sends; that too must end in one paragraph (exit 130)."""
-import contextlib
-import io
 import math
 import os
-import signal
 import string
 import tomllib
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
+from support.cli_call import call_captured
 
 from support.cosim_helpers import built_fmu
 from orchestration import cli
@@ -176,24 +175,8 @@ set_values = st.lists(
 RUN_LIMIT_S = 3.0  # a generated stop time can ask for 1e10 steps: such runs get a Ctrl-C
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def _cosim(argv):
-    out, err = io.StringIO(), io.StringIO()
-    previous = signal.signal(signal.SIGALRM, _interrupt)
-    signal.setitimer(signal.ITIMER_REAL, RUN_LIMIT_S)
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                rc = cli.main(argv)
-            except SystemExit as e:  # argparse's usage errors
-                rc = e.code if isinstance(e.code, int) else 2
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, previous)
-    return rc, out.getvalue(), err.getvalue()
+    return call_captured(cli.main, argv, RUN_LIMIT_S)
 
 
 def check_outcome(argv, text):

@@ -11,15 +11,14 @@ with arbitrary values; and text damaged at the byte level (non-UTF-8 bytes,
 NULs, control characters). A few are run for real with `cosim sweep
 --workers 1` on a 0.2 s config. The test suite runs a few hundred; `make
 fuzz` runs VSA_CONFIG_EXAMPLES (10,000)."""
-import contextlib
-import io
-import signal
 import time
 import tomllib
 
 import pytest
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
+
+from support.cli_call import call_captured
 
 from orchestration.errors import CosimError
 from orchestration.sweep import main as sweep_main
@@ -178,21 +177,8 @@ def test_generated_sweeps_plan_or_explain(tmp_path_factory, data):
 RUN_LIMIT_S = 60.0  # a generated stop time may ask for 1e10 steps: such sweeps get a Ctrl-C
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def _cosim_sweep(argv):
-    out, err = io.StringIO(), io.StringIO()
-    previous = signal.signal(signal.SIGALRM, _interrupt)
-    signal.setitimer(signal.ITIMER_REAL, RUN_LIMIT_S)
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            rc = sweep_main.main(argv)
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, previous)
-    return rc, out.getvalue(), err.getvalue()
+    return call_captured(sweep_main.main, argv, RUN_LIMIT_S)
 
 
 def run_or_explain(config, sweep, data):
