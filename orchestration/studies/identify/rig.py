@@ -32,7 +32,7 @@ def main(argv=None):
         models = ident / "hammerstein_models.txt"
         gains = out / "gaham_gains_rig.txt"
         t1 = time.monotonic()
-        tune(["--out", str(out / "tuning"), "--table", str(gains), "--costs", "smooth",
+        tune(["--out", str(out / "tuning"), "--table", str(gains), "--costs", "robust",
                           "--models", str(models), "--workers", str(args.workers), "--no-figures"])
         times["tuning_s"] = time.monotonic() - t1
         t2 = time.monotonic()
