@@ -7,6 +7,7 @@ results bit for bit."""
 
 import csv
 import json
+import textwrap
 
 import fmpy
 import numpy as np
@@ -31,6 +32,15 @@ def _rows(path):
     return rows[0], rows[2:]
 
 
+def _config(tmp_path, fmus, body="", stop=0.3, step=0.1, top="", simulation="", name="system.toml", **components):
+    """A config of [simulation] stop/step (and the lines in simulation), one
+    [components.X] per X = "TYPES" or "TERM", then body (more tables,
+    dedented); top goes before the tables."""
+    head = [top, "[simulation]", f"stop = {stop}", f"step = {step}", simulation]
+    head += [f'[components.{c}]\nfmu = "{{{f}}}"' for c, f in components.items()]
+    return write_config(tmp_path, "\n".join(head) + "\n" + textwrap.dedent(body).lstrip("\n"), name=name, **fmus)
+
+
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 @pytest.mark.parametrize("bound", [0, 1])
 def test_every_integer_type_passes_its_limits_exactly(tmp_path, fmus, bound, algorithm):
@@ -39,23 +49,13 @@ def test_every_integer_type_passes_its_limits_exactly(tmp_path, fmus, bound, alg
     CSV and the Result."""
     starts = "\n".join(f"{t}_in = {r[bound]}" for t, r in INT_TYPES.items())
     conns = ",\n".join(f'  "a.{t}_out -> b.{t}_in"' for t in INT_TYPES)
-    cfg = write_config(tmp_path, f"""
-        connections = [
-        {conns}
-        ]
-        [simulation]
-        stop = 0.3
-        step = 0.1
-        algorithm = "{algorithm}"
-        [components.a]
-        fmu = "{{TYPES}}"
+    cfg = _config(tmp_path, fmus, f"""
         [components.a.start]
         {starts}
-        [components.b]
-        fmu = "{{TYPES}}"
         [record]
         variables = ["a.*Int*_out", "b.*Int*_out"]
-        """, **fmus)
+        """, top=f"connections = [\n{conns}\n]", simulation=f'algorithm = "{algorithm}"',
+                  a="TYPES", b="TYPES")
     res = co.run(cfg, out=tmp_path / "out")
     header, rows = _rows(tmp_path / "out" / "results.csv")
     assert len(rows) == 4
@@ -80,13 +80,7 @@ def test_every_integer_type_passes_its_limits_exactly(tmp_path, fmus, bound, alg
     ("blob", 1, "Binary variables cannot be set"),
 ])
 def test_values_out_of_a_type_range_are_refused_by_check(tmp_path, fmus, name, value, message):
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = 0.3
-        step = 0.1
-        [components.a]
-        fmu = "{TYPES}"
-        """, **fmus)
+    cfg = _config(tmp_path, fmus, a="TYPES")
     r = cosim("check", cfg, "--set", f"a.{name}={value}")
     assert r.returncode == 2, r.stdout
     assert message in r.stderr and f"a.{name}" in r.stderr
@@ -97,12 +91,7 @@ def test_64_bit_values_equal_fmpy_bit_for_bit(tmp_path, fmus):
     """2^53 + 1 and 2^64 - 1 do not fit a float64: the master sets, gets and
     records them exactly, as fmpy's simulate_fmu reads them; Float32 too."""
     start = {"Int64_in": 2**53 + 1, "UInt64_in": 2**64 - 1, "Int32_in": -2**31, "Float32_in": 0.1}
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = 0.5
-        step = 0.1
-        [components.a]
-        fmu = "{TYPES}"
+    cfg = _config(tmp_path, fmus, """
         [components.a.start]
         Int64_in = 9007199254740993
         UInt64_in = 18446744073709551615
@@ -110,7 +99,7 @@ def test_64_bit_values_equal_fmpy_bit_for_bit(tmp_path, fmus):
         Float32_in = 0.1
         [record]
         variables = ["a.Int64_out", "a.UInt64_out", "a.Int32_out", "a.Float32_out", "a.counter"]
-        """, **fmus)
+        """, stop=0.5, a="TYPES")
     res = co.run(cfg, out=False)
     ref = fmpy.simulate_fmu(str(fmus["TYPES"]), start_time=0.0, stop_time=0.5, output_interval=0.1,
                             start_values=start, output=["Int64_out", "UInt64_out", "Int32_out", "Float32_out",
@@ -126,17 +115,12 @@ def test_64_bit_values_equal_fmpy_bit_for_bit(tmp_path, fmus):
 
 
 def test_csv_reals_round_trip_the_run(tmp_path, fmus):
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = 0.3
-        step = 0.1
-        [components.a]
-        fmu = "{TYPES}"
+    cfg = _config(tmp_path, fmus, """
         [components.a.start]
         Float32_in = 0.1
         [record]
         variables = ["a.Float32_out"]
-        """, **fmus)
+        """, a="TYPES")
     res = co.run(cfg, out=tmp_path / "out")
     header, rows = _rows(tmp_path / "out" / "results.csv")
     assert [float(r[1]) for r in rows] == res["a.Float32_out"].tolist()  # bit for bit
@@ -146,20 +130,12 @@ def test_csv_reals_round_trip_the_run(tmp_path, fmus):
 
 def _conversion_config(tmp_path, fmus, value, convert=True):
     conv = ', convert = true' if convert else ''
-    return write_config(tmp_path, f"""
-        connections = [{{ connect = "a.Int64_out -> t.n_in"{conv} }}]
-        [simulation]
-        stop = 0.3
-        step = 0.1
-        [components.a]
-        fmu = "{{TYPES}}"
+    return _config(tmp_path, fmus, f"""
         [components.a.start]
         Int64_in = {value}
-        [components.t]
-        fmu = "{{TERM}}"
         [record]
         variables = ["a.Int64_out", "t.n_in", "t.n_out"]
-        """, **fmus)
+        """, top=f'connections = [{{ connect = "a.Int64_out -> t.n_in"{conv} }}]', a="TYPES", t="TERM")
 
 
 def test_integer_conversion_needs_convert_and_is_range_checked(tmp_path, fmus):
@@ -186,19 +162,14 @@ def _term_config(tmp_path, fmus, which, stop_at, interval=0.1):
     comp = {"fmi3": "TYPES", "fmi3-discard": "TYPES", "fmi2": "TERM", "fmi2-finish": "TERM"}[which]
     finish = "finish_step = 1" if which == "fmi2-finish" else ""
     param = "discard_at" if which == "fmi3-discard" else "stop_at"
-    return write_config(tmp_path, f"""
-        [simulation]
-        stop = 1.0
-        step = 0.1
-        [components.a]
-        fmu = "{{{comp}}}"
+    return _config(tmp_path, fmus, f"""
         [components.a.parameters]
         {param} = {stop_at}
         {finish}
         [record]
         variables = ["a.counter"]
         interval = {interval}
-        """, **fmus)
+        """, stop=1.0, a=comp)
 
 
 @pytest.mark.parametrize("which, at, t_end, why", [
@@ -247,15 +218,10 @@ def test_fmi3_termination_equals_fmpy(tmp_path, fmus):
 
 
 def test_structural_parameter_set_in_configuration_mode(tmp_path, fmus):
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = 0.2
-        step = 0.1
-        [components.a]
-        fmu = "{TYPES}"
+    cfg = _config(tmp_path, fmus, """
         [components.a.parameters]
         n = 5
-        """, **fmus)
+        """, stop=0.2, a="TYPES")
     calls = []
     co.run(cfg, out=False, fmi_hook=lambda inst, fn, args, status, s: calls.append((fn, status)))
     names = [fn for fn, _ in calls]
@@ -278,18 +244,8 @@ def test_structural_parameter_set_in_configuration_mode(tmp_path, fmus):
      "convert given on a Binary connection"),
 ])
 def test_unsupported_cases_refused_by_check(tmp_path, fmus, what, text, message):
-    conns, _, rest = (text, "", "") if text.startswith("connections") else ("", "", text)
-    cfg = write_config(tmp_path, f"""
-        {conns}
-        [simulation]
-        stop = 0.2
-        step = 0.1
-        [components.a]
-        fmu = "{{TYPES}}"
-        [components.b]
-        fmu = "{{TYPES}}"
-        {rest}
-        """, **fmus)
+    conns, rest = (text, "") if text.startswith("connections") else ("", text)
+    cfg = _config(tmp_path, fmus, rest, stop=0.2, top=conns, a="TYPES", b="TYPES")
     r = cosim("check", cfg)
     assert r.returncode == 2, (what, r.stdout)
     assert message in r.stderr, r.stderr
@@ -299,13 +255,7 @@ def test_unsupported_cases_refused_by_check(tmp_path, fmus, what, text, message)
 def test_default_recording_skips_what_cannot_be_recorded_and_runs(tmp_path, fmus):
     """Every output of TypesProbe3 by default (the array too), the run does
     what check said."""
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = 0.2
-        step = 0.1
-        [components.a]
-        fmu = "{TYPES}"
-        """, **fmus)
+    cfg = _config(tmp_path, fmus, stop=0.2, a="TYPES")
     assert cosim("check", cfg).returncode == 0
     res = co.run(cfg, out=False)
     assert "a.counter" in res and "a.y[3]" in res and "a.label" in res and "a.blob" in res
@@ -353,12 +303,7 @@ def test_strings_and_binaries_recorded_in_csv_and_mat(tmp_path, fmus):
     keeps the last row, texts too."""
     import scipy.io
 
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = 1.0
-        step = 0.1
-        [components.a]
-        fmu = "{TYPES}"
+    cfg = _config(tmp_path, fmus, """
         [components.a.parameters]
         stop_at = 0.25
         [components.a.start]
@@ -366,7 +311,7 @@ def test_strings_and_binaries_recorded_in_csv_and_mat(tmp_path, fmus):
         [record]
         variables = ["a.counter", "a.label", "a.blob", "a.text_out"]
         interval = 0.2
-        """, **fmus)
+        """, stop=1.0, a="TYPES")
     res = co.run(cfg, out=tmp_path / "out")
     assert res.status == "terminated"
     assert res["a.label"] == ["step 0", "step 2", "step 3"]
@@ -382,15 +327,10 @@ def test_strings_and_binaries_recorded_in_csv_and_mat(tmp_path, fmus):
     assert labels == ["step 0", "step 2", "step 3"]
     blobs = [x.ravel().tolist() for x in mat["a"]["blob"][0, 0].ravel()]
     assert blobs == [[0, 171, 0], [2, 171, 0], [3, 171, 0]]
-    res2 = co.run(write_config(tmp_path, """
-        [simulation]
-        stop = 0.5
-        step = 0.25
-        [components.t]
-        fmu = "{TERM}"
+    res2 = co.run(_config(tmp_path, fmus, """
         [record]
         variables = ["t.label"]
-        """, name="two.toml", **fmus), out=False)
+        """, stop=0.5, step=0.25, name="two.toml", t="TERM"), out=False)
     assert res2["t.label"] == ["k=0", "k=1", "k=2"]  # FMI 2 String (fmpy's simulate_fmu records no Strings)
 
 
@@ -398,17 +338,12 @@ def test_array_sized_by_structural_parameter_recorded_per_element(tmp_path, fmus
     """n = 5 set in Configuration Mode: y has 5 elements, y[i] = i k,
     recorded as columns y[1] .. y[5] (fmpy's simulate_fmu sets structural
     parameters outside Configuration Mode, so it cannot run this case)."""
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = 0.3
-        step = 0.1
-        [components.a]
-        fmu = "{TYPES}"
+    cfg = _config(tmp_path, fmus, """
         [components.a.parameters]
         n = 5
         [record]
         variables = ["a.y", "a.counter"]
-        """, **fmus)
+        """, a="TYPES")
     res = co.run(cfg, out=tmp_path / "out")
     header, rows = _rows(tmp_path / "out" / "results.csv")
     assert header == ["time"] + [f"a.y[{i}]" for i in range(1, 6)] + ["a.counter"]
@@ -417,15 +352,10 @@ def test_array_sized_by_structural_parameter_recorded_per_element(tmp_path, fmus
 
 
 def test_array_with_default_size_equals_fmpy(tmp_path, fmus):
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = 0.3
-        step = 0.1
-        [components.a]
-        fmu = "{TYPES}"
+    cfg = _config(tmp_path, fmus, """
         [record]
         variables = ["a.y"]
-        """, **fmus)
+        """, a="TYPES")
     res = co.run(cfg, out=False)  # n's start value: 3
     assert [n for n in res.names if n.startswith("a.y")] == ["a.y[1]", "a.y[2]", "a.y[3]"]
     ref = fmpy.simulate_fmu(str(fmus["TYPES"]), stop_time=0.3, output_interval=0.1, output=["y"])
@@ -433,15 +363,10 @@ def test_array_with_default_size_equals_fmpy(tmp_path, fmus):
 
 
 def test_wildcards_record_text_outputs_not_text_inputs_or_parameters(tmp_path, fmus):
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = 0.1
-        step = 0.1
-        [components.a]
-        fmu = "{TYPES}"
+    cfg = _config(tmp_path, fmus, """
         [record]
         variables = ["a.*"]
-        """, **fmus)
+        """, stop=0.1, a="TYPES")
     res = co.run(cfg, out=False)
     assert "a.label" in res and "a.text_out" in res and "a.text_in" not in res
     assert "a.Int8_in" in res  # numeric inputs are recorded as before
