@@ -118,11 +118,11 @@ def _paths(doc, prefix=()):
             yield from _paths(v, prefix + (i,))
 
 
-@st.composite
-def mutated_configs(draw):
-    doc = base_config()
+def mutate(draw, doc, values, keys, depth=1):
+    """Replace, drop or add 1..4 entries of doc at depth >= depth (exactly
+    depth when depth > 1); returns doc."""
     for _ in range(draw(st.integers(1, 4))):
-        paths = [p for p in _paths(doc) if p]
+        paths = [p for p in _paths(doc) if len(p) >= depth and (depth == 1 or len(p) == depth)]
         if not paths:  # everything dropped already
             break
         path = draw(st.sampled_from(paths))
@@ -135,8 +135,13 @@ def mutated_configs(draw):
         elif action == "drop" and isinstance(parent, dict):
             del parent[path[-1]]
         elif action == "add" and isinstance(parent, dict):
-            parent[draw(st.sampled_from(KEYS) | st.text(max_size=8))] = draw(values)
-    return to_toml(doc)
+            parent[draw(keys)] = draw(values)
+    return doc
+
+
+@st.composite
+def mutated_configs(draw):
+    return to_toml(mutate(draw, base_config(), values, st.sampled_from(KEYS) | st.text(max_size=8)))
 
 
 @st.composite

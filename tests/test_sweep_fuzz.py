@@ -25,7 +25,7 @@ from orchestration.sweep import main as sweep_main
 from orchestration.sweep.points import runs
 from orchestration.sweep.run import prepare
 from orchestration.sweep.spec import MAX_RUNS, load_spec
-from test_config_fuzz import EXAMPLES, SETTINGS, _paths, base_config, to_toml
+from test_config_fuzz import EXAMPLES, SETTINGS, base_config, mutate, to_toml
 
 TARGETS = ["f.T", "g.k", "f.x0", "simulation.stop", "simulation.step", "simulation.algorithm",
            "g.u", "f.y", "nope.x", "f.nope", "f", ".", "", "f.", "simulation.nope", "g.n_in"]
@@ -73,22 +73,7 @@ def base_sweep():
 
 @st.composite
 def mutated_sweeps(draw, values=values | plausible, keys=st.sampled_from(KEYS) | st.text(max_size=8), depth=1):
-    doc = base_sweep()
-    for _ in range(draw(st.integers(1, 4))):
-        paths = [p for p in _paths(doc) if len(p) >= depth and (depth == 1 or len(p) == depth)]
-        if not paths:
-            break
-        path = draw(st.sampled_from(paths))
-        parent = doc
-        for k in path[:-1]:
-            parent = parent[k]
-        action = draw(st.sampled_from(["replace", "replace", "drop", "add"]))
-        if action == "replace":
-            parent[path[-1]] = draw(values)
-        elif action == "drop" and isinstance(parent, dict):
-            del parent[path[-1]]
-        elif action == "add" and isinstance(parent, dict):
-            parent[draw(keys)] = draw(values)
+    doc = mutate(draw, base_sweep(), values, keys, depth)
     return to_toml(doc).encode("utf-8", "surrogatepass")
 
 
