@@ -67,10 +67,12 @@ def _both(hook, trace):
     return both
 
 
-def run_config(cfg, out=None, progress=False, fmi_hook=None, trace_fmi=None):
+def run_config(cfg, out=None, progress=False, fmi_hook=None, trace_fmi=None, instances=None):
     """Run a Config. out: a folder, None for results/<config name>/, or False
     to write no files. fmi_hook: called on every FMI call (execution/fmi.py);
-    trace_fmi: a file to write every FMI call into. Returns a Result; raises
+    trace_fmi: a file to write every FMI call into. instances: an
+    InstancePool (execution/instances.py) to reuse FMU instances from, for
+    many runs in one process. Returns a Result; raises
     CosimError (after writing what was computed) when an FMU fails."""
     plan = build_plan(cfg)
     out_dir = None if out is False else prepare_out_dir(out if out is not None else default_out_dir(cfg),
@@ -84,7 +86,8 @@ def run_config(cfg, out=None, progress=False, fmi_hook=None, trace_fmi=None):
     csv_path = out_dir / CSV_NAME if out_dir is not None and cfg.outputs.csv else None
     trace = _open_trace(trace_fmi) if trace_fmi is not None else None
     hook = _both(fmi_hook, trace)
-    master = Master(plan, csv_path=csv_path, progress=tick, on_start=started, fmi_hook=hook)
+    master = Master(plan, csv_path=csv_path, progress=tick, on_start=started, fmi_hook=hook,
+                    instances=instances)
     failure = None
     try:
         master.run()

@@ -14,12 +14,15 @@ from .text_links import text_links
 
 
 class Execution:
-    """hook: the FMI call hook (fmi.py) of every instance, or None."""
+    """hook: the FMI call hook (fmi.py) of every instance, or None.
+    instances: an InstancePool (instances.py) to take the instances from and
+    give them back to after a completed run, or None (new ones, freed)."""
 
-    def __init__(self, plan, hook=None):
+    def __init__(self, plan, hook=None, instances=None):
         self.plan = plan
         self.sim = plan.config.simulation
         self.hook = hook
+        self.instances = instances
         self.slaves = {}  # component name -> Slave, config order
         self.time = ctypes.c_double(self.sim.start)  # the doStep time of every instance
         self.h = ctypes.c_double(self.sim.step)  # and its step (time_grid.py)
@@ -35,12 +38,15 @@ class Execution:
     def instantiate(self, tmp):
         """Instantiate every component (one extraction per FMU file) and set
         its parameters and start values."""
-        dirs = {}
+        dirs, pool = {}, self.instances
         for name, comp in self.plan.components.items():
-            key = str(comp.info.path.resolve())
-            if key not in dirs:
-                dirs[key] = fmpy.extract(key, unzipdir=str(Path(tmp) / f"fmu{len(dirs)}"))
-            slave = Slave(comp, dirs[key], self.hook)
+            if pool is not None and pool.reusable(comp.info):
+                slave = pool.acquire(comp, self.hook)
+            else:
+                key = str(comp.info.path.resolve())
+                if key not in dirs:
+                    dirs[key] = fmpy.extract(key, unzipdir=str(Path(tmp) / f"fmu{len(dirs)}"))
+                slave = Slave(comp, dirs[key], self.hook)
             self.slaves[name] = slave
             structural = [(v, x) for v, x in comp.settings if v.causality == "structuralParameter"]
             if structural:  # FMI 3: structural parameters are set in Configuration Mode
@@ -147,6 +153,15 @@ class Execution:
         rep = self.out_rep[index]
         return rep if rep != "f" else ("r" if var.family == "Real" else "n")
 
-    def close(self):
+    def close(self, completed=False):
+        """Free the instances; those of the pool go back to it when the run
+        completed, else they are freed too (a failed run's instance may be in
+        any state)."""
+        pool = self.instances
         for s in self.slaves.values():
-            s.close()
+            if pool is None or not pool.owns(s):
+                s.close()
+            elif completed:
+                pool.release(s)
+            else:
+                pool.discard(s)

@@ -61,13 +61,16 @@ class Master:
     """plan: a checked Plan. csv_path: where the recorder streams (None: in
     memory only). progress: callable(steps done) or None. on_start:
     callable(master) once the run starts. observers: more Observers.
-    fmi_hook: the FMI call hook of every instance (fmi.py)."""
+    fmi_hook: the FMI call hook of every instance (fmi.py). instances: an
+    InstancePool (instances.py) whose instances the run resets and reuses,
+    None for new instances freed at the end."""
 
-    def __init__(self, plan, csv_path=None, progress=None, on_start=None, observers=(), fmi_hook=None):
+    def __init__(self, plan, csv_path=None, progress=None, on_start=None, observers=(), fmi_hook=None,
+                 instances=None):
         self.plan = plan
         self.sim = plan.config.simulation
         self.algorithm = algorithm(self.sim.algorithm)
-        self.execution = Execution(plan, fmi_hook)
+        self.execution = Execution(plan, fmi_hook, instances)
         self.slaves = self.execution.slaves
         self.state = RunState()
         self.stop = _Stop()
@@ -121,7 +124,7 @@ class Master:
             except KeyboardInterrupt:
                 state.status, state.message = "interrupted", "stopped by a second Ctrl-C"
             finally:
-                ex.close()
+                ex.close(completed=state.status == "completed")
                 for o in prepared:
                     o.finish(self)
         return state

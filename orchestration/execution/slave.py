@@ -222,15 +222,33 @@ class Slave:
     def exit_initialization(self):
         self._checked("ExitInitializationMode", f"{self.prefix}ExitInitializationMode")
 
+    def reset(self, comp, hook=None):
+        """For another run of the same FMU and instance name (instances.py):
+        fmiXReset, back to the state right after instantiation; the run sets
+        its values and initializes as on a new instance. False when the FMU
+        refused (free it then)."""
+        self.info, self.sizes = comp.info, comp.sizes
+        self.messages.clear()
+        self.on_terminate = self.terminated = None
+        self.calls = FmiCalls(self.fmu, self.fmi, self.name, hook)
+        try:
+            return self.calls.call(f"{self.prefix}Reset") <= FmiStatus.WARNING
+        except Exception:
+            return False
+
+    def terminate(self):
+        """fmiXTerminate; whether it succeeded. Never raises."""
+        try:
+            return self.calls.call(f"{self.prefix}Terminate") <= FmiStatus.WARNING
+        except Exception:
+            return False
+
     def close(self):
         """Terminate (if possible) and free; never raises."""
         if not self.alive:
             return
         self.alive = False
-        try:
-            self.calls.call(f"{self.prefix}Terminate")
-        except Exception:
-            pass
+        self.terminate()
         try:
             self.fmu.freeInstance()
             self.calls.report(f"{self.prefix}FreeInstance", int(FmiStatus.OK))
