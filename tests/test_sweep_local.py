@@ -133,13 +133,18 @@ def test_a_worker_unzips_each_fmu_once_however_many_runs(tmp_path):
         SweepBundle("b", cfg, upload=False).setup(None)
         rows = [run_point("b", n, [("signals.position_amplitude", 0.1 * n)], ["rmse.position"], False)[0]
                 for n in range(4)]
-        assert [r["status"] for r in rows] == ["completed"] * 4, rows
+        rows += [run_point("b", n, [("signals.position_amplitude", 0.1 * n)], ["rmse.position"], False,
+                           reuse=False)[0] for n in range(4, 6)]
+        assert [r["status"] for r in rows] == ["completed"] * 6, rows
         s = cache_stats()
-        print(s["extractions"], s["hits"], len(set(s["dirs"].values())))
+        print(s["extractions"], s["hits"], len(set(s["dirs"].values())), s["instances"]["instantiated"],
+              s["instances"]["reused"])
         """)
     r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.split() == ["3", "9", "3"]  # 3 FMUs unzipped once; runs 2..4 reuse them
+    # 3 FMUs unzipped once; runs 2..4 reset the instances run 1 made (nothing unzipped or instantiated);
+    # runs 5, 6 without reuse make new instances from the same 3 unzipped FMUs
+    assert r.stdout.split() == ["3", "6", "3", "3", "9"]
 
 
 def test_a_worker_with_another_package_version_fails_its_runs_with_the_reason(tmp_path):

@@ -22,6 +22,8 @@ def _parser():
     p.add_argument("--chunk", metavar="N", type=int,
                    help="runs per Dask task (default: 4 tasks per worker, at most 16 runs each)")
     p.add_argument("--resume", action="store_true", help="run only the runs missing from --out")
+    p.add_argument("--new-instances", action="store_true",
+                   help="instantiate the FMUs for every run instead of resetting the instances a worker keeps")
     p.add_argument("--timeout", type=float, default=CONNECT_TIMEOUT_S, metavar="S",
                    help=f"seconds to wait for the scheduler (default {CONNECT_TIMEOUT_S:g})")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -34,7 +36,8 @@ def main(argv=None):
     try:
         res = sweep(args.config, args.spec, out=args.out, workers=args.workers, scheduler=args.scheduler,
                     resume=args.resume, progress=False if args.no_progress else None, timeout=args.timeout,
-                    plots=not args.no_plots, chunk=args.chunk)
+                    plots=not args.no_plots, chunk=args.chunk,
+                    reuse=not args.new_instances)
     except CosimError as e:
         print(f"cosim: error: {e.text()}", file=sys.stderr)
         return EXIT_CONFIG

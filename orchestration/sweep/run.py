@@ -152,13 +152,15 @@ def _lost_row(run_id, status, error, metric_names):
 
 
 def sweep(config, spec, out=None, workers=None, scheduler=None, resume=False, progress=None,
-          timeout=CONNECT_TIMEOUT_S, plots=True, chunk=None):
+          timeout=CONNECT_TIMEOUT_S, plots=True, chunk=None, reuse=True):
     """Run a sweep. config: a path, a Config, or None (the sweep file's config);
     spec: a SWEEP.toml path or a SweepSpec. out: folder (default
     results/sweeps/<sweep file name>/). workers: LocalCluster size (default:
     the cores); scheduler: "tcp://HOST:PORT" of an existing Dask cluster.
     resume: run only the runs missing from out. chunk: runs per Dask task
-    (default: chunk_size()). Returns a SweepResult."""
+    (default: chunk_size()). reuse: each worker process keeps the FMU
+    instances and resets them between runs (execution/instances.py; the same
+    results bit for bit); False: new instances per run. Returns a SweepResult."""
     from distributed import as_completed
     from distributed.client import FutureCancelledError
 
@@ -199,7 +201,7 @@ def sweep(config, spec, out=None, workers=None, scheduler=None, resume=False, pr
         if todo:
             with open_client(workers, scheduler, timeout) as (client, remote):
                 _run_all(client, remote, name, cfg, spec, points, todo, metric_names, table, counts, bar,
-                         out_dir, as_completed, FutureCancelledError, chunk)
+                         out_dir, as_completed, FutureCancelledError, chunk, reuse)
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -229,7 +231,7 @@ def chunk_size(n_runs, n_workers, chunk=None):
 
 
 def _run_all(client, remote, name, cfg, spec, points, todo, metric_names, table, counts, bar, out_dir,
-             as_completed, cancelled_error, chunk=None):
+             as_completed, cancelled_error, chunk=None, reuse=True):
     from distributed import KilledWorker
 
     from .worker import SweepBundle, run_chunk
@@ -238,7 +240,7 @@ def _run_all(client, remote, name, cfg, spec, points, todo, metric_names, table,
     size = chunk_size(len(todo), sum(client.nthreads().values()), chunk)
     chunks = [todo[k:k + size] for k in range(0, len(todo), size)]
     futures = [client.submit(run_chunk, name, ids, [overrides(spec, points[i]) for i in ids], metric_names,
-                             spec.keep_csv, key=f"{name}-runs-{ids[0]}-{ids[-1]}", pure=False) for ids in chunks]
+                             spec.keep_csv, reuse, key=f"{name}-runs-{ids[0]}-{ids[-1]}", pure=False) for ids in chunks]
     runs_of = {f.key: ids for f, ids in zip(futures, chunks)}
     try:
         for fut in as_completed(futures, loop=client.loop):

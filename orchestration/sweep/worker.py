@@ -12,9 +12,13 @@ How FMUs and the config reach the workers:
 FMUs are extracted once per worker process: the master unzips each FMU per
 run through fmpy.extract, which install_extract_cache() wraps with a cache
 keyed by file, size and modification time (the unzipped FMU is only read).
-The other per-run costs are in the master (plan, instantiate, initialize,
-free); install_fmpy_signature_cache() removes fmpy's largest one."""
+FMU instances are kept per worker process too (execution/instances.py): a
+run resets the instances the previous run of the same FMU and component left
+(fmiXReset) instead of loading and instantiating the FMUs again; a run that
+fails frees them. install_fmpy_signature_cache() removes fmpy's largest
+per-load cost, for the instances that are still made."""
 
+import atexit
 import copy
 import hashlib
 import os
@@ -35,6 +39,7 @@ except ImportError:  # the sweep needs distributed; importing this module does n
 _BUNDLES = {}  # plugin name -> Config, in this worker process
 _CACHE = {"dirs": {}, "extractions": 0, "hits": 0, "root": None, "original": None}
 _LOCK = threading.Lock()
+_INSTANCES = {}  # "pool": this process's InstancePool, made on first use
 
 
 def install_extract_cache(root=None):
@@ -97,10 +102,24 @@ def _cached_extract(filename, unzipdir=None, include=None):
         return path
 
 
+def instance_pool():
+    """The FMU instances this process keeps between runs (freed at exit)."""
+    with _LOCK:
+        pool = _INSTANCES.get("pool")
+        if pool is None:
+            from ..execution.instances import InstancePool
+
+            pool = _INSTANCES["pool"] = InstancePool()
+            atexit.register(pool.close)
+        return pool
+
+
 def cache_stats():
-    """For tests and the bench: {file: unzip dir}, extractions, hits in this process."""
+    """For tests and the bench: {file: unzip dir}, extractions, hits in this
+    process, and its instance pool's counts (instantiated, reused, freed, ...)."""
+    pool = _INSTANCES.get("pool")
     return {"dirs": {k[0]: v for k, v in _CACHE["dirs"].items()}, "extractions": _CACHE["extractions"],
-            "hits": _CACHE["hits"], "pid": os.getpid()}
+            "hits": _CACHE["hits"], "pid": os.getpid(), "instances": dict(pool.stats) if pool else None}
 
 
 def file_digest(path):
@@ -186,13 +205,14 @@ def run_copy(base):
     return cfg
 
 
-def run_chunk(bundle, run_ids, overrides_list, metric_names, keep_csv):
+def run_chunk(bundle, run_ids, overrides_list, metric_names, keep_csv, reuse=True):
     """Several runs in one Dask task, one after the other: [(row, csv), ...] in
     the order of run_ids. Each run is its own row, a failing run does not stop
     the others. A Dask task costs the sweep ~15 ms end to end (scheduler round
     trip, results back to the client), a third of a 40 s scenario's run; a
-    chunk pays it once for all its runs."""
-    return [run_point(bundle, i, o, metric_names, keep_csv) for i, o in zip(run_ids, overrides_list)]
+    chunk pays it once for all its runs. reuse: the runs reset the FMU
+    instances this process keeps (instance_pool()) instead of making new ones."""
+    return [run_point(bundle, i, o, metric_names, keep_csv, reuse) for i, o in zip(run_ids, overrides_list)]
 
 
 def _metric_values(metrics, names):
@@ -204,7 +224,7 @@ def _metric_values(metrics, names):
     return out
 
 
-def run_point(bundle, run_id, overrides, metric_names, keep_csv):
+def run_point(bundle, run_id, overrides, metric_names, keep_csv, reuse=True):
     """One whole co-simulation in this worker process -> one row (a dict):
     status completed | error (the FMU failed: Error, Discard, ...) |
     invalid (a value the config check refused) | interrupted | failed (other)."""
@@ -227,7 +247,7 @@ def run_point(bundle, run_id, overrides, metric_names, keep_csv):
             cfg.outputs.mat = cfg.outputs.plots = False
             cfg.outputs.csv = True
         try:
-            res = run_config(cfg, out=out)
+            res = run_config(cfg, out=out, instances=instance_pool() if reuse else None)
             row["status"] = res.status
             if res.status != "completed":
                 row["error"] = res.message
