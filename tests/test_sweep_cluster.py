@@ -106,7 +106,9 @@ def test_a_sweep_on_a_dask_cluster_survives_a_killed_worker(tmp_path, processes)
         pytest.skip(f"no `dask` command beside {sys.executable}: install requirements.txt (make venv)")
 
     config = _copy_paper_config(tmp_path / "src")
-    spec = _spec(tmp_path, stop=12.0, n_amplitudes=10)  # 20 runs
+    # 20 runs of 240 s simulated (~0.25 s of work each): worker b's first row comes
+    # well before the last run, so the kill is always mid-sweep
+    spec = _spec(tmp_path, stop=240.0, n_amplitudes=10)
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     processes.start([BIN / "dask", "scheduler", "--host", "127.0.0.1", "--port", port, "--no-dashboard",
@@ -147,7 +149,8 @@ def test_a_sweep_on_a_dask_cluster_survives_a_killed_worker(tmp_path, processes)
         (s,) = stats.values()
         assert s["extractions"] == 3
         ran_on_a = sum(1 for r in rows if r["worker"].endswith(f":{workers['a'].pid}"))
-        assert s["hits"] == 3 * ran_on_a - 3
+        # and instantiated once per worker: every later run there reset the instances
+        assert s["instances"] == {"instantiated": 3, "reused": 3 * ran_on_a - 3, "freed": 0, "reset_failed": 0}
         uploaded = [Path(p) for p in s["dirs"]]
         assert all(str(p).startswith(str(tmp_path / "worker-a")) for p in uploaded)  # not the config's paths
         assert sorted(file_digest(p) for p in uploaded) == sorted(
@@ -156,8 +159,24 @@ def test_a_sweep_on_a_dask_cluster_survives_a_killed_worker(tmp_path, processes)
         client.close()
 
 
+def _fast_then_slow_spec(tmp_path):
+    """16 runs: runs 0..7 take a few ms each, runs 8..15 simulate 600 s (~0.5 s of
+    work each, 2 s per worker for the 8): a kill once the first rows are in
+    always finds slow runs still to do, however the runs are batched."""
+    path = tmp_path / "sweep.toml"
+    path.write_text(textwrap.dedent("""
+        [grid]
+        "simulation.stop" = [2.4, 600.0]
+        "pid.scheduling" = ["interpolated", "switching"]
+        "signals.position_amplitude" = { start = 5, stop = 20, step = 5, unit = "deg" }
+        [results]
+        metrics = ["rmse.position", "max_abs.V"]
+        """))
+    return path
+
+
 def test_resume_after_a_killed_sweep_recomputes_nothing_that_finished(tmp_path, processes):
-    spec = _spec(tmp_path, stop=2.4, n_amplitudes=8)  # 16 runs
+    spec = _fast_then_slow_spec(tmp_path)  # 16 runs
     config = CONFIGS / "paper_5_1_gaham.toml"
     out = tmp_path / "out"
     args = [PYTHON, "-m", "orchestration.cli", "sweep", config, spec, "--out", out, "--workers", "2",
@@ -168,6 +187,7 @@ def test_resume_after_a_killed_sweep_recomputes_nothing_that_finished(tmp_path, 
     first.wait(timeout=30)
     before = {r["run"]: r for r in _csv_rows(out / "sweep.csv")}
     assert 3 <= len(before) < 16
+    assert not {str(i) for i in range(8, 16)} <= set(before)  # slow runs were left to do
     for part in (out / "parts").glob("part-*.parquet"):  # what was batched to Parquet is readable
         assert set(map(str, pq.read_table(part).column("run").to_pylist())) <= set(before)
 
@@ -190,7 +210,7 @@ def test_resume_after_a_killed_sweep_recomputes_nothing_that_finished(tmp_path, 
 
 
 def test_ctrl_c_stops_the_sweep_and_keeps_the_finished_runs(tmp_path, processes):
-    spec = _spec(tmp_path, stop=12.0, n_amplitudes=10)  # 20 runs
+    spec = _spec(tmp_path, stop=240.0, n_amplitudes=10)  # 20 runs of ~0.25 s of work: the signal comes mid-sweep
     out = tmp_path / "out"
     sweep = processes.start([PYTHON, "-m", "orchestration.cli", "sweep", CONFIGS / "paper_5_1_gaham.toml", spec,
                              "--out", out, "--workers", "2", "--no-progress", "--no-plots"], cwd=tmp_path)
