@@ -36,8 +36,8 @@ class Execution:
         self.text = None
 
     def instantiate(self, tmp):
-        """Instantiate every component (one extraction per FMU file) and set
-        its parameters and start values."""
+        """Instantiate every component (one extraction per FMU file, into the
+        folder tmp() gives) and set its parameters and start values."""
         dirs, pool = {}, self.instances
         for name, comp in self.plan.components.items():
             if pool is not None and pool.reusable(comp.info):
@@ -45,7 +45,7 @@ class Execution:
             else:
                 key = str(comp.info.path.resolve())
                 if key not in dirs:
-                    dirs[key] = fmpy.extract(key, unzipdir=str(Path(tmp) / f"fmu{len(dirs)}"))
+                    dirs[key] = fmpy.extract(key, unzipdir=str(Path(tmp()) / f"fmu{len(dirs)}"))
                 slave = Slave(comp, dirs[key], self.hook)
             self.slaves[name] = slave
             structural = [(v, x) for v, x in comp.settings if v.causality == "structuralParameter"]

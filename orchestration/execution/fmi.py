@@ -95,17 +95,20 @@ def traced(hook, instance, name, fn, args):
 class FmiCalls:
     """The FMI functions of one instance, called with ctypes arguments."""
 
-    def __init__(self, fmu, fmi, instance, hook=None):
+    def __init__(self, fmu, fmi, instance, hook=None, functions=None):
         self.dll = fmu.dll
         self.fmi = fmi
         self.prefix = f"fmi{fmi}"
         self.instance = instance
         self.hook = hook
         self.c = ctypes.c_void_p(fmu.component)
+        self.functions = {} if functions is None else functions  # name -> our function object (kept by a reused instance)
 
     def _function(self, name):
-        fn = self.dll[name]  # a new function object each time: fmpy's own keeps its argtypes
-        fn.restype = ctypes.c_int
+        fn = self.functions.get(name)
+        if fn is None:
+            fn = self.functions[name] = self.dll[name]  # our own object: fmpy's keeps its argtypes
+            fn.restype = ctypes.c_int
         return fn
 
     def prepared(self, name, *args):

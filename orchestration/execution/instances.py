@@ -29,7 +29,6 @@ import os
 import shutil
 import tempfile
 import threading
-from pathlib import Path
 
 import fmpy
 
@@ -47,9 +46,9 @@ def reusable(info):
 
 
 def _file_key(path):
-    path = Path(path).resolve()
-    st = path.stat()
-    return str(path), st.st_size, st.st_mtime_ns
+    path = os.path.abspath(path)  # (a symbolic link is its own key: at worst instances not shared)
+    st = os.stat(path)
+    return path, st.st_size, st.st_mtime_ns
 
 
 class InstancePool:

@@ -3,6 +3,7 @@ at the fixed communication step with the configured algorithm (algorithms.py)
 over an Execution (slaves, value pools, time), observers watching
 (observers.py). Stops cleanly on SIGINT/SIGTERM and on any FMU failure."""
 
+import contextlib
 import signal
 import tempfile
 import threading
@@ -94,7 +95,14 @@ class Master:
     def run(self):
         state, ex = self.state, self.execution
         prepared = []
-        with tempfile.TemporaryDirectory(prefix="cosim-") as tmp:
+        with contextlib.ExitStack() as stack:
+            made = []
+
+            def tmp():  # a folder for this run's unzipped FMUs, made when one is needed (not for pooled instances)
+                if not made:
+                    made.append(stack.enter_context(tempfile.TemporaryDirectory(prefix="cosim-")))
+                return made[0]
+
             try:
                 ex.instantiate(tmp)
                 for s in ex.slaves.values():

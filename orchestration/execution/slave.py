@@ -230,7 +230,7 @@ class Slave:
         self.info, self.sizes = comp.info, comp.sizes
         self.messages.clear()
         self.on_terminate = self.terminated = None
-        self.calls = FmiCalls(self.fmu, self.fmi, self.name, hook)
+        self.calls = FmiCalls(self.fmu, self.fmi, self.name, hook, self.calls.functions)
         try:
             return self.calls.call(f"{self.prefix}Reset") <= FmiStatus.WARNING
         except Exception:

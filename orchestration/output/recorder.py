@@ -68,7 +68,7 @@ class Recorder:
         self.rows = 0
         # row views are made once per block, not per recorded row
         self._times = block[:, 0]
-        self._row_values = [block[i, 1:] for i in range(BLOCK_ROWS)]
+        self._row_values = list(block[:, 1:])  # (iterating in C: half the time of indexing each row)
 
     def record(self, t, out_pool):
         if self.rows == BLOCK_ROWS:
@@ -82,8 +82,9 @@ class Recorder:
         if self.text_readers:
             self.text_rows.append([read() for read in self.text_readers])
 
-    def _finished(self, rows):
-        rows = rows.copy()
+    def _finished(self, rows, owned=False):
+        if not owned:  # a view into a block: the blocks keep the unscaled values
+            rows = rows.copy()
         for col, gain, offset in self.scaled:
             np.multiply(rows[:, col], gain, out=rows[:, col])
             np.add(rows[:, col], offset, out=rows[:, col])
@@ -96,7 +97,9 @@ class Recorder:
             lo, hi = n * BLOCK_ROWS, n * BLOCK_ROWS + (BLOCK_ROWS if n < len(self.blocks) - 1 else self.rows)
             if hi > start:
                 parts.append(block[max(start - lo, 0):hi - lo])
-        return self._finished(np.concatenate(parts)) if parts else np.empty((0, self.width))
+        if not parts:
+            return np.empty((0, self.width))
+        return self._finished(np.concatenate(parts), owned=True) if len(parts) > 1 else self._finished(parts[0])
 
     def tick(self):
         """Called once per macro step: flush when the wall-clock period is over."""
@@ -133,8 +136,11 @@ class Recorder:
 
     def exact_columns(self):
         """{column number: exact numpy int array} of the 64-bit integer columns."""
+        wide = [(j, k) for j, k in enumerate(self.kinds) if k in VIEWS]
+        if not wide:
+            return {}
         rows = self._rows(0)
-        return {j: np.ascontiguousarray(rows[:, j]).view(VIEWS[k]) for j, k in enumerate(self.kinds) if k in VIEWS}
+        return {j: np.ascontiguousarray(rows[:, j]).view(VIEWS[k]) for j, k in wide}
 
     def _write(self, data):
         view = memoryview(data)
