@@ -1,25 +1,29 @@
 """Sweep throughput on Dask: the same 40-run sweep of scenario 5.1 (40 s of
 simulated time each, as shipped) on a LocalCluster of 1 and of 2 worker
-processes; the per-run overhead (everything but the step loop); and the
-10,000-run sweep of 5.1 projected from the 2-worker throughput (measured for
-real with BENCH_SWEEP_10K=1). `make bench` runs this file; it reports and
-writes results/bench/sweep.json, and fails only if a run fails.
+processes; the per-run overhead (everything but the step loop), with the FMU
+instances reused (the default) and, as the baseline of the same run, made new
+for every run; and the 10,000-run sweep of 5.1, measured for real
+(test_10000_run_sweep: several minutes on 2 cores; BENCH_SWEEP_10K=0 leaves it
+out). `make bench` runs this file (`make bench-sweep` only this file); it
+reports and writes results/bench/sweep.json and sweep_10k.json, and fails only
+if a run fails.
 
 Timing: each cluster is started and warmed (one short sweep: imports, FMUs
-uploaded and unzipped) before the clock starts, then the sweep is timed from
-the call to its table on disk (Dask scheduling, the streamed CSV and Parquet
-included). 1 and 2 workers alternate, REPEATS each; the best of each is
-compared (a shared host only ever slows a run down).
+uploaded and unzipped, instances made) before the clock starts, then the sweep
+is timed from the call to its table on disk (Dask scheduling, the streamed CSV
+and Parquet included). 1 and 2 workers alternate, REPEATS each; the best of
+each is compared (a shared host only ever slows a run down).
 
 Per-run overhead, from the table (means): wall_time_s (the whole task in the worker:
-config copy and overrides, plan, FMU instantiation, initialization, the loop,
-free, metrics) minus run_time_s (the step loop); and end to end: the
+config copy and overrides, plan, FMU reset or instantiation, initialization, the loop,
+metrics) minus run_time_s (the step loop); and end to end: the
 best 1-worker sweep's wall time per run minus its mean loop, which adds Dask's task
 round trip and the table writes.
 
 On a host shared with other jobs the wall-clock figures mostly measure the
 others; the CPU seconds of all the sweep's processes (client, scheduler,
-nannies, workers) per run do not, and give the projection for 2 free cores."""
+nannies, workers) per run do not, and give the projection for 2 free cores.
+The load average is reported beside every figure."""
 
 import json
 import os
@@ -28,6 +32,7 @@ import textwrap
 import time
 
 import psutil
+import pytest
 
 from orchestration.sweep import sweep
 from orchestration.sweep.cluster import local_cluster
@@ -70,15 +75,22 @@ def _cpu_all():
     return total
 
 
-def _timed(address, spec, out):
+def _timed(address, spec, out, reuse=True):
     t0, c0 = time.perf_counter(), _cpu_all()
-    res = sweep(PAPER, spec, out=out, scheduler=address, progress=False, plots=False)
+    res = sweep(PAPER, spec, out=out, scheduler=address, progress=False, plots=False, reuse=reuse)
     wall, cpu = time.perf_counter() - t0, _cpu_all() - c0
     assert res.counts == {"completed": res.table.num_rows}, res.counts
     return wall, cpu, res.rows
 
 
-def test_sweep_throughput_overhead_and_10000_runs(tmp_path):
+def _overhead(rows):
+    """Mean set-up around the step loop in the worker, s, and its fraction of the run."""
+    task = statistics.mean(r["wall_time_s"] for r in rows)
+    over = statistics.mean(r["wall_time_s"] - r["run_time_s"] for r in rows)
+    return over, over / task
+
+
+def test_sweep_throughput_and_overhead(tmp_path):
     spec = _spec(tmp_path / "sweep.toml", full=False)
     warm = _warm_spec(tmp_path / "warm.toml")
     clusters, started = {}, {}
@@ -96,11 +108,8 @@ def test_sweep_throughput_overhead_and_10000_runs(tmp_path):
                 walls[n].append(wall)
                 cpus[n].append(cpu_all)
                 rows[n] += r
-        full = None
-        if os.environ.get("BENCH_SWEEP_10K"):
-            big = _spec(tmp_path / "big.toml", full=True)
-            wall, _, r = _timed(clusters[2].scheduler_address, big, tmp_path / "big")
-            full = {"runs": len(r), "wall_s": wall}
+        # the baseline: new instances for every run, on the same 1-worker cluster, between the repeats' loads
+        _, _, fresh_rows = _timed(clusters[1].scheduler_address, spec, tmp_path / "fresh", reuse=False)
     finally:
         for c in clusters.values():
             c.close()
@@ -129,6 +138,7 @@ def test_sweep_throughput_overhead_and_10000_runs(tmp_path):
     cpu_all = {n: min(c) / n_runs for n, c in cpus.items()}  # every process of the sweep, per run
     cores = len(os.sched_getaffinity(0))
     projected_idle = started[2] + fixed + 10_000 * cpu_all[2] / min(2, cores)
+    fresh_over, fresh_fraction = _overhead(fresh_rows)
     report = {
         "scenario": "paper 5.1, 40.008 s simulated (3334 steps of 12 ms), GAHAM and LS",
         "runs_per_sweep": n_runs, "repeats": REPEATS, "sweep_wall_s": walls,
@@ -138,7 +148,8 @@ def test_sweep_throughput_overhead_and_10000_runs(tmp_path):
         "median_overhead_s": typical_over,
         "overhead_fraction": med_over / med_task, "end_to_end_overhead_s": end_to_end,
         "end_to_end_overhead_fraction": end_to_end / (best[1] / n_runs), "goal_overhead_fraction": GOAL_OVERHEAD,
-        "cluster_start_s": started, "projected_10000_runs_s": projected, "measured_10000": full,
+        "new_instances_mean_overhead_s": fresh_over, "new_instances_overhead_fraction": fresh_fraction,
+        "cluster_start_s": started, "projected_10000_runs_s": projected,
         "goal_10000_s": GOAL_10K_S, "cores": cores, "load_average": os.getloadavg(),
         "mean_cpu_per_run_s": cpu, "cpu_all_processes_per_run_s": cpu_all, "projected_10000_runs_idle_host_s": projected_idle,
     }
@@ -152,12 +163,43 @@ def test_sweep_throughput_overhead_and_10000_runs(tmp_path):
     print(f"  per run in the worker (mean): {med_task * 1e3:.0f} ms, of which the step loop {med_loop * 1e3:.0f} ms; "
           f"overhead {med_over * 1e3:.1f} ms = {med_over / med_task:.1%} (goal < {GOAL_OVERHEAD:.0%}); median "
           f"overhead {typical_over * 1e3:.1f} ms = {typical_over / statistics.median(task):.1%} of the median run")
+    print(f"  baseline, new FMU instances for every run: overhead {fresh_over * 1e3:.1f} ms = {fresh_fraction:.1%}")
     print(f"  end to end (Dask, table writes): {end_to_end * 1e3:.1f} ms per run = "
           f"{end_to_end / (best[1] / n_runs):.1%} of a run")
     print(f"  CPU per run: the run's thread {cpu[1] * 1e3:.0f} ms (1 worker), {cpu[2] * 1e3:.0f} ms (2); all the "
           f"sweep's processes {cpu_all[1] * 1e3:.0f} and {cpu_all[2] * 1e3:.0f} ms; host load average "
           f"{os.getloadavg()[0]:.1f} on {cores} cores")
     print(f"  10,000 runs on 2 workers: projected {projected:.0f} s from this host's throughput, "
-          f"{projected_idle:.0f} s from the sweep's CPU per run on 2 free cores (goal < {GOAL_10K_S:.0f} s)"
-          + (f"; measured {full['wall_s']:.0f} s for {full['runs']} runs" if full else
-             " (BENCH_SWEEP_10K=1 runs it)"))
+          f"{projected_idle:.0f} s from the sweep's CPU per run on 2 free cores (goal < {GOAL_10K_S:.0f} s; "
+          f"test_10000_run_sweep measures it)")
+
+
+@pytest.mark.skipif(os.environ.get("BENCH_SWEEP_10K") == "0", reason="BENCH_SWEEP_10K=0: the 10,000-run sweep left out")
+def test_10000_run_sweep(tmp_path):
+    """The 10,000-run sweep of scenario 5.1 for real, as a user runs it:
+    sweep(..., workers=2), its own LocalCluster started and closed inside the
+    timed call."""
+    big = _spec(tmp_path / "big.toml", full=True)
+    load0, cpu0, t0 = os.getloadavg(), _cpu_all(), time.perf_counter()
+    res = sweep(PAPER, big, out=tmp_path / "big", workers=2, progress=False, plots=False)
+    wall = time.perf_counter() - t0
+    cpu = _cpu_all() - cpu0  # the children (the cluster's processes) are gone: this process only
+    load1 = os.getloadavg()
+    rows = res.rows
+    assert res.counts == {"completed": 10_000}, res.counts
+    task = statistics.mean(r["wall_time_s"] for r in rows)
+    loop = statistics.mean(r["run_time_s"] for r in rows)
+    thread_cpu = sum(r["cpu_time_s"] for r in rows)
+    over, fraction = _overhead(rows)
+    report = {"runs": len(rows), "wall_s": wall, "goal_s": GOAL_10K_S, "met": wall < GOAL_10K_S,
+              "runs_per_s": len(rows) / wall, "mean_task_s": task, "mean_loop_s": loop,
+              "mean_overhead_s": over, "overhead_fraction": fraction, "runs_cpu_s": thread_cpu,
+              "client_cpu_s": cpu, "load_average_before": load0, "load_average_after": load1,
+              "cores": len(os.sched_getaffinity(0))}
+    out = ROOT / "results" / "bench"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "sweep_10k.json").write_text(json.dumps(report, indent=1))
+    print(f"\n10,000-run sweep of scenario 5.1 on 2 workers: {wall:.0f} s ({len(rows) / wall:.1f} runs/s; goal < "
+          f"{GOAL_10K_S:.0f} s); per run {task * 1e3:.0f} ms in the worker, loop {loop * 1e3:.0f} ms, overhead "
+          f"{over * 1e3:.1f} ms = {fraction:.1%}; the runs' CPU {thread_cpu:.0f} s; load average "
+          f"{load0[0]:.1f} before, {load1[0]:.1f} after (1 min)")
