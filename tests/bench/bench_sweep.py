@@ -83,6 +83,10 @@ def _timed(address, spec, out, reuse=True):
     return wall, cpu, res.rows
 
 
+def _verdict(ok):
+    return "met" if ok else "MISSED"
+
+
 def _overhead(rows):
     """Mean set-up around the step loop in the worker, s, and its fraction of the run."""
     task = statistics.mean(r["wall_time_s"] for r in rows)
@@ -157,11 +161,13 @@ def test_sweep_throughput_and_overhead(tmp_path):
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep.json").write_text(json.dumps(report, indent=1))
     print(f"\nsweep of scenario 5.1 ({n_runs} runs of 40 s simulated), best of {REPEATS}:")
-    print(f"  1 worker: {thr[1]:.2f} runs/s; 2 workers: {thr[2]:.2f} runs/s; ratio {ratio:.2f} (goal >= {GOAL_RATIO})")
+    print(f"  1 worker: {thr[1]:.2f} runs/s; 2 workers: {thr[2]:.2f} runs/s; ratio {ratio:.2f} (goal >= {GOAL_RATIO}: "
+          f"{_verdict(ratio >= GOAL_RATIO)} at load average {os.getloadavg()[0]:.1f})")
     print(f"  steady state (first start to last finish): {steady[1]:.2f} and {steady[2]:.2f} runs/s, "
           f"ratio {steady[2] / steady[1]:.2f}; fixed cost per sweep {fixed:.2f} s")
     print(f"  per run in the worker (mean): {med_task * 1e3:.0f} ms, of which the step loop {med_loop * 1e3:.0f} ms; "
-          f"overhead {med_over * 1e3:.1f} ms = {med_over / med_task:.1%} (goal < {GOAL_OVERHEAD:.0%}); median "
+          f"overhead {med_over * 1e3:.1f} ms = {med_over / med_task:.1%} (goal < {GOAL_OVERHEAD:.0%}: "
+          f"{_verdict(med_over / med_task < GOAL_OVERHEAD)}); median "
           f"overhead {typical_over * 1e3:.1f} ms = {typical_over / statistics.median(task):.1%} of the median run")
     print(f"  baseline, new FMU instances for every run: overhead {fresh_over * 1e3:.1f} ms = {fresh_fraction:.1%}")
     print(f"  end to end (Dask, table writes): {end_to_end * 1e3:.1f} ms per run = "
@@ -200,6 +206,6 @@ def test_10000_run_sweep(tmp_path):
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep_10k.json").write_text(json.dumps(report, indent=1))
     print(f"\n10,000-run sweep of scenario 5.1 on 2 workers: {wall:.0f} s ({len(rows) / wall:.1f} runs/s; goal < "
-          f"{GOAL_10K_S:.0f} s); per run {task * 1e3:.0f} ms in the worker, loop {loop * 1e3:.0f} ms, overhead "
+          f"{GOAL_10K_S:.0f} s: {_verdict(wall < GOAL_10K_S)}); per run {task * 1e3:.0f} ms in the worker, loop {loop * 1e3:.0f} ms, overhead "
           f"{over * 1e3:.1f} ms = {fraction:.1%}; the runs' CPU {thread_cpu:.0f} s; load average "
           f"{load0[0]:.1f} before, {load1[0]:.1f} after (1 min)")
