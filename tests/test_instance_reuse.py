@@ -79,6 +79,20 @@ def test_reset_after_a_run_restores_the_state_after_instantiation(open_fmu, path
     assert a.tobytes() == b.tobytes()
 
 
+@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize("logging", [False, True])
+def test_reset_returns_the_logging_to_what_instantiation_asked(open_fmu, fmi, logging):
+    """fmiXSetDebugLogging changes the logging until the instance is reset: a
+    reset instance logs as a new one would (FMI: the state as if newly
+    instantiated), its events ("initialized at t = ...") only with loggingOn."""
+    f = open_fmu(FMUS / ("" if fmi == 2 else "fmi3") / "Signals.fmu", logging=logging)
+    assert f.call("setDebugLogging", not logging, [])[0] == OK
+    assert f.reset() == OK
+    del f.log[:]
+    assert f.enter_init() == OK and f.exit_init() == OK
+    assert any("initialized at t" in m for m in f.messages()) == logging
+
+
 # -- closed loops through the master: pooled runs = fresh runs -----------------
 
 def _config(name, fmi, algorithm, stop, sets):

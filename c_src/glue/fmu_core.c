@@ -101,7 +101,7 @@ FmuInstance *fmu_create(const char *name, const char *token, const char *resourc
     fi->sink = sink;
     fi->cb_env = cb_env;
     fi->cb_fn = cb_fn;
-    fi->logging_on = logging_on;
+    fi->logging_on = fi->logging_on_instantiated = logging_on;
     fi->categories = (1u << N_CATEGORIES) - 1u;
     if (!name) {
         fmu_error(fi, "instantiate: instanceName is NULL");
@@ -255,6 +255,9 @@ FmuStatus fmu_terminate(FmuInstance *fi) {
 FmuStatus fmu_reset(FmuInstance *fi) {
     if (fmu_require(fi, "reset", PH_ANY_ALIVE) != FMU_OK) return FMU_ERROR;
     set_start_values(fi);
+    /* as if newly instantiated: also the logging that setDebugLogging changed since */
+    fi->logging_on = fi->logging_on_instantiated;
+    fi->categories = (1u << N_CATEGORIES) - 1u;
     return FMU_OK;
 }
 
