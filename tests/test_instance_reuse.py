@@ -165,6 +165,8 @@ def test_paper_loop_on_reused_instances_equals_fresh_runs(fmi, algorithm, files)
         [("pid.stiffness_map", str(files / "map.txt")), ("plant.model", "linear")],
         [("plant.hammerstein_file", str(files / "ham.txt")), ("plant.coefficients", "integrator_corrected")],
         [("signals.stiffness_offset", 15.0), ("signals.stiffness_amplitude", 5.0), ("pid.anti_windup", "none")],
+        [("simulation.algorithm", "jacobi" if algorithm == "gauss-seidel" else "gauss-seidel"),
+         ("simulation.stop", 3.0)],  # the other step order, a shorter run
         [],  # back to the first run's values: the same again
     ]
     _check_sequence("paper_5_1_gaham.toml", fmi, algorithm, 6.0, runs)
