@@ -219,6 +219,18 @@ def test_a_failed_run_frees_its_instances_and_the_next_run_starts_fresh(tmp_path
         pool.close()
 
 
+def test_notebook_runs_share_a_pool_through_co_run():
+    import orchestration as co
+
+    paper = CONFIGS / "paper_5_1_gaham.toml"
+    with co.InstancePool() as pool:
+        runs = [co.run(paper, out=False, stop=1.2, overrides={"plant.theta0": x}, instances=pool) for x in (0.1, 0.2, 0.1)]
+        assert pool.stats["instantiated"] == 3 and pool.stats["reused"] == 6
+    assert pool.idle() == {}  # closed: every instance freed
+    _same(runs[2], runs[0])
+    _same(runs[1], co.run(paper, out=False, stop=1.2, overrides={"plant.theta0": 0.2}))
+
+
 def test_a_value_refused_at_initialization_frees_the_instances():
     pool = InstancePool()
     try:

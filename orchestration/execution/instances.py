@@ -139,6 +139,12 @@ class InstancePool:
         with self._lock:
             return {k: len(v) for k, v in self._idle.items() if v}
 
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
     def close(self):
         """Free every idle instance and remove the extractions."""
         with self._lock:
