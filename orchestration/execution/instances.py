@@ -11,7 +11,7 @@ the run on a fresh one, bit for bit (tests/test_instance_reuse.py checks it
 for every shipped FMU, FMI 2 and 3, in both step orders).
 
 What is reused, keyed by everything instantiation was given: the FMU file (its
-resolved path, size and modification time), FMI version, GUID / instantiation
+absolute path, size and modification time), FMI version, GUID / instantiation
 token, model identifier and instance name. Only FMUs whose reset this project
 has checked: those its own generator builds (generationTool "vsa-cosim ...").
 Never a HIL proxy: its instance stands for a live link to a target and the
@@ -25,6 +25,7 @@ error, Discard, termination by the FMU, interruption or refused value the
 run's instances are freed, and the next run starts on fresh ones. A reset that
 fails frees the instance too, and a fresh one is made in its place."""
 
+import itertools
 import os
 import shutil
 import tempfile
@@ -61,6 +62,7 @@ class InstancePool:
         self._idle = {}  # key -> [Slave]
         self._dirs = {}  # file key -> unzip dir
         self._root = None
+        self._count = itertools.count()  # names of the extraction folders
         self._lock = threading.Lock()
         self.stats = {"instantiated": 0, "reused": 0, "freed": 0, "reset_failed": 0}
 
@@ -78,7 +80,7 @@ class InstancePool:
                 self._drop_file(old)
             if self._root is None:
                 self._root = tempfile.mkdtemp(prefix="cosim-instances-")
-            target = os.path.join(self._root, f"fmu{len(os.listdir(self._root))}")
+            target = os.path.join(self._root, f"fmu{next(self._count)}")
             hit = self._dirs[file_key] = str(fmpy.extract(file_key[0], unzipdir=target))
         return hit
 
@@ -101,10 +103,11 @@ class InstancePool:
             slave = idle.pop() if idle else None
             unzip_dir = self._unzip_dir(key[:3])
         if slave is not None:
-            if slave.reset(comp, hook):
-                self.stats["reused"] += 1
-                return slave
+            ok = slave.reset(comp, hook)
             with self._lock:
+                if ok:
+                    self.stats["reused"] += 1
+                    return slave
                 self.stats["reset_failed"] += 1
                 self._free(slave)
         slave = Slave(comp, unzip_dir, hook)
@@ -156,4 +159,3 @@ class InstancePool:
             root, self._root = self._root, None
         if root is not None:
             shutil.rmtree(root, ignore_errors=True)
-

@@ -100,6 +100,7 @@ class Slave:
         self.alive = False
         self.on_terminate = None  # callable(slave) when the FMU asks to end the simulation (FMI 3)
         self.terminated = None  # why the FMU ended the simulation, once it did
+        self.ended = False  # fmiXTerminate succeeded
         t0 = time.perf_counter()
         try:
             self.fmu = instantiate(self.fmi, comp.info.guid, unzip_dir, comp.info.model_identifier, comp.name,
@@ -230,6 +231,7 @@ class Slave:
         self.info, self.sizes = comp.info, comp.sizes
         self.messages.clear()
         self.on_terminate = self.terminated = None
+        self.ended = False
         self.calls = FmiCalls(self.fmu, self.fmi, self.name, hook, self.calls.functions)
         try:
             return self.calls.call(f"{self.prefix}Reset") <= FmiStatus.WARNING
@@ -237,11 +239,14 @@ class Slave:
             return False
 
     def terminate(self):
-        """fmiXTerminate; whether it succeeded. Never raises."""
+        """fmiXTerminate (once); whether it succeeded. Never raises."""
+        if self.ended:
+            return True
         try:
-            return self.calls.call(f"{self.prefix}Terminate") <= FmiStatus.WARNING
+            self.ended = self.calls.call(f"{self.prefix}Terminate") <= FmiStatus.WARNING
         except Exception:
             return False
+        return self.ended
 
     def close(self):
         """Terminate (if possible) and free; never raises."""
