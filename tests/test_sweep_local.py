@@ -62,6 +62,28 @@ def test_every_completed_row_equals_the_serial_cosim_run_bit_for_bit(paper_sweep
         assert (res.out_dir / "runs" / f"run-{r['run']:06d}.csv").read_bytes() == (out / "results.csv").read_bytes()
 
 
+def test_rows_on_reused_instances_equal_rows_on_new_ones_bit_for_bit(tmp_path):
+    spec = tmp_path / "sweep.toml"
+    spec.write_text(textwrap.dedent(f"""
+        [set]
+        "simulation.stop" = {STOP}
+        [grid]
+        "simulation.algorithm" = ["gauss-seidel", "jacobi"]
+        "pid.scheduling" = ["interpolated", "switching"]
+        "signals.position_amplitude" = {{ values = [10, 30], unit = "deg" }}
+        """), encoding="utf-8")
+    # 4 runs per task: in each, runs 2..4 reset the instances the one before left
+    reused = co.sweep(PAPER, spec, out=tmp_path / "reused", workers=2, progress=False, plots=False, chunk=4)
+    p = cosim("sweep", PAPER, spec, "--out", tmp_path / "new", "--workers", "2", "--chunk", "4", "--no-progress",
+              "--no-plots", "--new-instances")
+    assert p.returncode == 0, p.stderr
+    new = pq.read_table(tmp_path / "new" / "sweep.parquet").to_pylist()
+    assert reused.counts == {"completed": 8}
+    kept = [k for k in new[0] if k.startswith(("rmse.", "max_abs.")) or k == "t_end"]
+    for a, b in zip(reused.rows, new):
+        assert [a[k] for k in kept] == [b[k] for k in kept], a["run"]  # exactly
+
+
 def test_a_refused_value_is_a_row_with_its_error_and_the_others_are_kept(paper_sweep):
     _, res = paper_sweep
     bad = [r for r in res.rows if r["plant.theta0"] == 200]
