@@ -180,6 +180,9 @@ def test_thesis_loop_on_reused_instances_equals_fresh_runs(fmi, algorithm):
         [("plant.K_c0", 40.0), ("plant.K_c2", 1800.0)],  # another true stiffness
         [("controller.gamma", 8000.0), ("controller.K_hat0", 45.0)],
         [("signals.traj_amplitude", 0.8), ("plant.theta0", 0.05)],
+        [("controller.estimator", "polynomial"), ("controller.sampling", "one_step_ahead"),
+         ("controller.delay_steps", 2)],  # a delay line in the state
+        [("plant.mode", "antagonistic"), ("controller.law", "least_squares")],
         [],
     ]
     _check_sequence("thesis_scalar_12ms.toml", fmi, algorithm, 2.004, runs)
