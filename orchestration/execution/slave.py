@@ -100,6 +100,7 @@ class Slave:
         self.alive = False
         self.on_terminate = None  # callable(slave) when the FMU asks to end the simulation (FMI 3)
         self.terminated = None  # why the FMU ended the simulation, once it did
+        self.ended = False  # fmiXTerminate succeeded
         t0 = time.perf_counter()
         try:
             self.fmu = instantiate(self.fmi, comp.info.guid, unzip_dir, comp.info.model_identifier, comp.name,
@@ -222,15 +223,37 @@ class Slave:
     def exit_initialization(self):
         self._checked("ExitInitializationMode", f"{self.prefix}ExitInitializationMode")
 
+    def reset(self, comp, hook=None):
+        """For another run of the same FMU and instance name (instances.py):
+        fmiXReset, back to the state right after instantiation; the run sets
+        its values and initializes as on a new instance. False when the FMU
+        refused (free it then)."""
+        self.info, self.sizes = comp.info, comp.sizes
+        self.messages.clear()
+        self.on_terminate = self.terminated = None
+        self.ended = False
+        self.calls = FmiCalls(self.fmu, self.fmi, self.name, hook, self.calls.functions)
+        try:
+            return self.calls.call(f"{self.prefix}Reset") <= FmiStatus.WARNING
+        except Exception:
+            return False
+
+    def terminate(self):
+        """fmiXTerminate (once); whether it succeeded. Never raises."""
+        if self.ended:
+            return True
+        try:
+            self.ended = self.calls.call(f"{self.prefix}Terminate") <= FmiStatus.WARNING
+        except Exception:
+            return False
+        return self.ended
+
     def close(self):
         """Terminate (if possible) and free; never raises."""
         if not self.alive:
             return
         self.alive = False
-        try:
-            self.calls.call(f"{self.prefix}Terminate")
-        except Exception:
-            pass
+        self.terminate()
         try:
             self.fmu.freeInstance()
             self.calls.report(f"{self.prefix}FreeInstance", int(FmiStatus.OK))
