@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import CosimError
-from . import cost, figure, report, robust, table, tune
+from . import cost, figure, moving_margins, report, robust, table, tune
 from .batch import ROOT
 
 SHIPPED = ROOT / "c_src/models/PIDScheduler/resources/gaham_gains.txt"
@@ -41,6 +41,10 @@ def _parser():
                    help="must match the FMU's anti_windup parameter (default clamping, as the FMU)")
     p.add_argument("--models", help="tune on identified Hammerstein models (a parameter-set file as "
                                     "`cosim identify` writes, hammerstein_models.txt) instead of Table 1")
+    p.add_argument("--margin-slopes", choices=("both", "holding"), default="both",
+                   help="with --models: where the margin penalty linearizes the identified models, at the "
+                        "holding voltage and the steepest slope the link moves at (default both), or only "
+                        "at the holding voltage (as on Table 1); see moving_margins.py")
     p.add_argument("--no-figures", action="store_true")
     return p
 
@@ -66,12 +70,14 @@ def _gain_array(results):
     return g
 
 
-def _robust_outputs(out, results, args, run):
+def _robust_outputs(out, results, args, run, coeffs=None):
     """margins.md (python-control margins per point, bounds, worst members) and
-    the Fig. 12-style trend figure of the robust table."""
-    lines, summary = report.margin_table(results)
+    the Fig. 12-style trend figure of the robust table; on identified models
+    (coeffs) the margins at their holding and moving slopes."""
+    rows = None if coeffs is None else moving_margins.margin_rows(results, coeffs)
+    lines, summary = report.margin_table(results, rows)
     gains = _gain_array(results)
-    sens = report.sensitivity(results, args.anti_windup)
+    sens = report.sensitivity(results, args.anti_windup, coeffs=coeffs, margin_slopes=_slopes(args))
     tr = report.trends(gains, sens)
     (out / "margins.md").write_text("\n".join(["# Robust GAHAM table: margins of the linearized loop\n", *lines, "",
                                                "## The paper's Fig. 12 trends, measured\n",
@@ -82,6 +88,10 @@ def _robust_outputs(out, results, args, run):
           f"on a bound: {sum(bool(r['on_bounds']) for r in results)} of 45 points (margins.md)")
     if not args.no_figures:
         report.figure(out / "fig12_robust_trends.png", gains, sens, "Robust GAHAM gains over (dV, A_r)")
+
+
+def _slopes(args):
+    return None if args.margin_slopes == "both" else ("holding",)
 
 
 def main(argv=None):
@@ -114,13 +124,16 @@ def _main(argv):
 
         coeffs = read_parameter_set(args.models)
         report["settings"]["models"] = str(args.models)
+        report["settings"]["margin_slopes"] = args.margin_slopes
     for kind in args.costs:
         t0 = time.perf_counter()
         robust_kind = kind == "robust"
         pop = given_pop or (tune.ROBUST_POPSIZE if robust_kind else tune.POPSIZE)
         maxiter = given_maxiter or (tune.ROBUST_MAXITER if robust_kind else tune.MAXITER)
-        results = tune.run_jobs(tune.jobs(kind, args.seed, corrected, args.anti_windup, maxiter,
-                                          pop, args.combination, coeffs), args.workers, args.scheduler)
+        job_list = tune.jobs(kind, args.seed, corrected, args.anti_windup, maxiter, pop, args.combination, coeffs)
+        for j in job_list:
+            j["margin_slopes"] = _slopes(args)
+        results = tune.run_jobs(job_list, args.workers, args.scheduler)
         wall = time.perf_counter() - t0
         infeasible = [(r["dV"], r["A_r"]) for r in results if not r["feasible"]]
         what = ("robust cost over the uncertainty set of orchestration/studies/tuning/robust.py, "
@@ -144,7 +157,7 @@ def _main(argv):
               f"mean cost {report['runs'][kind]['mean_cost']:.4g}; infeasible: "
               + (", ".join(f"(dV={d}, A_r={a:g})" for d, a in infeasible) or "none"))
         if kind == "robust":
-            _robust_outputs(out, results, args, report["runs"][kind])
+            _robust_outputs(out, results, args, report["runs"][kind], coeffs)
         if not args.no_figures:
             figure.fig12(out / f"fig12_{kind}.png", _gain_array(results),
                          f"GAHAM gains, {kind} cost (cf. paper Fig. 12)")

@@ -103,10 +103,11 @@ def _crossings(x):
     return i, j, x[i, j] / (x[i, j] - x[i, j + 1])
 
 
-def margins(model, A_r, gains, corrected=False, coeffs=None):
+def margins(model, A_r, gains, corrected=False, coeffs=None, op=None):
     """dict of arrays over the gain sets: gm_up, gm_lo (factors; inf / 0 when
-    none), dm (s; inf when |L| never crosses 1), stable; None if infeasible."""
-    op = operating_point(model, A_r, corrected, coeffs=coeffs)
+    none), dm (s; inf when |L| never crosses 1), stable; None if infeasible.
+    op: (u, k) to linearize at instead of the holding point (moving_margins.py)."""
+    op = op or operating_point(model, A_r, corrected, coeffs=coeffs)
     if op is None:
         return None
     _, k = op
@@ -139,12 +140,12 @@ def margin_db(m):
         return np.minimum(20 * np.log10(m["gm_up"]), lo)
 
 
-def control_margins(model, A_r, gains, corrected=False, coeffs=None):
+def control_margins(model, A_r, gains, corrected=False, coeffs=None, op=None):
     """The same margins from python-control (the reports' numbers): (gm_dB,
-    dm_s, stable) for one gain set, or None if infeasible."""
+    dm_s, stable) for one gain set, or None if infeasible; op as for margins()."""
     import control as ct
 
-    op = operating_point(model, A_r, corrected, coeffs=coeffs)
+    op = op or operating_point(model, A_r, corrected, coeffs=coeffs)
     if op is None:
         return None
     numL, denL = _polys(model, op[1], np.asarray(gains, float), corrected, coeffs)

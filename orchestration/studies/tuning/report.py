@@ -10,6 +10,7 @@ from . import margins, robust
 from .table import AR, DV
 
 GAINS = ("P", "I", "D", "N")
+SHORT = {"published": "pub", "corrected": "corr", "holding": "hold", "moving": "move"}
 
 
 def margin_rows(results):
@@ -35,11 +36,13 @@ def margin_table(results, rows=None):
     """Markdown lines: margins at each grid point and whether they meet the goals."""
     rows = rows or margin_rows(results)
     by = {(r["dV"], r["A_r"]): r for r in results}
+    k1, k2 = rows[0][2]  # published/corrected (Table 1) or holding/moving (identified models)
+    s1, s2 = (SHORT.get(k, k) for k in (k1, k2))
     lines = [f"Goals: delay margin >= {1e3 * robust.DM_GOAL:.0f} ms and gain margin >= "
              f"{robust.GM_GOAL_DB:g} dB at every feasible point (a point is infeasible for a coefficient "
              "set where no voltage within 12 V can hold the link there).\n",
-             "| dV [V] | A_r [deg] | P | I | D | N | GM pub [dB] | DM pub [ms] | stable | GM corr [dB] | "
-             "DM corr [ms] | stable | worst member (RMSE deg) | on a bound |",
+             f"| dV [V] | A_r [deg] | P | I | D | N | GM {s1} [dB] | DM {s1} [ms] | stable | GM {s2} [dB] | "
+             f"DM {s2} [ms] | stable | worst member (RMSE deg) | on a bound |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     worst_dm, worst_gm, misses = np.inf, np.inf, []
     for dv, ar, per in rows:
@@ -51,8 +54,8 @@ def margin_table(results, rows=None):
                     misses.append(f"dV={dv} A_r={ar:g} ({key})")
         d = r.get("robust", {})
         P, I, D, N = r["gains"]
-        lines.append(f"| {dv} | {ar:g} | {P:.3g} | {I:.3g} | {D:.3g} | {N:.3g} | {_fmt(per['published'])} | "
-                     f"{_fmt(per['corrected'])} | "
+        lines.append(f"| {dv} | {ar:g} | {P:.3g} | {I:.3g} | {D:.3g} | {N:.3g} | {_fmt(per[k1])} | "
+                     f"{_fmt(per[k2])} | "
                      + (f"{d['worst_member']} ({d['worst_rmse']:.2f})" if d else "-") + " | "
                      f"{'; '.join(r.get('on_bounds', [])) or '-'} |")
     lines += ["", f"Smallest over the feasible points: delay margin {1e3 * worst_dm:.1f} ms, gain margin "
@@ -60,14 +63,16 @@ def margin_table(results, rows=None):
     return lines, {"worst_dm_s": float(worst_dm), "worst_gm_db": float(worst_gm), "misses": misses}
 
 
-def sensitivity(results, anti_windup="clamping", rel=0.2):
+def sensitivity(results, anti_windup="clamping", rel=0.2, coeffs=None, margin_slopes=None):
     """Mean relative change of the robust cost when one gain moves by +-rel,
-    per gain, over the feasible points: (5, 9, 4)."""
+    per gain, over the feasible points: (5, 9, 4). coeffs: the identified models
+    the table was tuned on (None: Table 1)."""
     out = np.full((len(DV), len(AR), 4), np.nan)
     for r in results:
         if not r["feasible"]:
             continue
-        job = {"model": r["dV"] - 1, "A_r": r["A_r"], "anti_windup": anti_windup}
+        job = {"model": r["dV"] - 1, "A_r": r["A_r"], "anti_windup": anti_windup, "coeffs": coeffs,
+               "margin_slopes": margin_slopes}
         f = robust.fitness(job)
         g0 = np.array(r["gains"])
         trials = [g0]

@@ -23,6 +23,12 @@ under both algorithms (2.33/2.78 against 2.01/2.42 deg on an earlier set).
 Identified models (`cosim tune --models FILE`) replace Table 1 in every
 member; the integrator-corrected variant is then left out (an identified set
 is taken as it is), and "pub" in a member's name means "the models as given".
+Two more loops join the set there, "delay2": two samples of delay (a Jacobi
+read plus a sample of lag the models lack: identified at dV >= 1 V, they do
+not show the rig at its lowest stiffness, where the link lags its motors on
+soft springs); without them GAHAM limit-cycled on the rig at 5 N.m/rad in
+Jacobi order (+-8 deg at 4-5 Hz after a disturbance pulse). The margins are
+taken at the models' holding and moving slopes (moving_margins.py).
 """
 
 import numpy as np
@@ -48,6 +54,8 @@ def members(model, full=False, identified=False):
     combinations and the 2 stiffness steps (the verification after tuning)."""
     lat = [("gs", dict(latency="none")), ("jacobi", dict(latency="jacobi")),
            ("delay1", dict(latency="delay", delay=1.0))]
+    if identified:  # moving_margins.py: an identified set's lowest stiffness lags more than its models
+        lat.append(("delay2", dict(latency="delay", delay=2.0)))
     coef = [("pub", dict(corrected=False))] + ([] if identified else [("corr", dict(corrected=True))])
     plant = [("own", dict(plant_model=-1)), ("nbr", dict(plant_model=neighbour(model)))]
     ref = [("ref2", dict(ref_order=2)), ("ref1", dict(ref_order=1))]
@@ -115,14 +123,17 @@ def bounds_list():
     return [BOUNDS[k] for k in ("P", "I", "D", "N")]
 
 
-def margin_penalty(model, A_r, gains, coeffs=None):
+def margin_penalty(model, A_r, gains, coeffs=None, kinds=None):
     """W_MARGIN * (missing delay margin in samples + missing gain margin in units
     of 6 dB), worst of the published and corrected coefficients (a set where
-    the point cannot be held is skipped)."""
-    from . import margins
+    the point cannot be held is skipped); on identified models (coeffs) worst of
+    the slopes `kinds` of moving_margins.py (default both)."""
+    from . import margins, moving_margins
 
+    if coeffs is not None:  # identified models: at the holding and the moving slope
+        return moving_margins.penalty(model, A_r, gains, coeffs, DM_GOAL, GM_GOAL_DB, W_MARGIN, kinds)
     pen = np.zeros(len(np.atleast_2d(gains)))
-    for corrected in ((False,) if coeffs is not None else (False, True)):
+    for corrected in (False, True):
         m = margins.margins(model, A_r, gains, corrected, coeffs)
         if m is None:
             continue
@@ -140,7 +151,8 @@ def fitness(job):
 
     def f(x):
         g = np.ascontiguousarray(x.T)
-        return combine(how, scores(sl, g)[0]) + margin_penalty(job["model"], job["A_r"], g, coeffs)
+        return combine(how, scores(sl, g)[0]) + margin_penalty(job["model"], job["A_r"], g, coeffs,
+                                                                job.get("margin_slopes"))
     return f
 
 
@@ -161,7 +173,12 @@ def describe(job, gains):
            "gs_rmse": float(m[names.index("gs/pub/own/ref2"), 0, batch.PB_RMSE]),
            "jacobi_rmse": float(m[names.index("jacobi/pub/own/ref2"), 0, batch.PB_RMSE]),
            "margins": {}}
-    for corrected in ((False,) if coeffs is not None else (False, True)):
+    if coeffs is not None:
+        from . import moving_margins
+
+        out["margins"] = moving_margins.describe(job["model"], job["A_r"], gains, coeffs)
+        return out
+    for corrected in (False, True):
         mm = margins.margins(job["model"], job["A_r"], g, corrected, coeffs)
         key = "corrected" if corrected else "published"
         out["margins"][key] = None if mm is None else {
