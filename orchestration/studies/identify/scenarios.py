@@ -28,6 +28,16 @@ def plateau_errors(res, settle=SETTLE):
     return [float(e[(t >= a + settle) & (t <= b)].max()) for a, b in zip(starts, ends) if b - a > settle]
 
 
+def encoder_loop(n, controller):
+    """The scenario's config with the controller reading the rig's encoder (plant.theta_measured,
+    1024 pulses/rev) instead of the exact link angle."""
+    cfg = co.load_config(CONFIGS / f"paper_5_{n}_{controller}.toml")
+    for c in cfg.connections:
+        if c.src_comp == "plant" and c.src_var == "theta" and c.dst_var == "theta":
+            c.src_var = "theta_measured"
+    return cfg
+
+
 def run_all(out, gains, models, stiffness_map=None, algorithms=("gauss-seidel", "jacobi")):
     """Runs, metrics and the report section (markdown lines). stiffness_map: the identified
     dV(S) map for both controllers (PIDScheduler stiffness_map), None for eq. (4)."""
@@ -45,17 +55,24 @@ def run_all(out, gains, models, stiffness_map=None, algorithms=("gauss-seidel", 
             gh = co.run(CONFIGS / f"paper_5_{n}_gaham.toml", out=False,
                         overrides={**base, "plant.model": "hammerstein", "plant.hammerstein_file": str(models),
                                    "pid.gain_table": str(gains)})
+            ge = co.run(encoder_loop(n, "gaham"), out=False,
+                        overrides={**base, "plant.model": "physical", "pid.gain_table": str(gains)})
+            le = co.run(encoder_loop(n, "ls"), out=False, overrides={**base, "plant.model": "physical"})
             mg, ml, mh = paper.metrics(g), paper.metrics(ls), paper.metrics(gh)
+            mge, mle = paper.metrics(ge), paper.metrics(le)
             key = f"5.{n} {algo}"
-            entry = {"gaham_rig": mg, "ls_rig": ml, "gaham_models": mh,
-                     "rmse_ratio_rig_to_models": mg["rmse_deg"] / mh["rmse_deg"]}
+            entry = {"gaham_rig": mg, "ls_rig": ml, "gaham_models": mh, "gaham_rig_encoder": mge,
+                     "ls_rig_encoder": mle, "rmse_ratio_rig_to_models": mg["rmse_deg"] / mh["rmse_deg"]}
             if n in (1, 4):
                 entry["plateau_max_err_deg"] = plateau_errors(g)
                 entry["plateau_max_err_deg_ls"] = plateau_errors(ls)
+                entry["plateau_max_err_deg_encoder"] = plateau_errors(ge)
             summary[key] = entry
             rows.append(f"| 5.{n} | {algo} | {mg['rmse_deg']:.3g} | {ml['rmse_deg']:.3g} | {mh['rmse_deg']:.3g} | "
                         f"{entry['rmse_ratio_rig_to_models']:.2f} | {mg['stiff_rmse']:.3g} | {ml['stiff_rmse']:.3g} | "
-                        f"{mg['sign_changes_per_s']:.3g} | {ml['sign_changes_per_s']:.3g} |")
+                        f"{mg['sign_changes_per_s']:.3g} | {ml['sign_changes_per_s']:.3g} | "
+                        f"{mge['rmse_deg']:.3g} | {mle['rmse_deg']:.3g} | {mge['sign_changes_per_s']:.3g} | "
+                        f"{mle['sign_changes_per_s']:.3g} |")
             if algo == algorithms[0]:
                 paper.figure(out / f"fig_rig_5_{n}.png", {"GAHAM": g, "LS": ls},
                              f"Scenario 5.{n} on the physical virtual rig (GAHAM retuned, LS Table 3)")
@@ -68,6 +85,8 @@ def run_all(out, gains, models, stiffness_map=None, algorithms=("gauss-seidel", 
                                 + ("met" if worst < HOLD_DEG else "NOT met") +
                                 f" (worst plateau {worst:.3g} deg; per plateau "
                                 + ", ".join(f"{x:.2f}" for x in entry["plateau_max_err_deg"]) + ")")
+                verdicts.append(f"  - the same with the controller reading the encoder: worst plateau "
+                                f"{max(entry['plateau_max_err_deg_encoder']):.3g} deg")
             verdicts.append(f"  - GAHAM position RMSE on the rig / on its tuning models: "
                             f"{entry['rmse_ratio_rig_to_models']:.2f} (goal <= 1.5)")
     lines = ["## Scenarios 5.1-5.5 on the physical virtual rig", "",
@@ -76,8 +95,11 @@ def run_all(out, gains, models, stiffness_map=None, algorithms=("gauss-seidel", 
              "(PIDScheduler stiffness_map) when one was measured; GAHAM also on the identified Hammerstein "
              "models (the plant it was tuned on). Position RMSE in deg, stiffness RMSE in N.m/rad "
              "(the rig's true stiffness against the reference), oscillation as sign changes per second "
-             "of the voltage increment.", "",
+             "of the voltage increment. The controllers read the exact link angle (`plant.theta`, as the "
+             "scenario configs connect it); the last four columns repeat the rig runs with the controllers "
+             "reading the encoder (`plant.theta_measured`, 0.35 deg steps).", "",
              "| scenario | order | GAHAM rig | LS rig | GAHAM on models | rig / models | stiffness GAHAM | "
-             "stiffness LS | osc. GAHAM | osc. LS |", "|---|---|---|---|---|---|---|---|---|---|", *rows,
+             "stiffness LS | osc. GAHAM | osc. LS | GAHAM encoder | LS encoder | osc. GAHAM encoder | "
+             "osc. LS encoder |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|", *rows,
              "", "### The paper's statements, measured on the rig", "", *verdicts, ""]
     return lines, summary
