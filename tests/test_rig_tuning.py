@@ -94,6 +94,7 @@ def test_tuning_with_models_reports_margins_of_those_models(tmp_path):
     assert "GM hold [dB]" in md and "GM move [dB]" in md and "GM pub" not in md
     rep = json.loads((out / "tuning.json").read_text())
     assert rep["settings"]["margin_slopes"] == "both"
+    assert "delay2/pub/own/ref2" in rep["settings"]["robust"]["members"]
     g = table.read(tab)
     for p in rep["runs"]["robust"]["points"][::11]:
         gains = g[p["dV"] - 1, [10, 20, 30, 40, 50, 60, 70, 80, 90].index(int(p["A_r"]))]

@@ -125,6 +125,7 @@ def _main(argv):
         coeffs = read_parameter_set(args.models)
         report["settings"]["models"] = str(args.models)
         report["settings"]["margin_slopes"] = args.margin_slopes
+        report["settings"]["robust"]["members"] = [n for n, _ in robust.members(0, identified=True)]
     for kind in args.costs:
         t0 = time.perf_counter()
         robust_kind = kind == "robust"
