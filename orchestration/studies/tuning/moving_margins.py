@@ -7,7 +7,7 @@ steep at the voltages where the link moves. The holding point of margins.py
 (the root of f nearest 0 V with the gains' sign) sits at the dead zone's edge,
 where the slope is 5..50 times smaller than while the link moves: a loop with
 every margin at the holding point can have none once the link moves, and then
-limit-cycles on the rig (measured: +-8 deg at 5 Hz after a disturbance pulse at
+limit-cycles on the rig (measured: +-10 deg at 4.6 Hz after a disturbance pulse at
 5 N.m/rad with one sample of latency, u swinging +-11 V).
 
 So the loop is checked at both slopes:
@@ -15,7 +15,7 @@ So the loop is checked at both slopes:
   moving   the steepest slope of f over |u| <= dV + MOVE_SPAN volts with the
            sign the gains expect: the voltages the identification's PRBS
            excited (its largest level is dV + 6 V), so f is measured there and
-           not extrapolated. On the virtual rig: 0.32..0.43 deg/V per sample
+           not extrapolated. On the virtual rig: 0.32..0.44 deg/V per sample
            for dV = 1..5; as link speed per volt (divided by A(q)/(1 - q) at
            q = 1, the models being integrators) 0.58..0.69 deg/V per sample,
            against the rig's own 0.42 beyond its dead zone (AVSAPlant README:
@@ -26,9 +26,10 @@ The margin penalty and the report use the worse of the two.
 
 import numpy as np
 
+from ..identify.excitation import levels
 from . import margins
 
-MOVE_SPAN = 6.0  # V above dV: the largest PRBS level of `cosim identify` (excitation.levels)
+MOVE_SPAN = float(levels(0.0)[-1])  # V above dV: the largest PRBS level of `cosim identify` (6 V)
 KINDS = ("holding", "moving")
 
 
