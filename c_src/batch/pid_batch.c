@@ -19,8 +19,11 @@ static int spec_ok(const BatchSpec *s) {
            s->latency >= 0.0 && s->latency <= BATCH_MAX_DELAY && s->plant_model >= -1 &&
            s->plant_model < AVSA_NMODELS && s->plant_w >= 0.0 && s->plant_w < 1.0 &&
            (s->plant_w == 0.0 || s->plant_model < AVSA_NMODELS - 1) && s->plant_before >= -1 &&
-           s->plant_before < AVSA_NMODELS;
+           s->plant_before < AVSA_NMODELS && (!s->scen_r) == (!s->scen_S) &&
+           (s->scen_r || !s->scen_tau);
 }
+
+static double limit(double x, double lim) { return x > lim ? lim : (x < -lim ? -lim : x); }
 
 /* One plant sample with the command u_new held for the fraction 1 - f of it and
  * u_old for f: the linear part sees the mean of the two static outputs. */
@@ -42,7 +45,7 @@ static void plant_step(HamState *hs, const HamTable *ham, AvsaPick pick, double 
     hs->y[0] = (1.0 - f) * ya + f * yb;
 }
 
-static void run(const BatchSpec *spec, const double *gains, double *metrics, double *r_out,
+static void run(const BatchSpec *spec, const GainTable *table, double *metrics, double *r_out,
                 double *theta_out, double *u_out) {
     SchedConfig c;
     SchedState s;
@@ -50,20 +53,16 @@ static void run(const BatchSpec *spec, const double *gains, double *metrics, dou
     HamTable ham;
     HamState hs;
     SchedState scratch;
-    double hist[BATCH_MAX_DELAY + 2], r_prev = 0.0, th_prev = 0.0, frac = 0.0;
+    double hist[BATCH_MAX_DELAY + 2], dv_hist[BATCH_MAX_DELAY + 2], r_prev = 0.0, th_prev = 0.0;
+    double S_prev = 0.0, frac = 0.0, S_held = BATCH_STIFFNESS_START;
     int lag = 0;
     RefFilter rf;
-    PidGains g;
     AvsaPick pick;
     double S_ref, e_f = 0.0, e_prev = 0.0, u_prev = 0.0;
     double sum_f = 0.0, sum_e = 0.0, sum_du = 0.0, sum_ss = 0.0, overshoot = 0.0;
     long n_ss = 0, n_sat = 0;
     int half = spec->reversal ? spec->n_steps / 2 : spec->n_steps;
     int k, n_settle = (int)floor(spec->settle_time / spec->Ts + 0.5);
-    g.P = gains[0];
-    g.I = gains[1];
-    g.D = gains[2];
-    g.N = gains[3];
     c.mode = SCHED_INTERPOLATED;
     c.Ts = spec->Ts;
     c.v_max = spec->v_max;
@@ -73,10 +72,10 @@ static void run(const BatchSpec *spec, const double *gains, double *metrics, dou
     c.aw = (PidAntiWindup)spec->anti_windup;
     c.has_map = 0;                   /* eq. 4: S_ref below only selects the model's dV */
     c.soft_mode = SCHED_SOFT_FILTER; /* LS only */
-    gain_table_fill(&c.table, &g);
+    c.table = *table;
     {
         int i;
-        for (i = 0; i < AVSA_NMODELS; i++) c.ls[i] = g;
+        for (i = 0; i < AVSA_NMODELS; i++) c.ls[i] = table->g[0][0]; /* LS: not used */
     }
     ham_table_published(&ham);
     if (spec->coeffs) {
@@ -88,7 +87,7 @@ static void run(const BatchSpec *spec, const double *gains, double *metrics, dou
             }
     }
     if (spec->corrected) ham_table_integrator_corrected(&ham);
-    ham_rest(&hs, 0.0, spec->limit_deg);
+    ham_rest(&hs, spec->scen_r ? spec->theta0 : 0.0, spec->limit_deg);
     ref_filter_init(&rf, spec->ref_order, spec->ref_tau, 0.0);
     pick.lo = spec->plant_model < 0 ? spec->model : spec->plant_model;
     pick.w = spec->plant_model < 0 ? 0.0 : spec->plant_w;
@@ -98,25 +97,43 @@ static void run(const BatchSpec *spec, const double *gains, double *metrics, dou
     }
     /* the stiffness whose eq. 4 voltage difference is this model's dV */
     S_ref = avsa_stiffness_from_dv(AVSA_CW, (double)(spec->model + 1));
-    sched_init(&c, &s, 0.0, S_ref);
+    if (spec->scen_r) S_ref = spec->scen_S[0];
+    sched_init(&c, &s, spec->scen_r ? spec->scen_r[0] : 0.0, S_ref);
     for (k = 0; k < spec->n_steps; k++) {
         double raw = k < half ? spec->A_r : -spec->A_r;
-        double r = ref_filter_output(&rf, raw), theta = hs.y[0], e, u_p, dV_p;
-        int in_settle = (k < half && k >= half - n_settle) || k >= spec->n_steps - n_settle;
+        double r = spec->scen_r ? spec->scen_r[k] : ref_filter_output(&rf, raw), theta = hs.y[0];
+        double e, u_p, dV_p;
+        int in_settle = !spec->scen_r && ((k < half && k >= half - n_settle) ||
+                                          k >= spec->n_steps - n_settle);
+        if (spec->scen_r) { /* the AVSAPlant FMU's measurement */
+            S_ref = spec->scen_S[k];
+            /* a Jacobi master set the plant's force input one sample earlier */
+            int kf = spec->latency_mode == BATCH_LAT_JACOBI && k ? k - 1 : k;
+            if (spec->scen_tau) /* rad -> deg */
+                theta += spec->scen_tau[kf] / (S_held > BATCH_STIFFNESS_MIN ? S_held : BATCH_STIFFNESS_MIN) *
+                         (180.0 / 3.14159265358979323846);
+            theta = limit(theta, spec->limit_deg);
+        }
         if (spec->latency_mode == BATCH_LAT_JACOBI) {
             /* the output read after the last commit, on the inputs it was made with */
-            sched_sample(&c, &s, k ? r_prev : r, S_ref, k ? th_prev : theta, &o, &scratch);
+            sched_sample(&c, &s, k ? r_prev : r, k ? S_prev : S_ref, k ? th_prev : theta, &o,
+                         &scratch);
             sched_sample(&c, &s, r, S_ref, theta, &scratch_out, &s);
         } else {
             sched_sample(&c, &s, r, S_ref, theta, &o, &s);
         }
         r_prev = r;
         th_prev = theta;
-        avsa_combine(o.V1, o.V2, &u_p, &dV_p);
+        S_prev = S_ref;
+        avsa_combine(limit(o.V1, spec->v_max), limit(o.V2, spec->v_max), &u_p, &dV_p);
         {
             int j;
-            for (j = BATCH_MAX_DELAY + 1; j > 0; j--) hist[j] = k ? hist[j - 1] : u_p;
+            for (j = BATCH_MAX_DELAY + 1; j > 0; j--) {
+                hist[j] = k ? hist[j - 1] : u_p;
+                dv_hist[j] = k ? dv_hist[j - 1] : dV_p;
+            }
             hist[0] = u_p;
+            dv_hist[0] = dV_p;
         }
         e = r - theta;
         e_f = 0.95 * e_f + 0.05 * e_prev; /* eq. 24: 0.05 q^-1 / (1 - 0.95 q^-1) */
@@ -139,8 +156,12 @@ static void run(const BatchSpec *spec, const double *gains, double *metrics, dou
         {
             int kk = k < half ? k : k - half, first = spec->plant_before >= 0 && kk < half / 2;
             AvsaPick before = {spec->plant_before, 0.0};
-            plant_step(&hs, &ham, first ? before : pick, hist[lag], hist[lag + 1], frac,
-                       spec->limit_deg);
+            if (spec->scen_r) /* the voltages the plant receives choose its model */
+                pick = avsa_schedule(AVSA_SCHEDULE_INTERPOLATE, dv_hist[lag]);
+            plant_step(&hs, &ham, first && !spec->scen_r ? before : pick, hist[lag],
+                       hist[lag + 1], frac, spec->limit_deg);
+            if (spec->scen_r)
+                S_held = avsa_stiffness_from_dv(hs.y[0] > 0.0 ? AVSA_CW : AVSA_CCW, dv_hist[lag]);
         }
         ref_filter_step(&rf, raw, spec->Ts);
     }
@@ -152,18 +173,65 @@ static void run(const BatchSpec *spec, const double *gains, double *metrics, dou
     metrics[PB_SAT_FRAC] = (double)n_sat / spec->n_steps;
 }
 
+static void fill(GainTable *t, const double *gains) {
+    PidGains g;
+    g.P = gains[0];
+    g.I = gains[1];
+    g.D = gains[2];
+    g.N = gains[3];
+    gain_table_fill(t, &g);
+}
+
+static void unpack(GainTable *t, const double *v) {
+    int i, j;
+    for (i = 0; i < GT_NDV; i++)
+        for (j = 0; j < GT_NAR; j++) {
+            const double *x = v + 4 * (GT_NAR * i + j);
+            t->g[i][j].P = x[0];
+            t->g[i][j].I = x[1];
+            t->g[i][j].D = x[2];
+            t->g[i][j].N = x[3];
+        }
+}
+
 int pid_batch_eval(const BatchSpec *spec, int n, const double *gains, double *metrics) {
     int i;
+    GainTable t;
     if (!spec_ok(spec) || n < 0) return -1;
-    for (i = 0; i < n; i++)
-        run(spec, gains + 4 * (ptrdiff_t)i, metrics + PB_NMETRICS * (ptrdiff_t)i, NULL, NULL, NULL);
+    for (i = 0; i < n; i++) {
+        fill(&t, gains + 4 * (ptrdiff_t)i);
+        run(spec, &t, metrics + PB_NMETRICS * (ptrdiff_t)i, NULL, NULL, NULL);
+    }
+    return 0;
+}
+
+int pid_batch_eval_tables(const BatchSpec *spec, int n, const double *tables, double *metrics) {
+    int i;
+    GainTable t;
+    if (!spec_ok(spec) || n < 0) return -1;
+    for (i = 0; i < n; i++) {
+        unpack(&t, tables + 4 * GT_NDV * GT_NAR * (ptrdiff_t)i);
+        run(spec, &t, metrics + PB_NMETRICS * (ptrdiff_t)i, NULL, NULL, NULL);
+    }
     return 0;
 }
 
 int pid_batch_trace(const BatchSpec *spec, const double *gains, double *r, double *theta,
                     double *u) {
     double metrics[PB_NMETRICS];
+    GainTable t;
     if (!spec_ok(spec) || !r || !theta || !u) return -1;
-    run(spec, gains, metrics, r, theta, u);
+    fill(&t, gains);
+    run(spec, &t, metrics, r, theta, u);
+    return 0;
+}
+
+int pid_batch_trace_table(const BatchSpec *spec, const double *table, double *r, double *theta,
+                          double *u) {
+    double metrics[PB_NMETRICS];
+    GainTable t;
+    if (!spec_ok(spec) || !table || !r || !theta || !u) return -1;
+    unpack(&t, table);
+    run(spec, &t, metrics, r, theta, u);
     return 0;
 }

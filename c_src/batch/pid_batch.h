@@ -40,6 +40,20 @@ typedef struct {
     double plant_w;  /* plant = (1 - w) model[plant_model] + w model[plant_model + 1], 0 <= w < 1 */
     int plant_before; /* -1, or the Table 1 column of the plant over the first half of each
                            plateau (a stiffness step half way: the holding voltage jumps) */
+    /* appended: a scenario instead of the square period (all NULL: the square period).
+     * Then r(k) = scen_r[k], the controller gets stiffness_ref scen_S[k] (eq. 4 gives its
+     * dV), the plant's model follows the dV of the voltages it receives (interpolated, as
+     * the AVSAPlant FMU's default schedule) and the measurement is the model's output plus
+     * the springs' deflection under the external torque scen_tau[k], tau / S_held, with S_held
+     * the plant's stiffness after the last sample (eq. 4 from the applied dV, the branch of the
+     * model's position), at least BATCH_STIFFNESS_MIN, BATCH_STIFFNESS_START before the first:
+     * as the AVSAPlant FMU with its defaults (JACOBI: scen_tau[k-1], the force a Jacobi master
+     * set one sample earlier). The link starts at rest at theta0. model,
+     * plant_model, plant_w, plant_before, A_r, reversal are not used. */
+    const double *scen_r; /* n_steps position references, deg (already filtered) */
+    const double *scen_S; /* n_steps stiffness references, N.m/rad */
+    const double *scen_tau; /* n_steps external torques r_lever F_dist, N.m (NULL: none) */
+    double theta0;        /* deg */
 } BatchSpec;
 
 /* How the controller's command reaches the plant at sample k:
@@ -54,6 +68,8 @@ typedef struct {
  *           fraction f of the sample, the linear part sees the mean). */
 enum { BATCH_LAT_NONE = 0, BATCH_LAT_JACOBI = 1, BATCH_LAT_DELAY = 2 };
 #define BATCH_MAX_DELAY 3
+#define BATCH_STIFFNESS_MIN 5.0   /* N.m/rad, AVSAPlant's stiffness_min default */
+#define BATCH_STIFFNESS_START 5.0 /* N.m/rad, AVSAPlant's stiffness_start default */
 
 /* metrics per gain set, in this order */
 enum {
@@ -70,8 +86,14 @@ enum {
  * metrics: n rows of PB_NMETRICS. Returns 0, or -1 on a bad spec. */
 int pid_batch_eval(const BatchSpec *spec, int n, const double *gains, double *metrics);
 
+/* As pid_batch_eval with a whole GAHAM table per candidate: tables holds n rows of
+ * 5 x 9 x 4 values (dV = 1..5 outer, A_r = 10..90, then P I D N). */
+int pid_batch_eval_tables(const BatchSpec *spec, int n, const double *tables, double *metrics);
+
 /* One evaluation with its signals (each n_steps long): r, theta in deg, u in V. */
 int pid_batch_trace(const BatchSpec *spec, const double *gains, double *r, double *theta,
                     double *u);
+int pid_batch_trace_table(const BatchSpec *spec, const double *table, double *r, double *theta,
+                          double *u);
 
 #endif

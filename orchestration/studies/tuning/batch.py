@@ -32,7 +32,9 @@ class BatchSpec(ctypes.Structure):
                 ("limit_deg", ctypes.c_double), ("settle_time", ctypes.c_double),
                 ("coeffs", ctypes.POINTER(ctypes.c_double)),
                 ("latency_mode", ctypes.c_int), ("latency", ctypes.c_double),
-                ("plant_model", ctypes.c_int), ("plant_w", ctypes.c_double), ("plant_before", ctypes.c_int)]
+                ("plant_model", ctypes.c_int), ("plant_w", ctypes.c_double), ("plant_before", ctypes.c_int),
+                ("scen_r", ctypes.POINTER(ctypes.c_double)), ("scen_S", ctypes.POINTER(ctypes.c_double)),
+                ("scen_tau", ctypes.POINTER(ctypes.c_double)), ("theta0", ctypes.c_double)]
 
 
 def build(lib=LIB):
@@ -64,6 +66,10 @@ def library(lib=LIB):
         dll.pid_batch_eval.restype = ctypes.c_int
         dll.pid_batch_trace.argtypes = [ctypes.POINTER(BatchSpec), dbl, dbl, dbl, dbl]
         dll.pid_batch_trace.restype = ctypes.c_int
+        dll.pid_batch_eval_tables.argtypes = [ctypes.POINTER(BatchSpec), ctypes.c_int, dbl, dbl]
+        dll.pid_batch_eval_tables.restype = ctypes.c_int
+        dll.pid_batch_trace_table.argtypes = [ctypes.POINTER(BatchSpec), dbl, dbl, dbl, dbl]
+        dll.pid_batch_trace_table.restype = ctypes.c_int
         _loaded[key] = dll
     return _loaded[key]
 
@@ -86,6 +92,43 @@ def make_spec(model, A_r, *, corrected=False, anti_windup="none", ref_order=2, r
         spec._coeffs = np.ascontiguousarray(coeffs, dtype=float).reshape(30)
         spec.coeffs = _ptr(spec._coeffs)
     return spec
+
+
+def make_scenario_spec(r_deg, S, tau=None, *, theta0=None, anti_windup="clamping", latency="none", delay=0.0,
+                       corrected=False, coeffs=None, v_max=12.0, Ts=0.012, limit_deg=90.0):
+    """A scenario's loop (pid_batch.h, scen_r): r_deg the filtered position reference
+    (deg), S the stiffness reference (N.m/rad), tau the external torque r_lever F_dist
+    (N.m), one value a sample; theta0 the link's start (default r_deg[0])."""
+    spec = make_spec(0, 0.0, corrected=corrected, anti_windup=anti_windup, v_max=v_max, Ts=Ts,
+                     limit_deg=limit_deg, latency=latency, delay=delay, coeffs=coeffs)
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in (r_deg, S, np.zeros(len(r_deg)) if tau is None
+                                                               else tau)]
+    if len({len(a) for a in arrays}) != 1 or len(arrays[0]) < 1:
+        raise ValueError(f"scenario arrays must have one equal, non-zero length: {[len(a) for a in arrays]}")
+    spec._scen = arrays  # kept alive with the spec
+    spec.scen_r, spec.scen_S, spec.scen_tau = map(_ptr, arrays)
+    spec.n_steps = len(arrays[0])
+    spec.theta0 = float(arrays[0][0] if theta0 is None else theta0)
+    return spec
+
+
+def evaluate_tables(spec, tables):
+    """tables: (n, 5, 9, 4) GAHAM tables (dV, A_r, P I D N). Returns (n, 6) metrics."""
+    t = np.ascontiguousarray(np.reshape(tables, (-1, 5 * 9 * 4)), dtype=float)
+    out = np.empty((t.shape[0], PB_NMETRICS))
+    if library().pid_batch_eval_tables(ctypes.byref(spec), t.shape[0], _ptr(t), _ptr(out)) != 0:
+        raise ValueError(f"pid_batch_eval_tables refused the spec {spec_dict(spec)}")
+    return out
+
+
+def trace_table(spec, table):
+    """(t, r, theta, u) of one evaluation with a (5, 9, 4) table."""
+    tb = np.ascontiguousarray(table, dtype=float).reshape(180)
+    n = spec.n_steps
+    r, th, u = np.empty(n), np.empty(n), np.empty(n)
+    if library().pid_batch_trace_table(ctypes.byref(spec), _ptr(tb), _ptr(r), _ptr(th), _ptr(u)) != 0:
+        raise ValueError(f"pid_batch_trace_table refused the spec {spec_dict(spec)}")
+    return np.arange(n) * spec.Ts, r, th, u
 
 
 def _ptr(a):
