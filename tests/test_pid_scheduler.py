@@ -68,7 +68,8 @@ def test_gain_smoothing_is_eq25(open_fmu, tmp_path):
     table = RNG.uniform(-3.0, -0.1, (5, 9, 4))
     table[:, :, 3] = RNG.uniform(10.0, 150.0, (5, 9))
     f = open_fmu(fmu_path("PIDScheduler"))
-    f.initialize(gain_table=write_table(tmp_path / "t.txt", table), theta_ref=15.0 / DEG, stiffness_ref=30.0)
+    f.initialize(gain_table=write_table(tmp_path / "t.txt", table), theta_ref=15.0 / DEG, stiffness_ref=30.0,
+                 amplitude_tau=0.0)  # A_r = |theta_ref| (the envelope: test_amplitude_envelope)
     n = 400
     ref_deg = np.repeat(RNG.uniform(-100.0, 100.0, 20), 20)
     ref_deg[0] = 15.0
@@ -83,12 +84,46 @@ def test_gain_smoothing_is_eq25(open_fmu, tmp_path):
         np.testing.assert_allclose(out[name] / scale, smooth(target[:, k], 0.05), rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("tau", [1.0, 0.3])
+def test_amplitude_envelope(open_fmu, tmp_path, tau):
+    """amplitude_tau > 0 (default 1 s): GAHAM's A_r is the peak envelope of |theta_ref|,
+    rising with it at once, decaying by (2 tau - Ts)/(2 tau + Ts) a sample; the gains are
+    the table at (dV, A_r) through eq. 25."""
+    rng = np.random.default_rng(11)  # its own stream: the module's RNG feeds the tests below
+    table = rng.uniform(-3.0, -0.1, (5, 9, 4))
+    table[:, :, 3] = rng.uniform(10.0, 150.0, (5, 9))
+    f = open_fmu(fmu_path("PIDScheduler"))
+    init = {"gain_table": write_table(tmp_path / "t.txt", table), "theta_ref": 40.0 / DEG, "stiffness_ref": 30.0}
+    if tau != 1.0:
+        init["amplitude_tau"] = tau
+    f.initialize(**init)
+    assert f.value("amplitude_tau") == tau  # 1 s: the default
+    n = 600
+    t = np.arange(n) * TS
+    ref_deg = 40.0 * np.cos(2 * np.pi * t / 2.5) + np.repeat(rng.uniform(-30.0, 30.0, 12), 50)
+    ref_deg[0] = 40.0
+    S = np.full(n, 30.0)
+    out = drive(f, {"theta_ref": ref_deg / DEG, "stiffness_ref": S, "theta": np.zeros(n)}, ["P", "I", "D", "N", "dV"])
+    amp = np.empty(n)
+    decay = (2 * tau - TS) / (2 * tau + TS)
+    for k in range(n):
+        amp[k] = abs(ref_deg[k]) if k == 0 else max(abs(ref_deg[k]), amp[k - 1] * decay)
+    assert (amp > np.abs(ref_deg) + 1.0).mean() > 0.2  # the envelope differs from |theta_ref| here
+    target = np.array([bilinear(table, d, a) for d, a in zip(out["dV"], amp)])
+    for k, name in enumerate("PIDN"):
+        scale = 1.0 if name == "N" else DEG
+        np.testing.assert_allclose(out[name] / scale, smooth(target[:, k], 0.05), rtol=1e-12, atol=1e-12)
+    f2 = open_fmu(fmu_path("PIDScheduler"))
+    assert f2.set("amplitude_tau", -1.0) == ERROR
+    assert any("amplitude_tau" in m for m in f2.messages())
+
+
 def test_interpolation_exact_on_grid_and_linear_between(open_fmu, tmp_path):
     """gain_tau = 0: the gains are the interpolated table (clamped outside the grid)."""
     table = RNG.uniform(-3.0, -0.1, (5, 9, 4))
     table[:, :, 3] = RNG.uniform(10.0, 150.0, (5, 9))
     f = open_fmu(fmu_path("PIDScheduler"))
-    f.initialize(gain_table=write_table(tmp_path / "t.txt", table), gain_tau=0.0)
+    f.initialize(gain_table=write_table(tmp_path / "t.txt", table), gain_tau=0.0, amplitude_tau=0.0)
     S_for = {}
     for dv in (0.5, 1.0, 1.3, 2.0, 3.75, 5.0, 6.0):  # exact-ish dV via the inverse of eq. 4 (CW)
         lo, hi = 0.0, 120.0

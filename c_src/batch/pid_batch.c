@@ -11,7 +11,7 @@
 
 static int spec_ok(const BatchSpec *s) {
     return s->model >= 0 && s->model < AVSA_NMODELS && s->n_steps > 0 && s->Ts > 0.0 &&
-           s->v_max > 0.0 && s->limit_deg > 0.0 && s->ref_tau >= 0.0 &&
+           s->v_max > 0.0 && s->limit_deg > 0.0 && s->ref_tau >= 0.0 && s->amp_tau >= 0.0 &&
            (s->ref_order == 1 || s->ref_order == 2) &&
            (s->anti_windup == PID_AW_NONE || s->anti_windup == PID_AW_CLAMP) &&
            (s->latency_mode == BATCH_LAT_NONE || s->latency_mode == BATCH_LAT_JACOBI ||
@@ -72,6 +72,7 @@ static void run(const BatchSpec *spec, const GainTable *table, double *metrics, 
     c.aw = (PidAntiWindup)spec->anti_windup;
     c.has_map = 0;                   /* eq. 4: S_ref below only selects the model's dV */
     c.soft_mode = SCHED_SOFT_FILTER; /* LS only */
+    c.amp_tau = spec->amp_tau;
     c.table = *table;
     {
         int i;

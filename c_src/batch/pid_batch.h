@@ -54,6 +54,7 @@ typedef struct {
     const double *scen_S; /* n_steps stiffness references, N.m/rad */
     const double *scen_tau; /* n_steps external torques r_lever F_dist, N.m (NULL: none) */
     double theta0;        /* deg */
+    double amp_tau;       /* s, the controller's amplitude envelope (pid_sched.h; 0: |theta_ref|) */
 } BatchSpec;
 
 /* How the controller's command reaches the plant at sample k:

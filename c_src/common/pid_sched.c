@@ -19,15 +19,22 @@ static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > 
 
 static int ls_index(double dV) { return avsa_schedule(AVSA_SCHEDULE_NEAREST, dV).lo; }
 
-static PidGains gaham_target(const SchedConfig *c, double theta_ref_deg, double dV) {
-    return gain_table_lookup(&c->table, dV, fabs(theta_ref_deg));
+/* A_r: |theta_ref|, or its envelope: max(|theta_ref|, the last A_r decayed over one sample).
+ * The decay 1/(amp_tau s) is discretised by the trapezoidal rule, (2 tau - Ts)/(2 tau + Ts)
+ * per sample: no libm call, so the firmware build gives the same bits as the host's. */
+static double amplitude(const SchedConfig *c, double amp_prev, double theta_ref_deg) {
+    double a = fabs(theta_ref_deg), held;
+    if (!(c->amp_tau > 0.0)) return a;
+    held = amp_prev * (2.0 * c->amp_tau - c->Ts) / (2.0 * c->amp_tau + c->Ts);
+    return held > a ? held : a;
 }
 
 void sched_init(const SchedConfig *c, SchedState *s, double theta_ref_deg, double stiffness_ref) {
     int i;
     double dV = clamp(config_dv(c, theta_ref_deg, stiffness_ref), 0.0, c->v_max);
     for (i = 0; i < AVSA_NMODELS; i++) pid_reset(&s->pid[i]);
-    s->g = gaham_target(c, theta_ref_deg, dV);
+    s->amp = fabs(theta_ref_deg);
+    s->g = gain_table_lookup(&c->table, dV, s->amp);
     s->active = ls_index(dV);
     s->u_prev = 0.0;
     s->soft = false;
@@ -45,8 +52,11 @@ static PidGains smooth(const PidGains *prev, const PidGains *target, double alph
 
 static double gaham(const SchedConfig *c, const SchedState *s, double theta_ref_deg, double dV,
                     double e, SchedOut *out, SchedState *next) {
-    PidGains target = gaham_target(c, theta_ref_deg, dV);
+    PidGains target;
+    next->amp = amplitude(c, s->amp, theta_ref_deg);
+    target = gain_table_lookup(&c->table, dV, next->amp);
     next->g = smooth(&s->g, &target, lp_alpha(c->gain_tau, c->Ts));
+    out->A_r = next->amp;
     out->g = next->g;
     out->active = 0;
     out->soft = false;
@@ -97,7 +107,7 @@ void sched_sample(const SchedConfig *c, const SchedState *s, double theta_ref_de
     double dV = clamp(config_dv(c, theta_ref_deg, stiffness_ref), 0.0, c->v_max);
     SchedState n = *s;
     out->dV = dV;
-    out->A_r = fabs(theta_ref_deg);
+    out->A_r = fabs(theta_ref_deg);  /* GAHAM: its envelope (gaham) */
     out->u_raw = c->mode == SCHED_SWITCHING ? ls(c, s, dV, e, out, &n)
                                             : gaham(c, s, theta_ref_deg, dV, e, out, &n);
     n.u_prev = out->u_raw;

@@ -41,6 +41,8 @@ typedef struct {
     GainTable table;           /* GAHAM gains, paper units */
     int has_map;               /* 0: eq. (4); 1: dv_map (an identified stiffness map) */
     double dv_map[2][4];       /* dV(S) cubics, CW then CCW, highest power first */
+    double amp_tau; /* s, GAHAM's A_r: 0 = |theta_ref|; > 0: its peak envelope, rising with
+                       |theta_ref| at once and decaying with this time constant */
 } SchedConfig;
 
 typedef struct {
@@ -50,6 +52,7 @@ typedef struct {
     double u_prev;              /* switch block output of the last sample, V */
     bool soft;                  /* LS: eq. 22 engaged in the last sample */
     double u_soft; /* LS: eq. 22 filter output (bumpless: the jump left) of the last sample, V */
+    double amp;    /* GAHAM: A_r of the last sample, deg */
 } SchedState;
 
 typedef struct {
@@ -57,7 +60,7 @@ typedef struct {
     double u_raw;  /* V, before the clamp */
     double dV;     /* V, from eq. 4, clamped to [0, v_max] */
     double V1, V2; /* V */
-    double A_r;    /* deg, |theta_ref| */
+    double A_r;    /* deg, the amplitude GAHAM schedules on (amp_tau = 0: |theta_ref|) */
     PidGains g;    /* gains in use (paper units) */
     int active;    /* LS: 1..5, GAHAM: 0 */
     bool soft;     /* LS: eq. 22 engaged */

@@ -82,6 +82,11 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
         fmu_error(fi, "parameter 'gain_tau' = %g s: must be >= 0 (0 = no smoothing)", v->gain_tau);
         return FMU_ERROR;
     }
+    if (!(v->amplitude_tau >= 0.0)) {
+        fmu_error(fi, "parameter 'amplitude_tau' = %g s: must be >= 0 (0 = A_r is |theta_ref|)",
+                  v->amplitude_tau);
+        return FMU_ERROR;
+    }
     if (v->scheduling == Scheduling_interpolated) return load_table(fi, m);
     return FMU_OK;
 }
@@ -131,6 +136,7 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
     c->Ts = v->Ts;
     c->v_max = v->V_limit;
     c->gain_tau = v->gain_tau;
+    c->amp_tau = v->amplitude_tau;
     c->switch_pole = v->switch_pole;
     c->switch_tol = v->switch_tolerance;
     c->aw = v->anti_windup == AntiWindup_clamping ? PID_AW_CLAMP : PID_AW_NONE;

@@ -34,7 +34,8 @@ class BatchSpec(ctypes.Structure):
                 ("latency_mode", ctypes.c_int), ("latency", ctypes.c_double),
                 ("plant_model", ctypes.c_int), ("plant_w", ctypes.c_double), ("plant_before", ctypes.c_int),
                 ("scen_r", ctypes.POINTER(ctypes.c_double)), ("scen_S", ctypes.POINTER(ctypes.c_double)),
-                ("scen_tau", ctypes.POINTER(ctypes.c_double)), ("theta0", ctypes.c_double)]
+                ("scen_tau", ctypes.POINTER(ctypes.c_double)), ("theta0", ctypes.c_double),
+                ("amp_tau", ctypes.c_double)]
 
 
 def build(lib=LIB):
@@ -70,6 +71,8 @@ def library(lib=LIB):
         dll.pid_batch_eval_tables.restype = ctypes.c_int
         dll.pid_batch_trace_table.argtypes = [ctypes.POINTER(BatchSpec), dbl, dbl, dbl, dbl]
         dll.pid_batch_trace_table.restype = ctypes.c_int
+        dll.avsa_stiffness_from_dv.argtypes = [ctypes.c_int, ctypes.c_double]
+        dll.avsa_stiffness_from_dv.restype = ctypes.c_double
         _loaded[key] = dll
     return _loaded[key]
 
@@ -95,7 +98,7 @@ def make_spec(model, A_r, *, corrected=False, anti_windup="none", ref_order=2, r
 
 
 def make_scenario_spec(r_deg, S, tau=None, *, theta0=None, anti_windup="clamping", latency="none", delay=0.0,
-                       corrected=False, coeffs=None, v_max=12.0, Ts=0.012, limit_deg=90.0):
+                       corrected=False, coeffs=None, v_max=12.0, Ts=0.012, limit_deg=90.0, amp_tau=0.0):
     """A scenario's loop (pid_batch.h, scen_r): r_deg the filtered position reference
     (deg), S the stiffness reference (N.m/rad), tau the external torque r_lever F_dist
     (N.m), one value a sample; theta0 the link's start (default r_deg[0])."""
@@ -109,7 +112,15 @@ def make_scenario_spec(r_deg, S, tau=None, *, theta0=None, anti_windup="clamping
     spec.scen_r, spec.scen_S, spec.scen_tau = map(_ptr, arrays)
     spec.n_steps = len(arrays[0])
     spec.theta0 = float(arrays[0][0] if theta0 is None else theta0)
+    spec.amp_tau = float(amp_tau)
     return spec
+
+
+def stiffness_for_dv(theta_ref_deg, dV):
+    """The stiffness reference (N.m/rad) whose eq. 4 voltage difference is dV on the
+    branch the controller picks for each theta_ref (CW when > 0): avsa_map.c."""
+    f = library().avsa_stiffness_from_dv
+    return np.array([f(0 if r > 0.0 else 1, float(dV)) for r in np.atleast_1d(theta_ref_deg)])
 
 
 def evaluate_tables(spec, tables):

@@ -7,6 +7,9 @@ Tables searched (differential evolution within robust.BOUNDS):
   per_dv  one gain set per dV row, the same at every A_r (20 values): the
           scenarios hold one amplitude, so on their plateaus the table acts
           only through its dV dependence
+  per_dv2 two gain sets per dV row (40 values): one at the grid amplitudes
+          the scenario holds and above, one below them (the transitions
+          between plateaus pass there), the latter free of the margin goal
 Constraint (the margin goal, as a penalty: robust.margin_penalty): delay
 margin >= 24 ms and gain margin >= 6 dB at the grid points of the amplitudes
 the scenario holds (both coefficient sets), or none (unconstrained: the loop's
@@ -46,9 +49,17 @@ def scenario_specs(n, loops=("gauss-seidel", "jacobi")):
     return {lp: batch.make_scenario_spec(r, S, tau, theta0=th0, latency=LATENCY[lp], delay=1.0) for lp in loops}
 
 
-def tables(x, kind):
-    """x (S, 4) or (S, 20) -> (S, 5, 9, 4)."""
+DIM = {"single": 4, "per_dv": 20, "per_dv2": 40}
+AR = np.arange(10, 100, 10)
+
+
+def tables(x, kind, amplitudes=(30,)):
+    """x (S, DIM[kind]) -> (S, 5, 9, 4)."""
     x = np.atleast_2d(x)
+    if kind == "per_dv2":
+        held, below = x[:, :20].reshape(len(x), 5, 1, 4), x[:, 20:].reshape(len(x), 5, 1, 4)
+        low = AR < (min(amplitudes) // 10) * 10  # the grid columns below the held amplitudes
+        return np.ascontiguousarray(np.where(low[None, None, :, None], below, held))
     g = x.reshape(len(x), 1, 4) if kind == "single" else x.reshape(len(x), 5, 4)
     g = np.broadcast_to(g, (len(x), 5, 4)) if kind == "single" else g
     return np.ascontiguousarray(np.repeat(g[:, :, None, :], 9, axis=2))
@@ -64,8 +75,8 @@ def penalty(x, kind, amplitudes):
     return pen
 
 
-def rmses(specs, x, kind):
-    t = tables(x, kind)
+def rmses(specs, x, kind, amplitudes=(30,)):
+    t = tables(x, kind, amplitudes)
     return {lp: batch.evaluate_tables(s, t)[:, batch.PB_RMSE] for lp, s in specs.items()}
 
 
@@ -79,19 +90,19 @@ def best(n, kind="per_dv", target="both", margins=True, popsize=60, maxiter=150,
     """The oracle's optimum for scenario 5.n: dict with the gains, the RMSEs per loop
     and the smallest margin penalty (0: margins met at the held amplitudes)."""
     specs = specs or scenario_specs(n)
-    dim = 4 if kind == "single" else 20
+    dim = DIM[kind]
     bounds = robust.bounds_list() * (dim // 4)
     lo, hi = np.array(bounds).T
 
     def f(xT):
         x = np.ascontiguousarray(xT.T)
-        c = objective(rmses(specs, x, kind), target)
+        c = objective(rmses(specs, x, kind, HELD[n]), target)
         return c + (10.0 * penalty(x, kind, HELD[n]) if margins else 0.0)
 
     init = qmc.scale(qmc.LatinHypercube(d=dim, rng=seed).random(popsize), lo, hi)
     res = differential_evolution(f, bounds, init=init, maxiter=maxiter, polish=False, vectorized=True,
                                  updating="deferred", tol=0.0, rng=seed)
-    r = {lp: float(v[0]) for lp, v in rmses(specs, res.x[None], kind).items()}
+    r = {lp: float(v[0]) for lp, v in rmses(specs, res.x[None], kind, HELD[n]).items()}
     return {"scenario": n, "kind": kind, "target": target, "margins": margins, "x": res.x.tolist(),
             "rmse": r, "penalty": float(penalty(res.x[None], kind, HELD[n])[0]), "nfev": int(res.nfev)}
 
@@ -99,7 +110,7 @@ def best(n, kind="per_dv", target="both", margins=True, popsize=60, maxiter=150,
 def main(argv=None):
     p = argparse.ArgumentParser(prog="python -m orchestration.studies.tuning.oracle", description=__doc__)
     p.add_argument("--scenarios", type=int, nargs="+", default=[1, 4, 5])
-    p.add_argument("--kinds", nargs="+", default=["single", "per_dv"], choices=["single", "per_dv"])
+    p.add_argument("--kinds", nargs="+", default=["single", "per_dv"], choices=list(DIM))
     p.add_argument("--targets", nargs="+", default=["both", "jacobi"], choices=["both", "jacobi", "gauss-seidel"])
     p.add_argument("--popsize", type=int, default=60)
     p.add_argument("--maxiter", type=int, default=150)

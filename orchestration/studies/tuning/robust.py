@@ -39,6 +39,19 @@ def neighbour(model):
     return 1 if model == 0 else model - 1
 
 
+NEIGHBOUR_W = 0.5  # how far the "nbr" members' plant sits towards the neighbouring dV model
+
+
+def neighbour_plant(model, w=None):
+    """make_spec kwargs of the plant a fraction w of the way to the neighbouring model."""
+    w = NEIGHBOUR_W if w is None else w
+    n = neighbour(model)
+    if w >= 1.0:
+        return dict(plant_model=n)
+    lo = min(model, n)  # plant = (1 - w') model[lo] + w' model[lo + 1]
+    return dict(plant_model=lo, plant_w=w if n > model else 1.0 - w)
+
+
 def members(model, full=False, identified=False):
     """[(name, make_spec kwargs)] of the uncertainty set for one Table 1 column.
     full=False: the tuning's set (12 loops chosen so that every uncertainty
@@ -49,7 +62,7 @@ def members(model, full=False, identified=False):
     lat = [("gs", dict(latency="none")), ("jacobi", dict(latency="jacobi")),
            ("delay1", dict(latency="delay", delay=1.0))]
     coef = [("pub", dict(corrected=False))] + ([] if identified else [("corr", dict(corrected=True))])
-    plant = [("own", dict(plant_model=-1)), ("nbr", dict(plant_model=neighbour(model)))]
+    plant = [("own", dict(plant_model=-1)), ("nbr", neighbour_plant(model))]
     ref = [("ref2", dict(ref_order=2)), ("ref1", dict(ref_order=1))]
     out = []
     for ln, lk in lat:
@@ -62,13 +75,40 @@ def members(model, full=False, identified=False):
                         out.append((f"{ln}/{cn}/{pn}/{rn}", {**lk, **ck, **pk, **rk}))
     for ln, lk in lat[:2]:  # a stiffness step half way through each plateau
         out.append((f"{ln}/pub/step/ref2", {**lk, "corrected": False, "plant_before": neighbour(model)}))
+    if DISTURBANCE:
+        for ln, lk in lat[:2]:  # the external force pulse of the disturbance scenario
+            out.append((f"{ln}/pub/dist/ref2", {**lk, "corrected": False, "disturbance": True}))
     return out
 
 
+# A force pulse in the middle of each plateau, as in the disturbance scenario: 12 N on the
+# lever for 0.4 s; the springs deflect by r_lever F / S (12.6 deg at 5 N.m/rad, 1.3 deg at 50).
+DISTURBANCE = True
+DIST_FORCE, DIST_DURATION, R_LEVER = 12.0, 0.4, 0.09175  # N, s, m (the AVSAPlant FMU's r_lever)
+
+
+def disturbance_spec(model, A_r, anti_windup, plateau, coeffs, latency="none", delay=0.0, corrected=False):
+    """The square period of the other members with the force pulse half way through each
+    plateau, the stiffness reference that gives this point's dV on each branch, in the batch
+    evaluator's scenario mode."""
+    square = batch.make_spec(model, A_r, anti_windup=anti_windup, reversal=True, duration=plateau, coeffs=coeffs)
+    r = batch.trace(square, np.array([0.0, 0.0, 0.0, 1.0]))[1]
+    t_in = (np.arange(len(r)) % (len(r) // 2)) * square.Ts
+    pulse = (t_in >= plateau / 2) & (t_in < plateau / 2 + DIST_DURATION - 1e-9)
+    return batch.make_scenario_spec(r, batch.stiffness_for_dv(r, model + 1), R_LEVER * DIST_FORCE * pulse,
+                                    theta0=0.0, anti_windup=anti_windup, latency=latency, delay=delay,
+                                    corrected=corrected, coeffs=coeffs)
+
+
 def specs(model, A_r, anti_windup="clamping", full=False, plateau=PLATEAU, coeffs=None):
-    return [(name, batch.make_spec(model, A_r, anti_windup=anti_windup, reversal=True, duration=plateau,
-                                   coeffs=coeffs, **kw))
-            for name, kw in members(model, full, identified=coeffs is not None)]
+    out = []
+    for name, kw in members(model, full, identified=coeffs is not None):
+        if kw.pop("disturbance", False):
+            out.append((name, disturbance_spec(model, A_r, anti_windup, plateau, coeffs, **kw)))
+        else:
+            out.append((name, batch.make_spec(model, A_r, anti_windup=anti_windup, reversal=True, duration=plateau,
+                                              coeffs=coeffs, **kw)))
+    return out
 
 
 def scores(spec_list, gains):
