@@ -98,8 +98,11 @@ def test_infeasible_point_has_no_operating_point():
 
 def test_uncertainty_set_and_bound_report():
     names = [n for n, _ in robust.members(2)]
-    assert len(names) == 12 and "gs/pub/own/ref2" in names and "jacobi/pub/own/ref2" in names
-    assert len(robust.members(2, full=True)) == 26
+    assert len(names) == 14 and "gs/pub/own/ref2" in names and "jacobi/pub/own/ref2" in names
+    assert "jacobi/pub/dist/ref2" in names and "gs/pub/dist/ref2" in names  # the force pulse
+    assert len(robust.members(2, full=True)) == 28
+    nbr = dict(robust.members(2))["jacobi/pub/nbr/ref1"]  # half way to the dV = 2 model
+    assert nbr["plant_model"] == 1 and nbr["plant_w"] == 0.5
     assert robust.on_bounds([-3.0, -1.0, -0.1, 50.0])[0].startswith("P on its bound -3")
     assert robust.on_bounds([-1.0, -1.0, -0.1, 50.0]) == []
 

@@ -185,12 +185,38 @@ def margin_lines():
     return lines, goals
 
 
+ORACLE_RUNS = ((1, "both"), (4, "both"), (4, "jacobi"), (5, "both"), (5, "jacobi"))
+
+
+def oracle_lines():
+    """The best per-dV table the oracle finds on each scenario itself, margins kept
+    (orchestration/studies/tuning/oracle.py): what no table tuned beforehand beats."""
+    from orchestration.studies.tuning import oracle
+
+    lines = ["| scenario | objective | best RMSE GS | best RMSE Jacobi | goals (1.5 / 2.0 deg) |", "|---|---|---|---|---|"]
+    specs = {}
+    for n, target in ORACLE_RUNS:
+        specs.setdefault(n, oracle.scenario_specs(n))
+        b = oracle.best(n, "per_dv", target, True, specs=specs[n])
+        r = b["rmse"]
+        met = r["gauss-seidel"] <= GOAL_GS and r["jacobi"] <= GOAL_JACOBI
+        lines.append(f"| 5.{n} | {target} | {r['gauss-seidel']:.2f} | {r['jacobi']:.2f} | "
+                     f"{'reachable' if met else 'not reached'} |")
+    return lines
+
+
 def run(out):
+    from . import error_budget
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    sc_lines, sc_goals, _ = scenario_lines(scenarios(), out)
+    runs = scenarios()
+    sc_lines, sc_goals, _ = scenario_lines(runs, out)
+    eb_lines = error_budget.lines(runs, error_deg, [(n, "gaham", lp) for n in (1, 4, 5)
+                                                     for lp in ("gauss-seidel", "jacobi")])
     sw_lines, sw_goals = sweep_lines(sweep(), out)
     m_lines, m_goals = margin_lines()
+    or_lines = oracle_lines()
     text = ["## Robustness: step order, latency, reference filter, margins\n",
             "Position RMSE [deg] of the shipped configs in three loops: Gauss-Seidel (the paper's), Jacobi "
             "(libcosim's and other importers' order: the controller answers the previous sample's "
@@ -200,6 +226,10 @@ def run(out):
             "and parameters (its RMSE is over the steps after t0).\n",
             "### Goals, measured\n", *sc_goals, *sw_goals, *m_goals, "",
             "### Scenarios 5.1-5.5\n", *sc_lines, "",
+            "### Where GAHAM's error comes from (RMSE share [deg] per class of samples, "
+            "orchestration/studies/reproduce/error_budget.py)\n", *eb_lines, "",
+            "### The best any table reaches (oracle: one gain set per dV tuned on the scenario itself "
+            "under the margin goal, orchestration/studies/tuning/oracle.py)\n", *or_lines, "",
             "### Constant-stiffness sweep (scenario 5.1's square positions, GAHAM)\n", *sw_lines, "",
             "### Margins of the shipped GAHAM table (python-control)\n", *m_lines, ""]
     return "\n".join(text)

@@ -52,7 +52,7 @@ def _rows(results):
         note = (f"cost={r['cost']:.4g} rmse={m['rmse']:.3g}deg ss={m['ss_err']:.3g}deg "
                 f"du={m['du_rms']:.3g}V" + ("" if r["feasible"] else " INFEASIBLE"))
         if r.get("robust", {}).get("unsettled"):
-            note += f" unsettled in {len(r['robust']['unsettled'])}/26 loops"
+            note += f" unsettled in {len(r['robust']['unsettled'])}/{len(r['robust']['members'])} loops"
         if r.get("on_bounds"):
             note += " BOUND: " + "; ".join(r["on_bounds"])
         rows.append((r["dV"], r["A_r"], *r["gains"], note))

@@ -31,6 +31,7 @@ DEG = 180.0 / math.pi
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 HELD = {1: (30,), 2: (20,), 3: (70,), 4: (40, 50), 5: (30,)}  # deg: the amplitudes each scenario holds
 GOALS = {"gauss-seidel": 1.5, "jacobi": 2.0}
+AMPLITUDE_TAU = 1.0  # s, the PIDScheduler FMU's amplitude_tau default
 R_LEVER = 0.09175  # m, the AVSAPlant FMU's r_lever (the scenario configs keep it)
 LATENCY = {"gauss-seidel": "none", "jacobi": "jacobi", "latency": "delay"}
 
@@ -46,7 +47,8 @@ def scenario_specs(n, loops=("gauss-seidel", "jacobi")):
     S = np.asarray(res["signals.stiffness_ref"])
     tau = R_LEVER * np.asarray(res["signals.F_dist"])
     th0 = float(np.asarray(res["plant.theta"])[0]) * DEG
-    return {lp: batch.make_scenario_spec(r, S, tau, theta0=th0, latency=LATENCY[lp], delay=1.0) for lp in loops}
+    return {lp: batch.make_scenario_spec(r, S, tau, theta0=th0, latency=LATENCY[lp], delay=1.0, amp_tau=AMPLITUDE_TAU)
+            for lp in loops}
 
 
 DIM = {"single": 4, "per_dv": 20, "per_dv2": 40}

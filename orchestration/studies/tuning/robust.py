@@ -11,10 +11,12 @@ the last second of each plateau). The set spans what a user's loop changes:
                Jacobi master such as libcosim's reads: the controller answered
                the previous sample's inputs), one whole sample (pipelined HIL,
                delayed connection)
-  plant        Table 1 as published, and integrator-corrected; the model of
-               the neighbouring dV (the plant interpolates between models the
-               controller's grid point only approximates)
+  plant        Table 1 as published, and integrator-corrected; a plant half way
+               to the neighbouring dV's model (NEIGHBOUR_W: the model error of
+               half a grid step; a whole step is in the verification set)
   reference    first- and second-order filters, tau = 0.25 s
+  events       a stiffness step half way through each plateau; a 12 N force
+               pulse on the lever for 0.4 s in the middle of each plateau
 
 Combination (measured, see the PIDScheduler README "Robust tuning"): the mean
 over the set, plus the margin penalty; mean + worst gave a higher RMSE in 5.1
@@ -54,15 +56,16 @@ def neighbour_plant(model, w=None):
 
 def members(model, full=False, identified=False):
     """[(name, make_spec kwargs)] of the uncertainty set for one Table 1 column.
-    full=False: the tuning's set (12 loops chosen so that every uncertainty
+    full=False: the tuning's set (14 loops chosen so that every uncertainty
     appears with the latencies it interacts with; the first-order reference
     with one sample of latency on the point's own model was added after it
     limit-cycled at 10 N.m/rad in the sweep without it); full=True: all 24
-    combinations and the 2 stiffness steps (the verification after tuning)."""
+    combinations, the 2 stiffness steps and the 2 force pulses (the
+    verification after tuning, 28 loops)."""
     lat = [("gs", dict(latency="none")), ("jacobi", dict(latency="jacobi")),
            ("delay1", dict(latency="delay", delay=1.0))]
     coef = [("pub", dict(corrected=False))] + ([] if identified else [("corr", dict(corrected=True))])
-    plant = [("own", dict(plant_model=-1)), ("nbr", neighbour_plant(model))]
+    plant = [("own", dict(plant_model=-1)), ("nbr", neighbour_plant(model, 1.0 if full else None))]
     ref = [("ref2", dict(ref_order=2)), ("ref1", dict(ref_order=1))]
     out = []
     for ln, lk in lat:
