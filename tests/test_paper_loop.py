@@ -64,11 +64,11 @@ def sampled_loop(stop=40.008):
 
 
 # The robust table (tuned for latency, Jacobi and margins, c_src/models/PIDScheduler/README.md
-# "Robust tuning") leaves up to 2.5 deg on the negative plateaus here, 0.5 s after the stiffness
+# "Robust tuning") leaves up to 1.2 deg on the negative plateaus here, 0.5 s after the stiffness
 # step to 40 N.m/rad (dV = 4.76 V), where the holding voltage jumps by ~15 V; the table tuned on
 # this exact loop met the bound but limit-cycled under Jacobi. Kept as a known failure until a
 # controller meets both.
-ROBUST_TABLE = pytest.mark.xfail(strict=True, reason="robust GAHAM table: |e| up to 2.5 deg 0.5 s after "
+ROBUST_TABLE = pytest.mark.xfail(strict=True, reason="robust GAHAM table: |e| up to 1.2 deg 0.5 s after "
                                  "a stiffness step (PIDScheduler README, Robust tuning)")
 
 

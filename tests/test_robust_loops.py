@@ -4,7 +4,8 @@ loops users meet, a Jacobi master and one sample of I/O latency.
 
 Bounds are the goals where the shipped table meets them (c_src/models/
 PIDScheduler/README.md "Robust tuning" lists the measured values, and where it
-does not: 5.1 under Gauss-Seidel, 5.4 and 5.5)."""
+does not: 5.4 under Jacobi and 5.5, shown there to be out of reach of any table
+under the margin goal)."""
 import pytest
 
 from orchestration.studies.reproduce import robustness as R
@@ -17,10 +18,14 @@ def run(n, ctrl, loop, overrides=None):
     return co.run(R.loop_config(R.CONFIGS / f"paper_5_{n}_{ctrl}.toml", loop, overrides), out=False)
 
 
-@pytest.mark.parametrize("n", [2, 3])
-def test_gaham_meets_both_goals_in_5_2_and_5_3(n):
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_gaham_meets_both_goals_in_5_1_to_5_3(n):
     assert R.rmse(run(n, "gaham", "gauss-seidel")) <= GOAL_GS
     assert R.rmse(run(n, "gaham", "jacobi")) <= GOAL_JACOBI
+
+
+def test_gaham_5_4_meets_the_gauss_seidel_goal():
+    assert R.rmse(run(4, "gaham", "gauss-seidel")) <= GOAL_GS
 
 
 def test_gaham_5_1_under_jacobi_has_no_limit_cycle():
@@ -37,11 +42,22 @@ def test_gaham_clearly_better_than_ls_where_the_paper_says_so(n, loop):
 
 
 @pytest.mark.parametrize("S,order,loop", [(40, 1, "gauss-seidel"), (20, 2, "latency"), (5, 2, "jacobi"),
-                                          (50, 1, "jacobi")])
+                                          (50, 1, "jacobi"), (10, 1, "latency")])
 def test_no_limit_cycle_at_constant_stiffness(S, order, loop):
     """40 N.m/rad with a first-order reference filter limit-cycled at 11.2 deg RMSE with the
-    exactly tuned table; 20 N.m/rad with one sample of latency at 0 <-> 58 deg."""
+    exactly tuned table; 20 N.m/rad with one sample of latency at 0 <-> 58 deg; 10 N.m/rad,
+    first order, one sample of latency at +-12 V while GAHAM scheduled on |theta_ref| itself
+    (amplitude_tau = 0, see the next test)."""
     ov = {"signals.stiffness_waveform": "constant", "signals.stiffness_offset": float(S),
           "signals.stiffness_amplitude": 0.0, "signals.position_filter_order": order}
     res = run(1, "gaham", loop, ov)
     assert R.late_error(res) < R.HOLD_BOUND
+
+
+def test_amplitude_envelope_removes_the_zero_crossing_cycle():
+    """The case above with A_r = |theta_ref| (amplitude_tau = 0): the small-amplitude gains act
+    while the reference crosses zero and the loop cycles; the envelope (the default) holds."""
+    ov = {"signals.stiffness_waveform": "constant", "signals.stiffness_offset": 10.0,
+          "signals.stiffness_amplitude": 0.0, "signals.position_filter_order": 1}
+    assert R.late_error(run(1, "gaham", "latency", {**ov, "pid.amplitude_tau": 0.0})) > 10.0
+    assert R.late_error(run(1, "gaham", "latency", ov)) < R.HOLD_BOUND
