@@ -1,6 +1,8 @@
 """What the best GAHAM table could reach in a scenario: an oracle that tunes the
 gains on the scenario itself (the batch evaluator's scenario mode, the FMU
-loop to 1e-11 deg), which no table tuned beforehand can beat in that class.
+loop to 1e-11 deg). A table tuned beforehand, on loops that do not know the
+scenario, has to do with less; the oracle's result is the best the search
+found, not a proven optimum.
 
 Tables searched (differential evolution within robust.BOUNDS):
   single  one gain set at all 45 points (4 values)
@@ -9,11 +11,12 @@ Tables searched (differential evolution within robust.BOUNDS):
           only through its dV dependence
   per_dv2 two gain sets per dV row (40 values): one at the grid amplitudes
           the scenario holds and above, one below them (the transitions
-          between plateaus pass there), the latter free of the margin goal
+          between plateaus pass there)
 Constraint (the margin goal, as a penalty: robust.margin_penalty): delay
-margin >= 24 ms and gain margin >= 6 dB at the grid points of the amplitudes
-the scenario holds (both coefficient sets), or none (unconstrained: the loop's
-own latency is the only check). Objective: the RMSE under Gauss-Seidel, under
+margin >= 24 ms and gain margin >= 6 dB (both coefficient sets) at the grid
+points of the amplitudes the scenario holds, per_dv2's second set also at the
+grid amplitudes below them; or none (unconstrained: the loop's own latency is
+the only check). Objective: the RMSE under Gauss-Seidel, under
 Jacobi, or "both" = max(RMSE_GS / 1.5, RMSE_Jacobi / 2.0) (<= 1 where both
 goals are met)."""
 
@@ -32,7 +35,6 @@ CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 HELD = {1: (30,), 2: (20,), 3: (70,), 4: (40, 50), 5: (30,)}  # deg: the amplitudes each scenario holds
 GOALS = {"gauss-seidel": 1.5, "jacobi": 2.0}
 AMPLITUDE_TAU = 1.0  # s, the PIDScheduler FMU's amplitude_tau default
-R_LEVER = 0.09175  # m, the AVSAPlant FMU's r_lever (the scenario configs keep it)
 LATENCY = {"gauss-seidel": "none", "jacobi": "jacobi", "latency": "delay"}
 
 
@@ -45,7 +47,7 @@ def scenario_specs(n, loops=("gauss-seidel", "jacobi")):
     res = co.run(loop_config(CONFIGS / f"paper_5_{n}_gaham.toml", "gauss-seidel"), out=False)
     r = np.asarray(res["signals.theta_ref"]) * DEG
     S = np.asarray(res["signals.stiffness_ref"])
-    tau = R_LEVER * np.asarray(res["signals.F_dist"])
+    tau = robust.R_LEVER * np.asarray(res["signals.F_dist"])  # the scenario configs keep r_lever
     th0 = float(np.asarray(res["plant.theta"])[0]) * DEG
     return {lp: batch.make_scenario_spec(r, S, tau, theta0=th0, latency=LATENCY[lp], delay=1.0, amp_tau=AMPLITUDE_TAU)
             for lp in loops}
@@ -74,6 +76,9 @@ def penalty(x, kind, amplitudes):
         g = x if kind == "single" else x[:, 4 * dv:4 * dv + 4]
         for ar in amplitudes:
             pen += robust.margin_penalty(dv, float(ar), g)
+        if kind == "per_dv2":
+            for ar in AR[AR < (min(amplitudes) // 10) * 10]:
+                pen += robust.margin_penalty(dv, float(ar), x[:, 20 + 4 * dv:24 + 4 * dv])
     return pen
 
 
