@@ -185,12 +185,12 @@ def margin_lines():
     return lines, goals
 
 
-ORACLE_RUNS = ((1, "both"), (4, "both"), (4, "jacobi"), (5, "both"), (5, "jacobi"))
+ORACLE_RUNS = ((1, "both"), (4, "both"), (4, "jacobi"), (5, "both"), (5, "jacobi"), (5, "gauss-seidel"))
 
 
 def oracle_lines():
     """The best per-dV table the oracle finds on each scenario itself, margins kept
-    (orchestration/studies/tuning/oracle.py): what no table tuned beforehand beats."""
+    (orchestration/studies/tuning/oracle.py): a bound for tables tuned beforehand."""
     from orchestration.studies.tuning import oracle
 
     lines = ["| scenario | objective | best RMSE GS | best RMSE Jacobi | goals (1.5 / 2.0 deg) |", "|---|---|---|---|---|"]
@@ -228,8 +228,9 @@ def run(out):
             "### Scenarios 5.1-5.5\n", *sc_lines, "",
             "### Where GAHAM's error comes from (RMSE share [deg] per class of samples, "
             "orchestration/studies/reproduce/error_budget.py)\n", *eb_lines, "",
-            "### The best any table reaches (oracle: one gain set per dV tuned on the scenario itself "
-            "under the margin goal, orchestration/studies/tuning/oracle.py)\n", *or_lines, "",
+            "### The best a table reaches (oracle: one gain set per dV tuned on the scenario itself "
+            "under the margin goal, the best the search finds; orchestration/studies/tuning/oracle.py, "
+            "the PIDScheduler README reads it)\n", *or_lines, "",
             "### Constant-stiffness sweep (scenario 5.1's square positions, GAHAM)\n", *sw_lines, "",
             "### Margins of the shipped GAHAM table (python-control)\n", *m_lines, ""]
     return "\n".join(text)
