@@ -16,7 +16,7 @@ from .table import grid
 
 POPSIZE = 30
 MAXITER = 100
-# The robust cost runs 12 loops per candidate: a smaller search keeps `make tune`
+# The robust cost runs 14 loops per candidate: a smaller search keeps `make tune`
 # near a minute on 2 cores; 30 x 100 gives the same table to ~1 % in RMSE (README.md).
 ROBUST_POPSIZE = 20
 ROBUST_MAXITER = 60
