@@ -1,5 +1,5 @@
 """Wall and CPU time of the shipped (robust) 45-point GAHAM tuning, as `make
-tune` runs it: 12 loops per candidate, population 20, 60 generations, 2 worker
+tune` runs it: 14 loops per candidate, population 20, 60 generations, 2 worker
 processes. Goal: < 60 s wall. CPU time is reported beside it: on the shared
 machines the wall time depends on the others' load, CPU time much less.
 Writes results/bench/robust_tuning.json; does not touch the shipped table."""

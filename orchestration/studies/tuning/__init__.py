@@ -2,9 +2,9 @@
 
     python -m orchestration.studies.tuning [--out results/tuning] [--table PATH]
 
-runs the robust cost (robust.py: each candidate on 12 loops with and without
-I/O latency, both Table 1 variants, the neighbouring model, both reference
-filters, a stiffness step; plus a penalty below the delay and gain margin
+runs the robust cost (robust.py: each candidate on 14 loops with and without
+I/O latency, both Table 1 variants, a plant half way to the neighbouring
+model, both reference filters, a stiffness step, a force pulse; plus a penalty below the delay and gain margin
 goals, margins.py) over the 45 (dV, A_r) points on 2 processes and writes the
 table the FMU ships (c_src/models/PIDScheduler/resources/gaham_gains.txt),
 tuning.json, margins.md (python-control margins per point, gains on a bound,
