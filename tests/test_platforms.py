@@ -25,12 +25,11 @@ LOOPS = {"paper": "paper_loop.toml", "thesis": "thesis_loop.toml"}
 LOOP_STEPS = {"paper": 3334, "thesis": 417}  # 40.008 s and 5.004 s of 12 ms
 CASES = [(loop, comp) for loop, comps in (("paper", ("signals", "pid", "plant")),
                                           ("thesis", ("plant", "controller"))) for comp in comps]
-# mingw-w64 links its own libm: its sin, cos, exp and pow differ from glibc's by 1-3 ulp
-# for some arguments (tests/test_platforms.py::test_libm_differs_only_in_the_last_bits
-# measures it), so FMUs that call them are not bit-identical on Windows. Everything else
-# (the arithmetic, sqrt, the code paths) is: PIDScheduler and AVSAPlant are.
-LIBM_BOUND = {"x86_64-windows": 1e-9}
-WINDOWS_LIBM = "mingw-w64's libm (sin, cos, exp, pow) differs from glibc's by 1-3 ulp"
+# Every FMU computes exp, expm1, sin, cos and pow with c_src/common/vsa_math.c (IEEE
+# + - * / only) and is compiled with -ffp-contract=off, so every output is bit-identical
+# on every platform. (With the platforms' own libm it was not: mingw-w64's sin, cos, exp
+# and pow differ from glibc's by 1-3 ulp, test_libm_differs_only_in_the_last_bits.)
+WINDOWS_LIBM = "mingw-w64's libm (sin, cos, exp, pow) differs from glibc's by 1-3 ulp; the FMUs do not use it"
 CROSS = [("x86_64-windows", 2), ("x86_64-windows", 3), ("aarch64-linux", 3)]
 
 
@@ -138,20 +137,15 @@ def test_cross_binary_equals_the_linux_x86_64_binary(platform, fmi, loop, comp, 
     scale = np.maximum(np.abs(ref).max(axis=0), 1e-300)
     rel = float((np.abs(val - ref) / scale).max()) if ref.size else 0.0
     name = Path(fmu).stem
-    bound = LIBM_BOUND.get(platform)
     what = (f"{loop} loop inputs, {LOOP_STEPS[loop]} steps: {total - len(differ)} of {total} outputs "
             "bit-identical to x86_64-linux")
     if differ:
         what += f"; the others within {rel:.1e} of each output's range"
-    record(f"{platform} binary ({target.runner[0]})", name, fmi, not differ or rel <= bound, what,
-           WINDOWS_LIBM if differ and platform == "x86_64-windows" else "")
+    record(f"{platform} binary ({target.runner[0]})", name, fmi, not differ, what)
     print(f"{name} fmi{fmi} {platform}: {len(differ)} of {total} differ, max relative {rel:.3g}")
-    if bound is None:
-        assert not differ, (f"{len(differ)} of {total} output values differ; first at step {differ[0][0]}: "
-                            f"{replay.from_hex(expected[differ[0][0]][differ[0][1]])!r} vs "
-                            f"{replay.from_hex(got[differ[0][0]][differ[0][1]])!r}")
-    else:
-        assert rel <= bound, f"{len(differ)} of {total} values differ, up to {rel:.3g} of the range"
+    assert not differ, (f"{len(differ)} of {total} output values differ (up to {rel:.3g} of the range); "
+                        f"first at step {differ[0][0]}: {replay.from_hex(expected[differ[0][0]][differ[0][1]])!r} "
+                        f"vs {replay.from_hex(got[differ[0][0]][differ[0][1]])!r}")
 
 
 LIBM_COLUMNS = ("sin", "cos", "exp", "pow", "sqrt", "x*y+c")
@@ -159,8 +153,8 @@ LIBM_COLUMNS = ("sin", "cos", "exp", "pow", "sqrt", "x*y+c")
 
 @pytest.mark.parametrize("platform", ["x86_64-windows", "aarch64-linux"])
 def test_libm_differs_only_in_the_last_bits(platform, wine_env, tmp_path):
-    """Why the Windows binaries of Signals, FlexibleJoint and AdaptiveController are
-    not bit-identical: on 20,000 arguments, which math functions give other bits."""
+    """Why the FMUs carry their own math (vsa_math.c): on 20,000 arguments, which of
+    the platform libm's functions give other bits than glibc's."""
     target = replay.TARGETS[platform]
     missing = target.missing()
     if missing:

@@ -1,5 +1,6 @@
 /* pid23.c - see pid23.h */
 #include "pid23.h"
+#include "vsa_math.h"
 
 #include <math.h>
 
@@ -26,7 +27,7 @@ double pid_sample(const PidState *s, const PidGains *g, double e, double Ts, Pid
     return u;
 }
 
-double lp_alpha(double tau, double Ts) { return tau > 0.0 ? exp(-Ts / tau) : 0.0; }
+double lp_alpha(double tau, double Ts) { return tau > 0.0 ? vsa_exp(-Ts / tau) : 0.0; }
 
 double lp_step(double y_prev, double x, double alpha) {
     if (alpha == 0.0) return x;

@@ -1,6 +1,7 @@
 #include <math.h>
 
 #include "ref_filter.h"
+#include "vsa_math.h"
 
 void ref_filter_init(RefFilter *f, int order, double tau, double y0) {
     f->order = order;
@@ -17,7 +18,7 @@ double ref_filter_step(RefFilter *f, double u, double h) {
         f->dy = 0.0;
         return u;
     }
-    double a = 1.0 / f->tau, e = exp(-a * h);
+    double a = 1.0 / f->tau, e = vsa_exp(-a * h);
     double x = f->y - u; /* deviation from the held input */
     if (f->order == 1) {
         f->y = u + e * x;

@@ -5,6 +5,7 @@
 #include <math.h>
 
 #include "rk45.h"
+#include "vsa_math.h"
 
 /* Butcher tableau (Dormand & Prince 1980). */
 static const double C2 = 1.0 / 5, C3 = 3.0 / 10, C4 = 4.0 / 5, C5 = 8.0 / 9;
@@ -102,7 +103,7 @@ Rk45Result rk45_integrate(Rk45Rhs f, void *ctx, int n, double *x, double t0, dou
             last_rejected = 1;
             continue;
         }
-        double fac = err > 0.0 ? SAFETY * pow(err, -0.2) : GROW_MAX;
+        double fac = err > 0.0 ? SAFETY * vsa_pow(err, -0.2) : GROW_MAX;
         fac = fmin(GROW_MAX, fmax(SHRINK_MIN, fac));
         if (err <= 1.0) {
             stats->accepted++;

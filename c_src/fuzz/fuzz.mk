@@ -4,7 +4,7 @@
 
 FUZZ_DIR := build/fuzz
 FUZZ_CC ?= cc
-FUZZ_CFLAGS := -std=c99 -O2 -Wall -Wextra -Ic_src/fmi/fmi2 -Ic_src/fmi/fmi3
+FUZZ_CFLAGS := -std=c99 -O2 -ffp-contract=off -Wall -Wextra -Ic_src/fmi/fmi2 -Ic_src/fmi/fmi3
 FUZZ_SAN := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -g -O1
 FMI_FUZZ_SRC := c_src/fuzz/fmi_fuzz.c c_src/fuzz/fmi_api.c
 FMI_FUZZ_DEPS := $(FMI_FUZZ_SRC) c_src/fuzz/fmi_api.h

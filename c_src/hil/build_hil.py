@@ -34,7 +34,7 @@ import fmugen  # noqa: E402
 VR_BASE, VR_SAFE = 100000, 200000  # as in iface.h
 PROTOCOL_SOURCES = ["protocol.c", "link.c", "iface.c"]
 TARGET_SOURCES = ["target/hil_target.c", "target/target_glue.c"]
-CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic"]
+CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Wpedantic"]  # as build_fmu.py
 
 # The proxy's own variables: (name, vr, TOML fields). Public, like the controller's.
 LINK_PARAMETERS = [

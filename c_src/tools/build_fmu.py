@@ -10,7 +10,7 @@ others are cross-compiled, and skipped with a message naming the missing
 toolchain). Every FMU carries the binaries of each platform built up to date in
 the build folder, so a host-only rebuild keeps the cross binaries of an earlier
 `--platforms all`. Each FMU carries its sources flat in sources/ so that
-`cc -shared -fPIC sources/*.c -o <Name>.so -lm` rebuilds it. Standard library only.
+`cc -shared -fPIC -ffp-contract=off sources/*.c -o <Name>.so -lm` rebuilds it. Standard library only.
 """
 import argparse
 import shutil
@@ -29,7 +29,10 @@ GLUE = C_SRC / "glue"
 GLUE_HEADERS = ["fmu_model.h", "fmu_vartable.h", "fmu_core.h", "fmu_internal.h"]
 FMI_HEADERS = {2: ["fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"],
                3: ["fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"]}
-CFLAGS = ["-std=c99", "-O2", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-Wpedantic"]
+# -ffp-contract=off on every platform: GCC and clang fuse a*b+c into one rounding where
+# the CPU has fmadd (aarch64), which would give other last bits than x86_64 (vsa_math.h)
+CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra",
+          "-Wpedantic"]
 SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all",
             "-fno-omit-frame-pointer", "-g", "-O1"]
 

@@ -566,7 +566,8 @@ def fmi3_build_description(model):
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
            '<fmiBuildDescription fmiVersion="3.0">',
            f"  <BuildConfiguration modelIdentifier={quoteattr(model.name)}>",
-           '    <SourceFileSet language="C99">']
+           # no fused multiply-add: the FMU's numbers are the same bits on every platform
+           '    <SourceFileSet language="C99" compilerOptions="-ffp-contract=off">']
     out += [f"      <SourceFile name={quoteattr(s)}/>" for s in files]
     out.append("    </SourceFileSet>")
     # external: a system library the FMU links against but does not ship

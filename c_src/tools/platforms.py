@@ -38,8 +38,7 @@ HOST = "x86_64-linux"
 # clang (in zig) warns about the "()" prototypes of the standard FMI 3 headers
 DARWIN_FLAGS = ("-fPIC", "-Wno-strict-prototypes")
 
-# -ffp-contract=off: GCC fuses a*b+c into one rounding (fmadd) on aarch64 by
-# default, which would make its results differ from x86_64's in the last bits.
+# -ffp-contract=off (no fused multiply-add) is in build_fmu.CFLAGS for every platform.
 PLATFORMS = {
     "x86_64-linux": Platform("x86_64-linux", {2: "linux64", 3: "x86_64-linux"}, ".so", ("cc",),
                              ("-fPIC",)),
@@ -48,13 +47,13 @@ PLATFORMS = {
         ("-static-libgcc", "-D__USE_MINGW_ANSI_STDIO=1"), packages="gcc-mingw-w64-x86-64 (Debian)"),
     "aarch64-linux": Platform(
         "aarch64-linux", {3: "aarch64-linux"}, ".so", ("aarch64-linux-gnu-gcc",),
-        ("-fPIC", "-ffp-contract=off"), packages="gcc-aarch64-linux-gnu libc6-dev-arm64-cross (Debian)"),
+        ("-fPIC",), packages="gcc-aarch64-linux-gnu libc6-dev-arm64-cross (Debian)"),
     "x86_64-darwin": Platform(
         "x86_64-darwin", {2: "darwin64", 3: "x86_64-darwin"}, ".dylib",
         ("zig", "cc", "-target", "x86_64-macos"), DARWIN_FLAGS, packages="ziglang (PyPI)"),
     "aarch64-darwin": Platform(
         "aarch64-darwin", {3: "aarch64-darwin"}, ".dylib", ("zig", "cc", "-target", "aarch64-macos"),
-        DARWIN_FLAGS + ("-ffp-contract=off",), packages="ziglang (PyPI)"),
+        DARWIN_FLAGS, packages="ziglang (PyPI)"),
 }
 
 

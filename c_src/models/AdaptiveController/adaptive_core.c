@@ -2,6 +2,7 @@
 #include <string.h>
 
 #include "adaptive_core.h"
+#include "vsa_math.h"
 
 void ac_coeffs_from_poles(const double p[4], double a[4]) {
     /* expand (s + p0)(s + p1)(s + p2)(s + p3) */
@@ -41,9 +42,10 @@ void ac_chain(const AcParams *p, const double z[AC_NZ], const AcInputs *in, AcCh
     double phi = in->q - in->theta, phid = in->qd - in->thetad;
     basis(p, phi, c->k, dk);
 
-    double qdd = -ag * sin(in->q) - in->tau_e / p->M; /* y'' from the measured states */
-    double f0 = ag * sin(in->q) * in->qd * in->qd - ag * cos(in->q) * qdd;
-    double y3 = -ag * cos(in->q) * in->qd, K = 0.0;
+    double sq = vsa_sin(in->q), cq = vsa_cos(in->q);
+    double qdd = -ag * sq - in->tau_e / p->M; /* y'' from the measured states */
+    double f0 = ag * sq * in->qd * in->qd - ag * cq * qdd;
+    double y3 = -ag * cq * in->qd, K = 0.0;
     c->lf4 = f0;
     for (int i = 0; i < AC_MAXP; i++) c->w1[i] = c->w3[i] = 0.0;
     for (int i = 0; i < p->n; i++) {

@@ -3,6 +3,7 @@
 
 #include "adaptive_exact.h"
 #include "matrix_exp.h"
+#include "vsa_math.h"
 
 int ac_foh_prepare(const double a[4], double tau, AcFoh *f) {
     double M[MEXP_MAX][MEXP_MAX], E[MEXP_MAX][MEXP_MAX];
@@ -65,7 +66,7 @@ static void update_exact(const AcHeld *h, double e, double dt, double *z, double
         }
     } else {
         double k = p->law == AC_UNNORMALIZED ? p->gamma : p->gamma / m2, rho = k * rr;
-        double f = rho * dt < 1e-9 ? dt : -expm1(-rho * dt) / rho; /* integral of exp(-rho t) */
+        double f = rho * dt < 1e-9 ? dt : -vsa_expm1(-rho * dt) / rho; /* integral of exp(-rho t) */
         for (int i = 0; i < n; i++) dth[i] = -k * reg[i] * e1 * f;
     }
     if (p->estimator == AC_SCALAR) { /* projection onto [K_min, K_max] */

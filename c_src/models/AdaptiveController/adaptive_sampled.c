@@ -2,6 +2,7 @@
 #include <string.h>
 
 #include "adaptive_sampled.h"
+#include "vsa_math.h"
 
 int ac_discrete_gains(const double poles[4], double h, double Kd[4]) {
     if (!(h > 0.0)) return -1;
@@ -14,7 +15,7 @@ int ac_discrete_gains(const double poles[4], double h, double Kd[4]) {
     /* desired characteristic polynomial prod (z - z_i) = z^4 + c[1] z^3 + ... + c[4] */
     double c[5] = {1.0, 0.0, 0.0, 0.0, 0.0};
     for (int i = 0; i < 4; i++) {
-        double zi = exp(-poles[i] * h);
+        double zi = vsa_exp(-poles[i] * h);
         for (int k = i + 1; k >= 1; k--) c[k] -= zi * c[k - 1];
     }
     /* Ackermann: Kd = e4' C^-1 phi(Ad), C = [Bd, Ad Bd, Ad^2 Bd, Ad^3 Bd]. Solve C' x = e4. */
@@ -86,7 +87,7 @@ static void model_rhs(const PredCtx *c, const double *x, double *dx) {
         }
     K = K < p->K_min ? p->K_min : (K > p->K_max ? p->K_max : K);
     dx[0] = x[1];
-    dx[1] = (-p->m * p->g * p->L * sin(x[0]) - x[4]) / p->M;
+    dx[1] = (-p->m * p->g * p->L * vsa_sin(x[0]) - x[4]) / p->M;
     dx[2] = x[3];
     dx[3] = (x[4] + c->u) / p->B;
     dx[4] = K * (x[1] - x[3]);

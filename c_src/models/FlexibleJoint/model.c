@@ -5,6 +5,7 @@
 
 #include "fmu_model.h"
 #include "rk45.h"
+#include "vsa_math.h"
 
 static FjParams params_of(const FmuVars *v) {
     FjParams p;
@@ -71,7 +72,7 @@ static void set_initial_state(FmuModel *m) {
 static double deformation_limit(const FjStiffness *k) {
     double lim = INFINITY;
     for (int i = 1; i < FJ_NCOEF; i++)
-        if (k->c[i] != 0.0) lim = fmin(lim, pow(FJ_BIG / (4.0 * fabs(k->c[i])), 1.0 / i));
+        if (k->c[i] != 0.0) lim = fmin(lim, vsa_pow(FJ_BIG / (4.0 * fabs(k->c[i])), 1.0 / i));
     return lim;
 }
 

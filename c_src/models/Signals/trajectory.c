@@ -1,9 +1,9 @@
 #include <math.h>
 
 #include "trajectory.h"
+#include "vsa_math.h"
 
 static const double TWO_PI = 6.283185307179586;
-static const double HALF_PI = 1.5707963267948966;
 
 void smoothstep9(double x, double d[5]) {
     static const double c[10] = {0, 0, 0, 0, 0, 126, -420, 540, -315, 70};
@@ -30,10 +30,13 @@ void trajectory_eval(const TrajectorySpec *s, double t, double d[5]) {
     double tau = t - s->delay;
     double w = TWO_PI / s->period;
     double sine[5], ramp[5];
-    for (int k = 0; k < 5; k++) sine[k] = pow(w, k) * sin(w * tau + k * HALF_PI);
+    /* d^k/dtau^k sin(w tau) = w^k sin(w tau + k pi/2): sin, cos, -sin, -cos, sin */
+    double sn = vsa_sin(w * tau), cs = vsa_cos(w * tau), wk = 1.0;
+    for (int k = 0; k < 5; k++, wk *= w) sine[k] = wk * (k % 2 ? cs : sn) * (k % 4 < 2 ? 1.0 : -1.0);
     if (s->kind == TRAJ_SMOOTHSTEP || s->kind == TRAJ_RAMPED_SINE) {
         smoothstep9(tau / s->ramp, ramp);
-        for (int k = 1; k < 5; k++) ramp[k] /= pow(s->ramp, k);
+        double rk = 1.0;
+        for (int k = 1; k < 5; k++) ramp[k] /= (rk *= s->ramp);
     }
     for (int k = 0; k < 5; k++) {
         double v = 0.0;

@@ -2,6 +2,7 @@
 #include <stdlib.h>
 
 #include "waveform.h"
+#include "vsa_math.h"
 
 static const double TWO_PI = 6.283185307179586;
 
@@ -62,7 +63,7 @@ double wave_shape(int waveform, double tau, double period, const Table *tab) {
     case WAVE_CONSTANT: return 1.0;
     case WAVE_STEP: return tau >= 0.0 ? 1.0 : 0.0;
     case WAVE_SQUARE: return frac < 0.5 ? 1.0 : -1.0;
-    case WAVE_SINE: return sin(TWO_PI * frac);
+    case WAVE_SINE: return vsa_sin(TWO_PI * frac);
     case WAVE_SAWTOOTH: return 2.0 * frac - 1.0;
     case WAVE_TRIANGLE: return frac < 0.5 ? 4.0 * frac - 1.0 : 3.0 - 4.0 * frac;
     case WAVE_TABLE: return table_eval(tab, tau);

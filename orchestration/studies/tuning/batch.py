@@ -13,10 +13,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[3]
 SOURCES = [ROOT / "c_src/batch/pid_batch.c"] + [
     ROOT / "c_src/common" / f"{n}.c"
-    for n in ("pid_sched", "pid23", "gain_table", "avsa_map", "avsa_schedule", "hammerstein", "ref_filter")]
+    for n in ("pid_sched", "pid23", "gain_table", "avsa_map", "avsa_schedule", "hammerstein", "ref_filter",
+              "vsa_math")]
 HEADERS = list((ROOT / "c_src/common").glob("*.h")) + [ROOT / "c_src/batch/pid_batch.h"]
 LIB = ROOT / "build/batch/libpidbatch.so"
-CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
+CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-Wall", "-Wextra", "-Wpedantic",
+          "-Werror"]
 
 PB_LITERAL, PB_RMSE, PB_DU_RMS, PB_SS_ERR, PB_OVERSHOOT, PB_SAT_FRAC, PB_NMETRICS = range(7)
 METRIC_NAMES = ("literal", "rmse", "du_rms", "ss_err", "overshoot", "sat_frac")
