@@ -1,7 +1,7 @@
 """The HIL target firmware (c_src/hil/firmware) in QEMU's Cortex-M3 machine
 mps2-an385, its link UART on a pty that the proxy FMU opens as its serial
-port: the closed loops give the in-process results (bit for bit where the
-same arithmetic runs; the libm differences found and bounded), the fault
+port: the closed loops give the in-process results bit for bit (the cores
+compute exp, sin, cos and pow with vsa_math.c, not with newlib), the fault
 behaviours of the Linux hil-target hold, and the Due build fits the SAM3X8E.
 Short slices here; the full runs and the cycle counts are in
 tests/bench/bench_firmware.py."""
@@ -65,23 +65,17 @@ def run_pair(config, component, controller, target, tmp_path, stop, **overrides)
 def test_scenario_5_1_pidscheduler_on_the_firmware(qemu, tmp_path):
     target = qemu("PIDScheduler")
     config = CONFIGS / "paper_5_1_gaham.toml"
-    # Without gain smoothing the controller calls no libm function that newlib
-    # computes differently: bit-identical. 6 s: both reference steps and a gain change.
-    ref, swapped, diff = run_pair(config, "pid", "PIDScheduler", target, tmp_path, 6.0,
-                                  **{"pid.gain_tau": 0.0})
+    # The default gain smoothing (gain_tau = 0.05 s) calls exp(-Ts / gain_tau), where
+    # newlib's exp is 1 ulp below glibc's: vsa_exp gives both the same bits, so the
+    # run is bit-identical. 6 s: both reference steps and a gain change.
+    ref, swapped, diff = run_pair(config, "pid", "PIDScheduler", target, tmp_path, 6.0)
     assert all(n == 0 for n, _ in diff.values()), diff
     assert np.ptp(np.asarray(swapped["plant.theta"])) > 0.5  # the loop moved
-    # the same in Jacobi order (every component reads the outputs of the last step)
+    # the same in Jacobi order (every component reads the outputs of the last step),
+    # and without gain smoothing (no exp at all)
     ref, swapped, diff = run_pair(config, "pid", "PIDScheduler", target, tmp_path, 3.0,
                                   **{"pid.gain_tau": 0.0, "simulation.algorithm": "jacobi"})
     assert all(n == 0 for n, _ in diff.values()), diff
-    # With it (the default, gain_tau = 0.05 s), exp(-Ts / gain_tau) is newlib's,
-    # 1 ulp below glibc's: gains and voltages differ in the last bits only.
-    ref, swapped, diff = run_pair(config, "pid", "PIDScheduler", target, tmp_path, 6.0)
-    for name, (n, worst) in diff.items():
-        scale = max(1.0, float(np.max(np.abs(np.asarray(ref[name])))))
-        assert worst <= 1e-12 * scale, (name, n, worst)
-    assert any(n for n, _ in diff.values())  # if this fails, the libs agree: make the test exact
     stats = target.stats()
     assert stats and stats["steps"] >= 500 and stats["bad_frames"] == 0, target.debug()
 
@@ -91,14 +85,9 @@ def test_thesis_loop_adaptive_controller_on_the_firmware(qemu, tmp_path):
     # 1.2 s of the 5 s loop (the estimator's integration is slow under QEMU)
     ref, swapped, diff = run_pair(CONFIGS / "thesis_scalar_12ms.toml", "controller",
                                   "AdaptiveController", target, tmp_path, 1.2)
-    # sin and cos in the law (newlib's fdlibm vs glibc: 1 ulp apart at some
-    # arguments) feed the estimator, and pow the step control of its integration
-    # (rtol 1e-8): the differences stay near that tolerance.
-    bounds = {"plant.q": 1e-12, "controller.e": 1e-12, "plant.theta": 1e-10, "plant.phi": 1e-10,
-              "controller.tau": 1e-6, "controller.K_hat": 1e-6, "controller.c0_hat": 1e-6,
-              "controller.e_aug": 1e-6, "plant.K": 1e-7, "plant.tau_e": 1e-8}
-    for name, (n, worst) in diff.items():
-        assert worst <= bounds.get(name, 0.0), (name, n, worst)
+    # sin and cos in the law, pow in the step control of the estimator's integration:
+    # all vsa_math, so bit-identical (with newlib's they differed by up to 1.8e-8 in K_hat)
+    assert all(n == 0 for n, _ in diff.values()), diff
     assert float(np.max(np.abs(np.asarray(swapped["controller.K_hat"]) - 30.0))) > 1.0  # it adapted
 
 
@@ -111,13 +100,8 @@ def test_the_due_option_exact_linear_through_the_proxy(qemu, tmp_path):
            "controller.predict_substeps": 2}
     ref, swapped, diff = run_pair(CONFIGS / "thesis_polynomial_12ms_one_step_ahead.toml",
                                   "controller", "AdaptiveController", target, tmp_path, 1.2, **due)
-    # no step control and no exp on this path: only sin and cos (1 ulp apart) differ
-    bounds = {"plant.q": 1e-12, "controller.e": 1e-12, "plant.theta": 1e-12, "plant.phi": 1e-12,
-              "controller.tau": 1e-8, "controller.K_hat": 1e-8, "controller.c0_hat": 1e-8,
-              "controller.c1_hat": 1e-8, "controller.c2_hat": 1e-7, "controller.e_aug": 1e-8,
-              "plant.K": 1e-8, "plant.tau_e": 1e-9}
-    for name, (n, worst) in diff.items():
-        assert worst <= bounds.get(name, 0.0), (name, n, worst)
+    # sin, cos and expm1 on this path: vsa_math, so bit-identical
+    assert all(n == 0 for n, _ in diff.values()), diff
     assert abs(float(np.asarray(swapped["controller.c2_hat"])[-1])) > 1000.0  # it identified K(phi)
     rk45 = co.run(CONFIGS / "thesis_polynomial_12ms_one_step_ahead.toml", out=False, stop=1.2)
     # against the rk45 default: the option's accuracy cost (README: 0.4 N.m/rad, 0.05 N.m)
@@ -253,3 +237,16 @@ def test_the_libm_functions_the_controllers_call_differ_by_one_ulp_at_most(tmp_p
     assert (first_f, first_x) == ("exp", -0.24) and first_y != math.exp(-0.24)
     assert all(count[f] >= 4000 for f in host)
     print("values that differ by 1 ulp:", {f: f"{differ[f]} of {count[f]}" for f in host})
+
+
+def test_vsa_math_gives_the_host_bits_in_the_firmware(tmp_path):
+    """Why the loops above are bit-identical: vsa_math.c built for the Cortex-M3
+    (soft-float, newlib) returns, at the same 12,001 arguments, the same bits as
+    the host's build, where newlib's own functions differed on hundreds."""
+    from support import vsa_math_lib
+    host = vsa_math_lib.build(tmp_path)
+    fns = {"exp": host.vsa_exp, "sin": host.vsa_sin, "cos": host.vsa_cos, "pow": lambda x: host.vsa_pow(x, -0.2)}
+    values = qf.libm_probe(tmp_path, vsa_math=True)
+    assert len(values) >= 16000
+    differ = [(f, x, y, fns[f](x)) for f, x, y in values if struct.pack("<d", fns[f](x)) != struct.pack("<d", y)]
+    assert not differ, f"{len(differ)} of {len(values)} differ, first {differ[0]}"

@@ -184,6 +184,33 @@ def test_libm_differs_only_in_the_last_bits(platform, wine_env, tmp_path):
         assert all(count == 0 for count, _ in found.values()), found
 
 
+@pytest.mark.parametrize("platform", ["x86_64-windows", "aarch64-linux"])
+def test_vsa_math_gives_the_same_bits_on_every_platform(platform, wine_env, tmp_path):
+    """The same probe over the FMUs' own functions (c_src/common/vsa_math.c, built
+    with the FMUs' -ffp-contract=off): no value differs in any bit."""
+    target = replay.TARGETS[platform]
+    missing = target.missing()
+    if missing:
+        pytest.skip(f"{', '.join(missing)} not found: install the Debian packages {target.packages}")
+    source = Path(replay.__file__).with_name("libm_probe.c")
+    common = REPO / "c_src" / "common"
+    outputs = {}
+    for t in (replay.TARGETS["x86_64-linux"], target):
+        exe = tmp_path / ("vsa-probe-" + t.exe)
+        subprocess.run([*t.compiler, "-std=c99", "-O2", "-ffp-contract=off", "-DPROBE_VSA_MATH", f"-I{common}",
+                        str(source), str(common / "vsa_math.c"), "-o", str(exe), "-lm"], check=True,
+                       capture_output=True)
+        r = subprocess.run([*t.runner, str(exe), "20000"], capture_output=True, text=True, check=True,
+                           env=wine_env if t.windows_paths else None)
+        outputs[t.platform] = r.stdout.replace("\r\n", "\n").splitlines()
+    host, got = outputs["x86_64-linux"], outputs[platform]
+    assert len(host) == len(got) == 20000
+    differ = [i for i, (a, b) in enumerate(zip(host, got)) if a != b]
+    record(f"{platform} vsa_math", "vsa_math_probe (sin cos exp pow)", "-", not differ,
+           f"{20000 - len(differ)} of 20000 rows bit-identical to x86_64-linux")
+    assert not differ, f"{len(differ)} of 20000 rows differ, first: {host[differ[0]]} vs {got[differ[0]]}"
+
+
 DARWIN = [("x86_64-darwin", 2), ("x86_64-darwin", 3), ("aarch64-darwin", 3)]
 LINKER_SYMBOLS = {"___dso_handle", "__mh_dylib_header"}  # put into every dylib by the linker
 

@@ -3,40 +3,21 @@ calls) against mpmath at 200 bits: the error in ulps of the correctly rounded
 result, on dense samples of the arguments the models use and across the whole
 double range, and the special values of C99 Annex F. The worst errors found are
 printed and recorded in the compatibility table's records."""
-import ctypes
 import math
-import shutil
-import subprocess
 
 import numpy as np
 import pytest
 
 mpmath = pytest.importorskip("mpmath", reason="mpmath not installed: pip install -r requirements.txt")
-from support.fmu_harness import REPO  # noqa: E402
+from support import vsa_math_lib  # noqa: E402
 
-SOURCE = REPO / "c_src" / "common" / "vsa_math.c"
 BOUND_ULP = 1.0  # every result within 1 ulp of the exact value (below 1: faithful rounding)
 INF, NAN = math.inf, math.nan
 
 
 @pytest.fixture(scope="module")
 def vm(tmp_path_factory):
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        pytest.fail("no C compiler (cc) on PATH: install gcc")
-    lib = tmp_path_factory.mktemp("vsa_math") / "libvsa_math.so"
-    cmd = [cc, "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-ffp-contract=off",
-           "-shared", "-fPIC", str(SOURCE), "-o", str(lib)]
-    result = subprocess.run(cmd, capture_output=True, text=True)
-    assert result.returncode == 0, f"{' '.join(cmd)}\n{result.stderr}"
-    so = ctypes.CDLL(str(lib))
-    d = ctypes.c_double
-    for name in ("exp", "expm1", "sin", "cos"):
-        getattr(so, f"vsa_{name}").argtypes = [d]
-    so.vsa_pow.argtypes = [d, d]
-    for name in ("exp", "expm1", "sin", "cos", "pow"):
-        getattr(so, f"vsa_{name}").restype = d
-    return so
+    return vsa_math_lib.build(tmp_path_factory.mktemp("vsa_math"))
 
 
 EXACT = {"exp": mpmath.exp, "expm1": mpmath.expm1, "sin": mpmath.sin, "cos": mpmath.cos,

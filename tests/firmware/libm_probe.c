@@ -2,8 +2,21 @@
  * (QEMU mps2-an385), printed bit for bit on the debug UART: one line
  * "<f> <x> <y>" per value (hex of the float64s; pow: x is the base, y the
  * result, the exponent is -0.2 as in rk45.c's step control), then "end".
- * test_hil_firmware.py compares them with the host's glibc. */
+ * test_hil_firmware.py compares them with the host's glibc; built with
+ * -DPROBE_VSA_MATH and vsa_math.c, the same for the FMUs' own functions. */
 #include <math.h>
+#ifdef PROBE_VSA_MATH
+#include "vsa_math.h"
+#define EXP vsa_exp
+#define SIN vsa_sin
+#define COS vsa_cos
+#define POW vsa_pow
+#else
+#define EXP exp
+#define SIN sin
+#define COS cos
+#define POW pow
+#endif
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
@@ -37,19 +50,19 @@ int main(void) {
     board_init();
     setvbuf(stdout, NULL, _IONBF, 0);
     volatile double ts = 0.012, tau = 0.05; /* not folded by the compiler (it rounds exactly) */
-    put("exp", -ts / tau, exp(-ts / tau));  /* PIDScheduler's default gain smoothing */
+    put("exp", -ts / tau, EXP(-ts / tau));  /* PIDScheduler's default gain smoothing */
     for (int i = 0; i < N; i++) {
         double x = uniform(-2.0, 0.0); /* exp(-Ts / tau) */
-        put("exp", x, exp(x));
+        put("exp", x, EXP(x));
     }
     for (int i = 0; i < N; i++) {
         double x = uniform(-3.2, 3.2); /* joint angles */
-        put("sin", x, sin(x));
-        put("cos", x, cos(x));
+        put("sin", x, SIN(x));
+        put("cos", x, COS(x));
     }
     for (int i = 0; i < N; i++) {
-        double x = exp(uniform(-12.0, 6.0)); /* an error norm */
-        put("pow", x, pow(x, -0.2));
+        double x = EXP(uniform(-12.0, 6.0)); /* an error norm */
+        put("pow", x, POW(x, -0.2));
     }
     printf("end\n");
     for (;;) {

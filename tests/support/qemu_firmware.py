@@ -172,20 +172,24 @@ def instructions(ticks):
     return ticks * 1e9 / QEMU_HZ
 
 
-def libm_probe(workdir):
+def libm_probe(workdir, vsa_math=False):
     """newlib's (exp | sin | cos | pow) values from tests/firmware/libm_probe.c
-    run in QEMU: a list of (function, x, y) as float64s."""
+    run in QEMU (vsa_math: c_src/common/vsa_math.c's instead): a list of
+    (function, x, y) as float64s."""
     sys.path.insert(0, str(BUILD.parent))
     import build_firmware as bf
     fw = BUILD.parent
-    elf = Path(workdir) / "libm_probe.elf"
-    cmd = [bf.CC, *bf.CPU, *bf.CFLAGS, "-Werror", f"-I{fw}", str(ROOT / "tests" / "firmware" / "libm_probe.c"),
-           str(fw / "fw_sys.c"), str(fw / "cortexm.c"), str(fw / "board_qemu.c"), f"-L{fw}",
+    name = "vsa_math_probe" if vsa_math else "libm_probe"
+    elf = Path(workdir) / f"{name}.elf"
+    common = ROOT / "c_src" / "common"
+    extra = ["-DPROBE_VSA_MATH", f"-I{common}", str(common / "vsa_math.c")] if vsa_math else []
+    cmd = [bf.CC, *bf.CPU, *bf.CFLAGS, "-Werror", f"-I{fw}", *extra,
+           str(ROOT / "tests" / "firmware" / "libm_probe.c"), str(fw / "fw_sys.c"), str(fw / "cortexm.c"), str(fw / "board_qemu.c"), f"-L{fw}",
            f"-T{fw / 'board_qemu.ld'}", "--specs=nano.specs", "-nostartfiles", "-Wl,--gc-sections",
            "-o", str(elf), "-lm"]
     r = subprocess.run(cmd, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    out = Path(workdir) / "libm_probe.txt"
+    out = Path(workdir) / f"{name}.txt"
     proc = subprocess.Popen(["qemu-system-arm", "-M", "mps2-an385", "-nodefaults", "-display", "none",
                              "-serial", "null", "-serial", f"file:{out}", "-kernel", str(elf)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
