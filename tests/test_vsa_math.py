@@ -1,9 +1,10 @@
 """c_src/common/vsa_math.c (the exp, expm1, sin, cos and pow every numerical core
 calls) against mpmath at 200 bits: the error in ulps of the correctly rounded
 result, on dense samples of the arguments the models use and across the whole
-double range, and the special values of C99 Annex F. The worst errors found are
-printed and recorded in the compatibility table's records."""
+double range, and the special values of C99 Annex F (the worst errors found are
+printed; c_src/README.md has the figures). And that no FMU calls libm's instead."""
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -142,3 +143,30 @@ def test_sin_and_cos_stay_in_range_and_deterministic_beyond_2_pow_50(vm):
         s, c = vm.vsa_sin(x), vm.vsa_cos(x)
         assert -1.0 <= s <= 1.0 and -1.0 <= c <= 1.0, (x, s, c)
         assert same(s, vm.vsa_sin(x)) and same(-s, vm.vsa_sin(-x)) and same(c, vm.vsa_cos(-x))
+
+
+LIBM_TRANSCENDENTALS = {"sin", "cos", "tan", "exp", "exp2", "expm1", "log", "log2", "log10", "log1p", "pow",
+                        "atan", "atan2", "asin", "acos", "sinh", "cosh", "tanh", "hypot", "cbrt"}
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_no_fmu_calls_the_platform_libm_for_transcendentals(fmi, tmp_path):
+    """One source of truth: a core that called libm's sin or exp again would give
+    other bits on Windows and in the firmware. Their host binaries import none."""
+    import subprocess
+    import zipfile
+    from support.fmu_harness import FMU_DIR
+    if shutil.which("nm") is None:
+        pytest.skip("nm not found: install the Debian package binutils")
+    folder = FMU_DIR if fmi == 2 else FMU_DIR / "fmi3"
+    fmus = sorted(folder.glob("*.fmu"))
+    assert fmus, f"no FMUs in {folder}: run make fmus"
+    for fmu in fmus:
+        member = f"binaries/{'linux64' if fmi == 2 else 'x86_64-linux'}/{fmu.stem}.so"
+        lib = tmp_path / f"{fmu.stem}-{fmi}.so"
+        with zipfile.ZipFile(fmu) as z:
+            lib.write_bytes(z.read(member))
+        nm = subprocess.run(["nm", "-D", "--undefined-only", str(lib)], capture_output=True, text=True,
+                            check=True).stdout
+        imported = {line.split()[-1].split("@")[0] for line in nm.splitlines() if line.strip()}
+        assert not imported & LIBM_TRANSCENDENTALS, (fmu.name, sorted(imported & LIBM_TRANSCENDENTALS))
