@@ -28,6 +28,10 @@
 #define PIO2_1 0x1.921fb54442d18p+0
 #define PIO2_2 0x1.1a62633145c07p-54
 #define PIO2_3 -0x1.f1976b7ed8fbcp-110
+#define PIO2_1H 0x1.921fb58000000p+0 /* Veltkamp's split of PIO2_1 and PIO2_2 */
+#define PIO2_1L -0x1.dde9740000000p-27
+#define PIO2_2H 0x1.1a62630000000p-54
+#define PIO2_2L 0x1.8a2e038000000p-81
 #define PIO4 0x1.921fb54442d18p-1
 #define INV_PIO2 0x1.45f306dc9c883p-1
 #define LN2_HI 0x1.62e42fefa3800p-1
@@ -84,6 +88,24 @@ static void two_prod(double a, double b, double *hi, double *lo) {
     double p = a * b;
     *hi = p;
     *lo = ((ah * bh - p) + ah * bl + al * bh) + al * bl;
+}
+
+/* a * a = hi + lo exactly: two_prod with the one split */
+static void two_sq(double a, double *hi, double *lo) {
+    const double split = 134217729.0;
+    double ca = split * a, ah = ca - (ca - a), al = a - ah;
+    double p = a * a;
+    *hi = p;
+    *lo = ((ah * ah - p) + ah * al + al * ah) + al * al;
+}
+
+/* n * c = hi + lo exactly for an integer 0 <= n < 2^26 and c = ch + cl split as
+ * two_prod splits it (ch 26 bits, cl 27): n ch and n cl are exact, and the result
+ * is the same as two_prod's, with no splitting at run time */
+static void two_prod_small(double n, double c, double ch, double cl, double *hi, double *lo) {
+    double p = n * c;
+    *hi = p;
+    *lo = (n * ch - p) + n * cl;
 }
 
 /* round to nearest integer (halves away from zero), |t| < 2^62 */
@@ -179,7 +201,7 @@ static double sin_kernel(double r, double rr) {
  * r^2 and of 1 - r^2/2 are carried separately (two_prod, two-sum). */
 static double cos_kernel(double r, double rr) {
     double z, ze;
-    two_prod(r, r, &z, &ze);
+    two_sq(r, &z, &ze);
     double p = 1.0 / 20922789888000.0; /* 1/16! */
     p = -1.0 / 87178291200.0 + z * p;
     p = 1.0 / 479001600.0 + z * p;
@@ -213,9 +235,14 @@ static int trig_reduce(double ax, double *r, double *rr) {
     }
     double n = nearest_int(ax * INV_PIO2);
     double p, pe, q, qe, h, l, e;
-    two_prod(n, PIO2_1, &p, &pe);
+    if (n < 0x1p26) { /* |x| < 1.05e8: the cheaper exact products */
+        two_prod_small(n, PIO2_1, PIO2_1H, PIO2_1L, &p, &pe);
+        two_prod_small(n, PIO2_2, PIO2_2H, PIO2_2L, &q, &qe);
+    } else {
+        two_prod(n, PIO2_1, &p, &pe);
+        two_prod(n, PIO2_2, &q, &qe);
+    }
     two_sum(ax - p, -pe, &h, &l);
-    two_prod(n, PIO2_2, &q, &qe);
     two_sum(h, -q, &h, &e);
     l = ((l + e) - qe) - n * PIO2_3;
     fast_two_sum(h, l, &h, &l);
