@@ -117,9 +117,20 @@ def test_fmi_sim_runs_the_fmu_like_fmpy_or_names_its_own_limitation(path, tmp_pa
               " t_(k+1) - t_k is not 0.012 exactly at every step"))
 
 
+def _as_fmi_sim_interpolates(t, v, k):
+    """The input value fmi-sim 0.7.0 sets at t_k (its sim/interpolation.rs, Linear): on a
+    knot it takes the segment that ends there, v_(k-1) + f (v_k - v_(k-1)) with
+    f = (t_k - t_(k-1)) / (t_k - t_(k-1)) = 1, which can round to 1 ulp off v_k."""
+    if k == 0:
+        return float(v[0])
+    f = (t[k] - t[k - 1]) / (t[k] - t[k - 1])
+    return float(v[k - 1] + f * (v[k] - v[k - 1]))
+
+
 def _drive(path, t, names, cols, outputs, stop):
     """The FMU through fmpy with fmi-sim's call sequence: at each t_k read the outputs,
-    set the inputs to their value at t_k, doStep(t_k, h) with the constant h."""
+    set the inputs to the value fmi-sim interpolates at t_k, doStep(t_k, h) with the
+    constant h."""
     f = Fmu(path)
     try:
         for n in names:
@@ -132,7 +143,7 @@ def _drive(path, t, names, cols, outputs, stop):
             if k == len(t) - 1:
                 break
             for n in names:
-                assert f.set(n, float(cols[n][k])) == OK, f.messages()
+                assert f.set(n, _as_fmi_sim_interpolates(t, cols[n], k)) == OK, f.messages()
             assert f.do_step(float(tk), STEP) == OK, f.messages()
         return out
     finally:
