@@ -12,7 +12,7 @@ import pytest
 mpmath = pytest.importorskip("mpmath", reason="mpmath not installed: pip install -r requirements.txt")
 from support import vsa_math_lib  # noqa: E402
 
-BOUND_ULP = 1.0  # every result within 1 ulp of the exact value (below 1: faithful rounding)
+BOUND_ULP = 0.75  # every result within 0.75 ulp of the exact value (below 1: faithful rounding)
 INF, NAN = math.inf, math.nan
 
 

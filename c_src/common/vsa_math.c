@@ -13,7 +13,7 @@
  * Polynomial coefficients are Taylor's, 1/n! (each n! below is an integer
  * whose odd part fits in 53 bits, so 1.0 / n! is one correctly rounded
  * division); the degrees are chosen so the first omitted term is below
- * 2^-60 of the result on the reduced range (figures at each polynomial).
+ * 2^-58 of the result on the reduced range (figures at each polynomial).
  */
 #include "vsa_math.h"
 
@@ -67,7 +67,8 @@ static double scale2(double v, int k) {
     return v * pow2(k);
 }
 
-/* (hi, lo) with hi + lo = a + b exactly (Knuth), and for |a| >= |b| (Dekker) */
+/* hi + lo = a + b exactly: two_sum for any a, b (Knuth), fast_two_sum for
+ * |a| >= |b| (Dekker) */
 static void two_sum(double a, double b, double *hi, double *lo) {
     double s = a + b, bb = s - a;
     *hi = s;
@@ -113,12 +114,13 @@ static double nearest_int(double t) { return (double)(int64_t)(t < 0.0 ? t - 0.5
 
 /* ---- exp and expm1 ------------------------------------------------------ */
 
-/* expm1(r) = r + q, q = r^2 (1/2! + r/3! + ... + r^11/13!), for |r| <= ln2/2 +
- * 2^-40: the first omitted term, r^14/14!, is below 4.4e-18 (2^-57.6) of r^2
- * there, i.e. below 2^-59 of the result. Returns q: the callers add r and q
- * to what they add them to with one rounding at the end. */
+/* expm1(r) = r + q, q = r^2 (1/2! + r/3! + ... + r^12/14!), for |r| <= ln2/2 +
+ * 2^-40: the first omitted term, r^15/15!, is below 9.6e-20 there, 2^-61 of
+ * |expm1(r)| and 2^-63 of exp(r), relative to r^15/15! at the ends. Returns q: the callers add r and q to what they add them to with one
+ * rounding at the end. */
 static double expm1_tail(double r) {
-    double p = 1.0 / 6227020800.0; /* 1/13! */
+    double p = 1.0 / 87178291200.0; /* 1/14! */
+    p = 1.0 / 6227020800.0 + r * p;
     p = 1.0 / 479001600.0 + r * p;
     p = 1.0 / 39916800.0 + r * p;
     p = 1.0 / 3628800.0 + r * p;
@@ -181,11 +183,12 @@ double vsa_expm1(double x) {
 
 /* ---- sin and cos -------------------------------------------------------- */
 
-/* sin(r + rr) for |r| <= pi/4 + 2^-40, |rr| <= ulp(r): Taylor to r^15; the
- * first omitted term r^17/17! is below 1.1e-19 of |r| there. */
+/* sin(r + rr) for |r| <= pi/4 + 2^-40, |rr| <= ulp(r): Taylor to r^17; the
+ * first omitted term r^19/19! is below 8.4e-20 there (2^-63 of sin r). */
 static double sin_kernel(double r, double rr) {
     double z = r * r;
-    double p = -1.0 / 1307674368000.0; /* -1/15! */
+    double p = 1.0 / 355687428096000.0; /* 1/17! */
+    p = -1.0 / 1307674368000.0 + z * p;
     p = 1.0 / 6227020800.0 + z * p;
     p = -1.0 / 39916800.0 + z * p;
     p = 1.0 / 362880.0 + z * p;
@@ -197,7 +200,7 @@ static double sin_kernel(double r, double rr) {
 }
 
 /* cos(r + rr), same range: 1 - r^2/2 + r^4 (1/4! - ... + r^12/16!); the first
- * omitted term r^18/18! is below 2.1e-18 of the result there. The rounding of
+ * omitted term r^18/18! is below 2.1e-18 there (2^-58 of cos r >= 0.707). The rounding of
  * r^2 and of 1 - r^2/2 are carried separately (two_prod, two-sum). */
 static double cos_kernel(double r, double rr) {
     double z, ze;

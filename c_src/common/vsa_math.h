@@ -10,7 +10,7 @@
  * excess precision (FLT_EVAL_METHOD == 0, checked in vsa_math.c).
  *
  * Accuracy (tests/test_vsa_math.py against mpmath; figures in c_src/README.md):
- * below 1 ulp on the ranges the models use and on the edge cases tested.
+ * below 0.75 ulp on the ranges the models use and on the edge cases tested.
  * Special values follow C99 Annex F: NaN in -> NaN out, exp(-inf) = 0,
  * exp overflow -> +inf, underflow -> subnormal or +0, expm1(-0) = -0,
  * sin(-0) = -0, sin/cos(+-inf) = NaN, and pow's cases of Annex F.9.4.4.
