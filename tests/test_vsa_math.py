@@ -149,11 +149,27 @@ LIBM_TRANSCENDENTALS = {"sin", "cos", "tan", "exp", "exp2", "expm1", "log", "log
                         "atan", "atan2", "asin", "acos", "sinh", "cosh", "tanh", "hypot", "cbrt"}
 
 
+def _imported_symbols(lib):
+    import subprocess
+    nm = subprocess.run(["nm", "-D", "--undefined-only", str(lib)], capture_output=True, text=True,
+                        check=True).stdout
+    return {line.split()[-1].split("@")[0] for line in nm.splitlines() if line.strip()}
+
+
+def test_the_batch_evaluator_calls_no_libm_transcendental_either(tmp_path):
+    """The tuning's batch evaluator runs the FMUs' cores: the same functions."""
+    if shutil.which("nm") is None:
+        pytest.skip("nm not found: install the Debian package binutils")
+    from orchestration.studies.tuning import batch
+    lib = tmp_path / "libpidbatch.so"
+    batch.build(lib)
+    assert not _imported_symbols(lib) & LIBM_TRANSCENDENTALS
+
+
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_no_fmu_calls_the_platform_libm_for_transcendentals(fmi, tmp_path):
     """One source of truth: a core that called libm's sin or exp again would give
     other bits on Windows and in the firmware. Their host binaries import none."""
-    import subprocess
     import zipfile
     from support.fmu_harness import FMU_DIR
     if shutil.which("nm") is None:
@@ -166,7 +182,5 @@ def test_no_fmu_calls_the_platform_libm_for_transcendentals(fmi, tmp_path):
         lib = tmp_path / f"{fmu.stem}-{fmi}.so"
         with zipfile.ZipFile(fmu) as z:
             lib.write_bytes(z.read(member))
-        nm = subprocess.run(["nm", "-D", "--undefined-only", str(lib)], capture_output=True, text=True,
-                            check=True).stdout
-        imported = {line.split()[-1].split("@")[0] for line in nm.splitlines() if line.strip()}
+        imported = _imported_symbols(lib)
         assert not imported & LIBM_TRANSCENDENTALS, (fmu.name, sorted(imported & LIBM_TRANSCENDENTALS))
