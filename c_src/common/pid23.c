@@ -29,6 +29,21 @@ double pid_sample(const PidState *s, const PidGains *g, double e, double Ts, Pid
 
 double lp_alpha(double tau, double Ts) { return tau > 0.0 ? vsa_exp(-Ts / tau) : 0.0; }
 
+void lp_alpha_cache_init(LpAlphaCache *m) {
+    m->tau = -1.0; /* lp_alpha(-1, -1) is 0: a valid entry, no NaN in the state */
+    m->Ts = -1.0;
+    m->alpha = 0.0;
+}
+
+double lp_alpha_cached(LpAlphaCache *m, double tau, double Ts) {
+    if (!(m->tau == tau && m->Ts == Ts)) {
+        m->tau = tau;
+        m->Ts = Ts;
+        m->alpha = lp_alpha(tau, Ts);
+    }
+    return m->alpha;
+}
+
 double lp_step(double y_prev, double x, double alpha) {
     if (alpha == 0.0) return x;
     return y_prev + (1.0 - alpha) * (x - y_prev);

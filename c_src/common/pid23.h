@@ -43,6 +43,13 @@ double pid_sample(const PidState *s, const PidGains *g, double e, double Ts, Pid
  * i.e. (1 - alpha) / (1 - alpha q^-1): the pole of 1/(1 + tau s) matched at Ts.
  * tau = 0 gives alpha = 0 (y = x). */
 double lp_alpha(double tau, double Ts);
+/* lp_alpha of the last (tau, Ts) asked for: the exp is computed again only when
+ * they change, which for a controller means once (it is most of a sample's cost). */
+typedef struct {
+    double tau, Ts, alpha;
+} LpAlphaCache;
+void lp_alpha_cache_init(LpAlphaCache *m);
+double lp_alpha_cached(LpAlphaCache *m, double tau, double Ts);
 double lp_step(double y_prev, double x, double alpha);
 
 #endif

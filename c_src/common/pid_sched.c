@@ -34,6 +34,8 @@ void sched_init(const SchedConfig *c, SchedState *s, double theta_ref_deg, doubl
     double dV = clamp(config_dv(c, theta_ref_deg, stiffness_ref), 0.0, c->v_max);
     for (i = 0; i < AVSA_NMODELS; i++) pid_reset(&s->pid[i]);
     s->amp = fabs(theta_ref_deg);
+    lp_alpha_cache_init(&s->gain_alpha);
+    lp_alpha_cache_init(&s->switch_alpha);
     s->g = gain_table_lookup(&c->table, dV, s->amp);
     s->active = ls_index(dV);
     s->u_prev = 0.0;
@@ -55,7 +57,7 @@ static double gaham(const SchedConfig *c, const SchedState *s, double theta_ref_
     PidGains target;
     next->amp = amplitude(c, s->amp, theta_ref_deg);
     target = gain_table_lookup(&c->table, dV, next->amp);
-    next->g = smooth(&s->g, &target, lp_alpha(c->gain_tau, c->Ts));
+    next->g = smooth(&s->g, &target, lp_alpha_cached(&next->gain_alpha, c->gain_tau, c->Ts));
     out->A_r = next->amp;
     out->g = next->g;
     out->active = 0;
@@ -77,7 +79,7 @@ static double ls(const SchedConfig *c, const SchedState *s, double dV, double e,
             u_soft = s->u_prev - u_pid[k];
         }
         if (soft) {
-            u_soft *= lp_alpha(1.0 / c->switch_pole, c->Ts);
+            u_soft *= lp_alpha_cached(&next->switch_alpha, 1.0 / c->switch_pole, c->Ts);
             if (fabs(u_soft) < c->switch_tol) soft = false;
         }
         u = soft ? u_pid[k] + u_soft : u_pid[k];
@@ -87,7 +89,7 @@ static double ls(const SchedConfig *c, const SchedState *s, double dV, double e,
             u_soft = s->u_prev;
         }
         if (soft) {
-            u_soft = lp_step(u_soft, u_pid[k], lp_alpha(1.0 / c->switch_pole, c->Ts));
+            u_soft = lp_step(u_soft, u_pid[k], lp_alpha_cached(&next->switch_alpha, 1.0 / c->switch_pole, c->Ts));
             if (fabs(u_soft - u_pid[k]) < c->switch_tol) soft = false;
         }
         u = soft ? u_soft : u_pid[k];

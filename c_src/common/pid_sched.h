@@ -53,6 +53,7 @@ typedef struct {
     bool soft;                  /* LS: eq. 22 engaged in the last sample */
     double u_soft; /* LS: eq. 22 filter output (bumpless: the jump left) of the last sample, V */
     double amp;    /* GAHAM: A_r of the last sample, deg */
+    LpAlphaCache gain_alpha, switch_alpha; /* eq. 25's and eq. 22's filter coefficients */
 } SchedState;
 
 typedef struct {

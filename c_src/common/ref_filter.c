@@ -8,6 +8,9 @@ void ref_filter_init(RefFilter *f, int order, double tau, double y0) {
     f->tau = tau;
     f->y = y0;
     f->dy = 0.0;
+    f->e_tau = -1.0; /* no tau > 0 matches: the first step computes e */
+    f->e_h = -1.0;
+    f->e = 0.0;
 }
 
 double ref_filter_output(const RefFilter *f, double u) { return f->tau > 0.0 ? f->y : u; }
@@ -18,7 +21,13 @@ double ref_filter_step(RefFilter *f, double u, double h) {
         f->dy = 0.0;
         return u;
     }
-    double a = 1.0 / f->tau, e = vsa_exp(-a * h);
+    double a = 1.0 / f->tau, e;
+    if (!(f->e_tau == f->tau && f->e_h == h)) {
+        f->e_tau = f->tau;
+        f->e_h = h;
+        f->e = vsa_exp(-a * h);
+    }
+    e = f->e;
     double x = f->y - u; /* deviation from the held input */
     if (f->order == 1) {
         f->y = u + e * x;

@@ -14,6 +14,7 @@ typedef struct {
     double tau; /* s, >= 0 */
     double y;   /* output */
     double dy;  /* its derivative (order 2) */
+    double e_tau, e_h, e; /* exp(-h / tau) of the last (tau, h): computed once, not per step */
 } RefFilter;
 
 void ref_filter_init(RefFilter *f, int order, double tau, double y0);
