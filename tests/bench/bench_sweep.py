@@ -47,9 +47,10 @@ def _spec(path, full):
     if full:  # 10,000 runs: 50 amplitudes x 2 controllers x 100 stiffness levels
         grid = ('"signals.position_amplitude" = { start = 1, stop = 50, step = 1, unit = "deg" }\n'
                 '"signals.stiffness_offset" = { start = 10, stop = 40, num = 100 }\n')
-    else:  # 40 runs
+    else:  # 400 runs: long enough (~15 s on one worker) that the start and the last
+        # tasks' tail do not decide the throughput, as they did with 40 runs (1.4 s)
         grid = ('"signals.position_amplitude" = { start = 5, stop = 50, step = 5, unit = "deg" }\n'
-                '"signals.stiffness_offset" = [15, 25]\n')
+                '"signals.stiffness_offset" = { start = 10, stop = 40, num = 20 }\n')
     path.write_text(textwrap.dedent("""
         [grid]
         "pid.scheduling" = ["interpolated", "switching"]
