@@ -82,6 +82,20 @@ def test_identified_members_add_two_sample_delays():
     assert "delay2" not in " ".join(n for n, _ in robust.members(0))  # Table 1's set unchanged
 
 
+def test_identified_set_has_the_whole_neighbour_and_no_force_pulses():
+    """An identified set is tuned on the whole neighbouring model and without the pulse loops
+    (robust.py says why); Table 1's set keeps the half-way neighbour and the pulses."""
+    ident = dict(robust.members(2, identified=True))
+    nbr = [kw for n, kw in ident.items() if "/nbr/" in n]
+    assert nbr and all(kw["plant_model"] == robust.neighbour(2) and "plant_w" not in kw for kw in nbr)
+    assert not any("/dist/" in n for n in ident)
+    pub = dict(robust.members(2))
+    assert any("/dist/" in n for n in pub)
+    assert all(kw.get("plant_w") == robust.NEIGHBOUR_W or kw.get("plant_w") == 1.0 - robust.NEIGHBOUR_W
+               for n, kw in pub.items() if "/nbr/" in n)
+    assert any("/dist/" in n for n, _ in robust.members(2, full=True, identified=True))  # verified on them
+
+
 def test_tuning_with_models_reports_margins_of_those_models(tmp_path):
     from orchestration.studies.tuning import main as tune_main, table
 

@@ -31,6 +31,12 @@ not show the rig at its lowest stiffness, where the link lags its motors on
 soft springs); without them GAHAM limit-cycled on the rig at 5 N.m/rad in
 Jacobi order (+-8 deg at 4-5 Hz after a disturbance pulse). The margins are
 taken at the models' holding and moving slopes (moving_margins.py).
+An identified set is tuned with the whole neighbouring model and without the
+force-pulse members (both are in its verification set): with the half-way
+neighbour and the pulses, as on Table 1, the rig's retuned table missed its
+margins at one point (dV = 3, A_r = 90, moving slope) and ended a 5.1 plateau
+0.514 deg off on the rig, against 24 ms / 6 dB met everywhere and 0.465 deg
+with the set used here.
 """
 
 import numpy as np
@@ -73,7 +79,7 @@ def members(model, full=False, identified=False):
     if identified:  # moving_margins.py: an identified set's lowest stiffness lags more than its models
         lat.append(("delay2", dict(latency="delay", delay=2.0)))
     coef = [("pub", dict(corrected=False))] + ([] if identified else [("corr", dict(corrected=True))])
-    plant = [("own", dict(plant_model=-1)), ("nbr", neighbour_plant(model, 1.0 if full else None))]
+    plant = [("own", dict(plant_model=-1)), ("nbr", neighbour_plant(model, 1.0 if full or identified else None))]
     ref = [("ref2", dict(ref_order=2)), ("ref1", dict(ref_order=1))]
     out = []
     for ln, lk in lat:
@@ -86,7 +92,7 @@ def members(model, full=False, identified=False):
                         out.append((f"{ln}/{cn}/{pn}/{rn}", {**lk, **ck, **pk, **rk}))
     for ln, lk in lat[:2]:  # a stiffness step half way through each plateau
         out.append((f"{ln}/pub/step/ref2", {**lk, "corrected": False, "plant_before": neighbour(model)}))
-    if DISTURBANCE:
+    if DISTURBANCE and (full or not identified):
         for ln, lk in lat[:2]:  # the external force pulse of the disturbance scenario
             out.append((f"{ln}/pub/dist/ref2", {**lk, "corrected": False, "disturbance": True}))
     return out
