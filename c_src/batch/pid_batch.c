@@ -104,14 +104,15 @@ static void run(const BatchSpec *spec, const GainTable *table, double *metrics, 
         double raw = k < half ? spec->A_r : -spec->A_r;
         double r = spec->scen_r ? spec->scen_r[k] : ref_filter_output(&rf, raw), theta = hs.y[0];
         double e, u_p, dV_p;
-        int in_settle = !spec->scen_r && ((k < half && k >= half - n_settle) ||
-                                          k >= spec->n_steps - n_settle);
+        int in_settle =
+            !spec->scen_r && ((k < half && k >= half - n_settle) || k >= spec->n_steps - n_settle);
         if (spec->scen_r) { /* the AVSAPlant FMU's measurement */
             S_ref = spec->scen_S[k];
             /* a Jacobi master set the plant's force input one sample earlier */
             int kf = spec->latency_mode == BATCH_LAT_JACOBI && k ? k - 1 : k;
             if (spec->scen_tau) /* rad -> deg */
-                theta += spec->scen_tau[kf] / (S_held > BATCH_STIFFNESS_MIN ? S_held : BATCH_STIFFNESS_MIN) *
+                theta += spec->scen_tau[kf] /
+                         (S_held > BATCH_STIFFNESS_MIN ? S_held : BATCH_STIFFNESS_MIN) *
                          (180.0 / 3.14159265358979323846);
             theta = limit(theta, spec->limit_deg);
         }
@@ -159,8 +160,8 @@ static void run(const BatchSpec *spec, const GainTable *table, double *metrics, 
             AvsaPick before = {spec->plant_before, 0.0};
             if (spec->scen_r) /* the voltages the plant receives choose its model */
                 pick = avsa_schedule(AVSA_SCHEDULE_INTERPOLATE, dv_hist[lag]);
-            plant_step(&hs, &ham, first && !spec->scen_r ? before : pick, hist[lag],
-                       hist[lag + 1], frac, spec->limit_deg);
+            plant_step(&hs, &ham, first && !spec->scen_r ? before : pick, hist[lag], hist[lag + 1],
+                       frac, spec->limit_deg);
             if (spec->scen_r)
                 S_held = avsa_stiffness_from_dv(hs.y[0] > 0.0 ? AVSA_CW : AVSA_CCW, dv_hist[lag]);
         }

@@ -50,11 +50,11 @@ typedef struct {
      * as the AVSAPlant FMU with its defaults (JACOBI: scen_tau[k-1], the force a Jacobi master
      * set one sample earlier). The link starts at rest at theta0. model,
      * plant_model, plant_w, plant_before, A_r, reversal are not used. */
-    const double *scen_r; /* n_steps position references, deg (already filtered) */
-    const double *scen_S; /* n_steps stiffness references, N.m/rad */
+    const double *scen_r;   /* n_steps position references, deg (already filtered) */
+    const double *scen_S;   /* n_steps stiffness references, N.m/rad */
     const double *scen_tau; /* n_steps external torques r_lever F_dist, N.m (NULL: none) */
-    double theta0;        /* deg */
-    double amp_tau;       /* s, the controller's amplitude envelope (pid_sched.h; 0: |theta_ref|) */
+    double theta0;          /* deg */
+    double amp_tau; /* s, the controller's amplitude envelope (pid_sched.h; 0: |theta_ref|) */
 } BatchSpec;
 
 /* How the controller's command reaches the plant at sample k:
@@ -68,8 +68,8 @@ typedef struct {
  *           x = (1 - f) NL(u(k-n)) + f NL(u(k-n-1)) (the old command held for a
  *           fraction f of the sample, the linear part sees the mean). */
 enum { BATCH_LAT_NONE = 0, BATCH_LAT_JACOBI = 1, BATCH_LAT_DELAY = 2 };
-#define BATCH_MAX_DELAY 3
-#define BATCH_STIFFNESS_MIN 5.0   /* N.m/rad, AVSAPlant's stiffness_min default */
+#define BATCH_MAX_DELAY       3
+#define BATCH_STIFFNESS_MIN   5.0 /* N.m/rad, AVSAPlant's stiffness_min default */
 #define BATCH_STIFFNESS_START 5.0 /* N.m/rad, AVSAPlant's stiffness_start default */
 
 /* metrics per gain set, in this order */

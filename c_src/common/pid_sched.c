@@ -89,7 +89,8 @@ static double ls(const SchedConfig *c, const SchedState *s, double dV, double e,
             u_soft = s->u_prev;
         }
         if (soft) {
-            u_soft = lp_step(u_soft, u_pid[k], lp_alpha_cached(&next->switch_alpha, 1.0 / c->switch_pole, c->Ts));
+            u_soft = lp_step(u_soft, u_pid[k],
+                             lp_alpha_cached(&next->switch_alpha, 1.0 / c->switch_pole, c->Ts));
             if (fabs(u_soft - u_pid[k]) < c->switch_tol) soft = false;
         }
         u = soft ? u_soft : u_pid[k];
@@ -109,7 +110,7 @@ void sched_sample(const SchedConfig *c, const SchedState *s, double theta_ref_de
     double dV = clamp(config_dv(c, theta_ref_deg, stiffness_ref), 0.0, c->v_max);
     SchedState n = *s;
     out->dV = dV;
-    out->A_r = fabs(theta_ref_deg);  /* GAHAM: its envelope (gaham) */
+    out->A_r = fabs(theta_ref_deg); /* GAHAM: its envelope (gaham) */
     out->u_raw = c->mode == SCHED_SWITCHING ? ls(c, s, dV, e, out, &n)
                                             : gaham(c, s, theta_ref_deg, dV, e, out, &n);
     n.u_prev = out->u_raw;

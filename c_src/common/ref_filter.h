@@ -10,10 +10,10 @@
 #define REF_FILTER_H
 
 typedef struct {
-    int order;  /* 1 or 2 */
-    double tau; /* s, >= 0 */
-    double y;   /* output */
-    double dy;  /* its derivative (order 2) */
+    int order;            /* 1 or 2 */
+    double tau;           /* s, >= 0 */
+    double y;             /* output */
+    double dy;            /* its derivative (order 2) */
     double e_tau, e_h, e; /* exp(-h / tau) of the last (tau, h): computed once, not per step */
 } RefFilter;
 

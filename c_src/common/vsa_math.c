@@ -25,24 +25,24 @@
 #error "vsa_math.c needs double arithmetic without excess precision (SSE2, AArch64, soft-float)"
 #endif
 
-#define PIO2_1 0x1.921fb54442d18p+0
-#define PIO2_2 0x1.1a62633145c07p-54
-#define PIO2_3 -0x1.f1976b7ed8fbcp-110
-#define PIO2_1H 0x1.921fb58000000p+0 /* Veltkamp's split of PIO2_1 and PIO2_2 */
-#define PIO2_1L -0x1.dde9740000000p-27
-#define PIO2_2H 0x1.1a62630000000p-54
-#define PIO2_2L 0x1.8a2e038000000p-81
-#define PIO4 0x1.921fb54442d18p-1
-#define INV_PIO2 0x1.45f306dc9c883p-1
-#define LN2_HI 0x1.62e42fefa3800p-1
-#define LN2_LO 0x1.ef35793c76730p-45
-#define INV_LN2 0x1.71547652b82fep+0
-#define SQRT2 0x1.6a09e667f3bcdp+0
+#define PIO2_1        0x1.921fb54442d18p+0
+#define PIO2_2        0x1.1a62633145c07p-54
+#define PIO2_3        -0x1.f1976b7ed8fbcp-110
+#define PIO2_1H       0x1.921fb58000000p+0 /* Veltkamp's split of PIO2_1 and PIO2_2 */
+#define PIO2_1L       -0x1.dde9740000000p-27
+#define PIO2_2H       0x1.1a62630000000p-54
+#define PIO2_2L       0x1.8a2e038000000p-81
+#define PIO4          0x1.921fb54442d18p-1
+#define INV_PIO2      0x1.45f306dc9c883p-1
+#define LN2_HI        0x1.62e42fefa3800p-1
+#define LN2_LO        0x1.ef35793c76730p-45
+#define INV_LN2       0x1.71547652b82fep+0
+#define SQRT2         0x1.6a09e667f3bcdp+0
 #define TWO_THIRDS_HI 0x1.5555555555555p-1 /* 2/3 = HI + LO to 106 bits */
 #define TWO_THIRDS_LO 0x1.5555555555555p-55
 #define TWO_FIFTHS_HI 0x1.999999999999ap-2 /* 2/5 = HI + LO */
 #define TWO_FIFTHS_LO -0x1.999999999999ap-56
-#define TWO_P50 0x1p50
+#define TWO_P50       0x1p50
 
 static double from_bits(uint64_t b) {
     double x;
@@ -157,7 +157,7 @@ static double add_expm1(double c, double cl, double rh, double rl) {
 static double exp_dd(double hi, double lo) {
     if (hi != hi) return hi + hi;
     if (hi > 710.0) return DBL_MAX * 2.0; /* +inf (also for +inf) */
-    if (hi < -746.0) return 0.0;           /* exp < 2^-1076: +0 (also for -inf) */
+    if (hi < -746.0) return 0.0;          /* exp < 2^-1076: +0 (also for -inf) */
     int k;
     double rl, rh = exp_reduce(hi, lo, &k, &rl);
     return scale2(add_expm1(1.0, 0.0, rh, rl), k); /* overflows to +inf above ln(DBL_MAX) */
@@ -265,7 +265,7 @@ static int trig_reduce(double ax, double *r, double *rr) {
 
 double vsa_sin(double x) {
     double ax = x < 0.0 ? -x : x;
-    if (ax < 0x1p-27) return x; /* sin x = x to the last bit; keeps -0 and subnormals */
+    if (ax < 0x1p-27) return x;       /* sin x = x to the last bit; keeps -0 and subnormals */
     if (ax - ax != 0.0) return x - x; /* inf or NaN: NaN */
     double r, rr, s;
     switch (trig_reduce(ax, &r, &rr)) {
@@ -378,7 +378,7 @@ double vsa_pow(double x, double y) {
     double sign = (x < 0.0 && odd == 1) || (x == 0.0 && odd == 1 && 1.0 / x < 0.0) ? -1.0 : 1.0;
     if (ax == 0.0) return sign * (y < 0.0 ? DBL_MAX * 2.0 : 0.0);
     if (ax - ax != 0.0) return sign * (y < 0.0 ? 0.0 : ax); /* x = +-inf */
-    if (x < 0.0 && odd < 0) return (x - x) / (x - x); /* negative base, non-integer y: NaN */
+    if (x < 0.0 && odd < 0) return (x - x) / (x - x);       /* negative base, non-integer y: NaN */
     double lh, ll;
     log_dd(ax, &lh, &ll);
     double th = y * lh;

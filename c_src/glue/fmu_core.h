@@ -44,7 +44,7 @@ struct FmuInstance {
     FmuCallback cb_fn; /* the importer's logger, as the front end needs it */
     bool logging_on;
     bool logging_on_instantiated; /* loggingOn as instantiate gave it: reset returns to it */
-    unsigned categories; /* bit i: LOG_CATEGORIES[i] enabled */
+    unsigned categories;          /* bit i: LOG_CATEGORIES[i] enabled */
     char resource_dir[4096];
 };
 

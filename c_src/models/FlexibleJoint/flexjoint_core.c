@@ -27,7 +27,8 @@ void fj_rhs(double t, const double *x, double *dxdt, void *ctx) {
     (void)t;
     dxdt[FJ_Q] = x[FJ_QD];
     dxdt[FJ_QD] =
-        (-p->m * p->g * p->L * vsa_sin(x[FJ_Q]) - fj_tau_e_total(p, x) - p->d_link * x[FJ_QD]) / p->M;
+        (-p->m * p->g * p->L * vsa_sin(x[FJ_Q]) - fj_tau_e_total(p, x) - p->d_link * x[FJ_QD]) /
+        p->M;
     side_rhs(p, 0, x[FJ_Q], x[FJ_QD], x + FJ_TH1, in->tau[0], dxdt + FJ_TH1);
     if (p->antagonistic) side_rhs(p, 1, x[FJ_Q], x[FJ_QD], x + FJ_TH2, in->tau[1], dxdt + FJ_TH2);
 }

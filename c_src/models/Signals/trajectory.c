@@ -32,7 +32,8 @@ void trajectory_eval(const TrajectorySpec *s, double t, double d[5]) {
     double sine[5], ramp[5];
     /* d^k/dtau^k sin(w tau) = w^k sin(w tau + k pi/2): sin, cos, -sin, -cos, sin */
     double sn = vsa_sin(w * tau), cs = vsa_cos(w * tau), wk = 1.0;
-    for (int k = 0; k < 5; k++, wk *= w) sine[k] = wk * (k % 2 ? cs : sn) * (k % 4 < 2 ? 1.0 : -1.0);
+    for (int k = 0; k < 5; k++, wk *= w)
+        sine[k] = wk * (k % 2 ? cs : sn) * (k % 4 < 2 ? 1.0 : -1.0);
     if (s->kind == TRAJ_SMOOTHSTEP || s->kind == TRAJ_RAMPED_SINE) {
         smoothstep9(tau / s->ramp, ramp);
         double rk = 1.0;

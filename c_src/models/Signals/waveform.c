@@ -1,8 +1,8 @@
 #include <math.h>
 #include <stdlib.h>
 
-#include "waveform.h"
 #include "vsa_math.h"
+#include "waveform.h"
 
 static const double TWO_PI = 6.283185307179586;
 
