@@ -7,25 +7,13 @@ import pytest
 
 import orchestration as co
 from orchestration.execution.fmi import FmiStatus
-from support.cosim_helpers import built_fmu, cosim, write_config
+from support.cosim_helpers import cosim, filter_gain_config
 
 LINE = re.compile(r"^(\d+\.\d{6}) (\w+) (fmi[23]\w+)\((.*)\) -> (\w+) (\d+\.\d) us$")
 
 
 def chain(tmp_path, fail_at=None, fmi=2):
-    extra = f", fail_at = {fail_at}" if fail_at is not None else ""
-    return write_config(tmp_path, f"""
-        connections = ["f.y -> g.u"]
-        [simulation]
-        step = 0.1
-        stop = 1.0
-        [components.f]
-        fmu = "{{FILTER}}"
-        parameters = {{ T = 0.2, x0 = 1.5{extra} }}
-        [components.g]
-        fmu = "{{GAIN}}"
-        parameters = {{ k = 2.0 }}
-        """, FILTER=built_fmu("Filter", fmi), GAIN=built_fmu("Gain", fmi))
+    return filter_gain_config(tmp_path, fail_at, fmi)
 
 
 @pytest.mark.parametrize("fmi", [2, 3])

@@ -13,7 +13,7 @@ from orchestration.errors import CosimError, StepError
 from orchestration.execution.instances import InstancePool, reusable
 from orchestration.run import run_config
 from orchestration.system.fmu_info import load_fmu_info
-from support.cosim_helpers import FMUS, ROOT, built_fmu, write_config
+from support.cosim_helpers import FMUS, ROOT, built_fmu, filter_gain_config, write_config
 from support.fmu_harness import OK, all_fmus
 
 CONFIGS = ROOT / "orchestration" / "configs"
@@ -189,34 +189,21 @@ def test_thesis_loop_on_reused_instances_equals_fresh_runs(fmi, algorithm):
 
 
 def test_a_failed_run_frees_its_instances_and_the_next_run_starts_fresh(tmp_path):
-    def chain(params):
-        return load_config(write_config(tmp_path, f"""
-            connections = ["f.y -> g.u"]
-            [simulation]
-            step = 0.1
-            stop = 1.0
-            [components.f]
-            fmu = "{{FILTER}}"
-            parameters = {{ T = 0.2, x0 = 1.5{params} }}
-            [components.g]
-            fmu = "{{GAIN}}"
-            parameters = {{ k = 2.0 }}
-            [record]
-            variables = ["f.y", "g.y"]
-            """, FILTER=built_fmu("Filter"), GAIN=built_fmu("Gain")))
+    def chain(fail_at=None):
+        return load_config(filter_gain_config(tmp_path, fail_at, record=["f.y", "g.y"]))
 
     pool = InstancePool()
     try:
-        run_config(chain(""), out=False, instances=pool)
+        run_config(chain(), out=False, instances=pool)
         assert pool.stats["instantiated"] == 2 and len(pool.idle()) == 2
         with pytest.raises(StepError, match="fail_at"):  # Discard in the middle of the run
-            run_config(chain(", fail_at = 0.35"), out=False, instances=pool)
+            run_config(chain(0.35), out=False, instances=pool)
         assert pool.stats == {"instantiated": 2, "reused": 2, "freed": 2, "reset_failed": 0}  # the failed run's
         assert pool.idle() == {}
-        again = run_config(chain(""), out=False, instances=pool)
+        again = run_config(chain(), out=False, instances=pool)
         assert pool.stats["instantiated"] == 4 and pool.stats["reused"] == 2  # new instances
-        _same(again, run_config(chain(""), out=False))
-        run_config(chain(""), out=False, instances=pool)
+        _same(again, run_config(chain(), out=False))
+        run_config(chain(), out=False, instances=pool)
         assert pool.stats["reused"] == 4
     finally:
         pool.close()

@@ -69,3 +69,23 @@ def typed_fmu(name):
         subprocess.run([PYTHON, str(ROOT / "tests" / "fixture_fmus" / "typed" / "build_typed_fmu.py"), str(src),
                         str(path)], check=True, capture_output=True, cwd=ROOT)
     return path
+
+
+def filter_gain_config(folder, fail_at=None, fmi=2, record=None):
+    """The Filter -> Gain chain of the test FMUs (T = 0.2, x0 = 1.5, k = 2, 1 s in
+    0.1 s steps); fail_at: the Filter returns Discard in the step past that time;
+    record: the [record] variables."""
+    extra = f", fail_at = {fail_at}" if fail_at is not None else ""
+    rec = f"[record]\nvariables = {list(record)!r}\n".replace("'", '"') if record else ""
+    return write_config(folder, f"""
+        connections = ["f.y -> g.u"]
+        [simulation]
+        step = 0.1
+        stop = 1.0
+        [components.f]
+        fmu = "{{FILTER}}"
+        parameters = {{ T = 0.2, x0 = 1.5{extra} }}
+        [components.g]
+        fmu = "{{GAIN}}"
+        parameters = {{ k = 2.0 }}
+        """ + rec, FILTER=built_fmu("Filter", fmi), GAIN=built_fmu("Gain", fmi))
