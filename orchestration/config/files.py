@@ -47,17 +47,23 @@ def _syntax_error(path, err):
     return CosimError(str(path), f"TOML syntax error: {what}", "fix the TOML syntax")
 
 
-def _read_one(path):
+def read_toml(path, kind):
+    """(data, text) of a TOML file; kind ("config", "sweep") names it in the errors, which
+    give the file (and the line of a syntax error) and what to do."""
     try:
         text = Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise CosimError(str(path), "config file not found", "check the path") from None
+        raise CosimError(str(path), f"{kind} file not found", "check the path") from None
     except (OSError, UnicodeDecodeError) as e:
-        raise CosimError(str(path), f"cannot read config file: {e}", "check the file") from None
+        raise CosimError(str(path), f"cannot read {kind} file: {e}", "check the file") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text), text
     except tomllib.TOMLDecodeError as e:
         raise _syntax_error(path, e) from None
+
+
+def _read_one(path):
+    data, text = read_toml(path, "config")
     lines = key_lines(text)
     locs = {p: Loc(str(path), n) for p, n in lines.items()}
     return data, locs

@@ -22,11 +22,10 @@ Keys may be quoted ("comp.var") or dotted (comp.var); both name the same value.
 """
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..config.files import Loc
+from ..config.files import Loc, read_toml
 from ..config.tomllines import key_lines, line_of
 from ..errors import CosimError
 
@@ -239,17 +238,7 @@ def _is_value_leaf(v):
 def load_spec(path):
     """Read and check a sweep file; returns a SweepSpec."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise CosimError(str(path), "sweep file not found", "check the path") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise CosimError(str(path), f"cannot read sweep file: {e}", "check the file") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        from ..config.files import _syntax_error
-        raise _syntax_error(path, e) from None
+    data, text = read_toml(path, "sweep")
     spec = SweepSpec(path, None, [], [], [], None, 1, None, Loc(str(path)), False, key_lines(text))
     for key in data:
         if key not in TOP_KEYS:
