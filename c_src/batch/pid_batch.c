@@ -20,7 +20,8 @@ static int spec_ok(const BatchSpec *s) {
            s->plant_model < AVSA_NMODELS && s->plant_w >= 0.0 && s->plant_w < 1.0 &&
            (s->plant_w == 0.0 || s->plant_model < AVSA_NMODELS - 1) && s->plant_before >= -1 &&
            s->plant_before < AVSA_NMODELS && (!s->scen_r) == (!s->scen_S) &&
-           (s->scen_r || !s->scen_tau);
+           (s->scen_r || !s->scen_tau) && s->preset >= 0 && s->preset <= SCHED_PRESET_SHIFT &&
+           (s->preset <= SCHED_PRESET_OFF || s->preset_jump > 0.0);
 }
 
 static double limit(double x, double lim) { return x > lim ? lim : (x < -lim ? -lim : x); }
@@ -87,6 +88,9 @@ static void run(const BatchSpec *spec, const GainTable *table, double *metrics, 
                 ham.m[i].r[j] = spec->coeffs[6 * i + 3 + j];
             }
     }
+    c.preset = spec->preset ? (SchedPreset)spec->preset : SCHED_PRESET_OFF;
+    c.preset_jump = spec->preset_jump;
+    c.preset_model = ham; /* the controller's model: Table 1 or the identified one, never corrected */
     if (spec->corrected) ham_table_integrator_corrected(&ham);
     ham_rest(&hs, spec->scen_r ? spec->theta0 : 0.0, spec->limit_deg);
     ref_filter_init(&rf, spec->ref_order, spec->ref_tau, 0.0);

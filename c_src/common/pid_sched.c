@@ -17,6 +17,57 @@ static double config_dv(const SchedConfig *c, double theta_ref_deg, double stiff
 
 static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
 
+/* eq. 10's statics of the blended model: f(u) = r1 u + r2 u^2 + r3 u^3 - (1 + a1 + a2 + a3) theta */
+static double statics(const double *m, double theta, double u) {
+    return ((m[5] * u + m[4]) * u + m[3]) * u - (1.0 + m[0] + m[1] + m[2]) * theta;
+}
+
+int sched_holding_voltage(const HamTable *t, double dV, double theta_deg, double u0, double v_max,
+                          double *u) {
+    AvsaPick p = avsa_schedule(AVSA_SCHEDULE_INTERPOLATE, dV);
+    double m[6], step = 0.25, best = 0.0, lo, flo;
+    int j, found = 0, n = (int)(2.0 * v_max / step) + 1;
+    for (j = 0; j < 3; j++) {
+        m[j] = t->m[p.lo].a[j];
+        m[3 + j] = t->m[p.lo].r[j];
+        if (p.w > 0.0) {
+            m[j] += p.w * (t->m[p.lo + 1].a[j] - m[j]);
+            m[3 + j] += p.w * (t->m[p.lo + 1].r[j] - m[3 + j]);
+        }
+    }
+    lo = -v_max;
+    flo = statics(m, theta_deg, lo);
+    for (j = 1; j <= n; j++) {
+        double hi = -v_max + j * step, fhi;
+        if (hi > v_max) hi = v_max;
+        fhi = statics(m, theta_deg, hi);
+        if ((flo <= 0.0) != (fhi <= 0.0)) {
+            double a = lo, b = hi, fa = flo, r, k;
+            int it;
+            for (it = 0; it < 60; it++) {
+                double c = 0.5 * (a + b), fc = statics(m, theta_deg, c);
+                if ((fc <= 0.0) == (fa <= 0.0)) {
+                    a = c;
+                    fa = fc;
+                } else {
+                    b = c;
+                }
+            }
+            r = 0.5 * (a + b);
+            k = m[3] + (2.0 * m[4] + 3.0 * m[5] * r) * r;
+            if (k < 0.0 && (!found || fabs(r - u0) < fabs(best - u0))) {
+                best = r;
+                found = 1;
+            }
+        }
+        lo = hi;
+        flo = fhi;
+        if (hi >= v_max) break;
+    }
+    if (found) *u = best;
+    return found ? 0 : -1;
+}
+
 static int ls_index(double dV) { return avsa_schedule(AVSA_SCHEDULE_NEAREST, dV).lo; }
 
 /* A_r: |theta_ref|, or its envelope: max(|theta_ref|, the last A_r decayed over one sample).
@@ -34,6 +85,7 @@ void sched_init(const SchedConfig *c, SchedState *s, double theta_ref_deg, doubl
     double dV = clamp(config_dv(c, theta_ref_deg, stiffness_ref), 0.0, c->v_max);
     for (i = 0; i < AVSA_NMODELS; i++) pid_reset(&s->pid[i]);
     s->amp = fabs(theta_ref_deg);
+    s->dv_prev = dV;
     lp_alpha_cache_init(&s->gain_alpha);
     lp_alpha_cache_init(&s->switch_alpha);
     s->g = gain_table_lookup(&c->table, dV, s->amp);
@@ -52,9 +104,39 @@ static PidGains smooth(const PidGains *prev, const PidGains *target, double alph
     return g;
 }
 
+/* The integrator preset at a dV jump (u: this sample's command without it):
+ *   holding:    x_I += u*(dV, theta) - u          the command is the new model's holding voltage
+ *   continuous: x_I += u(k-1) - u                 the command of the last sample goes on
+ *   shift:      x_I += u*(dV, theta_ref) - u*(dV(k-1), theta_ref)
+ *               the integral moves by the change of holding voltage and keeps what it has
+ *               learnt beyond the model (its error, a load)
+ * u*: sched_holding_voltage on the configured models. No root within +-v_max: no preset. */
+static double preset(const SchedConfig *c, const SchedState *s, double dV, double theta_deg,
+                     double theta_ref_deg, double u, PidState *pid) {
+    double target, from = u;
+    if (c->preset != SCHED_PRESET_HOLDING && c->preset != SCHED_PRESET_CONTINUOUS &&
+        c->preset != SCHED_PRESET_SHIFT)
+        return u;
+    if (!(fabs(dV - s->dv_prev) >= c->preset_jump)) return u;
+    if (c->preset == SCHED_PRESET_CONTINUOUS) {
+        target = s->u_prev;
+    } else if (c->preset == SCHED_PRESET_HOLDING) {
+        if (sched_holding_voltage(&c->preset_model, dV, theta_deg, u, c->v_max, &target) != 0)
+            return u;
+    } else if (sched_holding_voltage(&c->preset_model, dV, theta_ref_deg, u, c->v_max, &target) !=
+                   0 ||
+               sched_holding_voltage(&c->preset_model, s->dv_prev, theta_ref_deg, u, c->v_max,
+                                     &from) != 0) {
+        return u;
+    }
+    pid->integ += target - from;
+    return u + (target - from);
+}
+
 static double gaham(const SchedConfig *c, const SchedState *s, double theta_ref_deg, double dV,
                     double e, SchedOut *out, SchedState *next) {
     PidGains target;
+    double u;
     next->amp = amplitude(c, s->amp, theta_ref_deg);
     target = gain_table_lookup(&c->table, dV, next->amp);
     next->g = smooth(&s->g, &target, lp_alpha_cached(&next->gain_alpha, c->gain_tau, c->Ts));
@@ -62,7 +144,8 @@ static double gaham(const SchedConfig *c, const SchedState *s, double theta_ref_
     out->g = next->g;
     out->active = 0;
     out->soft = false;
-    return pid_sample(&s->pid[0], &next->g, e, c->Ts, c->aw, c->v_max, &next->pid[0]);
+    u = pid_sample(&s->pid[0], &next->g, e, c->Ts, c->aw, c->v_max, &next->pid[0]);
+    return preset(c, s, dV, theta_ref_deg - e, theta_ref_deg, u, &next->pid[0]);
 }
 
 static double ls(const SchedConfig *c, const SchedState *s, double dV, double e, SchedOut *out,
@@ -114,6 +197,7 @@ void sched_sample(const SchedConfig *c, const SchedState *s, double theta_ref_de
     out->u_raw = c->mode == SCHED_SWITCHING ? ls(c, s, dV, e, out, &n)
                                             : gaham(c, s, theta_ref_deg, dV, e, out, &n);
     n.u_prev = out->u_raw;
+    n.dv_prev = dV;
     avsa_split(out->u_raw, dV, c->v_max, &out->V1, &out->V2);
     out->u = clamp(out->u_raw, -c->v_max, c->v_max);
     *next = n;

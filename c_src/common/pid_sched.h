@@ -14,6 +14,7 @@
 
 #include "avsa_schedule.h"
 #include "gain_table.h"
+#include "hammerstein.h"
 #include "pid23.h"
 
 typedef enum {
@@ -27,6 +28,15 @@ typedef enum {
     SCHED_SOFT_BUMPLESS =
         2 /* eq. 22 on the jump only: new PID output + the jump decaying through 3/(s+3) */
 } SchedSoft;
+
+typedef enum {
+    SCHED_PRESET_OFF = 1,       /* the integral is left alone when dV jumps */
+    SCHED_PRESET_HOLDING = 2,   /* at a dV jump the integral is set so that the command is the
+                                   holding voltage of the new dV's Hammerstein model at theta */
+    SCHED_PRESET_CONTINUOUS = 3, /* at a dV jump the integral keeps the command of the last sample */
+    SCHED_PRESET_SHIFT = 4       /* at a dV jump the integral moves by the change of the holding
+                                    voltage at theta_ref from the old dV's model to the new one's */
+} SchedPreset;
 
 typedef struct {
     SchedMode mode;
@@ -43,6 +53,9 @@ typedef struct {
     double dv_map[2][4];       /* dV(S) cubics, CW then CCW, highest power first */
     double amp_tau; /* s, GAHAM's A_r: 0 = |theta_ref|; > 0: its peak envelope, rising with
                        |theta_ref| at once and decaying with this time constant */
+    SchedPreset preset; /* GAHAM: the integrator preset at a dV jump (0 is taken as off) */
+    double preset_jump; /* V: a change of dV from one sample to the next of at least this is a jump */
+    HamTable preset_model; /* the models the holding preset solves eq. 10's statics of */
 } SchedConfig;
 
 typedef struct {
@@ -53,6 +66,7 @@ typedef struct {
     bool soft;                  /* LS: eq. 22 engaged in the last sample */
     double u_soft; /* LS: eq. 22 filter output (bumpless: the jump left) of the last sample, V */
     double amp;    /* GAHAM: A_r of the last sample, deg */
+    double dv_prev; /* dV of the last sample, V */
     LpAlphaCache gain_alpha, switch_alpha; /* eq. 25's and eq. 22's filter coefficients */
 } SchedState;
 
@@ -73,6 +87,14 @@ double sched_dv(double theta_ref_deg, double stiffness_ref);
 /* The state at rest before the first sample (the gains start at their
  * interpolated values for these references: no start-up transient). */
 void sched_init(const SchedConfig *c, SchedState *s, double theta_ref_deg, double stiffness_ref);
+
+/* The holding voltage (V) of the dV-interpolated Hammerstein model at theta (deg):
+ * the root of r1 u + r2 u^2 + r3 u^3 = (1 + a1 + a2 + a3) theta (coefficients blended
+ * as the plant blends its models) with a negative static slope, the one nearest u0:
+ * sign changes on a 0.25 V grid over +-v_max, then bisection (no libm: the firmware
+ * gives the host's bits). Returns 0 and *u, or -1 when no such root lies within +-v_max. */
+int sched_holding_voltage(const HamTable *t, double dV, double theta_deg, double u0, double v_max,
+                          double *u);
 
 /* One sample: outputs for these inputs and the state after it (s unchanged;
  * next may equal s). */

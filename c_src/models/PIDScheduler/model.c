@@ -76,7 +76,8 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
     const FmuVars *v = &m->v;
     if (positive(fi, "Ts", v->Ts, "s") || positive(fi, "V_limit", v->V_limit, "V") ||
         positive(fi, "switch_pole", v->switch_pole, "1/s") ||
-        positive(fi, "switch_tolerance", v->switch_tolerance, "V"))
+        positive(fi, "switch_tolerance", v->switch_tolerance, "V") ||
+        positive(fi, "preset_jump", v->preset_jump, "V"))
         return FMU_ERROR;
     if (!(v->gain_tau >= 0.0)) {
         fmu_error(fi, "parameter 'gain_tau' = %g s: must be >= 0 (0 = no smoothing)", v->gain_tau);
@@ -142,6 +143,12 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
     c->aw = v->anti_windup == AntiWindup_clamping ? PID_AW_CLAMP : PID_AW_NONE;
     c->soft_mode =
         v->soft_switching == SoftSwitching_bumpless ? SCHED_SOFT_BUMPLESS : SCHED_SOFT_FILTER;
+    c->preset = v->integrator_preset == IntegratorPreset_holding      ? SCHED_PRESET_HOLDING
+                : v->integrator_preset == IntegratorPreset_continuous ? SCHED_PRESET_CONTINUOUS
+                : v->integrator_preset == IntegratorPreset_shift      ? SCHED_PRESET_SHIFT
+                                                                      : SCHED_PRESET_OFF;
+    c->preset_jump = v->preset_jump;
+    ham_table_published(&c->preset_model);
     ls_gains(v, c->ls);
     c->has_map = 0;
     if (v->stiffness_map[0] != '\0') {
