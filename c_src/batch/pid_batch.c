@@ -110,6 +110,13 @@ static void run(const BatchSpec *spec, const GainTable *table, double *metrics, 
         double e, u_p, dV_p;
         int in_settle =
             !spec->scen_r && ((k < half && k >= half - n_settle) || k >= spec->n_steps - n_settle);
+        if (!spec->scen_r && c.preset > SCHED_PRESET_OFF) {
+            /* with a preset the controller's dV is the plant's: this model's on both eq. 4
+             * branches, the neighbour's while the plant is on it (a stiffness step) */
+            int kk = k < half ? k : k - half;
+            int m = spec->plant_before >= 0 && kk < half / 2 ? spec->plant_before : spec->model;
+            S_ref = avsa_stiffness_from_dv(r > 0.0 ? AVSA_CW : AVSA_CCW, (double)(m + 1));
+        }
         if (spec->scen_r) { /* the AVSAPlant FMU's measurement */
             S_ref = spec->scen_S[k];
             /* a Jacobi master set the plant's force input one sample earlier */

@@ -101,6 +101,10 @@ def members(model, full=False, identified=False):
 # A force pulse in the middle of each plateau, as in the disturbance scenario: 12 N on the
 # lever for 0.4 s; the springs deflect by r_lever F / S (12.6 deg at 5 N.m/rad, 1.3 deg at 50).
 DISTURBANCE = True
+# The PIDScheduler's integrator_preset the table is tuned for (it must match the FMU's);
+# with a preset the evaluator gives the controller the plant's dV on both branches and
+# through the stiffness step (pid_batch.c).
+PRESET = "off"
 DIST_FORCE, DIST_DURATION, R_LEVER = 12.0, 0.4, 0.09175  # N, s, m (the AVSAPlant FMU's r_lever)
 
 
@@ -114,7 +118,7 @@ def disturbance_spec(model, A_r, anti_windup, plateau, coeffs, latency="none", d
     pulse = (t_in >= plateau / 2) & (t_in < plateau / 2 + DIST_DURATION - 1e-9)
     return batch.make_scenario_spec(r, batch.stiffness_for_dv(r, model + 1), R_LEVER * DIST_FORCE * pulse,
                                     theta0=0.0, anti_windup=anti_windup, latency=latency, delay=delay,
-                                    corrected=corrected, coeffs=coeffs)
+                                    corrected=corrected, coeffs=coeffs, preset=PRESET)
 
 
 def specs(model, A_r, anti_windup="clamping", full=False, plateau=PLATEAU, coeffs=None):
@@ -124,7 +128,7 @@ def specs(model, A_r, anti_windup="clamping", full=False, plateau=PLATEAU, coeff
             out.append((name, disturbance_spec(model, A_r, anti_windup, plateau, coeffs, **kw)))
         else:
             out.append((name, batch.make_spec(model, A_r, anti_windup=anti_windup, reversal=True, duration=plateau,
-                                              coeffs=coeffs, **kw)))
+                                              coeffs=coeffs, preset=PRESET, **kw)))
     return out
 
 
