@@ -80,3 +80,22 @@ def test_preset_jump_must_be_positive(open_fmu):
     assert f.enter_init() == OK
     assert f.exit_init() == ERROR
     assert any("preset_jump" in m for m in f.messages()), f.messages()
+
+
+@pytest.mark.parametrize("loop", ["gauss-seidel", "jacobi"])
+def test_batch_preset_reproduces_the_master(loop):
+    """5.4 (the stiffness falls 50 -> 5 N.m/rad in one sample) with integrator_preset =
+    shift: the batch evaluator, which the tuning scores with, gives the master's link
+    positions on the three FMUs, and the preset changed them."""
+    import orchestration as co
+    from orchestration.studies.reproduce import robustness as R
+    from orchestration.studies.tuning import batch, oracle, table
+
+    res = co.run(R.loop_config(R.CONFIGS / "paper_5_4_gaham.toml", loop, {"pid.integrator_preset": "shift"}),
+                 out=False)
+    spec = oracle.scenario_specs(4, (loop,))[loop]
+    spec.preset, spec.preset_jump = batch.PRESET["shift"], JUMP
+    _, _, th, _ = batch.trace_table(spec, table.read(R.TABLE))
+    np.testing.assert_allclose(th, np.asarray(res["plant.theta"]) * DEG, rtol=0, atol=1e-8)
+    spec.preset = batch.PRESET["off"]
+    assert np.max(np.abs(batch.trace_table(spec, table.read(R.TABLE))[2] - th)) > 1.0
