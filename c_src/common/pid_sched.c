@@ -25,8 +25,8 @@ static double statics(const double *m, double theta, double u) {
 int sched_holding_voltage(const HamTable *t, double dV, double theta_deg, double u0, double v_max,
                           double *u) {
     AvsaPick p = avsa_schedule(AVSA_SCHEDULE_INTERPOLATE, dV);
-    double m[6], step = 0.25, best = 0.0, lo, flo;
-    int j, found = 0, n = (int)(2.0 * v_max / step) + 1;
+    double m[6], step = v_max / 48.0, best = 0.0, lo, flo; /* 96 intervals: 0.25 V at 12 V */
+    int j, found = 0, n = 96;
     for (j = 0; j < 3; j++) {
         m[j] = t->m[p.lo].a[j];
         m[3 + j] = t->m[p.lo].r[j];

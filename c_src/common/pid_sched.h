@@ -91,7 +91,7 @@ void sched_init(const SchedConfig *c, SchedState *s, double theta_ref_deg, doubl
 /* The holding voltage (V) of the dV-interpolated Hammerstein model at theta (deg):
  * the root of r1 u + r2 u^2 + r3 u^3 = (1 + a1 + a2 + a3) theta (coefficients blended
  * as the plant blends its models) with a negative static slope, the one nearest u0:
- * sign changes on a 0.25 V grid over +-v_max, then bisection (no libm: the firmware
+ * sign changes on 96 equal intervals of +-v_max, then bisection (no libm: the firmware
  * gives the host's bits). Returns 0 and *u, or -1 when no such root lies within +-v_max. */
 int sched_holding_voltage(const HamTable *t, double dV, double theta_deg, double u0, double v_max,
                           double *u);
