@@ -20,7 +20,8 @@ static int spec_ok(const BatchSpec *s) {
            s->plant_model < AVSA_NMODELS && s->plant_w >= 0.0 && s->plant_w < 1.0 &&
            (s->plant_w == 0.0 || s->plant_model < AVSA_NMODELS - 1) && s->plant_before >= -1 &&
            s->plant_before < AVSA_NMODELS && (!s->scen_r) == (!s->scen_S) &&
-           (s->scen_r || !s->scen_tau);
+           (s->scen_r || !s->scen_tau) && s->preset >= 0 && s->preset <= SCHED_PRESET_SHIFT &&
+           (s->preset <= SCHED_PRESET_OFF || s->preset_jump > 0.0);
 }
 
 static double limit(double x, double lim) { return x > lim ? lim : (x < -lim ? -lim : x); }
@@ -87,6 +88,9 @@ static void run(const BatchSpec *spec, const GainTable *table, double *metrics, 
                 ham.m[i].r[j] = spec->coeffs[6 * i + 3 + j];
             }
     }
+    c.preset = spec->preset ? (SchedPreset)spec->preset : SCHED_PRESET_OFF;
+    c.preset_jump = spec->preset_jump;
+    c.preset_model = ham; /* the controller's model: Table 1 or the identified one, never corrected */
     if (spec->corrected) ham_table_integrator_corrected(&ham);
     ham_rest(&hs, spec->scen_r ? spec->theta0 : 0.0, spec->limit_deg);
     ref_filter_init(&rf, spec->ref_order, spec->ref_tau, 0.0);
@@ -106,6 +110,13 @@ static void run(const BatchSpec *spec, const GainTable *table, double *metrics, 
         double e, u_p, dV_p;
         int in_settle =
             !spec->scen_r && ((k < half && k >= half - n_settle) || k >= spec->n_steps - n_settle);
+        if (!spec->scen_r && c.preset > SCHED_PRESET_OFF) {
+            /* with a preset the controller's dV is the plant's: this model's on both eq. 4
+             * branches, the neighbour's while the plant is on it (a stiffness step) */
+            int kk = k < half ? k : k - half;
+            int m = spec->plant_before >= 0 && kk < half / 2 ? spec->plant_before : spec->model;
+            S_ref = avsa_stiffness_from_dv(r > 0.0 ? AVSA_CW : AVSA_CCW, (double)(m + 1));
+        }
         if (spec->scen_r) { /* the AVSAPlant FMU's measurement */
             S_ref = spec->scen_S[k];
             /* a Jacobi master set the plant's force input one sample earlier */
