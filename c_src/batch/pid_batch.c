@@ -90,7 +90,8 @@ static void run(const BatchSpec *spec, const GainTable *table, double *metrics, 
     }
     c.preset = spec->preset ? (SchedPreset)spec->preset : SCHED_PRESET_OFF;
     c.preset_jump = spec->preset_jump;
-    c.preset_model = ham; /* the controller's model: Table 1 or the identified one, never corrected */
+    c.preset_model =
+        ham; /* the controller's model: Table 1 or the identified one, never corrected */
     if (spec->corrected) ham_table_integrator_corrected(&ham);
     ham_rest(&hs, spec->scen_r ? spec->theta0 : 0.0, spec->limit_deg);
     ref_filter_init(&rf, spec->ref_order, spec->ref_tau, 0.0);

@@ -54,8 +54,8 @@ typedef struct {
     const double *scen_S;   /* n_steps stiffness references, N.m/rad */
     const double *scen_tau; /* n_steps external torques r_lever F_dist, N.m (NULL: none) */
     double theta0;          /* deg */
-    double amp_tau; /* s, the controller's amplitude envelope (pid_sched.h; 0: |theta_ref|) */
-    int preset;     /* the integrator preset at a dV jump (pid_sched.h SchedPreset; 0: off); the
+    double amp_tau;     /* s, the controller's amplitude envelope (pid_sched.h; 0: |theta_ref|) */
+    int preset;         /* the integrator preset at a dV jump (pid_sched.h SchedPreset; 0: off); the
                        holding preset solves the statics of Table 1 or coeffs (not corrected) */
     double preset_jump; /* V, the dV change that counts as a jump */
 } BatchSpec;

@@ -30,11 +30,12 @@ typedef enum {
 } SchedSoft;
 
 typedef enum {
-    SCHED_PRESET_OFF = 1,       /* the integral is left alone when dV jumps */
-    SCHED_PRESET_HOLDING = 2,   /* at a dV jump the integral is set so that the command is the
+    SCHED_PRESET_OFF = 1,     /* the integral is left alone when dV jumps */
+    SCHED_PRESET_HOLDING = 2, /* at a dV jump the integral is set so that the command is the
                                    holding voltage of the new dV's Hammerstein model at theta */
-    SCHED_PRESET_CONTINUOUS = 3, /* at a dV jump the integral keeps the command of the last sample */
-    SCHED_PRESET_SHIFT = 4       /* at a dV jump the integral moves by the change of the holding
+    SCHED_PRESET_CONTINUOUS =
+        3,                 /* at a dV jump the integral keeps the command of the last sample */
+    SCHED_PRESET_SHIFT = 4 /* at a dV jump the integral moves by the change of the holding
                                     voltage at theta_ref from the old dV's model to the new one's */
 } SchedPreset;
 
@@ -51,10 +52,11 @@ typedef struct {
     GainTable table;           /* GAHAM gains, paper units */
     int has_map;               /* 0: eq. (4); 1: dv_map (an identified stiffness map) */
     double dv_map[2][4];       /* dV(S) cubics, CW then CCW, highest power first */
-    double amp_tau; /* s, GAHAM's A_r: 0 = |theta_ref|; > 0: its peak envelope, rising with
+    double amp_tau;     /* s, GAHAM's A_r: 0 = |theta_ref|; > 0: its peak envelope, rising with
                        |theta_ref| at once and decaying with this time constant */
     SchedPreset preset; /* GAHAM: the integrator preset at a dV jump (0 is taken as off) */
-    double preset_jump; /* V: a change of dV from one sample to the next of at least this is a jump */
+    double
+        preset_jump; /* V: a change of dV from one sample to the next of at least this is a jump */
     HamTable preset_model; /* the models the holding preset solves eq. 10's statics of */
 } SchedConfig;
 
@@ -64,8 +66,8 @@ typedef struct {
     int active;                 /* LS: index 0..4 used in the last sample */
     double u_prev;              /* switch block output of the last sample, V */
     bool soft;                  /* LS: eq. 22 engaged in the last sample */
-    double u_soft; /* LS: eq. 22 filter output (bumpless: the jump left) of the last sample, V */
-    double amp;    /* GAHAM: A_r of the last sample, deg */
+    double u_soft;  /* LS: eq. 22 filter output (bumpless: the jump left) of the last sample, V */
+    double amp;     /* GAHAM: A_r of the last sample, deg */
     double dv_prev; /* dV of the last sample, V */
     LpAlphaCache gain_alpha, switch_alpha; /* eq. 25's and eq. 22's filter coefficients */
 } SchedState;
