@@ -21,7 +21,8 @@ static int spec_ok(const BatchSpec *s) {
            (s->plant_w == 0.0 || s->plant_model < AVSA_NMODELS - 1) && s->plant_before >= -1 &&
            s->plant_before < AVSA_NMODELS && (!s->scen_r) == (!s->scen_S) &&
            (s->scen_r || !s->scen_tau) && s->preset >= 0 && s->preset <= SCHED_PRESET_SHIFT &&
-           (s->preset <= SCHED_PRESET_OFF || s->preset_jump > 0.0);
+           (s->preset <= SCHED_PRESET_OFF || s->preset_jump > 0.0) &&
+           (s->inverse == 0 || (s->inverse == 1 && s->preset <= SCHED_PRESET_OFF));
 }
 
 static double limit(double x, double lim) { return x > lim ? lim : (x < -lim ? -lim : x); }
@@ -56,6 +57,7 @@ static void run(const BatchSpec *spec, const GainTable *table, double *metrics, 
     SchedState scratch;
     double hist[BATCH_MAX_DELAY + 2], dv_hist[BATCH_MAX_DELAY + 2], r_prev = 0.0, th_prev = 0.0;
     double S_prev = 0.0, frac = 0.0, S_held = BATCH_STIFFNESS_START;
+    double S_plant[2][2]; /* [plant_before or not][CW, CCW]: eq. 4's stiffness of the plant's dV */
     int lag = 0;
     RefFilter rf;
     AvsaPick pick;
@@ -90,8 +92,19 @@ static void run(const BatchSpec *spec, const GainTable *table, double *metrics, 
     }
     c.preset = spec->preset ? (SchedPreset)spec->preset : SCHED_PRESET_OFF;
     c.preset_jump = spec->preset_jump;
-    c.preset_model =
+    c.statics_model =
         ham; /* the controller's model: Table 1 or the identified one, never corrected */
+    c.inverse = spec->inverse == 1;
+    if (c.inverse && sched_inverse_check(&ham, c.v_max) != 0) {
+        /* some model's statics have no outer branch: no such controller */
+        for (k = 0; k < PB_NMETRICS; k++) metrics[k] = INFINITY;
+        for (k = 0; k < spec->n_steps; k++) {
+            if (r_out) r_out[k] = NAN;
+            if (theta_out) theta_out[k] = NAN;
+            if (u_out) u_out[k] = NAN;
+        }
+        return;
+    }
     if (spec->corrected) ham_table_integrator_corrected(&ham);
     ham_rest(&hs, spec->scen_r ? spec->theta0 : 0.0, spec->limit_deg);
     ref_filter_init(&rf, spec->ref_order, spec->ref_tau, 0.0);
@@ -105,18 +118,27 @@ static void run(const BatchSpec *spec, const GainTable *table, double *metrics, 
     S_ref = avsa_stiffness_from_dv(AVSA_CW, (double)(spec->model + 1));
     if (spec->scen_r) S_ref = spec->scen_S[0];
     sched_init(&c, &s, spec->scen_r ? spec->scen_r[0] : 0.0, S_ref);
+    {
+        int j;
+        for (j = 0; j < 2; j++) {
+            int m = j && spec->plant_before >= 0 ? spec->plant_before : spec->model;
+            S_plant[j][0] = avsa_stiffness_from_dv(AVSA_CW, (double)(m + 1));
+            S_plant[j][1] = avsa_stiffness_from_dv(AVSA_CCW, (double)(m + 1));
+        }
+    }
     for (k = 0; k < spec->n_steps; k++) {
         double raw = k < half ? spec->A_r : -spec->A_r;
         double r = spec->scen_r ? spec->scen_r[k] : ref_filter_output(&rf, raw), theta = hs.y[0];
         double e, u_p, dV_p;
         int in_settle =
             !spec->scen_r && ((k < half && k >= half - n_settle) || k >= spec->n_steps - n_settle);
-        if (!spec->scen_r && c.preset > SCHED_PRESET_OFF) {
-            /* with a preset the controller's dV is the plant's: this model's on both eq. 4
-             * branches, the neighbour's while the plant is on it (a stiffness step) */
+        if (!spec->scen_r && (c.preset > SCHED_PRESET_OFF || c.inverse)) {
+            /* with a preset or the static inverse the controller's dV is the plant's: this
+             * model's on both eq. 4 branches, the neighbour's while the plant is on it (a
+             * stiffness step); the four stiffnesses are solved once, before the loop */
             int kk = k < half ? k : k - half;
-            int m = spec->plant_before >= 0 && kk < half / 2 ? spec->plant_before : spec->model;
-            S_ref = avsa_stiffness_from_dv(r > 0.0 ? AVSA_CW : AVSA_CCW, (double)(m + 1));
+            int before = spec->plant_before >= 0 && kk < half / 2;
+            S_ref = S_plant[before][r > 0.0 ? 0 : 1];
         }
         if (spec->scen_r) { /* the AVSAPlant FMU's measurement */
             S_ref = spec->scen_S[k];

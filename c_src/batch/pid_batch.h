@@ -58,6 +58,8 @@ typedef struct {
     int preset;         /* the integrator preset at a dV jump (pid_sched.h SchedPreset; 0: off); the
                        holding preset solves the statics of Table 1 or coeffs (not corrected) */
     double preset_jump; /* V, the dV change that counts as a jump */
+    int inverse;        /* 1: the static inverse (pid_sched.h; the statics of Table 1 or coeffs,
+                    not corrected), the gains act on eq. 10's static output; 0: off */
 } BatchSpec;
 
 /* How the controller's command reaches the plant at sample k:

@@ -12,12 +12,17 @@ void pid_reset(PidState *s) {
 
 double pid_sample(const PidState *s, const PidGains *g, double e, double Ts, PidAntiWindup aw,
                   double v_max, PidState *next) {
+    return pid_sample_range(s, g, e, Ts, aw, -v_max, v_max, next);
+}
+
+double pid_sample_range(const PidState *s, const PidGains *g, double e, double Ts, PidAntiWindup aw,
+                        double lo, double hi, PidState *next) {
     double a = g->N * Ts * 0.5;
     double dI = g->I * (Ts * 0.5) * (e + s->e_prev);
     double integ = s->integ + dI;
     double deriv = ((1.0 - a) * s->deriv + g->D * g->N * (e - s->e_prev)) / (1.0 + a);
     double u = g->P * e + integ + deriv;
-    if (aw == PID_AW_CLAMP && fabs(u) > v_max && dI * u > 0.0) {
+    if (aw == PID_AW_CLAMP && ((u > hi && dI > 0.0) || (u < lo && dI < 0.0))) {
         integ = s->integ;
         u = g->P * e + integ + deriv;
     }

@@ -37,6 +37,10 @@ void pid_reset(PidState *s);
  * the sample goes to *next (s is not changed; next may equal s). */
 double pid_sample(const PidState *s, const PidGains *g, double e, double Ts, PidAntiWindup aw,
                   double v_max, PidState *next);
+/* The same with the output range [lo, hi] for the clamping anti-windup
+ * (pid_sample is this with [-v_max, v_max]). */
+double pid_sample_range(const PidState *s, const PidGains *g, double e, double Ts, PidAntiWindup aw,
+                        double lo, double hi, PidState *next);
 
 /* One-pole low-pass with unit DC gain and no delay,
  *   y(k) = y(k-1) + (1 - alpha) (x(k) - y(k-1)),   alpha = exp(-Ts / tau)

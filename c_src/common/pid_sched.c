@@ -22,11 +22,10 @@ static double statics(const double *m, double theta, double u) {
     return ((m[5] * u + m[4]) * u + m[3]) * u - (1.0 + m[0] + m[1] + m[2]) * theta;
 }
 
-int sched_holding_voltage(const HamTable *t, double dV, double theta_deg, double u0, double v_max,
-                          double *u) {
+/* eq. 10's coefficients blended at dV as the plant blends its models: a1 a2 a3 r1 r2 r3 */
+static void blended(const HamTable *t, double dV, double m[6]) {
     AvsaPick p = avsa_schedule(AVSA_SCHEDULE_INTERPOLATE, dV);
-    double m[6], step = v_max / 48.0, best = 0.0, lo, flo; /* 96 intervals: 0.25 V at 12 V */
-    int j, found = 0, n = 96;
+    int j;
     for (j = 0; j < 3; j++) {
         m[j] = t->m[p.lo].a[j];
         m[3 + j] = t->m[p.lo].r[j];
@@ -35,6 +34,124 @@ int sched_holding_voltage(const HamTable *t, double dV, double theta_deg, double
             m[3 + j] += p.w * (t->m[p.lo + 1].r[j] - m[3 + j]);
         }
     }
+}
+
+static double slope(const double *m, double u) { return m[3] + (2.0 * m[4] + 3.0 * m[5] * u) * u; }
+
+/* the zero of the static slope between a (slope < 0) and b (slope >= 0) by bisection */
+static double slope_zero(const double *m, double a, double b) {
+    int it;
+    for (it = 0; it < 64; it++) {
+        double c = 0.5 * (a + b);
+        if (slope(m, c) < 0.0) a = c;
+        else b = c;
+    }
+    return a;
+}
+
+/* The statics at INVERSE_KNOTS + 1 equally spaced voltages of a branch [u0, u1], decreasing. */
+static void branch_knots(const double *m, double u0, double u1, double *u, double *w) {
+    int j;
+    for (j = 0; j <= INVERSE_KNOTS; j++) {
+        u[j] = j == INVERSE_KNOTS ? u1 : u0 + (u1 - u0) * ((double)j / INVERSE_KNOTS);
+        w[j] = statics(m, 0.0, u[j]);
+    }
+}
+
+/* The blended statics at dV and their two monotonic outer branches, kept while dV stays. */
+static const InverseCache *inverse_cache(const HamTable *t, double dV, double v_max,
+                                         InverseCache *ic) {
+    double u_neg, u_pos;
+    if (ic->valid && ic->dV == dV && ic->v_max == v_max) return ic;
+    blended(t, dV, ic->m);
+    ic->dV = dV;
+    ic->v_max = v_max;
+    u_neg = slope(ic->m, 0.0) >= 0.0 ? slope_zero(ic->m, -v_max, 0.0) : 0.0;
+    u_pos = slope(ic->m, 0.0) >= 0.0 ? slope_zero(ic->m, v_max, 0.0) : 0.0;
+    branch_knots(ic->m, -v_max, u_neg, ic->u_knot[0], ic->w_knot[0]);
+    branch_knots(ic->m, u_pos, v_max, ic->u_knot[1], ic->w_knot[1]);
+    ic->w_lo = ic->w_knot[1][INVERSE_KNOTS];
+    ic->w_hi = ic->w_knot[0][0];
+    ic->valid = 1;
+    return ic;
+}
+
+void sched_static_range(const HamTable *t, double dV, double v_max, double *w_lo, double *w_hi) {
+    InverseCache ic;
+    ic.valid = 0;
+    inverse_cache(t, dV, v_max, &ic);
+    *w_lo = ic.w_lo;
+    *w_hi = ic.w_hi;
+}
+
+/* The root of statics = w on a branch whose knots bracket it, w[0] >= w > w[n]: the knot
+ * interval by bisection of the knots, its chord as the first guess, then four Newton steps
+ * kept inside the interval (quadratic convergence from the chord's ~0.1 V reaches the
+ * double's precision in three; the fourth is the margin). A fixed number of steps: the
+ * result depends on (dV, w) only, so the FMU, the batch evaluator and the firmware agree. */
+static double branch_root(const double *m, const double *uk, const double *wk, double w) {
+    int lo = 0, hi = INVERSE_KNOTS, it;
+    double u, a, b;
+    while (hi - lo > 1) {
+        int mid = (lo + hi) / 2;
+        if (wk[mid] >= w) lo = mid;
+        else hi = mid;
+    }
+    a = uk[lo];
+    b = uk[hi];
+    u = a + (w - wk[lo]) * (b - a) / (wk[hi] - wk[lo]);
+    for (it = 0; it < 4; it++) {
+        double k = slope(m, u), next;
+        if (!(k < 0.0)) break;
+        next = u - (statics(m, 0.0, u) - w) / k;
+        u = next < a ? a : (next > b ? b : next);
+    }
+    return u;
+}
+
+double sched_static_inverse_cached(const HamTable *t, double dV, double w, double v_max,
+                                   InverseCache *ic) {
+    const InverseCache *c;
+    if (w == 0.0) return 0.0;
+    c = inverse_cache(t, dV, v_max, ic);
+    if (w > 0.0) return w >= c->w_hi ? -v_max : branch_root(c->m, c->u_knot[0], c->w_knot[0], w);
+    return w <= c->w_lo ? v_max : branch_root(c->m, c->u_knot[1], c->w_knot[1], w);
+}
+
+double sched_static_inverse(const HamTable *t, double dV, double w, double v_max) {
+    InverseCache ic;
+    ic.valid = 0;
+    return sched_static_inverse_cached(t, dV, w, v_max, &ic);
+}
+
+int sched_inverse_check(const HamTable *t, double v_max) {
+    int i;
+    for (i = 0; i < AVSA_NMODELS; i++) {
+        double m[6] = {t->m[i].a[0], t->m[i].a[1], t->m[i].a[2],
+                       t->m[i].r[0], t->m[i].r[1], t->m[i].r[2]};
+        double u_neg, u_pos;
+        int j;
+        if (!(slope(m, -v_max) < 0.0 && slope(m, v_max) < 0.0 && statics(m, 0.0, -v_max) > 0.0 &&
+              statics(m, 0.0, v_max) < 0.0))
+            return i + 1;
+        /* each branch monotonic: the slope stays negative on it (a hump inside would not be) */
+        u_neg = slope(m, 0.0) >= 0.0 ? slope_zero(m, -v_max, 0.0) : 0.0;
+        u_pos = slope(m, 0.0) >= 0.0 ? slope_zero(m, v_max, 0.0) : 0.0;
+        for (j = 0; j < 96; j++) {
+            double f = (double)j / 96.0;
+            if (!(slope(m, -v_max + f * (u_neg + v_max)) < 0.0) ||
+                !(slope(m, v_max - f * (v_max - u_pos)) < 0.0))
+                return i + 1;
+        }
+    }
+    return 0;
+}
+
+int sched_holding_voltage(const HamTable *t, double dV, double theta_deg, double u0, double v_max,
+                          double *u) {
+    double m[6], step = v_max / 48.0, best = 0.0, lo, flo; /* 96 intervals: 0.25 V at 12 V */
+    int j, found = 0, n = 96;
+    blended(t, dV, m);
     lo = -v_max;
     flo = statics(m, theta_deg, lo);
     for (j = 1; j <= n; j++) {
@@ -88,6 +205,7 @@ void sched_init(const SchedConfig *c, SchedState *s, double theta_ref_deg, doubl
     s->dv_prev = dV;
     lp_alpha_cache_init(&s->gain_alpha);
     lp_alpha_cache_init(&s->switch_alpha);
+    s->inverse.valid = 0;
     s->g = gain_table_lookup(&c->table, dV, s->amp);
     s->active = ls_index(dV);
     s->u_prev = 0.0;
@@ -121,11 +239,11 @@ static double preset(const SchedConfig *c, const SchedState *s, double dV, doubl
     if (c->preset == SCHED_PRESET_CONTINUOUS) {
         target = s->u_prev;
     } else if (c->preset == SCHED_PRESET_HOLDING) {
-        if (sched_holding_voltage(&c->preset_model, dV, theta_deg, u, c->v_max, &target) != 0)
+        if (sched_holding_voltage(&c->statics_model, dV, theta_deg, u, c->v_max, &target) != 0)
             return u;
-    } else if (sched_holding_voltage(&c->preset_model, dV, theta_ref_deg, u, c->v_max, &target) !=
+    } else if (sched_holding_voltage(&c->statics_model, dV, theta_ref_deg, u, c->v_max, &target) !=
                    0 ||
-               sched_holding_voltage(&c->preset_model, s->dv_prev, theta_ref_deg, u, c->v_max,
+               sched_holding_voltage(&c->statics_model, s->dv_prev, theta_ref_deg, u, c->v_max,
                                      &from) != 0) {
         return u;
     }
@@ -144,6 +262,13 @@ static double gaham(const SchedConfig *c, const SchedState *s, double theta_ref_
     out->g = next->g;
     out->active = 0;
     out->soft = false;
+    if (c->inverse) {
+        const InverseCache *ic = inverse_cache(&c->statics_model, dV, c->v_max, &next->inverse);
+        double w = pid_sample_range(&s->pid[0], &next->g, e, c->Ts, c->aw, ic->w_lo, ic->w_hi,
+                                    &next->pid[0]);
+        out->w = w;
+        return sched_static_inverse_cached(&c->statics_model, dV, w, c->v_max, &next->inverse);
+    }
     u = pid_sample(&s->pid[0], &next->g, e, c->Ts, c->aw, c->v_max, &next->pid[0]);
     return preset(c, s, dV, theta_ref_deg - e, theta_ref_deg, u, &next->pid[0]);
 }
@@ -194,6 +319,7 @@ void sched_sample(const SchedConfig *c, const SchedState *s, double theta_ref_de
     SchedState n = *s;
     out->dV = dV;
     out->A_r = fabs(theta_ref_deg); /* GAHAM: its envelope (gaham) */
+    out->w = 0.0;
     out->u_raw = c->mode == SCHED_SWITCHING ? ls(c, s, dV, e, out, &n)
                                             : gaham(c, s, theta_ref_deg, dV, e, out, &n);
     n.u_prev = out->u_raw;

@@ -57,8 +57,22 @@ typedef struct {
     SchedPreset preset; /* GAHAM: the integrator preset at a dV jump (0 is taken as off) */
     double
         preset_jump; /* V: a change of dV from one sample to the next of at least this is a jump */
-    HamTable preset_model; /* the models the holding preset solves eq. 10's statics of */
+    HamTable statics_model; /* the controller's models: the holding preset and the static
+                               inverse solve eq. 10's statics of these */
+    bool inverse; /* GAHAM: the PID's output is eq. 10's static output w (deg); the command is
+                     the voltage whose statics give w (sched_static_inverse) */
 } SchedConfig;
+
+/* The static inverse's blended statics at one dV (pid_sched.c): kept while dV stays. */
+#define INVERSE_KNOTS 8
+typedef struct {
+    int valid;
+    double dV, v_max;
+    double m[6]; /* a1 a2 a3 r1 r2 r3 blended at dV */
+    /* knots of the outer branches [-v_max, u-] and [u+, v_max] and their statics */
+    double u_knot[2][INVERSE_KNOTS + 1], w_knot[2][INVERSE_KNOTS + 1];
+    double w_lo, w_hi; /* deg: the statics at +v_max and -v_max */
+} InverseCache;
 
 typedef struct {
     PidState pid[AVSA_NMODELS]; /* GAHAM uses pid[0]; LS runs all five */
@@ -70,10 +84,12 @@ typedef struct {
     double amp;     /* GAHAM: A_r of the last sample, deg */
     double dv_prev; /* dV of the last sample, V */
     LpAlphaCache gain_alpha, switch_alpha; /* eq. 25's and eq. 22's filter coefficients */
+    InverseCache inverse;                  /* the static inverse's statics at the last dV */
 } SchedState;
 
 typedef struct {
     double u;      /* V, applied (clamped to +-v_max) */
+    double w;      /* GAHAM with the static inverse: the PID's output (deg), else 0 */
     double u_raw;  /* V, before the clamp */
     double dV;     /* V, from eq. 4, clamped to [0, v_max] */
     double V1, V2; /* V */
@@ -97,6 +113,24 @@ void sched_init(const SchedConfig *c, SchedState *s, double theta_ref_deg, doubl
  * gives the host's bits). Returns 0 and *u, or -1 when no such root lies within +-v_max. */
 int sched_holding_voltage(const HamTable *t, double dV, double theta_deg, double u0, double v_max,
                           double *u);
+
+/* The command u (V) whose blended eq. 10 statics r1 u + r2 u^2 + r3 u^3 equal w (deg):
+ * w > 0 on the branch u in [-v_max, u-] and w < 0 on [u+, v_max], where u- < 0 < u+ are
+ * the zeros of the static slope (0 when the slope at 0 is already negative): there the
+ * statics are monotonic, so the root is unique and found by 64 bisections (no libm).
+ * w = 0 gives 0; w beyond what +-v_max reach gives -+v_max. */
+double sched_static_inverse(const HamTable *t, double dV, double w, double v_max);
+/* The same, keeping dV's blended statics in *ic for the next call. */
+double sched_static_inverse_cached(const HamTable *t, double dV, double w, double v_max,
+                                   InverseCache *ic);
+
+/* 0 if every model's statics fall over both outer branches (the statics positive at -v_max
+ * and negative at +v_max, the slope negative on each branch, checked at 96 points), so that
+ * the static inverse is defined; else the 1-based number of the first model that does not. */
+int sched_inverse_check(const HamTable *t, double v_max);
+
+/* The static outputs w that -v_max and +v_max give at this dV (the inverse's range). */
+void sched_static_range(const HamTable *t, double dV, double v_max, double *w_lo, double *w_hi);
 
 /* One sample: outputs for these inputs and the state after it (s unchanged;
  * next may equal s). */

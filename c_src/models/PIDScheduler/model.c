@@ -9,9 +9,10 @@
 
 #include "fmu_model.h"
 
-#define DEG2RAD    0.017453292519943295 /* pi / 180 */
-#define RAD2DEG    57.29577951308232    /* 180 / pi */
-#define TABLE_FILE "gaham_gains.txt"
+#define DEG2RAD            0.017453292519943295 /* pi / 180 */
+#define RAD2DEG            57.29577951308232    /* 180 / pi */
+#define TABLE_FILE         "gaham_gains.txt"
+#define TABLE_FILE_INVERSE "gaham_gains_inverse.txt"
 /* how far a step may be from a whole number of samples (rounding of h) */
 #define STEP_TOLERANCE 1e-6
 
@@ -37,7 +38,7 @@ static FmuStatus positive(FmuInstance *fi, const char *name, double x, const cha
 
 static FmuStatus load_table(FmuInstance *fi, FmuModel *m) {
     char path[FMU_STRING_MAX + 64];
-    const char *why = "";
+    const char *why = "", *file = m->v.inverse_statics ? TABLE_FILE_INVERSE : TABLE_FILE;
     int missing_dv = 0, missing_ar = 0, r;
     if (m->v.gain_table[0] != '\0') {
         snprintf(path, sizeof path, "%s", m->v.gain_table);
@@ -47,10 +48,11 @@ static FmuStatus load_table(FmuInstance *fi, FmuModel *m) {
             fmu_error(fi,
                       "parameter 'gain_table' is empty and the importer gave no resources folder:"
                       " set 'gain_table' to the path of a table file (e.g. the FMU's"
-                      " resources/" TABLE_FILE ")");
+                      " resources/%s)",
+                      file);
             return FMU_ERROR;
         }
-        snprintf(path, sizeof path, "%s/" TABLE_FILE, dir);
+        snprintf(path, sizeof path, "%s/%s", dir, file);
     }
     r = gain_table_read(&m->s.cfg.table, path, &why, &missing_dv, &missing_ar);
     if (r == 0) return FMU_OK;
@@ -86,6 +88,17 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
     if (!(v->amplitude_tau >= 0.0)) {
         fmu_error(fi, "parameter 'amplitude_tau' = %g s: must be >= 0 (0 = A_r is |theta_ref|)",
                   v->amplitude_tau);
+        return FMU_ERROR;
+    }
+    if (v->inverse_statics && v->scheduling == Scheduling_interpolated &&
+        v->integrator_preset != IntegratorPreset_off) {
+        fmu_error(fi,
+                  "inverse_statics = true with integrator_preset = %s: the preset acts on a"
+                  " voltage integral, the inverse's integral holds a static output; set"
+                  " integrator_preset = off or inverse_statics = false",
+                  v->integrator_preset == IntegratorPreset_holding      ? "holding"
+                  : v->integrator_preset == IntegratorPreset_continuous ? "continuous"
+                                                                        : "shift");
         return FMU_ERROR;
     }
     if (v->scheduling == Scheduling_interpolated) return load_table(fi, m);
@@ -148,7 +161,16 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
                 : v->integrator_preset == IntegratorPreset_shift      ? SCHED_PRESET_SHIFT
                                                                       : SCHED_PRESET_OFF;
     c->preset_jump = v->preset_jump;
-    ham_table_published(&c->preset_model);
+    ham_table_published(&c->statics_model);
+    c->inverse = v->inverse_statics && v->scheduling == Scheduling_interpolated;
+    if (c->inverse && sched_inverse_check(&c->statics_model, c->v_max) != 0) {
+        fmu_error(fi,
+                  "inverse_statics: the Table 1 statics of dV = %d V do not reach both signs"
+                  " within V_limit = %g V (no outer branch to invert); raise V_limit or set"
+                  " inverse_statics = false",
+                  sched_inverse_check(&c->statics_model, c->v_max), c->v_max);
+        return FMU_ERROR;
+    }
     ls_gains(v, c->ls);
     c->has_map = 0;
     if (v->stiffness_map[0] != '\0') {
@@ -187,6 +209,7 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
     v->V1 = out.V1;
     v->V2 = out.V2;
     v->dV = out.dV;
+    v->w = out.w * DEG2RAD;
     v->P = out.g.P * RAD2DEG;
     v->I = out.g.I * RAD2DEG;
     v->D = out.g.D * RAD2DEG;

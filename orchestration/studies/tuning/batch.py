@@ -38,7 +38,8 @@ class BatchSpec(ctypes.Structure):
                 ("plant_model", ctypes.c_int), ("plant_w", ctypes.c_double), ("plant_before", ctypes.c_int),
                 ("scen_r", ctypes.POINTER(ctypes.c_double)), ("scen_S", ctypes.POINTER(ctypes.c_double)),
                 ("scen_tau", ctypes.POINTER(ctypes.c_double)), ("theta0", ctypes.c_double),
-                ("amp_tau", ctypes.c_double), ("preset", ctypes.c_int), ("preset_jump", ctypes.c_double)]
+                ("amp_tau", ctypes.c_double), ("preset", ctypes.c_int), ("preset_jump", ctypes.c_double),
+                ("inverse", ctypes.c_int)]
 
 
 def build(lib=LIB):
@@ -83,13 +84,14 @@ def library(lib=LIB):
 def make_spec(model, A_r, *, corrected=False, anti_windup="none", ref_order=2, ref_tau=0.25,
               duration=10.0, reversal=False, v_max=12.0, Ts=0.012, limit_deg=90.0, settle_time=1.0,
               latency="none", delay=0.0, plant_model=-1, plant_w=0.0, plant_before=-1, coeffs=None,
-              preset="off", preset_jump=0.5):
+              preset="off", preset_jump=0.5, inverse=False):
     """model: 0..4 (dV = 1..5 V); A_r in deg; duration in s per step (834 samples
     for 10 s); reversal: a second step to -A_r after the first duration;
     latency: none | jacobi | delay (delay samples, fractional ok); plant_model,
     plant_w: the plant's Table 1 column and blend weight (-1: the controller's);
     plant_before: the plant's column over the first half of each plateau (-1: no switch);
     preset: off | holding | continuous | shift, the integrator preset at a dV jump of >= preset_jump V;
+    inverse: the controller's static inverse (its gains act on eq. 10's static output);
     coeffs: None for Table 1, or 30 values a1 a2 a3 r1 r2 r3 for dV = 1..5 (identified models)."""
     n = int(np.ceil(duration / Ts - 1e-9)) + 1
     spec = BatchSpec(int(model), int(bool(corrected)), AW[anti_windup], int(ref_order),
@@ -97,6 +99,7 @@ def make_spec(model, A_r, *, corrected=False, anti_windup="none", ref_order=2, r
                      float(v_max), float(Ts), float(limit_deg), float(settle_time), None, LATENCY[latency],
                      float(delay), int(plant_model), float(plant_w), int(plant_before))
     spec.preset, spec.preset_jump = PRESET[preset], float(preset_jump)
+    spec.inverse = int(bool(inverse))
     if coeffs is not None:  # 5 x (a1 a2 a3 r1 r2 r3) instead of Table 1; kept alive with the spec
         spec._coeffs = np.ascontiguousarray(coeffs, dtype=float).reshape(30)
         spec.coeffs = _ptr(spec._coeffs)
@@ -105,7 +108,7 @@ def make_spec(model, A_r, *, corrected=False, anti_windup="none", ref_order=2, r
 
 def make_scenario_spec(r_deg, S, tau=None, *, theta0=None, anti_windup="clamping", latency="none", delay=0.0,
                        corrected=False, coeffs=None, v_max=12.0, Ts=0.012, limit_deg=90.0, amp_tau=0.0,
-                       preset="off", preset_jump=0.5):
+                       preset="off", preset_jump=0.5, inverse=False):
     """A scenario's loop (pid_batch.h, scen_r): r_deg the filtered position reference
     (deg), S the stiffness reference (N.m/rad), tau the external torque r_lever F_dist
     (N.m), one value a sample; theta0 the link's start (default r_deg[0])."""
@@ -121,6 +124,7 @@ def make_scenario_spec(r_deg, S, tau=None, *, theta0=None, anti_windup="clamping
     spec.theta0 = float(arrays[0][0] if theta0 is None else theta0)
     spec.amp_tau = float(amp_tau)
     spec.preset, spec.preset_jump = PRESET[preset], float(preset_jump)
+    spec.inverse = int(bool(inverse))
     return spec
 
 
