@@ -66,7 +66,7 @@ def test_preset_at_dv_jumps_matches_numpy(open_fmu, tmp_path, mode, version):
     f = open_fmu(fmu_path("PIDScheduler", version))
     table = np.tile(np.asarray(GAINS, float), (5, 9, 1))
     f.initialize(gain_table=write_table(tmp_path / "g.txt", table), V_limit=V_LIMIT, anti_windup="none",
-                 integrator_preset=mode, preset_jump=JUMP, theta_ref=ref_deg[0] / DEG, stiffness_ref=S[0])
+                 inverse_statics=False, integrator_preset=mode, preset_jump=JUMP, theta_ref=ref_deg[0] / DEG, stiffness_ref=S[0])
     out = drive(f, {"theta_ref": ref_deg / DEG, "stiffness_ref": S, "theta": th_deg / DEG}, ["u"])
     np.testing.assert_allclose(out["u"], np.clip(u, -V_LIMIT, V_LIMIT), rtol=0, atol=1e-9)
     off = np.clip(pid_lfilter(GAINS, ref_deg - th_deg), -V_LIMIT, V_LIMIT)
@@ -75,6 +75,7 @@ def test_preset_at_dv_jumps_matches_numpy(open_fmu, tmp_path, mode, version):
 
 def test_preset_jump_must_be_positive(open_fmu):
     f = open_fmu(fmu_path("PIDScheduler"))
+    assert f.set("inverse_statics", False) == OK
     assert f.set("integrator_preset", "shift") == OK
     assert f.set("preset_jump", 0.0) == OK
     assert f.enter_init() == OK
@@ -91,11 +92,11 @@ def test_batch_preset_reproduces_the_master(loop):
     from orchestration.studies.reproduce import robustness as R
     from orchestration.studies.tuning import batch, oracle, table
 
-    res = co.run(R.loop_config(R.CONFIGS / "paper_5_4_gaham.toml", loop, {"pid.integrator_preset": "shift"}),
-                 out=False)
+    res = co.run(R.loop_config(R.CONFIGS / "paper_5_4_gaham.toml", loop,
+                               {"pid.integrator_preset": "shift", "pid.inverse_statics": False}), out=False)
     spec = oracle.scenario_specs(4, (loop,))[loop]
-    spec.preset, spec.preset_jump = batch.PRESET["shift"], JUMP
-    _, _, th, _ = batch.trace_table(spec, table.read(R.TABLE))
+    spec.preset, spec.preset_jump, spec.inverse = batch.PRESET["shift"], JUMP, 0
+    _, _, th, _ = batch.trace_table(spec, table.read(R.TABLE_VOLTAGE))
     np.testing.assert_allclose(th, np.asarray(res["plant.theta"]) * DEG, rtol=0, atol=1e-8)
     spec.preset = batch.PRESET["off"]
-    assert np.max(np.abs(batch.trace_table(spec, table.read(R.TABLE))[2] - th)) > 1.0
+    assert np.max(np.abs(batch.trace_table(spec, table.read(R.TABLE_VOLTAGE))[2] - th)) > 1.0

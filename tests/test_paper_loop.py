@@ -63,22 +63,14 @@ def sampled_loop(stop=40.008):
             f.free()
 
 
-# The robust table (tuned for latency, Jacobi and margins, c_src/models/PIDScheduler/README.md
-# "Robust tuning") leaves up to 1.2 deg on the negative plateaus here, 0.5 s after the stiffness
-# step to 40 N.m/rad (dV = 4.76 V), where the holding voltage jumps by ~15 V; the table tuned on
-# this exact loop met the bound but limit-cycled under Jacobi. Kept as a known failure until a
-# controller meets both.
-ROBUST_TABLE = pytest.mark.xfail(strict=True, reason="robust GAHAM table: |e| up to 1.2 deg 0.5 s after "
-                                 "a stiffness step (PIDScheduler README, Robust tuning)")
-
-
-@ROBUST_TABLE
+# With the PID on volts (inverse_statics = false) the robust table left up to 1.2 deg here, 0.5 s
+# after the stiffness step to 40 N.m/rad, where the holding voltage jumps by ~15 V; the static
+# inverse (the default) holds a static output instead and meets the bound.
 def test_scenario_5_1_gaham_sampled_loop():
     t, (ref, theta, S_ref, S) = sampled_loop()
     check_loop(t, ref, theta, S_ref, S)
 
 
-@ROBUST_TABLE
 def test_scenario_5_1_gaham_in_the_master():
     res = co.run(CONFIG, out=False)
     check_loop(res.time, res["signals.theta_ref"], res["plant.theta"], res["signals.stiffness_ref"],

@@ -37,7 +37,7 @@ def drive(f, inputs, outputs, h=TS):
 def test_gaham_pid_is_eq23(open_fmu, tmp_path, version):
     gains = (-0.83, -2.4, -0.047, 120.0)
     f = open_fmu(fmu_path("PIDScheduler", version))
-    f.initialize(gain_table=constant_table(tmp_path, gains), V_limit=1e9)
+    f.initialize(gain_table=constant_table(tmp_path, gains), V_limit=1e9, inverse_statics=False)
     n = 400
     th = RNG.normal(0.0, 0.02, n)  # errors of about 1 deg: u of a few volts
     ref = RNG.normal(0.0, 0.02, n)

@@ -2,10 +2,10 @@
 matrix is in `make reproduce`, section "Robustness"): the paper's loop and the
 loops users meet, a Jacobi master and one sample of I/O latency.
 
-Bounds are the goals where the shipped table meets them (c_src/models/
-PIDScheduler/README.md "Robust tuning" lists the measured values, and where it
-does not: 5.4 under Jacobi and 5.5, shown there to be out of reach of any table
-under the margin goal)."""
+Bounds are the goals: GAHAM position RMSE <= 1.5 deg under Gauss-Seidel and
+<= 2.0 deg under Jacobi and with one sample of latency, in every scenario
+(c_src/models/PIDScheduler/README.md "The static inverse" lists the measured
+values; the PID on volts missed 5.4 under Jacobi and 5.5)."""
 import pytest
 
 from orchestration.studies.reproduce import robustness as R
@@ -18,14 +18,18 @@ def run(n, ctrl, loop, overrides=None):
     return co.run(R.loop_config(R.CONFIGS / f"paper_5_{n}_{ctrl}.toml", loop, overrides), out=False)
 
 
-@pytest.mark.parametrize("n", [1, 2, 3])
-def test_gaham_meets_both_goals_in_5_1_to_5_3(n):
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
+def test_gaham_meets_both_goals_in_every_scenario(n):
     assert R.rmse(run(n, "gaham", "gauss-seidel")) <= GOAL_GS
     assert R.rmse(run(n, "gaham", "jacobi")) <= GOAL_JACOBI
+    assert R.rmse(run(n, "gaham", "latency")) <= GOAL_JACOBI
 
 
-def test_gaham_5_4_meets_the_gauss_seidel_goal():
-    assert R.rmse(run(4, "gaham", "gauss-seidel")) <= GOAL_GS
+@pytest.mark.parametrize("n", [4, 5])
+def test_the_pid_on_volts_misses_under_jacobi_where_the_inverse_meets(n):
+    """The paper's PID on volts (its own robust table) with a Jacobi master: 2.66 and 2.97 deg,
+    the gap the static inverse closes (its runs are in the test above)."""
+    assert R.rmse(run(n, "gaham", "jacobi", {"pid.inverse_statics": False})) > GOAL_JACOBI
 
 
 def test_gaham_5_1_under_jacobi_has_no_limit_cycle():
@@ -55,9 +59,12 @@ def test_no_limit_cycle_at_constant_stiffness(S, order, loop):
 
 
 def test_amplitude_envelope_removes_the_zero_crossing_cycle():
-    """The case above with A_r = |theta_ref| (amplitude_tau = 0): the small-amplitude gains act
-    while the reference crosses zero and the loop cycles; the envelope (the default) holds."""
+    """The case above with A_r = |theta_ref| (amplitude_tau = 0) and the PID on volts: the
+    small-amplitude gains act while the reference crosses zero and the loop cycles; the envelope
+    (the default) holds. The static inverse holds either way."""
     ov = {"signals.stiffness_waveform": "constant", "signals.stiffness_offset": 10.0,
           "signals.stiffness_amplitude": 0.0, "signals.position_filter_order": 1}
-    assert R.late_error(run(1, "gaham", "latency", {**ov, "pid.amplitude_tau": 0.0})) > 10.0
-    assert R.late_error(run(1, "gaham", "latency", ov)) < R.HOLD_BOUND
+    volts = {**ov, "pid.inverse_statics": False}
+    assert R.late_error(run(1, "gaham", "latency", {**volts, "pid.amplitude_tau": 0.0})) > 10.0
+    assert R.late_error(run(1, "gaham", "latency", volts)) < R.HOLD_BOUND
+    assert R.late_error(run(1, "gaham", "latency", {**ov, "pid.amplitude_tau": 0.0})) < R.HOLD_BOUND

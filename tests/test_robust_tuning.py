@@ -107,14 +107,15 @@ def test_uncertainty_set_and_bound_report():
     assert robust.on_bounds([-1.0, -1.0, -0.1, 50.0]) == []
 
 
-def test_robust_tuning_end_to_end_writes_table_margins_and_bounds(tmp_path):
+@pytest.mark.parametrize("inverse", [True, False])
+def test_robust_tuning_end_to_end_writes_table_margins_and_bounds(tmp_path, inverse):
     from orchestration.studies.tuning import main as tune_main, table
 
     out, tab = tmp_path / "out", tmp_path / "t.txt"
     assert tune_main(["--out", str(out), "--table", str(tab), "--maxiter", "1", "--popsize", "5",
-                      "--workers", "1", "--no-figures"]) == 0
+                      "--workers", "1", "--no-figures", "--inverse" if inverse else "--no-inverse"]) == 0
     g = table.read(tab)
-    lo, hi = np.array(robust.bounds_list()).T
+    lo, hi = np.array(robust.bounds_list(inverse)).T
     assert np.all(g >= lo) and np.all(g <= hi)
     text = tab.read_text()
     assert "robust cost" in text and "anti-windup clamping" in text

@@ -46,7 +46,8 @@ def run_all(out, gains, models, stiffness_map=None, algorithms=("gauss-seidel", 
     rows, verdicts, summary = [], [], {}
     for algo in algorithms:
         for n in range(1, 6):
-            base = {"simulation.algorithm": algo}
+            # the retuned table is on volts (the static inverse knows Table 1's statics, not the rig's)
+            base = {"simulation.algorithm": algo, "pid.inverse_statics": False}
             if stiffness_map is not None:
                 base["pid.stiffness_map"] = str(stiffness_map)
             g = co.run(CONFIGS / f"paper_5_{n}_gaham.toml", out=False,

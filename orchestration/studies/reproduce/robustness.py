@@ -16,7 +16,19 @@ import orchestration as co
 
 DEG = 180.0 / math.pi
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
-TABLE = Path(__file__).resolve().parents[3] / "c_src/models/PIDScheduler/resources/gaham_gains.txt"
+# the GAHAM tables the PIDScheduler ships: on volts (inverse_statics = false, the paper's PID)
+# and on eq. 10's static output (inverse_statics = true); TABLE is the default's
+TABLE_VOLTAGE = Path(__file__).resolve().parents[3] / "c_src/models/PIDScheduler/resources/gaham_gains.txt"
+TABLE_INVERSE = TABLE_VOLTAGE.with_name("gaham_gains_inverse.txt")
+
+
+def _inverse():
+    from orchestration.studies.tuning import robust
+
+    return robust.INVERSE
+
+
+TABLE = TABLE_INVERSE if _inverse() else TABLE_VOLTAGE
 LOOPS = ("gauss-seidel", "jacobi", "latency")
 SWEEP_STIFFNESS = (5, 10, 20, 30, 40, 50)
 GOAL_GS, GOAL_JACOBI = 1.5, 2.0   # deg, GAHAM position RMSE in every scenario
@@ -177,8 +189,8 @@ def margin_lines():
                for dv, ar in table.grid()]
     from orchestration.studies.tuning import robust
     for r in results:
-        r["on_bounds"] = robust.on_bounds(r["gains"])
-    lines, summary = report.margin_table(results)
+        r["on_bounds"] = robust.on_bounds(r["gains"], inverse=robust.INVERSE)
+    lines, summary = report.margin_table(results, report.margin_rows(results, inverse=robust.INVERSE))
     goals = [f"- delay margin >= {1e3 * robust.DM_GOAL:.0f} ms and gain margin >= {robust.GM_GOAL_DB:g} dB at every "
              f"feasible grid point: smallest {1e3 * summary['worst_dm_s']:.1f} ms, {summary['worst_gm_db']:.1f} dB, "
              f"{_ok(not summary['misses'])}" + (f" (misses: {', '.join(summary['misses'])})" if summary['misses'] else "")]

@@ -14,13 +14,19 @@ from . import cost, figure, moving_margins, report, robust, table, tune
 from .batch import ROOT
 
 SHIPPED = ROOT / "c_src/models/PIDScheduler/resources/gaham_gains.txt"
+SHIPPED_INVERSE = ROOT / "c_src/models/PIDScheduler/resources/gaham_gains_inverse.txt"
 
 
 def _parser():
     p = argparse.ArgumentParser(prog="python -m orchestration.studies.tuning", description=__doc__)
     p.add_argument("--out", default="results/tuning", help="folder for tables, tuning.json, figures")
-    p.add_argument("--table", default=str(SHIPPED),
-                   help="where the shipped (robust-cost) table goes (default: the FMU's resource file)")
+    p.add_argument("--table", default=None,
+                   help="where the shipped (robust-cost) table goes (default: the FMU's resource file, "
+                        "gaham_gains.txt, or gaham_gains_inverse.txt with --inverse)")
+    p.add_argument("--inverse", action=argparse.BooleanOptionalAction, default=robust.INVERSE,
+                   help="tune for the PIDScheduler's inverse_statics = true (the FMU's default): the gains "
+                        "act on eq. 10's static output, the controller inverts the Table 1 statics; "
+                        "--no-inverse: the paper's PID on volts (README.md)")
     p.add_argument("--costs", nargs="+", choices=cost.COSTS, default=["robust"],
                    help="which costs to run (default robust, the shipped one, which writes --table; "
                         "smooth and literal are the single-loop costs, for comparison)")
@@ -74,10 +80,12 @@ def _robust_outputs(out, results, args, run, coeffs=None):
     """margins.md (python-control margins per point, bounds, worst members) and
     the Fig. 12-style trend figure of the robust table; on identified models
     (coeffs) the margins at their holding and moving slopes."""
-    rows = None if coeffs is None else moving_margins.margin_rows(results, coeffs)
+    rows = report.margin_rows(results, inverse=True) if args.inverse else (
+        None if coeffs is None else moving_margins.margin_rows(results, coeffs))
     lines, summary = report.margin_table(results, rows)
     gains = _gain_array(results)
-    sens = report.sensitivity(results, args.anti_windup, coeffs=coeffs, margin_slopes=_slopes(args))
+    sens = report.sensitivity(results, args.anti_windup, coeffs=coeffs, margin_slopes=_slopes(args),
+                              inverse=args.inverse)
     tr = report.trends(gains, sens)
     (out / "margins.md").write_text("\n".join(["# Robust GAHAM table: margins of the linearized loop\n", *lines, "",
                                                "## The paper's Fig. 12 trends, measured\n",
@@ -87,7 +95,8 @@ def _robust_outputs(out, results, args, run, coeffs=None):
           f"{summary['worst_gm_db']:.1f} dB; misses: {', '.join(summary['misses']) or 'none'}; "
           f"on a bound: {sum(bool(r['on_bounds']) for r in results)} of 45 points (margins.md)")
     if not args.no_figures:
-        report.figure(out / "fig12_robust_trends.png", gains, sens, "Robust GAHAM gains over (dV, A_r)")
+        report.figure(out / "fig12_robust_trends.png", gains, sens, "Robust GAHAM gains over (dV, A_r)",
+                      inverse=args.inverse)
 
 
 def _slopes(args):
@@ -104,16 +113,21 @@ def main(argv=None):
 
 def _main(argv):
     args = _parser().parse_args(argv)
+    if args.models:  # the PIDScheduler's static inverse uses the Table 1 statics, not identified ones
+        args.inverse = False
+    if args.table is None:
+        args.table = str(SHIPPED_INVERSE if args.inverse else SHIPPED)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     corrected = args.coefficients == "integrator_corrected"
     report = {"settings": {"popsize": args.popsize, "maxiter": args.maxiter, "seed": args.seed,
                            "workers": args.workers, "scheduler": args.scheduler, "coefficients": args.coefficients,
-                           "anti_windup": args.anti_windup, "bounds": cost.BOUNDS,
+                           "anti_windup": args.anti_windup, "bounds": cost.BOUNDS, "inverse": args.inverse,
                            "w_du": cost.W_DU, "w_ss": cost.W_SS, "ss_feasible_deg": cost.SS_FEASIBLE,
                            "reference": "step 0 -> A_r through 1/(0.25 s + 1)^2", "duration_s": 10.0,
                            "robust": {"combination": args.combination, "plateau_s": robust.PLATEAU,
-                                      "w_du": robust.W_DU, "bounds": robust.BOUNDS,
+                                      "w_du": robust.W_DU_INVERSE if args.inverse else robust.W_DU,
+                                      "bounds": robust.bounds(args.inverse),
                                       "members": [n for n, _ in robust.members(0)],
                                       "dm_goal_s": robust.DM_GOAL, "gm_goal_db": robust.GM_GOAL_DB}},
               "runs": {}}
@@ -130,8 +144,10 @@ def _main(argv):
         t0 = time.perf_counter()
         robust_kind = kind == "robust"
         pop = given_pop or (tune.ROBUST_POPSIZE if robust_kind else tune.POPSIZE)
-        maxiter = given_maxiter or (tune.ROBUST_MAXITER if robust_kind else tune.MAXITER)
-        job_list = tune.jobs(kind, args.seed, corrected, args.anti_windup, maxiter, pop, args.combination, coeffs)
+        maxiter = given_maxiter or (tune.MAXITER if not robust_kind else
+                                    tune.ROBUST_MAXITER_INVERSE if args.inverse else tune.ROBUST_MAXITER)
+        job_list = tune.jobs(kind, args.seed, corrected, args.anti_windup, maxiter, pop, args.combination, coeffs,
+                             inverse=args.inverse and kind == "robust")
         for j in job_list:
             j["margin_slopes"] = _slopes(args)
         results = tune.run_jobs(job_list, args.workers, args.scheduler)
@@ -144,12 +160,14 @@ def _main(argv):
                   f"differential_evolution popsize {pop} maxiter {maxiter} seed {args.seed}+n, "
                   + (f"models {args.models}" if args.models else
                      "Table 1 published and corrected" if kind == "robust" else f"Table 1 {args.coefficients}")
-                  + f", anti-windup {args.anti_windup}",
+                  + f", anti-windup {args.anti_windup}"
+                  + (", inverse_statics = true (gains in deg of static output per deg)" if args.inverse else ""),
                   "infeasible points (kept as tuned, marked INFEASIBLE): "
                   + (", ".join(f"dV={d} A_r={a:g}" for d, a in infeasible) or "none")]
-        table.write(out / f"gaham_gains_{kind}.txt", _rows(results), header)
+        unit = "deg" if args.inverse and kind == "robust" else "V"
+        table.write(out / f"gaham_gains_{kind}.txt", _rows(results), header, unit)
         if kind == "robust" and args.table:
-            table.write(args.table, _rows(results), header)
+            table.write(args.table, _rows(results), header, unit)
         report["runs"][kind] = {"wall_time_s": wall, "popsize": pop, "maxiter": maxiter, "infeasible": infeasible,
                                 "mean_cost": float(np.mean([r["cost"] for r in results])),
                                 "points": results}

@@ -34,7 +34,9 @@ TABLE1 = np.array([[-2.51, 2.17, -0.655, 0.0122, 4.58e-5, -0.00147],
                    [-2.25, 1.67, -0.423, 0.00934, 5.06e-4, -4.89e-4],
                    [-2.03, 1.3, -0.268, 0.00471, 4.99e-4, -2.65e-4],
                    [-1.94, 1.17, -0.234, 0.00497, 6.37e-4, -1.95e-4]])
-W = np.pi / TS * np.logspace(-4, 0, 400)[:-1]  # rad/s, up to (not at) Nyquist
+# rad/s, up to and with Nyquist: a crossover between the last log step (2.3 % below Nyquist) and
+# Nyquist itself is found too (a tuned point once had one at 256 rad/s, 0.6 deg of phase margin)
+W = np.pi / TS * np.logspace(-4, 0, 400)
 
 
 def coefficients(model, corrected=False, coeffs=None):

@@ -4,7 +4,8 @@ loop to 1e-11 deg). A table tuned beforehand, on loops that do not know the
 scenario, has to do with less; the oracle's result is the best the search
 found, not a proven optimum.
 
-Tables searched (differential evolution within robust.BOUNDS):
+Tables searched (differential evolution within robust.bounds(robust.INVERSE), the shipped
+controller's: the static inverse by default):
   single  one gain set at all 45 points (4 values)
   per_dv  one gain set per dV row, the same at every A_r (20 values): the
           scenarios hold one amplitude, so on their plateaus the table acts
@@ -49,7 +50,8 @@ def scenario_specs(n, loops=("gauss-seidel", "jacobi")):
     S = np.asarray(res["signals.stiffness_ref"])
     tau = robust.R_LEVER * np.asarray(res["signals.F_dist"])  # the scenario configs keep r_lever
     th0 = float(np.asarray(res["plant.theta"])[0]) * DEG
-    return {lp: batch.make_scenario_spec(r, S, tau, theta0=th0, latency=LATENCY[lp], delay=1.0, amp_tau=AMPLITUDE_TAU)
+    return {lp: batch.make_scenario_spec(r, S, tau, theta0=th0, latency=LATENCY[lp], delay=1.0, amp_tau=AMPLITUDE_TAU,
+                                         inverse=robust.INVERSE)
             for lp in loops}
 
 
@@ -75,10 +77,10 @@ def penalty(x, kind, amplitudes):
     for dv in range(5):
         g = x if kind == "single" else x[:, 4 * dv:4 * dv + 4]
         for ar in amplitudes:
-            pen += robust.margin_penalty(dv, float(ar), g)
+            pen += robust.margin_penalty(dv, float(ar), g, inverse=robust.INVERSE)
         if kind == "per_dv2":
             for ar in AR[AR < (min(amplitudes) // 10) * 10]:
-                pen += robust.margin_penalty(dv, float(ar), x[:, 20 + 4 * dv:24 + 4 * dv])
+                pen += robust.margin_penalty(dv, float(ar), x[:, 20 + 4 * dv:24 + 4 * dv], inverse=robust.INVERSE)
     return pen
 
 
@@ -98,7 +100,7 @@ def best(n, kind="per_dv", target="both", margins=True, popsize=60, maxiter=150,
     and the smallest margin penalty (0: margins met at the held amplitudes)."""
     specs = specs or scenario_specs(n)
     dim = DIM[kind]
-    bounds = robust.bounds_list() * (dim // 4)
+    bounds = robust.bounds_list(robust.INVERSE) * (dim // 4)
     lo, hi = np.array(bounds).T
 
     def f(xT):

@@ -13,14 +13,16 @@ GAINS = ("P", "I", "D", "N")
 SHORT = {"published": "pub", "corrected": "corr", "holding": "hold", "moving": "move"}
 
 
-def margin_rows(results):
-    """[(dV, A_r, {published|corrected: (gm_dB, dm_s, stable) or None})] from python-control."""
+def margin_rows(results, inverse=False):
+    """[(dV, A_r, {published|corrected: (gm_dB, dm_s, stable) or None})] from python-control;
+    inverse: the static-inverse loop (robust.inverse_op, slope 1)."""
     rows = []
     for r in results:
         per = {}
         for corrected in (False, True):
-            per["corrected" if corrected else "published"] = margins.control_margins(
-                r["dV"] - 1, r["A_r"], r["gains"], corrected)
+            op = robust.inverse_op(r["dV"] - 1, r["A_r"], corrected) if inverse else None
+            per["corrected" if corrected else "published"] = None if inverse and op is None else \
+                margins.control_margins(r["dV"] - 1, r["A_r"], r["gains"], corrected, op=op)
         rows.append((r["dV"], r["A_r"], per))
     return rows
 
@@ -63,7 +65,7 @@ def margin_table(results, rows=None):
     return lines, {"worst_dm_s": float(worst_dm), "worst_gm_db": float(worst_gm), "misses": misses}
 
 
-def sensitivity(results, anti_windup="clamping", rel=0.2, coeffs=None, margin_slopes=None):
+def sensitivity(results, anti_windup="clamping", rel=0.2, coeffs=None, margin_slopes=None, inverse=False):
     """Mean relative change of the robust cost when one gain moves by +-rel,
     per gain, over the feasible points: (5, 9, 4). coeffs: the identified models
     the table was tuned on (None: Table 1)."""
@@ -72,7 +74,7 @@ def sensitivity(results, anti_windup="clamping", rel=0.2, coeffs=None, margin_sl
         if not r["feasible"]:
             continue
         job = {"model": r["dV"] - 1, "A_r": r["A_r"], "anti_windup": anti_windup, "coeffs": coeffs,
-               "margin_slopes": margin_slopes}
+               "margin_slopes": margin_slopes, "inverse": inverse}
         f = robust.fitness(job)
         g0 = np.array(r["gains"])
         trials = [g0]
@@ -104,7 +106,7 @@ def trends(gains, sens):
     }
 
 
-def figure(path, gains, sens, title):
+def figure(path, gains, sens, title, inverse=False):
     """Fig. 12-style: each gain over (dV, A_r) as curves over A_r, one per dV, and
     the cost sensitivity per gain below."""
     import matplotlib
@@ -112,14 +114,15 @@ def figure(path, gains, sens, title):
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, 4, figsize=(15, 8), gridspec_kw={"hspace": 0.35})
-    for k, name in enumerate(("P [V/deg]", "I [V/(deg s)]", "D [V s/deg]", "N [1/s]")):
+    unit = "deg" if inverse else "V"  # with the static inverse the PID's output is eq. 10's static output
+    for k, name in enumerate((f"P [{unit}/deg]", f"I [{unit}/(deg s)]", f"D [{unit} s/deg]", "N [1/s]")):
         ax = axes[0, k]
         for i, dv in enumerate(DV):
             ax.plot(AR, gains[i, :, k], "o-", ms=3, lw=0.8, label=f"dV = {dv} V")
         ax.set_title(name)
         ax.set_xlabel("A_r [deg]")
         ax.grid(alpha=0.3)
-        lo, hi = robust.BOUNDS[GAINS[k]]
+        lo, hi = robust.bounds(inverse)[GAINS[k]]
         ax.axhline(lo, color="k", lw=0.5, ls=":")
         ax.axhline(hi, color="k", lw=0.5, ls=":")
         ax2 = axes[1, k]

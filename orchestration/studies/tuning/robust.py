@@ -45,6 +45,9 @@ from . import batch, cost
 
 PLATEAU = 5.0  # s per plateau (834 samples for a whole square period)
 W_DU = 1.0  # deg per V of RMS voltage increment (cost.py's smooth cost uses 10)
+# With the static inverse the command crosses the dead zone (+-2.9 V at dV = 1) in one sample
+# whenever the static output changes sign: the increments say little about smoothness there.
+W_DU_INVERSE = 0.0
 COMBINATIONS = ("mean+worst", "worst", "mean")
 
 
@@ -105,10 +108,14 @@ DISTURBANCE = True
 # with a preset the evaluator gives the controller the plant's dV on both branches and
 # through the stiffness step (pid_batch.c).
 PRESET = "off"
+# The PIDScheduler's inverse_statics default, so the table `make tune` writes and the studies
+# that score the shipped FMU (the oracle, the reproduction report) use the same controller.
+INVERSE = True
 DIST_FORCE, DIST_DURATION, R_LEVER = 12.0, 0.4, 0.09175  # N, s, m (the AVSAPlant FMU's r_lever)
 
 
-def disturbance_spec(model, A_r, anti_windup, plateau, coeffs, latency="none", delay=0.0, corrected=False):
+def disturbance_spec(model, A_r, anti_windup, plateau, coeffs, latency="none", delay=0.0, corrected=False,
+                     inverse=False):
     """The square period of the other members with the force pulse half way through each
     plateau, the stiffness reference that gives this point's dV on each branch, in the batch
     evaluator's scenario mode."""
@@ -118,24 +125,26 @@ def disturbance_spec(model, A_r, anti_windup, plateau, coeffs, latency="none", d
     pulse = (t_in >= plateau / 2) & (t_in < plateau / 2 + DIST_DURATION - 1e-9)
     return batch.make_scenario_spec(r, batch.stiffness_for_dv(r, model + 1), R_LEVER * DIST_FORCE * pulse,
                                     theta0=0.0, anti_windup=anti_windup, latency=latency, delay=delay,
-                                    corrected=corrected, coeffs=coeffs, preset=PRESET)
+                                    corrected=corrected, coeffs=coeffs, preset=PRESET, inverse=inverse)
 
 
-def specs(model, A_r, anti_windup="clamping", full=False, plateau=PLATEAU, coeffs=None):
+def specs(model, A_r, anti_windup="clamping", full=False, plateau=PLATEAU, coeffs=None, inverse=False):
+    """inverse: the controller's static inverse (the PIDScheduler's inverse_statics)."""
     out = []
     for name, kw in members(model, full, identified=coeffs is not None):
         if kw.pop("disturbance", False):
-            out.append((name, disturbance_spec(model, A_r, anti_windup, plateau, coeffs, **kw)))
+            out.append((name, disturbance_spec(model, A_r, anti_windup, plateau, coeffs, inverse=inverse, **kw)))
         else:
             out.append((name, batch.make_spec(model, A_r, anti_windup=anti_windup, reversal=True, duration=plateau,
-                                              coeffs=coeffs, preset=PRESET, **kw)))
+                                              coeffs=coeffs, preset=PRESET, inverse=inverse, **kw)))
     return out
 
 
 def scores(spec_list, gains):
     """(n_members, n_candidates) smooth costs and the (n_members, n, 6) metrics."""
     m = np.stack([batch.evaluate(s, gains) for _, s in spec_list])
-    c = m[..., batch.PB_RMSE] + W_DU * m[..., batch.PB_DU_RMS] + cost.W_SS * m[..., batch.PB_SS_ERR]
+    w_du = np.array([W_DU_INVERSE if s.inverse else W_DU for _, s in spec_list])[:, None]
+    c = m[..., batch.PB_RMSE] + w_du * m[..., batch.PB_DU_RMS] + cost.W_SS * m[..., batch.PB_SS_ERR]
     return c, m
 
 
@@ -167,27 +176,59 @@ BOUND_REASONS = {"P": "one encoder count (0.35 deg) would command more than 1 V"
                  "D": "an error jump of one count would kick the derivative past 16 V",
                  "N": "the trapezoidal derivative pole would ring at the sample rate (N > 200) or "
                       "act as a second integrator (N < 1)"}
+# With the static inverse the gains act on eq. 10's static output w (deg) instead of volts, and
+# are positive (w raises the position). The largest static output 12 V gives is 2.4 deg at
+# dV = 1 and 0.19 deg at dV = 5 (CW), so:
+#   P: one encoder count (0.35 deg) must not command more than ~0.18 deg of w: P <= 0.5.
+#   I: a 1 deg error may ramp w through dV = 1's whole range (2.4 deg) in no less than 0.5 s.
+#   D: D <= 0.05 deg s/deg, with N <= 200 1/s: the kick of an error jump of one count,
+#      D N / (1 + N Ts / 2) * 0.35 deg, stays below 1.6 deg of w.
+#   N: as above.
+BOUNDS_INVERSE = {"P": (0.0, 0.5), "I": (0.0, 5.0), "D": (0.0, 0.05), "N": (1.0, 200.0)}
+BOUND_REASONS_INVERSE = {"P": "one encoder count (0.35 deg) would command more than 0.18 deg of static output",
+                         "I": "a 1 deg error would ramp the static output through its range at dV = 1 "
+                              "(2.4 deg) in less than 0.5 s",
+                         "D": "an error jump of one count would kick the static output past 1.6 deg",
+                         "N": BOUND_REASONS["N"]}
 DM_GOAL = 0.024  # s, two samples
 GM_GOAL_DB = 6.0
 W_MARGIN = 20.0  # cost per missing sample of delay margin / per missing 6 dB
 
 
-def bounds_list():
-    return [BOUNDS[k] for k in ("P", "I", "D", "N")]
+def bounds(inverse=False):
+    return BOUNDS_INVERSE if inverse else BOUNDS
 
 
-def margin_penalty(model, A_r, gains, coeffs=None, kinds=None):
+def bounds_list(inverse=False):
+    return [bounds(inverse)[k] for k in ("P", "I", "D", "N")]
+
+
+def inverse_op(model, A_r, corrected=False, coeffs=None):
+    """Where the static-inverse loop is linearized: at the holding point, with the slope
+    1 from w to eq. 10's static output (the inverse cancels the statics there and at any
+    slope the link moves at); None where the point cannot be held."""
+    from . import margins
+
+    op = margins.operating_point(model, A_r, corrected, coeffs=coeffs)
+    return None if op is None else (op[0], 1.0)
+
+
+def margin_penalty(model, A_r, gains, coeffs=None, kinds=None, inverse=False):
     """W_MARGIN * (missing delay margin in samples + missing gain margin in units
     of 6 dB), worst of the published and corrected coefficients (a set where
     the point cannot be held is skipped); on identified models (coeffs) worst of
-    the slopes `kinds` of moving_margins.py (default both)."""
+    the slopes `kinds` of moving_margins.py (default both); with the static
+    inverse at slope 1 (inverse_op)."""
     from . import margins, moving_margins
 
-    if coeffs is not None:  # identified models: at the holding and the moving slope
+    if coeffs is not None and not inverse:  # identified models: at the holding and the moving slope
         return moving_margins.penalty(model, A_r, gains, coeffs, DM_GOAL, GM_GOAL_DB, W_MARGIN, kinds)
     pen = np.zeros(len(np.atleast_2d(gains)))
-    for corrected in (False, True):
-        m = margins.margins(model, A_r, gains, corrected, coeffs)
+    for corrected in (False, True) if coeffs is None else (False,):
+        op = inverse_op(model, A_r, corrected, coeffs) if inverse else None
+        if inverse and op is None:
+            continue
+        m = margins.margins(model, A_r, gains, corrected, coeffs, op=op)
         if m is None:
             continue
         dm = np.maximum(0.0, DM_GOAL - m["dm"]) / 0.012
@@ -198,14 +239,14 @@ def margin_penalty(model, A_r, gains, coeffs=None, kinds=None):
 
 def fitness(job):
     """x (4, S) -> (S,) for scipy's vectorized differential_evolution."""
-    coeffs = job.get("coeffs")
-    sl = specs(job["model"], job["A_r"], job["anti_windup"], coeffs=coeffs)
+    coeffs, inverse = job.get("coeffs"), job.get("inverse", False)
+    sl = specs(job["model"], job["A_r"], job["anti_windup"], coeffs=coeffs, inverse=inverse)
     how = job.get("combination", "mean")
 
     def f(x):
         g = np.ascontiguousarray(x.T)
         return combine(how, scores(sl, g)[0]) + margin_penalty(job["model"], job["A_r"], g, coeffs,
-                                                                job.get("margin_slopes"))
+                                                                job.get("margin_slopes"), inverse)
     return f
 
 
@@ -215,8 +256,8 @@ def describe(job, gains):
     from . import margins
 
     g = np.asarray(gains, float)[None]
-    coeffs = job.get("coeffs")
-    full = specs(job["model"], job["A_r"], job["anti_windup"], full=True, coeffs=coeffs)
+    coeffs, inverse = job.get("coeffs"), job.get("inverse", False)
+    full = specs(job["model"], job["A_r"], job["anti_windup"], full=True, coeffs=coeffs, inverse=inverse)
     c, m = scores(full, g)
     names = [n for n, _ in full]
     worst = int(np.argmax(m[:, 0, batch.PB_RMSE]))
@@ -226,13 +267,15 @@ def describe(job, gains):
            "gs_rmse": float(m[names.index("gs/pub/own/ref2"), 0, batch.PB_RMSE]),
            "jacobi_rmse": float(m[names.index("jacobi/pub/own/ref2"), 0, batch.PB_RMSE]),
            "margins": {}}
-    if coeffs is not None:
+    if coeffs is not None and not inverse:
         from . import moving_margins
 
         out["margins"] = moving_margins.describe(job["model"], job["A_r"], gains, coeffs)
         return out
-    for corrected in (False, True):
-        mm = margins.margins(job["model"], job["A_r"], g, corrected, coeffs)
+    for corrected in (False, True) if coeffs is None else (False,):
+        op = inverse_op(job["model"], job["A_r"], corrected, coeffs) if inverse else None
+        mm = None if inverse and op is None else margins.margins(job["model"], job["A_r"], g, corrected, coeffs,
+                                                                 op=op)
         key = "corrected" if corrected else "published"
         out["margins"][key] = None if mm is None else {
             "u_star_V": float(mm["u_star"]), "slope_deg_per_V": float(mm["k"]),
@@ -241,14 +284,15 @@ def describe(job, gains):
     return out
 
 
-def on_bounds(gains, rel=1e-3):
+def on_bounds(gains, rel=1e-3, inverse=False):
     """Names of the gains that ended on a search bound (within rel of its width)."""
     out = []
+    reasons = BOUND_REASONS_INVERSE if inverse else BOUND_REASONS
     for name, x in zip(("P", "I", "D", "N"), gains):
-        lo, hi = BOUNDS[name]
+        lo, hi = bounds(inverse)[name]
         tol = rel * (hi - lo)
         if x <= lo + tol:
-            out.append(f"{name} on its bound {lo:g} (beyond it {BOUND_REASONS[name]})")
+            out.append(f"{name} on its bound {lo:g} (beyond it {reasons[name]})")
         elif x >= hi - tol:
-            out.append(f"{name} on its bound {hi:g} (beyond it {BOUND_REASONS[name]})")
+            out.append(f"{name} on its bound {hi:g} (beyond it {reasons[name]})")
     return out

@@ -14,12 +14,13 @@ def grid():
     return [(dv, ar) for dv in DV for ar in AR]
 
 
-def write(path, rows, header_lines=()):
-    """rows: [(dV, A_r, P, I, D, N, comment)]."""
+def write(path, rows, header_lines=(), unit="V"):
+    """rows: [(dV, A_r, P, I, D, N, comment)]; unit: what the PID's output is in (V, or deg of
+    eq. 10's static output with the static inverse)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     lines = [f"# {h}" for h in header_lines]
-    lines.append("# dV[V] A_r[deg]  P[V/deg]  I[V/(deg s)]  D[V s/deg]  N[1/s]")
+    lines.append(f"# dV[V] A_r[deg]  P[{unit}/deg]  I[{unit}/(deg s)]  D[{unit} s/deg]  N[1/s]")
     for dv, ar, p, i, d, n, comment in rows:
         lines.append(f"{dv:g} {ar:g} {p!r} {i!r} {d!r} {n!r}" + (f"  # {comment}" if comment else ""))
     tmp = path.with_suffix(path.suffix + ".tmp")

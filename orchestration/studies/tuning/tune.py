@@ -20,6 +20,9 @@ MAXITER = 100
 # near a minute on 2 cores; 30 x 100 gives the same table to ~1 % in RMSE (README.md).
 ROBUST_POPSIZE = 20
 ROBUST_MAXITER = 60
+# With the static inverse a sample costs 1.7x (its Newton steps); 30 generations keep `make
+# tune` under a minute and end where 60 do (mean robust cost 19.13 against 19.11).
+ROBUST_MAXITER_INVERSE = 30
 
 
 def tune_point(job):
@@ -55,7 +58,7 @@ def tune_point(job):
 def robust_point(job, t0):
     """One grid point with the robust cost (robust.py): the same search, the
     fitness summed over the uncertainty set plus the margin penalty."""
-    bounds = robust.bounds_list()
+    bounds = robust.bounds_list(job.get("inverse", False))
     lo, hi = np.array(bounds).T
     init = qmc.scale(qmc.LatinHypercube(d=4, rng=job["seed"]).random(job.get("popsize", POPSIZE)), lo, hi)
     res = differential_evolution(robust.fitness(job), bounds, init=init, maxiter=job.get("maxiter", MAXITER),
@@ -67,18 +70,19 @@ def robust_point(job, t0):
         v is not None and v["stable"] for v in d["margins"].values())
     d["unsettled"] = [n for n, m in d["members"].items() if m["ss_err"] > cost.SS_FEASIBLE]
     return {"dV": job["model"] + 1, "A_r": job["A_r"], "cost_kind": "robust", "gains": res.x.tolist(),
-            "cost": float(res.fun), "metrics": gs, "robust": d, "on_bounds": robust.on_bounds(res.x),
+            "cost": float(res.fun), "metrics": gs, "robust": d, "on_bounds": robust.on_bounds(res.x, inverse=job.get("inverse", False)),
             "feasible": bool(feasible), "generations": int(res.nit), "evaluations": int(res.nfev),
             "seconds": time.perf_counter() - t0}
 
 
 def jobs(kind, seed, corrected=False, anti_windup="none", maxiter=MAXITER, popsize=POPSIZE,
-         combination="mean", coeffs=None):
+         combination="mean", coeffs=None, inverse=None):
+    inverse = robust.INVERSE and coeffs is None if inverse is None else inverse
     out = []
     for n, (dv, ar) in enumerate(grid()):
         out.append({"model": dv - 1, "A_r": float(ar), "kind": kind, "seed": seed + n,
                     "corrected": corrected, "anti_windup": anti_windup, "maxiter": maxiter,
-                    "popsize": popsize, "combination": combination, "coeffs": coeffs})
+                    "popsize": popsize, "combination": combination, "coeffs": coeffs, "inverse": inverse})
     return out
 
 
