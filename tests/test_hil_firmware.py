@@ -132,6 +132,11 @@ def interface(controller):
     return glueprobe_hash(MODELS / controller), params + outputs, inputs
 
 
+def n_outputs(controller):
+    d = tomllib.loads((MODELS / controller / "model.toml").read_text())
+    return sum(v["causality"] == "output" for v in d["var"])
+
+
 def n_strings(controller):
     """How many String parameters the CONFIG text carries (each NUL-terminated)."""
     d = tomllib.loads((MODELS / controller / "model.toml").read_text())
@@ -177,7 +182,7 @@ def test_firmware_rejects_bad_frames_and_trips_its_watchdog(qemu):
     sid = r["session"]
     r = w.reply(0.0) if w.buf else None
     assert r is None
-    strings = b"\0" * n_strings("PIDScheduler")  # all "": gain_table = /rom/gaham_gains.txt, no map
+    strings = b"\0" * n_strings("PIDScheduler")  # all "": gain_table = /rom/gaham_gains_inverse.txt, no map
     w.frame(frame(3, 3, sid, values=config, text=strings))
     r = w.reply()
     assert (r["type"], r["seq"], r["status"]) == (7, 3, 0), r["text"]
@@ -187,7 +192,7 @@ def test_firmware_rejects_bad_frames_and_trips_its_watchdog(qemu):
     assert r["status"] == 3 and b"'Ts'" in r["text"], r  # the model's own message
     w.frame(frame(4, 5, sid, 0.0, values=inputs))
     r = w.reply()
-    assert r["status"] == 0 and r["flags"] & 4 and len(r["values"]) == 9, r
+    assert r["status"] == 0 and r["flags"] & 4 and len(r["values"]) == n_outputs("PIDScheduler") == 10, r
     step = struct.unpack("<Q", struct.pack("<d", 0.012))[0]
     good = frame(6, 6, sid, 0.0, step, values=[0.1, 20.0, 0.0])
     corrupt = bytearray(good)
