@@ -108,3 +108,17 @@ def test_inverse_refuses_a_voltage_limit_inside_the_dead_zone(open_fmu):
     assert f.enter_init() == OK
     assert f.exit_init() == ERROR
     assert any("inverse_statics" in m and "dV = 1 V" in m for m in f.messages()), f.messages()
+
+
+def test_the_tuning_and_the_fmu_agree_on_the_default():
+    """make tune writes the table of the controller the FMU runs by default."""
+    import tomllib
+    from pathlib import Path
+
+    from orchestration.studies.tuning import robust
+    from orchestration.studies.tuning.main import _parser
+
+    toml = Path(__file__).resolve().parents[1] / "c_src/models/PIDScheduler/model.toml"
+    var = next(v for v in tomllib.loads(toml.read_text())["var"] if v["name"] == "inverse_statics")
+    assert var["start"] is robust.INVERSE
+    assert _parser().parse_args([]).inverse is robust.INVERSE

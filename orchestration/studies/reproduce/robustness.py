@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 import orchestration as co
+from orchestration.studies.tuning import robust as tuning_robust
 
 DEG = 180.0 / math.pi
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
@@ -20,15 +21,7 @@ CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 # and on eq. 10's static output (inverse_statics = true); TABLE is the default's
 TABLE_VOLTAGE = Path(__file__).resolve().parents[3] / "c_src/models/PIDScheduler/resources/gaham_gains.txt"
 TABLE_INVERSE = TABLE_VOLTAGE.with_name("gaham_gains_inverse.txt")
-
-
-def _inverse():
-    from orchestration.studies.tuning import robust
-
-    return robust.INVERSE
-
-
-TABLE = TABLE_INVERSE if _inverse() else TABLE_VOLTAGE
+TABLE = TABLE_INVERSE if tuning_robust.INVERSE else TABLE_VOLTAGE
 LOOPS = ("gauss-seidel", "jacobi", "latency")
 SWEEP_STIFFNESS = (5, 10, 20, 30, 40, 50)
 GOAL_GS, GOAL_JACOBI = 1.5, 2.0   # deg, GAHAM position RMSE in every scenario
