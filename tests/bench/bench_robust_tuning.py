@@ -1,6 +1,6 @@
 """Wall and CPU time of the shipped (robust) 45-point GAHAM tuning, as `make
-tune` runs it: 14 loops per candidate, population 20, 60 generations, 2 worker
-processes. Goal: < 60 s wall. CPU time is reported beside it: on the shared
+tune` runs it: 14 loops per candidate, population 20, 30 generations (the default
+controller's static inverse; 60 on volts), 2 worker processes. Goal: < 60 s wall. CPU time is reported beside it: on the shared
 machines the wall time depends on the others' load, CPU time much less.
 Writes results/bench/robust_tuning.json; does not touch the shipped table."""
 import json
@@ -15,8 +15,8 @@ GOAL_S = 60.0
 
 def test_robust_tuning_45_points_on_2_cores():
     c0, t0 = os.times(), time.perf_counter()
-    jobs = tune.jobs("robust", seed=20240501, anti_windup="clamping", maxiter=tune.ROBUST_MAXITER,
-                     popsize=tune.ROBUST_POPSIZE)
+    jobs = tune.jobs("robust", seed=20240501, anti_windup="clamping", popsize=tune.ROBUST_POPSIZE,
+                     maxiter=tune.robust_maxiter(tune.robust.INVERSE))
     results = tune.run_jobs(jobs, workers=2)
     wall, c1 = time.perf_counter() - t0, os.times()
     cpu = (c1.user + c1.system + c1.children_user + c1.children_system) - (

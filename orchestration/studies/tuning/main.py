@@ -144,8 +144,7 @@ def _main(argv):
         t0 = time.perf_counter()
         robust_kind = kind == "robust"
         pop = given_pop or (tune.ROBUST_POPSIZE if robust_kind else tune.POPSIZE)
-        maxiter = given_maxiter or (tune.MAXITER if not robust_kind else
-                                    tune.ROBUST_MAXITER_INVERSE if args.inverse else tune.ROBUST_MAXITER)
+        maxiter = given_maxiter or (tune.robust_maxiter(args.inverse) if robust_kind else tune.MAXITER)
         job_list = tune.jobs(kind, args.seed, corrected, args.anti_windup, maxiter, pop, args.combination, coeffs,
                              inverse=args.inverse and kind == "robust")
         for j in job_list:

@@ -25,6 +25,11 @@ ROBUST_MAXITER = 60
 ROBUST_MAXITER_INVERSE = 30
 
 
+def robust_maxiter(inverse):
+    """The robust tuning's generations for the controller with or without the static inverse."""
+    return ROBUST_MAXITER_INVERSE if inverse else ROBUST_MAXITER
+
+
 def tune_point(job):
     """job: dict(model, A_r, kind, seed, corrected, anti_windup). Returns a result dict."""
     t0 = time.perf_counter()
