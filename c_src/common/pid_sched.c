@@ -49,6 +49,14 @@ static double slope_zero(const double *m, double a, double b) {
     return a;
 }
 
+/* The ends u- < 0 < u+ of the two outer branches [-v_max, u-] and [u+, v_max]: the zeros of
+ * the static slope, or 0 where the slope at 0 is already negative. */
+static void branch_ends(const double *m, double v_max, double *u_neg, double *u_pos) {
+    bool dead_zone = slope(m, 0.0) >= 0.0;
+    *u_neg = dead_zone ? slope_zero(m, -v_max, 0.0) : 0.0;
+    *u_pos = dead_zone ? slope_zero(m, v_max, 0.0) : 0.0;
+}
+
 /* The statics at INVERSE_KNOTS + 1 equally spaced voltages of a branch [u0, u1], decreasing. */
 static void branch_knots(const double *m, double u0, double u1, double *u, double *w) {
     int j;
@@ -66,22 +74,13 @@ static const InverseCache *inverse_cache(const HamTable *t, double dV, double v_
     blended(t, dV, ic->m);
     ic->dV = dV;
     ic->v_max = v_max;
-    u_neg = slope(ic->m, 0.0) >= 0.0 ? slope_zero(ic->m, -v_max, 0.0) : 0.0;
-    u_pos = slope(ic->m, 0.0) >= 0.0 ? slope_zero(ic->m, v_max, 0.0) : 0.0;
+    branch_ends(ic->m, v_max, &u_neg, &u_pos);
     branch_knots(ic->m, -v_max, u_neg, ic->u_knot[0], ic->w_knot[0]);
     branch_knots(ic->m, u_pos, v_max, ic->u_knot[1], ic->w_knot[1]);
     ic->w_lo = ic->w_knot[1][INVERSE_KNOTS];
     ic->w_hi = ic->w_knot[0][0];
     ic->valid = 1;
     return ic;
-}
-
-void sched_static_range(const HamTable *t, double dV, double v_max, double *w_lo, double *w_hi) {
-    InverseCache ic;
-    ic.valid = 0;
-    inverse_cache(t, dV, v_max, &ic);
-    *w_lo = ic.w_lo;
-    *w_hi = ic.w_hi;
 }
 
 /* The root of statics = w on a branch whose knots bracket it, w[0] >= w > w[n]: the knot
@@ -118,12 +117,6 @@ double sched_static_inverse_cached(const HamTable *t, double dV, double w, doubl
     return w <= c->w_lo ? v_max : branch_root(c->m, c->u_knot[1], c->w_knot[1], w);
 }
 
-double sched_static_inverse(const HamTable *t, double dV, double w, double v_max) {
-    InverseCache ic;
-    ic.valid = 0;
-    return sched_static_inverse_cached(t, dV, w, v_max, &ic);
-}
-
 int sched_inverse_check(const HamTable *t, double v_max) {
     int i;
     for (i = 0; i < AVSA_NMODELS; i++) {
@@ -135,8 +128,7 @@ int sched_inverse_check(const HamTable *t, double v_max) {
               statics(m, 0.0, v_max) < 0.0))
             return i + 1;
         /* each branch monotonic: the slope stays negative on it (a hump inside would not be) */
-        u_neg = slope(m, 0.0) >= 0.0 ? slope_zero(m, -v_max, 0.0) : 0.0;
-        u_pos = slope(m, 0.0) >= 0.0 ? slope_zero(m, v_max, 0.0) : 0.0;
+        branch_ends(m, v_max, &u_neg, &u_pos);
         for (j = 0; j < 96; j++) {
             double f = (double)j / 96.0;
             if (!(slope(m, -v_max + f * (u_neg + v_max)) < 0.0) ||

@@ -60,7 +60,7 @@ typedef struct {
     HamTable statics_model; /* the controller's models: the holding preset and the static
                                inverse solve eq. 10's statics of these */
     bool inverse; /* GAHAM: the PID's output is eq. 10's static output w (deg); the command is
-                     the voltage whose statics give w (sched_static_inverse) */
+                     the voltage whose statics give w (sched_static_inverse_cached) */
 } SchedConfig;
 
 /* The static inverse's blended statics at one dV (pid_sched.c): kept while dV stays. */
@@ -117,10 +117,9 @@ int sched_holding_voltage(const HamTable *t, double dV, double theta_deg, double
 /* The command u (V) whose blended eq. 10 statics r1 u + r2 u^2 + r3 u^3 equal w (deg):
  * w > 0 on the branch u in [-v_max, u-] and w < 0 on [u+, v_max], where u- < 0 < u+ are
  * the zeros of the static slope (0 when the slope at 0 is already negative): there the
- * statics are monotonic, so the root is unique and found by 64 bisections (no libm).
- * w = 0 gives 0; w beyond what +-v_max reach gives -+v_max. */
-double sched_static_inverse(const HamTable *t, double dV, double w, double v_max);
-/* The same, keeping dV's blended statics in *ic for the next call. */
+ * statics are monotonic, so the root is unique; found from the branch's knots and four
+ * Newton steps (no libm). w = 0 gives 0; w beyond what +-v_max reach gives -+v_max.
+ * dV's blended statics and knots stay in *ic for the next call. */
 double sched_static_inverse_cached(const HamTable *t, double dV, double w, double v_max,
                                    InverseCache *ic);
 
@@ -128,9 +127,6 @@ double sched_static_inverse_cached(const HamTable *t, double dV, double w, doubl
  * and negative at +v_max, the slope negative on each branch, checked at 96 points), so that
  * the static inverse is defined; else the 1-based number of the first model that does not. */
 int sched_inverse_check(const HamTable *t, double v_max);
-
-/* The static outputs w that -v_max and +v_max give at this dV (the inverse's range). */
-void sched_static_range(const HamTable *t, double dV, double v_max, double *w_lo, double *w_hi);
 
 /* One sample: outputs for these inputs and the state after it (s unchanged;
  * next may equal s). */
