@@ -121,4 +121,11 @@ def test_the_tuning_and_the_fmu_agree_on_the_default():
     toml = Path(__file__).resolve().parents[1] / "c_src/models/PIDScheduler/model.toml"
     var = next(v for v in tomllib.loads(toml.read_text())["var"] if v["name"] == "inverse_statics")
     assert var["start"] is robust.INVERSE
-    assert _parser().parse_args([]).inverse is robust.INVERSE
+    assert _parser().parse_args([]).inverse is None  # resolved to robust.INVERSE without --models
+
+
+def test_tuning_refuses_the_inverse_on_identified_models(tmp_path, capsys):
+    from orchestration.studies.tuning.main import main
+
+    assert main(["--inverse", "--models", str(tmp_path / "m.txt"), "--out", str(tmp_path)]) == 2
+    assert "--inverse with --models" in capsys.readouterr().err

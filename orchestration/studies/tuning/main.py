@@ -23,10 +23,11 @@ def _parser():
     p.add_argument("--table", default=None,
                    help="where the shipped (robust-cost) table goes (default: the FMU's resource file, "
                         "gaham_gains.txt, or gaham_gains_inverse.txt with --inverse)")
-    p.add_argument("--inverse", action=argparse.BooleanOptionalAction, default=robust.INVERSE,
+    p.add_argument("--inverse", action=argparse.BooleanOptionalAction, default=None,
                    help="tune for the PIDScheduler's inverse_statics = true (the FMU's default): the gains "
                         "act on eq. 10's static output, the controller inverts the Table 1 statics; "
-                        "--no-inverse: the paper's PID on volts (README.md)")
+                        "--no-inverse: the paper's PID on volts (README.md); with --models the default "
+                        "is --no-inverse")
     p.add_argument("--costs", nargs="+", choices=cost.COSTS, default=["robust"],
                    help="which costs to run (default robust, the shipped one, which writes --table; "
                         "smooth and literal are the single-loop costs, for comparison)")
@@ -113,8 +114,12 @@ def main(argv=None):
 
 def _main(argv):
     args = _parser().parse_args(argv)
-    if args.models:  # the PIDScheduler's static inverse uses the Table 1 statics, not identified ones
-        args.inverse = False
+    if args.inverse and args.models:
+        print("cosim tune: error: --inverse with --models: the PIDScheduler's static inverse uses the Table 1 "
+              "statics, not identified ones; tune identified models on volts (leave --inverse out)", file=sys.stderr)
+        return 2
+    if args.inverse is None:  # the FMU's default, except on identified models
+        args.inverse = robust.INVERSE and not args.models
     if args.table is None:
         args.table = str(SHIPPED_INVERSE if args.inverse else SHIPPED)
     out = Path(args.out)
