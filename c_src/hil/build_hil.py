@@ -209,6 +209,12 @@ def write_proxy_folder(model, folder):
         lines += ["", f"[enum.{name}]", f"items = {toml_value(e['items'])}"]
         if any(e.get("descriptions", [])):
             lines.append(f"descriptions = {toml_value(e['descriptions'])}")
+    for name, (base, display) in model.units.items():  # units the controller declares itself
+        if fmugen.UNITS.get(name) != (base, display):
+            lines += ["", f"[unit.{toml_value(name)}]", "base = { " + ", ".join(
+                f"{k} = {e}" for k, e in base.items()) + " }"]
+            if display:
+                lines.append("display = { " + ", ".join(f"{toml_value(k)} = {f!r}" for k, f in display.items()) + " }")
     for name, vr, f in variables:
         lines += ["", "[[var]]", f"name = {toml_value(name)}", f"vr = {vr}"]
         lines += [f"{k} = {toml_value(v)}" for k, v in f.items()]

@@ -13,6 +13,9 @@ the build folder, so a host-only rebuild keeps the cross binaries of an earlier
 `cc -shared -fPIC -ffp-contract=off sources/*.c -o <Name>.so -lm` rebuilds it. Standard library only.
 """
 import argparse
+import ctypes
+import os
+import re
 import shutil
 import subprocess
 import sys
@@ -33,6 +36,11 @@ FMI_HEADERS = {2: ["fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.
 # the CPU has fmadd (aarch64), which would give other last bits than x86_64 (vsa_math.h)
 CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra",
           "-Wpedantic"]
+# Linux shared objects: an undefined symbol (a hook the model forgot) fails the link,
+# not the importer's dlopen. Not with the sanitizers, whose runtime supplies symbols at load.
+NO_UNDEFINED = ["-Wl,-z,defs"]
+HOOKS = ("model_reset", "model_check", "model_initialize", "model_outputs", "model_step")
+INSTANTIATE = {2: "fmi2Instantiate", 3: "fmi3InstantiateCoSimulation"}
 SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all",
             "-fno-omit-frame-pointer", "-g", "-O1"]
 
@@ -70,7 +78,36 @@ def collect_sources(model, gen_dir, fmi):
     return files
 
 
-def compile_binary(files, out, werror, sanitize, platform=None):
+def undefined_symbols(stderr):
+    """The symbols a failed link names as undefined (GNU ld and lld wording)."""
+    found = re.findall(r"undefined (?:reference to|symbol:?) [`'\"]?([A-Za-z_][A-Za-z0-9_]*)", stderr)
+    return list(dict.fromkeys(found))
+
+
+def link_error(model, out, stderr):
+    """One line for a link that failed on undefined symbols, else None."""
+    missing = undefined_symbols(stderr)
+    if not missing:
+        return None
+    hooks = [m for m in missing if m in HOOKS]
+    what = (f"{model.folder}/model.toml: {out.name} does not link: undefined {', '.join(missing)}"
+            + (" (every model.c defines the five hooks of c_src/glue/fmu_model.h: " + ", ".join(HOOKS) + ")"
+               if hooks else " (add the source that defines it to [model] sources, e.g. \"@common/vsa_math.c\")"))
+    return what
+
+
+def load_once(binary, fmi):
+    """Load the built host binary as an importer would (every symbol bound now)
+    before it is packed, and check it exports the FMI entry point."""
+    try:
+        lib = ctypes.CDLL(str(binary.resolve()), mode=os.RTLD_NOW | os.RTLD_LOCAL)
+    except OSError as exc:
+        raise BuildError(f"{binary}: built but cannot be loaded: {exc}") from None
+    if not hasattr(lib, INSTANTIATE[fmi]):
+        raise BuildError(f"{binary}: built but does not export {INSTANTIATE[fmi]}")
+
+
+def compile_binary(files, out, werror, sanitize, platform=None, model=None):
     platform = platform or platforms.PLATFORMS[platforms.HOST]
     cc = platform.compiler()
     if cc is None:
@@ -81,8 +118,12 @@ def compile_binary(files, out, werror, sanitize, platform=None):
     sources = [str(p) for n, p in files.items() if n.endswith(".c")]
     if platform.ext == ".dylib":  # the library's own name, not the build path
         flags.append(f"-Wl,-install_name,@rpath/{out.name}")
+    if platform.ext == ".so" and not sanitize:
+        flags += NO_UNDEFINED
     cmd = [*cc, *flags, *includes, *sources, "-o", str(out), *platform.link]
     result = subprocess.run(cmd, capture_output=True, text=True)
+    if result.returncode != 0 and model is not None and link_error(model, out, result.stderr):
+        raise BuildError(link_error(model, out, result.stderr))
     if result.returncode != 0 or (werror and result.stderr.strip()):
         raise BuildError(f"compiling {out.name} failed:\n{' '.join(cmd)}\n{result.stderr}")
     if result.stderr.strip():
@@ -180,7 +221,9 @@ def build(model_dir, out_dir, versions=(2, 3), werror=False, sanitize=False, bui
                 continue
             binary = binary_path(build_dir, model, fmi, platform)
             binary.parent.mkdir(parents=True, exist_ok=True)
-            compile_binary(files, binary, werror, sanitize, platform)
+            compile_binary(files, binary, werror, sanitize, platform, model)
+            if platform.name == platforms.HOST and not sanitize:
+                load_once(binary, fmi)
             binary.with_name(binary.name + ".flags").write_text(
                 platform_flags(platform, werror, sanitize))
             compiled = True
@@ -220,7 +263,8 @@ def main(argv=None):
                     help="host (default), all, or platform names: " + ", ".join(platforms.PLATFORMS))
     ap.add_argument("--werror", action="store_true", help="treat compiler warnings as errors")
     ap.add_argument("--sanitize", action="store_true", help="build with ASan + UBSan")
-    ap.add_argument("--build-dir", default="build/fmu", help="intermediate files go below this")
+    ap.add_argument("--build-dir", default="build/fmu",
+                    help="intermediate files go below this (default: build/fmu/<Name>/ in the current folder)")
     args = ap.parse_args(argv)
     try:
         chosen = select_platforms(args.platforms)

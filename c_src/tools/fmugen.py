@@ -38,6 +38,11 @@ FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean",
               "String": "String", "Enumeration": "Enumeration"}
 VAR_KEYS = {"name", "vr", "type", "causality", "variability", "unit", "display_unit", "start",
             "min", "max", "depends", "description", "enum"}
+# A source written "@common/x.c" in model.toml is the project's c_src/common/x.c, so a
+# model folder anywhere (outside the project too) reuses the shared cores by name.
+COMMON_PREFIX = "@common/"
+COMMON_DIR = Path(__file__).resolve().parent.parent / "common"
+UNIT_KEYS = {"base", "display"}
 MODEL_KEYS = {"name", "description", "sources", "resources", "version", "default_step",
               "default_stop", "author", "variable_step", "fixed_internal_step", "libraries"}
 
@@ -89,6 +94,7 @@ class Model:
     vars: list
     token: str
     folder: Path
+    units: dict = field(default_factory=lambda: UNITS)  # the catalog plus the model's own [unit.*]
 
 
 def fail(path, msg):
@@ -105,7 +111,7 @@ def check_number(path, v, key, value):
     return float(value)
 
 
-def parse_var(path, raw, enums, index):
+def parse_var(path, raw, enums, index, units=UNITS):
     where = f"[[var]] #{index + 1}"
     unknown = set(raw) - VAR_KEYS
     if unknown:
@@ -149,13 +155,15 @@ def parse_var(path, raw, enums, index):
         if typ != "Real":
             fail(path, f"variable '{name}': units are only for Real variables")
         var.unit = raw.get("unit")
-        if var.unit not in UNITS:
-            fail(path, f"variable '{name}': unit {var.unit!r} unknown; known: {sorted(UNITS)}"
-                       " (add it to c_src/tools/unit_catalog.py)")
+        if var.unit not in units:
+            fail(path, f"variable '{name}': unit {var.unit!r} unknown; known: {sorted(units)};"
+                       f" or declare it in this model.toml: [unit.{toml_key(var.unit)}] with"
+                       " base = { kg = 1, m = 2, s = -2 } (SI base-unit exponents, rad counts as one)"
+                       " and optionally display = { \"name\" = factor }")
         var.display_unit = raw.get("display_unit")
-        if var.display_unit is not None and var.display_unit not in UNITS[var.unit][1]:
+        if var.display_unit is not None and var.display_unit not in units[var.unit][1]:
             fail(path, f"variable '{name}': display unit {var.display_unit!r} is not defined for"
-                       f" {var.unit!r}; defined: {sorted(UNITS[var.unit][1])}")
+                       f" {var.unit!r}; defined: {sorted(units[var.unit][1])}")
     for key in ("min", "max"):
         if key in raw:
             if typ not in ("Real", "Integer"):
@@ -205,6 +213,45 @@ def parse_start(path, var, raw, enums):
     return start
 
 
+def toml_key(name):
+    return name if re.fullmatch(r"[A-Za-z0-9_-]+", name) else '"' + name + '"'
+
+
+def parse_units(path, raw):
+    """The catalog plus the units a model declares itself: [unit."N.m/rad2"] with
+    base = { kg = 1, m = 2, s = -2, rad = -2 } and display = { "N.m/deg2" = factor }
+    (display value = factor * SI value)."""
+    if not isinstance(raw, dict):
+        fail(path, "[unit] must be tables [unit.NAME] with base = {...}")
+    units = dict(UNITS)
+    for name, d in raw.items():
+        where = f"[unit.{toml_key(name)}]"
+        if not isinstance(d, dict) or set(d) - UNIT_KEYS or "base" not in d:
+            fail(path, f"{where}: give base = {{ kg = 1, m = 2, s = -2 }} and optionally display = "
+                       "{ \"name\" = factor }; nothing else")
+        base, display = d["base"], d.get("display", {})
+        if (not isinstance(base, dict) or set(base) - set(BASE_ORDER)
+                or not all(isinstance(e, int) and not isinstance(e, bool) for e in base.values())):
+            fail(path, f"{where}: base takes integer exponents of {', '.join(BASE_ORDER)}")
+        if not isinstance(display, dict) or not all(
+                isinstance(f, (int, float)) and not isinstance(f, bool) and math.isfinite(f) and f != 0
+                for f in display.values()):
+            fail(path, f"{where}: display takes \"name\" = factor (a finite number other than 0)")
+        if name in UNITS and UNITS[name] != ({k: v for k, v in base.items() if v}, dict(display)):
+            fail(path, f"{where}: {name!r} is in the project's catalog (c_src/tools/unit_catalog.py)"
+                       " with other exponents or display units; use it as it is or choose another name")
+        units[name] = ({k: v for k, v in base.items() if v}, {k: float(f) for k, f in display.items()})
+    return units
+
+
+def resolve_source(folder, src):
+    """A model.toml source as a path: relative to the model folder, or under the
+    project's c_src/common/ when written @common/NAME."""
+    if isinstance(src, str) and src.startswith(COMMON_PREFIX):
+        return str(COMMON_DIR / src[len(COMMON_PREFIX):])
+    return src
+
+
 def load_model(folder):
     folder = Path(folder)
     path = folder / "model.toml"
@@ -213,9 +260,10 @@ def load_model(folder):
         data = tomllib.loads(text.decode())
     except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise DefinitionError(f"{path}: {exc}") from None
-    unknown = set(data) - {"model", "enum", "var"}
+    unknown = set(data) - {"model", "enum", "var", "unit"}
     if unknown:
-        fail(path, f"unknown table(s) {sorted(unknown)}; allowed: model, enum, var")
+        fail(path, f"unknown table(s) {sorted(unknown)}; allowed: model, enum, var, unit")
+    units = parse_units(path, data.get("unit", {}))
     meta = data.get("model", {})
     if set(meta) - MODEL_KEYS:
         fail(path, f"[model]: unknown key(s) {sorted(set(meta) - MODEL_KEYS)}")
@@ -231,7 +279,7 @@ def load_model(folder):
         if len(descs) != len(items):
             fail(path, f"[enum.{ename}]: 'descriptions' must have one entry per item")
         enums[ename] = {"items": items, "descriptions": descs}
-    variables = [parse_var(path, raw, enums, i) for i, raw in enumerate(data.get("var", []))]
+    variables = [parse_var(path, raw, enums, i, units) for i, raw in enumerate(data.get("var", []))]
     names, vrs = set(), set()
     for v in variables:
         if v.name in names:
@@ -246,10 +294,12 @@ def load_model(folder):
             if d not in inputs:
                 fail(path, f"output '{v.name}': depends on {d!r}, which is not an input")
     variables.sort(key=lambda v: v.vr)
-    sources = meta.get("sources", [])
-    for s in sources:
+    written = meta.get("sources", [])
+    sources = [resolve_source(folder, s) for s in written]
+    for s, w in zip(sources, written):
         if not (folder / s).is_file():
-            fail(path, f"[model] sources: {s!r} not found next to model.toml")
+            fail(path, f"[model] sources: {w!r} not found " + (
+                f"in the project's c_src/common/ ({COMMON_DIR})" if w != s else "next to model.toml"))
     token = "{" + str(uuid.UUID(hashlib.md5(text).hexdigest())) + "}"
     step, stop, variable_step, fixed = step_metadata(path, meta)
     libraries = meta.get("libraries", ["m"])
@@ -261,7 +311,7 @@ def load_model(folder):
                  resources=meta.get("resources", []),
                  default_step=step, default_stop=stop, variable_step=variable_step,
                  fixed_internal_step=fixed, libraries=libraries, enums=enums,
-                 vars=variables, token=token, folder=folder)
+                 vars=variables, token=token, folder=folder, units=units)
 
 
 def step_metadata(path, meta):
@@ -376,7 +426,7 @@ def used_units(model):
 def unit_definitions(model):
     out = ["  <UnitDefinitions>"]
     for name in used_units(model):
-        base, displays = UNITS[name]
+        base, displays = model.units[name]
         exps = "".join(f' {k}="{base[k]}"' for k in BASE_ORDER if k in base)
         out.append(f"    <Unit name={quoteattr(name)}>")
         out.append(f"      <BaseUnit{exps}/>")
