@@ -12,6 +12,11 @@ from .ssp import load_system
 from .system.plan import build_plan
 
 EXIT_CONFIG, EXIT_RUN, EXIT_INTERRUPTED = 2, 1, 130
+SET_HELP = ("set a parameter or start value (repeatable), in the FMU's SI unit (cosim info shows it): "
+                         "--set plant.theta0=0.5 is 0.5 rad; with a unit: --set 'plant.theta0={value=30, unit=\"deg\"}'; "
+                         "simulation.KEY=VALUE works too")
+SWAP_HELP = ("replace component COMP's FMU (repeatable), keeping its connections; parameters, records, metrics "
+             "and plots the new FMU lacks are dropped with one warning. e.g. --swap pid=fmus/MyPD.fmu")
 
 
 def _parser():
@@ -24,15 +29,20 @@ def _parser():
     r.add_argument("--out", metavar="DIR", help="output folder (default: results/<config name>/)")
     r.add_argument("--stop", metavar="T", type=float, help="stop time in s (overrides the config)")
     r.add_argument("--set", metavar="COMP.VAR=VALUE", action="append", default=[], dest="sets",
-                   help="set a parameter or start value (repeatable); simulation.KEY=VALUE works too")
+                   help=SET_HELP)
+    r.add_argument("--swap", metavar="COMP=FMU", action="append", default=[], dest="swaps", help=SWAP_HELP)
     r.add_argument("--realtime", action="store_true",
                    help="pace the run to wall-clock time (needed with a HIL target); lateness goes to metrics.json")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--trace-fmi", metavar="FILE",
                    help="write every FMI call (arguments, status, duration) into FILE, for debugging an FMU")
     c = sub.add_parser("check", help="check a config and its FMUs without running")
-    c.add_argument("config")
-    c.add_argument("--set", metavar="COMP.VAR=VALUE", action="append", default=[], dest="sets")
+    c.add_argument("config", help="the TOML config file, or an SSP 1.0 archive (.ssp)")
+    c.add_argument("--set", metavar="COMP.VAR=VALUE", action="append", default=[], dest="sets", help=SET_HELP)
+    c.add_argument("--swap", metavar="COMP=FMU", action="append", default=[], dest="swaps", help=SWAP_HELP)
+    c.add_argument("--init", action="store_true",
+                   help="also instantiate and initialize every component (no step): what the FMUs refuse at the "
+                        "start (values out of range, a missing symbol) is reported here, not by the run")
     i = sub.add_parser("info", help="list the variables of an FMU")
     i.add_argument("fmu")
     for name, text in TOOLS.items():  # parsed by the tool itself, see main()
@@ -47,6 +57,8 @@ TOOLS = {
     "export-ssp": ("orchestration.ssp.export", "write a config as an SSP 1.0 archive (CONFIG OUT.ssp); --help"),
     "identify": ("orchestration.studies.identify.main", "stiffness map and PRBS identification on the virtual rig or a rig's logs"),
     "sweep": ("orchestration.sweep.main", "run a parameter sweep or Monte Carlo study on Dask; --help for options"),
+    "new-fmu": ("orchestration.own_fmu.new", "write a minimal controller model folder (DIR/NAME) that builds as it stands"),
+    "build-fmu": ("orchestration.own_fmu.build", "build a model folder from anywhere into FMI 2 and 3 FMUs (--out DIR)"),
 }
 
 
@@ -75,7 +87,18 @@ def version_text():
 
 
 def _load(args):
+    if str(args.config).lower().endswith(".fmu"):
+        raise CosimError(args.config, "this is an FMU, not a config",
+                         f"`cosim info {args.config}` lists its variables; `cosim check` takes a config (.toml or .ssp)")
     cfg = load_system(args.config)  # a TOML config or an .ssp archive
+    for item in getattr(args, "swaps", []):
+        comp, eq, fmu = item.partition("=")
+        if not eq or not comp.strip() or not fmu.strip():
+            raise CosimError(f"--swap {item}", "expected COMP=FMU", "write e.g. --swap pid=fmus/MyPD.fmu")
+        cfg.swap(comp.strip(), fmu.strip(), where=f"--swap {item}")
+    for swap in cfg.swaps:
+        if swap.warning():
+            print(f"cosim: warning: {swap.warning()}", file=sys.stderr)
     for item in args.sets:
         target, eq, value = item.partition("=")
         if not eq:
@@ -128,6 +151,10 @@ def cmd_run(args):
 
 def cmd_check(args):
     plan = build_plan(_load(args))
+    if args.init:
+        from .execution.init_check import check_initialization
+
+        check_initialization(plan)
     sim = plan.config.simulation
     print(f"{plan.config.path}: ok")
     for name, comp in plan.components.items():
@@ -148,6 +175,8 @@ def cmd_check(args):
             print(f"  with algorithm = \"{name}\" it would be: {algo().plan(plan).describe()}")
     print(f"  {sim.n_steps} steps of {sim.step:g} s from {sim.start:g} to {sim.stop:g} s; "
           f"{len(plan.record)} variables recorded every {plan.record_every} step(s)")
+    if args.init:
+        print(f"  every component instantiated and initialized at t = {sim.start:g} s without an error")
     return 0
 
 

@@ -14,7 +14,14 @@ CSV_NAME, MAT_NAME, METRICS_NAME, LOG_NAME = "results.csv", "results.mat", "metr
 
 
 def default_out_dir(cfg):
-    return Path.cwd() / "results" / cfg.name
+    """results/<config name>/; an SSP archive's run goes to results/ssp/<name>/ and a run
+    with components swapped on the command line to results/<config name>.<comp>-<FMU name>/, so neither
+    overwrites the results of a config of the same name."""
+    if cfg.path.suffix.lower() == ".ssp":
+        return Path.cwd() / "results" / "ssp" / cfg.name
+    swapped = "".join(f".{s.component}-{s.new.stem}" for s in cfg.swaps
+                      if not s.in_config and s.new.resolve() != s.old.resolve())
+    return Path.cwd() / "results" / (cfg.name + swapped)
 
 
 def prepare_out_dir(out_dir, where="output folder"):

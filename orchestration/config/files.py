@@ -10,6 +10,20 @@ from ..errors import CosimError
 from .tomllines import key_lines
 
 
+# "@configs/NAME.toml" is the project's orchestration/configs/NAME.toml: a config
+# anywhere can run or include the shipped scenarios by name.
+CONFIGS_PREFIX = "@configs/"
+CONFIGS_DIR = Path(__file__).resolve().parents[1] / "configs"
+
+
+def project_path(path):
+    """A config path as a Path, "@configs/..." resolved to the shipped configs."""
+    text = str(path)
+    if text.startswith(CONFIGS_PREFIX):
+        return CONFIGS_DIR / text[len(CONFIGS_PREFIX):]
+    return Path(path)
+
+
 @dataclass(frozen=True)
 class Loc:
     """Where a value came from: a file and line, or e.g. the command line."""
@@ -69,15 +83,21 @@ def _read_one(path):
     return data, locs
 
 
+def _absolute(text, base_dir):
+    p = Path(text).expanduser()
+    return str(p if p.is_absolute() else (base_dir / p))
+
+
 def _absolute_fmu_paths(data, base_dir):
-    """FMU paths are relative to the file that names them: fix that now."""
+    """FMU paths (of components and of [swap]) are relative to the file that names them: fix that now."""
     comps = data.get("components")
-    if not isinstance(comps, dict):
-        return
-    for comp in comps.values():
+    for comp in comps.values() if isinstance(comps, dict) else ():
         if isinstance(comp, dict) and isinstance(comp.get("fmu"), str):
-            p = Path(comp["fmu"]).expanduser()
-            comp["fmu"] = str(p if p.is_absolute() else (base_dir / p))
+            comp["fmu"] = _absolute(comp["fmu"], base_dir)
+    swaps = data.get("swap")
+    for comp, fmu in swaps.items() if isinstance(swaps, dict) else ():
+        if isinstance(fmu, str):
+            swaps[comp] = _absolute(fmu, base_dir)
 
 
 def _prefixed(locs, prefix):
@@ -146,7 +166,8 @@ def load_located(path, parse_connections, _stack=()):
     merged = Located({}, {}, own.default)
     connections = []
     for n, inc in enumerate(includes):
-        inc_path = Path(inc) if Path(inc).is_absolute() else key.parent / inc
+        inc_path = project_path(inc)
+        inc_path = inc_path if inc_path.is_absolute() else key.parent / inc
         if not inc_path.is_file():
             where = own.locs.get(("include", n), inc_loc)
             raise CosimError(str(where), f"included file not found: {inc_path}", "check the include path")

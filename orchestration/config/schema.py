@@ -11,7 +11,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .files import Loc, load_located
+from .files import Loc, load_located, project_path
 from ..errors import CosimError
 
 NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -20,7 +20,7 @@ ALGORITHMS = ("gauss-seidel", "jacobi")
 TIME_POINTS = ("product", "decimal")  # execution/time_grid.py
 DEFAULT_STEP = 0.012  # the paper's HIL sample time
 
-TOP_KEYS = ("include", "simulation", "components", "connections", "record", "outputs", "metrics", "plot")
+TOP_KEYS = ("include", "simulation", "components", "connections", "record", "outputs", "metrics", "plot", "swap")
 SIM_KEYS = ("start", "stop", "step", "algorithm", "realtime", "time_points")
 COMPONENT_KEYS = ("fmu", "parameters", "start", "description")
 CONNECTION_KEYS = ("connect", "gain", "offset", "delay", "convert")
@@ -133,6 +133,14 @@ class Config:
     metrics: MetricsConfig
     plots: list
     overrides: list = field(default_factory=list)  # (comp, var, Setting)
+    swaps: list = field(default_factory=list)  # config/swap.py Swap, in the order made
+
+    def swap(self, comp, fmu, where="swap"):
+        """Replace component comp's FMU (connections kept); what the new FMU lacks is
+        dropped (config/swap.py). Returns the Swap; its warning() lists the drops."""
+        from .swap import swap_component
+
+        return swap_component(self, comp, fmu, where)
 
     def copy(self):
         return copy.deepcopy(self)
@@ -438,12 +446,25 @@ def _plots(doc):
     return plots
 
 
+def _swaps(doc, cfg):
+    """A config's [swap] table: component = "path/to/Other.fmu" (relative to the file that
+    says it), applied over what its includes define."""
+    from .swap import swap_component
+
+    raw = doc.data.get("swap", {})
+    _check_table(raw, doc, ("swap",), "[swap]")
+    for comp, fmu in raw.items():
+        loc = doc.loc("swap", comp)
+        swap_component(cfg, comp, Path(_string(fmu, loc, comp)), loc, keep_file=loc.file)
+    return cfg
+
+
 def load_config(path):
     """Read and check a config file (with its includes) -> Config."""
-    path = Path(path)
+    path = project_path(path)
     doc, connections = load_located(path, parse_connections)
     _check_keys(doc.data, TOP_KEYS, doc, (), "the config")
-    return Config(
+    return _swaps(doc, Config(
         path=path, name=path.stem,
         simulation=_simulation(doc),
         components=_components(doc),
@@ -452,4 +473,4 @@ def load_config(path):
         outputs=_outputs(doc),
         metrics=_metrics(doc),
         plots=_plots(doc),
-    )
+    ))
