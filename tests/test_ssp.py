@@ -284,7 +284,10 @@ def test_export_ssp_command(tmp_path):
     out = tmp_path / "paper.ssp"
     r = cosim("export-ssp", CONFIGS / "paper_loop.toml", out, "--set", "simulation.algorithm=jacobi")
     assert r.returncode == 0, r.stderr
-    assert "warning: pid.scheduling = 'interpolated'" in r.stderr and out.is_file()
+    assert "libcosim" not in r.stderr and out.is_file()  # notes for libcosim users: only with --verbose
+    r = cosim("export-ssp", CONFIGS / "paper_loop.toml", out, "--set", "simulation.algorithm=jacobi", "--verbose")
+    assert r.returncode == 0, r.stderr
+    assert "libcosim note: pid.scheduling = 'interpolated'" in r.stderr and out.is_file()
     r = cosim("export-ssp", CONFIGS / "paper_loop.toml", tmp_path / "paper.zip")
     assert r.returncode == 2 and "must end in .ssp" in r.stderr
     r = cosim("check", out)

@@ -46,15 +46,21 @@ def _archive_names(plan):
     return names
 
 
+class LibcosimNote(str):
+    """A warning that concerns only users who run the archive in libcosim: printed
+    with --verbose."""
+
+
 def _enum_warning(cname, var, value):
     item = var.items[var.item_values.index(value)] if value in var.item_values else str(value)
     start = int(var.start) if var.start and var.start.lstrip("-").isdigit() else None
     start_item = var.items[var.item_values.index(start)] if start in var.item_values else var.start
     same = ("equal to the FMU's start value, so libcosim's numbers are the same" if value == start
             else f"libcosim runs with the FMU's start value '{start_item}' instead, so its numbers differ")
-    return (f"{cname}.{var.name} = '{item}' is written as ssv:Integer value=\"{value}\": SSP's ssv:Enumeration"
-            " makes libcosim abort, and libcosim ignores FMI 2 Enumeration variables altogether"
-            f" ('not supported'), so it cannot apply this value; {same}")
+    return LibcosimNote(
+        f"{cname}.{var.name} = '{item}' is written as ssv:Integer value=\"{value}\": SSP's ssv:Enumeration"
+        " makes libcosim abort, and libcosim ignores FMI 2 Enumeration variables altogether"
+        f" ('not supported'), so it cannot apply this value; {same}")
 
 
 def _binding_value(param, var, value):
@@ -145,10 +151,10 @@ def system_description(cfg, plan, sources):
     _sub(_sub(notes, SSC, "Annotation", type=VSA_TYPE), VSA, "Experiment", algorithm=sim.algorithm,
          stepSize=_num(sim.step))
     if sim.algorithm != "jacobi":
-        warnings.append(f"the config runs {sim.algorithm}; libcosim's fixed-step algorithm steps all FMUs"
-                        " from the same values (Jacobi), so libcosim's numbers will differ from this config's."
-                        " `cosim run` of the archive repeats the config's own order (annotation"
-                        f" {VSA_TYPE})")
+        warnings.append(LibcosimNote(
+            f"the config runs {sim.algorithm}; libcosim's fixed-step algorithm steps all FMUs"
+            " from the same values (Jacobi), so libcosim's numbers will differ from this config's."
+            f" `cosim run` of the archive repeats the config's own order (annotation {VSA_TYPE})"))
     if sim.realtime:
         warnings.append("realtime = true is not written: SSP has no real-time pacing")
     left = [name for name, given in (("[record]", cfg.record.variables is not None),
@@ -188,6 +194,8 @@ def main(argv=None):
     p.add_argument("out", help="the .ssp file to write")
     p.add_argument("--set", metavar="COMP.VAR=VALUE", action="append", default=[], dest="sets",
                    help="set a parameter, start value or simulation.KEY before exporting (repeatable)")
+    p.add_argument("--verbose", action="store_true",
+                   help="also print the notes on what libcosim (another importer of the archive) would do differently")
     args = p.parse_args(argv)
     try:
         if not args.out.lower().endswith(".ssp"):
@@ -203,7 +211,10 @@ def main(argv=None):
         print(f"cosim: error: {e.text()}", file=sys.stderr)
         return 2
     for w in warnings:
-        print(f"cosim export-ssp: warning: {w}", file=sys.stderr)
+        if not isinstance(w, LibcosimNote):
+            print(f"cosim export-ssp: warning: {w}", file=sys.stderr)
+        elif args.verbose:
+            print(f"cosim export-ssp: libcosim note: {w}", file=sys.stderr)
     print(f"wrote {args.out}")
     return 0
 
