@@ -1,6 +1,7 @@
-"""The compatibility table of README.md is the one `make compat-table` generates: it
-cites exactly the tests that record interoperability results, each of which exists,
-and it has the shape tests/support/compat/table.py writes."""
+"""The compatibility table of docs/compatibility.md is the one `make compat-table`
+generates: it cites exactly the tests that record interoperability results, each of
+which exists, and it has the shape tests/support/compat/table.py writes; README.md's
+summary line is the one that table gives."""
 import ast
 import re
 from pathlib import Path
@@ -11,8 +12,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _section():
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    assert table.START in text and table.END in text, "README.md lost its compat-table markers"
+    text = (ROOT / "docs" / "compatibility.md").read_text(encoding="utf-8")
+    assert table.START in text and table.END in text, "docs/compatibility.md lost its compat-table markers"
     return text.split(table.START, 1)[1].split(table.END, 1)[0]
 
 
@@ -34,7 +35,13 @@ def test_readme_table_cites_exactly_the_recording_tests():
     assert rows, "the table is empty: run make compat-table"
     cited = {m.group(1) for line in rows for m in [re.search(r"`(tests/[^`]+)`\s*\|\s*$", line)] if m}
     assert len(cited) and all(line.rstrip().endswith("` |") for line in rows)
-    assert cited == _recording_tests(), "README.md's table is out of date: run make compat-table"
+    assert cited == _recording_tests(), "docs/compatibility.md's table is out of date: run make compat-table"
+
+
+def test_readme_summary_line_is_the_tables():
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert table.summary(table.START + _section() + table.END) in readme, "run make compat-table"
+    assert table.START not in readme, "the table itself lives in docs/compatibility.md"
 
 
 def test_table_rendering_groups_rows_that_say_the_same():

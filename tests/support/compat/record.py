@@ -1,6 +1,6 @@
 """What the interoperability tests measured, one JSON file per test and row, in
 results/compat/ (git-ignored). `make compat-table` (tests/support/compat/table.py) turns
-them into the compatibility table of README.md, so the table says what a test
+them into the compatibility table of docs/compatibility.md, so the table says what a test
 run saw, not what someone wrote."""
 import hashlib
 import json

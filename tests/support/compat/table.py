@@ -1,11 +1,13 @@
-"""The compatibility table of README.md, from what the tests measured
+"""The compatibility table of docs/compatibility.md, from what the tests measured
 (results/compat/*.json, written by tests/support/compat/record.py).
 
-    python tests/support/compat/table.py [--write README.md | --check README.md]
+    python tests/support/compat/table.py [--write docs/compatibility.md | --check docs/compatibility.md]
+                                         [--summary README.md]
 
-prints the table; --write replaces the part of README.md between the
+prints the table; --write replaces the part of the file between the
 compat-table markers with it; --check exits 1 when that part differs (or when
-no test has recorded anything)."""
+no test has recorded anything); --summary writes the table's one-line summary
+between the compat-summary markers of README.md."""
 import argparse
 import json
 import sys
@@ -16,6 +18,7 @@ sys.path.insert(0, str(HERE.parents[1]))  # tests/, for support.compat
 from support.compat.record import OUT  # noqa: E402
 
 START, END = "<!-- compat-table:start -->", "<!-- compat-table:end -->"
+SUMMARY_START, SUMMARY_END = "<!-- compat-summary:start -->", "<!-- compat-summary:end -->"
 TOOL_ORDER = ("fmpy validate", "fmutool -check", "fmpy simulate (", "fmi-sim", "libcosim", "fmutool fmucontainer",
               "fmpy simulate_ssp", "cosim run", "x86_64-windows", "aarch64-linux")
 
@@ -63,17 +66,27 @@ def render(found):
     return "\n".join(lines)
 
 
-def replaced(text, table):
-    if START not in text or END not in text:
-        raise SystemExit(f"README has no {START} ... {END} section")
-    head, rest = text.split(START, 1)
-    return head + table + rest.split(END, 1)[1]
+def summary(table):
+    """One line for the README, counted from the rendered table."""
+    rows = [line for line in table.splitlines() if line.startswith("| ") and not line.startswith("| tool ")]
+    works = sum(1 for line in rows if line.split(" | ")[3] == "yes")
+    return (f"{SUMMARY_START}\n{works} of the {len(rows)} interoperability checks work; the other {len(rows) - works} "
+            "are limits of the tools, each named, in [docs/compatibility.md](docs/compatibility.md) (written "
+            f"by `make compat-table`).\n{SUMMARY_END}")
+
+
+def replaced(text, table, start=START, end=END):
+    if start not in text or end not in text:
+        raise SystemExit(f"the file has no {start} ... {end} section")
+    head, rest = text.split(start, 1)
+    return head + table + rest.split(end, 1)[1]
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", metavar="README")
     ap.add_argument("--check", metavar="README")
+    ap.add_argument("--summary", metavar="README", help="write the table's one-line summary into this file")
     args = ap.parse_args(argv)
     found = rows()
     if not found:
@@ -84,12 +97,17 @@ def main(argv=None):
         path = Path(args.write)
         path.write_text(replaced(path.read_text(encoding="utf-8"), table), encoding="utf-8")
         print(f"wrote {len(found)} rows into {path}")
-    elif args.check:
+    if args.summary:
+        path = Path(args.summary)
+        path.write_text(replaced(path.read_text(encoding="utf-8"), summary(table), SUMMARY_START, SUMMARY_END),
+                        encoding="utf-8")
+        print(f"wrote the summary line into {path}")
+    if args.check:
         path = Path(args.check)
         if replaced(path.read_text(encoding="utf-8"), table) != path.read_text(encoding="utf-8"):
             print(f"{path}: the compatibility table differs from {OUT}: run make compat-table", file=sys.stderr)
             return 1
-    else:
+    if not (args.write or args.check or args.summary):
         print(table)
     return 0
 
