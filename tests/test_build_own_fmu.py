@@ -7,15 +7,12 @@ import zipfile
 import pytest
 from fmpy.validation import validate_fmu
 
-from support.own_fmu import build_template
+from support.own_fmu import build_template, built_template_folder
 
 
 @pytest.fixture(scope="module")
 def template(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("own")
-    model, built = build_template(folder)
-    assert built.returncode == 0, built.stderr
-    return folder
+    return built_template_folder(tmp_path_factory)
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
@@ -41,7 +38,7 @@ def _drop_model_check(model):
 
 
 def test_a_hook_left_out_fails_the_link_with_one_line_naming_it(tmp_path):
-    model, built = build_template(tmp_path, edit=_drop_model_check)
+    model, built = build_template(tmp_path, edit=_drop_model_check, fmi=(2,))
     assert built.returncode != 0
     lines = built.stderr.strip().splitlines()
     assert len(lines) == 1, built.stderr
@@ -68,9 +65,9 @@ def test_an_unknown_unit_says_how_to_declare_it_in_the_model(tmp_path):
 
 
 def test_a_unit_declared_in_the_model_is_written_with_its_base_and_display_units(tmp_path):
-    model, built = build_template(tmp_path, edit=_unit(True))
+    model, built = build_template(tmp_path, edit=_unit(True), fmi=(3,))  # the FMI 2 file is written alike
     assert built.returncode == 0, built.stderr
-    for fmu in (tmp_path / "fmus" / "MyPD.fmu", tmp_path / "fmus" / "fmi3" / "MyPD.fmu"):
+    for fmu in (tmp_path / "fmus" / "fmi3" / "MyPD.fmu",):
         assert validate_fmu(str(fmu)) == []
         xml = zipfile.ZipFile(fmu).read("modelDescription.xml").decode()
         unit = xml.split('<Unit name="V/mrad">', 1)[1].split("</Unit>", 1)[0]

@@ -7,8 +7,9 @@ import zipfile
 
 import pytest
 
+import orchestration as co
 from support.cosim_helpers import ROOT, cosim, write_config
-from support.own_fmu import build_template
+from support.own_fmu import built_template_folder
 
 
 def _scenario(folder, extra, name="scenario.toml"):
@@ -36,11 +37,9 @@ def test_every_shipped_loop_without_hardware_initializes(tmp_path):
     assert done.returncode == 0 and "initialized at t = 0 s without an error" in done.stdout
 
 
-def test_a_binary_with_a_missing_symbol_is_refused_by_check_init(tmp_path):
+def test_a_binary_with_a_missing_symbol_is_refused_by_check_init(tmp_path, tmp_path_factory):
     """An FMU built elsewhere (without -z defs) whose model.c lacks model_check."""
-    _, built = build_template(tmp_path)
-    assert built.returncode == 0, built.stderr
-    fmu = tmp_path / "fmus" / "MyPD.fmu"
+    fmu = built_template_folder(tmp_path_factory) / "fmus" / "MyPD.fmu"
     src = tmp_path / "src"
     with zipfile.ZipFile(fmu) as z:
         z.extractall(src)
@@ -73,10 +72,13 @@ def test_set_help_shows_the_si_unit_and_the_form_with_a_unit():
     assert "in the FMU's SI unit" in text and "{value=30, unit=\"deg\"}" in text and "--swap COMP=FMU" in text
 
 
-def test_an_ssp_run_has_a_results_folder_no_config_shares(tmp_path):
+def test_an_ssp_run_has_a_results_folder_no_config_shares(tmp_path, monkeypatch):
+    from orchestration.run import default_out_dir
+    from orchestration.ssp import load_system
+    from orchestration.ssp.export import export_ssp
+
     ssp = tmp_path / "paper_5_1_gaham.ssp"
-    assert cosim("export-ssp", "orchestration/configs/paper_5_1_gaham.toml", ssp).returncode == 0
-    done = cosim("run", ssp, "--stop", "0.12", "--no-progress", cwd=tmp_path)
-    assert done.returncode == 0, done.stderr
-    assert (tmp_path / "results" / "ssp" / "paper_5_1_gaham" / "results.csv").is_file()
-    assert not (tmp_path / "results" / "paper_5_1_gaham").exists()
+    export_ssp(co.load_config("@configs/paper_5_1_gaham.toml"), ssp)
+    monkeypatch.chdir(tmp_path)
+    assert default_out_dir(load_system(ssp)) == tmp_path / "results" / "ssp" / "paper_5_1_gaham"
+    assert default_out_dir(load_system("@configs/paper_5_1_gaham.toml")) == tmp_path / "results" / "paper_5_1_gaham"

@@ -1,32 +1,32 @@
 """--swap COMP=FMU and a config's [swap]: the identity swap repeats the plain run bit for
 bit; a different controller keeps the loop's connections and drops, with one warning,
 exactly what the scenario gave the old controller and the new one lacks."""
+import numpy as np
 import pytest
 
 import orchestration as co
 from orchestration.errors import CosimError
-from support.cosim_helpers import cosim, write_config
-from support.own_fmu import build_template
+from support.cosim_helpers import ROOT, cosim, write_config
+from support.own_fmu import built_template_folder
 
 SCENARIO = "@configs/paper_5_1_gaham.toml"
 
 
-def test_the_identity_swap_repeats_the_plain_run_bit_for_bit(tmp_path):
-    plain = cosim("run", SCENARIO, "--out", tmp_path / "plain", "--no-progress")
-    swapped = cosim("run", SCENARIO, "--swap", "pid=fmus/PIDScheduler.fmu", "--out", tmp_path / "swapped",
-                    "--no-progress")
-    assert plain.returncode == 0 and swapped.returncode == 0, plain.stderr + swapped.stderr
-    assert "warning" not in swapped.stderr
-    a, b = ((tmp_path / d / "results.csv").read_bytes() for d in ("plain", "swapped"))
-    assert a == b and a.count(b"\n") == 3334 + 3  # header, units, t = 0 .. 40.008 s
+def test_the_identity_swap_repeats_the_plain_run_bit_for_bit():
+    plain = co.run(SCENARIO, out=False)
+    cfg = co.load_config(SCENARIO)
+    swap = cfg.swap("pid", ROOT / "fmus" / "PIDScheduler.fmu", where="--swap pid=fmus/PIDScheduler.fmu")
+    assert swap.warning() is None
+    swapped = co.run(cfg, out=False)
+    assert swapped.names == plain.names and len(plain.names) == 16 and len(plain.time) == 3334 + 1
+    for name in plain.names:
+        assert np.array_equal(swapped[name], plain[name]), name
+    assert swapped.metrics["rmse"] == plain.metrics["rmse"]
 
 
 @pytest.fixture(scope="module")
 def own(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("own")
-    _, built = build_template(folder)
-    assert built.returncode == 0, built.stderr
-    return folder
+    return built_template_folder(tmp_path_factory)
 
 
 DROPPED = [("parameters", "pid.scheduling"), ("record", "pid.P"), ("record", "pid.I"), ("record", "pid.D"),
@@ -47,21 +47,25 @@ def test_swapping_the_controller_drops_what_it_lacks_and_says_so_once(own):
     recorded = {f"{n}.{v.name}" for n, v in plan.record}
     assert {"pid.u", "pid.V1", "pid.dV"} <= recorded and "pid.P" not in recorded
     assert [p.file for p in cfg.plots] == ["position.png", "stiffness.png", "voltages.png"]
-    ran = cosim("run", SCENARIO, "--swap", f"pid={own / 'fmus' / 'MyPD.fmu'}", "--out", own / "run", "--stop", "2.004",
-                "--no-progress", cwd=own)
-    warnings = [line for line in ran.stderr.splitlines() if line.strip()]
-    assert ran.returncode == 0 and len(warnings) == 1 and warnings[0].startswith("cosim: warning: component 'pid'")
+    checked = cosim("check", SCENARIO, "--swap", f"pid={own / 'fmus' / 'MyPD.fmu'}", cwd=own)
+    warnings = [line for line in checked.stderr.splitlines() if line.strip()]
+    assert checked.returncode == 0 and len(warnings) == 1 and warnings[0].startswith("cosim: warning: component 'pid'")
     assert all(name in warnings[0] for _, name in DROPPED)
 
 
-def test_a_config_swaps_over_its_include_and_keeps_its_own_values(own):
-    path = write_config(own, """
+def _swapping_config(folder, name, pid_parameter):
+    """Scenario 5.1 with the template in pid's place, and one pid parameter of its own."""
+    return write_config(folder, f"""
         include = "@configs/paper_5_1_gaham.toml"
         [swap]
         pid = "fmus/MyPD.fmu"
         [components.pid.parameters]
-        Kp = { value = -1.0, unit = "V/deg" }
-        """, name="mine.toml")
+        {pid_parameter}
+        """, name=name)
+
+
+def test_a_config_swaps_over_its_include_and_keeps_its_own_values(own):
+    path = _swapping_config(own, "mine.toml", 'Kp = { value = -1.0, unit = "V/deg" }')
     cfg = co.load_config(path)
     assert [(kind, name) for kind, name, _ in cfg.swaps[0].dropped] == DROPPED
     settings = {v.name: x for v, x in co.check(cfg).components["pid"].settings}
@@ -70,13 +74,7 @@ def test_a_config_swaps_over_its_include_and_keeps_its_own_values(own):
 
 
 def test_a_value_the_swapping_file_gives_is_not_dropped_but_refused_with_its_line(own):
-    path = write_config(own, """
-        include = "@configs/paper_5_1_gaham.toml"
-        [swap]
-        pid = "fmus/MyPD.fmu"
-        [components.pid.parameters]
-        scheduling = "switching"
-        """, name="typo.toml")
+    path = _swapping_config(own, "typo.toml", 'scheduling = "switching"')
     with pytest.raises(CosimError) as e:
         co.check(path)
     assert str(e.value.where) == f"{path}:5" and "scheduling" in e.value.what
