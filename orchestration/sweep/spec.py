@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..config.files import Loc, read_toml
+from ..config.files import Loc, project_path, read_toml
 from ..config.tomllines import key_lines, line_of
 from ..errors import CosimError
 
@@ -249,7 +249,7 @@ def load_spec(path):
     if "config" in data:
         if not isinstance(data["config"], str):
             raise _err(spec.loc("config"), "'config' must be a file name", 'write config = "my.toml"')
-        c = Path(data["config"]).expanduser()
+        c = project_path(data["config"]).expanduser()  # "@configs/NAME.toml": a shipped config
         spec.config = c if c.is_absolute() else path.resolve().parent / c
     for p, v in _flatten(data.get("set", {}), ("set",), _is_value_leaf):
         target, loc = _target(spec, p, ("set",))
