@@ -4,6 +4,7 @@ import argparse
 import sys
 
 from .config.schema import load_config
+from .config.swap import swap_options
 from .errors import CosimError, StepError
 from .execution.algorithms import ALGORITHMS
 from .system.fmu_info import load_fmu_info
@@ -13,8 +14,8 @@ from .system.plan import build_plan
 
 EXIT_CONFIG, EXIT_RUN, EXIT_INTERRUPTED = 2, 1, 130
 SET_HELP = ("set a parameter or start value (repeatable), in the FMU's SI unit (cosim info shows it): "
-                         "--set plant.theta0=0.5 is 0.5 rad; with a unit: --set 'plant.theta0={value=30, unit=\"deg\"}'; "
-                         "simulation.KEY=VALUE works too")
+            "--set plant.theta0=0.5 is 0.5 rad; with a unit: --set 'plant.theta0={value=30, unit=\"deg\"}'; "
+            "simulation.KEY=VALUE works too")
 SWAP_HELP = ("replace component COMP's FMU (repeatable), keeping its connections; parameters, records, metrics "
              "and plots the new FMU lacks are dropped with one warning. e.g. --swap pid=fmus/MyPD.fmu")
 
@@ -91,14 +92,7 @@ def _load(args):
         raise CosimError(args.config, "this is an FMU, not a config",
                          f"`cosim info {args.config}` lists its variables; `cosim check` takes a config (.toml or .ssp)")
     cfg = load_system(args.config)  # a TOML config or an .ssp archive
-    for item in getattr(args, "swaps", []):
-        comp, eq, fmu = item.partition("=")
-        if not eq or not comp.strip() or not fmu.strip():
-            raise CosimError(f"--swap {item}", "expected COMP=FMU", "write e.g. --swap pid=fmus/MyPD.fmu")
-        cfg.swap(comp.strip(), fmu.strip(), where=f"--swap {item}")
-    for swap in cfg.swaps:
-        if swap.warning():
-            print(f"cosim: warning: {swap.warning()}", file=sys.stderr)
+    swap_options(cfg, getattr(args, "swaps", []), lambda text: print(f"cosim: warning: {text}", file=sys.stderr))
     for item in args.sets:
         target, eq, value = item.partition("=")
         if not eq:

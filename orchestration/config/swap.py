@@ -94,3 +94,16 @@ def swap_component(cfg, comp, fmu, where, keep_file=None):
     cfg.plots = plots
     cfg.swaps.append(swap)
     return swap
+
+
+def swap_options(cfg, items, warn):
+    """--swap COMP=FMU options (after the config's own [swap]); warn(text) gets the
+    warning of every swap that dropped something."""
+    for item in items:
+        comp, eq, fmu = item.partition("=")
+        if not eq or not comp.strip() or not fmu.strip():
+            raise CosimError(f"--swap {item}", "expected COMP=FMU", "write e.g. --swap pid=fmus/MyPD.fmu")
+        swap_component(cfg, comp.strip(), fmu.strip(), f"--swap {item}")
+    for swap in cfg.swaps:
+        if swap.warning():
+            warn(swap.warning())
