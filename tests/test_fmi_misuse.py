@@ -151,7 +151,8 @@ def test_discard_then_roll_back(probe):
     assert probe.do_step(0.01, 0.01) == OK
     assert probe.do_step(0.02, 0.01) == DISCARD
     assert "passes discard_after" in probe.messages()[-1]
-    refused(probe, probe.do_step(0.02, 0.01), "not allowed in step failed")
+    if probe.version == 2:  # stepFailed; FMI 3 stays in Step Mode (test_fmi_conformance.py)
+        refused(probe, probe.do_step(0.02, 0.01), "not allowed in step failed")
     assert probe.set_state(state) == OK
     assert probe.value("x") == pytest.approx(0.01)
     assert probe.do_step(0.01, 0.005) == OK

@@ -12,11 +12,20 @@
 
 static fmi2Status st(FmuStatus s) { return (fmi2Status)s; }
 
+/* The FMI 2 logger takes a printf format (FMI 2.0, 2.1.5): a literal '%' is doubled.
+ * FMI 3's logMessage takes the text as it is. */
 static void sink2(const FmuInstance *fi, FmuStatus status, const char *category,
                   const char *message) {
     const fmi2CallbackFunctions *cb = fi->cb_env;
-    if (cb && cb->logger)
-        cb->logger(cb->componentEnvironment, fi->name, (fmi2Status)status, category, message);
+    if (!cb || !cb->logger) return;
+    char escaped[4096];
+    size_t j = 0;
+    for (size_t i = 0; message[i] && j + 2 < sizeof escaped; i++) {
+        escaped[j++] = message[i];
+        if (message[i] == '%') escaped[j++] = '%';
+    }
+    escaped[j] = '\0';
+    cb->logger(cb->componentEnvironment, fi->name, (fmi2Status)status, category, escaped);
 }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -186,7 +195,14 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     (void)noSetFMUStatePriorToCurrentPoint;
     GUARD();
-    return st(fmu_do_step(INST, currentCommunicationPoint, communicationStepSize));
+    FmuStatus s = fmu_do_step(INST, currentCommunicationPoint, communicationStepSize);
+    /* FMI 2.0 (4.2.1): a stepFinished the importer provided is called after a completed
+     * step. Steps are synchronous, so it is called before doStep returns, with the
+     * status doStep returns; a step refused with Error or Fatal did not complete. */
+    const fmi2CallbackFunctions *cb = INST->cb_env;
+    if (s <= FMU_DISCARD && cb && cb->stepFinished)
+        cb->stepFinished(cb->componentEnvironment, st(s));
+    return st(s);
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {
@@ -194,36 +210,74 @@ fmi2Status fmi2CancelStep(fmi2Component c) {
     return st(fmu_unsupported(INST, "fmi2CancelStep (steps are synchronous)"));
 }
 
+/* ---- status queries (FMI 2.0, 4.2.3) ----------------------------------------
+ * Steps are synchronous: no doStep ever returns fmi2Pending. A status kind this
+ * FMU cannot answer gives fmi2Discard with a message, and the instance lives on. */
+
+#define STATUS_PHASES (PH_STEP | PH_STEP_FAILED | PH_TERMINATED | PH_ERROR)
+
+static const char *kind_name(fmi2StatusKind s) {
+    switch (s) {
+    case fmi2DoStepStatus: return "fmi2DoStepStatus";
+    case fmi2PendingStatus: return "fmi2PendingStatus";
+    case fmi2LastSuccessfulTime: return "fmi2LastSuccessfulTime";
+    case fmi2Terminated: return "fmi2Terminated";
+    default: return "an unknown status kind";
+    }
+}
+
+/* Phase and pointer checks; fmi2OK when the query may be answered. */
+static fmi2Status status_query(fmi2Component c, const char *fn, const void *value) {
+    if (fmu_require(INST, fn, STATUS_PHASES) != FMU_OK) return fmi2Error;
+    if (value) return fmi2OK;
+    fmu_error(INST, "%s: the value pointer is NULL", fn);
+    return st(fmu_fail(INST, FMU_ERROR));
+}
+
+static fmi2Status not_available(fmi2Component c, const char *fn, fmi2StatusKind s) {
+    fmu_discard(INST,
+                "%s: %s is not available from this function (steps are synchronous: "
+                "fmi2GetStatus gives fmi2DoStepStatus, fmi2GetRealStatus "
+                "fmi2LastSuccessfulTime, fmi2GetBooleanStatus fmi2Terminated)",
+                fn, kind_name(s));
+    return fmi2Discard;
+}
+
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
     GUARD();
-    if (s != fmi2DoStepStatus || !value) return st(fmu_unsupported(INST, "fmi2GetStatus"));
-    *value = INST->d.phase == PH_STEP_FAILED ? fmi2Discard : fmi2OK;
+    fmi2Status q = status_query(c, "fmi2GetStatus", value);
+    if (q != fmi2OK) return q;
+    if (s != fmi2DoStepStatus) return not_available(c, "fmi2GetStatus", s);
+    *value = INST->d.phase == PH_STEP_FAILED ? fmi2Discard : fmi2OK; /* the last doStep's */
     return fmi2OK;
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
     GUARD();
-    if (s != fmi2LastSuccessfulTime || !value)
-        return st(fmu_unsupported(INST, "fmi2GetRealStatus"));
+    fmi2Status q = status_query(c, "fmi2GetRealStatus", value);
+    if (q != fmi2OK) return q;
+    if (s != fmi2LastSuccessfulTime) return not_available(c, "fmi2GetRealStatus", s);
     *value = INST->d.time;
     return fmi2OK;
 }
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
-    (void)s, (void)value;
     GUARD();
-    return st(fmu_unsupported(INST, "fmi2GetIntegerStatus"));
+    fmi2Status q = status_query(c, "fmi2GetIntegerStatus", value);
+    return q != fmi2OK ? q : not_available(c, "fmi2GetIntegerStatus", s);
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
     GUARD();
-    if (s != fmi2Terminated || !value) return st(fmu_unsupported(INST, "fmi2GetBooleanStatus"));
-    *value = fmi2False;
+    fmi2Status q = status_query(c, "fmi2GetBooleanStatus", value);
+    if (q != fmi2OK) return q;
+    if (s != fmi2Terminated) return not_available(c, "fmi2GetBooleanStatus", s);
+    *value = fmi2False; /* the FMU never asks to end the simulation */
     return fmi2OK;
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
-    (void)s, (void)value;
     GUARD();
-    return st(fmu_unsupported(INST, "fmi2GetStringStatus"));
+    fmi2Status q = status_query(c, "fmi2GetStringStatus", value);
+    return q != fmi2OK ? q : not_available(c, "fmi2GetStringStatus", s);
 }

@@ -65,11 +65,20 @@ fmi3Instance fmi3InstantiateCoSimulation(
     fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
     size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
     fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate) {
-    (void)visible, (void)eventModeUsed, (void)earlyReturnAllowed,
-        (void)requiredIntermediateVariables, (void)nRequiredIntermediateVariables,
-        (void)intermediateUpdate;
-    return fmu_create(instanceName, instantiationToken, resourcePath, false, sink3,
-                      instanceEnvironment, (FmuCallback)logMessage, loggingOn);
+    (void)visible, (void)earlyReturnAllowed, (void)requiredIntermediateVariables,
+        (void)nRequiredIntermediateVariables, (void)intermediateUpdate;
+    if (eventModeUsed) { /* hasEventMode is false: refused here, not at enterEventMode */
+        if (logMessage)
+            logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                       "fmi3InstantiateCoSimulation: eventModeUsed = true, but this FMU has no "
+                       "Event Mode (hasEventMode = false); instantiate with eventModeUsed = "
+                       "false");
+        return NULL;
+    }
+    FmuInstance *fi = fmu_create(instanceName, instantiationToken, resourcePath, false, sink3,
+                                 instanceEnvironment, (FmuCallback)logMessage, loggingOn);
+    if (fi) fi->step_after_discard = true;
+    return fi;
 }
 
 fmi3Instance fmi3InstantiateScheduledExecution(

@@ -9,9 +9,19 @@
 #include "fmu_core.h"
 #include "fmu_internal.h"
 
-static const char *const LOG_CATEGORIES[] = {"logEvents", "logStatusWarning", "logStatusError",
-                                             "logAll"};
+/* The order is the bit order of FmuInstance.categories; logAll stands for all of them. */
+static const char *const LOG_CATEGORIES[] = {"logEvents", "logStatusWarning", "logStatusDiscard",
+                                             "logStatusError", "logAll"};
 #define N_CATEGORIES (sizeof LOG_CATEGORIES / sizeof LOG_CATEGORIES[0])
+#define ALL_CATEGORIES ((1u << N_CATEGORIES) - 1u)
+#define CAT_LOG_ALL (1u << (N_CATEGORIES - 1))
+#define CAT_EVENTS 1u
+
+/* What instantiate's loggingOn enables: events only when asked for, warnings,
+ * discards and errors always (until setDebugLogging switches them off). */
+static unsigned categories_at_instantiation(bool logging_on) {
+    return logging_on ? ALL_CATEGORIES : ALL_CATEGORIES & ~(CAT_EVENTS | CAT_LOG_ALL);
+}
 
 static const char *phase_name(int phase) {
     switch (phase) {
@@ -29,22 +39,13 @@ void fmu_log(FmuInstance *fi, FmuStatus status, const char *category, const char
     if (!fi || !fi->sink) return;
     size_t cat = 0;
     while (cat < N_CATEGORIES && strcmp(LOG_CATEGORIES[cat], category) != 0) cat++;
-    bool always = status >= FMU_WARNING;
-    bool enabled = fi->logging_on && cat < N_CATEGORIES && (fi->categories & (1u << cat));
-    if (!always && !enabled) return;
-    char msg[2048], escaped[4096];
+    if (cat == N_CATEGORIES || !(fi->categories & (1u << cat))) return;
+    char msg[2048];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
-    /* The FMI 2 logger takes a printf format: a literal '%' must be doubled. */
-    size_t j = 0;
-    for (size_t i = 0; msg[i] && j + 2 < sizeof escaped; i++) {
-        escaped[j++] = msg[i];
-        if (msg[i] == '%') escaped[j++] = '%';
-    }
-    escaped[j] = '\0';
-    fi->sink(fi, status, category, escaped);
+    fi->sink(fi, status, category, msg);
 }
 
 const char *fmu_resource_dir(const FmuInstance *fi) { return fi ? fi->resource_dir : ""; }
@@ -56,15 +57,24 @@ static int hexval(char c) {
     return -1;
 }
 
-/* file:///a/b%20c/ or file:/a/b -> /a/b c ; a plain path is kept as it is. */
+/* s starts with prefix, ignoring the case of ASCII letters (URI schemes, RFC 3986 3.1). */
+static bool starts_with_nocase(const char *s, const char *prefix) {
+    for (; *prefix; s++, prefix++) {
+        char c = *s >= 'A' && *s <= 'Z' ? (char)(*s - 'A' + 'a') : *s;
+        if (c != *prefix) return false;
+    }
+    return true;
+}
+
+/* file:///a/b%20c/, FILE://host/a/b or file:/a/b -> /a/b c ; a plain path is kept as it is. */
 static void resource_path(char *dst, size_t size, const char *src, bool is_uri) {
     dst[0] = '\0';
     if (!src) return;
     if (is_uri) {
-        if (strncmp(src, "file://", 7) == 0) {
+        if (starts_with_nocase(src, "file://")) {
             src += 7;
             if (*src != '/') src = strchr(src, '/') ? strchr(src, '/') : ""; /* drop host */
-        } else if (strncmp(src, "file:", 5) == 0) {
+        } else if (starts_with_nocase(src, "file:")) {
             src += 5;
         }
     }
@@ -101,8 +111,7 @@ FmuInstance *fmu_create(const char *name, const char *token, const char *resourc
     fi->sink = sink;
     fi->cb_env = cb_env;
     fi->cb_fn = cb_fn;
-    fi->logging_on = fi->logging_on_instantiated = logging_on;
-    fi->categories = (1u << N_CATEGORIES) - 1u;
+    fi->categories = fi->categories_instantiated = categories_at_instantiation(logging_on);
     if (!name) {
         fmu_error(fi, "instantiate: instanceName is NULL");
         free(fi);
@@ -149,6 +158,10 @@ FmuStatus fmu_unsupported(FmuInstance *fi, const char *fn) {
 
 FmuStatus fmu_set_logging(FmuInstance *fi, bool on, size_t n, const char *const categories[]) {
     if (fmu_require(fi, "setDebugLogging", PH_ANY_ALIVE) != FMU_OK) return FMU_ERROR;
+    if (n > 0 && !categories) {
+        fmu_error(fi, "setDebugLogging: %zu categories but the array is NULL", n);
+        return fmu_fail(fi, FMU_ERROR);
+    }
     unsigned mask = 0;
     for (size_t i = 0; i < n; i++) {
         size_t c = 0;
@@ -161,10 +174,11 @@ FmuStatus fmu_set_logging(FmuInstance *fi, bool on, size_t n, const char *const 
                       categories[i] ? categories[i] : "(null)");
             return fmu_fail(fi, FMU_ERROR);
         }
-        mask |= 1u << c;
+        mask |= (1u << c) == CAT_LOG_ALL ? ALL_CATEGORIES : 1u << c;
     }
-    fi->logging_on = on;
-    fi->categories = n == 0 ? (1u << N_CATEGORIES) - 1u : mask;
+    if (n == 0) mask = ALL_CATEGORIES;
+    /* Each call changes the categories it names and keeps the others as they were. */
+    fi->categories = on ? fi->categories | mask : fi->categories & ~(mask | CAT_LOG_ALL);
     return FMU_OK;
 }
 
@@ -237,7 +251,8 @@ FmuStatus fmu_do_step(FmuInstance *fi, double t, double h) {
     FmuStatus s = model_step(fi, &fi->d.m, t, h);
     fi->d.outputs_valid = false;
     if (s == FMU_DISCARD) {
-        fi->d.phase = PH_STEP_FAILED;
+        /* the model left its state at t: FMI 3 may go on from there (lastSuccessfulTime) */
+        if (!fi->step_after_discard) fi->d.phase = PH_STEP_FAILED;
         return s;
     }
     if (s > FMU_DISCARD) return fmu_fail(fi, s);
@@ -256,8 +271,7 @@ FmuStatus fmu_reset(FmuInstance *fi) {
     if (fmu_require(fi, "reset", PH_ANY_ALIVE) != FMU_OK) return FMU_ERROR;
     set_start_values(fi);
     /* as if newly instantiated: also the logging that setDebugLogging changed since */
-    fi->logging_on = fi->logging_on_instantiated;
-    fi->categories = (1u << N_CATEGORIES) - 1u;
+    fi->categories = fi->categories_instantiated;
     return FMU_OK;
 }
 

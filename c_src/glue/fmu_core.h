@@ -10,7 +10,7 @@ typedef enum {
     PH_INSTANTIATED = 1 << 0,
     PH_INIT = 1 << 1,
     PH_STEP = 1 << 2,        /* FMI 2 stepComplete, FMI 3 Step Mode */
-    PH_STEP_FAILED = 1 << 3, /* the last doStep returned Discard */
+    PH_STEP_FAILED = 1 << 3, /* FMI 2 stepFailed: the last doStep returned Discard */
     PH_TERMINATED = 1 << 4,
     PH_ERROR = 1 << 5,
     PH_FATAL = 1 << 6
@@ -42,9 +42,11 @@ struct FmuInstance {
     FmuLogSink sink;
     void *cb_env;      /* the importer's environment pointer */
     FmuCallback cb_fn; /* the importer's logger, as the front end needs it */
-    bool logging_on;
-    bool logging_on_instantiated; /* loggingOn as instantiate gave it: reset returns to it */
-    unsigned categories;          /* bit i: LOG_CATEGORIES[i] enabled */
+    unsigned categories;              /* bit i: messages of LOG_CATEGORIES[i] are passed on */
+    unsigned categories_instantiated; /* as instantiate set them: reset returns to them */
+    /* FMI 3 stays in Step Mode after a Discard (the importer may go on from the
+     * last successful time); FMI 2 enters stepFailed, where doStep is refused. */
+    bool step_after_discard;
     char resource_dir[4096];
 };
 
@@ -57,6 +59,7 @@ void fmu_destroy(FmuInstance *fi);
 FmuStatus fmu_require(FmuInstance *fi, const char *fn, int allowed);
 /* Record an error status: the instance enters the error phase. */
 FmuStatus fmu_fail(FmuInstance *fi, FmuStatus status);
+/* setDebugLogging: on/off for the listed categories (all of them when n = 0). */
 FmuStatus fmu_set_logging(FmuInstance *fi, bool on, size_t n, const char *const categories[]);
 
 FmuStatus fmu_setup_experiment(FmuInstance *fi, double start, bool stop_defined, double stop);

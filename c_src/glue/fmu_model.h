@@ -38,8 +38,9 @@ typedef struct {
 typedef struct FmuInstance FmuInstance;
 
 /* Log through the importer's callback. category: "logStatusError",
- * "logStatusWarning", "logEvents" or "logAll". Errors and warnings are always
- * passed on; the others only when the importer turned logging on. */
+ * "logStatusDiscard", "logStatusWarning" or "logEvents". Errors, discards and
+ * warnings are passed on from instantiation, events only when loggingOn was
+ * true; setDebugLogging switches each category on or off from then on. */
 void fmu_log(FmuInstance *fi, FmuStatus status, const char *category, const char *fmt, ...)
 #if defined(__MINGW32__)
     /* mingw-w64 builds use its C99 printf (__USE_MINGW_ANSI_STDIO), not msvcrt's */
@@ -50,6 +51,7 @@ void fmu_log(FmuInstance *fi, FmuStatus status, const char *category, const char
     ;
 
 #define fmu_error(fi, ...)   fmu_log((fi), FMU_ERROR, "logStatusError", __VA_ARGS__)
+#define fmu_discard(fi, ...) fmu_log((fi), FMU_DISCARD, "logStatusDiscard", __VA_ARGS__)
 #define fmu_warning(fi, ...) fmu_log((fi), FMU_WARNING, "logStatusWarning", __VA_ARGS__)
 #define fmu_event(fi, ...)   fmu_log((fi), FMU_OK, "logEvents", __VA_ARGS__)
 
@@ -88,7 +90,8 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0);
 FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t);
 
 /* Advance the state from t to t + h with the inputs held. Return FMU_DISCARD
- * (after logging why) when the step cannot be completed, FMU_ERROR when the
+ * (after logging why with fmu_discard) when the step cannot be completed, and
+ * leave the state at t: an FMI 3 importer may go on from there, FMU_ERROR when the
  * request itself is invalid (e.g. a step size the model refuses). The glue
  * calls model_outputs afterwards. */
 FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h);

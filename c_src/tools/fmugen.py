@@ -389,8 +389,9 @@ def unit_definitions(model):
 
 LOG_CATEGORIES = [("logEvents", "Initialization, steps refused, values clamped"),
                   ("logStatusWarning", "Calls that return a warning"),
-                  ("logStatusError", "Calls that return an error or discard"),
-                  ("logAll", "Every call")]
+                  ("logStatusDiscard", "Steps that return a discard (the step could not be completed)"),
+                  ("logStatusError", "Calls that return an error"),
+                  ("logAll", "All of the above")]
 
 
 def log_categories_and_experiment(model):

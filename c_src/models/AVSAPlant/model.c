@@ -261,7 +261,7 @@ static FmuStatus step_physical(FmuInstance *fi, FmuModel *m, double t, double h)
     r = avsa_rig_step(&m->s.rig, &p, e, v->F_dist, t, h, &opt);
     if (r != RK45_OK) {
         m->s.rig = keep;
-        fmu_error(fi,
+        fmu_discard(fi,
                   "physical rig: step from t = %.9g s to %.9g s not completed: %s (rtol = %g,"
                   " atol = %g, max_substeps = %d); the state is left at t = %.9g s. Raise"
                   " max_substeps, loosen the tolerances or check the parameters",

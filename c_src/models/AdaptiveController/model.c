@@ -318,7 +318,7 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     if (skip) {
     } else if (v->estimator_integrator == EstimatorIntegrator_exact_linear) {
         if (ac_integrate_exact(&held, &m->s.foh, (int)v->estimator_substeps, t0, t1, z) != 0) {
-            fmu_error(fi,
+            fmu_discard(fi,
                       "estimator step from t = %.9g s: the filters' transition over %g s could "
                       "not be computed; check pole1..pole4 and filter_pole",
                       t, t1 - t0);
@@ -330,7 +330,7 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
         r = rk45_integrate(ac_rhs, &held, AC_NZ, z, t0, t1, &opt, &hs, &st);
     }
     if (r != RK45_OK) {
-        fmu_error(fi,
+        fmu_discard(fi,
                   "estimator step from t = %.9g s to %.9g s not completed: %s (stopped at "
                   "t = %.9g s after %ld accepted and %ld rejected substeps, max_substeps = %d); "
                   "the state is left at t = %.9g s. Raise max_substeps, lower gamma, or "

@@ -197,7 +197,7 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     Rk45Result r = rk45_integrate(fj_rhs, &in, fj_nstates(&p), x, t, t + h, &opt, &hs, &st);
     m->v.substeps = (int32_t)st.accepted;
     if (r != RK45_OK) {
-        fmu_error(fi,
+        fmu_discard(fi,
                   "step from t = %.9g s to %.9g s not completed: %s (stopped at t = %.9g s "
                   "after %ld accepted and %ld rejected substeps, max_substeps = %d, rtol = %g, "
                   "atol = %g); the state is left at t = %.9g s. Raise max_substeps, loosen "

@@ -33,7 +33,7 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
 
 FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     if (t + h > m->v.discard_after) {
-        fmu_error(fi, "step to t = %g passes discard_after = %g", t + h, m->v.discard_after);
+        fmu_discard(fi, "step to t = %g passes discard_after = %g", t + h, m->v.discard_after);
         return FMU_DISCARD;
     }
     m->s.x += h * m->v.u;
