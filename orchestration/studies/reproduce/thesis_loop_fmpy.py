@@ -8,7 +8,14 @@ orders:
 - "jacobi": every output is read at t_k before any input is set, so the torque
   read at t_k was computed from the inputs of t_(k-1) (libcosim, most importers);
 - "latency": as same_instant, but the measurement reaches the controller one
-  communication step late (a rig's transport delay).
+  communication step late (a rig's transport delay);
+- "gs_controller_first": sequential Gauss-Seidel, the textbook fmpy loop: the
+  controller gets the values of t_k and steps, then the plant integrates
+  [t_k, t_k+1] with the torque the controller gives after its step;
+- "gs_plant_first": sequential Gauss-Seidel the other way round: the plant
+  integrates [t_k, t_k+1] with the controller's last torque, then the
+  controller gets the plant's and the trajectory's values of t_k+1 and steps
+  from t_k (its torque drives the plant's next step).
 
 Used by the envelope sweep (envelope.py) and its tests; independent of the
 co-simulation master on purpose."""
@@ -26,6 +33,7 @@ FMUS = Path(__file__).resolve().parents[3] / "fmus"
 MEAS = ["q", "qd", "theta", "thetad", "tau_e"]
 YD = ["yd", "yd_d1", "yd_d2", "yd_d3", "yd_d4"]
 ORDERS = ("same_instant", "jacobi", "latency")
+SEQUENTIAL = ("gs_controller_first", "gs_plant_first")  # legal orders no FMI-consistent master uses
 # the thesis experiment: true K = 30 + 2200 phi^2, x(0) = [0, 0, 0.1, 0, 0]
 PLANT = dict(mode="single", K_c0=30.0, K_c1=0.0, K_c2=2200.0, K_c3=0.0, q0=0.0, qd0=0.0,
              theta0=0.1, thetad0=0.0, tau_e0=0.0)
@@ -105,11 +113,39 @@ class LoopResult:
         return self.rec[k]
 
 
+def _sequential_step(order, t, step, sig, pl, ct, tau, vr_meas_p, vr_yd_s, vr_in_c, vr_tau_c,
+                     vr_tau_p):
+    """One step of sequential Gauss-Seidel; the torque the controller gives after its
+    step, or the text of the failed step."""
+    def do(f, name):
+        try:
+            f.slave.doStep(currentCommunicationPoint=t, communicationStepSize=step)
+        except FMICallException as exc:
+            return f"{name} step failed at t = {t:.3f} s ({exc})"
+
+    def feed():
+        ct.slave.setReal(vr_in_c, list(pl.slave.getReal(vr_meas_p)) + list(sig.slave.getReal(vr_yd_s)))
+
+    if order == "gs_controller_first":  # its inputs are set already, with the values of t_k
+        failed = do(ct, "AdaptiveController")
+        if failed:
+            return failed
+        tau = ct.slave.getReal([vr_tau_c])[0]
+        pl.slave.setReal([vr_tau_p], [tau])
+        return do(pl, "FlexibleJoint") or do(sig, "Signals") or tau
+    pl.slave.setReal([vr_tau_p], [tau])
+    failed = do(pl, "FlexibleJoint") or do(sig, "Signals")
+    if failed:
+        return failed
+    feed()
+    return do(ct, "AdaptiveController") or ct.slave.getReal([vr_tau_c])[0]
+
+
 def run_loop(amplitude, period, controller, step=0.012, stop=5.0, ramp=2.0, order="same_instant",
              plant=None, extra_record=()):
     """Run the loop; never raises for a failed step: the result says where it stopped."""
-    if order not in ORDERS:
-        raise ValueError(f"order {order!r}: one of {ORDERS}")
+    if order not in ORDERS + SEQUENTIAL:
+        raise ValueError(f"order {order!r}: one of {ORDERS + SEQUENTIAL}")
     sig = _Fmu("Signals", "signals")
     pl = _Fmu("FlexibleJoint", "plant")
     ct = _Fmu("AdaptiveController", "controller")
@@ -133,8 +169,35 @@ def run_loop(amplitude, period, controller, step=0.012, stop=5.0, ramp=2.0, orde
         rows, flag_rows, ts, status, on = [], [], [], "ok", set()
         warnings = []
         held = None  # the measurement one step late ("latency")
+        sequential, tau = order in SEQUENTIAL, None
+        if order == "gs_plant_first":  # the controller's first torque, from the values of t_0
+            ct.slave.setReal(vr_meas_c + vr_yd_c, list(pl.slave.getReal(vr_meas_p)) +
+                             list(sig.slave.getReal(vr_yd_s)))
+            tau = ct.slave.getReal([vr_tau_c])[0]
         for k in range(n + 1):
             t = k * step
+            if order == "gs_controller_first":  # the values of t_k, before anything is read
+                ct.slave.setReal(vr_meas_c + vr_yd_c, list(pl.slave.getReal(vr_meas_p)) +
+                                 list(sig.slave.getReal(vr_yd_s)))
+            if sequential:
+                rows.append(list(ct.slave.getReal(vr_rec_c)) + list(pl.slave.getReal(vr_rec_p)) +
+                            [sig.slave.getReal(vr_yd_s)[0]])
+                ts.append(t)
+                if flags:
+                    fv = ct.slave.getBoolean(vr_flags)
+                    flag_rows.append([bool(x) for x in fv])
+                    for name, val in zip(flags, fv):
+                        if val and name not in on:
+                            on.add(name)
+                            warnings.append((t, name))
+                if k == n:
+                    break
+                status = _sequential_step(order, t, step, sig, pl, ct, tau, vr_meas_p, vr_yd_s,
+                                          vr_meas_c + vr_yd_c, vr_tau_c, vr_tau_p)
+                if isinstance(status, str):
+                    break
+                tau, status = status, "ok"
+                continue
             meas = pl.slave.getReal(vr_meas_p)
             yd = sig.slave.getReal(vr_yd_s)
             if order == "jacobi":
