@@ -104,6 +104,8 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
     ac_discrete_gains(poles, m->v.sample_time, m->s.Kd);
     m->s.u_hold = m->s.u_demand = 0.0;
     m->s.have_u = m->s.outside = m->s.warnings = m->s.warned_h = m->s.have_prev = m->s.fallback = 0;
+    m->s.have_det = m->s.det_n = m->s.sequential = 0;
+    m->s.det_sum[0] = m->s.det_sum[1] = 0.0;
     return FMU_OK;
 }
 
@@ -148,11 +150,27 @@ static void torque_now(const FmuModel *m, const AcParams *p, const AcChain *c, d
  * computed from the inputs now. */
 static void applied_torque(const FmuModel *m, const AcParams *p, const AcChain *c, double yd4,
                            double *demand, double *u) {
-    if (m->v.sampling == Sampling_one_step_ahead && m->s.have_u) {
+    if (m->v.sampling == Sampling_one_step_ahead && m->s.have_u && !m->s.sequential) {
         *demand = m->s.u_demand;
         *u = m->s.u_hold;
     } else {
         torque_now(m, p, c, yd4, demand, u);
+    }
+}
+
+/* The torque given out: applied_torque, except that a torque computed from a sample is
+ * held until the next sample arrives. After a step, before the master sets new inputs,
+ * it is the torque the step held (and its estimator assumed), not the law re-evaluated
+ * with the new estimate: a master that applies it to that same step (sequential
+ * Gauss-Seidel) gets what the controller accounted for. */
+static void output_torque(const FmuModel *m, const AcParams *p, const AcChain *c,
+                          const AcInputs *in, double *demand, double *u) {
+    int predicted = m->v.sampling == Sampling_one_step_ahead && !m->s.sequential;
+    if (!predicted && m->s.have_det && memcmp(in, &m->s.det_in, sizeof *in) == 0) {
+        *demand = m->s.u_step_demand;
+        *u = m->s.u_step;
+    } else {
+        applied_torque(m, p, c, in->yd[4], demand, u);
     }
 }
 
@@ -175,7 +193,7 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
     AcChain ch;
     double c[AC_MAXP], demand, u;
     ac_chain(&p, m->s.z, &in, &ch);
-    applied_torque(m, &p, &ch, in.yd[4], &demand, &u);
+    output_torque(m, &p, &ch, &in, &demand, &u);
     ac_coefficients(&p, m->s.z, c);
     Envelope env = envelope_of(v, &p, &ch, demand);
     v->tau = u;
@@ -219,6 +237,67 @@ static FmuStatus report_envelope(FmuInstance *fi, FmuModel *m, double t, const E
     return FMU_WARNING;
 }
 
+/* Detection of the master's order (one_step_ahead, delay_steps = 0). The torque given
+ * after the step from t_k-1 is meant for [t_k, t_k+1]; a sequential Gauss-Seidel master
+ * applies it to the plant's step that ends at the measurement of this step instead. The
+ * controller's model predicts that measurement from the last one under both torques; the
+ * one that explains the measurements, summed over the steps where they differ, tells the
+ * order. Decided after DET_MIN such steps, looked at for DET_MAX steps at most. */
+#define DET_MIN 1
+#define DET_MAX 50
+#define DET_RATIO 25.0 /* the other torque's squared residuals must be this many times larger */
+
+static double residual(const AcInputs *a, const AcInputs *b, double h) {
+    double dq = (a->q - b->q) / h, dt = (a->theta - b->theta) / h;
+    double dqd = a->qd - b->qd, dtd = a->thetad - b->thetad;
+    return dq * dq + dt * dt + dqd * dqd + dtd * dtd;
+}
+
+static int detect_sequential(FmuModel *m, const AcParams *p, const AcInputs *now, double u_after,
+                             double h) {
+    double u_before = m->s.u_sent[0];
+    if (!(fabs(u_after - u_before) > 1e-9 * (1.0 + fabs(u_before)))) return 0;
+    AcInputs pa, pb;
+    int sub = (int)m->v.predict_substeps;
+    ac_predict(p, m->s.z, &m->s.det_in, u_before, h, sub, &pa);
+    ac_predict(p, m->s.z, &m->s.det_in, u_after, h, sub, &pb);
+    m->s.det_sum[0] += residual(&pa, now, h);
+    m->s.det_sum[1] += residual(&pb, now, h);
+    m->s.det_n++;
+    return m->s.det_n >= DET_MIN && m->s.det_sum[1] * DET_RATIO < m->s.det_sum[0];
+}
+
+/* What a step changes before it may fail: a discarded step leaves the state as it was at
+ * its start (the detection may have restarted the estimate). */
+typedef struct {
+    double z[AC_NZ], prev_u, det_sum[2];
+    int det_n, sequential, outside, warnings;
+} StepStart;
+
+static StepStart step_start(const FmuModel *m) {
+    StepStart s0;
+    memcpy(s0.z, m->s.z, sizeof s0.z);
+    s0.prev_u = m->s.prev_u;
+    s0.det_sum[0] = m->s.det_sum[0];
+    s0.det_sum[1] = m->s.det_sum[1];
+    s0.det_n = m->s.det_n;
+    s0.sequential = m->s.sequential;
+    s0.outside = m->s.outside;
+    s0.warnings = m->s.warnings;
+    return s0;
+}
+
+static void restore_step_start(FmuModel *m, const StepStart *s0) {
+    memcpy(m->s.z, s0->z, sizeof m->s.z);
+    m->s.prev_u = s0->prev_u;
+    m->s.det_sum[0] = s0->det_sum[0];
+    m->s.det_sum[1] = s0->det_sum[1];
+    m->s.det_n = s0->det_n;
+    m->s.sequential = s0->sequential;
+    m->s.outside = s0->outside;
+    m->s.warnings = s0->warnings;
+}
+
 FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     const FmuVars *v = &m->v;
     if (finite_inputs(fi, v)) return FMU_ERROR;
@@ -227,9 +306,35 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     AcChain ch;
     FmuStatus status = FMU_OK;
     double demand, u;
-    int ahead = v->sampling == Sampling_one_step_ahead, d = ahead ? (int)v->delay_steps : 0;
+    int detecting = v->sampling == Sampling_one_step_ahead && v->delay_steps == 0 &&
+                    !m->s.sequential && m->s.have_det && m->s.det_n < DET_MAX;
     ac_chain(&p, m->s.z, &now, &ch);
     applied_torque(m, &p, &ch, now.yd[4], &demand, &u);
+    StepStart s0 = step_start(m); /* restored if the step fails: a retry detects the same */
+    double u_last = m->s.prev_u; /* the torque that drove the plant to this measurement */
+    if (detecting && detect_sequential(m, &p, &now, u, h)) {
+        m->s.sequential = 1;
+        u_last = u;
+        status = FMU_WARNING;
+        fmu_warning(fi,
+                    "t = %.9g s: the torque given after each step drives the plant over that "
+                    "same step (a sequential Gauss-Seidel master, the controller stepped "
+                    "before or after the plant): sampling = one_step_ahead computes the "
+                    "torque for the next interval, so from now on the torque is the discrete "
+                    "law on the inputs of each instant (zero latency); a Jacobi or "
+                    "FMI-consistent master keeps the prediction (reported once)",
+                    t);
+        /* what the estimate learnt so far came from torques that did not act when it
+         * assumed: its parameters (and LS covariance) start again, the filters go on */
+        double z0[AC_NZ];
+        ac_init(&p, v->K_hat0, v->ls_P0, z0);
+        memcpy(m->s.z + AC_TH, z0 + AC_TH, (AC_ZETA - AC_TH) * sizeof z0[0]);
+        ac_chain(&p, m->s.z, &now, &ch);
+        applied_torque(m, &p, &ch, now.yd[4], &demand, &u);
+        m->s.prev_u = u_last;
+    }
+    int ahead = v->sampling == Sampling_one_step_ahead && !m->s.sequential;
+    int d = ahead ? (int)v->delay_steps : 0;
     /* one_step_ahead: torques sent and trajectory at t_k, ..., t_k-d (index 0 = now) */
     double u_sent[MAX_DELAY_STEPS + 1], yd_sent[MAX_DELAY_STEPS + 1][5];
     for (int i = MAX_DELAY_STEPS; i >= 1; i--) {
@@ -264,7 +369,6 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
                     t, h, v->sample_time);
     }
     Envelope env = envelope_of(v, &p, &ch, demand);
-    int outside0 = m->s.outside, warnings0 = m->s.warnings; /* restored if the step fails */
     if (report_envelope(fi, m, t, &env, &ch, demand) > status) status = FMU_WARNING;
     int fb = fallback_on(m, ch.E[0]);
     if (fb != m->s.fallback && m->s.warnings <= MAX_ENVELOPE_MESSAGES) {
@@ -322,8 +426,7 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
                       "estimator step from t = %.9g s: the filters' transition over %g s could "
                       "not be computed; check pole1..pole4 and filter_pole",
                       t, t1 - t0);
-            m->s.outside = outside0;
-            m->s.warnings = warnings0;
+            restore_step_start(m, &s0);
             return FMU_DISCARD;
         }
     } else {
@@ -337,8 +440,7 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
                   "shorten the communication step",
                   t, t + h, rk45_result_text(r), st.t_reached, st.accepted, st.rejected,
                   (int)v->max_substeps, t);
-        m->s.outside = outside0;
-        m->s.warnings = warnings0;
+        restore_step_start(m, &s0);
         return FMU_DISCARD;
     }
     ac_project(&p, z);
@@ -367,5 +469,9 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     }
     memcpy(m->s.z, z, sizeof z);
     m->s.h_next = hs;
+    m->s.det_in = now;
+    m->s.have_det = 1;
+    m->s.u_step = u;
+    m->s.u_step_demand = demand;
     return status;
 }

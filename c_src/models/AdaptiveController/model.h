@@ -27,6 +27,15 @@ typedef struct {
     int warnings; /* envelope entries logged so far */
     int warned_h; /* communication step != sample_time reported once */
     AcFoh foh;    /* exact_linear: the filter's transition for the last interval length */
+    /* one_step_ahead, delay_steps = 0: which torque drove the plant between the last two
+     * measurements, the one given before the last step (as designed) or the one given
+     * after it (a sequential Gauss-Seidel master); see README, "Master orders" */
+    AcInputs det_in;   /* the measurement of the last step */
+    double det_sum[2]; /* squared prediction residuals: [0] torque before, [1] after */
+    int det_n;         /* steps in which the two torques differed */
+    int have_det;      /* det_in is valid */
+    int sequential;    /* detected: the torque is the discrete law on the inputs now */
+    double u_step, u_step_demand; /* the torque the last step computed from det_in */
 } ModelState;
 
 #endif
