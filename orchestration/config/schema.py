@@ -16,7 +16,7 @@ from ..errors import CosimError
 
 NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 CONNECTION_RE = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\.(\S+)\s*->\s*([A-Za-z_][A-Za-z0-9_]*)\.(\S+)\s*$")
-ALGORITHMS = ("gauss-seidel", "jacobi")
+ALGORITHMS = ("gauss-seidel", "jacobi", "sequential")
 TIME_POINTS = ("product", "decimal")  # execution/time_grid.py
 DEFAULT_STEP = 0.012  # the paper's HIL sample time
 

@@ -20,6 +20,7 @@ either algorithm (one sample of I/O latency, as a pipelined HIL exchange has).""
 from dataclasses import dataclass
 
 from ..errors import CosimError
+from .fmi import Batch
 from .schedule import needed_outputs, one_batch_each, propagation_graph, propagation_schedule
 
 
@@ -139,7 +140,62 @@ class Jacobi(Algorithm):
         return Schedule(sets, gets, gets + sets)
 
 
-ALGORITHMS = {a.name: a for a in (GaussSeidel, Jacobi)}
+class SequentialSchedule(Schedule):
+    def describe(self):
+        return "each in turn: " + " | ".join(
+            f"{self._sets.get(n, '-')}; doStep {n}; {self._gets.get(n, '-')}" for n in self.order)
+
+
+class Sequential(Algorithm):
+    """Sequential Gauss-Seidel: the components in the order of the config's
+    [components] tables, each in turn: its connected inputs set from the latest
+    values (those of t_k+1 from the components that stepped before it), doStep
+    from t_k, its outputs read. The textbook loop of many scripts and some
+    masters: legal, but a controller's torque read after its step drives the
+    plant's step over the same interval."""
+
+    name = "sequential"
+
+    def plan(self, plan):
+        if any(c.delay for c in plan.connections):
+            raise CosimError("simulation.algorithm", "a delayed connection has no meaning in the sequential "
+                             "algorithm (each component reads the latest values)",
+                             'use algorithm = "gauss-seidel" or "jacobi" with delay = 1')
+        wanted = needed_outputs(plan)
+        order = list(plan.components)
+        sets = {n: ("set", n, [c.dst_var for c in plan.connections if c.dst_comp == n]) for n in order}
+        gets = {n: ("get", n, [v.name for v in wanted[n]]) for n in order}
+        before = [b for n in order for b in (sets[n], gets[n]) if b[2]]
+        start = [gets[n] for n in order if gets[n][2]] + [sets[n] for n in order if sets[n][2]]
+        sched = SequentialSchedule(before, [], start)
+        sched.order = order
+        sched._sets = {n: f"set {n}[{', '.join(b[2])}]" for n, b in sets.items() if b[2]}
+        sched._gets = {n: f"get {n}[{', '.join(b[2])}]" for n, b in gets.items() if b[2]}
+        return sched
+
+    def initialize(self, execution):
+        super().initialize(execution)
+        schedule = self.plan(execution.plan)  # the same batches, in the order prepare() made them
+        batch = {(e[0], e[1]): b.run for e, b in zip(schedule.before, execution.before)}
+        self._turns = [(batch.get(("set", n)),
+                        Batch((), [execution.slaves[n].step_call(execution.time, execution.h)]).run,
+                        batch.get(("get", n))) for n in schedule.order]
+
+    start_point = Jacobi.start_point
+
+    def step(self, t, t_next):
+        self._time.value = t
+        for set_inputs, do_step, get_outputs in self._turns:
+            if set_inputs is not None:
+                set_inputs(t)
+            do_step(t)
+            if get_outputs is not None:
+                get_outputs(t_next)
+        for run in self._after:  # String/Binary connections
+            run(t_next)
+
+
+ALGORITHMS = {a.name: a for a in (GaussSeidel, Jacobi, Sequential)}
 
 
 def algorithm(name):
