@@ -248,3 +248,29 @@ def test_step_finished_is_called_after_each_completed_step(raw, path):
     assert f.steps_finished == [OK] * 3
     g = raw(path, step_finished=False)  # without one (a null pointer) nothing is called
     assert g.initialize() == OK and g.do_step(0.0, h)[0] == OK
+
+
+# ---- timing metadata ----------------------------------------------------------------------
+
+HELD = {"AdaptiveController": {"tau", "tau_demand"},
+        "PIDScheduler": {"V1", "V2", "u", "dV", "P", "I", "D", "N", "w"}}
+
+
+@each(SHIPPED)
+def test_sampled_and_held_outputs_are_discrete_and_the_description_says_what_outputs_mean(raw, path):
+    f = raw(path)
+    held = HELD.get(path.stem, set())
+    for v in f.md.modelVariables:
+        if v.causality == "output" and v.type in ("Real", "Float64"):
+            assert (v.variability == "discrete") == (v.name in held), (v.name, v.variability)
+    assert "communication point" in f.md.description, f.md.description
+
+
+@each([x for x in SHIPPED if x[1].stem in ("AVSAPlant", "PIDScheduler")])
+def test_fixed_step_fmus_say_which_step_to_use(raw, path):
+    f = raw(path)
+    assert not f.md.coSimulation.canHandleVariableCommunicationStepSize
+    assert "output_interval=0.012" in f.md.description
+    assert f.initialize() == OK
+    assert f.do_step(0.0, 0.01)[0] == ERROR
+    assert "whole multiple" in f.log[-1][2] and "output_interval=0.012" in f.log[-1][2], f.log[-1]

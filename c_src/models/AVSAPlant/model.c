@@ -314,7 +314,8 @@ static FmuStatus step_hammerstein(FmuInstance *fi, FmuModel *m, double h, AvsaPi
         fmu_error(fi,
                   "communication step %.17g s refused: model = hammerstein runs eq. (10) at its"
                   " identified sample time of 0.012 s, so the step must be a whole multiple of"
-                  " 0.012 s (0.012, 0.024, ...); use such a step or model = linear",
+                  " 0.012 s (0.012, 0.024, ...; fmpy: output_interval=0.012); use such a step"
+                  " or model = linear",
                   h);
         return FMU_ERROR;
     }
