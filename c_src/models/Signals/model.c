@@ -100,6 +100,7 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
 typedef char waveform_items_match[((int)Waveform_constant == (int)WAVE_CONSTANT &&
                                    (int)Waveform_table == (int)WAVE_TABLE &&
                                    (int)Trajectory_constant == (int)TRAJ_CONSTANT &&
-                                   (int)Trajectory_smoothstep == (int)TRAJ_SMOOTHSTEP)
+                                   (int)Trajectory_smoothstep == (int)TRAJ_SMOOTHSTEP &&
+                                   (int)Trajectory_ramped_harmonic == (int)TRAJ_RAMPED_HARMONIC)
                                       ? 1
                                       : -1];

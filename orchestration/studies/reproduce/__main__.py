@@ -4,7 +4,8 @@ import sys
 from pathlib import Path
 
 SECTIONS = ["orchestration.studies.reproduce.paper", "orchestration.studies.reproduce.robustness",
-            "orchestration.studies.reproduce.thesis", "orchestration.studies.reproduce.envelope"]
+            "orchestration.studies.reproduce.thesis", "orchestration.studies.reproduce.envelope",
+            "orchestration.studies.reproduce.trajectory_bound"]
 
 
 def main(argv=None):

@@ -142,16 +142,17 @@ def _sequential_step(order, t, step, sig, pl, ct, tau, vr_meas_p, vr_yd_s, vr_in
 
 
 def run_loop(amplitude, period, controller, step=0.012, stop=5.0, ramp=2.0, order="same_instant",
-             plant=None, extra_record=()):
-    """Run the loop; never raises for a failed step: the result says where it stopped."""
+             plant=None, extra_record=(), trajectory=None):
+    """Run the loop; never raises for a failed step: the result says where it stopped.
+    trajectory: Signals parameters replacing the ramped sine (amplitude, period, ramp)."""
     if order not in ORDERS + SEQUENTIAL:
         raise ValueError(f"order {order!r}: one of {ORDERS + SEQUENTIAL}")
     sig = _Fmu("Signals", "signals")
     pl = _Fmu("FlexibleJoint", "plant")
     ct = _Fmu("AdaptiveController", "controller")
     try:
-        sig.start(dict(traj_kind="ramped_sine", traj_amplitude=amplitude, traj_period=period,
-                       traj_ramp=ramp))
+        sig.start(trajectory or dict(traj_kind="ramped_sine", traj_amplitude=amplitude,
+                                     traj_period=period, traj_ramp=ramp))
         pl.start(dict(PLANT, **(plant or {})))
         ct.start(controller)
         flags = [f for f in ("tau_saturated", "adaptation_frozen", "envelope_warning", "fallback_active")
