@@ -171,6 +171,17 @@ def run_loop(amplitude, period, controller, step=0.012, stop=5.0, ramp=2.0, orde
         warnings = []
         held = None  # the measurement one step late ("latency")
         sequential, tau = order in SEQUENTIAL, None
+
+        def record(t, rc, yd0):
+            rows.append(list(rc) + list(pl.slave.getReal(vr_rec_p)) + [yd0])
+            ts.append(t)
+            if flags:
+                fv = ct.slave.getBoolean(vr_flags)
+                flag_rows.append([bool(x) for x in fv])
+                for name, val in zip(flags, fv):
+                    if val and name not in on:
+                        on.add(name)
+                        warnings.append((t, name))
         if order == "gs_plant_first":  # the controller's first torque, from the values of t_0
             ct.slave.setReal(vr_meas_c + vr_yd_c, list(pl.slave.getReal(vr_meas_p)) +
                              list(sig.slave.getReal(vr_yd_s)))
@@ -181,16 +192,7 @@ def run_loop(amplitude, period, controller, step=0.012, stop=5.0, ramp=2.0, orde
                 ct.slave.setReal(vr_meas_c + vr_yd_c, list(pl.slave.getReal(vr_meas_p)) +
                                  list(sig.slave.getReal(vr_yd_s)))
             if sequential:
-                rows.append(list(ct.slave.getReal(vr_rec_c)) + list(pl.slave.getReal(vr_rec_p)) +
-                            [sig.slave.getReal(vr_yd_s)[0]])
-                ts.append(t)
-                if flags:
-                    fv = ct.slave.getBoolean(vr_flags)
-                    flag_rows.append([bool(x) for x in fv])
-                    for name, val in zip(flags, fv):
-                        if val and name not in on:
-                            on.add(name)
-                            warnings.append((t, name))
+                record(t, ct.slave.getReal(vr_rec_c), sig.slave.getReal(vr_yd_s)[0])
                 if k == n:
                     break
                 status = _sequential_step(order, t, step, sig, pl, ct, tau, vr_meas_p, vr_yd_s,
@@ -210,15 +212,7 @@ def run_loop(amplitude, period, controller, step=0.012, stop=5.0, ramp=2.0, orde
             if order != "jacobi":
                 tau = ct.slave.getReal([vr_tau_c])[0]
                 rc = ct.slave.getReal(vr_rec_c)
-            rows.append(list(rc) + list(pl.slave.getReal(vr_rec_p)) + [yd[0]])
-            ts.append(t)
-            if flags:
-                fv = ct.slave.getBoolean(vr_flags)
-                flag_rows.append([bool(x) for x in fv])
-                for name, val in zip(flags, fv):
-                    if val and name not in on:
-                        on.add(name)
-                        warnings.append((t, name))
+            record(t, rc, yd[0])
             if k == n:
                 break
             pl.slave.setReal([vr_tau_p], [tau])
