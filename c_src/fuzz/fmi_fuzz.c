@@ -398,7 +398,8 @@ static void run_sequence(FmiApi *a, const Vars *vs, int calls, Stats *st) {
         if (!allowed) st->refused++;
         if (s == 1) st->warnings++;
         if (s == 3) st->errors++, phase = ERR;
-        else if (s == 2) st->discards++, phase = FAILED;
+        /* FMI 2: stepFailed; FMI 3 (fmi3DoStep): Step Mode, the importer may go on */
+        else if (s == 2) st->discards++, phase = g_version == 3 ? STEP : FAILED;
         else if (!strcmp(act, "enter_init")) phase = INIT, time = 0.0;
         else if (!strcmp(act, "exit_init")) phase = STEP;
         else if (!strcmp(act, "terminate")) phase = TERM;
