@@ -70,6 +70,7 @@ def test_cells_inside_the_bound_track_and_fit_in_every_order(family, period, amp
     c = tb.evaluate(family, period, amplitude, order)
     assert c["inside"], c
     assert c["fits"], c
+    assert c["switched"] == order.startswith("gs_"), c  # it detects the sequential orders only
 
 
 def test_the_bound_leaves_out_a_trajectory_the_loop_does_not_fit():

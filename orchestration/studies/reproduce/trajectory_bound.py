@@ -41,6 +41,7 @@ TAU_MAX = 500.0               # N.m, the controller's default torque limit
 U_BOUND = 0.5 * TAU_MAX       # the stated bound on max |u_ff|
 OMEGA_BOUND = 2.0 * math.pi   # rad/s, the stated bound on the trajectory's highest frequency
 HARMONIC = {"ramped_sine": 1, "ramped_harmonic": 3}  # the highest harmonic of each family
+SWITCHED = "sequential Gauss-Seidel master"  # the controller's warning when it detects one
 RIGID = dict(M=5.0575, B=0.5, m=7.0, g=9.81, L=0.85)  # the FlexibleJoint defaults
 # the FMU's defaults (the design that holds in every order), as the envelope states them
 DEFAULTS = dict(POLY, sampling="one_step_ahead", **INTERP, **poles(40), K_hat0=30.0, gamma=15000.0)
@@ -79,7 +80,8 @@ def evaluate(family, period, amplitude, order, controller=DEFAULTS):
                 u_ff=u_max, inside=bool(u_max <= U_BOUND and omega <= OMEGA_BOUND + 1e-12),
                 yd4=float(np.max(np.abs(r["yd_d4"]))),
                 e_late=e, c0_err=float(c0), c2_err=float(c2),
-                tracks=bool(e < E_TRACK), fits=bool(e < E_TRACK and max(abs(c0), abs(c2)) <= FIT))
+                tracks=bool(e < E_TRACK), fits=bool(e < E_TRACK and max(abs(c0), abs(c2)) <= FIT),
+                switched=any(SWITCHED in text for _, _, text in r.messages))
 
 
 def sweep(families=FAMILIES, orders=ORDERS, periods=PERIODS, amplitudes=AMPLITUDES):
