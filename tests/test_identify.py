@@ -20,9 +20,12 @@ TABLE1 = {1: (-2.51, 2.17, -0.655, 0.0122, 4.58e-5, -0.00147),
           5: (-1.94, 1.17, -0.234, 0.00497, 6.37e-4, -1.95e-4)}
 
 
-def write_log(path, t, V1, V2, theta_rad, extra=None):
+def write_log(path, t, V1, V2, theta_rad, extra=None, encoders=True):
     cols = {"time": t, "plant.V1": V1, "plant.V2": V2, "plant.theta_measured": theta_rad, **(extra or {})}
-    units = {"time": "s", "plant.V1": "V", "plant.V2": "V", "plant.theta_measured": "rad"}
+    if encoders:
+        cols.update({"plant.motor_encoder1": -theta_rad, "plant.motor_encoder2": -theta_rad})
+    units = {"time": "s", "plant.V1": "V", "plant.V2": "V", "plant.theta_measured": "rad",
+             "plant.motor_encoder1": "rad", "plant.motor_encoder2": "rad"}
     with open(path, "w") as f:
         f.write(",".join(cols) + "\n" + ",".join(units.get(k, "1") for k in cols) + "\n")
         np.savetxt(f, np.column_stack(list(cols.values())), fmt="%.15g", delimiter=",")
@@ -105,6 +108,11 @@ def test_log_errors_name_file_and_column(tmp_path):
         with pytest.raises(CosimError) as e:
             read_log(path)
         assert str(path) in e.value.where and column in e.value.where and words in e.value.what, name
+    no_enc = write_log(tmp_path / "no_enc.csv", t, V1, V2, th,
+                       extra={"plant.motor_encoder1": -th}, encoders=False)
+    with pytest.raises(CosimError) as e:
+        read_log(no_enc)
+    assert "motor_encoder2" in e.value.what and str(no_enc) in e.value.where
     names = tmp_path / "names.csv"
     names.write_text("time,V1,theta\ns,V,rad\n" + "0,1,0\n" * 300)
     with pytest.raises(CosimError) as e:
@@ -116,6 +124,17 @@ def test_log_errors_name_file_and_column(tmp_path):
     with pytest.raises(CosimError) as e:
         models.find_logs(tmp_path, 4.0)
     assert "dV = 4 V" in e.value.what and str(tmp_path) in e.value.where
+
+
+def test_identify_refuses_logs_without_motor_encoders(tmp_path, capsys):
+    t = np.arange(400) * 0.012
+    V1, V2 = excitation.split(np.where((np.arange(400) // 20) % 2, 6.0, -6.0), 2.0)
+    th = np.radians(10 * np.sin(t))
+    for role in ("ident1", "valid1"):
+        write_log(tmp_path / f"prbs_dV2_{role}.csv", t, V1, V2, th, encoders=False)
+    assert identify_main(["--out", str(tmp_path / "out"), "--logs", str(tmp_path), "--dv", "2"]) == 2
+    err = capsys.readouterr().err
+    assert "motor_encoder1" in err and "prbs_dV2_ident1.csv" in err
 
 
 def test_stiffness_fit_and_inverse():

@@ -132,10 +132,25 @@ class Rig:
     def outputs(self):
         d = deflections(self.p, self.x)
         (F1, k1), (F2, k2) = spring(self.p, d[0]), spring(self.p, d[1])
-        return {"theta": self.x[6], "tendon_force1": F1, "tendon_force2": F2,
+        th = self.x[6]
+        return {"theta": th, "tendon_force1": F1, "tendon_force2": F2,
                 "link_torque": self.p.r_link * (F2 - F1),
                 "stiffness": self.p.r_link ** 2 * (k1 + k2),
-                "current1": self.x[0], "current2": self.x[1]}
+                "current1": self.x[0], "current2": self.x[1],
+                "motor_angle1": self.x[2], "motor_angle2": self.x[3],
+                "limit_cw": th >= self.p.theta_lim, "limit_ccw": th <= -self.p.theta_lim}
+
+
+def encoder(angle, ppr=1024):
+    """An incremental encoder's reading: whole counts of 2 pi / ppr from the homing point,
+    rounded towards minus infinity."""
+    q = 2 * math.pi / ppr
+    return q * math.floor(angle / q)
+
+
+def driver_voltages(d1, d2, V_limit=12.0):
+    """input_mode = drivers: the drivers' signed voltages, common frame, only saturated."""
+    return [min(max(d1, -V_limit), V_limit), min(max(d2, -V_limit), V_limit)]
 
 
 def common_voltages(V1, V2):

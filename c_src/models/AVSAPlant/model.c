@@ -92,10 +92,14 @@ static AvsaRigParams rig_params(const FmuVars *v) {
     return p;
 }
 
-/* what an incremental encoder with encoder_ppr pulses per revolution counts */
+/* what an incremental encoder with ppr pulses per revolution counts from its homing point */
+static double encoder_count(int32_t ppr, double angle) {
+    double q = 2.0 * 3.14159265358979323846 / (double)ppr;
+    return q * floor(angle / q);
+}
+
 static double encoder_reading(const FmuVars *v, double theta) {
-    double q = 2.0 * 3.14159265358979323846 / (double)v->encoder_ppr;
-    return q * floor(theta / q);
+    return encoder_count(v->encoder_ppr, theta);
 }
 
 static FmuStatus check_physical(FmuInstance *fi, const FmuVars *v) {
@@ -116,11 +120,15 @@ static FmuStatus check_physical(FmuInstance *fi, const FmuVars *v) {
             return FMU_ERROR;
         }
     }
-    if (v->encoder_ppr < 1 || v->max_substeps < 1) {
-        fmu_error(fi, "parameter '%s' = %d: must be >= 1",
-                  v->encoder_ppr < 1 ? "encoder_ppr" : "max_substeps",
-                  v->encoder_ppr < 1 ? (int)v->encoder_ppr : (int)v->max_substeps);
-        return FMU_ERROR;
+    {
+        const char *in[] = {"encoder_ppr", "motor_encoder_ppr", "max_substeps"};
+        const int32_t iv[] = {v->encoder_ppr, v->motor_encoder_ppr, v->max_substeps};
+        for (i = 0; i < sizeof iv / sizeof iv[0]; i++) {
+            if (iv[i] < 1) {
+                fmu_error(fi, "parameter '%s' = %d: must be >= 1", in[i], (int)iv[i]);
+                return FMU_ERROR;
+            }
+        }
     }
     return FMU_OK;
 }
@@ -167,6 +175,12 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
         return FMU_ERROR;
     }
     if (check_physical(fi, v) != FMU_OK) return FMU_ERROR;
+    if (v->input_mode == InputMode_drivers && v->model != PlantModel_physical) {
+        fmu_error(fi,
+                  "parameter 'input_mode' = drivers needs model = physical: the identified"
+                  " models take (V1, V2) only; set model = physical or input_mode = voltages");
+        return FMU_ERROR;
+    }
     for (i = 0; i < AVSA_NMODELS; i++) {
         LinTf g = eq5_model(v, i);
         LinObs o;
@@ -213,6 +227,7 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
     m->s.lin_at_stop = fabs(y0) >= lim;
     m->s.stiffness_held = m->v.stiffness_start;
     m->s.warned_V1 = m->s.warned_V2 = false;
+    m->s.warned_drive1 = m->s.warned_drive2 = false;
     {
         AvsaRigParams p = rig_params(&m->v);
         avsa_rig_rest(&m->s.rig, &p, m->v.theta0);
@@ -236,6 +251,10 @@ static FmuStatus outputs_physical(FmuInstance *fi, FmuModel *m) {
     v->current2 = x[RIG_I2];
     v->motor_angle1 = x[RIG_Q1];
     v->motor_angle2 = x[RIG_Q2];
+    v->motor_encoder1 = encoder_count(v->motor_encoder_ppr, x[RIG_Q1]);
+    v->motor_encoder2 = encoder_count(v->motor_encoder_ppr, x[RIG_Q2]);
+    v->limit_cw = v->theta >= v->theta_limit;
+    v->limit_ccw = v->theta <= -v->theta_limit;
     v->substeps = (int32_t)m->s.rig.substeps;
     v->at_limit = fabs(v->theta) >= v->theta_limit;
     if (!isfinite(v->theta) || !isfinite(v->stiffness)) {
@@ -257,7 +276,13 @@ static FmuStatus step_physical(FmuInstance *fi, FmuModel *m, double t, double h)
         fmu_error(fi, "communication step %g s refused: must be > 0", h);
         return FMU_ERROR;
     }
-    avsa_rig_voltages(saturate(v->V1, v->V_limit), saturate(v->V2, v->V_limit), e);
+    if (v->input_mode == InputMode_drivers) {
+        /* the drivers' signed voltages as they are; the limit switches act in avsa_rig_step */
+        e[0] = saturate(v->drive1, v->V_limit);
+        e[1] = saturate(v->drive2, v->V_limit);
+    } else {
+        avsa_rig_voltages(saturate(v->V1, v->V_limit), saturate(v->V2, v->V_limit), e);
+    }
     r = avsa_rig_step(&m->s.rig, &p, e, v->F_dist, t, h, &opt);
     if (r != RK45_OK) {
         m->s.rig = keep;
@@ -356,8 +381,13 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
          : m->v.model == PlantModel_linear ? step_linear(fi, m, h, pick, u)
                                            : step_hammerstein(fi, m, h, pick, u);
     if (st != FMU_OK) return st;
-    warn_saturation(fi, m, "V1", m->v.V1, &m->s.warned_V1, &status);
-    warn_saturation(fi, m, "V2", m->v.V2, &m->s.warned_V2, &status);
+    if (m->v.input_mode == InputMode_drivers) {
+        warn_saturation(fi, m, "drive1", m->v.drive1, &m->s.warned_drive1, &status);
+        warn_saturation(fi, m, "drive2", m->v.drive2, &m->s.warned_drive2, &status);
+    } else {
+        warn_saturation(fi, m, "V1", m->v.V1, &m->s.warned_V1, &status);
+        warn_saturation(fi, m, "V2", m->v.V2, &m->s.warned_V2, &status);
+    }
     m->s.stiffness_held = stiffness_of(m, u, dV);
     if (m->v.model != PlantModel_physical && !isfinite(position_deg(m))) {
         fmu_error(fi, "the %s model's state is no longer finite at t = %g s",

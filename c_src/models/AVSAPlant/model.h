@@ -17,6 +17,7 @@ typedef struct {
     bool lin_at_stop;          /* linear: the last step ended on a stop */
     double stiffness_held;     /* N.m/rad the springs had over the last step (deflection) */
     bool warned_V1, warned_V2; /* saturation reported once per input */
+    bool warned_drive1, warned_drive2;
     AvsaRigState rig;          /* physical: the rig's state, modes and solver step */
 } ModelState;
 

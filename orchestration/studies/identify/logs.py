@@ -39,7 +39,9 @@ def _column(path, names, data, wanted):
         if name in names:
             return name, data[:, names.index(name)]
     raise CosimError(str(path), f"no column {' or '.join(repr(w) for w in wanted)}",
-                     f"columns are: {', '.join(names)}; log the rig with these names")
+                     f"columns are: {', '.join(names)}; log the rig with these names"
+                     " (time, the motor voltages V1 and V2, the link encoder theta_measured and"
+                     " both motor encoders motor_encoder1, motor_encoder2)")
 
 
 def read_csv(path):
@@ -78,6 +80,10 @@ def read_log(path, prefix="plant."):
     v2name, V2 = _column(path, names, data, [prefix + "V2", "V2"])
     thname, th = _column(path, names, data, [prefix + "theta_measured", prefix + "theta",
                                              "theta_measured", "theta"])
+    # a rig log carries both motor encoders: the stiffness estimate (motor encoders and link
+    # encoder) is identified from the same records, and a log without them is from another set-up
+    for k in (1, 2):
+        _column(path, names, data, [f"{prefix}motor_encoder{k}", f"motor_encoder{k}"])
     unit = units[names.index(thname)]
     if unit not in ("rad", "deg"):
         raise CosimError(f"{path}, column '{thname}'", f"unit '{unit}' is not an angle",
