@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import CosimError
-from . import models, stiffness
+from . import estimate, models, stiffness
 from .experiments import prbs_set
 
 DVS = (1, 2, 3, 4, 5)
@@ -23,7 +23,8 @@ def _parser():
                                   "prbs_dV<dV>_valid<k>.csv, recorder CSV format) instead of running the "
                                   "virtual rig; the stiffness experiment is then skipped")
     p.add_argument("--dv", type=float, nargs="+", default=list(DVS), help="voltage differences (V)")
-    p.add_argument("--no-stiffness", action="store_true", help="skip the stiffness experiment")
+    p.add_argument("--no-stiffness", action="store_true",
+                   help="skip the stiffness experiments (the dV map and the estimate's map)")
     p.add_argument("--estimator", choices=("ls", "iv"), default="ls",
                    help="ls: the paper's least squares, eq. (19) (default); iv: LS refined by "
                         "instrumental variables, unbiased under measurement noise")
@@ -60,6 +61,30 @@ def _stiffness_section(points, fits, errors):
     lines += ["", f"Largest error of the fitted map against the rig's true stiffness over 5..50 N.m/rad: "
                   f"**{100 * worst:.1f} %** ({len(errors)} points). Figure: `stiffness.png`.", ""]
     return lines, worst
+
+
+def _estimate_section(out, plant_sets):
+    """The stiffness estimate's map (motor and link encoders -> stiffness), its file and its
+    errors against the rig's true stiffness at rest and while moving."""
+    pushes = estimate.experiment(out / "estimate", plant_sets)
+    k = estimate.fit(pushes)
+    lo, hi = estimate.identified_range(k, pushes)
+    rest = estimate.errors_at_rest(k, pushes)
+    moving = estimate.errors_moving(k, estimate.moving_runs(out / "estimate", plant_sets=plant_sets))
+    worst_rest = max(abs(e[2]) for e in rest) if rest else float("nan")
+    worst_moving = float(np.abs(moving).max()) if moving.size else float("nan")
+    estimate.write_map(out / "stiffness_estimate.txt", k, (lo, hi))
+    lines = ["## Stiffness estimate (motor encoders and link encoder)", "",
+             f"S = k0 + k1 (s1 + s2) + k2 (s1^2 + s2^2), s1 = m1 + theta, s2 = -m2 - theta (encoder readings,"
+             f" rad, centred in their counts), fitted to {len(pushes)} pushes at rest:"
+             f" k0 = {k[0]:.4g} N.m/rad, k1 = {k[1]:.4g} N.m/rad/rad, k2 = {k[2]:.4g} N.m/rad/rad^2;"
+             f" identified range {lo:.1f}..{hi:.1f} N.m/rad (`stiffness_estimate.txt`).", "",
+             f"Largest error against the rig's true stiffness over 5..50 N.m/rad: at rest **{100 * worst_rest:.1f} %**"
+             f" ({len(rest)} points), while moving **{100 * worst_moving:.1f} %** ({moving.size} samples of three"
+             f" random-drive records, link faster than 0.2 rad/s; RMS {100 * np.sqrt(np.mean(moving ** 2)):.2f} %).", ""]
+    summary = {"k": list(k), "range": [lo, hi], "max_rel_error_rest": worst_rest,
+               "max_rel_error_moving": worst_moving, "points": len(pushes), "moving_samples": int(moving.size)}
+    return lines, summary
 
 
 def _models_section(results):
@@ -107,6 +132,8 @@ def run(args):
             "# dV(S) = c3 S^3 + c2 S^2 + c1 S + c0 per direction (V, N.m/rad)\n" +
             "".join(f"{d} " + " ".join(repr(float(x)) for x in c) + "\n" for d, c in fits.items()),
             encoding="utf-8")
+        lines, summary["estimate"] = _estimate_section(out, plant_sets)
+        report += lines
     results = []
     for dV in args.dv:
         if args.logs:
@@ -146,5 +173,7 @@ def main(argv=None):
           f"over linear {s['min_improvement_percent']:.1f} %"
     if "stiffness" in s:
         msg += f", stiffness map within {100 * s['stiffness']['max_rel_error']:.1f} % of the rig's"
+        msg += (f", estimate within {100 * s['estimate']['max_rel_error_rest']:.1f} % at rest and"
+                f" {100 * s['estimate']['max_rel_error_moving']:.1f} % moving")
     print(msg + f"; {s['wall_seconds']:.0f} s; report in {Path(args.out) / 'REPORT.md'}")
     return 0
