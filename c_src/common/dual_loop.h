@@ -25,6 +25,7 @@ typedef struct {
     double band_theta;     /* link encoder counts: no position command inside */
     double band_sigma;     /* motor encoder counts: no stiffness command inside */
     double w_min;          /* rad/s: a motor asked to turn slower than this is left locked */
+    double w_reverse;      /* rad/s: least demand that turns a motor against its last direction */
     double V_limit;        /* V */
     double count;          /* rad, one link encoder count */
     double motor_count;    /* rad, one motor encoder count */
@@ -34,6 +35,7 @@ typedef struct {
 typedef struct {
     double theta_ref_prev; /* rad, the reference at the previous sample */
     int has_prev;
+    int last_dir[2]; /* the direction each motor last turned in: +1, -1, 0 (not yet) */
 } DualLoopState;
 
 typedef struct {

@@ -32,16 +32,24 @@ class Params:
     band_theta: float = 1.0     # counts of the link encoder
     band_sigma: float = 1.0     # counts of the motor encoders
     w_min: float = 0.03         # rad/s: slower wanted speeds leave the motor locked
+    w_reverse: float = 0.2      # rad/s: least demand against a motor's last direction
     V_limit: float = 12.0
     ppr: int = 1024
     motor_ppr: int = 1024
     Ts: float = 0.012
 
 
+def _dead_zone(x, band):
+    """0 inside +-band, x -+ band beyond it."""
+    return 0.0 if abs(x) <= band else x - math.copysign(band, x)
+
+
 class Controller:
     def __init__(self, p=None):
         self.p = p or Params()
         self.theta_ref_prev = None
+        self.last = [0, 0]
+        self._last_next = [0, 0]
 
     def _sigma_at(self, S):
         """The pre-deflection sum s1 + s2 at balance (s1 = s2) that the map gives S."""
@@ -67,6 +75,8 @@ class Controller:
         if abs(w) < p.w_min:
             return 0.0
         s = 1.0 if w > 0 else -1.0
+        if s == -self.last[i] and abs(w) < p.w_reverse:
+            return 0.0
         if s == wind_dir:
             B = (p.B_wind1 + p.G_wind1 * S_hat) if i == 0 else (p.B_wind2 + p.G_wind2 * S_hat)
         else:
@@ -89,17 +99,23 @@ class Controller:
         slope = p.k1 + p.k2 * sig
         e_sig = (S_r - S_use) / slope
         count_m = 2 * math.pi / p.motor_ppr
-        w_d = 0.0 if abs(e_sig) < p.band_sigma * count_m else 0.5 * p.K_sigma * e_sig
+        w_d = 0.5 * p.K_sigma * _dead_zone(e_sig, p.band_sigma * count_m)
         # position loop: theta CW positive, both motors CCW (+) turn the link CCW (-)
         count = 2 * math.pi / p.ppr
         e_th = theta_ref - (theta + count / 2)
         rate = 0.0 if self.theta_ref_prev is None else (theta_ref - self.theta_ref_prev) / p.Ts
-        w_c = 0.0 if abs(e_th) < p.band_theta * count else -p.rho * p.K_theta * e_th
-        w_c -= p.rho * p.feedforward * rate
+        w_c = -p.rho * (p.K_theta * _dead_zone(e_th, p.band_theta * count) + p.feedforward * rate)
+        # the position keeps its share: w_d cut to what both motors can add at V_limit
+        caps = [max((p.V_limit - max(bw + g * S_use, bp)) / p.kv, 0.0)
+                for bw, g, bp in ((p.B_wind1, p.G_wind1, p.B_pay1), (p.B_wind2, p.G_wind2, p.B_pay2))]
+        lo, hi = max(-caps[0] - w_c, w_c - caps[1]), min(caps[0] - w_c, w_c + caps[1])
+        w_d = 0.0 if lo > hi else min(max(w_d, lo), hi)
         d1 = self._volts(w_c + w_d, 0, +1, S_use)
         d2 = self._volts(w_c - w_d, 1, -1, S_use)
+        self._last_next = [int(math.copysign(1, d)) if d != 0 else self.last[k] for k, d in enumerate((d1, d2))]
         return d1, d2, S_hat, status
 
     def update(self, theta_ref):
         """After a sample: the state it leaves (the previous reference)."""
         self.theta_ref_prev = theta_ref
+        self.last = list(self._last_next)

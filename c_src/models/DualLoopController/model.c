@@ -32,6 +32,7 @@ static void config_from(const FmuVars *v, DualLoopConfig *c) {
     c->band_theta = v->band_theta;
     c->band_sigma = v->band_sigma;
     c->w_min = v->w_min;
+    c->w_reverse = v->w_reverse;
     c->V_limit = v->V_limit;
     c->count = TWO_PI / (double)v->encoder_ppr;
     c->motor_count = TWO_PI / (double)v->motor_encoder_ppr;
@@ -45,10 +46,10 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
     const char *pos[] = {"rho", "kv", "V_limit", "Ts"};
     const double pv[] = {v->rho, v->kv, v->V_limit, v->Ts};
     const char *nn[] = {"K_theta", "K_sigma", "band_theta", "band_sigma", "B_pay1",  "B_pay2",
-                        "B_wind1", "B_wind2", "G_wind1",    "G_wind2",    "feedforward", "w_min"};
+                        "B_wind1", "B_wind2", "G_wind1",    "G_wind2",    "feedforward", "w_min", "w_reverse"};
     const double nv[] = {v->K_theta, v->K_sigma, v->band_theta, v->band_sigma,
                          v->B_pay1,  v->B_pay2,  v->B_wind1,    v->B_wind2,
-                         v->G_wind1, v->G_wind2, v->feedforward, v->w_min};
+                         v->G_wind1, v->G_wind2, v->feedforward, v->w_min, v->w_reverse};
     DualLoopConfig c;
     size_t i;
     for (i = 0; i < sizeof pv / sizeof pv[0]; i++)

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import CosimError
-from . import estimate, models, stiffness
+from . import estimate, loops, models, motors, stiffness
 from .experiments import prbs_set
 
 DVS = (1, 2, 3, 4, 5)
@@ -87,6 +87,30 @@ def _estimate_section(out, plant_sets):
     return lines, summary
 
 
+def _dual_loop_section(out, plant_sets, est):
+    """The motors' breakaway inverse and the two loop models of the DualLoopController
+    (written to dual_loop_rig.json for `cosim tune --dual-loop`)."""
+    k = tuple(est["k"])
+    fit = motors.fit(motors.experiment(k, out / "motors", plant_sets))
+    lm = loops.experiment(fit, out / "loops", plant_sets)
+    ident = {"estimate": {"k": list(k), "range": est["range"], "rho": estimate.RHO},
+             "motors": {"kv": fit.kv, "B_pay": list(fit.B_pay), "B_wind0": list(fit.B_wind0),
+                        "G_wind": list(fit.G_wind)},
+             "loops": {kind: {"a": m.a, "b1": m.b1, "b2": m.b2, "validation_rel_rmse": e}
+                       for kind, (m, e) in lm.items()}}
+    (out / "dual_loop_rig.json").write_text(json.dumps(ident, indent=1), encoding="utf-8")
+    lines = ["## DualLoopController: motors and loops (rig in input_mode = drivers)", "",
+             f"Breakaway inverse: kv = {fit.kv:.4g} V.s/rad; paying out B = {fit.B_pay[0]:.3g} / {fit.B_pay[1]:.3g} V;"
+             f" winding B = {fit.B_wind0[0]:.3g} + {fit.G_wind[0]:.3g} S / {fit.B_wind0[1]:.3g} + {fit.G_wind[1]:.3g} S V"
+             " (motor 1 / motor 2, S the estimate).", "",
+             "| loop | a | b1 | b2 | validation RMS error / range |", "|---|---|---|---|---|"]
+    for kind, (m, e) in lm.items():
+        lines.append(f"| {kind} | {m.a:.4g} | {m.b1:.4g} | {m.b2:.4g} | {e:.3f} |")
+    lines += ["", "Models `y(k) - y(k-1) = a (y(k-1) - y(k-2)) + b1 u(k-1) + b2 u(k-2)`, u the wanted speed "
+              "(rad/s), y the encoder signal (rad); written to `dual_loop_rig.json` for `cosim tune --dual-loop`.", ""]
+    return lines, ident
+
+
 def _models_section(results):
     lines = ["## PRBS identification (sections 3.2-3.3)", "",
              "Hammerstein models, paper form m_a = p = 3 (Table 1's layout; written to "
@@ -133,6 +157,8 @@ def run(args):
             "".join(f"{d} " + " ".join(repr(float(x)) for x in c) + "\n" for d, c in fits.items()),
             encoding="utf-8")
         lines, summary["estimate"] = _estimate_section(out, plant_sets)
+        report += lines
+        lines, summary["dual_loop"] = _dual_loop_section(out, plant_sets, summary["estimate"])
         report += lines
     results = []
     for dV in args.dv:

@@ -53,6 +53,10 @@ def _parser():
                         "holding voltage and the steepest slope the link moves at (default both), or only "
                         "at the holding voltage (as on Table 1); see moving_margins.py")
     p.add_argument("--no-figures", action="store_true")
+    p.add_argument("--dual-loop", metavar="FILE",
+                   help="tune the DualLoopController's two gains on the loop models in FILE (the "
+                        "dual_loop_rig.json `cosim identify` writes) instead of the GAHAM table; writes "
+                        "dual_loop_tuning.json (the controller's parameters) and dual_loop_margins.md to --out")
     return p
 
 
@@ -114,6 +118,14 @@ def main(argv=None):
 
 def _main(argv):
     args = _parser().parse_args(argv)
+    if args.dual_loop:
+        from . import dual_loop
+        r = dual_loop.run(args.dual_loop, args.out)
+        m = r["margins"]
+        print("dual-loop gains: " + ", ".join(
+            f"{loop} {v['gain']:g} 1/s ({1e3 * v['delay_margin_s']:.1f} ms, {v['gain_margin_db']:.1f} dB)"
+            for loop, v in m.items()) + f"; parameters in {Path(args.out) / 'dual_loop_tuning.json'}")
+        return 0
     if args.inverse and args.models:
         print("cosim tune: error: --inverse with --models: the PIDScheduler's static inverse uses the Table 1 "
               "statics, not identified ones; tune identified models on volts (leave --inverse out)", file=sys.stderr)
