@@ -85,7 +85,7 @@ def rest_steps(overrides=None, order="gauss-seidel"):
     sets = {"signals.position_waveform": "constant", "signals.position_amplitude": 0.0,
             "signals.position_offset": 0.0, "plant.theta0": 0.0, "signals.stiffness_waveform": "square",
             "signals.stiffness_offset": 27.5, "signals.stiffness_amplitude": 17.5, "signals.stiffness_period": 6.0,
-            "signals.stiffness_delay": 0.0, "signals.dist_enabled": False, "simulation.stop": 24.0,
+            "signals.stiffness_delay": 0.0, "signals.dist_enabled": False, "simulation.stop": 22.992,
             **ORDERS[order], **(overrides or {})}
     res = co.run(CONFIGS / "rig_5_1.toml", out=False, overrides=sets)
     return float(np.max(np.abs(res["plant.theta"])) * DEG), res
