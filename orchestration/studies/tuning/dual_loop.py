@@ -35,8 +35,12 @@ def loop_tf(model):
 
 def margins(L):
     """(delay margin s, gain margin dB) of a discrete loop L; 0 / -inf when unstable."""
+    import warnings
+
     import control
-    gm, pm, sm, wpc, wgc, wms = control.stability_margins(L, returnall=False)
+    with warnings.catch_warnings():  # its note that it fell back to a frequency grid
+        warnings.simplefilter("ignore", UserWarning)
+        gm, pm, sm, wpc, wgc, wms = control.stability_margins(L, returnall=False)
     cl = control.feedback(L, 1)
     if np.any(np.abs(control.poles(cl)) >= 1.0):
         return 0.0, -math.inf
@@ -58,10 +62,11 @@ def check(K, G):
 def tune_loop(model):
     G = loop_tf(model)
     best = None
-    for K in GRID:
+    for K in GRID:  # the margins shrink as K grows: the first gain that fails ends it
         (dm, gm), (dm1, gm1) = check(K, G)
-        if dm >= 1.5 * DM_GOAL and gm >= GM_GOAL_DB and dm1 >= DM_GOAL and gm1 > 0.0:
-            best = (float(K), dm, gm, dm1, gm1)
+        if not (dm >= 1.5 * DM_GOAL and gm >= GM_GOAL_DB and dm1 >= DM_GOAL and gm1 > 0.0):
+            break
+        best = (float(K), dm, gm, dm1, gm1)
     if best is None:
         raise CosimError("dual-loop tuning", "no gain keeps the margins on the identified model",
                          "check the loop identification (cosim identify's dual_loop_rig.json)")
