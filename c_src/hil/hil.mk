@@ -5,7 +5,8 @@
 
 BUILD_HIL := $(PY) c_src/hil/build_hil.py
 HIL_CONTROLLERS := $(patsubst %/model.toml,%,$(wildcard c_src/models/PIDScheduler/model.toml \
-                                                        c_src/models/AdaptiveController/model.toml))
+                                                        c_src/models/AdaptiveController/model.toml \
+                                                        c_src/models/DualLoopController/model.toml))
 HIL_TEST_CONTROLLERS := tests/fixture_fmus/GlueProbe
 
 .PHONY: hil hil-proxies hil-test hil-asan
