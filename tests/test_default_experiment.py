@@ -12,7 +12,7 @@ from support.fmu_harness import OK, Fmu, all_fmus
 
 FMUS = all_fmus()
 # The FMUs that take only whole multiples of their 12 ms sample time.
-FIXED_STEP = {"AVSAPlant", "PIDScheduler"}
+FIXED_STEP = {"AVSAPlant", "PIDScheduler", "DualLoopController"}
 
 
 @pytest.mark.parametrize("path", [p for _, p in FMUS], ids=[i for i, _ in FMUS])
