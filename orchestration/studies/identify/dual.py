@@ -1,7 +1,8 @@
 """Position and stiffness on the physical virtual rig, for `make reproduce`: `cosim identify`
 (the stiffness estimate, the motors' breakaway inverse, the two loops), `cosim tune
 --dual-loop`, then scenarios 5.1-5.5 (rig_5_*.toml) with the DualLoopController so
-identified and tuned, in Gauss-Seidel and Jacobi order and with one sample of latency,
+identified and tuned, in Gauss-Seidel (rig first, the FMI-consistent point, and controller
+first) and Jacobi order and with one sample of latency,
 beside GAHAM and LS on the same rig reading the same encoder; one report, DUAL-REPORT.md,
 with every goal's figure."""
 
@@ -37,9 +38,10 @@ def scenarios(params):
     encoder); the claims' verdicts."""
     out, verdicts, rows = {}, [], []
     for n in range(1, 6):
-        for order in ORDERS + ("gauss-seidel+latency",):
-            base = order.split("+")[0]
-            m = D.metrics(D.run(n, base, params, latency=order.endswith("latency")))
+        for order in ORDERS + ("gauss-seidel, controller first", "gauss-seidel+latency"):
+            base = order.split("+")[0].split(",")[0]
+            m = D.metrics(D.run(n, base, params, latency=order.endswith("latency"),
+                                ctl_first=order.endswith("first")))
             out[f"5.{n} {order}"] = m
             line = (f"| 5.{n} | {order} | {m['rmse_deg']:.2f} | {m['stiff_rmse']:.2f} | {m['sign_changes_per_s']:.2f} | "
                     f"{_settle(m, False):.2f} | {_settle(m, True):.2f} |")

@@ -30,6 +30,18 @@ def with_latency(cfg):
     return cfg
 
 
+def controller_first(cfg):
+    """Sequential Gauss-Seidel the other way round: the controller steps first, on the
+    rig's measurements of the previous communication point (one sample on the encoder
+    connections), then the rig on the controller's fresh commands. The master's
+    gauss-seidel is the rig-first order (the FMI-consistent point: the rig has no direct
+    feedthrough)."""
+    for c in cfg.connections:
+        if c.src_comp == "plant" and c.dst_comp == "ctl":
+            c.delay = 1
+    return cfg
+
+
 def sign_changes_per_s(x, t):
     """Sign changes of a command per second, zeros (the worm holding) skipped."""
     s = np.sign(x[x != 0.0])
@@ -72,10 +84,12 @@ def metrics(res):
             "settling": settling(res)}
 
 
-def run(n, order, overrides=None, latency=False):
+def run(n, order, overrides=None, latency=False, ctl_first=False):
     cfg = co.load_config(CONFIGS / f"rig_5_{n}.toml")
     if latency:
         cfg = with_latency(cfg)
+    if ctl_first:
+        cfg = controller_first(cfg)
     return co.run(cfg, out=False, overrides={**ORDERS[order], **(overrides or {})})
 
 
