@@ -45,11 +45,12 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
     const FmuVars *v = &m->v;
     const char *pos[] = {"rho", "kv", "V_limit", "Ts"};
     const double pv[] = {v->rho, v->kv, v->V_limit, v->Ts};
-    const char *nn[] = {"K_theta", "K_sigma", "band_theta", "band_sigma", "B_pay1",  "B_pay2",
-                        "B_wind1", "B_wind2", "G_wind1",    "G_wind2",    "feedforward", "w_min", "w_reverse"};
-    const double nv[] = {v->K_theta, v->K_sigma, v->band_theta, v->band_sigma,
-                         v->B_pay1,  v->B_pay2,  v->B_wind1,    v->B_wind2,
-                         v->G_wind1, v->G_wind2, v->feedforward, v->w_min, v->w_reverse};
+    const char *nn[] = {"K_theta", "K_sigma", "band_theta",  "band_sigma", "B_pay1",
+                        "B_pay2",  "B_wind1", "B_wind2",     "G_wind1",    "G_wind2",
+                        "feedforward", "w_min", "w_reverse"};
+    const double nv[] = {v->K_theta, v->K_sigma, v->band_theta,  v->band_sigma, v->B_pay1,
+                         v->B_pay2,  v->B_wind1, v->B_wind2,     v->G_wind1,    v->G_wind2,
+                         v->feedforward, v->w_min, v->w_reverse};
     DualLoopConfig c;
     size_t i;
     for (i = 0; i < sizeof pv / sizeof pv[0]; i++)
