@@ -157,6 +157,11 @@ class Wire:
         self.send(cobs_encode(raw) + b"\0")
 
     def reply(self, timeout=3.0):
+        data = self.raw_reply(timeout)
+        return None if data is None else parse(data)
+
+    def raw_reply(self, timeout=3.0):
+        """The next frame's bytes (COBS decoded), or None."""
         deadline = time.monotonic() + timeout
         while b"\0" not in self.buf:
             left = deadline - time.monotonic()
@@ -165,7 +170,7 @@ class Wire:
             if select.select([self.fd], [], [], left)[0]:
                 self.buf += os.read(self.fd, 4096)
         data, _, self.buf = self.buf.partition(b"\0")
-        return parse(cobs_decode(data))
+        return cobs_decode(data)
 
 
 def test_firmware_rejects_bad_frames_and_trips_its_watchdog(qemu):

@@ -41,11 +41,19 @@ def run_fuzzer(binary, *args):
     return r.stdout
 
 
+@pytest.mark.parametrize("keyed", [False, True], ids=["no-key", "key"])
 @pytest.mark.parametrize("build", ["", "-asan"])
 @pytest.mark.parametrize("transport", ["datagram", "serial"])
-def test_target_survives_lying_wire(build, transport):
-    out = run_fuzzer(f"hil_fuzz_target{build}", *(["--serial"] if transport == "serial" else []))
-    assert "(exact)" in out
+def test_target_survives_lying_wire(build, transport, keyed):
+    """With a key the driver also sends frames without a MAC and with another
+    key's; in both modes other proxies' HELLOs while the session runs, each of
+    which must be refused as busy."""
+    out = run_fuzzer(f"hil_fuzz_target{build}", *(["--serial"] if transport == "serial" else []),
+                     *(["--key"] if keyed else []))
+    assert "(exact" in out
+    busy = int(out.split(" HELLOs refused as busy")[0].split()[-1])
+    no_mac = int(out.split(" without a valid MAC")[0].split()[-1])
+    assert busy > 0 and no_mac > 0, out
 
 
 @pytest.mark.parametrize("build", ["", "-asan"])

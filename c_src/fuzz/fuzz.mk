@@ -35,9 +35,11 @@ FUZZ_ENV := VSA_FUZZ_C_SEQUENCES=100000 VSA_HIL_FUZZ_FRAMES=1000000 VSA_FUZZ_SEQ
 HIL_FUZZ_CTRL := tests/fixture_fmus/GlueProbe
 HIL_FUZZ_GEN := build/hil/gen/GlueProbe/gen
 HIL_FUZZ_INC := -I$(HIL_FUZZ_GEN) -Ic_src/glue -Ic_src/hil -Ic_src/hil/target -I$(HIL_FUZZ_CTRL) \
-                -Ic_src/fuzz -DHIL_DEFAULT_RESOURCES='""'
+                -Ic_src/fuzz -Ic_src/hil/blake2 -DHIL_DEFAULT_RESOURCES='""'
+HIL_MAC_SRC := c_src/hil/mac.c c_src/hil/blake2/blake2s-ref.c
 HIL_FUZZ_SRC := c_src/fuzz/hil_fuzz_target.c c_src/fuzz/wire_model.c c_src/hil/target/target_glue.c \
                 c_src/hil/protocol.c c_src/hil/link.c c_src/hil/iface.c c_src/glue/fmu_vartable.c \
+                c_src/hil/keyfile.c $(HIL_MAC_SRC) \
                 $(HIL_FUZZ_CTRL)/model.c $(HIL_FUZZ_GEN)/fmu_vars.c
 HIL_FUZZ_DEPS := $(HIL_FUZZ_SRC) $(wildcard c_src/fuzz/*.h c_src/hil/*.h c_src/hil/target/*.[ch])
 
@@ -72,7 +74,8 @@ $(FUZZ_DIR)/hil_fuzz_proxy-asan: $(HIL_FUZZ_DEPS) c_src/fuzz/hil_fuzz_proxy.c | 
 
 # The decoders against wire_model.c: a standalone deterministic run (any cc),
 # and the same target under libFuzzer when clang is there (.ci/apt/fuzz.txt).
-HIL_DECODE_SRC := c_src/fuzz/hil_decode_fuzz.c c_src/fuzz/wire_model.c c_src/hil/protocol.c
+HIL_DECODE_SRC := c_src/fuzz/hil_decode_fuzz.c c_src/fuzz/wire_model.c c_src/hil/protocol.c \
+                  $(HIL_MAC_SRC)
 HIL_DECODE_DEPS := $(HIL_DECODE_SRC) c_src/fuzz/wire_model.h c_src/hil/protocol.h
 FUZZ_CLANG ?= clang
 
@@ -80,10 +83,10 @@ fuzz-drivers: $(FUZZ_DIR)/hil_decode_fuzz
 
 $(FUZZ_DIR)/hil_decode_fuzz: $(HIL_DECODE_DEPS)
 	@mkdir -p $(FUZZ_DIR)
-	$(FUZZ_CC) -std=c99 -Wall -Wextra -DSTANDALONE $(FUZZ_SAN) -Ic_src/hil -Ic_src/fuzz \
+	$(FUZZ_CC) -std=c99 -Wall -Wextra -DSTANDALONE $(FUZZ_SAN) -Ic_src/hil -Ic_src/fuzz -Ic_src/hil/blake2 \
 	    $(HIL_DECODE_SRC) -o $@
 
 $(FUZZ_DIR)/hil_decode_libfuzzer: $(HIL_DECODE_DEPS)
 	@mkdir -p $(FUZZ_DIR)
 	$(FUZZ_CLANG) -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
-	    -Ic_src/hil -Ic_src/fuzz $(HIL_DECODE_SRC) -o $@
+	    -Ic_src/hil -Ic_src/fuzz -Ic_src/hil/blake2 $(HIL_DECODE_SRC) -o $@

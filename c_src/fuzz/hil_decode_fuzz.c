@@ -2,6 +2,7 @@
  * checked against wire_model.c, the protocol written again:
  *   - hil_decode accepts exactly the bytes wire_model accepts, with the same
  *     fields, and hil_encode of what it decoded gives the same bytes back;
+ *     the same with a key (hil_decode_keyed: the MAC), every input both ways;
  *   - hil_cobs_decode fails exactly where wire_model's decoder fails, gives
  *     the same bytes otherwise, and COBS-encoding them decodes back.
  * Built with clang -fsanitize=fuzzer,address,undefined (c_src/fuzz/fuzz.mk).
@@ -23,11 +24,19 @@ static void broken(const char *what) {
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
-int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
+static const HilKey KEY = {{0x5a, 0x01, 0x9c, 0x33, 0x70, 0xe4, 0x2b, 0x88, 0x10, 0xfe, 0x47,
+                             0x61, 0xd2, 0x0b, 0xa9, 0x3c, 0x55, 0x8e, 0x07, 0xc1, 0x6d, 0xf0,
+                             0x24, 0x9a, 0xb3, 0x48, 0x1f, 0xe6, 0x72, 0x0d, 0xc8, 0x39},
+                            32};
+
+static void use_key(const HilKey *key) { wm_set_key(key->bytes, key->n); }
+
+static void check_frame(const uint8_t *data, size_t size, const HilKey *key) {
     static HilFrame f;
     static WmFrame w;
-    static uint8_t again[HIL_MAX_COBS * 2], out[HIL_MAX_COBS], ref[HIL_MAX_COBS];
-    int ok = hil_decode(data, size, &f) == HIL_DECODE_OK;
+    static uint8_t again[HIL_MAX_COBS * 2];
+    use_key(key);
+    int ok = hil_decode_keyed(data, size, key, &f) == HIL_DECODE_OK;
     int ok_ref = wm_parse(data, size, &w);
     if (ok != ok_ref)
         broken(ok ? "protocol.c accepts a frame the protocol refuses"
@@ -39,10 +48,17 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
             memcmp(f.values, w.values, 8u * w.n_values) != 0 ||
             memcmp(f.text, w.text, w.text_len) != 0 || f.text[f.text_len] != '\0')
             broken("protocol.c decodes other fields than the protocol says");
-        size_t n = hil_encode(&f, again, sizeof again);
+        size_t n = hil_encode_keyed(&f, key, again, sizeof again);
         if (n != size || memcmp(again, data, size) != 0)
             broken("encoding a decoded frame does not give its bytes back");
     }
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
+    static uint8_t again[HIL_MAX_COBS * 2], out[HIL_MAX_COBS], ref[HIL_MAX_COBS];
+    static const HilKey none = {{0}, 0};
+    check_frame(data, size, &none);
+    check_frame(data, size, &KEY);
     size_t n = hil_cobs_decode(data, size, out, sizeof out);
     size_t m = wm_cobs_decode(data, size, ref, sizeof ref);
     /* protocol.c returns 0 for a malformed input (and for an empty one) */
@@ -82,6 +98,8 @@ static size_t valid_frame(uint8_t *buf) {
     for (unsigned i = 0; i < w.n_values; i++) w.values[i] = (double)(int64_t)next() / 1e3;
     w.text_len = (unsigned)(next() % 5 == 0 ? next() % 1025 : next() % 40);
     for (unsigned i = 0; i < w.text_len; i++) w.text[i] = (uint8_t)next();
+    static const HilKey none = {{0}, 0};
+    use_key(next() % 2 ? &KEY : &none); /* half of them keyed */
     return wm_build(&w, buf);
 }
 
@@ -123,7 +141,7 @@ int main(int argc, char **argv) {
                 buf[next() % n] = (uint8_t)next();
             }
         }
-        valid += wm_parse(buf, n, &(WmFrame){0});
+        valid += wm_parse(buf, n, &(WmFrame){0}); /* with the key it was built with */
         LLVMFuzzerTestOneInput(buf, n);
     }
     printf(

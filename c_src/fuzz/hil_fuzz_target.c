@@ -54,6 +54,8 @@ typedef struct {
     long injected, expected_bad, valid_injected, steps, sessions;
     double t;
     WmFrame inputs; /* the inputs frame template (start values) */
+    HilKey key;     /* --key: the link's key, also wire_model's */
+    long busy;      /* HELLOs refused while the session ran */
 } Driver;
 
 static void fail(Driver *d, const char *fmt, ...) {
@@ -185,6 +187,9 @@ static void open_session(Driver *d) {
         d->old_req_n[d->n_old_req++] = d->hist_n[i];
     }
     if (d->session && d->n_old < OLD_SESSIONS) d->old_sessions[d->n_old++] = d->session;
+    /* A new session only after the old one fell silent past the takeover time:
+     * the driver sets the clock of its last frame back instead of sleeping. */
+    if (d->session) d->s->session_last = hil_now() - 2.0 * takeover_after(d->s);
     d->n_hist = 0;
     memset(&req, 0, sizeof req);
     req.type = HIL_HELLO;
@@ -233,7 +238,7 @@ static void step(Driver *d) {
 
 /* ---- mutations --------------------------------------------------------------- */
 
-typedef enum { BAD, NO_SESSION, REPLAY } Expect;
+typedef enum { BAD, NO_SESSION, REPLAY, BUSY } Expect;
 
 /* Build one injected frame in out (its bytes before transport framing).
  * Returns what the target must do with it. */
@@ -244,7 +249,7 @@ static Expect mutate(Driver *d, uint8_t *out, size_t *n, int *raw_stream) {
     *n = sn;
     *raw_stream = 0;
     WmFrame f;
-    switch (below(d, d->serial ? 10 : 9)) {
+    switch (below(d, d->serial ? 12 : 11)) {
     case 0: { /* 1..8 bit flips, CRC left as it was */
         int k = 1 + (int)below(d, 8);
         for (int i = 0; i < k; i++) {
@@ -304,6 +309,31 @@ static Expect mutate(Driver *d, uint8_t *out, size_t *n, int *raw_stream) {
         memcpy(out, src, sn); /* an old HELLO would open a session: replay this one's */
         *n = sn;
         return REPLAY;
+    }
+    case 9: { /* another proxy's HELLO while the session runs: refused as busy */
+        memset(&f, 0, sizeof f);
+        f.type = HIL_HELLO;
+        f.seq = (uint32_t)rnd(d);
+        f.h_bits = d->s->target.iface.hash;
+        *n = wm_build(&f, out);
+        d->s->session_last = hil_now(); /* its proxy was heard just now */
+        return BUSY;
+    }
+    case 10: { /* a frame as a sender without the key makes it */
+        if (!wm_parse(src, sn, &f)) fail(d, "history holds a bad frame");
+        if (d->key.n == 0) { /* unkeyed link: a frame that claims a MAC */
+            out[5] |= WM_FLAG_MAC;
+            wm_fix_crc(out, sn);
+            for (size_t i = 0; i < WM_MAC; i++) out[sn + i] = (uint8_t)rnd(d);
+            *n = sn + WM_MAC;
+            return BAD;
+        }
+        uint8_t other[32];
+        for (size_t i = 0; i < sizeof other; i++) other[i] = (uint8_t)rnd(d);
+        wm_set_key(other, below(d, 2) ? sizeof other : 0); /* another key, or none */
+        *n = wm_build(&f, out);
+        wm_set_key(d->key.bytes, d->key.n);
+        return BAD;
     }
     default: { /* serial: COBS-level damage, sent as raw stream bytes */
         static uint8_t enc[WM_MAX_FRAME * 2 + 16];
@@ -382,6 +412,9 @@ static void inject(Driver *d) {
         replies++;
         if (!wm_parse(in, m, &rep)) fail(d, "the target sent an invalid frame");
         if (e == BAD) fail(d, "the target answered a bad frame");
+        if (e == BUSY && (rep.type != HIL_WELCOME || !(rep.flags & HIL_FLAG_BUSY) ||
+                          rep.status != FMU_ERROR || rep.session != 0))
+            fail(d, "a HELLO while the session ran was not refused as busy");
         if (e == NO_SESSION && !(rep.flags & HIL_FLAG_NO_SESSION))
             fail(d, "a frame of an unknown session got a reply without NO_SESSION");
         if (e == REPLAY && f.type == HIL_HELLO &&
@@ -394,6 +427,8 @@ static void inject(Driver *d) {
     }
     if (e == REPLAY && (f.type == HIL_HELLO || f.seq == d->seq) && replies != 1)
         fail(d, "%d replies to a repeated request that must be answered once", replies);
+    if (e == BUSY && replies != 1) fail(d, "%d replies to a HELLO while busy", replies);
+    if (e == BUSY) d->busy++;
     if (e == NO_SESSION && replies != 1)
         fail(d, "%d replies to a frame of another session", replies);
     if (e == REPLAY && replies > 1) fail(d, "%d replies to a replayed request", replies);
@@ -403,15 +438,16 @@ static void inject(Driver *d) {
 int main(int argc, char **argv) {
     long frames = 100000, burst = 20;
     unsigned long long seed = 1;
-    int serial = 0;
+    int serial = 0, keyed = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--serial")) serial = 1;
+        else if (!strcmp(argv[i], "--key")) keyed = 1;
         else if (!strcmp(argv[i], "--frames") && i + 1 < argc) frames = atol(argv[++i]);
         else if (!strcmp(argv[i], "--burst") && i + 1 < argc) burst = atol(argv[++i]);
         else if (!strcmp(argv[i], "--seed") && i + 1 < argc) seed = strtoull(argv[++i], NULL, 10);
         else {
             fprintf(stderr,
-                    "usage: hil_fuzz_target --frames N [--serial] [--seed S] [--burst B]\n");
+                    "usage: hil_fuzz_target --frames N [--serial] [--key] [--seed S] [--burst B]\n");
             return 2;
         }
     }
@@ -451,6 +487,12 @@ int main(int argc, char **argv) {
     d.serial = serial;
     d.rng = seed * 0x2545F4914F6CDD1Dull + 1;
     d.seq = (uint32_t)rnd(&d);
+    if (keyed) { /* a key of the link's longest size, from the seed */
+        d.key.n = HIL_KEY_MAX;
+        for (size_t i = 0; i < d.key.n; i++) d.key.bytes[i] = (uint8_t)rnd(&d);
+        s.link.key = d.key;
+        wm_set_key(d.key.bytes, d.key.n);
+    }
     signal(SIGALRM, SIG_DFL);
     alarm(3600);
     double t0 = hil_now();
@@ -461,10 +503,10 @@ int main(int argc, char **argv) {
         step(&d);
     }
     double secs = hil_now() - t0;
-    printf("hil_fuzz_target %s: %ld frames injected (%ld bad, %ld valid but foreign or replayed), "
-           "bad-frame count %ld (exact), %ld steps and %ld sessions all answered, 0 findings, "
-           "%.2f s\n",
-           serial ? "serial" : "datagram", d.injected, d.expected_bad, d.valid_injected,
-           s.bad_frames, d.steps, d.sessions, secs);
+    printf("hil_fuzz_target %s%s: %ld frames injected (%ld bad, %ld valid but foreign or "
+           "replayed, %ld HELLOs refused as busy), bad-frame count %ld (exact, %ld without a "
+           "valid MAC), %ld steps and %ld sessions all answered, 0 findings, %.2f s\n",
+           serial ? "serial" : "datagram", keyed ? " keyed" : "", d.injected, d.expected_bad,
+           d.valid_injected, d.busy, s.bad_frames, s.auth_failed, d.steps, d.sessions, secs);
     return s.bad_frames == d.expected_bad ? 0 : 1;
 }

@@ -2,7 +2,20 @@
  * little-endian fields, on purpose unlike protocol.c. */
 #include <string.h>
 
+#include "blake2.h"
 #include "wire_model.h"
+
+static uint8_t wm_key[32];
+static size_t wm_key_n;
+
+void wm_set_key(const uint8_t *key, size_t n) {
+    memcpy(wm_key, key, n);
+    wm_key_n = n;
+}
+
+static void tag_of(const uint8_t *p, size_t n, uint8_t *tag) {
+    blake2s(tag, WM_MAC, p, n, wm_key, wm_key_n);
+}
 
 uint32_t wm_crc32(const uint8_t *p, size_t n) {
     uint32_t c = 0xFFFFFFFFu;
@@ -25,6 +38,15 @@ static void put(uint8_t *p, uint64_t x, int bytes) {
 
 int wm_parse(const uint8_t *p, size_t n, WmFrame *f) {
     if (n < WM_HEADER + 6u || n > WM_MAX_FRAME) return 0;
+    if (wm_key_n) {
+        uint8_t tag[WM_MAC];
+        if (n < WM_HEADER + 6u + WM_MAC) return 0;
+        n -= WM_MAC;
+        tag_of(p, n, tag);
+        if (memcmp(tag, p + n, WM_MAC) != 0 || !(p[5] & WM_FLAG_MAC)) return 0;
+    } else if (p[5] & WM_FLAG_MAC) {
+        return 0;
+    }
     if (wm_crc32(p, n - 4) != (uint32_t)le(p + n - 4, 4)) return 0;
     if (p[0] != 'V' || p[1] != 'H' || p[2] != 1 || p[3] < 1 || p[3] > 7) return 0;
     unsigned nv = (unsigned)le(p + 6, 2);
@@ -54,7 +76,7 @@ size_t wm_build(const WmFrame *f, uint8_t *out) {
     out[2] = 1;
     out[3] = (uint8_t)f->type;
     out[4] = (uint8_t)f->status;
-    out[5] = (uint8_t)f->flags;
+    out[5] = (uint8_t)(wm_key_n ? f->flags | WM_FLAG_MAC : f->flags & ~WM_FLAG_MAC);
     put(out + 6, f->n_values, 2);
     put(out + 8, f->session, 4);
     put(out + 12, f->seq, 4);
@@ -70,11 +92,18 @@ size_t wm_build(const WmFrame *f, uint8_t *out) {
     memcpy(out + at + 2, f->text, f->text_len);
     at += 2u + f->text_len;
     put(out + at, wm_crc32(out, at), 4);
-    return at + 4;
+    at += 4;
+    if (wm_key_n) tag_of(out, at, out + at);
+    return at + (wm_key_n ? WM_MAC : 0u);
 }
 
 void wm_fix_crc(uint8_t *p, size_t n) {
+    if (wm_key_n) {
+        if (n < 4u + WM_MAC) return;
+        n -= WM_MAC;
+    }
     if (n >= 4) put(p + n - 4, wm_crc32(p, n - 4), 4);
+    if (wm_key_n) tag_of(p, n, p + n);
 }
 
 size_t wm_cobs_encode(const uint8_t *in, size_t n, uint8_t *out) {

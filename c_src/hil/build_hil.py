@@ -32,7 +32,7 @@ import build_fmu  # noqa: E402
 import fmugen  # noqa: E402
 
 VR_BASE, VR_SAFE = 100000, 200000  # as in iface.h
-PROTOCOL_SOURCES = ["protocol.c", "link.c", "iface.c"]
+PROTOCOL_SOURCES = ["protocol.c", "link.c", "iface.c", "mac.c", "keyfile.c", "blake2/blake2s-ref.c"]
 TARGET_SOURCES = ["target/hil_target.c", "target/target_glue.c"]
 CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Wpedantic"]  # as build_fmu.py
 
@@ -63,6 +63,10 @@ LINK_PARAMETERS = [
                                description="Pipelined exchange: the outputs over step k are the "
                                            "target's answer to the inputs of step k-1 (a whole "
                                            "sample to compute, one sample of latency)")),
+    ("key_file", 100011, dict(type="String", start="",
+                              description="File with the link's pre-shared key (32 to 64 hex "
+                                          "digits, mode 600); empty: no key. A target listening "
+                                          "beyond loopback requires one")),
 ]
 DIAGNOSTICS = [
     ("link_ok", 100101, dict(type="Boolean", description="The last exchange got a valid reply")),
@@ -78,6 +82,8 @@ DIAGNOSTICS = [
     ("resync_total", 100107, dict(type="Integer", description="Handshakes again after the "
                                                               "target restarted or the link "
                                                               "came back")),
+    ("auth_failed_total", 100108, dict(type="Integer", description="Frames dropped for a "
+                                                                   "missing or wrong MAC")),
 ]
 ENUMS = {
     "HilTransport": {"items": ["udp", "serial"],

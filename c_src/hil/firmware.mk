@@ -4,6 +4,7 @@
 #   make firmware                      build/firmware/<C>-due.bin, <C>-qemu.elf; prints sizes
 #   make flash-due PORT=/dev/ttyACM0   [CONTROLLER=PIDScheduler] with bossac
 #   FW_BAUD=230400 make firmware       another link speed (the proxy's `baud` must match)
+#   FW_KEY_FILE=link.key make firmware  the link key built in (the proxy's key_file the same file)
 
 FIRMWARE_DIR := build/firmware
 FW_BAUD ?= 115200
@@ -14,7 +15,7 @@ PORT ?= /dev/ttyACM0
 
 firmware:
 	$(PYTHON3) c_src/hil/firmware/build_firmware.py $(HIL_CONTROLLERS) --out $(FIRMWARE_DIR) \
-	    --baud $(FW_BAUD) --werror
+	    --baud $(FW_BAUD) $(if $(FW_KEY_FILE),--key-file $(FW_KEY_FILE)) --werror
 
 # The Due's programming port: opening it at 1200 baud erases the chip and starts
 # its SAM-BA boot loader; bossac writes the flash, boots from it (-b) and resets (-R).

@@ -71,6 +71,28 @@ static int udp_open(HilLink *l, const char *host, int port, int server, char *er
     return 0;
 }
 
+int hil_is_loopback(const char *host) {
+    struct addrinfo hints, *res = NULL;
+    memset(&hints, 0, sizeof hints);
+    hints.ai_socktype = SOCK_DGRAM;
+    hints.ai_flags = AI_PASSIVE;
+    if (getaddrinfo(host, "0", &hints, &res) != 0) return 0;
+    int all = res != NULL;
+    for (struct addrinfo *a = res; a; a = a->ai_next) {
+        if (a->ai_family == AF_INET) {
+            const uint8_t *ip = (const uint8_t *)&((struct sockaddr_in *)a->ai_addr)->sin_addr;
+            all = all && ip[0] == 127;
+        } else if (a->ai_family == AF_INET6) {
+            const struct in6_addr *ip = &((struct sockaddr_in6 *)a->ai_addr)->sin6_addr;
+            all = all && IN6_IS_ADDR_LOOPBACK(ip);
+        } else {
+            all = 0;
+        }
+    }
+    freeaddrinfo(res);
+    return all;
+}
+
 int hil_udp_client(HilLink *l, const char *host, int port, char *err, size_t n) {
     return udp_open(l, host, port, 0, err, n);
 }
@@ -204,9 +226,13 @@ int hil_link_send_bytes(HilLink *l, const uint8_t *frame, size_t n, double deadl
     return w == (ssize_t)n ? 0 : -1;
 }
 
+size_t hil_link_encode(const HilLink *l, const HilFrame *f, uint8_t *out, size_t cap) {
+    return hil_encode_keyed(f, &l->key, out, cap);
+}
+
 int hil_link_send(HilLink *l, const HilFrame *f, double deadline) {
     uint8_t buf[HIL_MAX_FRAME];
-    size_t n = hil_encode(f, buf, sizeof buf);
+    size_t n = hil_link_encode(l, f, buf, sizeof buf);
     if (n == 0) {
         errno = EMSGSIZE;
         return -1;
@@ -233,7 +259,8 @@ static int take_delimited(HilLink *l, HilFrame *f, HilDecode *bad, HilRecv *out)
         l->rx_len -= i + 1;
         l->rx_skip = 0;
         if (i == 0 && !skipped) continue; /* two delimiters in a row: no frame */
-        *bad = skipped ? HIL_DECODE_LENGTH : n == 0 ? HIL_DECODE_SHORT : hil_decode(frame, n, f);
+        *bad = skipped ? HIL_DECODE_LENGTH : n == 0 ? HIL_DECODE_SHORT
+                                                   : hil_decode_keyed(frame, n, &l->key, f);
         *out = *bad == HIL_DECODE_OK ? HIL_RECV_FRAME : HIL_RECV_BAD;
         return 1;
     }
@@ -272,11 +299,14 @@ HilRecv hil_link_recv(HilLink *l, HilFrame *f, double deadline, HilDecode *bad) 
             if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) continue;
             return HIL_RECV_ERROR;
         }
-        if (l->server && from_len <= sizeof l->peer) {
+        *bad = r > (ssize_t)HIL_MAX_FRAME ? HIL_DECODE_LENGTH
+                                          : hil_decode_keyed(buf, (size_t)r, &l->key, f);
+        /* Replies go to the sender of the last valid frame: a bad datagram from
+         * elsewhere must not divert them. */
+        if (l->server && *bad == HIL_DECODE_OK && from_len <= sizeof l->peer) {
             memcpy(l->peer, &from, from_len);
             l->peer_len = (unsigned)from_len;
         }
-        *bad = r > (ssize_t)HIL_MAX_FRAME ? HIL_DECODE_LENGTH : hil_decode(buf, (size_t)r, f);
         return *bad == HIL_DECODE_OK ? HIL_RECV_FRAME : HIL_RECV_BAD;
     }
 }

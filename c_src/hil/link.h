@@ -19,6 +19,8 @@ typedef struct {
     size_t rx_len;
     int rx_skip;     /* serial: drop bytes up to the next delimiter (overlong) */
     char where[320]; /* "udp 127.0.0.1:47012" or "serial /dev/ttyACM0" for messages */
+    HilKey key;      /* n > 0: every frame sent carries a MAC, and only frames with a valid one
+                        are taken (set it after opening: the open functions clear the link) */
 } HilLink;
 
 typedef enum {
@@ -36,7 +38,11 @@ int hil_serial_open(HilLink *l, const char *device, int baud, char *err, size_t 
 int hil_serial_fd(HilLink *l, int fd, int baud, char *err, size_t n); /* an open fd */
 void hil_link_close(HilLink *l);
 int hil_baud_supported(int baud);
+/* 1 when every address host names is a loopback one (127.0.0.0/8, ::1). */
+int hil_is_loopback(const char *host);
 
+/* The bytes of a frame as this link sends it (with the MAC when it has a key). */
+size_t hil_link_encode(const HilLink *l, const HilFrame *f, uint8_t *out, size_t cap);
 int hil_link_send(HilLink *l, const HilFrame *f, double deadline);
 int hil_link_send_bytes(HilLink *l, const uint8_t *frame, size_t n, double deadline);
 HilRecv hil_link_recv(HilLink *l, HilFrame *f, double deadline, HilDecode *bad);

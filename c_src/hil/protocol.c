@@ -59,15 +59,16 @@ static int uses_hash(uint8_t type) { return type == HIL_HELLO || type == HIL_WEL
 /* Layout (PROTOCOL.md): magic u16, version u8, type u8, status u8, flags u8,
  * n_values u16, session u32, seq u32, time f64, h-or-hash 8 bytes,
  * values f64 x n, text_len u16, text, crc32 u32. */
-size_t hil_encode(const HilFrame *f, uint8_t *out, size_t cap) {
+size_t hil_encode_keyed(const HilFrame *f, const HilKey *key, uint8_t *out, size_t cap) {
+    int keyed = key && key->n > 0;
     if (f->n_values > HIL_MAX_VALUES || f->text_len > HIL_MAX_TEXT) return 0;
     size_t size = HIL_HEADER_SIZE + 8u * f->n_values + 2u + f->text_len + 4u;
-    if (size > cap) return 0;
+    if (size + (keyed ? HIL_MAC_SIZE : 0u) > cap) return 0;
     put_u16(out, HIL_MAGIC);
     out[2] = HIL_VERSION;
     out[3] = f->type;
     out[4] = f->status;
-    out[5] = f->flags;
+    out[5] = (uint8_t)(keyed ? f->flags | HIL_FLAG_MAC : f->flags & ~HIL_FLAG_MAC);
     put_u16(out + 6, f->n_values);
     put_u32(out + 8, f->session);
     put_u32(out + 12, f->seq);
@@ -80,12 +81,23 @@ size_t hil_encode(const HilFrame *f, uint8_t *out, size_t cap) {
     memcpy(p, f->text, f->text_len);
     p += f->text_len;
     put_u32(p, hil_crc32(out, (size_t)(p - out)));
-    return size;
+    if (!keyed) return size;
+    hil_mac(key, out, size, out + size);
+    return size + HIL_MAC_SIZE;
 }
 
-HilDecode hil_decode(const uint8_t *in, size_t n, HilFrame *f) {
-    if (n < HIL_HEADER_SIZE + 2u + 4u) return HIL_DECODE_SHORT;
-    if (hil_crc32(in, n - 4u) != get_u32(in + n - 4u)) return HIL_DECODE_CRC;
+size_t hil_encode(const HilFrame *f, uint8_t *out, size_t cap) {
+    return hil_encode_keyed(f, NULL, out, cap);
+}
+
+#define MIN_FRAME (HIL_HEADER_SIZE + 2u + 4u)
+
+static int crc_ok(const uint8_t *in, size_t n) {
+    return n >= MIN_FRAME && hil_crc32(in, n - 4u) == get_u32(in + n - 4u);
+}
+
+/* The fields of a frame of n bytes whose CRC (and MAC) passed. */
+static HilDecode parse(const uint8_t *in, size_t n, HilFrame *f) {
     if (get_u16(in) != HIL_MAGIC) return HIL_DECODE_MAGIC;
     if (in[2] != HIL_VERSION) return HIL_DECODE_VERSION;
     if (in[3] < HIL_HELLO || in[3] > HIL_REPLY) return HIL_DECODE_TYPE;
@@ -112,6 +124,35 @@ HilDecode hil_decode(const uint8_t *in, size_t n, HilFrame *f) {
     return HIL_DECODE_OK;
 }
 
+/* CRC first, so that line noise counts as corruption; then the MAC, which
+ * only a holder of the key can make (the CRC anyone can). */
+HilDecode hil_decode_keyed(const uint8_t *in, size_t n, const HilKey *key, HilFrame *f) {
+    if (!key || key->n == 0) {
+        if (n >= MIN_FRAME + HIL_MAC_SIZE && (in[5] & HIL_FLAG_MAC) &&
+            crc_ok(in, n - HIL_MAC_SIZE))
+            return HIL_DECODE_NEEDS_KEY;
+        if (n < MIN_FRAME) return HIL_DECODE_SHORT;
+        if (!crc_ok(in, n)) return HIL_DECODE_CRC;
+        if (in[5] & HIL_FLAG_MAC) return HIL_DECODE_NEEDS_KEY;
+        return parse(in, n, f);
+    }
+    if (crc_ok(in, n) && !(in[5] & HIL_FLAG_MAC)) return HIL_DECODE_NO_MAC;
+    if (n < MIN_FRAME + HIL_MAC_SIZE) return HIL_DECODE_SHORT;
+    n -= HIL_MAC_SIZE;
+    if (!crc_ok(in, n)) return HIL_DECODE_CRC;
+    if (!hil_mac_ok(key, in, n, in + n)) return HIL_DECODE_MAC;
+    if (!(in[5] & HIL_FLAG_MAC)) return HIL_DECODE_NO_MAC;
+    return parse(in, n, f);
+}
+
+HilDecode hil_decode(const uint8_t *in, size_t n, HilFrame *f) {
+    return hil_decode_keyed(in, n, NULL, f);
+}
+
+int hil_decode_is_auth(HilDecode e) {
+    return e == HIL_DECODE_NO_MAC || e == HIL_DECODE_MAC || e == HIL_DECODE_NEEDS_KEY;
+}
+
 const char *hil_decode_error(HilDecode e) {
     switch (e) {
     case HIL_DECODE_OK: return "ok";
@@ -121,6 +162,9 @@ const char *hil_decode_error(HilDecode e) {
     case HIL_DECODE_VERSION: return "protocol version differs";
     case HIL_DECODE_LENGTH: return "lengths disagree with the frame size";
     case HIL_DECODE_TYPE: return "unknown frame type";
+    case HIL_DECODE_NO_MAC: return "no MAC (this end has a key: the sender needs the same key)";
+    case HIL_DECODE_MAC: return "MAC mismatch (another key, or the frame was altered)";
+    case HIL_DECODE_NEEDS_KEY: return "the frame carries a MAC and this end has no key";
     }
     return "?";
 }

@@ -6,12 +6,14 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "mac.h"
+
 #define HIL_MAGIC       0x4856u /* bytes 'V' 'H' on the wire */
 #define HIL_VERSION     1u
 #define HIL_HEADER_SIZE 32u
 #define HIL_MAX_VALUES  256u
 #define HIL_MAX_TEXT    1024u
-#define HIL_MAX_FRAME   (HIL_HEADER_SIZE + 8u * HIL_MAX_VALUES + 2u + HIL_MAX_TEXT + 4u)
+#define HIL_MAX_FRAME   (HIL_HEADER_SIZE + 8u * HIL_MAX_VALUES + 2u + HIL_MAX_TEXT + 4u + HIL_MAC_SIZE)
 /* COBS adds one byte per 254 plus the code byte; +1 for the 0x00 delimiter. */
 #define HIL_MAX_COBS (HIL_MAX_FRAME + HIL_MAX_FRAME / 254u + 2u)
 
@@ -31,6 +33,8 @@ typedef enum {
 #define HIL_FLAG_HAS_OUTPUTS 0x04u
 #define HIL_FLAG_PIPELINED                                                                         \
     0x08u /* STEP request: reply with the outputs at t (these inputs, before the step) */
+#define HIL_FLAG_MAC  0x10u /* the frame ends with a MAC (mac.h) after its CRC */
+#define HIL_FLAG_BUSY 0x20u /* WELCOME: refused, another proxy's session is running */
 
 typedef struct {
     uint8_t type;
@@ -54,7 +58,10 @@ typedef enum {
     HIL_DECODE_MAGIC,
     HIL_DECODE_VERSION,
     HIL_DECODE_LENGTH, /* counts disagree with the size */
-    HIL_DECODE_TYPE
+    HIL_DECODE_TYPE,
+    HIL_DECODE_NO_MAC,  /* this end has a key and the frame carries no MAC */
+    HIL_DECODE_MAC,     /* the MAC is wrong: another key, or the frame was altered */
+    HIL_DECODE_NEEDS_KEY /* the frame carries a MAC and this end has no key */
 } HilDecode;
 
 uint32_t hil_crc32(const uint8_t *data, size_t n);
@@ -63,6 +70,13 @@ uint32_t hil_crc32(const uint8_t *data, size_t n);
  * the frame does not fit. */
 size_t hil_encode(const HilFrame *f, uint8_t *out, size_t cap);
 HilDecode hil_decode(const uint8_t *in, size_t n, HilFrame *f);
+/* The same with a key (NULL or key->n == 0: none, as above). With a key, the
+ * frame gets the flag MAC and the MAC of all its bytes after the CRC; decode
+ * takes only frames whose MAC is right. */
+size_t hil_encode_keyed(const HilFrame *f, const HilKey *key, uint8_t *out, size_t cap);
+HilDecode hil_decode_keyed(const uint8_t *in, size_t n, const HilKey *key, HilFrame *f);
+/* 1 for the decode errors that say the MAC is missing, wrong or unexpected. */
+int hil_decode_is_auth(HilDecode e);
 const char *hil_decode_error(HilDecode e);
 
 /* COBS: encode n bytes into out (no delimiter added); returns the size or 0

@@ -15,6 +15,8 @@
 #include "fw_resources.h"
 #include "target_glue.h"
 
+extern const HilKey fw_key; /* fw_key.c, generated: n = 0 unless built with a key file */
+
 #ifndef FW_WATCHDOG_MS
 #define FW_WATCHDOG_MS 100 /* as hil-target's --watchdog 0.1 */
 #endif
@@ -36,10 +38,11 @@ static struct {
     uint8_t last_reply[HIL_MAX_FRAME]; /* for a repeated request */
     size_t last_reply_n;
     uint64_t last_frame;
+    uint64_t session_last; /* the last valid frame of the running session */
     int watchdog_tripped;
     uint64_t rng;
     Ticks step, request; /* controller step alone; a whole STEP request, decode to encode */
-    uint32_t steps, bad_frames;
+    uint32_t steps, bad_frames, auth_failed, busy_refused;
 } fw;
 
 static HilFrame req, rep;
@@ -61,7 +64,12 @@ static void send_bytes(const uint8_t *bytes, size_t n) {
     board_uart_putc(0);
 }
 
-static size_t encode_reply(uint8_t *out) { return hil_encode(&rep, out, HIL_MAX_FRAME); }
+static size_t encode_reply(uint8_t *out) {
+    return hil_encode_keyed(&rep, &fw_key, out, HIL_MAX_FRAME);
+}
+
+/* A running session is taken over only after it has been silent this long. */
+#define FW_TAKEOVER_MS (FW_WATCHDOG_MS > 0 ? FW_WATCHDOG_MS : 100)
 
 static void count(Ticks *t, uint64_t d) {
     uint32_t x = d > 0xffffffffu ? 0xffffffffu : (uint32_t)d;
@@ -75,10 +83,11 @@ static void report(void) {
     uint32_t sm = fw.step.n ? (uint32_t)(fw.step.sum / fw.step.n) : 0;
     uint32_t rm = fw.request.n ? (uint32_t)(fw.request.sum / fw.request.n) : 0;
     debug("hil-fw stats steps=%lu step_min=%lu step_mean=%lu step_max=%lu request_mean=%lu "
-          "request_max=%lu cpu_hz=%lu bad_frames=%lu\n",
+          "request_max=%lu cpu_hz=%lu bad_frames=%lu auth_failed=%lu busy_refused=%lu\n",
           (unsigned long)fw.steps, (unsigned long)fw.step.min, (unsigned long)sm,
           (unsigned long)fw.step.max, (unsigned long)rm, (unsigned long)fw.request.max,
-          (unsigned long)board_cpu_hz, (unsigned long)fw.bad_frames);
+          (unsigned long)board_cpu_hz, (unsigned long)fw.bad_frames,
+          (unsigned long)fw.auth_failed, (unsigned long)fw.busy_refused);
 }
 
 static uint32_t new_session(void) {
@@ -98,12 +107,20 @@ static void hello(void) {
     rep.type = HIL_WELCOME;
     rep.hash = t->iface.hash;
     rep.text_len = (uint16_t)snprintf(rep.text, sizeof rep.text, "%s", FMU_MODEL_IDENTIFIER);
-    if (req.hash != t->iface.hash) {
+    uint64_t silent_ms = (board_ticks() - fw.session_last) / (board_cpu_hz / 1000u);
+    if (fw.session && silent_ms <= FW_TAKEOVER_MS) {
+        rep.status = FMU_ERROR;
+        rep.flags = HIL_FLAG_BUSY;
+        fw.busy_refused++;
+        debug("hil-fw: refused a HELLO: a session is running (its last frame %lu ms ago)\n",
+              (unsigned long)silent_ms);
+    } else if (req.hash != t->iface.hash) {
         rep.status = FMU_ERROR;
         debug("hil-fw: refused a proxy for '%s': this firmware runs %s\n", req.text,
               FMU_MODEL_IDENTIFIER);
     } else {
         fw.session = new_session();
+        fw.session_last = board_ticks();
         fw.last_seq = req.seq;
         fw.last_reply_n = 0;
         target_restart(t);
@@ -137,6 +154,7 @@ static void handle(uint64_t t0) {
         send_bytes(frame_buf, encode_reply(frame_buf));
         return;
     }
+    fw.session_last = t0;
     if (req.seq == fw.last_seq && fw.last_reply_n > 0) {
         send_bytes(fw.last_reply, fw.last_reply_n);
         return;
@@ -181,9 +199,10 @@ static void watchdog(uint64_t now) {
 /* One delimited COBS frame in rx[0..n): decode and answer it. */
 static void frame(size_t n, uint64_t t0) {
     size_t m = n ? hil_cobs_decode(rx, n, frame_buf, sizeof frame_buf) : 0;
-    HilDecode bad = m ? hil_decode(frame_buf, m, &req) : HIL_DECODE_SHORT;
+    HilDecode bad = m ? hil_decode_keyed(frame_buf, m, &fw_key, &req) : HIL_DECODE_SHORT;
     if (bad != HIL_DECODE_OK) {
         fw.bad_frames++;
+        fw.auth_failed += (uint32_t)hil_decode_is_auth(bad);
         debug("hil-fw: dropped a bad frame: %s\n", hil_decode_error(bad));
         return;
     }
@@ -202,8 +221,9 @@ int main(void) {
         }
     }
     uint64_t h = fw.target.iface.hash;
-    debug("hil-fw %s on %s interface %08lx%08lx cpu_hz %lu\n", FMU_MODEL_IDENTIFIER, board_name,
-          (unsigned long)(h >> 32), (unsigned long)(h & 0xffffffffu), (unsigned long)board_cpu_hz);
+    debug("hil-fw %s on %s interface %08lx%08lx cpu_hz %lu%s\n", FMU_MODEL_IDENTIFIER, board_name,
+          (unsigned long)(h >> 32), (unsigned long)(h & 0xffffffffu), (unsigned long)board_cpu_hz,
+          fw_key.n ? " MAC keyed BLAKE2s" : "");
     size_t n = 0;
     int skip = 0; /* an overlong frame: drop bytes up to the next delimiter */
     fw.last_frame = board_ticks();

@@ -19,6 +19,7 @@
 
 #include "fmu_model.h"
 #include "iface.h"
+#include "keyfile.h"
 #include "link.h"
 
 #define SETUP_RESEND 0.05 /* s between repeats of a handshake, CONFIG or INIT frame */
@@ -30,12 +31,12 @@ typedef struct {
     HilLink link;
     int open;
     uint32_t session, seq;
-    char opened_with[2 * FMU_STRING_MAX + 64];
+    char opened_with[3 * FMU_STRING_MAX + 64];
 } Slot;
 
 static Slot slots[N_SLOTS];
 
-typedef enum { EX_OK, EX_MISSED, EX_DOWN, EX_NO_SESSION, EX_REFUSED } Ex;
+typedef enum { EX_OK, EX_MISSED, EX_DOWN, EX_NO_SESSION, EX_REFUSED, EX_BUSY } Ex;
 
 static const HilIface *iface(void) {
     static HilIface f;
@@ -105,7 +106,7 @@ static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double de
     uint8_t bytes[HIL_MAX_FRAME];
     req->seq = ++s->seq;
     req->session = req->type == HIL_HELLO ? 0 : s->session;
-    size_t n = hil_encode(req, bytes, sizeof bytes);
+    size_t n = hil_link_encode(&s->link, req, bytes, sizeof bytes);
     double t0 = now_s();
     double next = resend > 0.0 ? t0 + resend : deadline;
     if (hil_link_send_bytes(&s->link, bytes, n, deadline) != 0) {
@@ -113,6 +114,7 @@ static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double de
         return EX_DOWN;
     }
     uint8_t want = req->type == HIL_HELLO ? HIL_WELCOME : HIL_REPLY;
+    int busy = 0;
     for (;;) {
         HilDecode bad;
         HilRecv r = hil_link_recv(&s->link, rep, next < deadline ? next : deadline, &bad);
@@ -124,6 +126,13 @@ static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double de
                 continue;
             }
             if (req->type != HIL_HELLO && (rep->flags & HIL_FLAG_NO_SESSION)) return EX_NO_SESSION;
+            if (req->type == HIL_HELLO && (rep->flags & HIL_FLAG_BUSY)) {
+                /* another proxy's session: it may end (silent past the target's
+                 * watchdog) before our deadline, so keep asking */
+                busy = 1;
+                if (resend <= 0.0) return EX_BUSY;
+                continue;
+            }
             if (!reply_values_ok(req, rep)) {
                 m->s.corrupt_total++;
                 continue;
@@ -132,7 +141,8 @@ static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double de
             return rep->status > FMU_WARNING ? EX_REFUSED : EX_OK;
         }
         if (r == HIL_RECV_BAD) {
-            m->s.corrupt_total++;
+            if (hil_decode_is_auth(bad)) m->s.auth_failed_total++;
+            else m->s.corrupt_total++;
             continue;
         }
         if (r == HIL_RECV_ERROR) {
@@ -140,7 +150,7 @@ static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double de
             return EX_DOWN;
         }
         if (resend <= 0.0 || now_s() >= deadline) {
-            if (now_s() >= deadline) return EX_MISSED;
+            if (now_s() >= deadline) return busy ? EX_BUSY : EX_MISSED;
             continue; /* woke a little early */
         }
         hil_link_send_bytes(&s->link, bytes, n, deadline); /* time to repeat the request */
@@ -149,8 +159,8 @@ static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double de
 }
 
 static void link_signature(const FmuModel *m, char *out, size_t n) {
-    snprintf(out, n, "%d|%s|%d|%s|%d", (int)m->v.transport, m->v.host, (int)m->v.port, m->v.device,
-             (int)m->v.baud);
+    snprintf(out, n, "%d|%s|%d|%s|%d|%s", (int)m->v.transport, m->v.host, (int)m->v.port,
+             m->v.device, (int)m->v.baud, m->v.key_file);
 }
 
 static int open_link(FmuModel *m, Slot *s, char *why, size_t n) {
@@ -164,6 +174,10 @@ static int open_link(FmuModel *m, Slot *s, char *why, size_t n) {
                  ? hil_udp_client(&s->link, m->v.host, (int)m->v.port, why, n)
                  : hil_serial_open(&s->link, m->v.device, (int)m->v.baud, why, n);
     if (rc != 0) return -1;
+    if (m->v.key_file[0] && hil_key_file(&s->link.key, m->v.key_file, why, n) != 0) {
+        hil_link_close(&s->link);
+        return -1;
+    }
     s->open = 1;
     /* A fresh start per link: the target takes a HELLO with the sequence number of
      * the one it answered last for a repeat, so two links must not both start at 1. */
@@ -175,9 +189,26 @@ static int open_link(FmuModel *m, Slot *s, char *why, size_t n) {
 static void describe_failure(const FmuModel *m, const Slot *s, Ex e, int err, const char *what,
                              char *why, size_t n) {
     const char *where = s->link.where;
-    if (e == EX_MISSED)
-        snprintf(why, n, "no valid reply to %s from the hil-target at %.300s within the deadline",
-                 what, where);
+    if (e == EX_MISSED && m->s.auth_failed_total > 0)
+        snprintf(why, n,
+                 "no valid reply to %s from the hil-target at %.300s within the deadline; %d "
+                 "frames came without a valid MAC: %s",
+                 what, where, (int)m->s.auth_failed_total,
+                 m->v.key_file[0] ? "the target has another key (or none): give both the same "
+                                    "key file"
+                                  : "the target has a key: set 'key_file' to the same key file");
+    else if (e == EX_MISSED)
+        snprintf(why, n,
+                 "no valid reply to %s from the hil-target at %.300s within the deadline%s", what,
+                 where,
+                 m->v.key_file[0] ? "" : " (a target started with --key-file drops frames "
+                                         "without its MAC: then set 'key_file')");
+    else if (e == EX_BUSY)
+        snprintf(why, n,
+                 "the hil-target at %.300s refused the handshake: another proxy's session is "
+                 "running there, and a session is taken over only after it has been silent "
+                 "longer than the target's watchdog",
+                 where);
     else if (e == EX_NO_SESSION)
         snprintf(why, n,
                  "the hil-target at %.300s restarted (it does not know this session): the "
@@ -418,6 +449,7 @@ static void show_diagnostics(FmuModel *m) {
     m->v.corrupt_total = m->s.corrupt_total;
     m->v.stale_total = m->s.stale_total;
     m->v.resync_total = m->s.resync_total;
+    m->v.auth_failed_total = m->s.auth_failed_total;
 }
 
 static void present(FmuModel *m) {

@@ -20,6 +20,7 @@ typedef struct {
     int32_t stepping;    /* a step was made: exchanges use the step deadline */
     int32_t need_sync;   /* handshake, CONFIG and INIT again before the next step */
     int32_t missed_total, missed_consecutive, corrupt_total, stale_total, resync_total;
+    int32_t auth_failed_total; /* frames dropped for a missing or wrong MAC */
     int32_t link_ok;
     double rtt;
 } ModelState;

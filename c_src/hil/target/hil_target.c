@@ -13,6 +13,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "keyfile.h"
 #include "link.h"
 #include "target_glue.h"
 
@@ -48,7 +49,10 @@ static void usage(const char *prog) {
             "usage: %s (--udp PORT [--bind HOST] | --serial DEVICE | --serial-fd FD) [options]\n"
             "  runs the %s controller behind the HIL protocol (c_src/hil/PROTOCOL.md)\n"
             "  --udp PORT        listen on UDP PORT (0: any free port; the port is printed)\n"
-            "  --bind HOST       address to listen on (default 127.0.0.1; 0.0.0.0 for all)\n"
+            "  --bind HOST       address to listen on (default 127.0.0.1; 0.0.0.0 for all:\n"
+            "                    anything but loopback requires --key-file)\n"
+            "  --key-file FILE   pre-shared key (32 to 64 hex digits, mode 600): every frame\n"
+            "                    carries its MAC, frames without a valid one are dropped\n"
             "  --serial DEVICE   serial port, raw 8N1 with COBS framing\n"
             "  --serial-fd FD    an open serial/pty file descriptor\n"
             "  --baud N          serial speed (default 115200)\n"
@@ -117,14 +121,29 @@ typedef struct {
     int has_held;
     double watchdog_s, last_frame;
     int watchdog_tripped;
-    long bad_frames; /* bytes that were no valid frame, dropped */
+    long bad_frames;     /* bytes that were no valid frame, dropped */
+    long auth_failed;    /* of them: no MAC or a wrong one */
+    double session_last; /* the last valid frame of the running session */
+    long busy_refused;   /* HELLOs refused while that session was alive */
 } Server;
+
+/* A running session is taken over only after it has been silent this long. */
+static double takeover_after(const Server *s) { return s->watchdog_s > 0.0 ? s->watchdog_s : 0.1; }
+
+/* 32 random bits from the system, or (without /dev/urandom) from the clock. */
+static uint32_t random_u32(Faults *f) {
+    uint32_t r = 0;
+    FILE *u = fopen("/dev/urandom", "rb");
+    if (!u || fread(&r, sizeof r, 1, u) != 1)
+        r = (uint32_t)(uniform(f) * 4294967296.0) ^ (uint32_t)getpid() ^ (uint32_t)time(NULL);
+    if (u) fclose(u);
+    return r;
+}
 
 static uint32_t new_session(Server *s) {
     uint32_t id;
     do {
-        id = (uint32_t)(uniform(&s->faults) * 4294967296.0) ^ (uint32_t)getpid() ^
-             (uint32_t)time(NULL);
+        id = random_u32(&s->faults);
     } while (id == 0 || id == s->session);
     return id;
 }
@@ -133,7 +152,16 @@ static void hello(Server *s, const HilFrame *req, HilFrame *rep) {
     rep->type = HIL_WELCOME;
     rep->hash = s->target.iface.hash;
     snprintf(rep->text, sizeof rep->text, "%s", FMU_MODEL_IDENTIFIER);
-    if (req->hash != s->target.iface.hash) {
+    double silent = hil_now() - s->session_last;
+    if (s->session && silent <= takeover_after(s)) {
+        rep->status = FMU_ERROR;
+        rep->flags = HIL_FLAG_BUSY;
+        if (++s->busy_refused <= 10 || s->busy_refused % 1000 == 0)
+            fprintf(stderr,
+                    "hil-target: refused a HELLO: session %u is running (its last frame %.3f s "
+                    "ago; taken over only after %.3f s of silence) (%ld refused so far)\n",
+                    (unsigned)s->session, silent, takeover_after(s), s->busy_refused);
+    } else if (req->hash != s->target.iface.hash) {
         rep->status = FMU_ERROR;
         fprintf(stderr,
                 "hil-target: refused a proxy for '%s' (interface %016llx): this target "
@@ -142,6 +170,7 @@ static void hello(Server *s, const HilFrame *req, HilFrame *rep) {
                 (unsigned long long)s->target.iface.hash);
     } else {
         s->session = new_session(s);
+        s->session_last = hil_now();
         s->last_seq = req->seq;
         s->last_reply_n = 0;
         target_restart(&s->target);
@@ -214,6 +243,7 @@ static void handle(Server *s, const HilFrame *req) {
         hil_link_send(&s->link, &rep, hil_now() + 0.1);
         return;
     }
+    s->session_last = hil_now();
     if (req->seq == s->last_seq && s->last_reply_n > 0) { /* the same request again */
         hil_link_send_bytes(&s->link, s->last_reply, s->last_reply_n, hil_now() + 0.1);
         return;
@@ -240,7 +270,7 @@ static void handle(Server *s, const HilFrame *req) {
         rep.text_len = (uint16_t)snprintf(rep.text, sizeof rep.text, "unexpected frame type %u",
                                           (unsigned)req->type);
     }
-    s->last_reply_n = hil_encode(&rep, s->last_reply, sizeof s->last_reply);
+    s->last_reply_n = hil_link_encode(&s->link, &rep, s->last_reply, sizeof s->last_reply);
     if (is_step) send_step_reply(s, req, s->last_reply, s->last_reply_n);
     else hil_link_send_bytes(&s->link, s->last_reply, s->last_reply_n, hil_now() + 0.1);
     if (is_step && s->has_held && --s->has_held == 0)
@@ -249,7 +279,7 @@ static void handle(Server *s, const HilFrame *req) {
 
 static int parse_args(int argc, char **argv, Server *s, const char **udp_port, const char **bind,
                       const char **serial, long *serial_fd, long *baud, const char **resources,
-                      int *verbose) {
+                      const char **key_file, int *verbose) {
     Faults *f = &s->faults;
     long seed = 1;
     double late_ms = 10.0;
@@ -272,6 +302,7 @@ static int parse_args(int argc, char **argv, Server *s, const char **udp_port, c
         else if (!strcmp(a, "--serial-fd")) bad = arg_long(v, 0, 1 << 20, serial_fd);
         else if (!strcmp(a, "--baud")) bad = arg_long(v, 1, 10000000, baud);
         else if (!strcmp(a, "--resources")) *resources = v;
+        else if (!strcmp(a, "--key-file")) *key_file = v;
         else if (!strcmp(a, "--watchdog")) bad = arg_double(v, 0.0, 3600.0, &s->watchdog_s);
         else if (!strcmp(a, "--drop")) bad = arg_double(v, 0.0, 1.0, &f->drop);
         else if (!strcmp(a, "--late")) bad = arg_double(v, 0.0, 1.0, &f->late);
@@ -361,9 +392,11 @@ static int serve_once(Server *s, double wait_s) {
         handle(s, &req);
     } else if (r == HIL_RECV_BAD) {
         s->bad_frames++;
+        s->auth_failed += hil_decode_is_auth(bad);
         if (s->bad_frames <= 100 || s->bad_frames % 10000 == 0)
-            fprintf(stderr, "hil-target: dropped a bad frame: %s (%ld so far)\n",
-                    hil_decode_error(bad), s->bad_frames);
+            fprintf(stderr,
+                    "hil-target: dropped a bad frame: %s (%ld so far, %ld without a valid MAC)\n",
+                    hil_decode_error(bad), s->bad_frames, s->auth_failed);
     } else if (r == HIL_RECV_ERROR) {
         if (s->link.serial && (errno == EIO || errno == ENXIO)) { /* the other side closed */
             struct timespec pause = {0, 10000000};
@@ -380,15 +413,28 @@ static int serve_once(Server *s, double wait_s) {
 int main(int argc, char **argv) {
     static Server s;
     const char *udp_port = NULL, *bind = "127.0.0.1", *serial = NULL, *why;
-    const char *resources = HIL_DEFAULT_RESOURCES;
+    const char *resources = HIL_DEFAULT_RESOURCES, *key_file = NULL;
+    char err[512];
     long serial_fd = -1, baud = 115200;
     int verbose = 0;
     s.watchdog_s = 0.1;
     s.faults.until = 0x7fffffffL;
     s.faults.crash_after = -1;
     if (parse_args(argc, argv, &s, &udp_port, &bind, &serial, &serial_fd, &baud, &resources,
-                   &verbose) != 0) {
+                   &key_file, &verbose) != 0) {
         usage(argv[0]);
+        return 2;
+    }
+    if (key_file && hil_key_file(&s.link.key, key_file, err, sizeof err) != 0) {
+        fprintf(stderr, "hil-target: %s\n", err);
+        return 2;
+    }
+    if (udp_port && !key_file && !hil_is_loopback(bind)) {
+        fprintf(stderr,
+                "hil-target: --bind %s listens beyond loopback: a target that drives motors "
+                "takes commands from the network only with a pre-shared key; give --key-file "
+                "FILE (and the proxy's key_file the same file), or --bind 127.0.0.1\n",
+                bind);
         return 2;
     }
     if (target_load(&s.target, resources, verbose, &why) != 0) {
@@ -396,12 +442,15 @@ int main(int argc, char **argv) {
                 why);
         return 2;
     }
+    HilKey key = s.link.key; /* opening the link clears it */
     if (open_link(&s, udp_port, bind, serial, serial_fd, baud) != 0) return 1;
+    s.link.key = key;
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
     signal(SIGPIPE, SIG_IGN);
-    printf("hil-target %s interface %016llx on %s\n", FMU_MODEL_IDENTIFIER,
-           (unsigned long long)s.target.iface.hash, s.link.where);
+    printf("hil-target %s interface %016llx%s on %s\n", FMU_MODEL_IDENTIFIER,
+           (unsigned long long)s.target.iface.hash, s.link.key.n ? " MAC keyed-BLAKE2s" : "",
+           s.link.where);
     fflush(stdout);
     s.last_frame = hil_now();
     while (!stop_requested)
