@@ -56,8 +56,11 @@ def test_target_survives_lying_wire(build, transport, keyed):
     assert busy > 0 and no_mac > 0, out
 
 
+@pytest.mark.parametrize("keyed", [False, True], ids=["no-key", "key"])
 @pytest.mark.parametrize("build", ["", "-asan"])
-def test_proxy_survives_lying_wire(build):
+def test_proxy_survives_lying_wire(build, keyed, tmp_path):
+    """With a key the relay also forges the awaited reply itself (other values,
+    no MAC or another key's): the proxy must drop and count every one."""
     fmu = PROXY[build]
     assert fmu.is_file(), f"{fmu} is missing: run `make test-fmus asan-fmus` (make test does)"
     unzipped = extract(fmu)
@@ -67,8 +70,16 @@ def test_proxy_survives_lying_wire(build):
                      "--id", md.coSimulation.modelIdentifier, "--token", md.guid,
                      "--vr-host", vr["host"], "--vr-port", vr["port"],
                      "--vr-deadline", vr["deadline"], "--vr-corrupt", vr["corrupt_total"],
-                     "--vr-stale", vr["stale_total"])
+                     "--vr-stale", vr["stale_total"], *(key_args(tmp_path, vr) if keyed else []))
     assert "counters exact" in out
+
+
+def key_args(tmp_path, vr):
+    key = tmp_path / "link.key"
+    key.write_text(bytes(range(32)).hex())
+    key.chmod(0o600)
+    return ["--key-file", str(key), "--vr-key-file", vr["key_file"], "--vr-auth",
+            vr["auth_failed_total"]]
 
 
 def test_decoders_agree_with_the_protocol_deterministic():

@@ -3,7 +3,7 @@
  *
  *   hil_fuzz_proxy --dir UNZIPPED --id ID --token T --vr-host N --vr-port N
  *                  --vr-deadline N --vr-corrupt N --vr-stale N --frames N [--burst B]
- *                  [--seed S]
+ *                  [--seed S] [--key-file F --vr-key-file N --vr-auth N]
  *
  * A relay thread owns the UDP address the proxy talks to. It hands each
  * request to the target's real frame handling (hil_target.c, included, on a
@@ -17,7 +17,10 @@
  * must return OK, and it must not take longer than the proxy's deadline.
  * A request the proxy repeats (setup resends after 50 ms without a reply)
  * makes the target's cached reply arrive twice; such repeats are counted and
- * allowed for in stale_total, and reported. */
+ * allowed for in stale_total, and reported. With --key-file the target, the
+ * proxy and wire_model.c share the key; the relay then also sends the awaited
+ * reply itself with other values, without a MAC or with another key's, and
+ * corrupt_total + auth_failed_total must equal the bad frames sent. */
 #define main hil_target_main
 #include "hil_target.c"
 #undef main
@@ -46,6 +49,7 @@ typedef struct {
     long corrupt, stale, injected, repeats, requests;
     long snap_corrupt, snap_stale; /* as of the last reply sent */
     uint32_t last_seq;
+    HilKey key;
     volatile int stop;
     char finding[512];
 } Relay;
@@ -116,6 +120,15 @@ static void inject(Relay *r, const WmFrame *req, const uint8_t *rep, size_t n) {
         if (!wm_parse(rep, n, &f)) {
             snprintf(r->finding, sizeof r->finding, "the target sent an invalid reply");
             return;
+        }
+        if (r->key.n && below(r, 4) == 0) { /* keyed: the reply itself, forged */
+            uint8_t other[32];
+            for (unsigned i = 0; i < f.n_values; i++) f.values[i] += 1.0;
+            for (size_t i = 0; i < sizeof other; i++) other[i] = (uint8_t)rnd(r);
+            wm_set_key(other, below(r, 2) ? sizeof other : 0); /* another key, or none */
+            m = wm_build(&f, out);
+            wm_set_key(r->key.bytes, r->key.n);
+            break;
         }
         switch (below(r, 3)) {
         case 0: f.session ^= 1u + (uint32_t)below(r, 0xfffffffe); break;
@@ -190,8 +203,10 @@ int main(int argc, char **argv) {
     long frames = opt_long(argc, argv, "--frames", 100000);
     uint32_t vr_host = (uint32_t)opt_long(argc, argv, "--vr-host", -1),
              vr_port = (uint32_t)opt_long(argc, argv, "--vr-port", -1),
-             vr_out[2] = {(uint32_t)opt_long(argc, argv, "--vr-corrupt", -1),
-                          (uint32_t)opt_long(argc, argv, "--vr-stale", -1)};
+             vr_out[3] = {(uint32_t)opt_long(argc, argv, "--vr-corrupt", -1),
+                          (uint32_t)opt_long(argc, argv, "--vr-stale", -1),
+                          (uint32_t)opt_long(argc, argv, "--vr-auth", -1)};
+    const char *key_file = opt_str(argc, argv, "--key-file");
     r.burst = opt_long(argc, argv, "--burst", 20);
     r.rng = (uint64_t)opt_long(argc, argv, "--seed", 1) * 0x2545F4914F6CDD1Dull + 7;
     if (!dir || !id || !token) {
@@ -205,6 +220,15 @@ int main(int argc, char **argv) {
     }
     if (socketpair(AF_UNIX, SOCK_DGRAM, 0, sp) != 0) return 2;
     hil_link_init(&r.s.link);
+    if (key_file) {
+        char kerr[600];
+        if (hil_key_file(&r.key, key_file, kerr, sizeof kerr) != 0) {
+            fprintf(stderr, "hil_fuzz_proxy: %s\n", kerr);
+            return 2;
+        }
+        r.s.link.key = r.key;
+        wm_set_key(r.key.bytes, r.key.n);
+    }
     r.s.link.fd = sp[0];
     fcntl(sp[0], F_SETFL, O_NONBLOCK);
     r.pair = sp[1];
@@ -234,6 +258,8 @@ int main(int argc, char **argv) {
     int status = fmi_set_string(f, vr_host, "127.0.0.1");
     if (status == 0) status = fmi_set_real(f, vr_deadline, 1.0);
     if (status == 0) status = fmi_set_int(f, 'I', vr_port, ntohs(a.sin_port));
+    if (status == 0 && key_file)
+        status = fmi_set_string(f, (uint32_t)opt_long(argc, argv, "--vr-key-file", -1), key_file);
     if (status == 0) status = fmi_enter_init(f, 0.0);
     if (status == 0) status = fmi_exit_init(f);
     if (status != 0) {
@@ -243,7 +269,7 @@ int main(int argc, char **argv) {
     }
     double t = 0.0, t0 = hil_now(), worst = 0.0;
     long steps = 0;
-    int32_t counts[2];
+    int32_t counts[3] = {0, 0, 0};
     const char *problem = NULL;
     while (!problem && __atomic_load_n(&r.injected, __ATOMIC_SEQ_CST) < frames) {
         double s0 = hil_now();
@@ -257,11 +283,14 @@ int main(int argc, char **argv) {
             if (!problem) problem = "a step did not return OK";
             break;
         }
-        if (fmi_get_ints(f, vr_out, 2, counts) != 0) problem = "reading the counters failed";
+        if (fmi_get_ints(f, vr_out, key_file ? 3 : 2, counts) != 0)
+            problem = "reading the counters failed";
+        counts[0] += counts[2]; /* bad frames: corrupt, or (keyed) without a valid MAC */
         long want_c = __atomic_load_n(&r.snap_corrupt, __ATOMIC_SEQ_CST);
         long want_s = __atomic_load_n(&r.snap_stale, __ATOMIC_SEQ_CST);
         long rep = __atomic_load_n(&r.repeats, __ATOMIC_SEQ_CST);
-        if (!problem && counts[0] != want_c) problem = "corrupt_total differs from the frames sent";
+        if (!problem && counts[0] != want_c)
+            problem = "corrupt_total + auth_failed_total differs from the frames sent";
         if (!problem && (counts[1] > want_s || counts[1] < want_s - rep))
             problem = "stale_total differs from the frames sent";
         if (problem)
@@ -278,9 +307,10 @@ int main(int argc, char **argv) {
     }
     fmi_terminate(f);
     fmi_close(f);
-    printf("hil_fuzz_proxy datagram: %ld frames injected (%ld corrupt, %ld stale), counters "
+    printf("hil_fuzz_proxy datagram%s: %ld frames injected (%ld corrupt, %ld stale), counters "
            "exact, %ld steps all OK (slowest %.1f ms), %ld repeated requests, 0 findings, %.2f s\n",
-           r.injected, r.corrupt, r.stale - r.repeats, steps, worst * 1e3, r.repeats,
+           key_file ? " keyed" : "", r.injected, r.corrupt, r.stale - r.repeats, steps,
+           worst * 1e3, r.repeats,
            hil_now() - t0);
     return 0;
 }
