@@ -116,6 +116,12 @@ def run_config(cfg, out=None, progress=False, fmi_hook=None, trace_fmi=None, ins
             from .output.plots import write_plots  # matplotlib: imported only when needed
 
             info["plots"] = write_plots(out_dir, result, cfg.plots)
+            if master.state.realtime:
+                from .output.realtime_plot import write_realtime_plot
+
+                figure = write_realtime_plot(out_dir, master.state.realtime)
+                if figure:
+                    info["plots"].append(figure)
         if cfg.outputs.metrics:
             write_metrics(out_dir / METRICS_NAME, info)
         _write_log(out_dir / LOG_NAME, master)

@@ -42,3 +42,35 @@ def test_misuse_is_refused():
         Pacer(0.0)
     with pytest.raises(RuntimeError, match="before Pacer.start"):
         Pacer(0.01).pace(1)
+
+
+def test_a_realtime_run_reports_lateness_missed_replies_and_wire_bytes_per_step(tmp_path):
+    """`cosim run --realtime` of scenario 5.1 with the controller on its Linux
+    target (UDP): metrics.json carries every step's lateness and, for the
+    proxy, its missed replies and wire bytes step by step; realtime.png shows
+    them. Each step's bytes are whole exchanges of PROTOCOL.md version 1
+    (62-byte request with 3 inputs, 118-byte reply with 10 outputs)."""
+    import json
+    import numpy as np
+    import orchestration as co
+    from test_hil_support import HIL_FMUS, ROOT, Target, build_hil
+    paths = build_hil(ROOT / "c_src" / "models" / "PIDScheduler", out=HIL_FMUS)
+    target = Target(paths["target"])
+    try:
+        cfg = tmp_path / "rt.toml"
+        cfg.write_text(f'include = "{ROOT / "orchestration" / "configs" / "paper_5_1_gaham.toml"}"\n'
+                       f'[simulation]\nrealtime = true\n'
+                       f'[components.pid]\nfmu = "{HIL_FMUS / "PIDSchedulerProxy.fmu"}"\n'
+                       f'[components.pid.parameters]\nport = {target.port}\ndeadline = 1.0\n')
+        co.run(cfg, out=tmp_path / "out", stop=100 * 0.012)
+    finally:
+        target.stop()
+    rt = json.loads((tmp_path / "out" / "metrics.json").read_text())["realtime"]
+    assert len(rt["lateness_per_step_s"]) == rt["steps"] == 100
+    assert max(rt["lateness_per_step_s"]) == pytest.approx(rt["lateness_s"]["max"])
+    pid = rt["hil"]["pid"]
+    assert pid["missed_replies"] == sum(pid["missed_per_step"]) == 0
+    wire = np.asarray(pid["wire_bytes_per_step_list"])
+    assert wire.size == 100 and np.all(wire % 180 == 0) and np.all(wire >= 360)  # STEP + OUTPUTS
+    assert pid["wire_bytes_per_step"]["mean"] == pytest.approx(wire.mean())
+    assert (tmp_path / "out" / "realtime.png").stat().st_size > 5000

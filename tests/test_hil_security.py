@@ -319,9 +319,9 @@ def test_the_firmware_with_a_key_drops_unkeyed_frames_and_refuses_takeover(tmp_p
     fw = qf.QemuTarget(out / "PIDScheduler-qemu.elf", tmp_path / "qemu-run")
     try:
         config = CONFIGS / "paper_5_1_gaham.toml"
-        ref = co.run(config, out=False, stop=1.0)
+        ref = co.run(config, out=False, stop=1.008)
         swapped = co.run(qf.proxy_config(tmp_path, config, "pid", "PIDScheduler", fw.device,
-                                         key_file=str(k)), out=False, stop=1.0)
+                                         key_file=str(k)), out=False, stop=1.008)
         assert ref.status == swapped.status == "completed"
         diff = qf.differences(ref, swapped)
         assert all(n == 0 for n, _ in diff.values()), diff

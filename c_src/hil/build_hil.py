@@ -84,6 +84,9 @@ DIAGNOSTICS = [
                                                               "came back")),
     ("auth_failed_total", 100108, dict(type="Integer", description="Frames dropped for a "
                                                                    "missing or wrong MAC")),
+    ("wire_bytes_total", 100109, dict(type="Real", description="Bytes of all exchanges on the "
+                                                               "wire, both directions (serial: "
+                                                               "with COBS and delimiters)")),
 ]
 ENUMS = {
     "HilTransport": {"items": ["udp", "serial"],

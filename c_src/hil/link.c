@@ -191,6 +191,7 @@ static int write_all(HilLink *l, const uint8_t *p, size_t n, double deadline) {
         if (w > 0) {
             p += w;
             n -= (size_t)w;
+            l->wire_bytes += (uint64_t)w;
             continue;
         }
         if (w < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) return -1;
@@ -223,6 +224,7 @@ int hil_link_send_bytes(HilLink *l, const uint8_t *frame, size_t n, double deadl
         w = l->server ? sendto(l->fd, frame, n, 0, (const struct sockaddr *)l->peer, l->peer_len)
                       : send(l->fd, frame, n, 0);
     } while (w < 0 && errno == EINTR);
+    if (w > 0) l->wire_bytes += (uint64_t)w;
     return w == (ssize_t)n ? 0 : -1;
 }
 
@@ -289,6 +291,7 @@ HilRecv hil_link_recv(HilLink *l, HilFrame *f, double deadline, HilDecode *bad) 
                 return HIL_RECV_ERROR;
             }
             l->rx_len += (size_t)r;
+            l->wire_bytes += (uint64_t)r;
             continue;
         }
         uint8_t buf[HIL_MAX_FRAME + 1];
@@ -299,6 +302,7 @@ HilRecv hil_link_recv(HilLink *l, HilFrame *f, double deadline, HilDecode *bad) 
             if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) continue;
             return HIL_RECV_ERROR;
         }
+        l->wire_bytes += (uint64_t)r;
         *bad = r > (ssize_t)HIL_MAX_FRAME ? HIL_DECODE_LENGTH
                                           : hil_decode_keyed(buf, (size_t)r, &l->key, f);
         /* Replies go to the sender of the last valid frame: a bad datagram from

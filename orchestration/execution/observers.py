@@ -6,7 +6,7 @@ every macro step (only observers that have one), finish(master) at the end,
 whatever happened (for every observer that was prepared)."""
 
 from ..output.recorder import Recorder
-from .realtime import Pacer
+from .realtime import LinkCounters, Pacer
 
 
 class Observer:
@@ -61,15 +61,26 @@ class PacerObserver(Observer):
 
     def __init__(self, step, n_steps):
         self.pacer = Pacer(step, n_steps)
+        self.links = None
 
     def start(self, master):
+        self.links = LinkCounters(master.slaves)  # HIL proxies: missed replies, wire bytes
+        self.links.start()
         self.pacer.start()
-        pace = self.pacer.pace
-        self.after_step = lambda k, t: pace(k)
+        pace, sample = self.pacer.pace, self.links.sample
+
+        def after_step(k, t):
+            pace(k)
+            sample()
+
+        self.after_step = after_step
 
     def finish(self, master):
         if self.pacer.t0 is not None:
-            master.state.realtime = self.pacer.report()
+            report = self.pacer.report()
+            if self.links and self.links.links:
+                report["hil"] = self.links.report()
+            master.state.realtime = report
 
 
 class ProgressObserver(Observer):

@@ -8,6 +8,10 @@ lateness does not add up), and every step's lateness is recorded.
     pacer.pace(k)                       # waits for deadline k, records lateness
     report = pacer.report()             # dict for the run report (metrics.json)
 
+LinkCounters follows the HIL proxies of a run (components with the outputs
+missed_total and wire_bytes_total): the replies each step missed and the
+bytes its exchanges put on the wire.
+
 Lateness of step k: the time between its deadline and the moment the loop may
 go on, always >= 0. If the step's work ended before its deadline the loop
 sleeps and the lateness is the wake-up jitter; if it ended after, the step is
@@ -79,4 +83,44 @@ class Pacer:
             work = np.frombuffer(self.work, dtype=float)
             out["work_s"] = {"p99": float(np.percentile(work, 99)), "max": float(work.max())}
             out["worst_step"] = int(np.argmax(lat)) + 1
+            out["lateness_per_step_s"] = lat.tolist()
+        return out
+
+
+class LinkCounters:
+    """Per step, for each HIL proxy among the slaves: missed replies and wire
+    bytes (differences of its counters missed_total and wire_bytes_total)."""
+
+    NAMES = ("missed_total", "wire_bytes_total")
+
+    def __init__(self, slaves):
+        self.links = {}
+        for s in slaves.values():
+            variables = s.info.variables
+            if all(n in variables and variables[n].causality == "output" for n in self.NAMES):
+                self.links[s.name] = (s, [variables[n] for n in self.NAMES])
+        self.last = {name: None for name in self.links}
+        self.per_step = {name: ([], []) for name in self.links}
+
+    def sample(self):
+        for name, (slave, variables) in self.links.items():
+            now = [slave.get_value(v) for v in variables]
+            before = self.last[name] or now
+            missed, wire = self.per_step[name]
+            missed.append(int(now[0] - before[0]))
+            wire.append(float(now[1] - before[1]))
+            self.last[name] = now
+
+    def start(self):
+        for name, (slave, variables) in self.links.items():
+            self.last[name] = [slave.get_value(v) for v in variables]
+
+    def report(self):
+        out = {}
+        for name, (missed, wire) in self.per_step.items():
+            w = np.asarray(wire, dtype=float)
+            out[name] = {"missed_replies": int(sum(missed)),
+                         "wire_bytes_per_step": {"mean": float(w.mean()) if w.size else 0.0,
+                                                 "max": float(w.max()) if w.size else 0.0},
+                         "missed_per_step": missed, "wire_bytes_per_step_list": wire}
         return out

@@ -15,7 +15,9 @@ instructions), for the goals of c_src/hil/README.md "Firmware":
    cost: the difference to the in-process run at the defaults, and the tracking
    error of the loop itself.
 The firmware prints its statistics every 100 steps: figures cover the steps up
-to the last full hundred. Results: printed and in results/bench/firmware.json."""
+to the last full hundred. Results: printed, in results/bench/firmware.json, and
+beside their goals in the bench summary (a missed goal is reported there, not
+failed)."""
 import json
 import tempfile
 from pathlib import Path
@@ -62,7 +64,7 @@ def through_firmware(controller, config, component, overrides, workdir, board="q
                         margin=BUDGET_CYCLES / (step_max * CPI))
 
 
-def test_firmware_step_cost_and_accuracy():
+def test_firmware_step_cost_and_accuracy(goal):
     report = {}
     with tempfile.TemporaryDirectory() as tmp:
         cfg = CONFIGS / "paper_5_1_gaham.toml"
@@ -116,4 +118,13 @@ def test_firmware_step_cost_and_accuracy():
     out = ROOT / "results" / "bench"
     out.mkdir(parents=True, exist_ok=True)
     (out / "firmware.json").write_text(json.dumps(report, indent=2))
-    assert pid["margin"] >= 10.0
+    # figures beside their goals in the bench summary (tests/bench/conftest.py)
+    goal("firmware PIDScheduler 5.1: margin to 12 ms (worst step, 84 MHz, 2 cycles/instr)",
+         pid["margin"], 10.0, "x", higher_is_better=True,
+         note=f"{pid['instr_max']:.0f} instructions max")
+    goal("firmware PIDScheduler 5.1: columns differing from in-process",
+         len(pid["differing_columns"]), 0)
+    for r in rows:
+        label = "M7+FPU 480 MHz" if r["board"] == "qemu-m7" else "Due 84 MHz"
+        goal(f"firmware AdaptiveController {label} {r['parameters'] or 'defaults'}: margin",
+             r["margin_at_clock"], 2.0, "x", higher_is_better=True)

@@ -99,15 +99,37 @@ static int reply_values_ok(const HilFrame *req, const HilFrame *rep) {
     return 1;
 }
 
-/* One request and its reply. resend > 0 repeats the request (same sequence
- * number: the target answers a repeat from its cache) until the deadline. */
+/* Bytes on the wire of one frame of n values: COBS adds a code byte per 254
+ * and the delimiter. */
+static double wire_bytes(const Slot *s, size_t n_values) {
+    double frame = HIL_HEADER_SIZE + 8.0 * (double)n_values + 6.0 + (s->link.key.n ? HIL_MAC_SIZE : 0);
+    return s->link.serial ? frame + floor(frame / 254.0) + 2.0 : frame;
+}
+
+static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double deadline,
+                        double resend, int *err);
+
+/* One exchange, its bytes on the wire counted (wire_bytes_total). */
 static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double deadline,
                    double resend, int *err) {
+    uint64_t before = s->link.wire_bytes;
+    Ex e = exchange_once(m, s, req, rep, deadline, resend, err);
+    m->s.wire_bytes += (double)(s->link.wire_bytes - before);
+    return e;
+}
+
+/* One request and its reply. resend > 0 repeats the request (same sequence
+ * number: the target answers a repeat from its cache) until the deadline. */
+static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double deadline,
+                        double resend, int *err) {
     uint8_t bytes[HIL_MAX_FRAME];
     req->seq = ++s->seq;
     req->session = req->type == HIL_HELLO ? 0 : s->session;
     size_t n = hil_link_encode(&s->link, req, bytes, sizeof bytes);
     double t0 = now_s();
+    if (s->link.serial && resend > 0.0) /* never faster than a slow line carries the exchange */
+        resend = fmax(resend, 2.0 * (wire_bytes(s, req->n_values) + wire_bytes(s, iface()->n_outputs)) *
+                                  10.0 / (double)m->v.baud);
     double next = resend > 0.0 ? t0 + resend : deadline;
     if (hil_link_send_bytes(&s->link, bytes, n, deadline) != 0) {
         *err = errno;
@@ -201,8 +223,10 @@ static void describe_failure(const FmuModel *m, const Slot *s, Ex e, int err, co
         snprintf(why, n,
                  "no valid reply to %s from the hil-target at %.300s within the deadline%s", what,
                  where,
-                 m->v.key_file[0] ? "" : " (a target started with --key-file drops frames "
-                                         "without its MAC: then set 'key_file')");
+                 m->v.key_file[0] || m->s.have_out ? ""
+                                                   : " (a target started with --key-file drops "
+                                                     "frames without its MAC: then set "
+                                                     "'key_file')");
     else if (e == EX_BUSY)
         snprintf(why, n,
                  "the hil-target at %.300s refused the handshake: another proxy's session is "
@@ -420,6 +444,58 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
     return FMU_OK;
 }
 
+static const int BAUDS[] = {9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600};
+
+/* The round trip of a step's exchange, measured before the first step (the
+ * best of PROBES OUTPUTS exchanges, which carry what a STEP carries): a line
+ * too slow for the deadline is an error now, not a miss at every step. */
+#define PROBES 5
+static int probe_link(FmuInstance *fi, FmuModel *m, Slot *s, double t0) {
+    const HilIface *f = iface();
+    char why[1600];
+    FmuStatus st;
+    double best = INFINITY;
+    for (int i = 0; i < PROBES; i++) {
+        if (with_inputs(m, s, HIL_OUTPUTS, t0, 0.0, now_s() + m->v.setup_timeout, SETUP_RESEND,
+                        why, sizeof why, &st) != EX_OK) {
+            fmu_error(fi, "%s", why);
+            return -1;
+        }
+        best = fmin(best, m->s.rtt);
+    }
+    m->s.probe_rtt = best;
+    if (best <= m->v.deadline) return 0;
+    double bytes = wire_bytes(s, f->n_inputs) + wire_bytes(s, f->n_outputs);
+    if (!s->link.serial) {
+        fmu_error(fi,
+                  "the link to the hil-target at %.300s is too slow for the step: a round trip "
+                  "takes %.2f ms (best of %d), more than the deadline of %.2f ms; every step would "
+                  "miss its reply: use a faster link or a longer 'deadline'",
+                  s->link.where, best * 1e3, PROBES, m->v.deadline * 1e3);
+        return -1;
+    }
+    double wire = bytes * 10.0 / (double)m->v.baud, compute = fmax(0.0, best - wire);
+    int needed = 0;
+    for (size_t i = 0; i < sizeof BAUDS / sizeof *BAUDS && !needed; i++)
+        if (compute + bytes * 10.0 / BAUDS[i] <= m->v.deadline) needed = BAUDS[i];
+    char advice[200];
+    if (compute < m->v.deadline)
+        snprintf(advice, sizeof advice, "at least %.0f baud (%s%d), or a longer 'deadline'",
+                 ceil(bytes * 10.0 / (m->v.deadline - compute)),
+                 needed ? "the standard rate " : "none of the standard rates suffices: ",
+                 needed ? needed : BAUDS[sizeof BAUDS / sizeof *BAUDS - 1]);
+    else
+        snprintf(advice, sizeof advice,
+                 "no baud rate: the target alone takes %.2f ms; a longer 'deadline'", compute * 1e3);
+    fmu_error(fi,
+              "the serial line %.300s is too slow for the step: a round trip takes %.2f ms (best "
+              "of %d), more than the deadline of %.2f ms; its frames are %.0f bytes, %.2f ms on "
+              "the wire at %d baud 8N1; it needs %s",
+              s->link.where, best * 1e3, PROBES, m->v.deadline * 1e3, bytes, wire * 1e3,
+              (int)m->v.baud, advice);
+    return -1;
+}
+
 FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
     char why[1600];
     FmuStatus status;
@@ -435,6 +511,7 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
         return FMU_ERROR;
     }
     if (why[0]) fmu_log(fi, status == FMU_WARNING ? FMU_WARNING : FMU_OK, "logEvents", "%s", why);
+    if (probe_link(fi, m, s, t0) != 0) return FMU_ERROR;
     m->s.need_sync = 0;
     return status;
 }
@@ -450,6 +527,7 @@ static void show_diagnostics(FmuModel *m) {
     m->v.stale_total = m->s.stale_total;
     m->v.resync_total = m->s.resync_total;
     m->v.auth_failed_total = m->s.auth_failed_total;
+    m->v.wire_bytes_total = m->s.wire_bytes;
 }
 
 static void present(FmuModel *m) {

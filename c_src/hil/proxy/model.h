@@ -23,6 +23,8 @@ typedef struct {
     int32_t auth_failed_total; /* frames dropped for a missing or wrong MAC */
     int32_t link_ok;
     double rtt;
+    double probe_rtt;  /* best round trip measured at initialization */
+    double wire_bytes; /* bytes of all exchanges on the wire, both directions */
 } ModelState;
 
 #endif
