@@ -38,12 +38,64 @@ static void blended(const HamTable *t, double dV, double m[6]) {
 
 static double slope(const double *m, double u) { return m[3] + (2.0 * m[4] + 3.0 * m[5] * u) * u; }
 
-/* the zero of the static slope between a (slope < 0) and b (slope >= 0) by bisection */
+/* A window [lo, hi] around the one zero of the static slope (a quadratic) strictly
+ * between a and b, outside which the slope evaluated in doubles has its true sign,
+ * which is negative on a's side: so a bisection may decide every midpoint outside the
+ * window by its position alone. 0 when that cannot be shown (no single simple zero
+ * there, or a slope too flat for the rounding error bound): then evaluate them all. */
+static int slope_window(const double *m, double a, double b, double *lo, double *hi) {
+    const double eps = 2.220446049250313e-16;
+    double A = 3.0 * m[5], B = 2.0 * m[4], C = m[3], x0 = fmin(a, b), x1 = fmax(a, b);
+    double U = fmax(fabs(a), fabs(b)), S = fabs(C) + fabs(B) * U + fabs(A) * U * U;
+    double roots[2], r, d, floor_;
+    int n = 0, k;
+    if (A == 0.0) {
+        if (B == 0.0) return 0;
+        roots[n++] = -C / B;
+    } else {
+        double disc = B * B - 4.0 * A * C, q;
+        if (!(disc > 0.0)) return 0;
+        q = -0.5 * (B + (B < 0.0 ? -sqrt(disc) : sqrt(disc)));
+        roots[n++] = q / A;
+        if (q != 0.0) roots[n++] = C / q;
+    }
+    for (k = 0, r = 0.0, d = 0.0; k < n; k++)
+        if (roots[k] > x0 && roots[k] < x1) r = roots[k], d += 1.0;
+    if (d != 1.0 || (n == 2 && fabs(roots[0] - roots[1]) <= 1e-3 * (x1 - x0))) return 0;
+    /* the rounding error of slope() is a few eps S; the window's half width is where the
+     * slope's true value |slope'(r)| d exceeds 1e4 times that bound (plus the error of r) */
+    floor_ = 1e3 * eps * S;
+    d = 1e4 * 8.0 * eps * S / fabs(2.0 * A * r + B) + 64.0 * eps * fabs(r);
+    if (!(d < 1e-3 * (x1 - x0))) return 0;
+    *lo = r - d;
+    *hi = r + d;
+    /* outside the window the true |slope| is at least its value at the window's edges,
+     * at the interval's ends and at the vertex (if there): each must exceed floor_ (far
+     * above the rounding error) and have the right sign */
+    if (!(slope(m, a) < -floor_ && slope(m, b) > floor_)) return 0;
+    if (!(fabs(slope(m, *lo)) > floor_ && fabs(slope(m, *hi)) > floor_)) return 0;
+    if (A != 0.0) {
+        double v = -B / (2.0 * A);
+        if (v > x0 && v < x1 && (v < *lo || v > *hi) && !(fabs(slope(m, v)) > floor_)) return 0;
+    }
+    return (slope(m, *lo) < 0.0) == (a < b); /* negative on a's side of the zero */
+}
+
+/* the zero of the static slope between a (slope < 0) and b (slope >= 0) by bisection:
+ * 64 halvings; a midpoint outside slope_window() is decided by its side, the others by
+ * the slope's sign, and once a and b are neighbouring doubles nothing changes any more.
+ * The result is the plain 64-step bisection's, bit for bit, at a fraction of the cost
+ * (the firmware's worst step is a dV change: tests/test_pid_sched_bisection.py). */
 static double slope_zero(const double *m, double a, double b) {
-    int it;
+    double lo = 0.0, hi = 0.0;
+    int it, window = slope_window(m, a, b, &lo, &hi);
     for (it = 0; it < 64; it++) {
         double c = 0.5 * (a + b);
-        if (slope(m, c) < 0.0) a = c;
+        int negative;
+        if (c == a || c == b) break;
+        if (window && (c < lo || c > hi)) negative = (c < lo) == (a < b);
+        else negative = slope(m, c) < 0.0;
+        if (negative) a = c;
         else b = c;
     }
     return a;
@@ -66,20 +118,31 @@ static void branch_knots(const double *m, double u0, double u1, double *u, doubl
     }
 }
 
-/* The blended statics at dV and their two monotonic outer branches, kept while dV stays. */
-static const InverseCache *inverse_cache(const HamTable *t, double dV, double v_max,
-                                         InverseCache *ic) {
-    double u_neg, u_pos;
+/* The blended statics at dV, kept while dV stays, and their limits at -v_max and +v_max
+ * (the first knot of branch 0 and the last of branch 1, the same bits). */
+static InverseCache *inverse_cache(const HamTable *t, double dV, double v_max, InverseCache *ic) {
     if (ic->valid && ic->dV == dV && ic->v_max == v_max) return ic;
     blended(t, dV, ic->m);
     ic->dV = dV;
     ic->v_max = v_max;
-    branch_ends(ic->m, v_max, &u_neg, &u_pos);
-    branch_knots(ic->m, -v_max, u_neg, ic->u_knot[0], ic->w_knot[0]);
-    branch_knots(ic->m, u_pos, v_max, ic->u_knot[1], ic->w_knot[1]);
-    ic->w_lo = ic->w_knot[1][INVERSE_KNOTS];
-    ic->w_hi = ic->w_knot[0][0];
+    ic->w_hi = statics(ic->m, 0.0, -v_max);
+    ic->w_lo = statics(ic->m, 0.0, v_max);
+    ic->branch_ready[0] = ic->branch_ready[1] = 0;
     ic->valid = 1;
+    return ic;
+}
+
+/* The knots of one monotonic outer branch (0: [-v_max, u-], 1: [u+, v_max]), made when a
+ * step first needs it: a step at a new dV solves on one branch, so it pays for one. */
+static const InverseCache *branch_ready(InverseCache *ic, int b) {
+    if (!ic->branch_ready[b]) {
+        const double *m = ic->m;
+        bool dead_zone = slope(m, 0.0) >= 0.0;
+        double v = ic->v_max;
+        if (b == 0) branch_knots(m, -v, dead_zone ? slope_zero(m, -v, 0.0) : 0.0, ic->u_knot[0], ic->w_knot[0]);
+        else branch_knots(m, dead_zone ? slope_zero(m, v, 0.0) : 0.0, v, ic->u_knot[1], ic->w_knot[1]);
+        ic->branch_ready[b] = 1;
+    }
     return ic;
 }
 
@@ -110,11 +173,17 @@ static double branch_root(const double *m, const double *uk, const double *wk, d
 
 double sched_static_inverse_cached(const HamTable *t, double dV, double w, double v_max,
                                    InverseCache *ic) {
-    const InverseCache *c;
+    InverseCache *c;
     if (w == 0.0) return 0.0;
     c = inverse_cache(t, dV, v_max, ic);
-    if (w > 0.0) return w >= c->w_hi ? -v_max : branch_root(c->m, c->u_knot[0], c->w_knot[0], w);
-    return w <= c->w_lo ? v_max : branch_root(c->m, c->u_knot[1], c->w_knot[1], w);
+    if (w > 0.0) {
+        if (w >= c->w_hi) return -v_max;
+        branch_ready(c, 0);
+        return branch_root(c->m, c->u_knot[0], c->w_knot[0], w);
+    }
+    if (w <= c->w_lo) return v_max;
+    branch_ready(c, 1);
+    return branch_root(c->m, c->u_knot[1], c->w_knot[1], w);
 }
 
 int sched_inverse_check(const HamTable *t, double v_max) {

@@ -71,7 +71,8 @@ typedef struct {
     double m[6]; /* a1 a2 a3 r1 r2 r3 blended at dV */
     /* knots of the outer branches [-v_max, u-] and [u+, v_max] and their statics */
     double u_knot[2][INVERSE_KNOTS + 1], w_knot[2][INVERSE_KNOTS + 1];
-    double w_lo, w_hi; /* deg: the statics at +v_max and -v_max */
+    int branch_ready[2]; /* the knots of branch b are made (when first needed at this dV) */
+    double w_lo, w_hi;   /* deg: the statics at +v_max and -v_max */
 } InverseCache;
 
 typedef struct {

@@ -32,13 +32,15 @@ GOAL_WIRE_MS = 8.0
 
 def paced_run(tmp, baud, algorithm):
     paths = build_hil(ROOT / "c_src" / "models" / "PIDScheduler", out=HIL_FMUS)
+    (Path(tmp) / f"{baud}-{algorithm}").mkdir()
     line = PacedLine(baud, tmp)
     target = subprocess.Popen([str(paths["target"]), "--serial", line.a, "--baud", str(baud)],
                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     target.stdout.readline()
     over = {"simulation.algorithm": algorithm, "simulation.realtime": True}
-    cfg = qf.proxy_config(tmp, CONFIG, "pid", "PIDScheduler", line.b, baud=baud, deadline=0.012,
-                          setup_timeout=5.0)
+    cfg = qf.proxy_config(Path(tmp) / f"{baud}-{algorithm}", CONFIG, "pid", "PIDScheduler", line.b,
+                          baud=baud, deadline=0.012)
+
     try:
         res = co.run(cfg, out=Path(tmp) / f"out-{baud}-{algorithm}", stop=WIRE_STEPS * 0.012,
                      overrides=over)

@@ -141,7 +141,8 @@ def proxy_config(tmp_path, config, component, controller, device, **parameters):
     """A config that includes `config` and swaps `component` for its proxy FMU
     on the serial device: one line (its fmu) plus the link parameters."""
     import textwrap
-    params = dict(transport="serial", device=device, deadline=2.0, setup_timeout=5.0, **parameters)
+    params = dict(transport="serial", device=device, deadline=2.0, setup_timeout=5.0)
+    params.update(parameters)
     lines = "\n".join(f"{k} = {json.dumps(v)}" for k, v in params.items())
     text = textwrap.dedent(f"""\
         include = "{Path(config).resolve()}"
