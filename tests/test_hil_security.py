@@ -314,10 +314,7 @@ def test_the_firmware_with_a_key_drops_unkeyed_frames_and_refuses_takeover(tmp_p
         busy = unseal(w.raw_reply())
         assert busy["status"] == 3 and busy["flags"] & FLAG_BUSY, busy
         assert fw.wait_debug(r"(?s)no MAC.*MAC mismatch.*refused a HELLO"), fw.debug()
-    finally:
-        fw.stop()
-    fw = qf.QemuTarget(out / "PIDScheduler-qemu.elf", tmp_path / "qemu-run")
-    try:
+        # the raw session falls silent: the proxy's handshake gets in after the watchdog
         config = CONFIGS / "paper_5_1_gaham.toml"
         ref = co.run(config, out=False, stop=1.008)
         swapped = co.run(qf.proxy_config(tmp_path, config, "pid", "PIDScheduler", fw.device,
