@@ -19,6 +19,7 @@
 
 #include "fmu_model.h"
 #include "iface.h"
+#include "keyfile.h"
 #include "link.h"
 
 #define SETUP_RESEND 0.05 /* s between repeats of a handshake, CONFIG or INIT frame */
@@ -30,12 +31,12 @@ typedef struct {
     HilLink link;
     int open;
     uint32_t session, seq;
-    char opened_with[2 * FMU_STRING_MAX + 64];
+    char opened_with[3 * FMU_STRING_MAX + 64];
 } Slot;
 
 static Slot slots[N_SLOTS];
 
-typedef enum { EX_OK, EX_MISSED, EX_DOWN, EX_NO_SESSION, EX_REFUSED } Ex;
+typedef enum { EX_OK, EX_MISSED, EX_DOWN, EX_NO_SESSION, EX_REFUSED, EX_BUSY } Ex;
 
 static const HilIface *iface(void) {
     static HilIface f;
@@ -98,21 +99,44 @@ static int reply_values_ok(const HilFrame *req, const HilFrame *rep) {
     return 1;
 }
 
-/* One request and its reply. resend > 0 repeats the request (same sequence
- * number: the target answers a repeat from its cache) until the deadline. */
+/* Bytes on the wire of one frame of n values: COBS adds a code byte per 254
+ * and the delimiter. */
+static double wire_bytes(const Slot *s, size_t n_values) {
+    double frame = HIL_HEADER_SIZE + 8.0 * (double)n_values + 6.0 + (s->link.key.n ? HIL_MAC_SIZE : 0);
+    return s->link.serial ? frame + floor(frame / 254.0) + 2.0 : frame;
+}
+
+static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double deadline,
+                        double resend, int *err);
+
+/* One exchange, its bytes on the wire counted (wire_bytes_total). */
 static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double deadline,
                    double resend, int *err) {
+    uint64_t before = s->link.wire_bytes;
+    Ex e = exchange_once(m, s, req, rep, deadline, resend, err);
+    m->s.wire_bytes += (double)(s->link.wire_bytes - before);
+    return e;
+}
+
+/* One request and its reply. resend > 0 repeats the request (same sequence
+ * number: the target answers a repeat from its cache) until the deadline. */
+static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double deadline,
+                        double resend, int *err) {
     uint8_t bytes[HIL_MAX_FRAME];
     req->seq = ++s->seq;
     req->session = req->type == HIL_HELLO ? 0 : s->session;
-    size_t n = hil_encode(req, bytes, sizeof bytes);
+    size_t n = hil_link_encode(&s->link, req, bytes, sizeof bytes);
     double t0 = now_s();
+    if (s->link.serial && resend > 0.0) /* never faster than a slow line carries the exchange */
+        resend = fmax(resend, 2.0 * (wire_bytes(s, req->n_values) + wire_bytes(s, iface()->n_outputs)) *
+                                  10.0 / (double)m->v.baud);
     double next = resend > 0.0 ? t0 + resend : deadline;
     if (hil_link_send_bytes(&s->link, bytes, n, deadline) != 0) {
         *err = errno;
         return EX_DOWN;
     }
     uint8_t want = req->type == HIL_HELLO ? HIL_WELCOME : HIL_REPLY;
+    int busy = 0;
     for (;;) {
         HilDecode bad;
         HilRecv r = hil_link_recv(&s->link, rep, next < deadline ? next : deadline, &bad);
@@ -124,6 +148,13 @@ static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double de
                 continue;
             }
             if (req->type != HIL_HELLO && (rep->flags & HIL_FLAG_NO_SESSION)) return EX_NO_SESSION;
+            if (req->type == HIL_HELLO && (rep->flags & HIL_FLAG_BUSY)) {
+                /* another proxy's session: it may end (silent past the target's
+                 * watchdog) before our deadline, so keep asking */
+                busy = 1;
+                if (resend <= 0.0) return EX_BUSY;
+                continue;
+            }
             if (!reply_values_ok(req, rep)) {
                 m->s.corrupt_total++;
                 continue;
@@ -132,7 +163,8 @@ static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double de
             return rep->status > FMU_WARNING ? EX_REFUSED : EX_OK;
         }
         if (r == HIL_RECV_BAD) {
-            m->s.corrupt_total++;
+            if (hil_decode_is_auth(bad)) m->s.auth_failed_total++;
+            else m->s.corrupt_total++;
             continue;
         }
         if (r == HIL_RECV_ERROR) {
@@ -140,7 +172,7 @@ static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double de
             return EX_DOWN;
         }
         if (resend <= 0.0 || now_s() >= deadline) {
-            if (now_s() >= deadline) return EX_MISSED;
+            if (now_s() >= deadline) return busy ? EX_BUSY : EX_MISSED;
             continue; /* woke a little early */
         }
         hil_link_send_bytes(&s->link, bytes, n, deadline); /* time to repeat the request */
@@ -149,8 +181,8 @@ static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double de
 }
 
 static void link_signature(const FmuModel *m, char *out, size_t n) {
-    snprintf(out, n, "%d|%s|%d|%s|%d", (int)m->v.transport, m->v.host, (int)m->v.port, m->v.device,
-             (int)m->v.baud);
+    snprintf(out, n, "%d|%s|%d|%s|%d|%s", (int)m->v.transport, m->v.host, (int)m->v.port,
+             m->v.device, (int)m->v.baud, m->v.key_file);
 }
 
 static int open_link(FmuModel *m, Slot *s, char *why, size_t n) {
@@ -164,6 +196,10 @@ static int open_link(FmuModel *m, Slot *s, char *why, size_t n) {
                  ? hil_udp_client(&s->link, m->v.host, (int)m->v.port, why, n)
                  : hil_serial_open(&s->link, m->v.device, (int)m->v.baud, why, n);
     if (rc != 0) return -1;
+    if (m->v.key_file[0] && hil_key_file(&s->link.key, m->v.key_file, why, n) != 0) {
+        hil_link_close(&s->link);
+        return -1;
+    }
     s->open = 1;
     /* A fresh start per link: the target takes a HELLO with the sequence number of
      * the one it answered last for a repeat, so two links must not both start at 1. */
@@ -175,9 +211,28 @@ static int open_link(FmuModel *m, Slot *s, char *why, size_t n) {
 static void describe_failure(const FmuModel *m, const Slot *s, Ex e, int err, const char *what,
                              char *why, size_t n) {
     const char *where = s->link.where;
-    if (e == EX_MISSED)
-        snprintf(why, n, "no valid reply to %s from the hil-target at %.300s within the deadline",
-                 what, where);
+    if (e == EX_MISSED && m->s.auth_failed_total > 0)
+        snprintf(why, n,
+                 "no valid reply to %s from the hil-target at %.300s within the deadline; %d "
+                 "frames came without a valid MAC: %s",
+                 what, where, (int)m->s.auth_failed_total,
+                 m->v.key_file[0] ? "the target has another key (or none): give both the same "
+                                    "key file"
+                                  : "the target has a key: set 'key_file' to the same key file");
+    else if (e == EX_MISSED)
+        snprintf(why, n,
+                 "no valid reply to %s from the hil-target at %.300s within the deadline%s", what,
+                 where,
+                 m->v.key_file[0] || m->s.have_out ? ""
+                                                   : " (a target started with --key-file drops "
+                                                     "frames without its MAC: then set "
+                                                     "'key_file')");
+    else if (e == EX_BUSY)
+        snprintf(why, n,
+                 "the hil-target at %.300s refused the handshake: another proxy's session is "
+                 "running there, and a session is taken over only after it has been silent "
+                 "longer than the target's watchdog",
+                 where);
     else if (e == EX_NO_SESSION)
         snprintf(why, n,
                  "the hil-target at %.300s restarted (it does not know this session): the "
@@ -389,6 +444,58 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
     return FMU_OK;
 }
 
+static const int BAUDS[] = {9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600};
+
+/* The round trip of a step's exchange, measured before the first step (the
+ * best of PROBES OUTPUTS exchanges, which carry what a STEP carries): a line
+ * too slow for the deadline is an error now, not a miss at every step. */
+#define PROBES 5
+static int probe_link(FmuInstance *fi, FmuModel *m, Slot *s, double t0) {
+    const HilIface *f = iface();
+    char why[1600];
+    FmuStatus st;
+    double best = INFINITY;
+    for (int i = 0; i < PROBES; i++) {
+        if (with_inputs(m, s, HIL_OUTPUTS, t0, 0.0, now_s() + m->v.setup_timeout, SETUP_RESEND,
+                        why, sizeof why, &st) != EX_OK) {
+            fmu_error(fi, "%s", why);
+            return -1;
+        }
+        best = fmin(best, m->s.rtt);
+    }
+    m->s.probe_rtt = best;
+    if (best <= m->v.deadline) return 0;
+    double bytes = wire_bytes(s, f->n_inputs) + wire_bytes(s, f->n_outputs);
+    if (!s->link.serial) {
+        fmu_error(fi,
+                  "the link to the hil-target at %.300s is too slow for the step: a round trip "
+                  "takes %.2f ms (best of %d), more than the deadline of %.2f ms; every step would "
+                  "miss its reply: use a faster link or a longer 'deadline'",
+                  s->link.where, best * 1e3, PROBES, m->v.deadline * 1e3);
+        return -1;
+    }
+    double wire = bytes * 10.0 / (double)m->v.baud, compute = fmax(0.0, best - wire);
+    int needed = 0;
+    for (size_t i = 0; i < sizeof BAUDS / sizeof *BAUDS && !needed; i++)
+        if (compute + bytes * 10.0 / BAUDS[i] <= m->v.deadline) needed = BAUDS[i];
+    char advice[200];
+    if (compute < m->v.deadline)
+        snprintf(advice, sizeof advice, "at least %.0f baud (%s%d), or a longer 'deadline'",
+                 ceil(bytes * 10.0 / (m->v.deadline - compute)),
+                 needed ? "the standard rate " : "none of the standard rates suffices: ",
+                 needed ? needed : BAUDS[sizeof BAUDS / sizeof *BAUDS - 1]);
+    else
+        snprintf(advice, sizeof advice,
+                 "no baud rate: the target alone takes %.2f ms; a longer 'deadline'", compute * 1e3);
+    fmu_error(fi,
+              "the serial line %.300s is too slow for the step: a round trip takes %.2f ms (best "
+              "of %d), more than the deadline of %.2f ms; its frames are %.0f bytes, %.2f ms on "
+              "the wire at %d baud 8N1; it needs %s",
+              s->link.where, best * 1e3, PROBES, m->v.deadline * 1e3, bytes, wire * 1e3,
+              (int)m->v.baud, advice);
+    return -1;
+}
+
 FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
     char why[1600];
     FmuStatus status;
@@ -404,6 +511,7 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
         return FMU_ERROR;
     }
     if (why[0]) fmu_log(fi, status == FMU_WARNING ? FMU_WARNING : FMU_OK, "logEvents", "%s", why);
+    if (probe_link(fi, m, s, t0) != 0) return FMU_ERROR;
     m->s.need_sync = 0;
     return status;
 }
@@ -418,6 +526,8 @@ static void show_diagnostics(FmuModel *m) {
     m->v.corrupt_total = m->s.corrupt_total;
     m->v.stale_total = m->s.stale_total;
     m->v.resync_total = m->s.resync_total;
+    m->v.auth_failed_total = m->s.auth_failed_total;
+    m->v.wire_bytes_total = m->s.wire_bytes;
 }
 
 static void present(FmuModel *m) {
