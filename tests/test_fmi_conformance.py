@@ -253,7 +253,8 @@ def test_step_finished_is_called_after_each_completed_step(raw, path):
 # ---- timing metadata ----------------------------------------------------------------------
 
 HELD = {"AdaptiveController": {"tau", "tau_demand"},
-        "PIDScheduler": {"V1", "V2", "u", "dV", "P", "I", "D", "N", "w"}}
+        "PIDScheduler": {"V1", "V2", "u", "dV", "P", "I", "D", "N", "w"},
+        "DualLoopController": {"drive1", "drive2", "stiffness_estimate", "theta_error"}}
 
 
 @each(SHIPPED)
@@ -266,7 +267,7 @@ def test_sampled_and_held_outputs_are_discrete_and_the_description_says_what_out
     assert "communication point" in f.md.description, f.md.description
 
 
-@each([x for x in SHIPPED if x[1].stem in ("AVSAPlant", "PIDScheduler")])
+@each([x for x in SHIPPED if x[1].stem in ("AVSAPlant", "PIDScheduler", "DualLoopController")])
 def test_fixed_step_fmus_say_which_step_to_use(raw, path):
     f = raw(path)
     assert not f.md.coSimulation.canHandleVariableCommunicationStepSize

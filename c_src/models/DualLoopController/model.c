@@ -150,8 +150,9 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     if (!(n >= 1.0) || fabs(h - n * m->v.Ts) > STEP_TOLERANCE * m->v.Ts || n > 1e9) {
         fmu_error(fi,
                   "communication step %.17g s refused: the controller samples every Ts = %g s,"
-                  " so the step must be a whole multiple of Ts; change the step or Ts",
-                  h, m->v.Ts);
+                  " so the step must be a whole multiple of Ts (fmpy: output_interval=%g);"
+                  " change the step or Ts",
+                  h, m->v.Ts, m->v.Ts);
         return FMU_ERROR;
     }
     for (k = 0; k < (long)n; k++) {
