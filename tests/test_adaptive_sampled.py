@@ -146,14 +146,26 @@ def test_inconsistent_limits_are_refused_with_the_parameter_named(open_fmu, vers
     assert any(all(w in m for w in words) for m in f.messages()), f.messages()
 
 
-@pytest.mark.parametrize("period, amplitude", [(4.0, 0.8), (6.0, 1.2)])
-def test_scalar_mode_with_a_faster_estimator_filter_is_unbiased_where_it_tracks(period, amplitude):
+@pytest.mark.parametrize("period, amplitude", [(6.0, 0.8), (4.0, 1.2)])
+def test_scalar_mode_with_a_faster_estimator_filter_fits_within_3_percent_where_the_thesis_law_does_not(
+        period, amplitude):
     """Scalar mode, discrete law at poles 30 and the estimator's filter at 80/s (the law
-    residual decouples them): the thesis law at poles 40 is biased +8..+21 % on c0 here."""
-    ctrl = dict(estimator="scalar", law="normalized", sampling="discrete", estimator_input="interpolated",
-                filter_pole=80.0, **{f"pole{i}": 30.0 for i in range(1, 5)})
-    r = run_loop(amplitude, period, ctrl, ramp=1.0)
-    assert r.status == "ok" and late_error(r) < 0.01, late_error(r)
+    residual decouples them): its fitted c0 and c2 are within 3 % of the plant's (measured
+    0.6 and 0.8 %, 1.8 and 0.5 %). The thesis law (continuous, poles 40) in the same cells
+    misses c0 by more than 5 % (+7.7 % measured) or does not track at all. In the cells
+    (4 s, 0.8 rad) and (6 s, 1.2 rad) the faster filter is off by 5.0 and 4.6 % on c0, too
+    close to the thesis law's +8.0 % there to tell the designs apart."""
     from orchestration.studies.stiffness_fit import fit_stiffness
-    f = fit_stiffness(r["phi"], r["K_hat"], t=r.t, t_min=1.0, terms=(0, 2))
-    assert abs(f.coeffs[0] / 30.0 - 1) < 0.10 and abs(f.coeffs[2] / 2200.0 - 1) < 0.10, f.coeffs
+
+    def fit_errors(ctrl):
+        r = run_loop(amplitude, period, ctrl, ramp=1.0)
+        assert r.status == "ok"
+        f = fit_stiffness(r["phi"], r["K_hat"], t=r.t, t_min=1.0, terms=(0, 2))
+        return late_error(r), f.coeffs[0] / 30.0 - 1.0, f.coeffs[2] / 2200.0 - 1.0
+
+    base = dict(estimator="scalar", law="normalized", estimator_input="interpolated")
+    late, c0, c2 = fit_errors(dict(base, sampling="discrete", filter_pole=80.0,
+                                   **{f"pole{i}": 30.0 for i in range(1, 5)}))
+    assert late < 0.01 and abs(c0) < 0.03 and abs(c2) < 0.03, (late, c0, c2)
+    late, c0, c2 = fit_errors(dict(base, sampling="continuous", **{f"pole{i}": 40.0 for i in range(1, 5)}))
+    assert late > 0.01 or abs(c0) > 0.05, (late, c0, c2)

@@ -195,8 +195,7 @@ def check_outcome(argv, text):
     message = err.strip()
     assert message, f"exit {rc} without a message\n{context}"
     assert "\n\n" not in message, f"more than one paragraph\n{context}"
-    last = message.splitlines()[-1]
-    assert last.startswith("cosim:") or "error:" in last, context
+    assert message.startswith("cosim:"), f"the message does not start with 'cosim:'\n{context}"
     return rc
 
 

@@ -36,9 +36,12 @@ def test_trace_fmi_writes_every_call_with_arguments_status_and_time(tmp_path, fm
         assert times == pytest.approx([0.1 * k for k in range(10)])
         assert all(m[4].split(", ")[2] == "0.10000000000000001" for m in steps)
         assert sum(1 for c in calls if c == (inst, f"{p}Terminate")) == 1
-    # a get shows the values it read: g.y = 2 f.y after the last step
-    gets = [m for m in parsed if m[2] == "g" and m[3] == f"{p}Get{'Real' if fmi == 2 else 'Float64'}"]
-    assert gets and "[" in gets[-1][4]
+    # a get shows the values it read: the last g.y read is 2 (g's k) times the last f.y read
+    # (y is value reference 2 in both FMUs)
+    get = f"{p}Get{'Real' if fmi == 2 else 'Float64'}"
+    last_y = {inst: [float(v) for v in re.findall(r"\[([^\]]*)\]", m[4])[1].split(", ")]
+              for inst in ("f", "g") for m in parsed if m[2] == inst and m[3] == get and m[4].startswith("c, [2],")}
+    assert last_y["g"] == [2.0 * last_y["f"][0]] and last_y["f"][0] != 0.0, last_y
     assert (tmp_path / "out" / "results.csv").read_bytes() == _untraced_csv(tmp_path, cfg)
 
 

@@ -13,7 +13,8 @@ import pytest
 
 from support.fmu_harness import ERROR, OK, WARNING, Fmu, fmu_path
 
-# (seed string, sequence index, version, calls as (method, args, status found then))
+# (seed string, sequence index, version, calls as (method, args)); each replay must end in the
+# refusal that names theta0 (test_found_sequence_is_refused_cleanly)
 FOUND = [
     ('fmus/FlexibleJoint.fmu', 16293, 2, [
         ('set', ['tau_e', 0.0]),

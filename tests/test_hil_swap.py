@@ -72,8 +72,6 @@ def config_5_1(tmp_path, link, target):
 @pytest.mark.parametrize("link", LINKS)
 def test_scenario_5_1_pidscheduler_swap_is_bit_identical(tmp_path, targets, link):
     controller = ROOT / "c_src" / "models" / "PIDScheduler"
-    if not (controller / "model.toml").is_file():
-        pytest.skip("PIDScheduler is not in c_src/models yet")
     paths = build_hil(controller, out=HIL_FMUS)
     reference = co.run(ROOT / "orchestration" / "configs" / "paper_5_1_gaham.toml", out=False)
     target = targets(paths["target"], udp=link == "udp")

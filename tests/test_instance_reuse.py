@@ -239,8 +239,7 @@ def test_only_this_projects_fmus_are_reused_and_never_a_hil_proxy():
         for folder in (FMUS, FMUS / "fmi3"):
             assert reusable(load_fmu_info(folder / f"{name}.fmu"))
     proxies = sorted((FMUS / "hil").rglob("*Proxy.fmu"))
-    if not proxies:
-        pytest.skip("no HIL proxy FMU built (make fmus builds them into fmus/hil/)")
+    assert proxies, "no HIL proxy FMU in fmus/hil/: make fmus builds them"
     for path in proxies:
         assert not reusable(load_fmu_info(path)), path
 

@@ -1,6 +1,7 @@
-"""libcosim (its own fixed-step master, via libcosimpy from requirements-bench.txt)
+"""libcosim (its own fixed-step master, via libcosimpy, a requirement)
 composing the shipped FMUs for scenario 5.1 runs the same loop as our Jacobi
 master: the robustness goals measured under Jacobi hold for libcosim users."""
+import libcosimpy  # noqa: F401  (requirements.txt: imported, so a missing one fails, not skips)
 import numpy as np
 import pytest
 
@@ -9,7 +10,6 @@ from orchestration.studies.reproduce import libcosim_run, robustness as R
 
 
 def test_libcosim_runs_scenario_5_1_as_our_jacobi_master():
-    pytest.importorskip("libcosimpy", reason="pip install -r requirements-bench.txt (make bench does)")
     path = R.CONFIGS / "paper_5_1_gaham.toml"
     lc = libcosim_run.run(path)
     ours = co.run(R.loop_config(path, "jacobi"), out=False)
@@ -19,6 +19,5 @@ def test_libcosim_runs_scenario_5_1_as_our_jacobi_master():
 
 
 def test_libcosim_refuses_configs_whose_enumerations_it_would_drop():
-    pytest.importorskip("libcosimpy", reason="pip install -r requirements-bench.txt (make bench does)")
     with pytest.raises(libcosim_run.Unsupported, match="pid.scheduling"):
         libcosim_run.run(R.CONFIGS / "paper_5_1_ls.toml")

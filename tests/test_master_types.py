@@ -149,13 +149,16 @@ def test_integer_conversion_needs_convert_and_is_range_checked(tmp_path, fmus):
         co.run(_conversion_config(tmp_path, fmus, 2**32 + 2), out=False)
 
 
-def test_int64_conversion_outside_range_keeps_computed_rows(tmp_path, fmus):
-    """A value that leaves the range during the run stops it with the
-    connection named; what was computed stays (Int64 -> FMI 2 Integer)."""
+def test_int64_conversion_outside_range_at_initialization_names_the_connection(tmp_path, fmus):
+    """A start value outside the input's range (Int64 -> FMI 2 Integer) stops `cosim run`
+    at initialization with the connection and the value named; the results file has its
+    header and unit rows only, since no step was computed."""
     cfg = _conversion_config(tmp_path, fmus, 2**32 + 2)
     r = cosim("run", cfg, "--out", tmp_path / "out")
-    assert r.returncode in (1, 2) and "Traceback" not in r.stderr
-    assert "a.Int64_out -> t.n_in" in r.stderr and "4294967298" in r.stderr
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "connection a.Int64_out -> t.n_in: value 4294967298 at initialization" in r.stderr, r.stderr
+    rows = list(csv.reader((tmp_path / "out" / "results.csv").open()))
+    assert rows == [["time", "a.Int64_out", "t.n_in", "t.n_out"], ["s", "", "", ""]]
 
 
 def _term_config(tmp_path, fmus, which, stop_at, interval=0.1):

@@ -66,6 +66,6 @@ def test_equal_to_fmpy(tmp_path, version, name):
     out = [n.partition(".")[2] for n in res.names[1:]]
     r = fmpy.simulate_fmu(str(path), start_time=de.start, stop_time=de.stop, step_size=de.step,
                           output_interval=de.step, output=out)
-    n = min(len(r), len(res.time))
+    assert len(res.time) == len(r), f"{len(res.time)} rows against fmpy's {len(r)}: a run cut short"
     for name_ in out:
-        np.testing.assert_allclose(res[f"m.{name_}"][:n], r[name_][:n], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(res[f"m.{name_}"], r[name_], rtol=0, atol=1e-12)

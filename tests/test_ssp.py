@@ -8,6 +8,7 @@ import subprocess
 import zipfile
 from pathlib import Path
 
+import libcosimpy  # noqa: F401  (requirements.txt; libcosim_run.py imports it in its own process)
 import numpy as np
 import pytest
 import xmlschema
@@ -55,7 +56,6 @@ def _ssd(path):
 
 def libcosim(ssp, steps):
     """Every Real output after each step, from libcosim in its own process."""
-    pytest.importorskip("libcosimpy", reason="pip install -r requirements.txt (libcosimpy)")
     r = subprocess.run([PYTHON, str(LIBCOSIM_RUN), str(ssp), str(steps)], capture_output=True, text=True,
                        timeout=600)
     rows = [json.loads(line) for line in r.stdout.splitlines() if line.startswith("{")]

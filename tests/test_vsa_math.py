@@ -9,8 +9,8 @@ import shutil
 import numpy as np
 import pytest
 
-mpmath = pytest.importorskip("mpmath", reason="mpmath not installed: pip install -r requirements.txt")
-from support import vsa_math_lib  # noqa: E402
+import mpmath  # requirements.txt: imported, so a missing one fails the suite instead of skipping it
+from support import vsa_math_lib
 
 BOUND_ULP = 0.75  # every result within 0.75 ulp of the exact value (below 1: faithful rounding)
 INF, NAN = math.inf, math.nan
