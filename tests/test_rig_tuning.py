@@ -1,6 +1,7 @@
 """Tuning on identified models (`cosim tune --models`): the margins at the holding and the
 moving slope, the gain margin at the Nyquist rate, and that the report's margins are those
-of the identified models (not of Table 1). Checked against closed forms and python-control."""
+of the identified models (not of Table 1). Checked against closed forms and the loop built with
+python-control from the transfer functions (support/margins_reference.py)."""
 import json
 
 import control as ct
@@ -8,6 +9,7 @@ import numpy as np
 import pytest
 
 from orchestration.studies.tuning import margins, moving_margins, robust
+from support import margins_reference as mr
 
 TS = 0.012
 # a set shaped like the virtual rig's models: integrators (1 + a1 + a2 + a3 ~ 0), a flat
@@ -69,9 +71,10 @@ def test_penalty_counts_the_moving_slope_only_when_asked():
     d = moving_margins.describe(0, 30.0, gains[0], COEFFS)
     assert d["holding"]["dm_s"] >= robust.DM_GOAL and hold[0] == 0.0
     assert d["moving"]["dm_s"] < robust.DM_GOAL and both[0] > 0.0
-    # the python-control delay margin at the moving slope is the numpy one
-    dm_ct = margins.control_margins(0, 30.0, gains[0], coeffs=COEFFS, op=moving_margins.moving_slope(0, COEFFS))[1]
-    assert dm_ct == pytest.approx(d["moving"]["dm_s"], rel=2e-2)
+    # the margins at the moving slope are those of the python-control loop built there
+    up, lo, dm = mr.margins(mr.loop(IDENT[0, :3], moving_margins.moving_slope(0, COEFFS)[1], gains[0]))
+    assert d["moving"]["dm_s"] == pytest.approx(dm, rel=2e-2)
+    assert 10 ** (d["moving"]["gm_dB"] / 20) == pytest.approx(10 ** (mr.gain_margin_db(up, lo) / 20), rel=5e-3)
 
 
 def test_identified_members_add_two_sample_delays():
@@ -114,8 +117,10 @@ def test_tuning_with_models_reports_margins_of_those_models(tmp_path):
         gains = g[p["dV"] - 1, [10, 20, 30, 40, 50, 60, 70, 80, 90].index(int(p["A_r"]))]
         ours = p["robust"]["margins"]["moving"]
         op = moving_margins.moving_slope(p["dV"] - 1, COEFFS)
-        gm_ct, dm_ct, stable = margins.control_margins(p["dV"] - 1, p["A_r"], gains, coeffs=COEFFS, op=op)
+        L = mr.loop(IDENT[p["dV"] - 1, :3], op[1], gains)  # python-control, from the identified model
         assert ours["slope_deg_per_V"] == pytest.approx(op[1])
-        assert stable == ours["stable"]
-        if stable and np.isfinite(dm_ct):
-            assert ours["dm_s"] == pytest.approx(dm_ct, rel=2e-2)
+        assert mr.stable(L) == ours["stable"]
+        if ours["stable"]:
+            up, lo, dm = mr.margins(L)
+            assert ours["dm_s"] == pytest.approx(dm, rel=2e-2) if np.isfinite(dm) else ours["dm_s"] == np.inf
+            assert 10 ** (ours["gm_dB"] / 20) == pytest.approx(10 ** (mr.gain_margin_db(up, lo) / 20), rel=5e-3)

@@ -1,11 +1,13 @@
 """The robust tuning's pieces against independent computations: the batch
 evaluator's latency loops (Jacobi's stale read, a whole-sample delay, a
 neighbouring plant) against a numpy simulation of eq. 10 + eq. 23, and the
-vectorized margins against python-control and a closed-loop simulation."""
+vectorized margins against the loop built with python-control from the transfer
+functions (support/margins_reference.py) and its closed-loop poles."""
 import numpy as np
 import pytest
 from scipy.signal import cont2discrete
 
+from support import margins_reference as mr
 from support.pid_reference import TS, pid_lfilter
 from orchestration.studies.tuning import batch, margins, robust
 from test_tuning import TABLE1
@@ -63,32 +65,44 @@ def test_fractional_delay_lies_between_its_whole_neighbours():
     assert all(np.isfinite(x).all() for x in m)
 
 
-def _simulate_linear(model, k, gains, d, n=3000, corrected=False):
-    """max |y| of the linear loop with d extra samples of delay, kicked by an initial error."""
-    a1, a2, a3, *_ = margins.coefficients(model, corrected)
-    y = np.zeros(n + 4)
-    u = np.zeros(n + d + 1)
-    e = np.zeros(n)
-    for j in range(n):
-        e[j] = (1.0 if j == 0 else 0.0) - y[j + 3]
-        u[j + d] = pid_lfilter(gains, e[:j + 1])[-1]
-        y[j + 4] = -a1 * y[j + 3] - a2 * y[j + 2] - a3 * y[j + 1] + k * u[j]
-    return np.abs(y[-300:]).max()
+def reference_loop(model, A_r, gains, corrected):
+    """The python-control loop of support/margins_reference.py at the holding point, from
+    Table 1 and the cubic of eq. (10) solved here: u* the root in [-12, 12] V nearest 0
+    whose slope k = r1 + 2 r2 u + 3 r3 u^2 is negative."""
+    a1, a2, a3, r1, r2, r3 = TABLE1[model]
+    if corrected:
+        a3 = -(1.0 + a1 + a2)
+    roots = np.polynomial.Polynomial([-(1 + a1 + a2 + a3) * A_r, r1, r2, r3]).roots()
+    held = [(abs(u.real), u.real) for u in roots if abs(u.imag) < 1e-9 and abs(u.real) <= 12.0
+            and r1 + 2 * r2 * u.real + 3 * r3 * u.real**2 < 0]
+    u = min(held)[1]
+    k = r1 + 2 * r2 * u + 3 * r3 * u * u
+    return u, k, mr.loop((a1, a2, a3), k, gains)
 
 
 @pytest.mark.parametrize("model,A_r,corrected", [(0, 30.0, False), (2, 50.0, True), (3, 20.0, False)])
-def test_margins_agree_with_python_control_and_a_delayed_simulation(model, A_r, corrected):
+def test_margins_agree_with_an_independent_python_control_loop(model, A_r, corrected):
+    u_ref, k_ref, L = reference_loop(model, A_r, GAINS, corrected)
     u_star, k = margins.operating_point(model, A_r, corrected)
-    a1, a2, a3, r1, r2, r3 = margins.coefficients(model, corrected)
-    assert abs(r1 * u_star + r2 * u_star**2 + r3 * u_star**3 - (1 + a1 + a2 + a3) * A_r) < 1e-9
+    assert (u_star, k) == pytest.approx((u_ref, k_ref), rel=1e-9)
+    up, lo, dm = mr.margins(L)
+    assert mr.stable(L) and np.isfinite(up) and np.isfinite(dm)
     m = margins.margins(model, A_r, GAINS[None], corrected)
-    gm_db, dm, stable = margins.control_margins(model, A_r, GAINS, corrected)
-    assert stable == bool(m["stable"][0]) is True
-    assert dm == pytest.approx(m["dm"][0], rel=2e-2)  # the numpy grid interpolates linearly
-    # the delay margin in samples: a sample less than the margin decays, enough more diverges
-    d = int(np.floor(m["dm"][0] / TS))
-    assert _simulate_linear(model, k, GAINS, max(d - 1, 0), corrected=corrected) < 1e-2
-    assert _simulate_linear(model, k, GAINS, d + 2, corrected=corrected) > 1.0
+    assert bool(m["stable"][0]) is True
+    # the numpy grid (400 points, interpolated linearly) finds the crossovers to within
+    # 0.1 % in gain and 0.8 % in delay on these points
+    assert m["gm_up"][0] == pytest.approx(up, rel=5e-3)
+    assert m["gm_lo"][0] == pytest.approx(lo, rel=5e-3) if lo > 0 else m["gm_lo"][0] == 0.0
+    assert m["dm"][0] == pytest.approx(dm, rel=2e-2)
+    gm_db, dm_ct, stable = margins.control_margins(model, A_r, GAINS, corrected)  # the reports' numbers
+    assert stable is True and dm_ct == pytest.approx(dm, rel=1e-6)
+    assert gm_db == pytest.approx(min(20 * np.log10(up), -20 * np.log10(lo) if lo > 0 else np.inf), abs=1e-4)
+    # the margins bracket the closed loop's poles: 1 % inside a gain margin stable, 1 % past
+    # it not; the whole samples of delay below the delay margin stable, the next one not
+    for g in (up, lo) if lo > 0 else (up,):
+        assert mr.stable(L * (0.99 if g > 1 else 1.01) * g) and not mr.stable(L * (1.01 if g > 1 else 0.99) * g)
+    d = int(np.floor(dm / TS))
+    assert mr.stable(mr.delayed(L, d)) and not mr.stable(mr.delayed(L, d + 1))
 
 
 def test_infeasible_point_has_no_operating_point():
