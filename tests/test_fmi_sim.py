@@ -5,17 +5,20 @@ DefaultExperiment stop time, and the same input signals fmpy is given.
 Where it runs, its CSV is compared with fmpy's `simulate_fmu` on the same inputs: every
 output at every step bit for bit (fmi-sim writes shortest round-trip decimals, so the
 CSV carries the exact doubles). Where it refuses to load an FMU, the test checks that the
-refusal is fmi-sim's: our modelDescription passes the FMI XSD (fmpy validate) and the
-error is its XML reader's, and records its message."""
+refusal is fmi-sim's: its message is its XML reader's `Error: unknown field "X" in element
+"Y"`, our modelDescription has the attribute X on Y, and it passes the FMI XSD (fmpy
+validate); then it records the message. Any other failure fails the test."""
 import csv
 import re
 import shutil
 import subprocess
+import zipfile
 
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
+from lxml import etree
 
 from support.compat.record import record
 from support.fmu_harness import OK, Fmu, all_fmus
@@ -55,6 +58,23 @@ def _read_csv(path):
     return head, np.array([[flags[x] if x in flags else float(x) for x in r] for r in rows[1:] if r], dtype=float)
 
 
+# How fmi-sim 0.7.0's modelDescription reader rejects an attribute it does not know, e.g.
+# `Error: unknown field "A" in element "BaseUnit"` or `... in element "FmiFloat64"` (its
+# type for the XML element Float64).
+REJECTED = re.compile(r'^Error: unknown field "(\w+)" in element "(\w+)"$')
+
+
+def _rejected_attribute(msg):
+    m = REJECTED.match(msg)
+    return (m[1], m[2].removeprefix("Fmi")) if m else (None, None)
+
+
+def _has_attribute(path, element, attribute):
+    with zipfile.ZipFile(path) as z:
+        root = etree.fromstring(z.read("modelDescription.xml"))
+    return any(e.get(attribute) is not None for e in root.iter(element))
+
+
 def _first_error(text):
     lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
     err = next((ln for ln in lines if re.search(r"error", ln, re.I)), lines[-1] if lines else "")
@@ -78,11 +98,14 @@ def test_fmi_sim_runs_the_fmu_like_fmpy_or_names_its_own_limitation(path, tmp_pa
     out = r.stdout + r.stderr
 
     if r.returncode != 0 or not outfile.exists():
-        # Refused: that is fmi-sim's limitation only if our XML is valid per the FMI schema.
+        # Refused: that is fmi-sim's limitation only if its reader names an attribute our XML
+        # really has on that element, and our XML is valid per the FMI schema.
         assert validate_fmu(str(path)) == [], "fmi-sim refused an FMU whose XML is not valid either"
         msg = _first_error(out)
-        assert re.search(r"xml|parse|attribute|unknown|deserial|schema", out, re.I), \
-            f"fmi-sim failed, not in its XML reader (so maybe ours):\n{out}"
+        field, element = _rejected_attribute(msg)
+        assert field, f"fmi-sim failed, not on an attribute its XML reader does not know (so maybe ours):\n{out}"
+        assert _has_attribute(path, element, field), \
+            f"fmi-sim names {field!r} on {element!r}, which our modelDescription does not have:\n{out}"
         record(TOOL, md.modelName, version, False, f"refuses to load the FMU: `{msg}`",
                limitation=f"its FMI {version} modelDescription reader rejects XML valid per the FMI {version} XSD")
         return
