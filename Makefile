@@ -63,4 +63,4 @@ clean:
 
 # Parts of the build that live with their sources (e.g. c_src/hil/hil.mk) add
 # their own targets and prerequisites here.
--include $(wildcard c_src/*/*.mk)
+-include $(wildcard c_src/*/*.mk tests/*/*.mk)

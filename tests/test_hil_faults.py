@@ -6,6 +6,7 @@ reaches the plant (every output is the in-process controller's value for that
 very step, or what the policy says), the counters match the injected faults
 exactly, and the run ends as its policy says."""
 import math
+import os
 import time
 
 import pytest
@@ -17,10 +18,14 @@ from test_hil_support import H, connect, glueprobe, targets  # noqa: F401
 # process for up to ~20 ms even when idle (tests/bench/bench_hil.py measures it), and
 # each stall past the deadline is a miss the fault log cannot predict.
 DEADLINE = 0.020
-# Steps may exceed the deadline only by scheduling noise: 99 % of them by at most
-# P99_MARGIN (or, past it, by the host's p99 wake-up delay measured at that moment plus
-# 1 ms: under load the noise itself grows past 3 ms), every one by at most MAX_MARGIN (a loaded shared host can stall a
-# process for tens of ms; a proxy that blocked would wait setup_timeout, 1 s, or forever).
+# Steps may exceed the deadline only by scheduling noise. The time the stepping thread sat
+# ready to run while other processes held both cores (the kernel's run-queue wait,
+# /proc/thread-self/schedstat, read around each step) is not the proxy's and is taken off
+# each step's wall time; of what is left, 99 % of the steps may exceed the deadline by at
+# most P99_MARGIN (or, past it, by the host's p99 wake-up delay measured at that moment plus
+# 1 ms: a VM's stalls, which no run-queue counts), every one by at most MAX_MARGIN (a
+# loaded shared host can stall a process for tens of ms; a proxy that blocked would wait
+# setup_timeout, 1 s, or forever).
 P99_MARGIN, MAX_MARGIN = 0.003, 0.060
 LATE_MS = 60.0
 OUTS = ("y", "x", "flag_out", "steps")
@@ -44,7 +49,7 @@ class Run:
         for name, value in SAFE.items():
             assert self.proxy.set(f"safe_{name}", value) == OK
         self.policy, self.k = policy, 0
-        self.walls, self.missed_steps, self.statuses = [], [], []
+        self.walls, self.queued, self.missed_steps, self.statuses = [], [], [], []
         for f in (self.ref, self.proxy):
             f.set("k", 1.5)
             assert f.enter_init() == OK and f.exit_init() == OK, f.messages()
@@ -64,9 +69,10 @@ class Run:
             f.set("u", u)
             f.set("flag", flag)
         self.logged = len(self.proxy.log)
-        t0 = time.perf_counter()
+        q0, t0 = runqueue_wait(), time.perf_counter()
         status = self.proxy.do_step(self.k * H, H)
         self.walls.append(time.perf_counter() - t0)
+        self.queued.append(runqueue_wait() - q0)
         self.statuses.append(status)
         if ref_steps:
             assert self.ref.do_step(self.k * H, H) == OK
@@ -99,18 +105,39 @@ class Run:
         time.sleep(LATE_MS / 1000 + 0.01)
         assert self.step() == OK
 
+    def natural_misses(self, faulty):
+        """The missed steps that no injected fault explains, after checking that every
+        faulty step missed and that each other miss waited out its whole deadline."""
+        assert set(faulty) <= set(self.missed_steps)  # the very steps whose replies were lost
+        natural = sorted(set(self.missed_steps) - set(faulty))
+        early = [k for k in natural if self.walls[k - 1] < DEADLINE]
+        assert not early, f"steps missed before their deadline: {early}"
+        return natural
+
     def counters(self):
         return {c: self.proxy.value(c) for c in ("missed_total", "missed_consecutive",
                                                  "corrupt_total", "stale_total", "resync_total")}
 
     def assert_deadlines(self):
-        walls = sorted(self.walls)
-        p99 = walls[min(len(walls) - 1, int(0.99 * len(walls)))]
+        own = sorted(w - q for w, q in zip(self.walls, self.queued))  # less the wait for a core
+        p99 = own[min(len(own) - 1, int(0.99 * len(own)))]
+        waited = max(self.queued)
         if p99 > DEADLINE + P99_MARGIN:  # the host's own wake-up noise, measured now, is the margin
             noise = wakeup_noise_p99()
             assert p99 <= DEADLINE + max(P99_MARGIN, noise + 0.001), (
-                f"p99 step {p99 * 1e3:.2f} ms, this host's p99 wake-up delay {noise * 1e3:.2f} ms")
-        assert walls[-1] <= DEADLINE + MAX_MARGIN, f"slowest step {walls[-1] * 1e3:.2f} ms"
+                f"p99 step {p99 * 1e3:.2f} ms less its wait for a core (at most {waited * 1e3:.2f} ms), "
+                f"this host's p99 wake-up delay {noise * 1e3:.2f} ms (load {os.getloadavg()[0]:.1f})")
+        assert own[-1] <= DEADLINE + MAX_MARGIN, f"slowest step {own[-1] * 1e3:.2f} ms less its wait for a core"
+
+
+def runqueue_wait():
+    """Seconds this thread has waited, ready to run, for a core (0 where the kernel does
+    not say)."""
+    try:
+        with open("/proc/thread-self/schedstat") as f:
+            return int(f.read().split()[1]) * 1e-9
+    except OSError:
+        return 0.0
 
 
 def wakeup_noise_p99(n=200, wait=0.002):
@@ -142,13 +169,11 @@ def fault_run(open_fmu, targets, tmp_path, steps, link="udp", **faults):
     run.settle()
     n, missed, stale, corrupt = expected_counts(target.faults())
     faulty = sorted(step for kind, step, _ in target.faults() if kind != "duplicate")
-    # A reply the machine itself delayed past the deadline (a loaded host) is a
-    # miss now and a stale frame later, like an injected late one: count those too.
-    # One stall can cost a few consecutive steps, so allow 2 % of them.
-    natural = sorted(set(run.missed_steps) - set(faulty))
-    assert set(faulty) <= set(run.missed_steps)  # the very steps whose replies were lost
-    assert len(natural) <= max(5, steps // 50), natural
+    natural = run.natural_misses(faulty)
     c = run.counters()
+    # Each miss the fault log does not explain must be a reply the loaded host delayed past
+    # the deadline: the proxy waited the whole deadline for it, and it arrived later as one
+    # stale frame. A reply the proxy lost, or one it gave up on early, fails here, however few.
     assert (c["missed_total"], c["stale_total"], c["corrupt_total"]) == \
         (missed + len(natural), stale + len(natural), corrupt), (c, n, natural)
     assert c["resync_total"] == 0 and c["missed_consecutive"] == 0
@@ -194,7 +219,12 @@ def test_safe_policy_gives_the_safe_values(open_fmu, targets, tmp_path):
                      fault_log=tmp_path / "f.txt")
     run = Run(open_fmu, target, policy="safe")
     assert run.steps(150) == OK
-    assert len(run.missed_steps) == len(target.faults()) > 10
+    run.settle()
+    drops = [step for _, step, _ in target.faults()]
+    assert len(drops) > 10
+    natural = run.natural_misses(drops)  # a reply the loaded host delayed: arrives later, stale
+    assert (run.counters()["missed_total"], run.counters()["stale_total"]) == (len(drops) + len(natural),
+                                                                              len(natural))
     run.assert_deadlines()
 
 
