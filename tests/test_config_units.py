@@ -35,7 +35,10 @@ def test_different_dimensions_have_no_suggestion():
 
 def test_settings_convert_from_display_units_and_units_of_the_same_dimension():
     assert convert_to_unit(90.0, "deg", "rad", A) == pytest.approx(math.pi / 2)
-    assert convert_to_unit(180.0, "deg", "rad", {**A, **{"deg": B["deg"]}}) == pytest.approx(math.pi)
+    # a unit of the same dimension that is not one of the variable's display units: through
+    # the SI factors and offsets of both (rad has no display units in B)
+    assert convert_to_unit(180.0, "deg", "rad", B) == pytest.approx(math.pi, rel=1e-15)
+    assert convert_to_unit(25.0, "degC", "K", {**B, "degC": A["degC"]}) == pytest.approx(298.15, rel=1e-15)
     assert convert_to_unit(1.5, None, "rad", A) == 1.5
     with pytest.raises(ValueError, match="rad, deg"):
         convert_to_unit(1.0, "V", "rad", A)
