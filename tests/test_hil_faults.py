@@ -28,6 +28,7 @@ DEADLINE = 0.020
 # setup_timeout, 1 s, or forever).
 P99_MARGIN, MAX_MARGIN = 0.003, 0.060
 LATE_MS = 60.0
+TARGET_WATCHDOG = 0.1  # hil-target's default --watchdog, s
 OUTS = ("y", "x", "flag_out", "steps")
 SAFE = {"y": -0.75, "x": 0.5, "flag_out": True, "steps": 7}
 
@@ -48,7 +49,7 @@ class Run:
         connect(self.proxy, target, deadline=DEADLINE, on_miss=policy, **params)
         for name, value in SAFE.items():
             assert self.proxy.set(f"safe_{name}", value) == OK
-        self.policy, self.k = policy, 0
+        self.policy, self.k, self.sent = policy, 0, math.inf
         self.walls, self.queued, self.missed_steps, self.statuses = [], [], [], []
         for f in (self.ref, self.proxy):
             f.set("k", 1.5)
@@ -70,6 +71,7 @@ class Run:
             f.set("flag", flag)
         self.logged = len(self.proxy.log)
         q0, t0 = runqueue_wait(), time.perf_counter()
+        self.gap, self.sent = t0 - self.sent, t0
         status = self.proxy.do_step(self.k * H, H)
         self.walls.append(time.perf_counter() - t0)
         self.queued.append(runqueue_wait() - q0)
@@ -83,7 +85,7 @@ class Run:
         warned = len(self.proxy.log) > self.logged
         self.logged = len(self.proxy.log)
         if self.proxy.value("link_ok"):
-            assert status == OK and not warned, self.proxy.messages()[-1:]
+            assert status == OK and (not warned or self.master_went_silent()), self.proxy.messages()[-1:]
             assert shown == [self.ref.value(o) for o in OUTS], f"step {self.k}: not this step's value"
         else:
             assert status == OK and warned  # fmpy shows a Warning as OK; the message is there
@@ -104,6 +106,11 @@ class Run:
         """Let late replies arrive, then one clean exchange counts them."""
         time.sleep(LATE_MS / 1000 + 0.01)
         assert self.step() == OK
+
+    def master_went_silent(self):
+        """A watchdog trip the host caused: it kept the master from sending for at least half
+        the target's watchdog timeout (the rest can be the target's own delay in reading)."""
+        return "watchdog tripped" in self.proxy.messages()[-1] and self.gap >= TARGET_WATCHDOG / 2
 
     def natural_misses(self, faulty):
         """The missed steps that no injected fault explains, after checking that every
