@@ -98,7 +98,7 @@ def build(fault, dest, env, log):
         with log.open("a") as f:
             f.write(f"$ make {target}\n")
             f.flush()
-            rc = subprocess.run(["make", "--no-print-directory", target], cwd=dest, env=env, stdout=f,
+            rc = subprocess.run(["make", "--no-print-directory", "-o", ".venv/.installed", target], cwd=dest, env=env, stdout=f,
                                 stderr=subprocess.STDOUT).returncode
         if rc != 0:
             return f"make {target} failed (exit {rc})"
