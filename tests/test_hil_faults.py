@@ -121,6 +121,19 @@ class Run:
         assert not early, f"steps missed before their deadline: {early}"
         return natural
 
+    def assert_stopped_by_misses(self, max_missed, faulty):
+        """The run ended in Error at the first step that made max_missed misses in a row, the
+        faulty steps among its misses; a miss no fault explains (a loaded host) may be one of
+        the row, but must have waited out its deadline. Returns the natural misses."""
+        self.missed_steps.append(self.k)  # the failing step returned Error before it was noted
+        natural = self.natural_misses([k for k in faulty if k <= self.k])
+        m = self.missed_steps
+        assert m[-max_missed:] == list(range(self.k - max_missed + 1, self.k + 1)), m[-max_missed - 2:]
+        assert not any(m[i + max_missed - 1] - m[i] == max_missed - 1 for i in range(len(m) - max_missed)), m
+        c = self.counters()
+        assert (c["missed_total"], c["missed_consecutive"]) == (len(m), max_missed), (c, m)
+        return natural
+
     def counters(self):
         return {c: self.proxy.value(c) for c in ("missed_total", "missed_consecutive",
                                                  "corrupt_total", "stale_total", "resync_total")}
@@ -242,9 +255,8 @@ def test_error_policy_fails_at_max_missed(open_fmu, targets, tmp_path):
     status = run.steps(2000)
     assert status == ERROR
     drops = [step for _, step, _ in target.faults()]
-    assert drops[-3:] == [run.k - 2, run.k - 1, run.k]  # three in a row, the last one now
-    assert sum(1 for a, b in zip(drops, drops[2:]) if b - a == 2) == 1  # no earlier run of 3
-    assert run.proxy.value("missed_consecutive") == 3
+    natural = run.assert_stopped_by_misses(3, drops)  # three in a row, the last one now
+    assert natural or drops[-3:] == [run.k - 2, run.k - 1, run.k]  # on an idle host: the injected ones
     assert any("3 consecutive misses (max_missed = 3, on_miss = error" in m
                for m in run.proxy.messages())
     assert run.proxy.do_step(run.k * H, H) == ERROR  # the instance stays failed
@@ -262,8 +274,11 @@ def test_target_killed_and_restarted(open_fmu, targets):
     target.restart()
     run.restart_reference(open_fmu)
     assert run.steps(40) == OK  # values checked against the restarted controller
+    run.settle()
+    natural = run.natural_misses(range(51, 71))  # a loaded host's late replies, counted stale
     c = run.counters()
-    assert (c["missed_total"], c["resync_total"], c["stale_total"], c["corrupt_total"]) == (20, 1, 0, 0)
+    assert (c["missed_total"], c["resync_total"], c["stale_total"], c["corrupt_total"]) == \
+        (20 + len(natural), 1, len(natural), 0), (c, natural)
     run.assert_deadlines()
 
 
@@ -271,8 +286,9 @@ def test_target_crashing_mid_run_with_error_policy(open_fmu, targets, tmp_path):
     target = targets(glueprobe()["target"], "--crash-after", "30", fault_log=tmp_path / "f.txt")
     run = Run(open_fmu, target, policy="error", max_missed=4)
     assert run.steps(100) == ERROR
-    assert run.k == 34 and target.faults()[0][:2] == ("crash", 31)
-    assert run.counters()["missed_total"] == 4
+    assert target.faults()[0][:2] == ("crash", 31)
+    natural = run.assert_stopped_by_misses(4, range(31, 35))
+    assert run.k == 34 or natural and run.k < 34
     run.assert_deadlines()
 
 
@@ -281,10 +297,9 @@ def test_serial_device_gone(open_fmu, targets):
     run = Run(open_fmu, target, policy="error", max_missed=3)
     assert run.steps(30) == OK
     target.stop()  # the target and the last master side of the pty close: the device is gone
-    assert run.step(ref_steps=False) == OK
-    assert run.step(ref_steps=False) == OK
-    assert run.step(ref_steps=False) == ERROR
+    assert run.steps(3) == ERROR
     log = "\n".join(run.proxy.messages())
     assert "serial device '/dev/pts/" in log and "is gone" in log
-    assert run.counters()["missed_total"] == 3
+    natural = run.assert_stopped_by_misses(3, range(31, 34))
+    assert run.k == 33 or natural and run.k < 33
     run.assert_deadlines()

@@ -94,14 +94,16 @@ def run_tests(dest, tests, env, log, junit):
 
 
 def build(fault, dest, env, log):
-    for target in fault.get("build", []):
+    """The fault's build commands, in the scratch copy ($PY: the project's Python)."""
+    env = dict(env, PY=str(ROOT / ".venv" / "bin" / "python"))
+    for command in fault.get("build", []):
         with log.open("a") as f:
-            f.write(f"$ make {target}\n")
+            f.write(f"$ {command}\n")
             f.flush()
-            rc = subprocess.run(["make", "--no-print-directory", "-o", ".venv/.installed", target], cwd=dest, env=env, stdout=f,
+            rc = subprocess.run(["bash", "-c", command], cwd=dest, env=env, stdout=f,
                                 stderr=subprocess.STDOUT).returncode
         if rc != 0:
-            return f"make {target} failed (exit {rc})"
+            return f"`{command}` failed (exit {rc})"
     return None
 
 
