@@ -272,7 +272,11 @@ def test_target_killed_and_restarted(open_fmu, targets):
         assert run.step(ref_steps=False) == OK
     assert any("nobody listens at udp 127.0.0.1" in m for m in run.proxy.messages())
     target.restart()
-    run.restart_reference(open_fmu)
+    for _ in range(5):  # a loaded host can delay the resync past the deadline: then the next step's
+        run.restart_reference(open_fmu)  # resync starts the target's controller, and the reference too
+        assert run.step() == OK
+        if run.missed_steps[-1] != run.k:
+            break
     assert run.steps(40) == OK  # values checked against the restarted controller
     run.settle()
     natural = run.natural_misses(range(51, 71))  # a loaded host's late replies, counted stale
