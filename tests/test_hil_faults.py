@@ -189,13 +189,18 @@ def fault_run(open_fmu, targets, tmp_path, steps, link="udp", **faults):
     run.settle()
     n, missed, stale, corrupt = expected_counts(target.faults())
     faulty = sorted(step for kind, step, _ in target.faults() if kind != "duplicate")
-    natural = run.natural_misses(faulty)
+    # A late reply leaves LATE_MS after its request: a proxy the host held up for longer than
+    # that (its step lasted more than LATE_MS) finds it waiting and takes it, a valid reply
+    # to that very request (Run.step checked its values).
+    taken = sorted(step for kind, step, _ in target.faults() if kind == "late" and step not in run.missed_steps
+                   and run.walls[step - 1] >= LATE_MS / 1000)
+    natural = run.natural_misses([k for k in faulty if k not in taken])
     c = run.counters()
     # Each miss the fault log does not explain must be a reply the loaded host delayed past
     # the deadline: the proxy waited the whole deadline for it, and it arrived later as one
     # stale frame. A reply the proxy lost, or one it gave up on early, fails here, however few.
     assert (c["missed_total"], c["stale_total"], c["corrupt_total"]) == \
-        (missed + len(natural), stale + len(natural), corrupt), (c, n, natural)
+        (missed - len(taken) + len(natural), stale - len(taken) + len(natural), corrupt), (c, n, natural, taken)
     assert c["resync_total"] == 0 and c["missed_consecutive"] == 0
     run.assert_deadlines()
     return n
