@@ -18,13 +18,13 @@ from test_hil_support import H, connect, glueprobe, targets  # noqa: F401
 # process for up to ~20 ms even when idle (tests/bench/bench_hil.py measures it), and
 # each stall past the deadline is a miss the fault log cannot predict.
 DEADLINE = 0.020
-# Steps may exceed the deadline only by scheduling noise. The time the stepping thread sat
-# ready to run while other processes held both cores (the kernel's run-queue wait,
-# /proc/thread-self/schedstat, read around each step) is not the proxy's and is taken off
-# each step's wall time; of what is left, 99 % of the steps may exceed the deadline by at
-# most P99_MARGIN (or, past it, by the host's p99 wake-up delay measured at that moment plus
-# 1 ms: a VM's stalls, which no run-queue counts), every one by at most MAX_MARGIN (a
-# loaded shared host can stall a process for tens of ms; a proxy that blocked would wait
+# Steps may exceed the deadline only by scheduling noise. What the host takes is not the
+# proxy's and comes off each step's wall time: the stepping thread's wait for a core while
+# other processes hold both (the kernel's run-queue wait, /proc/thread-self/schedstat) and
+# the CPU time the hypervisor stole from this VM during the step (/proc/stat; 100 ms
+# stalls were measured under load). Of what is left, 99 % of the steps may exceed the
+# deadline by at most P99_MARGIN (or, past it, by the host's p99 wake-up delay measured at
+# that moment plus 1 ms), every one by at most MAX_MARGIN (a proxy that blocked would wait
 # setup_timeout, 1 s, or forever).
 P99_MARGIN, MAX_MARGIN = 0.003, 0.060
 LATE_MS = 60.0
@@ -50,7 +50,7 @@ class Run:
         for name, value in SAFE.items():
             assert self.proxy.set(f"safe_{name}", value) == OK
         self.policy, self.k, self.sent = policy, 0, math.inf
-        self.walls, self.queued, self.missed_steps, self.statuses = [], [], [], []
+        self.walls, self.queued, self.stolen, self.missed_steps, self.statuses = [], [], [], [], []
         for f in (self.ref, self.proxy):
             f.set("k", 1.5)
             assert f.enter_init() == OK and f.exit_init() == OK, f.messages()
@@ -70,11 +70,13 @@ class Run:
             f.set("u", u)
             f.set("flag", flag)
         self.logged = len(self.proxy.log)
+        s0 = stolen()
         q0, t0 = runqueue_wait(), time.perf_counter()
         self.gap, self.sent = t0 - self.sent, t0
         status = self.proxy.do_step(self.k * H, H)
         self.walls.append(time.perf_counter() - t0)
         self.queued.append(runqueue_wait() - q0)
+        self.stolen.append(stolen() - s0)
         self.statuses.append(status)
         if ref_steps:
             assert self.ref.do_step(self.k * H, H) == OK
@@ -139,7 +141,7 @@ class Run:
                                                  "corrupt_total", "stale_total", "resync_total")}
 
     def assert_deadlines(self):
-        own = sorted(w - q for w, q in zip(self.walls, self.queued))  # less the wait for a core
+        own = sorted(self.own_times())
         p99 = own[min(len(own) - 1, int(0.99 * len(own)))]
         waited = max(self.queued)
         if p99 > DEADLINE + P99_MARGIN:  # the host's own wake-up noise, measured now, is the margin
@@ -147,7 +149,22 @@ class Run:
             assert p99 <= DEADLINE + max(P99_MARGIN, noise + 0.001), (
                 f"p99 step {p99 * 1e3:.2f} ms less its wait for a core (at most {waited * 1e3:.2f} ms), "
                 f"this host's p99 wake-up delay {noise * 1e3:.2f} ms (load {os.getloadavg()[0]:.1f})")
-        assert own[-1] <= DEADLINE + MAX_MARGIN, f"slowest step {own[-1] * 1e3:.2f} ms less its wait for a core"
+        k = max(range(len(self.walls)), key=self.own_times().__getitem__)
+        assert own[-1] <= DEADLINE + MAX_MARGIN, (
+            f"slowest step {own[-1] * 1e3:.2f} ms less its wait for a core ({self.queued[k] * 1e3:.2f} ms) and "
+            f"the hypervisor's steal ({self.stolen[k] * 1e3:.0f} ms): step {k + 1}, "
+            f"{'missed' if k + 1 in self.missed_steps else 'answered'}")
+
+    def own_times(self):
+        """Each step's wall time less what the host took: the stepping thread's wait for a
+        core, and the CPU time the hypervisor stole from the VM during the step."""
+        return [w - q - st for w, q, st in zip(self.walls, self.queued, self.stolen)]
+
+
+def stolen():
+    """CPU time the hypervisor took from this VM's CPUs, summed over them (s)."""
+    with open("/proc/stat") as f:
+        return int(f.readline().split()[8]) / os.sysconf("SC_CLK_TCK")
 
 
 def runqueue_wait():
