@@ -105,9 +105,15 @@ class Run:
         return OK
 
     def settle(self):
-        """Let late replies arrive, then one clean exchange counts them."""
-        time.sleep(LATE_MS / 1000 + 0.01)
-        assert self.step() == OK
+        """Let late replies arrive, then an exchange counts them: at least two rounds of a
+        pause (shorter than the target's watchdog) and a step, until a step is answered, so
+        that a reply a loaded host delayed by more than one pause is counted too."""
+        for rounds in range(10):
+            time.sleep(LATE_MS / 1000 + 0.01)
+            assert self.step() == OK
+            if rounds >= 1 and self.missed_steps[-1:] != [self.k]:
+                return
+        raise AssertionError(f"no step answered in 10 rounds after the run: {self.counters()}")
 
     def master_went_silent(self):
         """A watchdog trip the host caused: it kept the master from sending for at least half
