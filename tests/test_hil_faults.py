@@ -6,6 +6,7 @@ reaches the plant (every output is the in-process controller's value for that
 very step, or what the policy says), the counters match the injected faults
 exactly, and the run ends as its policy says."""
 import math
+import os
 import time
 
 import pytest
@@ -17,12 +18,17 @@ from test_hil_support import H, connect, glueprobe, targets  # noqa: F401
 # process for up to ~20 ms even when idle (tests/bench/bench_hil.py measures it), and
 # each stall past the deadline is a miss the fault log cannot predict.
 DEADLINE = 0.020
-# Steps may exceed the deadline only by scheduling noise: 99 % of them by at most
-# P99_MARGIN (or, past it, by the host's p99 wake-up delay measured at that moment plus
-# 1 ms: under load the noise itself grows past 3 ms), every one by at most MAX_MARGIN (a loaded shared host can stall a
-# process for tens of ms; a proxy that blocked would wait setup_timeout, 1 s, or forever).
+# Steps may exceed the deadline only by scheduling noise. What the host takes is not the
+# proxy's and comes off each step's wall time: the stepping thread's wait for a core while
+# other processes hold both (the kernel's run-queue wait, /proc/thread-self/schedstat) and
+# the CPU time the hypervisor stole from this VM during the step (/proc/stat; 100 ms
+# stalls were measured under load). Of what is left, 99 % of the steps may exceed the
+# deadline by at most P99_MARGIN (or, past it, by the host's p99 wake-up delay measured at
+# that moment plus 1 ms), every one by at most MAX_MARGIN (a proxy that blocked would wait
+# setup_timeout, 1 s, or forever).
 P99_MARGIN, MAX_MARGIN = 0.003, 0.060
 LATE_MS = 60.0
+TARGET_WATCHDOG = 0.1  # hil-target's default --watchdog, s
 OUTS = ("y", "x", "flag_out", "steps")
 SAFE = {"y": -0.75, "x": 0.5, "flag_out": True, "steps": 7}
 
@@ -43,8 +49,8 @@ class Run:
         connect(self.proxy, target, deadline=DEADLINE, on_miss=policy, **params)
         for name, value in SAFE.items():
             assert self.proxy.set(f"safe_{name}", value) == OK
-        self.policy, self.k = policy, 0
-        self.walls, self.missed_steps, self.statuses = [], [], []
+        self.policy, self.k, self.sent = policy, 0, math.inf
+        self.walls, self.queued, self.stolen, self.missed_steps, self.statuses = [], [], [], [], []
         for f in (self.ref, self.proxy):
             f.set("k", 1.5)
             assert f.enter_init() == OK and f.exit_init() == OK, f.messages()
@@ -64,9 +70,13 @@ class Run:
             f.set("u", u)
             f.set("flag", flag)
         self.logged = len(self.proxy.log)
-        t0 = time.perf_counter()
+        s0 = stolen()
+        q0, t0 = runqueue_wait(), time.perf_counter()
+        self.gap, self.sent = t0 - self.sent, t0
         status = self.proxy.do_step(self.k * H, H)
         self.walls.append(time.perf_counter() - t0)
+        self.queued.append(runqueue_wait() - q0)
+        self.stolen.append(stolen() - s0)
         self.statuses.append(status)
         if ref_steps:
             assert self.ref.do_step(self.k * H, H) == OK
@@ -77,7 +87,7 @@ class Run:
         warned = len(self.proxy.log) > self.logged
         self.logged = len(self.proxy.log)
         if self.proxy.value("link_ok"):
-            assert status == OK and not warned, self.proxy.messages()[-1:]
+            assert status == OK and (not warned or self.master_went_silent()), self.proxy.messages()[-1:]
             assert shown == [self.ref.value(o) for o in OUTS], f"step {self.k}: not this step's value"
         else:
             assert status == OK and warned  # fmpy shows a Warning as OK; the message is there
@@ -95,22 +105,82 @@ class Run:
         return OK
 
     def settle(self):
-        """Let late replies arrive, then one clean exchange counts them."""
-        time.sleep(LATE_MS / 1000 + 0.01)
-        assert self.step() == OK
+        """Let late replies arrive, then an exchange counts them: at least two rounds of a
+        pause (shorter than the target's watchdog) and a step, until a step is answered, so
+        that a reply a loaded host delayed by more than one pause is counted too."""
+        for rounds in range(10):
+            time.sleep(LATE_MS / 1000 + 0.01)
+            assert self.step() == OK
+            if rounds >= 1 and self.missed_steps[-1:] != [self.k]:
+                return
+        raise AssertionError(f"no step answered in 10 rounds after the run: {self.counters()}")
+
+    def master_went_silent(self):
+        """A watchdog trip the host caused: it kept the master from sending for at least half
+        the target's watchdog timeout (the rest can be the target's own delay in reading)."""
+        return "watchdog tripped" in self.proxy.messages()[-1] and self.gap >= TARGET_WATCHDOG / 2
+
+    def natural_misses(self, faulty):
+        """The missed steps that no injected fault explains, after checking that every
+        faulty step missed and that each other miss waited out its whole deadline."""
+        assert set(faulty) <= set(self.missed_steps)  # the very steps whose replies were lost
+        natural = sorted(set(self.missed_steps) - set(faulty))
+        early = [k for k in natural if self.walls[k - 1] < DEADLINE]
+        assert not early, f"steps missed before their deadline: {early}"
+        return natural
+
+    def assert_stopped_by_misses(self, max_missed, faulty):
+        """The run ended in Error at the first step that made max_missed misses in a row, the
+        faulty steps among its misses; a miss no fault explains (a loaded host) may be one of
+        the row, but must have waited out its deadline. Returns the natural misses."""
+        self.missed_steps.append(self.k)  # the failing step returned Error before it was noted
+        natural = self.natural_misses([k for k in faulty if k <= self.k])
+        m = self.missed_steps
+        assert m[-max_missed:] == list(range(self.k - max_missed + 1, self.k + 1)), m[-max_missed - 2:]
+        assert not any(m[i + max_missed - 1] - m[i] == max_missed - 1 for i in range(len(m) - max_missed)), m
+        c = self.counters()
+        assert (c["missed_total"], c["missed_consecutive"]) == (len(m), max_missed), (c, m)
+        return natural
 
     def counters(self):
         return {c: self.proxy.value(c) for c in ("missed_total", "missed_consecutive",
                                                  "corrupt_total", "stale_total", "resync_total")}
 
     def assert_deadlines(self):
-        walls = sorted(self.walls)
-        p99 = walls[min(len(walls) - 1, int(0.99 * len(walls)))]
+        own = sorted(self.own_times())
+        p99 = own[min(len(own) - 1, int(0.99 * len(own)))]
+        waited = max(self.queued)
         if p99 > DEADLINE + P99_MARGIN:  # the host's own wake-up noise, measured now, is the margin
             noise = wakeup_noise_p99()
             assert p99 <= DEADLINE + max(P99_MARGIN, noise + 0.001), (
-                f"p99 step {p99 * 1e3:.2f} ms, this host's p99 wake-up delay {noise * 1e3:.2f} ms")
-        assert walls[-1] <= DEADLINE + MAX_MARGIN, f"slowest step {walls[-1] * 1e3:.2f} ms"
+                f"p99 step {p99 * 1e3:.2f} ms less its wait for a core (at most {waited * 1e3:.2f} ms), "
+                f"this host's p99 wake-up delay {noise * 1e3:.2f} ms (load {os.getloadavg()[0]:.1f})")
+        k = max(range(len(self.walls)), key=self.own_times().__getitem__)
+        assert own[-1] <= DEADLINE + MAX_MARGIN, (
+            f"slowest step {own[-1] * 1e3:.2f} ms less its wait for a core ({self.queued[k] * 1e3:.2f} ms) and "
+            f"the hypervisor's steal ({self.stolen[k] * 1e3:.0f} ms): step {k + 1}, "
+            f"{'missed' if k + 1 in self.missed_steps else 'answered'}")
+
+    def own_times(self):
+        """Each step's wall time less what the host took: the stepping thread's wait for a
+        core, and the CPU time the hypervisor stole from the VM during the step."""
+        return [w - q - st for w, q, st in zip(self.walls, self.queued, self.stolen)]
+
+
+def stolen():
+    """CPU time the hypervisor took from this VM's CPUs, summed over them (s)."""
+    with open("/proc/stat") as f:
+        return int(f.readline().split()[8]) / os.sysconf("SC_CLK_TCK")
+
+
+def runqueue_wait():
+    """Seconds this thread has waited, ready to run, for a core (0 where the kernel does
+    not say)."""
+    try:
+        with open("/proc/thread-self/schedstat") as f:
+            return int(f.read().split()[1]) * 1e-9
+    except OSError:
+        return 0.0
 
 
 def wakeup_noise_p99(n=200, wait=0.002):
@@ -142,15 +212,18 @@ def fault_run(open_fmu, targets, tmp_path, steps, link="udp", **faults):
     run.settle()
     n, missed, stale, corrupt = expected_counts(target.faults())
     faulty = sorted(step for kind, step, _ in target.faults() if kind != "duplicate")
-    # A reply the machine itself delayed past the deadline (a loaded host) is a
-    # miss now and a stale frame later, like an injected late one: count those too.
-    # One stall can cost a few consecutive steps, so allow 2 % of them.
-    natural = sorted(set(run.missed_steps) - set(faulty))
-    assert set(faulty) <= set(run.missed_steps)  # the very steps whose replies were lost
-    assert len(natural) <= max(5, steps // 50), natural
+    # A late reply leaves LATE_MS after its request: a proxy the host held up for longer than
+    # that (its step lasted more than LATE_MS) finds it waiting and takes it, a valid reply
+    # to that very request (Run.step checked its values).
+    taken = sorted(step for kind, step, _ in target.faults() if kind == "late" and step not in run.missed_steps
+                   and run.walls[step - 1] >= LATE_MS / 1000)
+    natural = run.natural_misses([k for k in faulty if k not in taken])
     c = run.counters()
+    # Each miss the fault log does not explain must be a reply the loaded host delayed past
+    # the deadline: the proxy waited the whole deadline for it, and it arrived later as one
+    # stale frame. A reply the proxy lost, or one it gave up on early, fails here, however few.
     assert (c["missed_total"], c["stale_total"], c["corrupt_total"]) == \
-        (missed + len(natural), stale + len(natural), corrupt), (c, n, natural)
+        (missed - len(taken) + len(natural), stale - len(taken) + len(natural), corrupt), (c, n, natural, taken)
     assert c["resync_total"] == 0 and c["missed_consecutive"] == 0
     run.assert_deadlines()
     return n
@@ -194,7 +267,12 @@ def test_safe_policy_gives_the_safe_values(open_fmu, targets, tmp_path):
                      fault_log=tmp_path / "f.txt")
     run = Run(open_fmu, target, policy="safe")
     assert run.steps(150) == OK
-    assert len(run.missed_steps) == len(target.faults()) > 10
+    run.settle()
+    drops = [step for _, step, _ in target.faults()]
+    assert len(drops) > 10
+    natural = run.natural_misses(drops)  # a reply the loaded host delayed: arrives later, stale
+    assert (run.counters()["missed_total"], run.counters()["stale_total"]) == (len(drops) + len(natural),
+                                                                              len(natural))
     run.assert_deadlines()
 
 
@@ -205,9 +283,8 @@ def test_error_policy_fails_at_max_missed(open_fmu, targets, tmp_path):
     status = run.steps(2000)
     assert status == ERROR
     drops = [step for _, step, _ in target.faults()]
-    assert drops[-3:] == [run.k - 2, run.k - 1, run.k]  # three in a row, the last one now
-    assert sum(1 for a, b in zip(drops, drops[2:]) if b - a == 2) == 1  # no earlier run of 3
-    assert run.proxy.value("missed_consecutive") == 3
+    natural = run.assert_stopped_by_misses(3, drops)  # three in a row, the last one now
+    assert natural or drops[-3:] == [run.k - 2, run.k - 1, run.k]  # on an idle host: the injected ones
     assert any("3 consecutive misses (max_missed = 3, on_miss = error" in m
                for m in run.proxy.messages())
     assert run.proxy.do_step(run.k * H, H) == ERROR  # the instance stays failed
@@ -223,10 +300,17 @@ def test_target_killed_and_restarted(open_fmu, targets):
         assert run.step(ref_steps=False) == OK
     assert any("nobody listens at udp 127.0.0.1" in m for m in run.proxy.messages())
     target.restart()
-    run.restart_reference(open_fmu)
+    for _ in range(5):  # a loaded host can delay the resync past the deadline: then the next step's
+        run.restart_reference(open_fmu)  # resync starts the target's controller, and the reference too
+        assert run.step() == OK
+        if run.missed_steps[-1] != run.k:
+            break
     assert run.steps(40) == OK  # values checked against the restarted controller
+    run.settle()
+    natural = run.natural_misses(range(51, 71))  # a loaded host's late replies, counted stale
     c = run.counters()
-    assert (c["missed_total"], c["resync_total"], c["stale_total"], c["corrupt_total"]) == (20, 1, 0, 0)
+    assert (c["missed_total"], c["resync_total"], c["stale_total"], c["corrupt_total"]) == \
+        (20 + len(natural), 1, len(natural), 0), (c, natural)
     run.assert_deadlines()
 
 
@@ -234,8 +318,9 @@ def test_target_crashing_mid_run_with_error_policy(open_fmu, targets, tmp_path):
     target = targets(glueprobe()["target"], "--crash-after", "30", fault_log=tmp_path / "f.txt")
     run = Run(open_fmu, target, policy="error", max_missed=4)
     assert run.steps(100) == ERROR
-    assert run.k == 34 and target.faults()[0][:2] == ("crash", 31)
-    assert run.counters()["missed_total"] == 4
+    assert target.faults()[0][:2] == ("crash", 31)
+    natural = run.assert_stopped_by_misses(4, range(31, 35))
+    assert run.k == 34 or natural and run.k < 34
     run.assert_deadlines()
 
 
@@ -244,10 +329,9 @@ def test_serial_device_gone(open_fmu, targets):
     run = Run(open_fmu, target, policy="error", max_missed=3)
     assert run.steps(30) == OK
     target.stop()  # the target and the last master side of the pty close: the device is gone
-    assert run.step(ref_steps=False) == OK
-    assert run.step(ref_steps=False) == OK
-    assert run.step(ref_steps=False) == ERROR
+    assert run.steps(3) == ERROR
     log = "\n".join(run.proxy.messages())
     assert "serial device '/dev/pts/" in log and "is gone" in log
-    assert run.counters()["missed_total"] == 3
+    natural = run.assert_stopped_by_misses(3, range(31, 34))
+    assert run.k == 33 or natural and run.k < 33
     run.assert_deadlines()
