@@ -28,6 +28,8 @@ def _parser():
     r.add_argument("--realtime", action="store_true",
                    help="pace the run to wall-clock time (needed with a HIL target); lateness goes to metrics.json")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--live", metavar="PORT", nargs="?", const=0, type=int,
+                   help="serve live plots on http://127.0.0.1:PORT/ while it runs (0 or none: any free port)")
     r.add_argument("--trace-fmi", metavar="FILE",
                    help="write every FMI call (arguments, status, duration) into FILE, for debugging an FMU")
     c = sub.add_parser("check", help="check a config and its FMUs without running")
@@ -47,6 +49,7 @@ TOOLS = {
     "export-ssp": ("orchestration.ssp.export", "write a config as an SSP 1.0 archive (CONFIG OUT.ssp); --help"),
     "identify": ("orchestration.studies.identify.main", "stiffness map and PRBS identification on the virtual rig or a rig's logs"),
     "sweep": ("orchestration.sweep.main", "run a parameter sweep or Monte Carlo study on Dask; --help for options"),
+    "view": ("orchestration.live.view", "serve the plots of a finished run or a sweep folder in the browser; --help"),
 }
 
 
@@ -113,12 +116,18 @@ def _summary(res):
 def cmd_run(args):
     cfg = _load(args)
     out = args.out if args.out is not None else default_out_dir(cfg)
+    from .live.observer import start_live  # before the run: a port in use stops it here
+
+    live, observers = start_live(args.live)
     try:
-        res = run_config(cfg, out=out, progress=not args.no_progress, trace_fmi=args.trace_fmi)
+        res = run_config(cfg, out=out, progress=not args.no_progress, trace_fmi=args.trace_fmi, observers=observers)
     except StepError as e:
         print(f"cosim: run stopped: {e.text()}", file=sys.stderr)
         print(f"results up to the failure are in {out}/", file=sys.stderr)
         return EXIT_RUN
+    finally:
+        if live is not None:
+            live.close()
     print(_summary(res))
     if res.status == "interrupted":
         print(f"cosim: {res.message}; results marked interrupted", file=sys.stderr)

@@ -67,12 +67,13 @@ def _both(hook, trace):
     return both
 
 
-def run_config(cfg, out=None, progress=False, fmi_hook=None, trace_fmi=None, instances=None):
+def run_config(cfg, out=None, progress=False, fmi_hook=None, trace_fmi=None, instances=None, observers=()):
     """Run a Config. out: a folder, None for results/<config name>/, or False
     to write no files. fmi_hook: called on every FMI call (execution/fmi.py);
     trace_fmi: a file to write every FMI call into. instances: an
     InstancePool (execution/instances.py) to reuse FMU instances from, for
-    many runs in one process. Returns a Result; raises
+    many runs in one process. observers: more execution Observers (e.g. the
+    live view's, live/observer.py). Returns a Result; raises
     CosimError (after writing what was computed) when an FMU fails."""
     plan = build_plan(cfg)
     out_dir = None if out is False else prepare_out_dir(out if out is not None else default_out_dir(cfg),
@@ -87,7 +88,7 @@ def run_config(cfg, out=None, progress=False, fmi_hook=None, trace_fmi=None, ins
     trace = _open_trace(trace_fmi) if trace_fmi is not None else None
     hook = _both(fmi_hook, trace)
     master = Master(plan, csv_path=csv_path, progress=tick, on_start=started, fmi_hook=hook,
-                    instances=instances)
+                    instances=instances, observers=observers)
     failure = None
     try:
         master.run()

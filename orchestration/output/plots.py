@@ -63,31 +63,34 @@ def _figure(path, title, names, result, ylabel, subplots):
     plt.close(fig)
 
 
-def write_plots(out_dir, result, plot_configs):
-    """Write the figures; returns the file names written."""
-    written = []
-    if result.data.shape[0] < 2:
-        return written
+def figure_groups(names, plot_configs):
+    """[(file, title, y label, variable names, subplots?)]: the config's
+    [[plot]] tables, or else the default figures chosen by variable name.
+    names: the recorded variables (without time)."""
     if plot_configs:
-        for p in plot_configs:
-            _figure(out_dir / p.file, p.title, p.variables, result, p.ylabel, False)
-            written.append(p.file)
-        return written
-    used = set()
+        return [(p.file, p.title, p.ylabel, list(p.variables), False) for p in plot_configs]
+    groups, used = [], set()
     for file, title, ylabel, wanted, subplots in PAPER_FIGURES:
-        names = [n for w in wanted for n in result.names[1:] if n.partition(".")[2] == w]
-        if names:
-            _figure(out_dir / file, title, names, result, ylabel, subplots)
-            written.append(file)
-            used.update(names)
+        found = [n for w in wanted for n in names if n.partition(".")[2] == w]
+        if found:
+            groups.append((file, title, ylabel, found, subplots))
+            used.update(found)
     rest = {}
-    for n in result.names[1:]:
+    for n in names:
         if n not in used:
             rest.setdefault(n.partition(".")[0], []).append(n)
-    for comp, names in rest.items():
-        for page in range(0, len(names), MAX_SUBPLOTS):
-            chunk = names[page:page + MAX_SUBPLOTS]
+    for comp, left in rest.items():
+        for page in range(0, len(left), MAX_SUBPLOTS):
             file = f"{comp}.png" if page == 0 else f"{comp}_{page // MAX_SUBPLOTS + 1}.png"
-            _figure(out_dir / file, f"Component {comp}", chunk, result, None, True)
-            written.append(file)
-    return written
+            groups.append((file, f"Component {comp}", None, left[page:page + MAX_SUBPLOTS], True))
+    return groups
+
+
+def write_plots(out_dir, result, plot_configs):
+    """Write the figures; returns the file names written."""
+    if result.data.shape[0] < 2:
+        return []
+    groups = figure_groups(result.names[1:], plot_configs)
+    for file, title, ylabel, names, subplots in groups:
+        _figure(out_dir / file, title, names, result, ylabel, subplots)
+    return [g[0] for g in groups]

@@ -1,0 +1,178 @@
+"""`cosim view RESULTS_DIR [--port N]`: the live view's page for a finished
+run (its results.csv, with zoom and pan; decimated for display, every row
+again once zoomed in) or for a sweep folder (its table and plots).
+
+Display units and plot groups come from the run's config (metrics.json names
+it) when it still loads; otherwise the values show in the recorded units and
+the default figures."""
+
+import argparse
+import base64
+import html
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import CosimError
+from .meta import decimate, make_meta
+from .server import bind, serve, serve_app
+
+DEFAULT_PORT = 5006  # Bokeh's
+BUCKETS = 2000  # min/max slices per plot width: 4000 points, more than a screen has pixels
+MAX_TABLE_ROWS = 10000
+
+
+def read_results(path):
+    """results.csv -> (names, units, {name: float64 array}) of its numeric
+    columns (time first), with pyarrow's multithreaded reader."""
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    with open(path, encoding="utf-8") as f:
+        names = f.readline().rstrip("\r\n").split(",")
+        units = f.readline().rstrip("\r\n").split(",")
+    if not names or names[0] != "time":
+        raise CosimError(str(path), "is not a cosim results.csv: its first line does not start with 'time'",
+                         "give the folder a run wrote")
+    table = pcsv.read_csv(path, read_options=pcsv.ReadOptions(skip_rows_after_names=1))
+    cols = {}
+    for name, unit in zip(names, units):
+        col = table.column(name)
+        if pa.types.is_floating(col.type) or pa.types.is_integer(col.type) or pa.types.is_boolean(col.type):
+            cols[name] = (col.to_numpy(zero_copy_only=False).astype(np.float64, copy=False), unit)
+    return [n for n in cols if n != "time"], {n: u for n, (_, u) in cols.items()}, {n: v for n, (v, _) in cols.items()}
+
+
+def _run_config(folder, metrics):
+    """(displays, [[plot]] configs, note) from the run's config, if it loads."""
+    path = metrics.get("config")
+    if not path:
+        return {}, [], "no config named in metrics.json: values in the recorded units"
+    try:
+        from ..config.schema import load_config
+        from ..output.results import displays_for
+        from ..system.plan import build_plan
+
+        cfg = load_config(path)
+        return displays_for(build_plan(cfg)), cfg.plots, ""
+    except (CosimError, OSError, ValueError) as e:
+        return {}, [], f"the run's config {path} does not load ({e}): values in the recorded units"
+
+
+class FileData:
+    """A finished run's page data: every row in memory, shown decimated."""
+
+    def __init__(self, folder):
+        folder = Path(folder)
+        names, units, cols = read_results(folder / "results.csv")
+        try:
+            self.metrics = json.loads((folder / "metrics.json").read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            self.metrics = {}
+        displays, plots, self.note = _run_config(folder, self.metrics)
+        self.meta = make_meta(f"{folder.name} (finished run)", names, [units[n] for n in names], displays, plots)
+        t = cols["time"]
+        self.columns = [t] + [cols[n] * a + b for n, a, b in zip(names, self.meta["a"], self.meta["b"])]
+        self.meta["span"] = (float(t[0]), float(t[-1])) if len(t) > 1 else (0.0, 1.0)
+
+    def window(self, x0, x1, cols):
+        t = self.columns[0]
+        i0 = 0 if x0 is None else max(0, int(np.searchsorted(t, x0)) - 1)
+        i1 = len(t) if x1 is None else min(len(t), int(np.searchsorted(t, x1, side="right")) + 1)
+        rows = decimate(t, [self.columns[j] for j in cols[1:]], i0, i1, BUCKETS)
+        return {j: self.columns[j][rows] for j in cols}
+
+    def status(self):
+        m, n = self.metrics, len(self.columns[0])
+        latest = np.array([c[-1] for c in self.columns]) if n else None
+        text = (f"{m.get('status', 'finished')}: {n:,} rows to t = {self.meta['span'][1]:.6g} s"
+                + (f"; {m['message']}" if m.get("message") else "") + (f"; {self.note}" if self.note else ""))
+        rt = m.get("realtime")
+        info = None
+        if rt:
+            info = {"step_ms": rt.get("step_s", 0.0) * 1e3, "steps": rt.get("steps", 0),
+                    "overruns": rt.get("overruns", 0), "missed": {}}
+            if "lateness_s" in rt:
+                info["lateness_ms"] = {"n": rt.get("steps", 0), "p99": rt["lateness_s"]["p99"] * 1e3,
+                                       "max": rt["lateness_s"]["max"] * 1e3}
+            if latest is not None:
+                col = {name: j + 1 for j, name in enumerate(self.meta["names"])}
+                info["missed"] = {name: float(latest[col[name]]) for name in self.meta["missed"]}
+        return {"text": text, "latest": latest, "realtime": info}
+
+
+def sweep_document(folder):
+    """A sweep folder's page: the table (sweep.csv) and the sweep's figures."""
+    import pyarrow.csv as pcsv
+    from bokeh.layouts import column
+    from bokeh.models import ColumnDataSource, DataTable, Div, TableColumn
+
+    table = pcsv.read_csv(folder / "sweep.csv")
+    shown = table.slice(0, MAX_TABLE_ROWS)
+    data = {n: shown.column(n).to_pylist() for n in shown.column_names}
+    images = []
+    for png in sorted(folder.glob("*.png")):
+        b64 = base64.b64encode(png.read_bytes()).decode()
+        images.append(f'<figure style="display:inline-block;margin:6px"><img src="data:image/png;base64,{b64}" '
+                      f'style="max-width:640px" alt="{html.escape(png.name)}"><figcaption>{html.escape(png.name)}'
+                      "</figcaption></figure>")
+    note = f" (the first {MAX_TABLE_ROWS:,} shown)" if table.num_rows > MAX_TABLE_ROWS else ""
+
+    def make(doc):
+        src = ColumnDataSource(data)
+        cols = [TableColumn(field=n, title=n) for n in shown.column_names]
+        doc.title = f"{folder.name} (sweep)"
+        doc.add_root(column(
+            Div(text=f'<h2 style="font-family:sans-serif">{html.escape(folder.name)} (sweep)</h2>'
+                     f'<div id="status">{table.num_rows} runs{note}</div>'),
+            DataTable(source=src, columns=cols, sizing_mode="stretch_width", height=360, name="sweep-table"),
+            Div(text="".join(images) or "no figures in this folder", sizing_mode="stretch_width"),
+            sizing_mode="stretch_width"))
+
+    return make
+
+
+def open_folder(folder):
+    """-> ('run', FileData) or ('sweep', document maker); one-line CosimError otherwise."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise CosimError(str(folder), "is not a folder", "give the folder of a run (results.csv) or of a sweep")
+    if (folder / "results.csv").is_file():
+        return "run", FileData(folder)
+    if (folder / "sweep.csv").is_file():
+        return "sweep", sweep_document(folder)
+    raise CosimError(str(folder), "has no results.csv (nor sweep.csv): nothing to show",
+                     "give the folder a run or a sweep wrote its results into")
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="cosim view", description=__doc__.split("\n\n")[0])
+    p.add_argument("folder", help="a run's results folder (results.csv) or a sweep's (sweep.csv)")
+    p.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"TCP port on 127.0.0.1 (default {DEFAULT_PORT}; "
+                   "0: any free port)")
+    args = p.parse_args(argv)
+    try:
+        sockets, port = bind(args.port)
+    except OSError as e:
+        print(f"cosim: error: --port: {e.strerror} (choose another with --port, or --port 0)", file=sys.stderr)
+        return 2
+    try:
+        kind, what = open_folder(args.folder)
+    except CosimError as e:
+        print(f"cosim: error: {e.text()}", file=sys.stderr)
+        return 2
+    from tornado.ioloop import IOLoop
+
+    if kind == "run":
+        serve(sockets, port, lambda: what, False)
+    else:
+        serve_app(sockets, port, what)
+    print(f"viewing {args.folder} at http://127.0.0.1:{port}/ (Ctrl-C to stop)", flush=True)
+    try:
+        IOLoop.current().start()
+    except KeyboardInterrupt:
+        pass
+    return 0
+

@@ -1,0 +1,251 @@
+"""The live view in a real headless Chromium: the page of a running
+`cosim run --realtime --live` shows every recorded variable with its display
+unit and values that change, grouped as the config's [[plot]] tables, with
+the real-time figures; a closed browser loses no recorded row; the server's
+and the master's memory stay within a window; `cosim view` shows a finished
+run (values of its results.csv, every row again on zoom) and a sweep folder;
+a port in use and a folder without results.csv are one clear error."""
+
+import csv
+import json
+import math
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from support.browser import chromium, close, model_names, shown_values, source_columns
+from support.cosim_helpers import ROOT, cosim
+
+PAPER = ROOT / "orchestration" / "configs" / "paper_5_1_gaham.toml"
+URL = re.compile(r"http://127\.0\.0\.1:(\d+)/")
+
+
+@pytest.fixture(scope="module")
+def browser():
+    pw, context, profile = chromium()
+    yield context
+    close(pw, context, profile)
+
+
+def start(args, env=None, out_lines=None):
+    """The real CLI in a subprocess; returns (process, url) once it printed its URL."""
+    proc = subprocess.Popen([sys.executable, "-m", "orchestration.cli", *map(str, args)], cwd=ROOT, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env={**os.environ, **(env or {})})
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        m = URL.search(line)
+        if m:
+            return proc, m.group(0)
+    proc.kill()
+    raise AssertionError(f"no URL printed: {proc.stdout.read()} {proc.stderr.read()}")
+
+
+def number(text):
+    return float(text)
+
+
+def wait_for(page, check, timeout=60):
+    deadline = time.monotonic() + timeout
+    while True:
+        got = check()
+        if got or time.monotonic() > deadline:
+            return got
+        page.wait_for_timeout(200)
+
+
+def rss(pid):
+    with open(f"/proc/{pid}/status") as f:
+        return next(int(line.split()[1]) * 1024 for line in f if line.startswith("VmRSS:"))
+
+
+def children(pid):
+    out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout.split()
+    return [int(p) for p in out]
+
+
+def test_the_page_of_a_realtime_run_shows_every_variable_changing_and_a_closed_browser_loses_nothing(
+        browser, tmp_path):
+    out = tmp_path / "run"
+    # a 3 s plot window: it wraps several times during the test, so memory must stay flat
+    proc, url = start(["run", PAPER, "--realtime", "--live", "0", "--stop", "180", "--no-progress", "--out", out],
+                      env={"VSA_LIVE_SHOWN_S": "3"})
+    try:
+        server = children(proc.pid)
+        assert len(server) == 1, "the live server is its own process"
+        page = browser.new_page()
+        page.goto(url)
+        page.wait_for_selector("#latest tr[data-name='plant.theta']")
+        recorded = ["signals.theta_ref", "signals.theta_ref_raw", "signals.stiffness_ref", "signals.F_dist", "pid.u",
+                    "pid.V1", "pid.V2", "pid.dV", "pid.P", "pid.I", "pid.D", "pid.N", "pid.active_index",
+                    "plant.theta", "plant.stiffness"]
+        first = wait_for(page, lambda: (v := shown_values(page)) and v["plant.theta"][0] != "-" and v)
+        assert sorted(first) == sorted(recorded)
+        assert first["plant.theta"][1] == "deg" and first["signals.theta_ref"][1] == "deg"  # display units
+        assert first["plant.stiffness"][1] == "N.m/rad" and first["pid.V1"][1] == "V"
+        for name, (value, _) in first.items():
+            assert math.isfinite(number(value)), name
+        # the plot groups are the config's [[plot]] tables (paper_5_1_gaham.toml and the loop it includes)
+        plots = [n for n in model_names(page) if n.startswith("plot-")]
+        assert any(n.startswith("plot-Position tracking") for n in plots), plots
+        assert any(n.startswith("plot-Stiffness tracking") for n in plots), plots
+        t_first = number(re.search(r"t = ([\d.]+) s", page.inner_text("#status")).group(1))
+        mem0 = (rss(proc.pid), rss(server[0]), time.monotonic())
+
+        # the values change, the time goes on, the plots grow as the run streams in
+        def moved():
+            v = shown_values(page)
+            t = number(re.search(r"t = ([\d.]+) s", page.inner_text("#status")).group(1))
+            return t > t_first + 1.0 and v["signals.theta_ref"] != first["signals.theta_ref"] and v
+        later = wait_for(page, moved)
+        assert later, "the page did not change within 60 s"
+        assert len(source_columns(page, "source-0")["c0"]) > 10
+        rt = page.inner_text("#realtime")
+        assert re.search(r"lateness last [\d.]+ ms, p99 of the last \d+ steps [\d.]+ ms, max [\d.]+ ms", rt), rt
+        assert re.search(r"overruns \d+ of \d+ steps", rt) and "missed HIL replies" in rt
+
+        # memory: over >= 10 s with the browser attached (the 3 s window wrapped) neither process grows
+        # beyond a window: the server holds a ring and its plots' rollover, the master its recording
+        page.wait_for_timeout(max(0, 10_000 - 1000 * (time.monotonic() - mem0[2])))
+        rows_now = number(re.search(r"(\d+) rows recorded", page.inner_text("#status")).group(1))
+        grow_master, grow_server = rss(proc.pid) - mem0[0], rss(server[0]) - mem0[1]
+        recorded_bytes = 16 * 8 * rows_now  # the recorder's rows (16 columns of float64), kept by design
+        assert grow_server < 16e6, f"server grew {grow_server / 1e6:.1f} MB"
+        assert grow_master < recorded_bytes + 8e6, f"master grew {grow_master / 1e6:.1f} MB"
+
+        page.close()  # a closed browser: the run goes on, every row is still recorded
+        time.sleep(2)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    metrics = json.loads((out / "metrics.json").read_text())
+    with open(out / "results.csv") as f:
+        rows = list(csv.reader(f))[2:]
+    assert metrics["status"] == "interrupted" and len(rows) == metrics["steps"] + 1  # no row lost
+    assert not children(proc.pid)
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("view") / "run"
+    r = cosim("run", PAPER, "--stop", "60", "--out", out, "--no-progress")  # 5001 rows: decimated at first
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def test_view_of_a_finished_run_shows_its_last_values_and_every_row_on_zoom(browser, finished_run):
+    proc, url = start(["view", finished_run, "--port", "0"])
+    try:
+        page = browser.new_page()
+        page.goto(url)
+        page.wait_for_selector("#latest tr[data-name='plant.theta']")
+        shown = shown_values(page)
+        with open(finished_run / "results.csv") as f:
+            rows = list(csv.reader(f))
+        names, last = rows[0], rows[-1]
+        assert sorted(shown) == sorted(names[1:])
+        col = names.index("plant.theta")
+        assert shown["plant.theta"] == (f"{np.degrees(float(last[col])):.6g}", "deg")  # rad shown in deg
+        col = names.index("pid.V1")
+        assert shown["pid.V1"] == (f"{float(last[col]):.6g}", "V")
+        assert "completed" in page.inner_text("#status")
+        times = np.array([float(r[0]) for r in rows[2:]])
+        whole = source_columns(page, "source-0")["c0"]
+        assert whole[0] == times[0] and whole[-1] == times[-1] and len(whole) < len(times)
+
+        # zoom in with the mouse wheel over the first plot: its source then holds every row of the span
+        box = page.locator("canvas").first.bounding_box()
+        page.mouse.move(box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.5)
+        for _ in range(3):
+            page.mouse.wheel(0, -400)
+            page.wait_for_timeout(150)
+
+        def zoomed():
+            c = source_columns(page, "source-0")["c0"]
+            return c if len(c) and c[-1] - c[0] < 0.5 * (times[-1] - times[0]) else None
+        part = wait_for(page, zoomed, timeout=30)
+        assert part, "zooming in did not load the span's rows"
+        inside = times[(times >= part[1]) & (times <= part[-2])]
+        assert len(inside) > 10 and np.array_equal(np.array(part[1:-1]), inside)  # every row, not a subset
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def test_view_decimates_a_long_run_for_display(tmp_path):
+    """4,000 points per plot for a run of any length (the browser test above
+    checks the full rows on zoom): here a 200,000-row results.csv."""
+    from orchestration.live.view import FileData
+
+    n = 200_000
+    t = np.arange(n) * 0.012
+    folder = tmp_path / "long"
+    folder.mkdir()
+    with open(folder / "results.csv", "w") as f:
+        f.write("time,plant.theta\ns,rad\n")
+        np.savetxt(f, np.column_stack([t, np.sin(t)]), fmt="%.17g", delimiter=",")
+    data = FileData(folder)
+    shown = data.window(None, None, [0, 1])
+    assert 2000 <= len(shown[0]) <= 4002
+    assert shown[1].max() == np.sin(t).max() and shown[1].min() == np.sin(t).min()  # peaks are kept
+    span = data.window(100.0, 110.0, [0, 1])
+    assert np.array_equal(span[0][1:-1], t[(t >= 100.0) & (t <= 110.0)][: len(span[0]) - 2])
+
+
+def test_view_of_a_sweep_folder_shows_its_table_and_plots(browser, tmp_path):
+    import orchestration as co
+
+    spec = tmp_path / "sweep.toml"
+    spec.write_text(textwrap.dedent("""
+        [set]
+        "simulation.stop" = 0.6
+        [grid]
+        "signals.position_amplitude" = { values = [10, 30], unit = "deg" }
+        """), encoding="utf-8")
+    res = co.sweep(PAPER, spec, out=tmp_path / "sweep", workers=1, progress=False)
+    proc, url = start(["view", res.out_dir, "--port", "0"])
+    try:
+        page = browser.new_page()
+        page.goto(url)
+        page.wait_for_selector(".slick-row")
+        assert "2 runs" in page.inner_text("#status")
+        cells = page.eval_on_selector_all(".slick-row", "rows => rows.map(r => r.textContent)")
+        assert len(cells) == 2 and all("completed" in c for c in cells), cells
+        pngs = sorted(p.name for p in res.out_dir.glob("*.png"))
+        assert pngs and page.eval_on_selector_all("img", "imgs => imgs.map(i => i.alt)") == pngs
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def test_a_port_in_use_is_a_clear_error_before_the_run_starts(tmp_path, finished_run):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        r = cosim("run", PAPER, "--live", port, "--out", tmp_path / "never")
+        assert r.returncode == 2
+        assert f"--live: port {port} on 127.0.0.1 is in use" in r.stderr, r.stderr
+        assert not (tmp_path / "never").exists()  # nothing ran
+        r = cosim("view", finished_run, "--port", port)
+        assert r.returncode == 2 and f"port {port} on 127.0.0.1 is in use" in r.stderr, r.stderr
+
+
+def test_a_folder_without_results_csv_is_one_line_naming_it(tmp_path):
+    (tmp_path / "metrics.json").write_text("{}")
+    r = cosim("view", tmp_path, "--port", "0")
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and "has no results.csv" in r.stderr, r.stderr
