@@ -78,7 +78,7 @@ def test_the_page_of_a_realtime_run_shows_every_variable_changing_and_a_closed_b
         browser, tmp_path):
     out = tmp_path / "run"
     # a 3 s plot window: it wraps several times during the test, so memory must stay flat
-    proc, url = start(["run", PAPER, "--realtime", "--live", "0", "--stop", "180", "--no-progress", "--out", out],
+    proc, url = start(["run", PAPER, "--realtime", "--live", "0", "--stop", "600", "--no-progress", "--out", out],
                       env={"VSA_LIVE_SHOWN_S": "3"})
     try:
         server = children(proc.pid)
@@ -141,7 +141,7 @@ def test_the_page_of_a_realtime_run_shows_every_variable_changing_and_a_closed_b
 @pytest.fixture(scope="module")
 def finished_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("view") / "run"
-    r = cosim("run", PAPER, "--stop", "60", "--out", out, "--no-progress")  # 5001 rows: decimated at first
+    r = cosim("run", PAPER, "--stop", "120", "--out", out, "--no-progress")  # 10001 rows: decimated at first
     assert r.returncode == 0, r.stderr
     return out
 

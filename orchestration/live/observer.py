@@ -89,6 +89,48 @@ class LiveServer:
                 os.unlink(path)
 
 
+class ThreadServer(LiveServer):
+    """The same server in a thread of the run's process: the design that was
+    measured and not taken (README.md); `make bench` measures it again
+    (VSA_LIVE_IN_PROCESS=1)."""
+
+    def __init__(self, port):
+        from .server import bind
+
+        self.sockets, port = bind(port)
+        super().__init__(None, port)
+        self.loop = None
+
+    def send(self, order):
+        ready = threading.Event()
+
+        def serve():
+            import asyncio
+
+            from tornado.ioloop import IOLoop
+
+            from .server import serve_ring
+
+            asyncio.set_event_loop(asyncio.new_event_loop())
+            self.loop = IOLoop.current()
+            serve_ring(self.sockets, self.port, order["ring"], order["meta"], self.loop)
+            ready.set()
+            self.loop.start()
+
+        self.thread = threading.Thread(target=serve, daemon=True)
+        self.thread.start()
+        ready.wait(START_TIMEOUT)
+        return True
+
+    def close(self, grace=2.0):
+        if self.loop is not None:
+            self.loop.add_callback(self.loop.stop)
+            self.thread.join(grace)
+        for path in self.ring_paths:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(path)
+
+
 class LiveObserver(Observer):
     def __init__(self, server, window=WINDOW_ROWS):
         self.server, self.window = server, window
@@ -156,6 +198,12 @@ def start_live(port):
     """For `cosim run --live PORT` (None: no live view) -> (server or None, observers)."""
     if port is None:
         return None, []
-    live = LiveServer.start(port)
+    if os.environ.get("VSA_LIVE_IN_PROCESS"):
+        try:
+            live = ThreadServer(port)
+        except OSError as e:
+            raise CosimError("--live", e.strerror, "choose another port, or --live 0 for any free port") from None
+    else:
+        live = LiveServer.start(port)
     print(f"live view: {live.url}", flush=True)
     return live, [live.observer()]

@@ -1,0 +1,1 @@
+"""The live view: `cosim run --live` and `cosim view` (README.md)."""

@@ -1,0 +1,184 @@
+"""Live view benchmark (`make bench`; not collected by `make test`).
+
+1. Cost to the step loop: scenario 5.1 as `cosim run --realtime` at 12 ms
+   for STEPS steps, three times in turn and in one bench run: without the
+   live view; with `--live` and a headless Chromium on the page (the server
+   in its own process, as shipped); and with the same server in a thread of
+   the run's process (VSA_LIVE_IN_PROCESS=1, the design measured and not
+   taken). Goal: the shipped live view adds at most 0.2 ms to the p99
+   lateness (metrics.json). The page's update rate is counted in the
+   browser (changes of its status line, by a MutationObserver): goal >= 10 Hz.
+2. `cosim view` of a 1,000,000-row results.csv (a real run's rows repeated
+   to that length): from the command to the values shown in the browser.
+   Goal < 5 s.
+3. A browser attached to a --realtime run for LONG_S (600 s): the RSS of the
+   run's process and of the server, every 10 s. Goal: after the first 2
+   minutes (the plots' 30 s window and the ring are full) neither grows by
+   more than 10 MB beyond the recorder's own rows (the recording, kept by
+   design).
+Results: results/bench/live.json."""
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from support.browser import chromium, close
+
+ROOT = Path(__file__).resolve().parents[2]
+PAPER = ROOT / "orchestration" / "configs" / "paper_5_1_gaham.toml"
+STEPS = int(os.environ.get("VSA_BENCH_LIVE_STEPS", "2500"))  # 30 s per run
+LONG_S = float(os.environ.get("VSA_BENCH_LIVE_LONG_S", "600"))
+ROWS = int(os.environ.get("VSA_BENCH_LIVE_ROWS", "1000000"))
+GOAL_ADDED_P99_MS, GOAL_HZ, GOAL_OPEN_S, GOAL_GROWTH_MB = 0.2, 10.0, 5.0, 10.0
+URL = re.compile(r"http://127\.0\.0\.1:(\d+)/")
+OUT = ROOT / "results" / "bench"
+COUNT_JS = """() => { window.__updates = 0;
+  const find = (root) => { const s = root.querySelector('#status'); if (s) return s;
+    for (const h of root.querySelectorAll('*')) { if (h.shadowRoot) { const f = find(h.shadowRoot); if (f) return f; } }
+    return null; };
+  const hook = () => { const s = find(document); if (!s) { setTimeout(hook, 100); return; }
+    new MutationObserver(() => { window.__updates++; }).observe(s.getRootNode(), {childList: true, subtree: true,
+      characterData: true}); };
+  hook(); }"""
+
+
+def cosim(args, env=None):
+    return subprocess.Popen([sys.executable, "-m", "orchestration.cli", *map(str, args)], cwd=ROOT, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env={**os.environ, **(env or {})})
+
+
+def url_of(proc):
+    for line in proc.stdout:
+        m = URL.search(line)
+        if m:
+            return m.group(0)
+    raise AssertionError(proc.stderr.read())
+
+
+def realtime_run(tmp, label, browser, live=None):
+    out = tmp / label
+    args = ["run", PAPER, "--realtime", "--no-progress", "--out", out, "--set", f"simulation.stop={STEPS * 0.012:.3f}"]
+    env = {"VSA_LIVE_IN_PROCESS": "1"} if live == "thread" else {}
+    proc = cosim(args + (["--live", "0"] if live else []), env)
+    rate = None
+    if live:
+        page = browser.new_page()
+        page.goto(url_of(proc))
+        page.wait_for_selector("#status")
+        page.evaluate(COUNT_JS)
+        page.wait_for_timeout(1000)
+        n0, t0 = page.evaluate("() => window.__updates"), time.monotonic()
+        page.wait_for_timeout(5000)
+        rate = (page.evaluate("() => window.__updates") - n0) / (time.monotonic() - t0)
+    proc.communicate(timeout=STEPS * 0.012 + 120)
+    if live:
+        page.close()
+    assert proc.returncode == 0
+    rt = json.loads((out / "metrics.json").read_text())["realtime"]
+    return {"p99_ms": rt["lateness_s"]["p99"] * 1e3, "max_ms": rt["lateness_s"]["max"] * 1e3,
+            "overruns": rt["overruns"], "steps": rt["steps"], "updates_hz": rate}
+
+
+def test_live_view_cost_rate_open_time_and_memory(goal, tmp_path):
+    pw, browser, profile = chromium()
+    report = {}
+    try:
+        runs = {"none": realtime_run(tmp_path, "none", browser),
+                "process": realtime_run(tmp_path, "process", browser, "process"),
+                "thread": realtime_run(tmp_path, "thread", browser, "thread")}
+        report["lateness"] = runs
+        for k, r in runs.items():
+            print(f"12 ms real time, {r['steps']} steps, live view {k}: lateness p99 {r['p99_ms']:.3f} ms, "
+                  f"max {r['max_ms']:.2f} ms, overruns {r['overruns']}"
+                  + (f", page updates {r['updates_hz']:.1f} Hz" if r["updates_hz"] is not None else ""))
+        added = runs["process"]["p99_ms"] - runs["none"]["p99_ms"]
+        goal("live view: added p99 lateness at 12 ms (server process)", added, GOAL_ADDED_P99_MS, "ms",
+             note=f"{runs['process']['p99_ms']:.3f} vs {runs['none']['p99_ms']:.3f} ms without; a server thread "
+                  f"in the run's process adds {runs['thread']['p99_ms'] - runs['none']['p99_ms']:.3f} ms")
+        goal("live view: page updates", runs["process"]["updates_hz"], GOAL_HZ, "Hz", higher_is_better=True)
+
+        report["open"] = open_time(tmp_path, browser)
+        goal("cosim view: 1,000,000-row results.csv to values shown", report["open"]["shown_s"], GOAL_OPEN_S, "s",
+             note=f"reading the CSV {report['open']['read_s']:.2f} s")
+
+        report["memory"] = long_attach(tmp_path, browser)
+        m = report["memory"]
+        goal(f"live view: server RSS growth, minute 2 to {LONG_S / 60:g}", m["server_growth_mb"], GOAL_GROWTH_MB, "MB")
+        goal(f"live view: run's RSS growth beyond its recording, minute 2 to {LONG_S / 60:g}",
+             m["master_growth_mb"] - m["recorded_mb"], GOAL_GROWTH_MB, "MB",
+             note=f"grew {m['master_growth_mb']:.1f} MB, of which the recorder's rows {m['recorded_mb']:.1f} MB")
+    finally:
+        close(pw, browser, profile)
+        OUT.mkdir(parents=True, exist_ok=True)
+        (OUT / "live.json").write_text(json.dumps(report, indent=2) + "\n")
+
+
+def open_time(tmp, browser):
+    """A real run's rows, repeated (time shifted) to ROWS rows."""
+    base = tmp / "base"
+    subprocess.run([sys.executable, "-m", "orchestration.cli", "run", PAPER, "--out", base, "--no-progress"],
+                   cwd=ROOT, check=True, capture_output=True)
+    lines = (base / "results.csv").read_text().splitlines()
+    head, body = lines[:2], np.loadtxt(lines[2:], delimiter=",")
+    reps = -(-ROWS // len(body))
+    span = body[-1, 0] + 0.012
+    big = np.concatenate([body + np.r_[k * span, np.zeros(body.shape[1] - 1)] for k in range(reps)])[:ROWS]
+    folder = tmp / "million"
+    folder.mkdir()
+    with open(folder / "results.csv", "w") as f:
+        f.write("\n".join(head) + "\n")
+        np.savetxt(f, big, fmt="%.17g", delimiter=",")
+    from orchestration.live.view import read_results
+
+    t = time.perf_counter()
+    read_results(folder / "results.csv")
+    read_s = time.perf_counter() - t
+    page = browser.new_page()
+    t = time.perf_counter()
+    proc = cosim(["view", folder, "--port", "0"])
+    try:
+        page.goto(url_of(proc))
+        page.wait_for_selector("#latest tr[data-name='plant.theta'] td.value")
+        shown_s = time.perf_counter() - t
+    finally:
+        proc.kill()
+        proc.wait()
+        page.close()
+    print(f"cosim view of {ROWS:,} rows: values shown after {shown_s:.2f} s (reading the CSV {read_s:.2f} s)")
+    return {"rows": ROWS, "shown_s": shown_s, "read_s": read_s}
+
+
+def rss_mb(pid):
+    with open(f"/proc/{pid}/status") as f:
+        return next(int(line.split()[1]) / 1024 for line in f if line.startswith("VmRSS:"))
+
+
+def long_attach(tmp, browser):
+    steps = int(LONG_S / 0.012)
+    proc = cosim(["run", PAPER, "--realtime", "--no-progress", "--live", "0", "--out", tmp / "long",
+                  "--set", f"simulation.stop={steps * 0.012:.3f}"])
+    page = browser.new_page()
+    page.goto(url_of(proc))
+    server = int(subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()[0])
+    t0, samples = time.monotonic(), []
+    while proc.poll() is None and time.monotonic() - t0 < LONG_S - 5:
+        try:
+            samples.append((time.monotonic() - t0, rss_mb(proc.pid), rss_mb(server)))
+        except (OSError, StopIteration):
+            break
+        page.wait_for_timeout(10_000)
+    proc.communicate(timeout=120)
+    page.close()
+    later = [s for s in samples if s[0] >= min(120.0, LONG_S / 5)]
+    first, last = later[0], later[-1]
+    recorded = (last[0] - first[0]) / 0.012 * 16 * 8 / 2**20
+    out = {"samples": samples, "server_growth_mb": last[2] - first[2], "master_growth_mb": last[1] - first[1],
+           "recorded_mb": recorded}
+    print(f"browser attached {samples[-1][0]:.0f} s: server RSS {first[2]:.1f} -> {last[2]:.1f} MB, run's RSS "
+          f"{first[1]:.1f} -> {last[1]:.1f} MB (its recording {recorded:.1f} MB of it)")
+    return out
