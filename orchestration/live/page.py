@@ -20,7 +20,8 @@ from bokeh.models import ColumnDataSource, DataRange1d, Div, Range1d
 from bokeh.palettes import Category10_10
 from bokeh.plotting import figure
 
-UPDATE_MS = 50  # 20 updates a second
+UPDATE_MS = 50  # 20 updates a second (the plots and the state line)
+TABLE_EVERY = 4  # the tables at every 4th: 5 a second, as fast as anyone reads numbers
 ZOOM_SETTLE_MS = 150
 TOOLS = "xpan,xwheel_zoom,box_zoom,reset,save"  # time zooms, each y axis fits the span shown
 
@@ -114,7 +115,7 @@ def build(doc, provider, live):
     figs = _figures(meta, x_range, sources)
     state = provider.status()
     # fixed sizes: new text then never makes Bokeh lay the page out again
-    status = Div(text=status_html(state["text"]), sizing_mode="stretch_width", height=22)
+    status = Div(text=status_html(state["text"]), sizing_mode="stretch_width", height=22, name="status")
     realtime = Div(text=realtime_html(state["realtime"]), sizing_mode="stretch_width",
                    height=40 if state["realtime"] is not None else 0)
     values = Div(text=values_html(meta, state["latest"]), width=360, height=20 + 16 * len(meta["names"]))
@@ -128,7 +129,7 @@ def build(doc, provider, live):
 
         count = [0]
 
-        def update():  # the plots and the time at every update, the tables at every other
+        def update():
             rows = provider.poll()
             s = provider.status()
             count[0] += 1
@@ -138,7 +139,7 @@ def build(doc, provider, live):
                     for src, cols in zip(sources, groups):
                         src.stream({_key(j): rows[:, j] for j in cols}, rollover=rollover)
                 status.text = status_html(s["text"])
-                if count[0] % 2 == 0 or s["text"].startswith(("completed", "interrupted", "terminated", "stopped")):
+                if count[0] % TABLE_EVERY == 0 or not s["text"].startswith("running"):
                     realtime.text = realtime_html(s["realtime"])
                     values.text = values_html(meta, s["latest"])
             finally:

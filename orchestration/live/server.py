@@ -47,7 +47,7 @@ def serve_app(sockets, port, make_doc, io_loop=None):
     from tornado.httpserver import HTTPServer
     from tornado.ioloop import IOLoop
 
-    logging.getLogger("bokeh").setLevel(logging.WARNING)
+    logging.getLogger("bokeh").setLevel(logging.ERROR)  # e.g. "Failed sending message as connection was closed"
     logging.getLogger("tornado").setLevel(logging.ERROR)
     origins = [f"{host}:{port}" for host in ("localhost", ADDRESS)]
     # unused sessions (a closed tab) are dropped after 5 s instead of Bokeh's 15

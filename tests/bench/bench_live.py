@@ -37,14 +37,9 @@ ROWS = int(os.environ.get("VSA_BENCH_LIVE_ROWS", "1000000"))
 GOAL_ADDED_P99_MS, GOAL_HZ, GOAL_OPEN_S, GOAL_GROWTH_MB = 0.2, 10.0, 5.0, 10.0
 URL = re.compile(r"http://127\.0\.0\.1:(\d+)/")
 OUT = ROOT / "results" / "bench"
-COUNT_JS = """() => { window.__updates = 0;
-  const find = (root) => { const s = root.querySelector('#status'); if (s) return s;
-    for (const h of root.querySelectorAll('*')) { if (h.shadowRoot) { const f = find(h.shadowRoot); if (f) return f; } }
-    return null; };
-  const hook = () => { const s = find(document); if (!s) { setTimeout(hook, 100); return; }
-    new MutationObserver(() => { window.__updates++; }).observe(s.getRootNode(), {childList: true, subtree: true,
-      characterData: true}); };
-  hook(); }"""
+# every new text of the status line (it changes at each update: t, rows) that reaches the page's model
+COUNT_JS = """() => { window.__updates = 0; const m = Bokeh.documents[0].get_model_by_name('status');
+  m.properties.text.change.connect(() => { window.__updates++; }); }"""
 
 
 def cosim(args, env=None):
