@@ -135,7 +135,7 @@ def test_the_page_of_a_realtime_run_shows_every_variable_changing_and_a_closed_b
     with open(out / "results.csv") as f:
         rows = list(csv.reader(f))[2:]
     assert metrics["status"] == "interrupted" and len(rows) == metrics["steps"] + 1  # no row lost
-    assert not children(proc.pid)
+    assert not os.path.exists(f"/proc/{server[0]}")  # the server ended with the run
 
 
 @pytest.fixture(scope="module")
