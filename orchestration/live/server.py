@@ -108,6 +108,10 @@ def main(argv=None):
 
     threading.Thread(target=watch_stdin, daemon=True).start()
     loop.start()
+    try:  # the run removes it too; this covers a run that was killed
+        os.unlink(order["ring"]["path"])
+    except FileNotFoundError:
+        pass
     return 0
 
 
