@@ -180,12 +180,12 @@ set_values = st.lists(
 RUN_LIMIT_S = 3.0  # a generated stop time can ask for 1e10 steps: such runs get a Ctrl-C
 
 
-def _cosim(argv):
-    return call_captured(cli.main, argv, RUN_LIMIT_S)
+def _cosim(argv, limit_s=RUN_LIMIT_S):
+    return call_captured(cli.main, argv, limit_s)
 
 
-def check_outcome(argv, text):
-    rc, out, err = _cosim(argv)
+def check_outcome(argv, text, limit_s=RUN_LIMIT_S):
+    rc, out, err = _cosim(argv, limit_s)
     context = f"config:\n{text}\nargv: {argv[2:]}\nstderr:\n{err}"
     assert "Traceback" not in err + out, context
     assert isinstance(rc, int), context
@@ -228,5 +228,7 @@ def test_the_base_config_runs(tmp_path_factory):
     tomllib.loads(text)
     path = _write(tmp_path_factory, text)
     assert check_outcome(["check", str(path)], text) == 0
+    # the base config's stop time is short and must be reached: no Ctrl-C at RUN_LIMIT_S, which
+    # a loaded host can pass before this run's end (exit 130)
     assert check_outcome(["run", str(path), "--no-progress", "--out", str(path.parent / "o")],
-                         text) == 0
+                         text, limit_s=120.0) == 0
