@@ -14,6 +14,7 @@
 #ifndef FMU_MODEL_H
 #define FMU_MODEL_H
 
+#include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -60,6 +61,27 @@ static inline FmuStatus fmu_check_positive(FmuInstance *fi, const char *name, do
     if (x > 0.0) return FMU_OK;
     fmu_error(fi, "parameter '%s' = %g: must be > 0", name, x);
     return FMU_ERROR;
+}
+
+/* For a model that samples every Ts: the number of samples in a communication step
+ * h, or 0 when h is not a whole multiple of Ts (to within 1e-6 Ts, the rounding of h)
+ * or asks for more than 1e9 samples. */
+static inline long fmu_samples_in_step(double h, double Ts) {
+    double n = floor(h / Ts + 0.5);
+    if (!(n >= 1.0) || fabs(h - n * Ts) > 1e-6 * Ts || n > 1e9) return 0;
+    return (long)n;
+}
+
+/* The same, logging the error a sampled controller gives for any other step. */
+static inline long fmu_controller_samples(FmuInstance *fi, double h, double Ts) {
+    long n = fmu_samples_in_step(h, Ts);
+    if (n == 0)
+        fmu_error(fi,
+                  "communication step %.17g s refused: the controller samples every Ts = %g s,"
+                  " so the step must be a whole multiple of Ts (fmpy: output_interval=%g);"
+                  " change the step or Ts",
+                  h, Ts, Ts);
+    return n;
 }
 
 /* The FMU's resources folder as a plain path without trailing slash, or ""

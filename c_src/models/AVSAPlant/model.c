@@ -13,8 +13,6 @@
 
 #define DEG2RAD 0.017453292519943295 /* pi / 180 */
 #define RAD2DEG 57.29577951308232    /* 180 / pi */
-/* how far a step may be from a whole number of 12 ms samples (rounding of h) */
-#define STEP_TOLERANCE (1e-6 * HAM_TS)
 
 /* The parameters of one Table 1 column, in declaration order a1 a2 a3 r1 r2 r3. */
 static HamCoeffs table1_column(const FmuVars *v, int i) {
@@ -333,9 +331,9 @@ static void warn_saturation(FmuInstance *fi, FmuModel *m, const char *name, doub
 }
 
 static FmuStatus step_hammerstein(FmuInstance *fi, FmuModel *m, double h, AvsaPick pick, double u) {
-    double n = floor(h / HAM_TS + 0.5), lim = limit_deg(m);
-    long k;
-    if (!(n >= 1.0) || fabs(h - n * HAM_TS) > STEP_TOLERANCE || n > 1e9) {
+    long n = fmu_samples_in_step(h, HAM_TS), k;
+    double lim = limit_deg(m);
+    if (n == 0) {
         fmu_error(fi,
                   "communication step %.17g s refused: model = hammerstein runs eq. (10) at its"
                   " identified sample time of 0.012 s, so the step must be a whole multiple of"
@@ -344,7 +342,7 @@ static FmuStatus step_hammerstein(FmuInstance *fi, FmuModel *m, double h, AvsaPi
                   h);
         return FMU_ERROR;
     }
-    for (k = 0; k < (long)n; k++) ham_step(&m->s.hs, &m->s.ham, pick, u, lim);
+    for (k = 0; k < n; k++) ham_step(&m->s.hs, &m->s.ham, pick, u, lim);
     return FMU_OK;
 }
 
@@ -359,7 +357,7 @@ static FmuStatus step_linear(FmuInstance *fi, FmuModel *m, double h, AvsaPick pi
         return FMU_ERROR;
     }
     if (n < 1.0) n = 1.0;
-    for (k = 0; k < (long)n; k++) {
+    for (k = 0; k < n; k++) {
         if (lin_step(&m->s.ls, &o, h / n, u) != 0) {
             fmu_error(fi, "linear model step failed: non-finite coefficients or state");
             return FMU_ERROR;

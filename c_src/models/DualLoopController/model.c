@@ -7,8 +7,6 @@
 #include "fmu_model.h"
 
 #define TWO_PI 6.283185307179586
-/* how far a step may be from a whole number of samples (rounding of h) */
-#define STEP_TOLERANCE 1e-6
 
 static void config_from(const FmuVars *v, DualLoopConfig *c) {
     c->k[0] = v->k0;
@@ -143,19 +141,12 @@ static FmuStatus warn(FmuInstance *fi, FmuModel *m, const DualLoopOut *out, doub
 }
 
 FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
-    double n = floor(h / m->v.Ts + 0.5);
+    long n = fmu_controller_samples(fi, h, m->v.Ts);
     FmuStatus st = FMU_OK;
     DualLoopOut out;
     long k;
-    if (!(n >= 1.0) || fabs(h - n * m->v.Ts) > STEP_TOLERANCE * m->v.Ts || n > 1e9) {
-        fmu_error(fi,
-                  "communication step %.17g s refused: the controller samples every Ts = %g s,"
-                  " so the step must be a whole multiple of Ts (fmpy: output_interval=%g);"
-                  " change the step or Ts",
-                  h, m->v.Ts, m->v.Ts);
-        return FMU_ERROR;
-    }
-    for (k = 0; k < (long)n; k++) {
+    if (n == 0) return FMU_ERROR;
+    for (k = 0; k < n; k++) {
         sample(m, &out, &m->s.st);
         if (warn(fi, m, &out, t + k * m->v.Ts) != FMU_OK) st = FMU_WARNING;
     }

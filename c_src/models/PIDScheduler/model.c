@@ -13,8 +13,6 @@
 #define RAD2DEG            57.29577951308232    /* 180 / pi */
 #define TABLE_FILE         "gaham_gains.txt"
 #define TABLE_FILE_INVERSE "gaham_gains_inverse.txt"
-/* how far a step may be from a whole number of samples (rounding of h) */
-#define STEP_TOLERANCE 1e-6
 
 static void ls_gains(const FmuVars *v, PidGains g[AVSA_NMODELS]) {
     const double P[AVSA_NMODELS] = {v->P1, v->P2, v->P3, v->P4, v->P5};
@@ -219,19 +217,12 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
 }
 
 FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
-    double n = floor(h / m->v.Ts + 0.5);
+    long n = fmu_controller_samples(fi, h, m->v.Ts);
     SchedOut out;
     long k;
     (void)t;
-    if (!(n >= 1.0) || fabs(h - n * m->v.Ts) > STEP_TOLERANCE * m->v.Ts || n > 1e9) {
-        fmu_error(fi,
-                  "communication step %.17g s refused: the controller samples every Ts = %g s,"
-                  " so the step must be a whole multiple of Ts (fmpy: output_interval=%g);"
-                  " change the step or Ts",
-                  h, m->v.Ts, m->v.Ts);
-        return FMU_ERROR;
-    }
-    for (k = 0; k < (long)n; k++) sample(m, &out, &m->s.st);
+    if (n == 0) return FMU_ERROR;
+    for (k = 0; k < n; k++) sample(m, &out, &m->s.st);
     if (!isfinite(m->s.st.pid[0].integ) || !isfinite(m->s.st.u_prev)) {
         fmu_error(fi, "the controller state is no longer finite at t = %g s", t + h);
         return FMU_ERROR;
