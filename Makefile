@@ -10,6 +10,7 @@ MODELS := $(patsubst %/model.toml,%,$(wildcard c_src/models/*/model.toml))
 TEST_MODELS := $(patsubst %/model.toml,%,$(wildcard tests/fixture_fmus/*/model.toml))
 CONFIG ?= orchestration/configs/default.toml
 PYTEST_ARGS ?=
+TEST_JOBS ?= auto
 
 .PHONY: all run test fmus test-fmus asan-fmus fuzz bench reproduce tune venv clean
 
@@ -36,10 +37,18 @@ asan-fmus: $(STAMP)
 run: fmus
 	$(VENV)/bin/cosim run $(CONFIG)
 
+# Two passes: everything on every core (pytest-xdist, a file's tests on one worker),
+# then the tests that hold wall-clock bounds one at a time (marker realtime, tests/conftest.py).
+# Both always run; exit 5 (nothing selected, e.g. PYTEST_ARGS names one file) is no failure.
 test: $(STAMP)
 	$(MAKE) --no-print-directory fmus WERROR=1
 	$(MAKE) --no-print-directory test-fmus asan-fmus
-	$(PY) -m pytest -m "not slow" $(PYTEST_ARGS)
+	@status=0; \
+	for pass in "-m 'not slow and not realtime' -n $(TEST_JOBS) --dist loadfile" "-m 'realtime and not slow'"; do \
+	    echo "== pytest $$pass"; \
+	    eval $(PY) -m pytest $$pass $(PYTEST_ARGS); s=$$?; \
+	    [ $$s = 0 ] || [ $$s = 5 ] || status=$$s; \
+	done; exit $$status
 
 # Fuzzing at scale (c_src/fuzz/README.md); the test suite runs the same at small scale.
 fuzz: $(STAMP)

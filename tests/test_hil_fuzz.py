@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
+from support.build_lock import build_lock
 from support.fmu_harness import REPO, extract
 
 FRAMES = int(os.environ.get("VSA_HIL_FUZZ_FRAMES", "20000"))
@@ -104,8 +105,9 @@ def test_decoders_under_libfuzzer(tmp_path):
     frames and COBS encodings for FRAMES runs."""
     if shutil.which("clang") is None:
         pytest.skip("libFuzzer needs the Debian package clang (.ci/apt/fuzz.txt)")
-    build = subprocess.run(["make", "--no-print-directory", "build/fuzz/hil_decode_libfuzzer"],
-                           cwd=REPO, capture_output=True, text=True)
+    with build_lock():
+        build = subprocess.run(["make", "--no-print-directory", "build/fuzz/hil_decode_libfuzzer"],
+                               cwd=REPO, capture_output=True, text=True)
     if build.returncode != 0 and "fsanitize=fuzzer" in build.stderr:
         pytest.skip(f"this clang cannot build a libFuzzer target: {build.stderr[-300:]}")
     assert build.returncode == 0, build.stderr[-3000:]

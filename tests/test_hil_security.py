@@ -14,6 +14,7 @@ import time
 
 import pytest
 
+from support.build_lock import build_lock
 from test_hil_support import (H, Target, connect, frame, glueprobe, glueprobe_hash,  # noqa: F401
                               parse, targets)
 from test_hil_swap import inputs, run
@@ -294,9 +295,10 @@ def test_the_firmware_with_a_key_drops_unkeyed_frames_and_refuses_takeover(tmp_p
     from test_hil_support import HIL_FMUS, ROOT, build_hil
     k = key_file(tmp_path)
     out = tmp_path / "fw"
-    r = subprocess.run([sys.executable, str(qf.BUILD), str(MODELS / "PIDScheduler"), "--out",
-                        str(out), "--werror", "--boards", "qemu", "--key-file", str(k)],
-                       capture_output=True, text=True, cwd=ROOT)
+    with build_lock():
+        r = subprocess.run([sys.executable, str(qf.BUILD), str(MODELS / "PIDScheduler"), "--out",
+                            str(out), "--werror", "--boards", "qemu", "--key-file", str(k)],
+                           capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     build_hil(MODELS / "PIDScheduler", out=HIL_FMUS)
     h, config, inputs = interface("PIDScheduler")

@@ -15,6 +15,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
+from support.build_lock import build_lock
 from support.fmu_harness import Fmu
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,8 +35,9 @@ def build_hil(controller_dir, out=HIL_TEST_FMUS, target_dir=HIL_BUILD, sanitize=
         cmd = [sys.executable, str(ROOT / "c_src" / "hil" / "build_hil.py"), str(controller_dir),
                "--out", str(out), "--target-dir", str(target_dir), "--werror",
                "--build-dir", str(HIL_BUILD / ("asan-gen" if sanitize else "gen"))]
-        r = subprocess.run(cmd + (["--sanitize"] if sanitize else []), capture_output=True,
-                           text=True, cwd=ROOT)
+        with build_lock():
+            r = subprocess.run(cmd + (["--sanitize"] if sanitize else []), capture_output=True,
+                               text=True, cwd=ROOT)
         assert r.returncode == 0, r.stderr
         _built.add(key)
     name = Path(controller_dir).name
@@ -51,11 +53,12 @@ def glueprobe():
                        target_dir=HIL_BUILD / "asan", sanitize=True) if ASAN
              else build_hil(TEST_MODELS / "GlueProbe"))
     ref = ROOT / "build" / "test-fmus" / "GlueProbe.fmu"
-    if not ref.is_file():
-        subprocess.run([sys.executable, str(ROOT / "c_src" / "tools" / "build_fmu.py"),
-                        str(TEST_MODELS / "GlueProbe"), "--out", str(ROOT / "build" / "test-fmus"),
-                        "--werror", "--build-dir", str(ROOT / "build" / "test-fmu")],
-                       check=True, capture_output=True, cwd=ROOT)
+    with build_lock():
+        if not ref.is_file():
+            subprocess.run([sys.executable, str(ROOT / "c_src" / "tools" / "build_fmu.py"),
+                            str(TEST_MODELS / "GlueProbe"), "--out", str(ROOT / "build" / "test-fmus"),
+                            "--werror", "--build-dir", str(ROOT / "build" / "test-fmu")],
+                           check=True, capture_output=True, cwd=ROOT)
     paths["ref2"], paths["ref3"] = ref, ref.parent / "fmi3" / "GlueProbe.fmu"
     return paths
 

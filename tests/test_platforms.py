@@ -15,6 +15,7 @@ import pytest
 
 from support.compat.record import record
 from cross import replay
+from support.build_lock import build_lock
 from support.fmu_harness import FMU_DIR, REPO
 
 from orchestration.config.schema import load_config
@@ -92,9 +93,10 @@ def _cross_fmu(fmu, fmi, platform):
     with zipfile.ZipFile(path) as z:
         if member in z.namelist():
             return path
-    r = subprocess.run([sys.executable, str(REPO / "c_src" / "tools" / "build_fmu.py"),
-                        str(REPO / "c_src" / "models" / path.stem), "--out", str(FMU_DIR),
-                        "--platforms", "host", platform], capture_output=True, text=True, cwd=REPO)
+    with build_lock():
+        r = subprocess.run([sys.executable, str(REPO / "c_src" / "tools" / "build_fmu.py"),
+                            str(REPO / "c_src" / "models" / path.stem), "--out", str(FMU_DIR),
+                            "--platforms", "host", platform], capture_output=True, text=True, cwd=REPO)
     assert r.returncode == 0, r.stderr
     return path
 

@@ -7,6 +7,8 @@ import sys
 import textwrap
 from pathlib import Path
 
+from support.build_lock import build_lock
+
 ROOT = Path(__file__).resolve().parents[2]
 TEST_FMUS = ROOT / "build" / "test-fmus"
 FMUS = ROOT / "fmus"
@@ -22,9 +24,10 @@ def built_fmu(name, fmi=2):
     if name in _built:
         return path
     _built.add(name)
-    subprocess.run([PYTHON, str(ROOT / "c_src" / "tools" / "build_fmu.py"), str(ROOT / "tests" / "fixture_fmus" / name),
-                    "--out", str(TEST_FMUS), "--werror", "--build-dir", str(ROOT / "build" / "test-fmu")],
-                   check=True, capture_output=True, cwd=ROOT)
+    with build_lock():
+        subprocess.run([PYTHON, str(ROOT / "c_src" / "tools" / "build_fmu.py"),
+                        str(ROOT / "tests" / "fixture_fmus" / name), "--out", str(TEST_FMUS), "--werror",
+                        "--build-dir", str(ROOT / "build" / "test-fmu")], check=True, capture_output=True, cwd=ROOT)
     return path
 
 
@@ -32,8 +35,10 @@ def project_fmu(name, fmi=2):
     """A project FMU built by `make fmus` (e.g. Signals)."""
     path = FMUS / ("" if fmi == 2 else "fmi3") / f"{name}.fmu"
     if not path.is_file():
-        subprocess.run([PYTHON, str(ROOT / "c_src" / "tools" / "build_fmu.py"), str(ROOT / "c_src" / "models" / name),
-                        "--out", str(FMUS)], check=True, capture_output=True, cwd=ROOT)
+        with build_lock():
+            subprocess.run([PYTHON, str(ROOT / "c_src" / "tools" / "build_fmu.py"),
+                            str(ROOT / "c_src" / "models" / name), "--out", str(FMUS)],
+                           check=True, capture_output=True, cwd=ROOT)
     return path
 
 
@@ -65,9 +70,10 @@ def typed_fmu(name):
     path = TEST_FMUS / "typed" / f"{name}.fmu"  # apart: the glue's tests take every FMU of TEST_FMUS
     src = ROOT / "tests" / "fixture_fmus" / "typed" / name
     newest = max(p.stat().st_mtime for p in src.iterdir())
-    if not path.is_file() or path.stat().st_mtime < newest:
-        subprocess.run([PYTHON, str(ROOT / "tests" / "fixture_fmus" / "typed" / "build_typed_fmu.py"), str(src),
-                        str(path)], check=True, capture_output=True, cwd=ROOT)
+    with build_lock():
+        if not path.is_file() or path.stat().st_mtime < newest:
+            subprocess.run([PYTHON, str(ROOT / "tests" / "fixture_fmus" / "typed" / "build_typed_fmu.py"),
+                            str(src), str(path)], check=True, capture_output=True, cwd=ROOT)
     return path
 
 

@@ -19,6 +19,8 @@ import time
 import tty
 from pathlib import Path
 
+from support.build_lock import build_lock
+
 ROOT = Path(__file__).resolve().parents[2]
 FIRMWARE = ROOT / "build" / "firmware"
 BUILD = ROOT / "c_src" / "hil" / "firmware" / "build_firmware.py"
@@ -41,9 +43,10 @@ def missing():
 def build(controller, board="qemu"):
     """build/firmware/<controller>-<board>.elf (and the Due's), built if out of date."""
     if (controller, board) not in _built:
-        r = subprocess.run([sys.executable, str(BUILD), str(ROOT / "c_src" / "models" / controller),
-                            "--out", str(FIRMWARE), "--werror", "--boards", f"{board},due"],
-                           capture_output=True, text=True, cwd=ROOT)
+        with build_lock():
+            r = subprocess.run([sys.executable, str(BUILD), str(ROOT / "c_src" / "models" / controller),
+                                "--out", str(FIRMWARE), "--werror", "--boards", f"{board},due"],
+                               capture_output=True, text=True, cwd=ROOT)
         assert r.returncode == 0, r.stderr
         _built.add((controller, board))
     return FIRMWARE / f"{controller}-{board}.elf"
