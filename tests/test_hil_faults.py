@@ -12,6 +12,7 @@ import time
 import pytest
 
 from support.fmu_harness import ERROR, OK, WARNING
+from support.host_stalls import HostStalls
 from test_hil_support import H, connect, glueprobe, targets  # noqa: F401
 
 # 20 ms rather than the 5 ms default: this project's machines are VMs that stall a
@@ -22,7 +23,9 @@ DEADLINE = 0.020
 # proxy's and comes off each step's wall time: the stepping thread's wait for a core while
 # other processes hold both (the kernel's run-queue wait, /proc/thread-self/schedstat) and
 # the CPU time the hypervisor stole from this VM during the step (/proc/stat; 100 ms
-# stalls were measured under load). Of what is left, 99 % of the steps may exceed the
+# stalls were measured under load), or, where more, the time a watcher process was kept
+# from running during the step (support/host_stalls.py: /proc/stat counts steal in
+# 10 ms ticks, and a 6.9 ms stall it did not see once failed a step). Of what is left, 99 % of the steps may exceed the
 # deadline by at most P99_MARGIN (or, past it, by the host's p99 wake-up delay measured at
 # that moment plus 1 ms), every one by at most MAX_MARGIN (a proxy that blocked would wait
 # setup_timeout, 1 s, or forever).
@@ -31,6 +34,17 @@ LATE_MS = 60.0
 TARGET_WATCHDOG = 0.1  # hil-target's default --watchdog, s
 OUTS = ("y", "x", "flag_out", "steps")
 SAFE = {"y": -0.75, "x": 0.5, "flag_out": True, "steps": 7}
+
+
+HOST = None  # the module's HostStalls, started by the fixture below
+
+
+@pytest.fixture(autouse=True, scope="module")
+def host_stalls():
+    global HOST
+    HOST = HostStalls()
+    yield HOST
+    HOST.stop()
 
 
 def inputs(k):
@@ -51,6 +65,7 @@ class Run:
             assert self.proxy.set(f"safe_{name}", value) == OK
         self.policy, self.k, self.sent = policy, 0, math.inf
         self.walls, self.queued, self.stolen, self.missed_steps, self.statuses = [], [], [], [], []
+        self.windows = []
         for f in (self.ref, self.proxy):
             f.set("k", 1.5)
             assert f.enter_init() == OK and f.exit_init() == OK, f.messages()
@@ -74,7 +89,9 @@ class Run:
         q0, t0 = runqueue_wait(), time.perf_counter()
         self.gap, self.sent = t0 - self.sent, t0
         status = self.proxy.do_step(self.k * H, H)
-        self.walls.append(time.perf_counter() - t0)
+        t1 = time.perf_counter()
+        self.walls.append(t1 - t0)
+        self.windows.append((t0, t1))
         self.queued.append(runqueue_wait() - q0)
         self.stolen.append(stolen() - s0)
         self.statuses.append(status)
@@ -153,18 +170,22 @@ class Run:
         if p99 > DEADLINE + P99_MARGIN:  # the host's own wake-up noise, measured now, is the margin
             noise = wakeup_noise_p99()
             assert p99 <= DEADLINE + max(P99_MARGIN, noise + 0.001), (
-                f"p99 step {p99 * 1e3:.2f} ms less its wait for a core (at most {waited * 1e3:.2f} ms), "
+                f"p99 step {p99 * 1e3:.2f} ms less its wait for a core (at most {waited * 1e3:.2f} ms) "
+                f"or the host's stall, "
                 f"this host's p99 wake-up delay {noise * 1e3:.2f} ms (load {os.getloadavg()[0]:.1f})")
         k = max(range(len(self.walls)), key=self.own_times().__getitem__)
         assert own[-1] <= DEADLINE + MAX_MARGIN, (
             f"slowest step {own[-1] * 1e3:.2f} ms less its wait for a core ({self.queued[k] * 1e3:.2f} ms) and "
-            f"the hypervisor's steal ({self.stolen[k] * 1e3:.0f} ms): step {k + 1}, "
+            f"the hypervisor's steal ({self.stolen[k] * 1e3:.0f} ms) or the host's stall "
+            f"({HOST.lost([self.windows[k]])[0] * 1e3:.2f} ms): step {k + 1}, "
             f"{'missed' if k + 1 in self.missed_steps else 'answered'}")
 
     def own_times(self):
         """Each step's wall time less what the host took: the stepping thread's wait for a
-        core, and the CPU time the hypervisor stole from the VM during the step."""
-        return [w - q - st for w, q, st in zip(self.walls, self.queued, self.stolen)]
+        core and the CPU time the hypervisor stole from the VM during the step, or the
+        watcher's lost time in the step where that is more."""
+        return [w - max(q + st, lost) for w, q, st, lost in
+                zip(self.walls, self.queued, self.stolen, HOST.lost(self.windows))]
 
 
 def stolen():
