@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .files import Loc, load_located, project_path
+from .me_options import ME_KEYS, MeOptions, parse_me_options
 from ..errors import CosimError
 
 NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -22,7 +23,7 @@ DEFAULT_STEP = 0.012  # the paper's HIL sample time
 
 TOP_KEYS = ("include", "simulation", "components", "connections", "record", "outputs", "metrics", "plot", "swap")
 SIM_KEYS = ("start", "stop", "step", "algorithm", "realtime", "time_points")
-COMPONENT_KEYS = ("fmu", "parameters", "start", "description")
+COMPONENT_KEYS = ("fmu", "parameters", "start", "description", "interface") + ME_KEYS
 CONNECTION_KEYS = ("connect", "gain", "offset", "delay", "convert")
 RECORD_KEYS = ("interval", "variables")
 OUTPUT_KEYS = ("csv", "mat", "metrics", "plots")
@@ -47,6 +48,8 @@ class ComponentConfig:
     start: dict
     loc: Loc
     fmu_loc: Loc
+    interface: str | None = None  # "cs" | "me"; None: co-simulation when the FMU has it
+    me: MeOptions = field(default_factory=MeOptions)  # the integration settings of interface = "me"
 
 
 @dataclass
@@ -339,7 +342,9 @@ def _components(doc):
             name, fmu,
             _values(doc, table.get("parameters"), path + ("parameters",), "parameters"),
             _values(doc, table.get("start"), path + ("start",), "start"),
-            doc.loc(*path), doc.loc(*path, "fmu"))
+            doc.loc(*path), doc.loc(*path, "fmu"),
+            _string(table["interface"], doc.loc(*path, "interface"), "interface") if "interface" in table else None,
+            parse_me_options(table, lambda k, p=path: doc.loc(*p, k), name))
     return comps
 
 

@@ -9,7 +9,8 @@ import fmpy
 import numpy as np
 
 from .fmi import Batch
-from .slave import Slave, representation
+from .me_slave import new_slave
+from .slave import representation
 from .text_links import text_links
 
 
@@ -46,7 +47,7 @@ class Execution:
                 key = str(comp.info.path.resolve())
                 if key not in dirs:
                     dirs[key] = fmpy.extract(key, unzipdir=str(Path(tmp()) / f"fmu{len(dirs)}"))
-                slave = Slave(comp, dirs[key], self.hook)
+                slave = new_slave(comp, dirs[key], self.hook)
             self.slaves[name] = slave
             structural = [(v, x) for v, x in comp.settings if v.causality == "structuralParameter"]
             if structural:  # FMI 3: structural parameters are set in Configuration Mode

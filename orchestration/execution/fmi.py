@@ -24,9 +24,9 @@ import time
 from enum import IntEnum
 
 from fmpy import calloc, free
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+from fmpy.fmi2 import (FMU2Model, FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-from fmpy.fmi3 import FMU3Slave
+from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 
 class FmiStatus(IntEnum):
@@ -49,9 +49,10 @@ _LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")  # as the FM
 WARNING = int(FmiStatus.WARNING)  # the last status a run goes on after
 
 
-def instantiate(fmi, guid, unzip_dir, model_identifier, instance_name, log, logging_on=False):
-    """An instantiated fmpy FMU2Slave or FMU3Slave. log(status, category,
-    message) receives the instance's messages as text.
+def instantiate(fmi, guid, unzip_dir, model_identifier, instance_name, log, logging_on=False, model_exchange=False):
+    """An instantiated fmpy FMU2Slave or FMU3Slave (FMU2Model or FMU3Model
+    with model_exchange). log(status, category, message) receives the
+    instance's messages as text.
 
     No fmpy logger proxy: it keeps one logger for the whole process, so the
     messages of several instances would all reach the last one registered.
@@ -65,7 +66,7 @@ def instantiate(fmi, guid, unzip_dir, model_identifier, instance_name, log, logg
         return raw.decode("utf-8", "replace") if raw else ""
 
     if fmi == 2:
-        fmu = FMU2Slave(**args)
+        fmu = (FMU2Model if model_exchange else FMU2Slave)(**args)
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(
             lambda env, name, status, category, message: log(status, text(category), text(message).replace("%%", "%")))
@@ -74,7 +75,7 @@ def instantiate(fmi, guid, unzip_dir, model_identifier, instance_name, log, logg
         fmu.vsa_callbacks = callbacks  # kept alive as long as the instance
         fmu.instantiate(callbacks=callbacks, loggingOn=logging_on)
     else:
-        fmu = FMU3Slave(**args)
+        fmu = (FMU3Model if model_exchange else FMU3Slave)(**args)
         fmu.instantiate(loggingOn=logging_on,
                         logMessage=lambda env, status, category, message: log(status, text(category), text(message)))
     return fmu

@@ -33,7 +33,7 @@ import threading
 
 import fmpy
 
-from .slave import Slave
+from .me_slave import new_slave
 
 GENERATOR = "vsa-cosim"  # generationTool prefix of the FMUs this project builds
 HIL_MARKER = "hil_controller"  # the variable every HIL proxy has (c_src/hil/build_hil.py)
@@ -69,7 +69,7 @@ class InstancePool:
     def _key(self, comp):
         file_key = _file_key(comp.info.path)
         info = comp.info
-        return file_key + (info.fmi, info.guid, info.model_identifier, comp.name)
+        return file_key + (info.fmi, info.guid, info.model_identifier, comp.name, info.interface)
 
     def _unzip_dir(self, file_key):
         """One extraction per FMU file, kept as long as the pool (an instance
@@ -110,7 +110,7 @@ class InstancePool:
                     return slave
                 self.stats["reset_failed"] += 1
                 self._free(slave)
-        slave = Slave(comp, unzip_dir, hook)
+        slave = new_slave(comp, unzip_dir, hook)
         slave.pool_key = key
         with self._lock:
             self.stats["instantiated"] += 1

@@ -89,6 +89,8 @@ class Channel:
 class Slave:
     """An instantiated FMU of one component. hook: the FMI call hook (fmi.py)."""
 
+    model_exchange = False  # a co-simulation instance (me_slave.py: the model exchange one)
+
     def __init__(self, comp, unzip_dir, hook=None):
         self.name = comp.name
         self.info = comp.info
@@ -104,7 +106,7 @@ class Slave:
         t0 = time.perf_counter()
         try:
             self.fmu = instantiate(self.fmi, comp.info.guid, unzip_dir, comp.info.model_identifier, comp.name,
-                                   self._keep)
+                                   self._keep, model_exchange=self.model_exchange)
         except Exception as e:
             raise CosimError(comp.label, f"could not instantiate the FMU: {e}. {self.logged()}",
                              "check that the FMU runs with `fmpy simulate`") from None

@@ -118,11 +118,14 @@ def _integer_bounds(path, variables):
 class FmuInfo:
     """One FMU file: its variables and structure (no instance)."""
 
-    def __init__(self, path, md):
+    def __init__(self, path, md, interface="cs"):
         self.path = Path(path)
         self.md = md
         self.fmi = int(md.fmiVersion.split(".")[0])
-        self.model_identifier = md.coSimulation.modelIdentifier
+        self.interface = interface  # "cs" co-simulation | "me" model exchange (the master integrates it)
+        self.kind = md.coSimulation if interface == "cs" else md.modelExchange
+        self.model_identifier = self.kind.modelIdentifier
+        self.interfaces = [k for k, x in (("cs", md.coSimulation), ("me", md.modelExchange)) if x is not None]
         self.guid = md.guid
         self.units = unit_table(md)
         de = md.defaultExperiment
@@ -156,19 +159,28 @@ class FmuInfo:
     def label(self):
         return self.path.name
 
+    @property
+    def interface_name(self):
+        return "co-simulation" if self.interface == "cs" else "model exchange"
+
 
 _cache = {}
 
 
-def load_fmu_info(path, where="FMU"):
-    """Read and check an FMU file; `where` names the config line for errors."""
+INTERFACES = ("cs", "me")
+
+
+def load_fmu_info(path, where="FMU", interface=None, interface_loc=None):
+    """Read and check an FMU file; `where` names the config line for errors.
+    interface: "cs" | "me" (a component's `interface` key), None for its
+    default: co-simulation when the FMU has it, else model exchange."""
     path = Path(path)
     if not path.exists():
         raise CosimError(str(where), f"FMU file not found: {path}",
                          "build it (make fmus) or correct the path, which is relative to the config file")
     if path.is_dir():
         raise CosimError(str(where), f"{path} is a folder, not an FMU file", "give the path of the .fmu file")
-    key = (str(path.resolve()), os.stat(path).st_mtime_ns)
+    key = (str(path.resolve()), os.stat(path).st_mtime_ns, interface)
     if key in _cache:
         return _cache[key]
     if not zipfile.is_zipfile(path):
@@ -178,21 +190,39 @@ def load_fmu_info(path, where="FMU"):
     except Exception as e:  # fmpy raises plain Exceptions with the reason
         raise CosimError(str(where), f"cannot read the modelDescription.xml of {path.name}: {e}",
                          "re-export the FMU; `fmpy validate` shows the details") from None
-    if md.coSimulation is None:
-        kinds = "model exchange" if md.modelExchange is not None else "no interface type"
-        raise CosimError(str(where), f"{path.name} is not a co-simulation FMU ({kinds} only)",
-                         "export the model as an FMI 2.0 or 3.0 co-simulation FMU")
     if md.fmiVersion.split(".")[0] not in ("2", "3"):
         raise CosimError(str(where), f"{path.name} is FMI {md.fmiVersion}", "use an FMI 2.0 or FMI 3.0 FMU")
-    _check_binary(path, md, where)
-    info = FmuInfo(path, md)
+    chosen = _interface(path, md, interface, interface_loc or where)
+    kind = md.coSimulation if chosen == "cs" else md.modelExchange
+    _check_binary(path, md, kind, where)
+    info = FmuInfo(path, md, chosen)
     _cache[key] = info
     return info
 
 
-def _check_binary(path, md, where):
+def _interface(path, md, interface, where):
+    """The interface a component uses: the one asked for, which the FMU must have."""
+    has = {"cs": md.coSimulation is not None, "me": md.modelExchange is not None}
+    if interface is None:
+        if not any(has.values()):
+            raise CosimError(str(where), f"{path.name} has neither a co-simulation nor a model exchange interface",
+                             "re-export the model as an FMI 2.0 or 3.0 FMU")
+        return "cs" if has["cs"] else "me"
+    if interface not in INTERFACES:
+        raise CosimError(str(where), f"unknown interface '{interface}'",
+                         'use interface = "cs" (co-simulation) or "me" (model exchange)')
+    if not has[interface]:
+        other = "co-simulation" if interface == "me" else "model exchange"
+        raise CosimError(str(where), f"{path.name} has no {'model exchange' if interface == 'me' else 'co-simulation'}"
+                         f" interface" + (f" (it has {other} only)" if any(has.values()) else ""),
+                         f'use interface = "{"cs" if interface == "me" else "me"}" or export the model with that '
+                         'interface' if any(has.values()) else "re-export the model")
+    return interface
+
+
+def _check_binary(path, md, kind, where):
     folder = fmpy.platform if md.fmiVersion.startswith("2") else fmpy.platform_tuple
-    lib = f"binaries/{folder}/{md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"
+    lib = f"binaries/{folder}/{kind.modelIdentifier}{fmpy.sharedLibraryExtension}"
     with zipfile.ZipFile(path) as zf:
         names = zf.namelist()
     if lib not in names:

@@ -50,6 +50,7 @@ class Component:
     info: object  # FmuInfo
     settings: list = field(default_factory=list)  # [(Variable, value)] set before initialization
     sizes: dict = field(default_factory=dict)  # FMI 3 array variable -> number of elements (recorded arrays)
+    me: object = None  # MeOptions of a model exchange component (config/me_options.py), None for co-simulation
 
     def array_size(self, var):
         """Elements of an array variable with this component's structural
@@ -375,6 +376,20 @@ def default_experiment(sim, comps):
     check_timing(sim)
 
 
+def _me_options(cc, info):
+    """The integration settings of a model exchange component; a solver key on
+    a co-simulation component is an error (the FMU integrates itself)."""
+    if info.interface == "me":
+        return cc.me
+    if cc.me.given:
+        key = cc.me.given[0]
+        raise CosimError(str(cc.loc), f"'{key}' is a setting of model exchange components, and component "
+                         f"'{cc.name}' uses {info.label}'s co-simulation interface (its own solver)",
+                         'add interface = "me" if the FMU has model exchange, or remove the key'
+                         if "me" in info.interfaces else f"remove '{key}': {info.label} has no model exchange")
+    return None
+
+
 def build_plan(cfg):
     """Config -> Plan, or CosimError naming the first problem."""
     for cname, _, setting in cfg.overrides:
@@ -382,7 +397,8 @@ def build_plan(cfg):
             raise CosimError(str(setting.loc), f"no component '{cname}'", f"components: {', '.join(cfg.components)}")
     comps = {}
     for name, cc in cfg.components.items():
-        comps[name] = Component(name, load_fmu_info(cc.fmu, cc.fmu_loc))
+        info = load_fmu_info(cc.fmu, cc.fmu_loc, cc.interface, cc.loc)
+        comps[name] = Component(name, info, me=_me_options(cc, info))
     for name, cc in cfg.components.items():
         comps[name].settings = _settings(comps[name], cc, cfg.overrides)
     conns = [_connection(c, comps) for c in cfg.connections]

@@ -1,0 +1,46 @@
+"""Packs one Modelica Reference FMU, compiled by c_src/thirdparty/reference.mk,
+into an .fmu with the interfaces asked for: both as the sources declare them,
+model exchange only, or co-simulation only (the other interface's element
+removed from modelDescription.xml, the binary the same).
+
+    pack_reference_fmu.py --fmi 2 --model BouncingBall --lib X.so --interface me --out Y.fmu"""
+
+import argparse
+import re
+import zipfile
+from pathlib import Path
+
+import fmpy
+
+SOURCES = Path(__file__).resolve().parent.parent / "thirdparty" / "reference-fmus"
+ELEMENT = {"me": "ModelExchange", "cs": "CoSimulation"}
+
+
+def model_description(fmi, model, interface):
+    xml = (SOURCES / model / f"FMI{fmi}.xml").read_text()
+    for kind, tag in ELEMENT.items():
+        if interface not in ("both", kind):  # drop the interface not wanted
+            xml, n = re.subn(rf"\s*<{tag}\b([^>]*/>|.*?</{tag}>)", "", xml, count=1, flags=re.S)
+            if not n:
+                raise SystemExit(f"{model}/FMI{fmi}.xml has no <{tag}> element")
+    return xml
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--fmi", type=int, choices=(2, 3), required=True)
+    ap.add_argument("--model", required=True)
+    ap.add_argument("--lib", type=Path, required=True)
+    ap.add_argument("--interface", choices=("both", "me", "cs"), default="both")
+    ap.add_argument("--out", type=Path, required=True)
+    args = ap.parse_args(argv)
+    platform = fmpy.platform if args.fmi == 2 else fmpy.platform_tuple
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(args.out, "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("modelDescription.xml", model_description(args.fmi, args.model, args.interface))
+        zf.write(args.lib, f"binaries/{platform}/{args.model}{fmpy.sharedLibraryExtension}")
+        zf.write(SOURCES / "LICENSE.txt", "documentation/LICENSE.txt")
+
+
+if __name__ == "__main__":
+    main()
