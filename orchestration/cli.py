@@ -162,6 +162,8 @@ def cmd_check(args):
     print(f"{plan.config.path}: ok")
     for name, comp in plan.components.items():
         print(f"  {name}: {comp.info.path} (FMI {comp.info.fmi}, {len(comp.settings)} values set)")
+        if comp.me is not None:
+            print(f"    {model_exchange_text(comp.info, comp.me)}")
     for c in plan.connections:
         extra = "" if c.identity else f" (gain {c.gain:g}, offset {c.offset:g})"
         extra += " (delay 1 step)" if c.delay else ""
@@ -183,6 +185,19 @@ def cmd_check(args):
     return 0
 
 
+def model_exchange_text(info, opts):
+    """How the master integrates a model exchange component."""
+    from .config.me_options import SOLVERS
+
+    md = info.md
+    atol = f"{opts.atol:g}" if opts.atol is not None else "rtol x each state's nominal"
+    step = f"{opts.max_step:g} s" if opts.max_step is not None else "unlimited"
+    return (f"model exchange, integrated by the master: {md.numberOfContinuousStates} states, "
+            f"{md.numberOfEventIndicators} event indicators; solver {opts.solver} ({SOLVERS[opts.solver]}), "
+            f"rtol {opts.rtol:g}, atol {atol}, max_step {step}, at most {opts.max_event_iterations} event "
+            "iterations at one time")
+
+
 def _bound_text(x):
     """min/max as the FMU gives it: integers exactly, reals with %g."""
     return "" if x is None else (str(x) if isinstance(x, int) else f"{x:g}")
@@ -191,8 +206,13 @@ def _bound_text(x):
 def cmd_info(args):
     info = load_fmu_info(args.fmu, args.fmu)
     md = info.md
-    print(f"{info.path.name}: {md.modelName}, FMI {md.fmiVersion} co-simulation"
+    kinds = " and ".join("co-simulation" if k == "cs" else "model exchange" for k in info.interfaces)
+    print(f"{info.path.name}: {md.modelName}, FMI {md.fmiVersion} {kinds}"
           + (f" - {md.description}" if md.description else ""))
+    if "me" in info.interfaces:
+        print(f"  model exchange: {md.numberOfContinuousStates} continuous states, {md.numberOfEventIndicators} "
+              "event indicators; the master integrates it with the component's solver (interface = \"me\""
+              + (", the default here)" if info.interfaces == ["me"] else ")"))
     de = info.default_experiment
     if de:
         shown = ", ".join(f"{k} = {de[k]:g} s" for k in ("start", "stop", "step") if k in de)

@@ -55,9 +55,9 @@ def rebuilt_fmu(tmp, change):
     return dst
 
 
-def with_fmu(make):
+def with_fmu(make, more=""):
     def case(tmp):
-        return ["check", config(tmp, 'fmu = "{GAIN}"', f'fmu = "{make(tmp)}"')]
+        return ["check", config(tmp, 'fmu = "{GAIN}"', f'fmu = "{make(tmp)}"{more}')]
     return case
 
 
@@ -128,7 +128,8 @@ CASES = {
                                          "not a plain identifier"),
     "missing FMU file": (edit('"{FILTER}"', '"no/such/Filter.fmu"'), "system.toml:9", "FMU file not found"),
     "FMU not a zip": (with_fmu(not_a_zip), "system.toml:13", "not an FMU (not a zip archive)"),
-    "FMU not co-simulation": (with_fmu(model_exchange_only), "system.toml:13", "is not a co-simulation FMU"),
+    "FMU not co-simulation": (with_fmu(model_exchange_only, '\ninterface = "cs"'), "system.toml:12",
+                              "has no co-simulation interface (it has model exchange only)"),
     "FMU without binary for this platform": (with_fmu(without_binary), "system.toml:13",
                                              "no binary for this platform"),
     "unknown parameter": (edit("{ T = 0.5 }", "{ Tau = 0.5 }"), "system.toml:10", "has no variable 'Tau'"),

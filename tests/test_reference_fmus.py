@@ -1,9 +1,8 @@
-"""Optional: the Modelica Association's Reference FMUs, when built outside
-this repository (their sources are not part of it). Set
-COSIM_REFERENCE_FMUS to a folder with fmi2/ and fmi3/ holding the built
-.fmu files (cmake -DFMI_VERSION=2 / 3 of modelica/Reference-FMUs);
-otherwise the tests skip. The suite does not depend on them: the project's
-own fixtures (tests/fixture_fmus/typed/) cover the same cases."""
+"""The Modelica Association's Reference FMUs as co-simulation components:
+those built from the pinned copy of their sources (c_src/thirdparty,
+`make reference-fmus`, both interfaces as released), or, with
+COSIM_REFERENCE_FMUS set, a folder with fmi2/ and fmi3/ holding .fmu files
+built elsewhere (e.g. a release's)."""
 
 import os
 from pathlib import Path
@@ -14,13 +13,14 @@ import pytest
 
 import orchestration as co
 from support.cosim_helpers import write_config
+from support.reference_fmus import reference_fmu
 
 BASE = os.environ.get("COSIM_REFERENCE_FMUS")
 
 
 def ref(version, name):
     if not BASE:
-        pytest.skip("set COSIM_REFERENCE_FMUS to a folder of built Reference FMUs (fmi2/, fmi3/)")
+        return reference_fmu(version, name, "both")
     path = Path(BASE) / f"fmi{version}" / f"{name}.fmu"
     if not path.is_file():
         pytest.skip(f"{path} not built")

@@ -16,8 +16,8 @@ SOURCES = Path(__file__).resolve().parent.parent / "thirdparty" / "reference-fmu
 ELEMENT = {"me": "ModelExchange", "cs": "CoSimulation"}
 
 
-def model_description(fmi, model, interface):
-    xml = (SOURCES / model / f"FMI{fmi}.xml").read_text()
+def model_description(fmi, folder, model, interface):
+    xml = (folder / f"FMI{fmi}.xml").read_text()
     for kind, tag in ELEMENT.items():
         if interface not in ("both", kind):  # drop the interface not wanted
             xml, n = re.subn(rf"\s*<{tag}\b([^>]*/>|.*?</{tag}>)", "", xml, count=1, flags=re.S)
@@ -31,13 +31,14 @@ def main(argv=None):
     ap.add_argument("--fmi", type=int, choices=(2, 3), required=True)
     ap.add_argument("--model", required=True)
     ap.add_argument("--lib", type=Path, required=True)
+    ap.add_argument("--folder", type=Path, help="the model's folder (default: the vendored Reference FMUs' one)")
     ap.add_argument("--interface", choices=("both", "me", "cs"), default="both")
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args(argv)
     platform = fmpy.platform if args.fmi == 2 else fmpy.platform_tuple
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(args.out, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr("modelDescription.xml", model_description(args.fmi, args.model, args.interface))
+        zf.writestr("modelDescription.xml", model_description(args.fmi, args.folder or SOURCES / args.model, args.model, args.interface))
         zf.write(args.lib, f"binaries/{platform}/{args.model}{fmpy.sharedLibraryExtension}")
         zf.write(SOURCES / "LICENSE.txt", "documentation/LICENSE.txt")
 

@@ -32,9 +32,9 @@ STIFF_FLAGS = {-1: "too much work (more than %d internal steps in one call)" % M
 class SolverFailure(Exception):
     """CVODE failed; cause says how, flag is CVODE's return flag."""
 
-    def __init__(self, cause, flag):
+    def __init__(self, cause, flag, time=None):
         super().__init__(cause)
-        self.cause, self.flag = cause, flag
+        self.cause, self.flag, self.time = cause, flag, time  # time: how far the solver got
 
 
 class Cvode:
@@ -121,7 +121,7 @@ class Cvode:
         flag = CVode(self.mem, t_stop, self.x, self._p_tret, CV_NORMAL)
         if flag < 0:
             cause = STIFF_FLAGS.get(flag) or f"CVODE flag {flag}"
-            raise SolverFailure(f"{cause}" + (f": {self.error}" if self.error else ""), flag)
+            raise SolverFailure(f"{cause}" + (f" ({self.error})" if self.error else ""), flag, self._tret.value)
         t = self._tret.value
         self.fmu.set_time(t)
         if not self.dummy:

@@ -229,7 +229,9 @@ class MeSlave(Slave):
                         raise error
                     break
         except SolverFailure as e:
-            raise IntegrationError(self, t, f"{self.opts.solver} failed: {e.cause}", self._hint(e)) from None
+            reached = e.time if e.time is not None and e.time > t else t
+            raise IntegrationError(self, reached, f"{self.opts.solver} failed in the step from t = {self.time_c.value:.9g} s: "
+                                   f"{e.cause}", self._hint(e)) from None
         return 0
 
     def _completed_step(self, t):
