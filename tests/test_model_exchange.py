@@ -259,3 +259,23 @@ def test_instance_reuse_gives_the_same_run(tmp_path):
     second = co.run(cfg, out=False, instances=pool)
     assert pool.stats["reused"] == 1
     np.testing.assert_array_equal(first["m.h"], second["m.h"])
+
+
+def test_event_storm_ends_the_run_naming_the_time_and_the_limit(tmp_path):
+    cfg = write_config(tmp_path, """
+        [simulation]
+        stop = 1.0
+        step = 0.01
+        [components.plant]
+        fmu = "{LAG}"
+        parameters = { storm_at = 0.505 }
+        max_event_iterations = 50
+        """, LAG=reference_fmu(2, "Lag"))
+    out = tmp_path / "out"
+    with pytest.raises(CosimError) as e:
+        co.run(cfg, out=out)
+    text = e.value.text()
+    assert "component 'plant' (Lag.fmu, model exchange)" in text and "at t = 0.505 s" in text
+    assert "event storm" in text and "in 50 event iterations" in text
+    rows = (out / "results.csv").read_text().splitlines()
+    assert rows[-1].startswith("0.5,")  # every point before the storm is kept

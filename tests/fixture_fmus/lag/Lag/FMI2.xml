@@ -55,6 +55,9 @@
     <ScalarVariable name="T" valueReference="4" description="time constant" causality="parameter" variability="fixed" initial="exact">
       <Real start="0.1"/>
     </ScalarVariable>
+    <ScalarVariable name="storm_at" valueReference="5" description="time from which the discrete states never settle (negative: never)" causality="parameter" variability="fixed" initial="exact">
+      <Real start="-1"/>
+    </ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>

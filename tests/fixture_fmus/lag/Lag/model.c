@@ -8,6 +8,7 @@ Status setStartValues(ModelInstance *comp) {
     M(x) = 1.0;
     M(u) = 0.0;
     M(T) = 0.1;
+    M(storm_at) = -1.0;
 
     comp->isDirtyValues = true;
 
@@ -52,6 +53,10 @@ Status getFloat64(ModelInstance* comp, ValueReference vr, double values[], size_
             ASSERT_NVALUES(1);
             values[(*index)++] = M(T);
             return OK;
+        case vr_storm_at:
+            ASSERT_NVALUES(1);
+            values[(*index)++] = M(storm_at);
+            return OK;
         default:
             logError(comp, "Get Float64 is not allowed for value reference %u.", vr);
             return Error;
@@ -71,6 +76,10 @@ Status setFloat64(ModelInstance* comp, ValueReference vr, const double values[],
         case vr_u:
             ASSERT_NVALUES(1);
             M(u) = values[(*index)++];
+            break;
+        case vr_storm_at:
+            ASSERT_NVALUES(1);
+            M(storm_at) = values[(*index)++];
             break;
         case vr_T:
             if (comp->type == ModelExchange &&
@@ -142,5 +151,17 @@ Status getDerivatives(ModelInstance *comp, double dx[], size_t nx) {
 
     dx[0] = M(der_x);
 
+    return OK;
+}
+
+Status eventUpdate(ModelInstance *comp) {
+    ASSERT_NOT_NULL2(comp);
+    bool storm = M(storm_at) >= 0 && (comp->time >= M(storm_at) || isClose(comp->time, M(storm_at)));
+    comp->newDiscreteStatesNeeded           = storm;
+    comp->valuesOfContinuousStatesChanged   = false;
+    comp->nominalsOfContinuousStatesChanged = false;
+    comp->terminateSimulation               = false;
+    comp->nextEventTimeDefined              = M(storm_at) >= 0 && !storm;
+    comp->nextEventTime                     = M(storm_at);
     return OK;
 }
