@@ -4,41 +4,12 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
+from support.flexjoint_reference import DEFAULTS, reference
 from support.fmu_harness import DISCARD, ERROR, OK, fmu_path
 
 H = 0.012
 VERSIONS = [2, 3]
-DEFAULTS = dict(M=5.0575, B=0.5, m=7.0, g=9.81, L=0.85, c=(30.0, 0.0, 2200.0, 0.0))
-
-
-def thesis_rhs(par, tau):
-    """Eqs. (2.0.8)-(2.0.12) with K(phi) = sum c_i phi^i and viscous friction."""
-    M, B, m, g, L, c = (par[k] for k in ("M", "B", "m", "g", "L", "c"))
-    d_link, d_motor = par.get("d_link", 0.0), par.get("d_motor", 0.0)
-
-    def f(t, x):
-        q, qd, th, thd, te = x
-        K = np.polynomial.polynomial.polyval(q - th, c)
-        return [qd, (-m * g * L * math.sin(q) - te - d_link * qd) / M, thd,
-                (te + tau(t) - d_motor * thd) / B, K * (qd - thd)]
-    return f
-
-
-def reference(par, x0, tau_of_step, n_steps):
-    """The same held-input experiment, one solve_ivp per communication step."""
-    x = np.array(x0, float)
-    out = [x.copy()]
-    for k in range(n_steps):
-        u = tau_of_step(k)
-        sol = solve_ivp(thesis_rhs(par, lambda t: u), (k * H, (k + 1) * H), x,
-                        method="DOP853", rtol=1e-13, atol=1e-14)
-        x = sol.y[:, -1]
-        out.append(x.copy())
-    return np.array(out)
-
-
 def run_fmu(open_fmu, version, n_steps, tau_of_step, inputs=("tau",), **params):
     f = open_fmu(fmu_path("FlexibleJoint", version))
     f.initialize(**params)

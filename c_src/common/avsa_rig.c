@@ -129,6 +129,28 @@ static void update_modes(AvsaRigState *s, const AvsaRigParams *p) {
     }
 }
 
+void avsa_rig_update_modes(AvsaRigState *s, const AvsaRigParams *p) { update_modes(s, p); }
+
+/* The voltages over the next interval: a pressed limit switch cuts the voltage
+ * that drives further into it; and the gearboxes' modes. */
+static void interval_inputs(const AvsaRigState *s, const double e[2], RigCtx *c) {
+    for (int i = 0; i < 2; i++) {
+        c->e[i] = e[i];
+        if (s->switch_hit > 0 && c->e[i] < 0.0) c->e[i] = 0.0;
+        if (s->switch_hit < 0 && c->e[i] > 0.0) c->e[i] = 0.0;
+        c->moving[i] = s->moving[i];
+    }
+}
+
+void avsa_rig_derivatives(const AvsaRigState *s, const AvsaRigParams *p, const double e[2],
+                          double F_dist, double dx[AVSA_RIG_NX]) {
+    RigCtx c;
+    c.p = p;
+    c.F_dist = F_dist;
+    interval_inputs(s, e, &c);
+    rig_rhs(0.0, s->x, dx, &c);
+}
+
 Rk45Result avsa_rig_step(AvsaRigState *s, const AvsaRigParams *p, const double e[2], double F_dist,
                          double t, double h, const Rk45Options *opt) {
     const double t_end = t + h, eps = 1e-9 * AVSA_RIG_MODE_DT;
@@ -144,16 +166,9 @@ Rk45Result avsa_rig_step(AvsaRigState *s, const AvsaRigParams *p, const double e
         double x[AVSA_RIG_NX];
         Rk45Stats st;
         Rk45Result r;
-        int i;
         if (tb > t_end - eps) tb = t_end;
         update_modes(s, p);
-        for (i = 0; i < 2; i++) {
-            c.e[i] = e[i];
-            /* a pressed limit switch cuts the voltage that drives further into it */
-            if (s->switch_hit > 0 && c.e[i] < 0.0) c.e[i] = 0.0;
-            if (s->switch_hit < 0 && c.e[i] > 0.0) c.e[i] = 0.0;
-            c.moving[i] = s->moving[i];
-        }
+        interval_inputs(s, e, &c);
         memcpy(x, s->x, sizeof x);
         r = rk45_integrate(rig_rhs, &c, AVSA_RIG_NX, x, ta, tb, opt, &s->h_next, &st);
         s->substeps += st.accepted;

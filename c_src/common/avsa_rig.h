@@ -75,6 +75,14 @@ void avsa_rig_rest(AvsaRigState *s, const AvsaRigParams *p, double theta0);
 Rk45Result avsa_rig_step(AvsaRigState *s, const AvsaRigParams *p, const double e[2], double F_dist,
                          double t, double h, const Rk45Options *opt);
 
+/* For an importer that integrates the rig itself (Model Exchange): the mode and
+ * switch check avsa_rig_step makes at each of its check times, and the
+ * right-hand side dx/dt = f(x, e, F_dist) it integrates between them (with the
+ * modes and the switch cut of s). */
+void avsa_rig_update_modes(AvsaRigState *s, const AvsaRigParams *p);
+void avsa_rig_derivatives(const AvsaRigState *s, const AvsaRigParams *p, const double e[2],
+                          double F_dist, double dx[AVSA_RIG_NX]);
+
 void avsa_rig_outputs(const AvsaRigState *s, const AvsaRigParams *p, AvsaRigOut *o);
 
 /* The rig's motor-voltage reading: from (V1, V2) the leading motor and the

@@ -59,6 +59,13 @@ void lin_rest(LinState *s, const LinObs *o, double y, double u) {
     s->x[2] = o->a[1] * y - o->b[1] * u; /* makes x2' = 0, hence y'' = 0 */
 }
 
+void lin_derivatives(const LinState *s, const LinObs *o, double u, double dx[3]) {
+    const double *x = s->x;
+    dx[0] = -o->a[2] * x[0] + x[1] + o->b[2] * u;
+    dx[1] = -o->a[1] * x[0] + x[2] + o->b[1] * u;
+    dx[2] = -o->a[0] * x[0] + o->b[0] * u;
+}
+
 int lin_step(LinState *s, const LinObs *o, double h, double u) {
     double M[MEXP_MAX][MEXP_MAX], E[MEXP_MAX][MEXP_MAX], x[3];
     int i;

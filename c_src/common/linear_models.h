@@ -53,6 +53,9 @@ LinObs lin_blend(const LinObs o[AVSA_NMODELS], AvsaPick pick);
 /* Rest at position y (degrees) under input u: y' = y'' = 0. */
 void lin_rest(LinState *s, const LinObs *o, double y, double u);
 
+/* dx/dt of the observer form (the equations above) at input u. */
+void lin_derivatives(const LinState *s, const LinObs *o, double u, double dx[3]);
+
 /* Advance by h seconds with u held. Returns 0, or -1 if the exponential
  * failed (non-finite coefficients or h). */
 int lin_step(LinState *s, const LinObs *o, double h, double u);

@@ -35,16 +35,25 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String resourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
     (void)visible;
-    if (fmuType != fmi2CoSimulation) {
+#ifdef FMU_ME
+    const bool me_ok = true; /* model.toml has [model_exchange]: fmi2_me.c */
+#else
+    const bool me_ok = false;
+#endif
+    if (fmuType != fmi2CoSimulation && !(fmuType == fmi2ModelExchange && me_ok)) {
         if (functions && functions->logger)
             functions->logger(functions->componentEnvironment, instanceName ? instanceName : "",
                               fmi2Error, "logStatusError",
-                              "fmi2Instantiate: this FMU supports co-simulation only");
+                              me_ok ? "fmi2Instantiate: fmuType must be fmi2ModelExchange or "
+                                      "fmi2CoSimulation"
+                                    : "fmi2Instantiate: this FMU supports co-simulation only");
         return NULL;
     }
     /* The callbacks struct is the importer's and outlives the instance (FMI 2, 2.1.5). */
-    return fmu_create(instanceName, guid, resourceLocation, true, sink2, (void *)functions, NULL,
-                      loggingOn != fmi2False);
+    FmuInstance *fi = fmu_create(instanceName, guid, resourceLocation, true, sink2,
+                                 (void *)functions, NULL, loggingOn != fmi2False);
+    if (fi) fi->me = fmuType == fmi2ModelExchange;
+    return fi;
 }
 
 void fmi2FreeInstance(fmi2Component c) { fmu_destroy(INST); }

@@ -1,6 +1,7 @@
 /* fmi3_glue.c - the FMI 3.0 co-simulation API over fmu_core.
- * Model Exchange, Scheduled Execution, clocks and the value types this
- * project does not use are refused with a logged error. */
+ * Model Exchange (fmi3_me.c in the FMUs that declare it), Scheduled Execution,
+ * clocks and the value types this project does not use are refused with a
+ * logged error. */
 #include <stdlib.h>
 
 #include "fmi3Functions.h"
@@ -51,12 +52,20 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String in
                                           fmi3Boolean loggingOn,
                                           fmi3InstanceEnvironment instanceEnvironment,
                                           fmi3LogMessageCallback logMessage) {
+#ifdef FMU_ME /* model.toml has [model_exchange]: fmi3_me.c */
+    (void)visible;
+    FmuInstance *fi = fmu_create(instanceName, instantiationToken, resourcePath, false, sink3,
+                                 instanceEnvironment, (FmuCallback)logMessage, loggingOn);
+    if (fi) fi->me = true;
+    return fi;
+#else
     (void)instanceName, (void)instantiationToken, (void)resourcePath, (void)visible,
         (void)loggingOn;
     if (logMessage)
         logMessage(instanceEnvironment, fmi3Error, "logStatusError",
                    "fmi3InstantiateModelExchange: this FMU supports co-simulation only");
     return NULL;
+#endif
 }
 
 fmi3Instance fmi3InstantiateCoSimulation(
@@ -111,10 +120,12 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
     return st(fmu_exit_init(INST));
 }
 
+#ifndef FMU_ME
 fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
     GUARD();
     return st(fmu_unsupported(INST, "fmi3EnterEventMode (hasEventMode is false)"));
 }
+#endif
 
 fmi3Status fmi3Terminate(fmi3Instance instance) {
     GUARD();
@@ -307,10 +318,13 @@ REFUSE(fmi3SetShiftDecimal, const fmi3ValueReference vr[], size_t nvr, const fmi
 REFUSE(fmi3SetShiftFraction, const fmi3ValueReference vr[], size_t nvr, const fmi3UInt64 counters[],
        const fmi3UInt64 resolutions[])
 REFUSE0(fmi3EvaluateDiscreteStates)
+#ifndef FMU_ME
 REFUSE(fmi3UpdateDiscreteStates, fmi3Boolean *discreteStatesNeedUpdate,
        fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
        fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
        fmi3Float64 *nextEventTime)
+#endif
+#ifndef FMU_ME /* the Model Exchange calls: fmi3_me.c in an FMU that has them */
 REFUSE0(fmi3EnterContinuousTimeMode)
 REFUSE(fmi3CompletedIntegratorStep, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
        fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
@@ -322,6 +336,7 @@ REFUSE(fmi3GetContinuousStates, fmi3Float64 continuousStates[], size_t nContinuo
 REFUSE(fmi3GetNominalsOfContinuousStates, fmi3Float64 nominals[], size_t nContinuousStates)
 REFUSE(fmi3GetNumberOfEventIndicators, size_t *nEventIndicators)
 REFUSE(fmi3GetNumberOfContinuousStates, size_t *nContinuousStates)
+#endif
 REFUSE(fmi3ActivateModelPartition, fmi3ValueReference clockReference, fmi3Float64 activationTime)
 #if defined(__GNUC__)
 #pragma GCC diagnostic pop

@@ -8,6 +8,7 @@
 
 #include "fmu_core.h"
 #include "fmu_internal.h"
+#include "fmu_me.h"
 
 static const FmuVarInfo TIME_VAR = {0u,    "time", FMU_REAL, FMU_LOCAL, FMU_CONTINUOUS, 0,  0.0, 0,
                                     false, "",     false,    0.0,       false,          0.0};
@@ -44,13 +45,20 @@ static FmuStatus lookup(FmuInstance *fi, const char *fn, FmuType want, FmuElem e
  * computed Real (outputs and the values derived from them, such as a stiffness
  * or a deformation) must be finite, or the call fails. */
 FmuStatus fmu_ensure_outputs(FmuInstance *fi, const char *fn) {
-    if (fi->d.outputs_valid || !(fi->d.phase & (PH_INIT | PH_STEP | PH_STEP_FAILED))) return FMU_OK;
+    if (fi->d.outputs_valid || !(fi->d.phase & (PH_INIT | PH_RUNNING | PH_STEP_FAILED)))
+        return FMU_OK;
     FmuStatus s = FMU_OK;
     if (fi->d.phase == PH_INIT) s = fmu_initialize_model(fi);
     if (s <= FMU_WARNING) {
         FmuStatus s2 = model_outputs(fi, &fi->d.m, fi->d.time);
         if (s2 > s) s = s2;
     }
+#ifdef FMU_ME
+    if (s <= FMU_WARNING) { /* the derivative and event indicator variables */
+        FmuStatus s2 = fmu_me_compute(fi);
+        if (s2 > s) s = s2;
+    }
+#endif
     if (s > FMU_WARNING) return fmu_fail(fi, s >= FMU_DISCARD ? FMU_ERROR : s);
     if (fmu_vars_check_finite(fi, fn, &fi->d.m.v, fi->d.time) != FMU_OK)
         return fmu_fail(fi, FMU_ERROR);
@@ -128,12 +136,14 @@ static const char *settable(const FmuInstance *fi, const FmuVarInfo *v) {
     case FMU_CALCULATED_PARAMETER: return "is a calculated parameter: the FMU computes it";
     case FMU_LOCAL: return "is a local variable: the FMU computes it";
     case FMU_INPUT:
-        return (phase & (PH_INSTANTIATED | PH_INIT | PH_STEP))
+        return (phase & (PH_INSTANTIATED | PH_INIT | PH_RUNNING))
                    ? NULL
                    : "is an input: it can be set before and during the simulation only";
     case FMU_PARAMETER:
+        if (v->variability == FMU_TUNABLE && phase == PH_CONT)
+            return "is a tunable parameter: Model Exchange sets it in event mode only";
         if (v->variability == FMU_TUNABLE)
-            return (phase & (PH_INSTANTIATED | PH_INIT | PH_STEP))
+            return (phase & (PH_INSTANTIATED | PH_INIT | PH_STEP | PH_EVENT))
                        ? NULL
                        : "is a tunable parameter: it can be set before and during the simulation "
                          "only";
@@ -210,7 +220,7 @@ static void store(FmuInstance *fi, const FmuVarInfo *v, const void *in, size_t i
 
 FmuStatus fmu_set(FmuInstance *fi, const char *fn, FmuType want, const uint32_t vr[], size_t n,
                   const void *in, FmuElem elem) {
-    if (fmu_require(fi, fn, PH_INSTANTIATED | PH_INIT | PH_STEP) != FMU_OK) return FMU_ERROR;
+    if (fmu_require(fi, fn, PH_INSTANTIATED | PH_INIT | PH_RUNNING) != FMU_OK) return FMU_ERROR;
     if (n > 0 && (!vr || !in)) {
         fmu_error(fi, "%s: NULL array for %zu values", fn, n);
         return fmu_fail(fi, FMU_ERROR);
@@ -228,7 +238,7 @@ FmuStatus fmu_set(FmuInstance *fi, const char *fn, FmuType want, const uint32_t 
         tunables = tunables || v->causality == FMU_PARAMETER;
     }
     FmuModel *saved = NULL;
-    if (tunables && fi->d.phase == PH_STEP) {
+    if (tunables && (fi->d.phase & PH_RUNNING)) {
         saved = malloc(sizeof *saved);
         if (!saved) {
             fmu_error(fi, "%s: out of memory", fn);

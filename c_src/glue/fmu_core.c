@@ -31,6 +31,8 @@ static const char *phase_name(int phase) {
     case PH_STEP_FAILED: return "step failed (after Discard)";
     case PH_TERMINATED: return "terminated";
     case PH_ERROR: return "error (only get, reset and free are allowed)";
+    case PH_EVENT: return "event mode";
+    case PH_CONT: return "continuous-time mode";
     default: return "fatal";
     }
 }
@@ -152,7 +154,8 @@ FmuStatus fmu_require(FmuInstance *fi, const char *fn, int allowed) {
 }
 
 FmuStatus fmu_unsupported(FmuInstance *fi, const char *fn) {
-    fmu_error(fi, "%s: not supported by this FMU (co-simulation only)", fn);
+    fmu_error(fi, "%s: not supported by this FMU%s", fn,
+              fi->me ? "" : " (in a co-simulation instance)");
     return fmu_fail(fi, FMU_ERROR);
 }
 
@@ -220,7 +223,7 @@ FmuStatus fmu_exit_init(FmuInstance *fi) {
     FmuStatus s = fmu_initialize_model(fi);
     if (s > FMU_WARNING) return fmu_fail(fi, s >= FMU_DISCARD ? FMU_ERROR : s);
     fi->d.outputs_valid = false;
-    fi->d.phase = PH_STEP;
+    fi->d.phase = fi->me ? PH_EVENT : PH_STEP; /* Model Exchange starts in Event Mode */
     /* Start values whose outputs overflow are refused here, not at the first read. */
     FmuStatus so = fmu_ensure_outputs(fi, "exitInitializationMode");
     if (so > FMU_WARNING) return so;
@@ -261,7 +264,7 @@ FmuStatus fmu_do_step(FmuInstance *fi, double t, double h) {
 }
 
 FmuStatus fmu_terminate(FmuInstance *fi) {
-    if (fmu_require(fi, "terminate", PH_STEP | PH_STEP_FAILED | PH_ERROR) != FMU_OK)
+    if (fmu_require(fi, "terminate", PH_RUNNING | PH_STEP_FAILED | PH_ERROR) != FMU_OK)
         return FMU_ERROR;
     fi->d.phase = PH_TERMINATED;
     return FMU_OK;

@@ -13,12 +13,18 @@ typedef enum {
     PH_STEP_FAILED = 1 << 3, /* FMI 2 stepFailed: the last doStep returned Discard */
     PH_TERMINATED = 1 << 4,
     PH_ERROR = 1 << 5,
-    PH_FATAL = 1 << 6
+    PH_FATAL = 1 << 6,
+    PH_EVENT = 1 << 7, /* Model Exchange: Event Mode */
+    PH_CONT = 1 << 8   /* Model Exchange: Continuous-Time Mode */
 } FmuPhase;
 
 #define PH_ANY_ALIVE                                                                               \
-    (PH_INSTANTIATED | PH_INIT | PH_STEP | PH_STEP_FAILED | PH_TERMINATED | PH_ERROR)
-#define PH_READABLE (PH_INIT | PH_STEP | PH_STEP_FAILED | PH_TERMINATED | PH_ERROR)
+    (PH_INSTANTIATED | PH_INIT | PH_STEP | PH_STEP_FAILED | PH_TERMINATED | PH_ERROR | PH_EVENT |  \
+     PH_CONT)
+#define PH_READABLE                                                                                \
+    (PH_INIT | PH_STEP | PH_STEP_FAILED | PH_TERMINATED | PH_ERROR | PH_EVENT | PH_CONT)
+/* where the simulation runs: inputs may be set, outputs are computed */
+#define PH_RUNNING (PH_STEP | PH_EVENT | PH_CONT)
 
 /* Passes one formatted message to the importer's callback (cb_env, cb_fn). */
 typedef void (*FmuLogSink)(const FmuInstance *fi, FmuStatus status, const char *category,
@@ -47,6 +53,7 @@ struct FmuInstance {
     /* FMI 3 stays in Step Mode after a Discard (the importer may go on from the
      * last successful time); FMI 2 enters stepFailed, where doStep is refused. */
     bool step_after_discard;
+    bool me; /* instantiated for Model Exchange (fmu_me.c), not co-simulation */
     char resource_dir[4096];
 };
 

@@ -118,6 +118,28 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t);
  * calls model_outputs afterwards. */
 FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h);
 
+/* ---- Model Exchange (only for a model.toml with [model_exchange]) --------
+ * The same model as an ME FMU: the importer integrates the continuous states.
+ * fmugen defines FMU_ME, FMU_NX (states, in the order of the derivative
+ * variables' value references) and FMU_NZ (event indicators). The CS side
+ * (model_step) is untouched by these hooks. */
+#ifdef FMU_ME
+/* The continuous states now, and setting them (the importer's integrator). */
+void model_me_get_states(const FmuModel *m, double x[FMU_NX]);
+void model_me_set_states(FmuModel *m, const double x[FMU_NX]);
+/* dx/dt at time t from the state and the current inputs; must not change the state. */
+FmuStatus model_me_derivatives(FmuInstance *fi, FmuModel *m, double t, double dx[FMU_NX]);
+/* The event indicators at t (FMU_NZ of them; nothing to do when FMU_NZ is 0): a sign
+ * change is a state event. Must not change the state. */
+FmuStatus model_me_indicators(FmuInstance *fi, FmuModel *m, double t, double z[]);
+/* Event Mode at time t (after initialization, at a time event, a state event or
+ * when the importer asks): update the discrete states once. Set *states_changed
+ * when the continuous states were reset, *next_time to the next time event
+ * (INFINITY: none). */
+FmuStatus model_me_event(FmuInstance *fi, FmuModel *m, double t, bool *states_changed,
+                         double *next_time);
+#endif
+
 /* Optional: a model that holds something outside FmuModel (a socket, a file)
  * defines MODEL_HAS_FREE in model.h and implements model_free, which the glue
  * calls when the instance is freed. */

@@ -29,7 +29,7 @@ import fmugen  # noqa: E402
 import platforms  # noqa: E402
 
 GLUE = C_SRC / "glue"
-GLUE_HEADERS = ["fmu_model.h", "fmu_vartable.h", "fmu_core.h", "fmu_internal.h"]
+GLUE_HEADERS = ["fmu_model.h", "fmu_vartable.h", "fmu_core.h", "fmu_internal.h", "fmu_me.h"]
 FMI_HEADERS = {2: ["fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"],
                3: ["fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"]}
 # -ffp-contract=off on every platform: GCC and clang fuse a*b+c into one rounding where
@@ -60,7 +60,7 @@ def collect_sources(model, gen_dir, fmi):
                              f"{path.name} ({files[path.name]} and {path}); rename one")
         files[path.name] = path
 
-    for name in fmugen.GLUE_SOURCES[fmi]:
+    for name in model.glue_sources(fmi):
         add(GLUE / name)
     for name in GLUE_HEADERS:
         add(GLUE / name)

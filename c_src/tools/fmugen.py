@@ -24,6 +24,8 @@ from unit_catalog import BASE_ORDER, UNITS  # noqa: E402
 
 GLUE_SOURCES = {2: ["fmu_core.c", "fmu_access.c", "fmu_vartable.c", "fmi2_glue.c"],
                 3: ["fmu_core.c", "fmu_access.c", "fmu_vartable.c", "fmi3_glue.c"]}
+# the Model Exchange side of the glue, in the FMUs whose model.toml has [model_exchange]
+ME_GLUE_SOURCES = {2: ["fmu_me.c", "fmi2_me.c"], 3: ["fmu_me.c", "fmi3_me.c"]}
 TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
 CAUSALITIES = ("parameter", "calculatedParameter", "input", "output", "local")
 VARIABILITIES = ("constant", "fixed", "tunable", "discrete", "continuous")
@@ -37,7 +39,7 @@ C_ENUMS = {
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean",
               "String": "String", "Enumeration": "Enumeration"}
 VAR_KEYS = {"name", "vr", "type", "causality", "variability", "unit", "display_unit", "start",
-            "min", "max", "depends", "description", "enum"}
+            "min", "max", "depends", "description", "enum", "derivative"}
 # A source written "@common/x.c" in model.toml is the project's c_src/common/x.c, so a
 # model folder anywhere (outside the project too) reuses the shared cores by name.
 COMMON_PREFIX = "@common/"
@@ -66,6 +68,7 @@ class Var:
     max: float | None = None
     depends: list = field(default_factory=list)
     enum: str | None = None
+    derivative: str | None = None  # Model Exchange: this variable is d/dt of that state
 
     @property
     def initial(self):
@@ -95,6 +98,22 @@ class Model:
     token: str
     folder: Path
     units: dict = field(default_factory=lambda: UNITS)  # the catalog plus the model's own [unit.*]
+    me: bool = False  # also a Model Exchange FMU ([model_exchange] in model.toml)
+    event_indicators: list = field(default_factory=list)  # names of the indicator variables
+
+    @property
+    def derivatives(self):
+        """The derivative variables in value-reference order: their states, in the same
+        order, are the continuous-state vector."""
+        return [v for v in self.vars if v.derivative]
+
+    @property
+    def states(self):
+        by_name = {v.name: v for v in self.vars}
+        return [by_name[d.derivative] for d in self.derivatives]
+
+    def glue_sources(self, fmi):
+        return GLUE_SOURCES[fmi] + (ME_GLUE_SOURCES[fmi] if self.me else [])
 
 
 def fail(path, msg):
@@ -176,6 +195,10 @@ def parse_var(path, raw, enums, index, units=UNITS):
     if deps and caus != "output":
         fail(path, f"variable '{name}': only outputs have 'depends'")
     var.depends = list(deps)
+    if "derivative" in raw:
+        var.derivative = raw["derivative"]
+        if not (typ == "Real" and caus == "local" and var.variability == "continuous"):
+            fail(path, f"variable '{name}': a derivative must be a continuous Real local")
     return var
 
 
@@ -260,9 +283,10 @@ def load_model(folder):
         data = tomllib.loads(text.decode())
     except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise DefinitionError(f"{path}: {exc}") from None
-    unknown = set(data) - {"model", "enum", "var", "unit"}
+    unknown = set(data) - {"model", "enum", "var", "unit", "model_exchange"}
     if unknown:
-        fail(path, f"unknown table(s) {sorted(unknown)}; allowed: model, enum, var, unit")
+        fail(path, f"unknown table(s) {sorted(unknown)}; allowed: model, enum, var, unit,"
+                   " model_exchange")
     units = parse_units(path, data.get("unit", {}))
     meta = data.get("model", {})
     if set(meta) - MODEL_KEYS:
@@ -306,12 +330,44 @@ def load_model(folder):
     if not isinstance(libraries, list) or not all(isinstance(x, str) and re.fullmatch(r"\w+", x)
                                                   for x in libraries):
         fail(path, "[model] libraries must be a list of library names such as [\"m\"]")
-    return Model(name=name, description=meta.get("description", ""),
-                 version=meta.get("version", "0.1.0"), sources=sources,
-                 resources=meta.get("resources", []),
-                 default_step=step, default_stop=stop, variable_step=variable_step,
-                 fixed_internal_step=fixed, libraries=libraries, enums=enums,
-                 vars=variables, token=token, folder=folder, units=units)
+    model = Model(name=name, description=meta.get("description", ""),
+                  version=meta.get("version", "0.1.0"), sources=sources,
+                  resources=meta.get("resources", []),
+                  default_step=step, default_stop=stop, variable_step=variable_step,
+                  fixed_internal_step=fixed, libraries=libraries, enums=enums,
+                  vars=variables, token=token, folder=folder, units=units)
+    check_model_exchange(path, model, data)
+    return model
+
+
+def check_model_exchange(path, model, data):
+    """[model_exchange] event_indicators = ["z", ...] (continuous Real locals) makes the FMU
+    a Model Exchange FMU too; its states are the variables the `derivative` keys name."""
+    by_name = {v.name: v for v in model.vars}
+    for d in model.derivatives:
+        state = by_name.get(d.derivative)
+        if state is None or state.type != "Real" or state.variability != "continuous" or \
+                state.causality not in ("output", "local") or state.derivative:
+            fail(path, f"variable '{d.name}': derivative = {d.derivative!r} must name a continuous"
+                       " Real output or local that is not itself a derivative")
+    if len({d.derivative for d in model.derivatives}) != len(model.derivatives):
+        fail(path, "two derivative variables name the same state")
+    if "model_exchange" not in data:
+        if model.derivatives:
+            fail(path, "derivative variables need a [model_exchange] table")
+        return
+    me = data["model_exchange"]
+    if not isinstance(me, dict) or set(me) - {"event_indicators"}:
+        fail(path, "[model_exchange] takes event_indicators = [names of continuous Real locals]")
+    names = me.get("event_indicators", [])
+    for n in names:
+        v = by_name.get(n)
+        if v is None or v.type != "Real" or v.causality != "local" or v.variability != "continuous":
+            fail(path, f"[model_exchange] event indicator {n!r} must be a continuous Real local")
+    if not model.derivatives:
+        fail(path, "[model_exchange]: no variable has a 'derivative' key (no continuous states)")
+    model.me = True
+    model.event_indicators = list(names)
 
 
 def step_metadata(path, meta):
@@ -370,7 +426,13 @@ def write_vars_h(model):
         lines.append(f"    {decl:<40} /* {v.causality}{unit} */")
     if not model.vars:
         lines.append("    char unused;")
-    lines += ["} FmuVars;", "", "#endif", ""]
+    lines += ["} FmuVars;", ""]
+    if model.me:
+        lines += ["/* Model Exchange: the continuous states, their derivatives and the event",
+                  " * indicators (c_src/glue/fmu_me.h) */", "#define FMU_ME 1",
+                  f"#define FMU_NX {len(model.derivatives)}",
+                  f"#define FMU_NZ {len(model.event_indicators)}", ""]
+    lines += ["#endif", ""]
     return "\n".join(lines)
 
 
@@ -398,6 +460,14 @@ def write_vars_c(model):
         lines.append('    {0u, "", FMU_REAL, FMU_LOCAL, FMU_CONSTANT, 0, 0.0, 0, false, "",'
                      " false, 0.0, false, 0.0},")
     lines += ["};", "", f"const size_t fmu_var_count = {len(model.vars)};", ""]
+    if model.me:
+        ders = ", ".join(f"offsetof(FmuVars, {d.name})" for d in model.derivatives)
+        zs = ", ".join(f"offsetof(FmuVars, {z})" for z in model.event_indicators) or "0"
+        states = ", ".join(f"offsetof(FmuVars, {x.name})" for x in model.states)
+        lines += ["/* where the glue stores the states, derivatives and event indicators */",
+                  f"const size_t fmu_state_offsets[FMU_NX] = {{{states}}};",
+                  f"const size_t fmu_derivative_offsets[FMU_NX] = {{{ders}}};",
+                  f"const size_t fmu_indicator_offsets[FMU_NZ + 1] = {{{zs}}};", ""]
     return "\n".join(lines)
 
 
@@ -468,18 +538,23 @@ def fmi2_description(model):
                fmiVersion="2.0", modelName=model.name, guid=model.token,
                description=model.description, version=model.version,
                generationTool="vsa-cosim fmugen.py", variableNamingConvention="flat",
-               numberOfEventIndicators="0") + ">",
-           "  <CoSimulation" + attrs(
+               numberOfEventIndicators=str(len(model.event_indicators))) + ">"]
+    if model.me:
+        out += ["  <ModelExchange" + attrs(
+            modelIdentifier=model.name, needsExecutionTool="false",
+            completedIntegratorStepNotNeeded="true", canBeInstantiatedOnlyOncePerProcess="false",
+            canNotUseMemoryManagementFunctions="true", canGetAndSetFMUstate="true",
+            canSerializeFMUstate="true", providesDirectionalDerivative="false") + ">"]
+        out += fmi2_source_files(model) + ["  </ModelExchange>"]
+    out += ["  <CoSimulation" + attrs(
                modelIdentifier=model.name, needsExecutionTool="false",
                canHandleVariableCommunicationStepSize=xml_bool(model.variable_step),
                canInterpolateInputs="false",
                maxOutputDerivativeOrder="0", canRunAsynchronuously="false",
                canBeInstantiatedOnlyOncePerProcess="false",
                canNotUseMemoryManagementFunctions="true", canGetAndSetFMUstate="true",
-               canSerializeFMUstate="true", providesDirectionalDerivative="false") + ">",
-           "    <SourceFiles>"]
-    out += [f"      <File name={quoteattr(s)}/>" for s in source_files(model, 2) if s.endswith(".c")]
-    out += ["    </SourceFiles>", "  </CoSimulation>"]
+               canSerializeFMUstate="true", providesDirectionalDerivative="false") + ">"]
+    out += fmi2_source_files(model) + ["  </CoSimulation>"]
     out += unit_definitions(model)
     if model.enums:
         out.append("  <TypeDefinitions>")
@@ -504,6 +579,8 @@ def fmi2_description(model):
         extra = {}
         if v.type == "Enumeration":
             extra["declaredType"] = v.enum
+        if v.derivative:
+            extra["derivative"] = index[v.derivative]
         if v.type == "String":
             start = v.start
         else:
@@ -523,7 +600,11 @@ def fmi2_description(model):
             deps = " ".join(str(index[d]) for d in v.depends)
             out.append(f'      <Unknown index="{index[v.name]}" dependencies="{deps}"/>')
         out.append("    </Outputs>")
-    initial = [v for v in model.vars if v.initial == "calculated" and v.causality != "local"]
+    if model.derivatives:
+        out.append("    <Derivatives>")
+        out += [f'      <Unknown index="{index[d.name]}"/>' for d in model.derivatives]
+        out.append("    </Derivatives>")
+    initial = initial_unknowns(model)
     if initial:
         out.append("    <InitialUnknowns>")
         for v in initial:
@@ -535,11 +616,27 @@ def fmi2_description(model):
     return "\n".join(out) + "\n"
 
 
+def fmi2_source_files(model):
+    return (["    <SourceFiles>"]
+            + [f"      <File name={quoteattr(s)}/>" for s in source_files(model, 2) if s.endswith(".c")]
+            + ["    </SourceFiles>"])
+
+
+def initial_unknowns(model):
+    """Calculated outputs, and (Model Exchange) the states and derivatives that are
+    calculated locals: the standard lists both in the initialization's unknowns."""
+    me_locals = {v.name for v in model.derivatives} | {v.name for v in model.states}
+    return [v for v in model.vars if v.initial == "calculated"
+            and (v.causality != "local" or v.name in me_locals)]
+
+
 def initial_dependencies(model, v, key):
     """An initial unknown depends on its feedthrough inputs and on the
-    parameters (their values are known, initial="exact", before it is)."""
+    parameters (their values are known, initial="exact", before it is); a
+    derivative on every input."""
     known = [w for w in model.vars
-             if w.name in v.depends or (w.causality == "parameter")]
+             if w.name in v.depends or (w.causality == "parameter")
+             or (v.derivative and w.causality == "input")]
     return " ".join(str(key(w)) for w in sorted(known, key=key))
 
 
@@ -548,8 +645,15 @@ def fmi3_description(model):
            "<fmiModelDescription" + attrs(
                fmiVersion="3.0", modelName=model.name, instantiationToken=model.token,
                description=model.description, version=model.version,
-               generationTool="vsa-cosim fmugen.py", variableNamingConvention="flat") + ">",
-           "  <CoSimulation" + attrs(
+               generationTool="vsa-cosim fmugen.py", variableNamingConvention="flat") + ">"]
+    if model.me:
+        out.append("  <ModelExchange" + attrs(
+            modelIdentifier=model.name, needsExecutionTool="false",
+            canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="true",
+            canSerializeFMUState="true", providesDirectionalDerivatives="false",
+            providesAdjointDerivatives="false", providesPerElementDependencies="false",
+            needsCompletedIntegratorStep="false", providesEvaluateDiscreteStates="false") + "/>")
+    out += ["  <CoSimulation" + attrs(
                modelIdentifier=model.name, needsExecutionTool="false",
                canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="true",
                canSerializeFMUState="true", providesDirectionalDerivatives="false",
@@ -578,6 +682,7 @@ def fmi3_description(model):
         a = attrs(name=v.name, valueReference=v.vr, description=v.description or None,
                   causality=v.causality, variability=v.variability, initial=v.initial,
                   declaredType=v.enum, unit=v.unit, displayUnit=v.display_unit,
+                  derivative=vr_of(model, v.derivative),
                   min=None if v.min is None else xml_number(v.min if v.type == "Real" else int(v.min)),
                   max=None if v.max is None else xml_number(v.max if v.type == "Real" else int(v.max)),
                   start=start_attr(v))
@@ -594,19 +699,24 @@ def fmi3_description(model):
         if v.causality == "output":
             deps = " ".join(str(vr[d]) for d in v.depends)
             out.append(f'    <Output valueReference="{v.vr}" dependencies="{deps}"/>')
-    for v in model.vars:
-        if v.initial == "calculated" and v.causality != "local":
-            deps = initial_dependencies(model, v, lambda w: w.vr)
-            out.append(f'    <InitialUnknown valueReference="{v.vr}" dependencies="{deps}"/>')
+    out += [f'    <ContinuousStateDerivative valueReference="{d.vr}"/>' for d in model.derivatives]
+    for v in initial_unknowns(model):
+        deps = initial_dependencies(model, v, lambda w: w.vr)
+        out.append(f'    <InitialUnknown valueReference="{v.vr}" dependencies="{deps}"/>')
+    out += [f'    <EventIndicator valueReference="{vr_of(model, z)}"/>' for z in model.event_indicators]
     out.append("  </ModelStructure>")
     out.append("</fmiModelDescription>")
     return "\n".join(out) + "\n"
 
 
+def vr_of(model, name):
+    return None if name is None else next(v.vr for v in model.vars if v.name == name)
+
+
 def source_files(model, fmi):
     """Base names of the files shipped in sources/ (flat), .c first."""
     own = [Path(s).name for s in model.sources]
-    return GLUE_SOURCES[fmi] + ["fmu_vars.c"] + own
+    return model.glue_sources(fmi) + ["fmu_vars.c"] + own
 
 
 LIBRARIES = {"m": "the C math library (libm): link with -lm"}

@@ -198,7 +198,6 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
     double y0 = m->v.theta0 * RAD2DEG, lim = limit_deg(m), u, dV;
     LinObs o;
     int i;
-    (void)t0;
     if (model_check(fi, m) != FMU_OK) return FMU_ERROR;
     for (i = 0; i < AVSA_NMODELS; i++) {
         LinTf g = eq5_model(&m->v, i);
@@ -224,6 +223,8 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
     lin_rest(&m->s.ls, &o, y0 >= lim ? lim : (y0 <= -lim ? -lim : y0), 0.0);
     m->s.lin_at_stop = fabs(y0) >= lim;
     m->s.stiffness_held = m->v.stiffness_start;
+    m->s.me_t0 = t0;
+    m->s.me_k = 0;
     m->s.warned_V1 = m->s.warned_V2 = false;
     m->s.warned_drive1 = m->s.warned_drive2 = false;
     {
@@ -263,6 +264,17 @@ static FmuStatus outputs_physical(FmuInstance *fi, FmuModel *m) {
     return FMU_OK;
 }
 
+/* The common-frame motor voltages the inputs give (physical). */
+static void rig_inputs(const FmuVars *v, double e[2]) {
+    if (v->input_mode == InputMode_drivers) {
+        /* the drivers' signed voltages as they are; the limit switches act in avsa_rig_step */
+        e[0] = saturate(v->drive1, v->V_limit);
+        e[1] = saturate(v->drive2, v->V_limit);
+    } else {
+        avsa_rig_voltages(saturate(v->V1, v->V_limit), saturate(v->V2, v->V_limit), e);
+    }
+}
+
 static FmuStatus step_physical(FmuInstance *fi, FmuModel *m, double t, double h) {
     const FmuVars *v = &m->v;
     AvsaRigParams p = rig_params(v);
@@ -274,13 +286,7 @@ static FmuStatus step_physical(FmuInstance *fi, FmuModel *m, double t, double h)
         fmu_error(fi, "communication step %g s refused: must be > 0", h);
         return FMU_ERROR;
     }
-    if (v->input_mode == InputMode_drivers) {
-        /* the drivers' signed voltages as they are; the limit switches act in avsa_rig_step */
-        e[0] = saturate(v->drive1, v->V_limit);
-        e[1] = saturate(v->drive2, v->V_limit);
-    } else {
-        avsa_rig_voltages(saturate(v->V1, v->V_limit), saturate(v->V2, v->V_limit), e);
-    }
+    rig_inputs(v, e);
     r = avsa_rig_step(&m->s.rig, &p, e, v->F_dist, t, h, &opt);
     if (r != RK45_OK) {
         m->s.rig = keep;
@@ -369,8 +375,21 @@ static FmuStatus step_linear(FmuInstance *fi, FmuModel *m, double h, AvsaPick pi
     return FMU_OK;
 }
 
+/* The saturation warnings of the inputs in use (once per input). */
+static FmuStatus warn_inputs(FmuInstance *fi, FmuModel *m) {
+    FmuStatus status = FMU_OK;
+    if (m->v.input_mode == InputMode_drivers) {
+        warn_saturation(fi, m, "drive1", m->v.drive1, &m->s.warned_drive1, &status);
+        warn_saturation(fi, m, "drive2", m->v.drive2, &m->s.warned_drive2, &status);
+    } else {
+        warn_saturation(fi, m, "V1", m->v.V1, &m->s.warned_V1, &status);
+        warn_saturation(fi, m, "V2", m->v.V2, &m->s.warned_V2, &status);
+    }
+    return status;
+}
+
 FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
-    FmuStatus status = FMU_OK, st;
+    FmuStatus status, st;
     double u, dV;
     AvsaPick pick;
     (void)t;
@@ -380,17 +399,168 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
          : m->v.model == PlantModel_linear ? step_linear(fi, m, h, pick, u)
                                            : step_hammerstein(fi, m, h, pick, u);
     if (st != FMU_OK) return st;
-    if (m->v.input_mode == InputMode_drivers) {
-        warn_saturation(fi, m, "drive1", m->v.drive1, &m->s.warned_drive1, &status);
-        warn_saturation(fi, m, "drive2", m->v.drive2, &m->s.warned_drive2, &status);
-    } else {
-        warn_saturation(fi, m, "V1", m->v.V1, &m->s.warned_V1, &status);
-        warn_saturation(fi, m, "V2", m->v.V2, &m->s.warned_V2, &status);
-    }
+    status = warn_inputs(fi, m);
     m->s.stiffness_held = stiffness_of(m, u, dV);
     if (m->v.model != PlantModel_physical && !isfinite(position_deg(m))) {
         fmu_error(fi, "the %s model's state is no longer finite at t = %g s",
                   m->v.model == PlantModel_linear ? "linear" : "hammerstein", t + h);
+        return FMU_ERROR;
+    }
+    return status;
+}
+
+/* ---- Model Exchange (README.md "Model Exchange") ---------------------------
+ * States 0..7: the rig's x (physical), 8..10: the linear model's observer form.
+ * A model leaves the other model's states at rest (zero derivatives). */
+
+typedef char avsa_me_states_are_rig_and_linear[FMU_NX == AVSA_RIG_NX + 3 ? 1 : -1];
+#define ME_LIN AVSA_RIG_NX /* index of the linear model's first state */
+
+void model_me_get_states(const FmuModel *m, double x[FMU_NX]) {
+    memcpy(x, m->s.rig.x, sizeof m->s.rig.x);
+    memcpy(x + ME_LIN, m->s.ls.x, sizeof m->s.ls.x);
+}
+
+void model_me_set_states(FmuModel *m, const double x[FMU_NX]) {
+    memcpy(m->s.rig.x, x, sizeof m->s.rig.x);
+    memcpy(m->s.ls.x, x + ME_LIN, sizeof m->s.ls.x);
+}
+
+/* The linear model's coefficients at the current inputs, and u. */
+static LinObs lin_now(const FmuModel *m, double *u) {
+    double dV;
+    model_input(m, u, &dV);
+    return lin_blend(m->s.lin, avsa_schedule((AvsaSchedule)m->v.schedule, dV));
+}
+
+FmuStatus model_me_derivatives(FmuInstance *fi, FmuModel *m, double t, double dx[FMU_NX]) {
+    const FmuVars *v = &m->v;
+    (void)fi, (void)t;
+    memset(dx, 0, FMU_NX * sizeof dx[0]);
+    if (v->model == PlantModel_physical) {
+        AvsaRigParams p = rig_params(v);
+        double e[2];
+        rig_inputs(v, e);
+        avsa_rig_derivatives(&m->s.rig, &p, e, v->F_dist, dx);
+    } else if (v->model == PlantModel_linear && !m->s.lin_at_stop) {
+        double u;
+        LinObs o = lin_now(m, &u);
+        lin_derivatives(&m->s.ls, &o, u, dx + ME_LIN);
+    }
+    return FMU_OK;
+}
+
+/* Linear model at a stop: y''' = b0 u - a0 y from rest, the push into the stop. */
+static double lin_push(const FmuModel *m) {
+    double u;
+    LinObs o = lin_now(m, &u);
+    return o.b[0] * u - o.a[0] * m->s.ls.x[0];
+}
+
+FmuStatus model_me_indicators(FmuInstance *fi, FmuModel *m, double t, double z[]) {
+    const FmuVars *v = &m->v;
+    (void)fi, (void)t;
+    for (int i = 0; i < FMU_NZ; i++) z[i] = 1.0; /* the other model's: never crossed */
+    if (v->model == PlantModel_physical) {
+        AvsaRigParams p = rig_params(v);
+        AvsaRigOut o;
+        double th = m->s.rig.x[RIG_TH];
+        avsa_rig_outputs(&m->s.rig, &p, &o);
+        z[0] = th - v->theta_limit;
+        z[1] = th + v->theta_limit;
+        for (int i = 0; i < 2; i++) {
+            z[2 + i] = o.deflection[i];
+            z[4 + i] = p.c[0] + p.c[1] * o.deflection[i];
+        }
+    } else if (v->model == PlantModel_linear) {
+        double y = m->s.ls.x[0], lim = limit_deg(m);
+        z[6] = y - lim;
+        z[7] = -y - lim;
+        if (m->s.lin_at_stop && y > 0.0) z[6] = lin_push(m);
+        if (m->s.lin_at_stop && y < 0.0) z[7] = -lin_push(m);
+    }
+    return FMU_OK;
+}
+
+/* physical: the gearbox modes and limit switches at the 1 ms check times, as
+ * avsa_rig_step checks them. */
+static bool me_event_physical(FmuModel *m, double t, double *next_time) {
+    const double dt = AVSA_RIG_MODE_DT;
+    bool changed = false;
+    if (fabs(t / dt - floor(t / dt + 0.5)) < 1e-6) {
+        AvsaRigParams p = rig_params(&m->v);
+        AvsaRigState before = m->s.rig;
+        avsa_rig_update_modes(&m->s.rig, &p);
+        changed = memcmp(&before, &m->s.rig, sizeof before) != 0;
+    }
+    *next_time = (floor(t / dt + 1e-6) + 1.0) * dt;
+    return changed;
+}
+
+/* linear: the inelastic stops, as step_linear makes them: the link comes to
+ * rest on reaching one while moving out (the state at rest under the input of
+ * that moment), and stays while the input pushes it into the stop; it leaves
+ * from that rest state when the input moves it inwards. */
+static bool me_event_linear(FmuModel *m) {
+    double u, dx[3], y = m->s.ls.x[0], lim = limit_deg(m);
+    LinObs o = lin_now(m, &u);
+    lin_derivatives(&m->s.ls, &o, u, dx);
+    if (!m->s.lin_at_stop && fabs(y) >= lim * (1.0 - 1e-12) && (dx[0] * y > 0.0 || fabs(y) > lim)) {
+        lin_rest(&m->s.ls, &o, y > 0.0 ? lim : -lim, u);
+        m->s.lin_at_stop = true;
+        return true;
+    }
+    if (!m->s.lin_at_stop) return false;
+    /* at a stop: the first derivative of the position that is not zero says where the
+     * input drives the link from rest (the velocity after an input step, else the third) */
+    double side = y > 0.0 ? 1.0 : -1.0, drive = side * dx[0];
+    if (drive == 0.0) drive = side * lin_push(m);
+    if (drive > 0.0) {
+        lin_rest(&m->s.ls, &o, side * lim, u); /* held at rest under the input as it is now */
+        return true;
+    }
+    m->s.lin_at_stop = false; /* leaves from rest under the input it had */
+    return true;
+}
+
+/* hammerstein: eq. (10) at every sample time t0 + k 0.012 s with the input
+ * sampled at the one before (k > 0), then the input sampled for the next. */
+static void me_event_hammerstein(FmuModel *m, double t, double *next_time) {
+    double u, dV;
+    model_input(m, &u, &dV);
+    while (t >= m->s.me_t0 + (double)m->s.me_k * HAM_TS - 1e-9 * HAM_TS) {
+        if (m->s.me_k > 0) {
+            AvsaPick pick = avsa_schedule((AvsaSchedule)m->v.schedule, m->s.me_dV);
+            ham_step(&m->s.hs, &m->s.ham, pick, m->s.me_u, limit_deg(m));
+            m->s.stiffness_held = stiffness_of(m, m->s.me_u, m->s.me_dV);
+        }
+        m->s.me_u = u;
+        m->s.me_dV = dV;
+        m->s.me_k++;
+    }
+    *next_time = m->s.me_t0 + (double)m->s.me_k * HAM_TS;
+}
+
+FmuStatus model_me_event(FmuInstance *fi, FmuModel *m, double t, bool *states_changed,
+                         double *next_time) {
+    FmuStatus status = warn_inputs(fi, m);
+    *states_changed = false;
+    *next_time = INFINITY;
+    if (m->v.model == PlantModel_physical) {
+        *states_changed = me_event_physical(m, t, next_time);
+        return status;
+    }
+    if (m->v.model == PlantModel_linear) {
+        double u, dV;
+        *states_changed = me_event_linear(m);
+        model_input(m, &u, &dV);
+        m->s.stiffness_held = stiffness_of(m, u, dV);
+    } else {
+        me_event_hammerstein(m, t, next_time);
+    }
+    if (!isfinite(position_deg(m))) {
+        fmu_error(fi, "the %s model's state is no longer finite at t = %g s",
+                  m->v.model == PlantModel_linear ? "linear" : "hammerstein", t);
         return FMU_ERROR;
     }
     return status;

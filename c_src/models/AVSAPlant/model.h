@@ -19,6 +19,10 @@ typedef struct {
     bool warned_V1, warned_V2; /* saturation reported once per input */
     bool warned_drive1, warned_drive2;
     AvsaRigState rig;          /* physical: the rig's state, modes and solver step */
+    /* Model Exchange only (model_me_* in model.c): the sample clock and held input */
+    double me_t0;              /* s: start time; samples at me_t0 + k HAM_TS */
+    long me_k;                 /* hammerstein: the next sample's number k */
+    double me_u, me_dV;        /* hammerstein: (u, dV) sampled at the last sample time */
 } ModelState;
 
 #endif

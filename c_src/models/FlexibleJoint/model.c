@@ -220,3 +220,39 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     }
     return FMU_OK;
 }
+
+/* ---- Model Exchange: the importer integrates fj_rhs itself ----------------- */
+
+typedef char fj_me_states_are_the_core_state[FMU_NX == FJ_MAX_STATES ? 1 : -1];
+
+void model_me_get_states(const FmuModel *m, double x[FMU_NX]) {
+    memcpy(x, m->s.x, sizeof m->s.x);
+}
+
+void model_me_set_states(FmuModel *m, const double x[FMU_NX]) {
+    memcpy(m->s.x, x, sizeof m->s.x);
+}
+
+FmuStatus model_me_derivatives(FmuInstance *fi, FmuModel *m, double t, double dx[FMU_NX]) {
+    const FmuVars *v = &m->v;
+    FjParams p = params_of(v);
+    int anta = p.antagonistic;
+    FjInput in = {&p, {anta ? v->tau1 : v->tau, anta ? v->tau2 : 0.0}};
+    (void)fi;
+    memset(dx, 0, FMU_NX * sizeof dx[0]); /* single mode: the second side stays at rest */
+    fj_rhs(t, m->s.x, dx, &in);
+    return FMU_OK;
+}
+
+FmuStatus model_me_indicators(FmuInstance *fi, FmuModel *m, double t, double z[]) {
+    (void)fi, (void)m, (void)t, (void)z;
+    return FMU_OK;
+}
+
+FmuStatus model_me_event(FmuInstance *fi, FmuModel *m, double t, bool *states_changed,
+                         double *next_time) {
+    (void)fi, (void)m, (void)t;
+    *states_changed = false;
+    *next_time = INFINITY;
+    return FMU_OK;
+}
