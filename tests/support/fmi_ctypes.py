@@ -48,13 +48,14 @@ class RawFmu:
     log holds (status, category, message) with the message bytes as passed."""
 
     def __init__(self, path, resources=None, logging_on=False, event_mode_used=False,
-                 step_finished=False):
+                 step_finished=False, model_exchange=False):
         self.dir = extract(path)
         self.md = read_model_description(str(Path(self.dir) / "modelDescription.xml"))
         self.version = int(self.md.fmiVersion[0])
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.step = float(self.md.defaultExperiment.stepSize)
-        ident = self.md.coSimulation.modelIdentifier
+        ident = (self.md.modelExchange if model_exchange and self.md.modelExchange
+                 else self.md.coSimulation).modelIdentifier
         self.dll = _library(self.dir, self.version, ident)
         self.log = []
         self.steps_finished = []
@@ -71,8 +72,16 @@ class RawFmu:
             f.restype = c_void
             f.argtypes = [c_char_p, c_int, c_char_p, c_char_p, ctypes.POINTER(Callbacks2), c_int,
                           c_int]
-            self.c = f(b"inst", 1, self.md.guid.encode(), res.encode(), ctypes.byref(self.cb), 0,
-                       int(logging_on))
+            self.c = f(b"inst", 0 if model_exchange else 1, self.md.guid.encode(), res.encode(),
+                       ctypes.byref(self.cb), 0, int(logging_on))
+        elif model_exchange:
+            self._logger = Log3(lambda env, status, cat, msg:
+                                self.log.append((status, cat.decode(), msg.decode())))
+            f = self.dll.fmi3InstantiateModelExchange
+            f.restype = c_void
+            f.argtypes = [c_char_p, c_char_p, c_char_p, c_bool, c_bool, c_void, Log3]
+            self.c = f(b"inst", self.md.guid.encode(), res.encode(), False, logging_on, None,
+                       self._logger)
         else:
             self._logger = Log3(lambda env, status, cat, msg:
                                 self.log.append((status, cat.decode(), msg.decode())))
@@ -180,6 +189,65 @@ class RawFmu:
         out = ctype()
         s = self.fn("Get" + kind_fn, c_int, ctypes.POINTER(ctype))(self.c, kind, ctypes.byref(out))
         return s, out.value
+
+
+    # -- Model Exchange: each returns the status (and the values where there are any)
+    def enter_event_mode(self):
+        return self.fn("EnterEventMode")(self.c)
+
+    def enter_continuous_time_mode(self):
+        return self.fn("EnterContinuousTimeMode")(self.c)
+
+    def update_discrete_states(self):
+        """(status, next event time or None)"""
+        if self.version == 2:
+            info = EventInfo2()
+            s = self.fn("NewDiscreteStates", ctypes.POINTER(EventInfo2))(self.c, ctypes.byref(info))
+            return s, info.nextEventTime if info.nextEventTimeDefined else None
+        flags = [c_bool() for _ in range(5)]
+        t = c_double()
+        P = ctypes.POINTER
+        s = self.fn("UpdateDiscreteStates", *[P(c_bool)] * 5, P(c_double))(
+            self.c, *[ctypes.byref(x) for x in flags], ctypes.byref(t))
+        return s, t.value if flags[4].value else None
+
+    def set_time(self, t):
+        return self.fn("SetTime", c_double)(self.c, t)
+
+    def set_states(self, x, n=None):
+        arr = (c_double * max(1, len(x)))(*x)
+        return self.fn("SetContinuousStates", P_DOUBLE, c_size_t)(
+            self.c, arr, len(x) if n is None else n)
+
+    def _vector(self, name, n, null=False):
+        out = (c_double * max(1, n))()
+        fn = {"Derivatives": "GetDerivatives" if self.version == 2
+              else "GetContinuousStateDerivatives"}.get(name, name)
+        s = self.fn(fn, P_DOUBLE, c_size_t)(self.c, None if null else out, n)
+        return s, list(out)[:n]
+
+    def get_states(self, n, null=False):
+        return self._vector("GetContinuousStates", n, null)
+
+    def get_derivatives(self, n, null=False):
+        return self._vector("Derivatives", n, null)
+
+    def get_event_indicators(self, n, null=False):
+        return self._vector("GetEventIndicators", n, null)
+
+    def completed_integrator_step(self):
+        flags = [c_int() for _ in range(2)] if self.version == 2 else [c_bool() for _ in range(2)]
+        T = c_int if self.version == 2 else c_bool
+        s = self.fn("CompletedIntegratorStep", T, ctypes.POINTER(T), ctypes.POINTER(T))(
+            self.c, 1, *[ctypes.byref(x) for x in flags])
+        return s, [bool(x.value) for x in flags]
+
+
+class EventInfo2(ctypes.Structure):
+    _fields_ = [("newDiscreteStatesNeeded", c_int), ("terminateSimulation", c_int),
+                ("nominalsOfContinuousStatesChanged", c_int),
+                ("valuesOfContinuousStatesChanged", c_int), ("nextEventTimeDefined", c_int),
+                ("nextEventTime", c_double)]
 
 
 P_UINT = ctypes.POINTER(UINT)
