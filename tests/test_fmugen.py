@@ -38,6 +38,11 @@ sources = []
 """
 
 
+ME_STATE = '[[var]]\nname = "x"\nvr = 1\ntype = "Real"\ncausality = "output"\n'
+ME_DER = ('[[var]]\nname = "dx"\nvr = 2\ntype = "Real"\ncausality = "local"\n'
+          'variability = "continuous"\nderivative = "x"\n')
+
+
 @pytest.mark.parametrize("body,words", [
     ('[[var]]\nname = "a"\nvr = 1\ntype = "Real"\ncausality = "input"\n', "needs a start value"),
     ('[[var]]\nname = "a"\nvr = 1\ntype = "Float"\ncausality = "input"\nstart = 0.0\n',
@@ -55,6 +60,16 @@ sources = []
      "unknown key(s) ['colour']"),
     ('[[var]]\nname = "a"\nvr = 1\ntype = "Real"\ncausality = "output"\nvariability = "constant"\nstart = 1.0\n',
      "a constant must have causality 'local'"),
+    (ME_STATE + '[[var]]\nname = "dx"\nvr = 2\ntype = "Real"\ncausality = "local"\n'
+     'variability = "continuous"\nderivative = "y"\n', "derivative = 'y' must name a continuous"),
+    (ME_STATE + '[[var]]\nname = "dx"\nvr = 2\ntype = "Real"\ncausality = "output"\n'
+     'derivative = "x"\n', "a derivative must be a continuous Real local"),
+    (ME_STATE + ME_DER, "derivative variables need a [model_exchange] table"),
+    ('[model_exchange]\nstates = ["x"]\n' + ME_STATE + ME_DER, "[model_exchange] takes event_indicators"),
+    ('[model_exchange]\nevent_indicators = ["x"]\n' + ME_STATE + ME_DER,
+     "event indicator 'x' must be a continuous Real local"),
+    ('[model_exchange]\nevent_indicators = []\n' + ME_STATE,
+     "no variable has a 'derivative' key"),
 ])
 def test_bad_definitions_are_refused_with_the_file_and_variable(tmp_path, body, words):
     (tmp_path / "model.toml").write_text(BASE + body)
