@@ -1,281 +1,149 @@
-"""Model exchange FMUs as components, against fmpy's own model exchange
-simulation (its CVODE loop, fmpy.simulation.simulateME) and known answers:
-the Reference FMUs built ME-only from their pinned sources, and the Lag
-fixture (tests/fixture_fmus/lag) as a plant in a loop with a co-simulation
-controller."""
-
+"""Our plants as Model Exchange FMUs (the same .fmu files as the co-simulation
+ones), FMI 2 and 3, simulated by fmpy's own ME loop with CVODE: against
+independent implementations of the equations (tests/support) and against the
+co-simulation FMU under the same held inputs."""
 import math
 
-import fmpy
+import control
 import numpy as np
 import pytest
-from fmpy import read_model_description
 
-import orchestration as co
-from orchestration.errors import CosimError
-from orchestration.execution.master import Master
-from support.cosim_helpers import built_fmu, write_config
-from support.reference_fmus import reference_fmu
+from support import avsa_rig_reference as rr
+from support.avsa_reference import DEG2RAD, EQ5, Hammerstein, effective_input, voltages
+from support.flexjoint_reference import DEFAULTS, H, reference
+from support.me_sim import simulate
 
-WITH_STATES = ["BouncingBall", "VanDerPol", "Dahlquist", "Stair", "StateSpace", "Roberts"]
-FMI3_ONLY = ("StateSpace", "Roberts")  # the Reference FMUs have these in FMI 3 only
-RTOL = 1e-6
+FMI = [2, 3]
+FJ_STATES = ["q", "qd", "theta", "thetad", "tau_e"]
 
 
-def states(path):
-    """The names of an FMU's continuous states (FMI 2 and 3)."""
-    return [d.variable.derivative.name for d in read_model_description(str(path)).derivatives]
+def torque(k):
+    return 8.0 * math.sin(1.7 * k * H) + (3.0 if k % 50 < 25 else -3.0)
 
 
-def experiment(path):
-    de = read_model_description(str(path)).defaultExperiment
-    stop = float(de.stopTime)
-    return stop, stop / 500
+def worst(a, b):
+    return float(np.max(np.abs(np.asarray(a) - np.asarray(b))))
 
 
-def columns(res, name):
-    """A recorded variable's columns: the scalar, or every element of an array."""
-    if f"m.{name}" in res.names:
-        return [np.asarray(res[f"m.{name}"], float)]
-    return [np.asarray(res[n], float) for n in res.names if n.startswith(f"m.{name}[")]
+@pytest.mark.parametrize("fmi", FMI)
+def test_flexible_joint_me_matches_scipy_and_the_cs_fmu(fmi):
+    """The thesis's single joint under a held torque sequence, 1.2 s."""
+    n = 100
+    taus = [torque(k) for k in range(n)]
+    me = simulate("FlexibleJoint", fmi, "ModelExchange", H, {"tau": taus}, FJ_STATES)
+    cs = simulate("FlexibleJoint", fmi, "CoSimulation", H, {"tau": taus}, FJ_STATES)
+    want = reference(DEFAULTS, [0, 0, 0.1, 0, 0], lambda k: taus[k], n)
+    assert np.ptp(want[:, 0] - want[:, 2]) > 0.1  # the deformation really moved
+    for i, name in enumerate(FJ_STATES):
+        scale = max(np.ptp(want[:, i]), 1.0)
+        assert worst(me[name], want[:, i]) < 1e-7 * scale, name
+    assert worst(me["q"], want[:, 0]) < 1e-8  # rad (measured 2.9e-10)
+    assert worst(me["q"], cs["q"]) < 1e-8
+    assert worst(me["theta"], cs["theta"]) < 1e-8
 
 
-@pytest.mark.parametrize("version, name", [(v, n) for n in WITH_STATES for v in (2, 3)
-                                           if v == 3 or n not in FMI3_ONLY])
-def test_me_only_reference_fmu_equals_fmpy(tmp_path, version, name):
-    """Each state within 1e-3 of its range of fmpy's ME result at every
-    communication point, at the same tolerances (rtol, atol = rtol x nominal,
-    fmpy's max step of a fiftieth of the run)."""
-    path = reference_fmu(version, name)
-    stop, step = experiment(path)
-    xs = states(path)
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = {STOP}
-        step = {STEP}
-        [components.m]
-        fmu = "{FMU}"
-        rtol = {RTOL}
-        max_step = {MAX}
-        [record]
-        variables = [{VARS}]
-        """, FMU=path, STOP=repr(stop), STEP=repr(step), RTOL=repr(RTOL), MAX=repr(stop / 50),
-                      VARS=", ".join(f'"m.{x}"' for x in xs))
-    res = co.run(cfg, out=False)
-    ref = fmpy.simulate_fmu(str(path), fmi_type="ModelExchange", stop_time=stop, output_interval=step,
-                            relative_tolerance=RTOL, output=xs, record_events=False)
-    n = min(len(res.time), len(ref))
-    assert n >= len(ref) - 1 and n > 100, f"{len(res.time)} rows against fmpy's {len(ref)}"
-    np.testing.assert_allclose(res.time[:n], ref["time"][:n], rtol=0, atol=1e-9)
-    for x in xs:
-        theirs = np.asarray(ref[x], float).reshape(len(ref), -1)
-        ours = columns(res, x)
-        assert len(ours) == theirs.shape[1], x
-        for i, col in enumerate(ours):
-            span = max(np.ptp(theirs[:, i]), 1e-12)
-            err = np.max(np.abs(col[:n] - theirs[:n, i])) / span
-            assert err <= 1e-3, f"{name} FMI {version} {x}[{i}]: {err:.2e} of its range"
+@pytest.mark.parametrize("fmi", FMI)
+def test_flexible_joint_antagonistic_me_matches_the_cs_fmu(fmi):
+    n = 60
+    tau1 = [torque(k) for k in range(n)]
+    tau2 = [-0.5 * torque(k + 7) for k in range(n)]
+    names = ["q", "theta1", "theta2", "tau_e1", "tau_e2"]
+    args = ("FlexibleJoint", fmi)
+    kw = dict(params={"mode": "antagonistic"})
+    me = simulate(*args, "ModelExchange", H, {"tau1": tau1, "tau2": tau2}, names, **kw)
+    cs = simulate(*args, "CoSimulation", H, {"tau1": tau1, "tau2": tau2}, names, **kw)
+    assert np.ptp(cs["theta1"] - cs["theta2"]) > 1e-3  # the two sides differ
+    for name in names:
+        assert worst(me[name], cs[name]) < 1e-7 * max(np.ptp(cs[name]), 1.0), name
 
 
-def fmpy_event_times(path, stop, step):
-    """The times at which fmpy's ME loop handled an event (it records the
-    point twice there, before and after the event)."""
-    r = fmpy.simulate_fmu(str(path), fmi_type="ModelExchange", stop_time=stop, output_interval=step,
-                          relative_tolerance=RTOL, output=["h"], record_events=True)
-    t = r["time"]
-    return t[1:][np.diff(t) == 0]
+# ---- AVSAPlant -------------------------------------------------------------------
+
+TS = 0.012
+RIG_OUTPUTS = ["theta", "current1", "current2", "motor_angle1", "motor_angle2", "tendon_force1",
+               "tendon_force2", "limit_cw", "limit_ccw"]
 
 
-@pytest.mark.parametrize("version", [2, 3])
-def test_bouncing_ball_events_as_fmpy(tmp_path, version):
-    path = reference_fmu(version, "BouncingBall")
-    stop, step = 3.0, 0.01
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = 3.0
-        step = 0.01
-        [components.m]
-        fmu = "{FMU}"
-        rtol = {RTOL}
-        max_step = {MAX}
-        """, FMU=path, RTOL=repr(RTOL), MAX=repr(stop / 50))
-    master = Master(co.check(co.load_config(cfg)))
-    assert master.run().status == "completed"
-    ours = np.array([t for t, kind in master.slaves["m"].events if kind == "state"])
-    theirs = fmpy_event_times(path, stop, step)
-    assert len(ours) == len(theirs) > 5
-    np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-6)
+def rig_reference(V1, V2, theta_limit):
+    rig = rr.Rig(rr.RigParams(theta_lim=theta_limit))
+    rows = [rig.outputs()]
+    for a, b in zip(V1, V2):
+        rig.step(rr.common_voltages(a, b), 0.0, TS)
+        rows.append(rig.outputs())
+    return {o: np.array([r[o] for r in rows], float) for o in RIG_OUTPUTS}
 
 
-LOOP = """
-    [simulation]
-    stop = 2.0
-    step = 0.01
-    algorithm = "{ALGO}"
-    [components.plant]
-    fmu = "{LAG}"
-    rtol = 1e-10
-    atol = 1e-12
-    parameters = { T = 0.1 }
-    [components.ctl]
-    fmu = "{GAIN}"
-    parameters = { k = -2.0 }
-    [[connections]]
-    connect = "plant.x -> ctl.u"
-    [[connections]]
-    connect = "ctl.y -> plant.u"
-    """
+@pytest.mark.parametrize("fmi", FMI)
+def test_avsa_physical_me_matches_the_rig_reference_and_the_cs_fmu(fmi):
+    """Motor 1 leads, then motor 2, then both below breakaway (stuck); with the stops at
+    +-0.05 rad here the link runs into the CCW stop, then into the CW one, pressing
+    each limit switch (which cuts the voltage driving further)."""
+    V1 = [9.0] * 8 + [0.0] * 8 + [2.0] * 8
+    V2 = [2.0] * 8 + [8.0] * 8 + [2.0] * 8
+    params = {"model": "physical", "theta_limit": 0.05}
+    cols = {"V1": V1, "V2": V2}
+    me = simulate("AVSAPlant", fmi, "ModelExchange", TS, cols, RIG_OUTPUTS, params)
+    cs = simulate("AVSAPlant", fmi, "CoSimulation", TS, cols, RIG_OUTPUTS, params)
+    want = rig_reference(V1, V2, 0.05)
+    assert want["limit_ccw"].any() and want["limit_cw"].any()
+    for name in ("limit_cw", "limit_ccw"):
+        assert np.array_equal(me[name], want[name]), name
+    for name in RIG_OUTPUTS[:-2]:
+        scale = max(np.ptp(want[name]), 1.0)
+        assert worst(me[name], want[name]) < 1e-6 * scale, name
+        assert worst(me[name], cs[name]) < 1e-6 * scale, name
+    assert worst(me["theta"], want["theta"]) < 1e-7  # rad
 
 
-def lag_loop(x0, a, k, n, feedthrough_same_point):
-    """The sampled loop exactly: the lag over a step of zero-order-held u is
-    x+ = a x + (1 - a) u, a = exp(-h/T); the gain answers u = k x of the same
-    point (Gauss-Seidel) or of the point before (Jacobi)."""
-    x, u = [x0], [k * x0]
-    for _ in range(n):
-        x.append(a * x[-1] + (1 - a) * u[-1])
-        u.append(k * x[-1] if feedthrough_same_point else k * x[-2])
-    return np.array(x), np.array(u)
+def held_voltages(u, dV):
+    pairs = [voltages(float(a), float(b)) for a, b in zip(u, dV)]
+    return {"V1": [p[0] for p in pairs], "V2": [p[1] for p in pairs]}
 
 
-@pytest.mark.parametrize("algo", ["gauss-seidel", "jacobi", "sequential"])
-def test_me_plant_with_cs_controller_loop(tmp_path, algo):
-    cfg = write_config(tmp_path, LOOP.replace("{ALGO}", algo), LAG=reference_fmu(2, "Lag"), GAIN=built_fmu("Gain"))
-    res = co.run(cfg, out=False)
-    assert res.status == "completed" and len(res.time) == 201
-    x, u = lag_loop(1.0, math.exp(-0.01 / 0.1), -2.0, 200, algo != "jacobi")
-    np.testing.assert_allclose(res["plant.x"], x, rtol=0, atol=1e-8)
-    np.testing.assert_allclose(res["ctl.y"], u, rtol=0, atol=2e-8)
+@pytest.mark.parametrize("fmi", FMI)
+def test_avsa_hammerstein_me_samples_exactly_as_eq10_and_the_cs_fmu(fmi):
+    """Time events every 12 ms: eq. (10) on the input sampled at the sample before,
+    bit for bit, with the schedule blending between dV levels."""
+    rng = np.random.default_rng(3)
+    n = 150
+    cols = held_voltages(np.repeat(rng.uniform(-10, 10, n // 10), 10),
+                         np.repeat(rng.uniform(1, 5, n // 15), 15))
+    me = simulate("AVSAPlant", fmi, "ModelExchange", TS, cols, ["theta"], {"model": "hammerstein"})
+    cs = simulate("AVSAPlant", fmi, "CoSimulation", TS, cols, ["theta"], {"model": "hammerstein"})
+    ref = Hammerstein()
+    want = [ref.theta(math.pi / 2)]
+    for a, b in zip(cols["V1"], cols["V2"]):
+        ref.step(*effective_input(a, b))
+        want.append(ref.theta(math.pi / 2))
+    assert np.ptp(want) > 0.3
+    assert np.array_equal(me["theta"], want)
+    assert np.array_equal(me["theta"], cs["theta"])
 
 
-@pytest.mark.parametrize("algo", ["gauss-seidel", "jacobi", "sequential"])
-def test_me_state_drives_a_cs_input_as_a_cs_source(tmp_path, algo):
-    """The Lag as ME and as CS (the Reference framework's own fixed-step
-    solver) side by side: each drives a CS gain, and each gain's output is
-    k times its source at the point the algorithm gives a CS source (the
-    same point; Jacobi: the point before), so the ME source is consumed
-    exactly as the CS one is."""
-    text = """
-        [simulation]
-        stop = 1.0
-        step = 0.01
-        algorithm = "{ALGO}"
-        [components.me]
-        fmu = "{ME}"
-        interface = "me"
-        [components.cs]
-        fmu = "{ME}"
-        interface = "cs"
-        [components.g_me]
-        fmu = "{GAIN}"
-        parameters = { k = 3.0 }
-        [components.g_cs]
-        fmu = "{GAIN}"
-        parameters = { k = 3.0 }
-        [components.src]
-        fmu = "{SRC}"
-        parameters = { x0 = 1.0, T = 0.3 }
-        [[connections]]
-        connect = "me.x -> g_me.u"
-        [[connections]]
-        connect = "cs.x -> g_cs.u"
-        [[connections]]
-        connect = "src.y -> me.u"
-        [[connections]]
-        connect = "src.y -> cs.u"
-        """.replace("{ALGO}", algo)
-    cfg = write_config(tmp_path, text, ME=reference_fmu(2, "Lag", "both"), GAIN=built_fmu("Gain"),
-                       SRC=built_fmu("Filter"))
-    res = co.run(cfg, out=False)
-    assert res.status == "completed"
-    for plant, gain in (("me", "g_me"), ("cs", "g_cs")):
-        x, y = np.asarray(res[f"{plant}.x"]), np.asarray(res[f"{gain}.y"])
-        expected = 3.0 * (x if algo != "jacobi" else np.concatenate([x[:1], x[:-1]]))
-        np.testing.assert_array_equal(y, expected)
-    # and the two plants agree as far as the CS copy's fixed-step solver allows
-    np.testing.assert_allclose(res["me.x"], res["cs.x"], rtol=0, atol=5e-3)
+@pytest.mark.parametrize("fmi", FMI)
+@pytest.mark.parametrize("i", [1, 5])
+def test_avsa_linear_me_matches_python_control(fmi, i):
+    """eq. (5) G_i without stops, against python-control's zero-order-hold response."""
+    rng = np.random.default_rng(10 + i)
+    n = 60
+    u = np.repeat(rng.uniform(-10, 10, n // 6), 6)
+    cols = held_voltages(u, [float(i)] * n)
+    me = simulate("AVSAPlant", fmi, "ModelExchange", TS, cols, ["theta"],
+                  {"model": "linear", "theta_limit": 1e6})
+    sysd = control.c2d(control.tf(*EQ5[i - 1]), TS, "zoh")
+    want = control.forced_response(sysd, T=np.arange(n + 1) * TS, U=np.r_[u, 0.0]).outputs
+    assert np.ptp(want) > 5.0  # degrees
+    assert worst(me["theta"], want * DEG2RAD) < 1e-7  # rad
 
 
-def test_roberts_with_a_non_stiff_method_names_the_fmu_time_and_solver(tmp_path):
-    path = reference_fmu(3, "Roberts")
-    cfg = write_config(tmp_path, """
-        [simulation]
-        start = 0.0
-        stop = 1e6
-        step = 1e4
-        [components.m]
-        fmu = "{FMU}"
-        solver = "cvode-adams"
-        """, FMU=path)
-    out = tmp_path / "out"
-    with pytest.raises(CosimError) as e:
-        co.run(cfg, out=out)
-    text = e.value.text()
-    assert "component 'm' (Roberts.fmu, model exchange)" in text and "at t = " in text
-    assert "cvode-adams failed" in text and 'use solver = "cvode-bdf"' in text
-    rows = (out / "results.csv").read_text().splitlines()
-    assert len(rows) == 3 and rows[2].startswith("0,")  # header, units and the start point: kept
-    cfg.write_text(cfg.read_text().replace('"cvode-adams"', '"cvode-bdf"'))
-    assert co.run(cfg, out=False).status == "completed"  # and the solver it names passes
-
-
-def test_solver_key_on_a_co_simulation_component_is_refused(tmp_path):
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = 1.0
-        [components.m]
-        fmu = "{FMU}"
-        rtol = 1e-8
-        """, FMU=reference_fmu(2, "Dahlquist", "both"))
-    with pytest.raises(CosimError, match="'rtol' is a setting of model exchange components.*interface = \"me\""):
-        co.check(co.load_config(cfg))
-
-
-def test_unknown_solver_is_refused_naming_the_known_ones(tmp_path):
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = 1.0
-        [components.m]
-        fmu = "{FMU}"
-        solver = "euler"
-        """, FMU=reference_fmu(2, "Dahlquist"))
-    with pytest.raises(CosimError, match="unknown solver 'euler'.*cvode-bdf, cvode-adams"):
-        co.load_config(cfg)
-
-
-def test_instance_reuse_gives_the_same_run(tmp_path):
-    from orchestration.execution.instances import InstancePool
-
-    path = reference_fmu(2, "BouncingBall")
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = 2.0
-        step = 0.01
-        [components.m]
-        fmu = "{FMU}"
-        """, FMU=path)
-    pool = InstancePool(reusable=lambda info: True)
-    first = co.run(cfg, out=False, instances=pool)
-    second = co.run(cfg, out=False, instances=pool)
-    assert pool.stats["reused"] == 1
-    np.testing.assert_array_equal(first["m.h"], second["m.h"])
-
-
-def test_event_storm_ends_the_run_naming_the_time_and_the_limit(tmp_path):
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = 1.0
-        step = 0.01
-        [components.plant]
-        fmu = "{LAG}"
-        parameters = { storm_at = 0.505 }
-        max_event_iterations = 50
-        """, LAG=reference_fmu(2, "Lag"))
-    out = tmp_path / "out"
-    with pytest.raises(CosimError) as e:
-        co.run(cfg, out=out)
-    text = e.value.text()
-    assert "component 'plant' (Lag.fmu, model exchange)" in text and "at t = 0.505 s" in text
-    assert "event storm" in text and "in 50 event iterations" in text
-    rows = (out / "results.csv").read_text().splitlines()
-    assert rows[-1].startswith("0.5,")  # every point before the storm is kept
+@pytest.mark.parametrize("fmi", FMI)
+def test_avsa_linear_me_rests_on_the_stop_and_leaves_it_as_the_cs_fmu(fmi):
+    """Driven into the CW stop, held there, pulled out past the middle, pushed back."""
+    u = [-8.0] * 200 + [8.0] * 100 + [-3.0] * 60
+    cols = held_voltages(u, [3.0] * len(u))
+    outs = ["theta", "at_limit"]
+    me = simulate("AVSAPlant", fmi, "ModelExchange", TS, cols, outs, {"model": "linear"})
+    cs = simulate("AVSAPlant", fmi, "CoSimulation", TS, cols, outs, {"model": "linear"})
+    assert 20 < cs["at_limit"].sum() < 100 and cs["theta"].min() < -0.3  # on it, then off
+    assert np.array_equal(me["at_limit"], cs["at_limit"])
+    assert worst(me["theta"], cs["theta"]) < 1e-6  # rad
