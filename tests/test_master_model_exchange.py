@@ -279,3 +279,43 @@ def test_event_storm_ends_the_run_naming_the_time_and_the_limit(tmp_path):
     assert "event storm" in text and "in 50 event iterations" in text
     rows = (out / "results.csv").read_text().splitlines()
     assert rows[-1].startswith("0.5,")  # every point before the storm is kept
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_fmu_jacobian_from_directional_derivatives(tmp_path, version):
+    """jacobian = "fmu": CVODE's Newton iteration on the FMU's directional
+    derivatives; the result is still fmpy's (its difference-quotient
+    Jacobian), and the FMU is asked for them."""
+    path = reference_fmu(version, "VanDerPol")
+    stop, step = experiment(path)
+    cfg = write_config(tmp_path, """
+        [simulation]
+        stop = {STOP}
+        step = {STEP}
+        [components.m]
+        fmu = "{FMU}"
+        rtol = {RTOL}
+        max_step = {MAX}
+        jacobian = "fmu"
+        """, FMU=path, STOP=repr(stop), STEP=repr(step), RTOL=repr(RTOL), MAX=repr(stop / 50))
+    calls = []
+    res = co.run(cfg, out=False, fmi_hook=lambda inst, name, args, status, sec: calls.append(name))
+    assert calls.count(f"fmi{version}GetDirectionalDerivative") >= 2
+    ref = fmpy.simulate_fmu(str(path), fmi_type="ModelExchange", stop_time=stop, output_interval=step,
+                            relative_tolerance=RTOL, output=["x0", "x1"], record_events=False)
+    for x in ("x0", "x1"):
+        assert np.max(np.abs(res[f"m.{x}"] - ref[x])) <= 1e-3 * np.ptp(ref[x])
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_fmu_jacobian_needs_the_capability(tmp_path, version):
+    cfg = write_config(tmp_path, """
+        [simulation]
+        stop = 1.0
+        [components.m]
+        fmu = "{FMU}"
+        jacobian = "fmu"
+        """, FMU=reference_fmu(version, "Dahlquist"))
+    with pytest.raises(CosimError, match=r"system.toml:3: jacobian = \"fmu\" needs the FMU's directional derivatives, "
+                                         r"and Dahlquist.fmu does not provide them.*use jacobian = \"difference\""):
+        co.check(co.load_config(cfg))

@@ -11,7 +11,9 @@ SOLVERS = {
     "cvode-bdf": "CVODE, variable-order BDF with Newton iteration and a dense linear solver (stiff systems)",
     "cvode-adams": "CVODE, variable-order Adams-Moulton (non-stiff systems; fails on stiff ones)",
 }
-ME_KEYS = ("solver", "rtol", "atol", "max_step", "max_event_iterations")
+JACOBIANS = {"difference": "CVODE's difference quotients of the derivatives",
+             "fmu": "the FMU's directional derivatives (needs providesDirectionalDerivative)"}
+ME_KEYS = ("solver", "rtol", "atol", "max_step", "max_event_iterations", "jacobian")
 
 
 @dataclass
@@ -21,6 +23,7 @@ class MeOptions:
     atol: float | None = None  # absolute tolerance per state; None: rtol x the state's nominal
     max_step: float | None = None  # the solver's largest internal step, None: the communication step
     max_event_iterations: int = 100  # event iterations at one time before the run ends as an event storm
+    jacobian: str = "difference"  # how the Newton iteration's Jacobian is formed (JACOBIANS)
     given: tuple = ()  # the keys the config wrote
 
 
@@ -37,6 +40,11 @@ def parse_me_options(table, loc_of, name):
                 raise CosimError(str(loc), f"unknown solver {value!r} for component '{name}'",
                                  "use one of: " + ", ".join(SOLVERS))
             opts.solver = value
+        elif key == "jacobian":
+            if value not in JACOBIANS:
+                raise CosimError(str(loc), f"unknown jacobian {value!r} for component '{name}'",
+                                 "use one of: " + ", ".join(JACOBIANS))
+            opts.jacobian = value
         elif key == "max_event_iterations":
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise CosimError(str(loc), f"'max_event_iterations' must be a whole number >= 1, not {value!r}",

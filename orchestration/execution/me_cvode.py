@@ -19,7 +19,18 @@ from fmpy.sundials import (CV_BDF, CV_NORMAL, CV_ROOT_RETURN, CV_SUCCESS, CVode,
                            SUNContext_Create, SUNContext_PushErrHandler, SUNDenseMatrix, SUNErrHandlerFn,
                            SUNLinSol_Dense, realtype)
 
+from fmpy.sundials.libraries import sundials_cvode, sundials_sunmatrixdense
+from fmpy.sundials.sundials_matrix import SUNMatrix
+from fmpy.sundials.sundials_nvector import N_Vector
+
 METHODS = {"cvode-bdf": CV_BDF, "cvode-adams": CV_ADAMS}
+# bound here: fmpy's bindings leave out the Jacobian callback
+CVLsJacFn = ctypes.CFUNCTYPE(ctypes.c_int, realtype, N_Vector, N_Vector, SUNMatrix, ctypes.c_void_p,
+                             N_Vector, N_Vector, N_Vector)
+CVodeSetJacFn = sundials_cvode.CVodeSetJacFn
+CVodeSetJacFn.argtypes, CVodeSetJacFn.restype = [ctypes.c_void_p, CVLsJacFn], ctypes.c_int
+SUNDenseMatrix_Data = sundials_sunmatrixdense.SUNDenseMatrix_Data
+SUNDenseMatrix_Data.argtypes, SUNDenseMatrix_Data.restype = [SUNMatrix], ctypes.POINTER(realtype)
 MAX_NUM_STEPS = 500  # internal steps per call before CVODE gives up (CVODE's default, and fmpy's)
 
 # CVODE's return flags that mean "this method cannot pass here" (too much work,
@@ -67,6 +78,9 @@ class Cvode:
         self.A = SUNDenseMatrix(self.nx, self.nx, self.ctx)
         self.LS = SUNLinSol_Dense(self.x, self.A, self.ctx)
         self._check(CVodeSetLinearSolver(self.mem, self.LS, self.A), "CVodeSetLinearSolver")
+        if opts.jacobian == "fmu" and not self.dummy:
+            self.jac_ = CVLsJacFn(self._jacobian)
+            self._check(CVodeSetJacFn(self.mem, self.jac_), "CVodeSetJacFn")
         max_step = opts.max_step if opts.max_step is not None else default_max_step
         self._check(CVodeSetMaxStep(self.mem, max_step if max_step is not None else 0.0), "CVodeSetMaxStep")
         self._check(CVodeSetMaxNumSteps(self.mem, MAX_NUM_STEPS), "CVodeSetMaxNumSteps")
@@ -105,6 +119,13 @@ class Cvode:
         if fmu.set_x(NV_DATA_S(y)) > 1 or fmu.get_dx(NV_DATA_S(ydot)) > 1:
             return 1  # recoverable: CVODE retries with a smaller step (an FMU's Discard)
         return 0
+
+    def _jacobian(self, t, y, fy, J, user_data, tmp1, tmp2, tmp3):
+        """J = d(der x)/dx, column by column from the FMU's directional derivatives (column-major)."""
+        fmu = self.fmu
+        if fmu.set_time(t) > 1 or fmu.set_x(NV_DATA_S(y)) > 1:
+            return -1
+        return 0 if fmu.jacobian(SUNDenseMatrix_Data(J)) <= 1 else 1
 
     def _g(self, t, y, gout, user_data):
         fmu = self.fmu

@@ -52,7 +52,7 @@ class ModelFunctions:
     """The model exchange calls the solver makes, prepared once (ctypes
     arguments, no conversion per call); each returns the FMI status."""
 
-    def __init__(self, calls, fmi, nx, nz):
+    def __init__(self, calls, fmi, nx, nz, md=None):
         p = f"fmi{fmi}"
         self._set_time = calls.prepared(f"{p}SetTime")
         nx_c, nz_c = ctypes.c_size_t(nx), ctypes.c_size_t(nz)
@@ -69,6 +69,30 @@ class ModelFunctions:
         self.get_dx = lambda x: self._get_dx(x, nx_c)
         self.get_nominals = lambda x: self._get_nominals(x, nx_c)
         self.get_z = lambda z: self._get_z(z, nz_c)
+        if md is not None and nx:
+            self._directional(calls, fmi, nx, md)
+
+    def _directional(self, calls, fmi, nx, md):
+        """jacobian(data): the nx x nx Jacobian (column-major) by one directional
+        derivative call per column, seeded with each state in turn."""
+        states = (ctypes.c_uint * nx)(*[d.variable.derivative.valueReference for d in md.derivatives])
+        derivatives = (ctypes.c_uint * nx)(*[d.variable.valueReference for d in md.derivatives])
+        n = ctypes.c_size_t(nx)
+        seed = (ctypes.c_double * nx)()
+        column = (ctypes.c_double * nx)()
+        get = calls.prepared(f"fmi{fmi}GetDirectionalDerivative")
+        args = (derivatives, n, states, n, seed, column) if fmi == 2 else (derivatives, n, states, n, seed, n, column, n)
+
+        def jacobian(data):
+            worst = 0
+            for j in range(nx):
+                seed[j] = 1.0
+                worst = max(worst, get(*args))
+                seed[j] = 0.0
+                ctypes.memmove(ctypes.byref(data.contents, 8 * j * nx), column, 8 * nx)
+            return worst
+
+        self.jacobian = jacobian
 
 
 class MeSlave(Slave):
@@ -86,7 +110,8 @@ class MeSlave(Slave):
         self.nx, self.nz = md.numberOfContinuousStates, md.numberOfEventIndicators
         me = md.modelExchange
         self.needs_completed_step = bool(getattr(me, "needsCompletedIntegratorStep", True))
-        self.fn = ModelFunctions(self.calls, self.fmi, self.nx, self.nz)
+        self.fn = ModelFunctions(self.calls, self.fmi, self.nx, self.nz,
+                                 md if self.opts.jacobian == "fmu" else None)
         self.solver = None
         self.events = []  # (time, kind) of every event handled in the run: "time", "state", "step", "input"
         self.next_event = None  # the FMU's next time event, None when it has none

@@ -376,10 +376,28 @@ def default_experiment(sim, comps):
     check_timing(sim)
 
 
+def provides_directional_derivatives(info):
+    """FMI 2 providesDirectionalDerivative, FMI 3 providesDirectionalDerivatives
+    (read from the XML: fmpy 0.3 maps only the FMI 2 name)."""
+    if info.fmi == 2:
+        return bool(info.md.modelExchange.providesDirectionalDerivative)
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    with zipfile.ZipFile(info.path) as zf:
+        me = ET.fromstring(zf.read("modelDescription.xml")).find("ModelExchange")
+    return me is not None and me.get("providesDirectionalDerivatives") in ("true", "1")
+
+
 def _me_options(cc, info):
     """The integration settings of a model exchange component; a solver key on
     a co-simulation component is an error (the FMU integrates itself)."""
     if info.interface == "me":
+        if cc.me.jacobian == "fmu" and not provides_directional_derivatives(info):
+            raise CosimError(str(cc.loc), f"jacobian = \"fmu\" needs the FMU's directional derivatives, and "
+                             f"{info.label} does not provide them (its ModelExchange element has no "
+                             f"providesDirectionalDerivative{'s' if info.fmi == 3 else ''}=\"true\")",
+                             'use jacobian = "difference" (CVODE forms the Jacobian by difference quotients)')
         return cc.me
     if cc.me.given:
         key = cc.me.given[0]
