@@ -4,6 +4,7 @@ the Reference FMUs built ME-only from their pinned sources, and the Lag
 fixture (tests/fixture_fmus/lag) as a plant in a loop with a co-simulation
 controller."""
 
+import json
 import math
 
 import fmpy
@@ -319,3 +320,21 @@ def test_fmu_jacobian_needs_the_capability(tmp_path, version):
     with pytest.raises(CosimError, match=r"system.toml:3: jacobian = \"fmu\" needs the FMU's directional derivatives, "
                                          r"and Dahlquist.fmu does not provide them.*use jacobian = \"difference\""):
         co.check(co.load_config(cfg))
+
+
+@pytest.mark.slow  # a Dask cluster's start: 45 s here
+def test_me_component_in_a_sweep_equals_its_serial_runs(tmp_path):
+    cfg = write_config(tmp_path, LOOP.replace("{ALGO}", "gauss-seidel") + """
+        [metrics.rmse]
+        e = ["ctl.y", "plant.x"]
+        """, LAG=reference_fmu(2, "Lag"), GAIN=built_fmu("Gain"))
+    spec = tmp_path / "sweep.toml"
+    spec.write_text('[grid]\n"plant.T" = [0.1, 0.3]\n"ctl.k" = [-1.0, -4.0]\n')
+    res = co.sweep(cfg, spec, out=tmp_path / "sweep", workers=1, progress=False, plots=False, chunk=4)
+    assert res.counts == {"completed": 4}
+    for row in res.rows:
+        serial = co.run(cfg, out=tmp_path / f"serial{row['run']}",
+                        overrides={"plant.T": row["plant.T"], "ctl.k": row["ctl.k"]})
+        assert serial.status == "completed"
+        metrics = json.loads((tmp_path / f"serial{row['run']}" / "metrics.json").read_text())
+        assert row["rmse.e"] == metrics["rmse"]["e"]["value"]
