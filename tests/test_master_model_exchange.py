@@ -338,3 +338,47 @@ def test_me_component_in_a_sweep_equals_its_serial_runs(tmp_path):
         assert serial.status == "completed"
         metrics = json.loads((tmp_path / f"serial{row['run']}" / "metrics.json").read_text())
         assert row["rmse.e"] == metrics["rmse"]["e"]["value"]
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_saved_state_restored_repeats_the_run_bit_for_bit(tmp_path, version):
+    """BouncingBall driven step by step: its state saved at 1 s (between
+    bounces), the run to 2 s, the state restored and the same steps again."""
+    import tempfile
+
+    from orchestration.execution.algorithms import algorithm
+    from orchestration.execution.execution import Execution
+
+    cfg = write_config(tmp_path, """
+        [simulation]
+        stop = 2.0
+        step = 0.01
+        [components.m]
+        fmu = "{FMU}"
+        """, FMU=reference_fmu(version, "BouncingBall"))
+    plan = co.check(co.load_config(cfg))
+    ex, algo = Execution(plan), algorithm("gauss-seidel")
+    with tempfile.TemporaryDirectory() as tmp:
+        ex.instantiate(lambda: tmp)
+        try:
+            ex.prepare(algo.plan(plan))
+            algo.initialize(ex)
+            slave, h = ex.slaves["m"], ex.out_index[("m", "h")]
+
+            def steps(k0, k1):
+                values = []
+                for k in range(k0, k1):
+                    algo.step(k * 0.01, (k + 1) * 0.01)
+                    values.append(ex.out_pool[h])
+                return values
+
+            steps(0, 100)
+            saved = slave.save_state(1.0)
+            first = steps(100, 200)
+            slave.restore_state(saved)
+            again = steps(100, 200)
+            slave.free_state(saved)
+        finally:
+            ex.close()
+    assert sum(1 for t, kind in slave.events if t > 1.0) >= 2  # bounces in the repeated second
+    assert first == again

@@ -48,6 +48,13 @@ class IntegrationError(StepError):
                             f"{hint}; the results up to that time were written")
 
 
+class MeState:
+    """A saved model exchange instance: the FMU's state and the master's side of it."""
+
+    def __init__(self, state, time, next_event, inputs):
+        self.state, self.time, self.next_event, self.inputs = state, time, next_event, inputs
+
+
 class ModelFunctions:
     """The model exchange calls the solver makes, prepared once (ctypes
     arguments, no conversion per call); each returns the FMI status."""
@@ -276,6 +283,34 @@ class MeSlave(Slave):
             return ("loosen rtol/atol or check the model near that time (a discontinuity without an event "
                     "indicator, a state that grows without bound)")
         return "check the model near that time and the solver settings"
+
+    # -- saving and restoring the state ---------------------------------------
+    def save_state(self, t):
+        """The instance's state at communication point t (fmiXGetFMUstate) with
+        what the master keeps of it (next time event, inputs last set): a
+        MeState for restore_state. Needs canGetAndSetFMUstate. The solver
+        restarts at t, as it will after a restore, so that the run on from a
+        saved point and the run on from its restore are the same."""
+        if not getattr(self.info.md.modelExchange, "canGetAndSetFMUstate", False):
+            raise CosimError(f"component '{self.name}' ({self.info.label}, model exchange)",
+                             f"cannot save its state at t = {t:.9g} s: the FMU does not provide "
+                             "canGetAndSetFMUstate", "re-export the FMU with FMU state support")
+        state = ctypes.c_void_p()
+        self._call(f"{self.prefix}Get{'FMUstate' if self.fmi == 2 else 'FMUState'}", t, ctypes.byref(state))
+        self.solver.reset(t)
+        return MeState(state, t, self.next_event, {k: None if v is None else v.copy()
+                                                   for k, v in self._inputs.items()})
+
+    def restore_state(self, saved):
+        """Back to a saved state; the solver restarts from its states and time."""
+        self._call(f"{self.prefix}Set{'FMUstate' if self.fmi == 2 else 'FMUState'}", saved.time, saved.state)
+        self.next_event, self._input_jump = saved.next_event, False
+        self._inputs = {k: None if v is None else v.copy() for k, v in saved.inputs.items()}
+        self.solver.reset(saved.time)
+
+    def free_state(self, saved):
+        self._call(f"{self.prefix}Free{'FMUstate' if self.fmi == 2 else 'FMUState'}", saved.time,
+                   ctypes.byref(saved.state))
 
     # -- inputs ------------------------------------------------------------
     def set_batch(self, variables, in_pool, start, out_pool, sources, gains, offsets, conversions=None, time_c=None):
