@@ -1,5 +1,6 @@
 """Model exchange benchmark (`make bench`; not collected by `make test`): the
-master's cost per communication step for an ME-only Reference FMU, beside
+master's cost per communication step for ME-only Reference FMUs and our
+FlexibleJoint through its model exchange interface, beside
 fmpy's own ME loop (fmpy.simulate_fmu, CVODE) on the same FMU, at the same
 step, tolerance and maximum solver step. Both runs include loading and
 instantiating the FMU; with 20,000 steps that is under 1 % of either.
@@ -11,7 +12,7 @@ import time
 import fmpy
 
 import orchestration as co
-from support.cosim_helpers import ROOT, write_config
+from support.cosim_helpers import ROOT, project_fmu, write_config
 from support.reference_fmus import reference_fmu
 
 STOP, STEP, RTOL = 200.0, 0.01, 1e-6
@@ -29,14 +30,15 @@ def best(fn):
 
 def test_me_step_cost_against_fmpy(tmp_path, goal):
     out = {}
-    for name in ("VanDerPol", "BouncingBall"):
-        path = reference_fmu(2, name)
+    for name in ("VanDerPol", "BouncingBall", "FlexibleJoint"):
+        path = project_fmu(name) if name == "FlexibleJoint" else reference_fmu(2, name)
         cfg = write_config(tmp_path, """
             [simulation]
             stop = {STOP}
             step = {STEP}
             [components.m]
             fmu = "{FMU}"
+            interface = "me"
             rtol = {RTOL}
             max_step = {MAX}
             """, name=f"{name}.toml", FMU=path, STOP=repr(STOP), STEP=repr(STEP), RTOL=repr(RTOL),
