@@ -382,3 +382,26 @@ def test_saved_state_restored_repeats_the_run_bit_for_bit(tmp_path, version):
             ex.close()
     assert sum(1 for t, kind in slave.events if t > 1.0) >= 2  # bounces in the repeated second
     assert first == again
+
+
+def test_me_component_through_ssp_is_marked_model_exchange_and_runs_the_same(tmp_path):
+    """SSP export writes implementation="ModelExchange" (the solver settings
+    are the master's, not SSP's: the imported component takes the defaults),
+    and the imported system runs as the config does."""
+    import zipfile
+
+    from orchestration.ssp.export import export_ssp
+
+    text = "\n".join(line for line in LOOP.replace("{ALGO}", "gauss-seidel").splitlines()
+                     if not line.strip().startswith(("rtol", "atol")))
+    cfg = write_config(tmp_path, text, LAG=reference_fmu(2, "Lag", "both"), GAIN=built_fmu("Gain"))
+    cfg.write_text(cfg.read_text().replace('[components.plant]\n', '[components.plant]\ninterface = "me"\n'))
+    out = tmp_path / "loop.ssp"
+    export_ssp(co.load_config(cfg), out)
+    with zipfile.ZipFile(out) as z:
+        ssd = z.read("SystemStructure.ssd").decode()
+    assert ssd.count('implementation="ModelExchange"') == 1
+    from orchestration.ssp import load_system
+
+    direct, imported = co.run(cfg, out=False), co.run(load_system(out), out=False)
+    np.testing.assert_array_equal(direct["plant.x"], imported["plant.x"])

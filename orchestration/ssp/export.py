@@ -81,7 +81,8 @@ def _connector(parent, var):
 
 
 def _component(elements, cname, comp, source, units, warnings):
-    el = _sub(elements, SSD, "Component", name=cname, type=FMU_TYPE, source=source)
+    el = _sub(elements, SSD, "Component", name=cname, type=FMU_TYPE, source=source,
+              **({"implementation": "ModelExchange"} if comp.info.interface == "me" else {}))
     connectors = _sub(el, SSD, "Connectors")
     bound = {var.name for var, _ in comp.settings}
     for var in comp.info.variables.values():

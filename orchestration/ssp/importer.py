@@ -66,6 +66,10 @@ class _Archive:
                 from None
 
 
+# SSD implementation -> the component's interface (None: the FMU's default)
+IMPLEMENTATIONS = {"any": None, "CoSimulation": "cs", "ModelExchange": "me"}
+
+
 def _refuse(archive, el, what, hint="run it in a tool that supports it, or flatten the system"):
     tag = etree.QName(el).localname
     raise CosimError(str(archive.loc(el)), f"<{tag}> is not supported by cosim run ({what})", hint)
@@ -175,11 +179,13 @@ def _components(archive, system):
         ctype = el.get("type", FMU_TYPE)
         if ctype != FMU_TYPE:
             _refuse(archive, el, f"component type {ctype}", "only FMUs (application/x-fmu-sharedlibrary) run")
-        if el.get("implementation", "any") not in ("any", "CoSimulation"):
-            _refuse(archive, el, f"implementation=\"{el.get('implementation')}\"", "use a co-simulation FMU")
+        implementation = el.get("implementation", "any")
+        if implementation not in IMPLEMENTATIONS:
+            _refuse(archive, el, f"implementation=\"{implementation}\"",
+                    "use CoSimulation, ModelExchange or leave it out")
         fmu = archive.dir / _relative(archive, el, el.get("source", ""), f"component '{name}' source")
         comps[name] = ComponentConfig(name, fmu, _parameter_sets(archive, el, name), {}, archive.loc(el),
-                                      archive.loc(el))
+                                      archive.loc(el), IMPLEMENTATIONS[implementation])
         for ann in el.iter(q(SSC, "Annotation")):
             if ann.get("type") == OSP_TYPE:
                 hint = ann.find(q(OSP, "StepSizeHint"))
