@@ -6,14 +6,18 @@ removed from modelDescription.xml, the binary the same).
     pack_reference_fmu.py --fmi 2 --model BouncingBall --lib X.so --interface me --out Y.fmu"""
 
 import argparse
+import platform
 import re
 import zipfile
 from pathlib import Path
 
-import fmpy
-
 SOURCES = Path(__file__).resolve().parent.parent / "thirdparty" / "reference-fmus"
 ELEMENT = {"me": "ModelExchange", "cs": "CoSimulation"}
+# this host's binaries folder (FMI 2 name, FMI 3 tuple) and library suffix, as fmpy names them
+# (not imported here: its import costs more than packing)
+SYSTEM = {"Linux": ("linux", "linux", ".so"), "Darwin": ("darwin", "darwin", ".dylib"),
+          "Windows": ("win", "windows", ".dll")}[platform.system()]
+MACHINE = {"x86_64": "x86_64", "AMD64": "x86_64", "aarch64": "aarch64", "arm64": "aarch64"}[platform.machine()]
 
 
 def model_description(fmi, folder, model, interface):
@@ -35,11 +39,11 @@ def main(argv=None):
     ap.add_argument("--interface", choices=("both", "me", "cs"), default="both")
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args(argv)
-    platform = fmpy.platform if args.fmi == 2 else fmpy.platform_tuple
+    folder = f"{SYSTEM[0]}64" if args.fmi == 2 else f"{MACHINE}-{SYSTEM[1]}"
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(args.out, "w", zipfile.ZIP_DEFLATED) as zf:
         zf.writestr("modelDescription.xml", model_description(args.fmi, args.folder or SOURCES / args.model, args.model, args.interface))
-        zf.write(args.lib, f"binaries/{platform}/{args.model}{fmpy.sharedLibraryExtension}")
+        zf.write(args.lib, f"binaries/{folder}/{args.model}{SYSTEM[2]}")
         zf.write(SOURCES / "LICENSE.txt", "documentation/LICENSE.txt")
 
 
