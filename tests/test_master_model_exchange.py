@@ -34,6 +34,17 @@ def experiment(path):
     return stop, stop / 500
 
 
+def matched_config(tmp_path, path, more=""):
+    """One ME component over the FMU's DefaultExperiment (500 steps) at
+    fmpy's settings: rtol RTOL, max step a fiftieth of the run."""
+    stop, step = experiment(path)
+    text = (f"[simulation]\nstop = {stop!r}\nstep = {step!r}\n[components.m]\nfmu = \"{path}\"\n"
+            f"rtol = {RTOL!r}\nmax_step = {stop / 50!r}\n{more}\n")
+    cfg = tmp_path / "system.toml"
+    cfg.write_text(text)
+    return cfg
+
+
 def columns(res, name):
     """A recorded variable's columns: the scalar, or every element of an array."""
     if f"m.{name}" in res.names:
@@ -50,18 +61,7 @@ def test_me_only_reference_fmu_equals_fmpy(tmp_path, version, name):
     path = reference_fmu(version, name)
     stop, step = experiment(path)
     xs = states(path)
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = {STOP}
-        step = {STEP}
-        [components.m]
-        fmu = "{FMU}"
-        rtol = {RTOL}
-        max_step = {MAX}
-        [record]
-        variables = [{VARS}]
-        """, FMU=path, STOP=repr(stop), STEP=repr(step), RTOL=repr(RTOL), MAX=repr(stop / 50),
-                      VARS=", ".join(f'"m.{x}"' for x in xs))
+    cfg = matched_config(tmp_path, path, "[record]\nvariables = [" + ", ".join(f'"m.{x}"' for x in xs) + "]")
     res = co.run(cfg, out=False)
     ref = fmpy.simulate_fmu(str(path), fmi_type="ModelExchange", stop_time=stop, output_interval=step,
                             relative_tolerance=RTOL, output=xs, record_events=False)
@@ -289,16 +289,7 @@ def test_fmu_jacobian_from_directional_derivatives(tmp_path, version):
     Jacobian), and the FMU is asked for them."""
     path = reference_fmu(version, "VanDerPol")
     stop, step = experiment(path)
-    cfg = write_config(tmp_path, """
-        [simulation]
-        stop = {STOP}
-        step = {STEP}
-        [components.m]
-        fmu = "{FMU}"
-        rtol = {RTOL}
-        max_step = {MAX}
-        jacobian = "fmu"
-        """, FMU=path, STOP=repr(stop), STEP=repr(step), RTOL=repr(RTOL), MAX=repr(stop / 50))
+    cfg = matched_config(tmp_path, path, 'jacobian = "fmu"')
     calls = []
     res = co.run(cfg, out=False, fmi_hook=lambda inst, name, args, status, sec: calls.append(name))
     assert calls.count(f"fmi{version}GetDirectionalDerivative") >= 2
