@@ -49,11 +49,15 @@ def test_flexible_joint_as_me_equals_the_cs_fmu_over_the_thesis_loop(tmp_path):
 
 @pytest.mark.slow
 def test_paper_loop_with_the_physical_avsa_plant_as_me_gives_the_cs_rmse(tmp_path):
+    """CVODE at the tolerances of the FMU's own integrator (its rtol 1e-8,
+    atol 1e-10 parameters); at CVODE's default rtol 1e-6 the RMSE moves by
+    7.7e-3 deg (the loop's switching amplifies the difference)."""
     project_fmu("AVSAPlant")
     config = CONFIGS / "paper_5_1_gaham.toml"
     rmse = {}
-    for interface in ("cs", "me"):
-        cfg = with_plant_interface(tmp_path, config, interface, "[components.plant.parameters]\nmodel = \"physical\"\n")
+    for interface, tolerances in (("cs", ""), ("me", "rtol = 1e-8\natol = 1e-10\n")):
+        cfg = with_plant_interface(tmp_path, config, interface,
+                                   tolerances + "[components.plant.parameters]\nmodel = \"physical\"\n")
         res = co.run(cfg, out=tmp_path / interface)
         assert res.status == "completed"
         metrics = json.loads((tmp_path / interface / "metrics.json").read_text())
