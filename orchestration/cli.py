@@ -87,6 +87,9 @@ def version_text():
              f"  python    {platform.python_version()} ({platform.python_implementation()}, {sys.executable})"]
     lines += [f"  {dist:<9} {version(dist)}" for dist in ("fmpy", "numpy", "scipy", "matplotlib", "control")]
     lines.append(f"  platform  {platform.platform()} ({platform.machine()})")
+    from .execution.c_loop import describe
+
+    lines.append(f"  step loop {describe()}")
     return "\n".join(lines)
 
 

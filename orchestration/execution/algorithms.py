@@ -87,6 +87,8 @@ class Algorithm:
         self._steps = execution.steps.run
         self._after = [b.run for b in execution.after]
         self._hold = execution.hold
+        self._parts = [(b, 0) for b in execution.before] + [(execution.steps, 0)] + \
+            ([("hold", 0)] if execution.hold is not None else []) + [(b, 1) for b in execution.after]
         self.start_point(execution, sim.start)
         if execution.text is not None:  # String/Binary connections at the start point
             execution.text.run(sim.start)
@@ -100,6 +102,12 @@ class Algorithm:
             execution.hold()
             for batch in execution.start:
                 batch.run(t)
+
+    def step_parts(self):
+        """What step() runs, in its order, for the compiled loop (c_loop.py):
+        [(Batch, 0 | 1)], 1 where a failure names t_k+1 (the batch runs with
+        t_next), and ("hold", 0) where the delayed connections' values are kept."""
+        return self._parts
 
     def step(self, t, t_next):
         self._time.value = t
@@ -176,10 +184,12 @@ class Sequential(Algorithm):
     def initialize(self, execution):
         super().initialize(execution)
         schedule = self.plan(execution.plan)  # the same batches, in the order prepare() made them
-        batch = {(e[0], e[1]): b.run for e, b in zip(schedule.before, execution.before)}
-        self._turns = [(batch.get(("set", n)),
-                        Batch((), [execution.slaves[n].step_call(execution.time, execution.h)]).run,
-                        batch.get(("get", n))) for n in schedule.order]
+        batch = {(e[0], e[1]): b for e, b in zip(schedule.before, execution.before)}
+        turns = [(batch.get(("set", n)), Batch((), [execution.slaves[n].step_call(execution.time, execution.h)]),
+                  batch.get(("get", n))) for n in schedule.order]
+        self._turns = [tuple(None if b is None else b.run for b in turn) for turn in turns]
+        self._parts = [(b, at_next) for turn in turns for b, at_next in zip(turn, (0, 0, 1)) if b is not None] + \
+            [(b, 1) for b in execution.after]
 
     start_point = Jacobi.start_point
 

@@ -156,6 +156,7 @@ class FmiCalls:
                 on_terminate()
             return status
 
+        step_checked.compiled = (step, terminate, on_terminate)  # what the compiled loop calls (c_loop.py)
         return step_checked, name
 
 

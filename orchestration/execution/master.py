@@ -11,6 +11,7 @@ import time
 
 from ..errors import CosimError, Terminated
 from .algorithms import algorithm
+from .c_loop import compile_loop
 from .execution import Execution
 from .time_grid import time_grid
 from .observers import OnStart, PacerObserver, ProgressObserver, RecorderObserver
@@ -56,6 +57,8 @@ class RunState:
         self.steps = 0
         self.wall = 0.0
         self.realtime = None  # the Pacer's report (lateness, overruns) of a real-time run
+        self.loop = None  # "compiled", or "python: why" (execution/c_loop.py)
+        self.fmi_time = None  # s inside FMI calls, when the compiled loop timed them (COSIM_LOOP_PROFILE=1)
 
 
 class Master:
@@ -138,6 +141,10 @@ class Master:
         return state
 
     def _loop(self, stop):
+        compiled = compile_loop(self)  # the same steps in C, or why not (c_loop.py)
+        self.state.loop = "python: " + compiled if isinstance(compiled, str) else "compiled"
+        if not isinstance(compiled, str):
+            return compiled.run(self, stop)
         sim, state = self.sim, self.state
         n, t = sim.n_steps, time_grid(sim.start, sim.step, sim.time_points)
         exact_h, h_c = sim.time_points == "decimal", self.execution.h
@@ -154,18 +161,25 @@ class Master:
                 k, t_k = k + 1, t_next
                 for observe in after_step:
                     observe(k, t_next)
-                if stop.signal is TERMINATE_REQUEST:
-                    state.status = "terminated"
-                    state.message = f"component '{stop.by}' ended the simulation at t = {t_next:.6g} s ({stop.reason})"
-                    for o in self.observers:
-                        if hasattr(o, "record_final"):
-                            o.record_final(self, k, t_next)
-                    break
-                if stop.signal is not None:
-                    state.status = "interrupted"
-                    state.message = f"stopped by {stop.signal} at t = {t_next:.6g} s"
+                if self._stopping(stop, k, t_next):
                     break
         finally:
             state.wall = time.perf_counter() - wall0
             state.steps = k
             state.t_end = t(k)
+
+    def _stopping(self, stop, k, t_next):
+        """After step k (observers done): whether the run ends here, and how."""
+        state = self.state
+        if stop.signal is TERMINATE_REQUEST:
+            state.status = "terminated"
+            state.message = f"component '{stop.by}' ended the simulation at t = {t_next:.6g} s ({stop.reason})"
+            for o in self.observers:
+                if hasattr(o, "record_final"):
+                    o.record_final(self, k, t_next)
+            return True
+        if stop.signal is not None:
+            state.status = "interrupted"
+            state.message = f"stopped by {stop.signal} at t = {t_next:.6g} s"
+            return True
+        return False

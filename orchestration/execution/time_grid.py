@@ -24,4 +24,6 @@ def time_grid(start, step, kind="product"):
     s, h = Fraction(repr(float(start))), Fraction(repr(float(step)))
     den = s.denominator * h.denominator // gcd(s.denominator, h.denominator)
     a, b = s.numerator * (den // s.denominator), h.numerator * (den // h.denominator)
-    return lambda k: (a + k * b) / den  # int / int: correctly rounded
+    grid = lambda k: (a + k * b) / den  # noqa: E731 (int / int: correctly rounded)
+    grid.exact = (a, b, den)  # for the compiled loop (c_loop.py)
+    return grid

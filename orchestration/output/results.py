@@ -120,7 +120,10 @@ def run_info(plan, state, config_path):
         "run_time_s": wall,
         "steps_per_second": state.steps / wall if wall > 0 else None,
         "step_order": plan.order,
+        "step_loop": state.loop,
     }
     if state.realtime is not None:
         info["realtime"] = state.realtime
+    if state.fmi_time is not None:
+        info["fmi_call_time_s"] = state.fmi_time
     return info

@@ -20,6 +20,7 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
     /* wraps at the top of the range instead of overflowing (UBSan found it in the fuzz test) */
     m->v.n_out = m->v.n_in == INT32_MAX ? INT32_MIN : m->v.n_in + 1;
     m->v.b_out = !m->v.b_in;
+    m->v.e_out = m->v.e_in % 3 + 1; /* items 1, 2, 3 */
     m->v.steps = m->s.steps;
     return FMU_OK;
 }
