@@ -131,6 +131,7 @@ def test_each_fmu_gets_one_set_and_one_get_call_per_type_per_step(tmp_path, algo
         ("g", "fmi2GetBoolean"): n,
         ("g2", "fmi3SetFloat64"): n, ("g2", "fmi3SetInt32"): n, ("g2", "fmi3SetBoolean"): n,
         ("g2", "fmi3GetFloat64"): n, ("g2", "fmi3GetInt32"): n, ("g2", "fmi3GetBoolean"): n,
+        ("g2", "fmi3GetInt64"): n,  # its Enumeration output (FMI 3 enumerations are Int64)
     }
     assert counter.calls[("f", "fmi2DoStep")] == n and counter.calls[("g2", "fmi3DoStep")] == n
 
@@ -164,7 +165,7 @@ def start_run(cfg, out):
 
 
 def check_rows(values, step):
-    assert values.shape[0] > 18 and values.shape[1] == 6
+    assert values.shape[0] > 18 and values.shape[1] == 7  # time, f.y, g.y, g.n_out, g.b_out, g.steps, g.e_out
     np.testing.assert_allclose(np.diff(values[:, 0]), step, rtol=1e-9)
     np.testing.assert_allclose(values[:, 1], np.exp(-values[:, 0]), rtol=1e-12)  # Filter: x0 e^(-t/T)
 
@@ -248,8 +249,13 @@ def test_the_step_loop_keeps_no_python_objects_per_step(tmp_path, algorithm):
         [record]
         interval = 1.0
         """, FILTER=built_fmu("Filter"), GAIN=built_fmu("Gain"), GAIN3=built_fmu("Gain", 3))
-    samples = []
-    master = Master(co.check(cfg), progress=lambda k: samples.append(sys.getallocatedblocks()))
+    samples, n = np.zeros(64, dtype=np.int64), [0]  # stored without a Python object per sample
+
+    def sample(k):
+        samples[n[0]] = sys.getallocatedblocks()
+        n[0] += 1
+
+    master = Master(co.check(cfg), progress=sample)
     master.run()
-    inside = samples[1:-1]  # the last sample is taken after the loop
+    inside = samples[1:n[0] - 1].tolist()  # the last sample is taken after the loop
     assert len(inside) >= 5 and max(inside) - min(inside) <= 5, samples

@@ -27,7 +27,7 @@
 #endif
 
 #ifndef SL_ABI /* another value only to test the loader's refusal */
-#define SL_ABI 1
+#define SL_ABI 2
 #endif
 
 enum sl_code {
@@ -41,7 +41,8 @@ enum sl_code {
     SL_BIN3 = 8, /* fmi3Get/SetBinary(c, vrs, nvr, sizes, values, nValues) */
     SL_STEP2 = 9,
     SL_STEP3 = 10,
-    SL_PYTHON = 11 /* an operation the Python side runs */
+    SL_PYTHON = 11, /* an operation the Python side runs */
+    SL_CONVERT = 12 /* range-checked integer conversions between pool slots */
 };
 
 /* element types of SL_CAST */
@@ -161,6 +162,49 @@ static int cast(const sl_op *o) {
     return 0;
 }
 
+/* SL_CONVERT: items of 7 int64 (source slot, its representation, destination
+ * slot, its representation, checked, lo, hi); representations 0 float64, 1
+ * int64 bits, 2 uint64 bits. A checked value is converted as Python's int()
+ * does (truncation) and must lie in [lo, hi] (the destination's range clipped
+ * to int64); a value outside int64, not finite or out of range goes back to
+ * Python, which raises the error the Python loop raises. 0, or 1 for Python. */
+static int convert(const sl_op *o) {
+    const char *out = o->p[0];
+    char *into = o->p[1];
+    const int64_t *it = o->p[2];
+    for (int64_t i = 0; i < o->n; i++, it += 7) {
+        const char *src = out + 8 * it[0];
+        char *dst = into + 8 * it[2];
+        int64_t v;
+        if (!it[4]) { /* same representation, unchecked: the bits */
+            *(uint64_t *)dst = *(const uint64_t *)src;
+            continue;
+        }
+        if (it[1] == 0) {
+            double x = *(const double *)src;
+            if (!(x >= -9223372036854775808.0 && x < 9223372036854775808.0))
+                return 1;
+            v = (int64_t)x;
+        } else if (it[1] == 1) {
+            v = *(const int64_t *)src;
+        } else {
+            uint64_t u = *(const uint64_t *)src;
+            if (u > (uint64_t)INT64_MAX)
+                return 1;
+            v = (int64_t)u;
+        }
+        if (v < it[5] || v > it[6])
+            return 1;
+        if (it[3] == 0)
+            *(double *)dst = (double)v;
+        else if (it[3] == 1)
+            *(int64_t *)dst = v;
+        else
+            *(uint64_t *)dst = (uint64_t)v;
+    }
+    return 0;
+}
+
 /* One FMI call: its status. */
 static int call(const sl_op *o, const sl_loop *L) {
     switch (o->code) {
@@ -215,6 +259,10 @@ SL_EXPORT int64_t sl_run(const sl_op *ops, int64_t n_ops, sl_loop *L) {
                 for (j = 0; j < n; j++) x[j] = x[j] + g[j];
                 break;
             }
+            case SL_CONVERT:
+                if (convert(o))
+                    return stop_at(L, EV_PYTHON, i, 0);
+                break;
             case SL_CAST:
                 if (cast(o))
                     return stop_at(L, EV_PYTHON, i, 0);

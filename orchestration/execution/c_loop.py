@@ -39,12 +39,14 @@ from .slave import Conversion, Slave
 from .time_grid import time_grid
 from ..output.recorder import BLOCK_ROWS
 
-ABI = 1  # SL_ABI of steploop.c
+ABI = 2  # SL_ABI of steploop.c
 LIBRARY = Path(__file__).resolve().parents[2] / "build" / "steploop" / "libsteploop.so"
 WALL_LIMIT = 0.05  # s: the longest the C loop runs without looking back
 EXACT = 2.0 ** 53
 
-TAKE, MUL, ADD, CAST, HOLD, IO2, IO3, BIN3, STEP2, STEP3, PYTHON = range(1, 12)
+TAKE, MUL, ADD, CAST, HOLD, IO2, IO3, BIN3, STEP2, STEP3, PYTHON, CONVERT = range(1, 13)
+REPS = {"f": 0, "i": 1, "u": 2}
+INT64 = (-2 ** 63, 2 ** 63 - 1)
 EV_DONE, EV_WALL, EV_STATUS, EV_TERMINATE, EV_PYTHON = range(5)
 TYPES = {np.dtype(np.float64): 0, np.dtype(np.float32): 1, np.dtype(np.int8): 2, np.dtype(np.uint8): 3,
          np.dtype(np.int16): 4, np.dtype(np.uint16): 5, np.dtype(np.int32): 6, np.dtype(np.uint32): 7,
@@ -152,15 +154,31 @@ class Program:
     def __init__(self, execution):
         self.ex = execution
         self.ops, self.info = [], []
+        self.keep = []  # arrays the records point into
 
     def add(self, code, at_next=0, n=0, m=0, m2=0, fn=None, p=(), fail=None, name="", on_terminate=None,
             python=None):
         self.ops.append((code, n, m, m2, fn, p))
         self.info.append((fail, name, at_next, on_terminate, python))
 
+    def conversion(self, op, at_next):
+        """A Conversion's items as SL_CONVERT records; in Python when one is
+        unchecked between different representations (a numpy scalar cast)."""
+        items = []
+        for src, src_rep, dst, rep, lo, hi, _ in op.items:
+            if lo is None and src_rep != rep:
+                return self.add(PYTHON, at_next, python=op)
+            checked = lo is not None
+            items += [src, REPS[src_rep], dst, REPS[rep], int(checked),
+                      max(lo, INT64[0]) if checked else 0, min(hi, INT64[1]) if checked else 0]
+        table = np.array(items, dtype=np.int64)
+        self.keep.append(table)
+        return self.add(CONVERT, at_next, n=len(op.items), python=op,
+                        p=(_data(op.out["f"], np.float64), _data(op.into["f"], np.float64), _data(table)))
+
     def pool_op(self, op, at_next):
         if isinstance(op, Conversion):
-            return self.add(PYTHON, at_next, python=op)
+            return self.conversion(op, at_next)
         if not isinstance(op, functools.partial):
             raise NotCompiled(f"an operation {op!r} of a batch")
         f, args, kw = op.func, op.args, op.keywords
@@ -260,7 +278,7 @@ class CompiledLoop:
                 prog.hold()
             else:
                 prog.batch(part, at_next)
-        self.info = prog.info
+        self.info, self.keep = prog.info, prog.keep
         self.ops = prog.records()
         self.n_ops = len(prog.ops)
         L = self.L = Loop()
@@ -310,7 +328,7 @@ class CompiledLoop:
                         recorder._new_block()
                     free = BLOCK_ROWS - recorder.rows
                     k_end = min(k_end, (k // every + free) * every)
-                    L.block, L.rows = recorder.blocks[-1].ctypes.data, recorder.rows
+                    L.block, L.rows = _data(recorder.blocks[-1]), recorder.rows
                 L.k_end = k_end
                 event = run(ops, self.n_ops, ref)
                 if recorder is not None:
