@@ -143,6 +143,24 @@ def test_every_fmi3_integer_type_float32_and_a_range_checked_conversion(tmp_path
     assert seen["csv"].decode().splitlines()[-1].count("18446744073709551615") == 2
 
 
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_a_conversion_out_of_range_mid_run_same_error_and_rows(tmp_path, monkeypatch, fmus, fmi):
+    """Gain's step count (Integer / Int32) into an Int8 input: the 128th point is out of range."""
+    cfg = write_config(tmp_path, """
+        connections = [{ connect = "g.steps -> b.Int8_in", convert = true }]
+        [simulation]
+        stop = 15.0
+        step = 0.1
+        [components.g]
+        fmu = "{GAIN}"
+        [components.b]
+        fmu = "{TYPES}"
+        """, GAIN=built_fmu("Gain", fmi), **fmus)
+    seen = same_in_both(tmp_path, monkeypatch, cfg)
+    assert "value 128 is outside the input's range [-128, 127]" in seen["error"], seen["error"]
+    assert seen["metrics"]["steps"] == 127
+
+
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi", "sequential"])
 def test_strings_and_binaries_through_their_own_calls(tmp_path, monkeypatch, fmus, algorithm):
     cfg = write_config(tmp_path, f"""
