@@ -72,7 +72,7 @@ typedef struct {
     int64_t rows, cap, width, every;
     const intptr_t *rec_idx;
     const double *pool;
-    int64_t profile;       /* 1: add the time spent inside FMI calls to fmi_ns */
+    int64_t profile;       /* 1: add the time spent in sl_run to fmi_ns */
     /* in and out */
     int64_t k, op;         /* the step in progress (k steps done) and its next operation */
     int64_t fmi_ns;
@@ -225,8 +225,7 @@ static int64_t stop_at(sl_loop *L, int64_t event, int64_t op, int64_t status) {
     return event;
 }
 
-/* Runs steps k .. k_end of ops[0 .. n_ops); the event that ended it. */
-SL_EXPORT int64_t sl_run(const sl_op *ops, int64_t n_ops, sl_loop *L) {
+static int64_t run_steps(const sl_op *ops, int64_t n_ops, sl_loop *L) {
     double wall_end = L->wall_limit > 0 ? now_s() + L->wall_limit : 0.0;
     L->event = EV_DONE;
     while (L->k < L->k_end) {
@@ -276,10 +275,7 @@ SL_EXPORT int64_t sl_run(const sl_op *ops, int64_t n_ops, sl_loop *L) {
             case SL_PYTHON:
                 return stop_at(L, EV_PYTHON, i, 0);
             default: {
-                int64_t t0 = L->profile ? now_ns() : 0;
                 int status = call(o, L);
-                if (L->profile)
-                    L->fmi_ns += now_ns() - t0;
                 if (o->code == SL_STEP3 && *(bool *)o->p[2])
                     return stop_at(L, EV_TERMINATE, i, status);
                 if (status > 1) /* above fmiWarning */
@@ -301,4 +297,17 @@ SL_EXPORT int64_t sl_run(const sl_op *ops, int64_t n_ops, sl_loop *L) {
         }
     }
     return EV_DONE;
+}
+
+/* Runs steps k .. k_end of ops[0 .. n_ops); the event that ended it. With
+ * profile, its time is added to fmi_ns: what a C importer making the same calls
+ * and copies takes (one clock reading per chunk, not per call: on a virtual
+ * machine a reading can cost a microsecond). */
+SL_EXPORT int64_t sl_run(const sl_op *ops, int64_t n_ops, sl_loop *L) {
+    if (!L->profile)
+        return run_steps(ops, n_ops, L);
+    int64_t t0 = now_ns();
+    int64_t event = run_steps(ops, n_ops, L);
+    L->fmi_ns += now_ns() - t0;
+    return event;
 }

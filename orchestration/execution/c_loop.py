@@ -12,8 +12,9 @@ passes (the same ctypes buffers, the FMUs' own function pointers). What it
 cannot translate (an FMI call hook, a component that is not a plain
 co-simulation Slave, an operation it does not know) leaves the run to the
 Python loop, with the reason in the run's metrics (`step_loop`).
-COSIM_LOOP_PROFILE=1 times every FMI call in C (the FMUs' own time, in the
-metrics as fmi_call_time_s: `make bench` sets the master's time beside it).
+COSIM_LOOP_PROFILE=1 times the C loop itself (the FMUs' calls and the copies
+between them, what a C importer of the same calls takes), in the metrics as
+c_loop_time_s: `make bench` sets the master's own time beside it.
 
 The C loop returns to Python at the end of a chunk of steps (the next record
 block, progress report, or every step for an observer that needs each one),

@@ -125,5 +125,5 @@ def run_info(plan, state, config_path):
     if state.realtime is not None:
         info["realtime"] = state.realtime
     if state.fmi_time is not None:
-        info["fmi_call_time_s"] = state.fmi_time
+        info["c_loop_time_s"] = state.fmi_time
     return info

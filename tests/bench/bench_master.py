@@ -8,12 +8,17 @@ and Filter test FMUs, and the report says so. Results are printed and
 written to results/bench/master.json.
 
 Ours: the step loop's wall time (Result.wall_time), nothing recorded unless
-the case says so. libcosim: the wall time of simulate_until (which also
+the case says so; the compiled loop (c_src/steploop/) and, in the same run,
+the Python loop (COSIM_LOOP=python). The FMUs' own time per step is that of
+the compiled loop itself, timed in C (COSIM_LOOP_PROFILE=1: a C importer
+making the same calls and copies); the master's own time is the whole step's
+less that, reported as their ratio. libcosim: the wall time of simulate_until (which also
 holds its initialization, well under 1 % of these runs), default fixed-step
 algorithm, no observer. Each case runs REPEATS times, interleaved; medians
 and bests are reported, the goal (ratio >= 1) is judged on medians."""
 
 import json
+import os
 import statistics
 import time
 
@@ -26,7 +31,8 @@ from support.cosim_helpers import FMUS, ROOT, built_fmu, project_fmu, write_conf
 STEP = 0.012
 STEPS = 20000  # 240 s of simulated time at the paper's 12 ms
 REPEATS = 5
-GOAL_RATIO = 1.0
+GOAL_LIBCOSIM_RATIO = 10.0  # the compiled loop against libcosim (the Python loop's goal was 1)
+GOAL_STEPS, GOAL_STEPS_CSV = 600_000, 300_000
 
 
 def paper_loop():
@@ -57,9 +63,22 @@ def our_config(tmp, system, algorithm, record):
     return write_config(tmp, "\n".join(lines) + "\n", name=f"bench_{algorithm}_{record}.toml")
 
 
-def ours(cfg, record=False, out=None):
-    res = co.run(cfg, out=out if record else False)
+def ours(cfg, record=False, out=None, loop="compiled", profile=False):
+    """Steps per second of one run; loop "python" sets COSIM_LOOP=python;
+    profile: (steps/s, s per step inside the C loop) with COSIM_LOOP_PROFILE=1."""
+    env = {"COSIM_LOOP": "python" if loop == "python" else None, "COSIM_LOOP_PROFILE": "1" if profile else None}
+    old = {k: os.environ.get(k) for k in env}
+    try:
+        for k, v in env.items():
+            os.environ.pop(k, None) if v is None else os.environ.__setitem__(k, v)
+        res = co.run(cfg, out=out if record else False)
+    finally:
+        for k, v in old.items():
+            os.environ.pop(k, None) if v is None else os.environ.__setitem__(k, v)
     assert res.status == "completed" and res.steps == STEPS
+    assert res.metrics["step_loop"].startswith(loop), res.metrics["step_loop"]
+    if profile:
+        return res.steps / res.wall_time, res.metrics["c_loop_time_s"] / res.steps
     return res.steps / res.wall_time
 
 
@@ -89,11 +108,20 @@ def libcosim(system):
 def test_master_steps_per_second_against_libcosim(tmp_path, goal):
     pytest.importorskip("libcosimpy", reason="pip install -r requirements-bench.txt")
     system = paper_loop()
+    gs, rec = our_config(tmp_path, system, "gauss-seidel", False), our_config(tmp_path, system, "gauss-seidel", True)
+    fmu_time = []  # (steps/s, s per step inside the C loop: the FMUs' calls as a C importer makes them)
+
+    def profiled():
+        fmu_time.append(ours(gs, profile=True))
+        return fmu_time[-1][0]
+
     cases = {
-        "ours_gauss_seidel": lambda: ours(our_config(tmp_path, system, "gauss-seidel", False)),
+        "ours_gauss_seidel": lambda: ours(gs),
         "ours_jacobi": lambda: ours(our_config(tmp_path, system, "jacobi", False)),
-        "ours_gauss_seidel_recording_csv": lambda: ours(our_config(tmp_path, system, "gauss-seidel", True),
-                                                        record=True, out=tmp_path / "out"),
+        "ours_gauss_seidel_recording_csv": lambda: ours(rec, record=True, out=tmp_path / "out"),
+        "python_loop_gauss_seidel": lambda: ours(gs, loop="python"),
+        "python_loop_gauss_seidel_recording_csv": lambda: ours(rec, record=True, out=tmp_path / "out", loop="python"),
+        "ours_gauss_seidel_c_loop_timed": profiled,
         "libcosim": lambda: libcosim(system),
     }
     runs = {name: [] for name in cases}
@@ -101,13 +129,23 @@ def test_master_steps_per_second_against_libcosim(tmp_path, goal):
         for name, case in cases.items():
             runs[name].append(case())
     report = {"system": system[0], "fmus": len(system[1]), "connections": len(system[2]), "steps": STEPS,
-              "step": STEP, "repeats": REPEATS}
+              "step": STEP, "repeats": REPEATS, "load_average": os.getloadavg()}
     for name, values in runs.items():
         report[name] = {"median": statistics.median(values), "best": max(values),
                         "runs": [round(v) for v in values]}
     for algo in ("gauss_seidel", "jacobi"):
         for stat in ("median", "best"):
             report[f"ratio_{algo}_{stat}"] = report[f"ours_{algo}"][stat] / report["libcosim"][stat]
+    report["ratio_to_python_loop_median"] = report["ours_gauss_seidel"]["median"] / \
+        report["python_loop_gauss_seidel"]["median"]
+    # the master's own time per step: the whole step's less the C importer's, both from the same
+    # (timed) runs; the Python loop's against the median C importer time of those runs
+    fmu = statistics.median(inside for _, inside in fmu_time)
+    own = statistics.median(1.0 / rate - inside for rate, inside in fmu_time)
+    report["fmu_time_per_step_s"] = fmu
+    report["master_time_per_step_s"] = own
+    report["master_to_fmu_time_ratio"] = own / fmu
+    report["python_loop_master_to_fmu_time_ratio"] = (1.0 / report["python_loop_gauss_seidel"]["median"] - fmu) / fmu
     out = ROOT / "results" / "bench"
     out.mkdir(parents=True, exist_ok=True)
     (out / "master.json").write_text(json.dumps(report, indent=2) + "\n")
@@ -115,5 +153,15 @@ def test_master_steps_per_second_against_libcosim(tmp_path, goal):
     # libcosim's per-step thread-pool hand-over makes its speed vary several-fold on
     # shared cores: the goal is judged on medians, both statistics are reported
     goal("master steps/s over libcosim's (Gauss-Seidel, median)",
-         report["ratio_gauss_seidel_median"], GOAL_RATIO, "x", higher_is_better=True,
+         report["ratio_gauss_seidel_median"], GOAL_LIBCOSIM_RATIO, "x", higher_is_better=True,
          note=f"best-of ratio {report['ratio_gauss_seidel_best']:.3g}")
+    goal("paper loop steps/s, compiled loop, nothing recorded (median)", report["ours_gauss_seidel"]["median"],
+         GOAL_STEPS, "1/s", higher_is_better=True,
+         note=f"{report['ratio_to_python_loop_median']:.3g}x the Python loop; the FMUs alone "
+              f"{1 / fmu:.3g} steps/s; load average {report['load_average'][0]:.1f}")
+    goal("paper loop steps/s, compiled loop, every output recorded to CSV (median)",
+         report["ours_gauss_seidel_recording_csv"]["median"], GOAL_STEPS_CSV, "1/s", higher_is_better=True,
+         note=f"Python loop {report['python_loop_gauss_seidel_recording_csv']['median']:.3g}")
+    goal("master's own time per step / the FMUs' own time (compiled loop)", report["master_to_fmu_time_ratio"],
+         1.0, "x", note=f"master {report['master_time_per_step_s'] * 1e6:.3g} us, FMUs {fmu * 1e6:.3g} us per step; "
+                        f"Python loop's ratio {report['python_loop_master_to_fmu_time_ratio']:.3g}")
