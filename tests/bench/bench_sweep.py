@@ -40,7 +40,7 @@ from support.cosim_helpers import ROOT
 
 PAPER = ROOT / "orchestration" / "configs" / "paper_5_1_gaham.toml"
 REPEATS = 2
-GOAL_RATIO, GOAL_OVERHEAD, GOAL_10K_S = 1.8, 0.20, 600.0
+GOAL_RATIO, GOAL_OVERHEAD, GOAL_10K_S = 1.8, 0.20, 60.0
 
 
 def _spec(path, full):
