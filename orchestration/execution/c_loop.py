@@ -350,7 +350,7 @@ class CompiledLoop:
             state.steps = L.k
             state.t_end = t(L.k)
             if L.profile:
-                state.fmi_time = L.fmi_ns * 1e-9
+                state.c_loop_time = L.fmi_ns * 1e-9
 
     def _event(self, event, t):
         L = self.L

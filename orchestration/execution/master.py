@@ -58,7 +58,7 @@ class RunState:
         self.wall = 0.0
         self.realtime = None  # the Pacer's report (lateness, overruns) of a real-time run
         self.loop = None  # "compiled", or "python: why" (execution/c_loop.py)
-        self.fmi_time = None  # s inside the compiled loop, when it timed itself (COSIM_LOOP_PROFILE=1)
+        self.c_loop_time = None  # s inside the compiled loop, when it timed itself (COSIM_LOOP_PROFILE=1)
 
 
 class Master:

@@ -124,6 +124,6 @@ def run_info(plan, state, config_path):
     }
     if state.realtime is not None:
         info["realtime"] = state.realtime
-    if state.fmi_time is not None:
-        info["c_loop_time_s"] = state.fmi_time
+    if state.c_loop_time is not None:
+        info["c_loop_time_s"] = state.c_loop_time
     return info
