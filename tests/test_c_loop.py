@@ -305,3 +305,19 @@ def test_a_bad_library_is_refused_and_the_run_goes_on_in_python(tmp_path, monkey
 def test_version_names_the_loop_in_use():
     r = cosim("--version")
     assert f"step loop compiled ({LIB})" in r.stdout
+
+
+def test_csv_rows_in_c_are_the_text_python_writes():
+    """sl_csv against Python's "%.17g" on random bit patterns (every exponent,
+    subnormals, NaNs of both signs) and the edge values."""
+    import numpy as np
+
+    rng = np.random.default_rng(26)
+    bits = rng.integers(0, 2**64, size=20_000, dtype=np.uint64).view(np.float64)
+    edges = [0.0, -0.0, 1.0, -1.0, 0.1, 1e16, 1e17, 9999999999999999.0, 12345678901234567890.0, 1e-4, 1e-5,
+             5e-324, -5e-324, 2.2250738585072014e-308, 1.7976931348623157e308, float("inf"), float("-inf"),
+             float("nan"), -float("nan"), 0.012, 240.0, 3334 * 0.012]
+    rows = np.concatenate([bits, edges, np.round(rng.normal(size=2)) * 0]).reshape(-1, 1)
+    rows = np.concatenate([rows, rows[::-1]], axis=1)  # two columns: the separators
+    expected = "".join("%.17g,%.17g\n" % (a, b) for a, b in rows.tolist()).encode()
+    assert c_loop.csv_text(rows) == expected

@@ -15,6 +15,8 @@
 #define _POSIX_C_SOURCE 200809L /* clock_gettime */
 
 #include <math.h>
+#include <stdio.h>
+#include <string.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -27,7 +29,7 @@
 #endif
 
 #ifndef SL_ABI /* another value only to test the loader's refusal */
-#define SL_ABI 2
+#define SL_ABI 3
 #endif
 
 enum sl_code {
@@ -310,4 +312,29 @@ SL_EXPORT int64_t sl_run(const sl_op *ops, int64_t n_ops, sl_loop *L) {
     int64_t event = run_steps(ops, n_ops, L);
     L->fmi_ns += now_ns() - t0;
     return event;
+}
+
+/* The recorder's CSV rows (output/recorder.py): every value as printf's "%.17g"
+ * (17 significant digits, correctly rounded: the text Python's "%.17g" % x
+ * gives; a NaN is written "nan" whatever its sign, as Python does), values
+ * separated by ',' and rows ended by '\n'. Bytes written, or -1 when out is
+ * too small (SL_CSV_MAX bytes per value always fit). */
+#define SL_CSV_MAX 26
+SL_EXPORT int64_t sl_csv_max(void) { return SL_CSV_MAX; }
+
+SL_EXPORT int64_t sl_csv(const double *rows, int64_t n_rows, int64_t width, char *out, int64_t cap) {
+    char *p = out, *end = out + cap;
+    for (int64_t i = 0; i < n_rows * width; i++) {
+        double x = rows[i];
+        if (end - p < SL_CSV_MAX)
+            return -1;
+        if (isnan(x)) {
+            memcpy(p, "nan", 3);
+            p += 3;
+        } else {
+            p += snprintf(p, (size_t)(end - p), "%.17g", x);
+        }
+        *p++ = (i + 1) % width ? ',' : '\n';
+    }
+    return p - out;
 }

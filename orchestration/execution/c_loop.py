@@ -40,7 +40,7 @@ from .slave import Conversion, Slave
 from .time_grid import time_grid
 from ..output.recorder import BLOCK_ROWS
 
-ABI = 2  # SL_ABI of steploop.c
+ABI = 3  # SL_ABI of steploop.c
 LIBRARY = Path(__file__).resolve().parents[2] / "build" / "steploop" / "libsteploop.so"
 WALL_LIMIT = 0.05  # s: the longest the C loop runs without looking back
 EXACT = 2.0 ** 53
@@ -95,7 +95,7 @@ def _load(path):
         return None, f"{path} does not match its checksum ({digest.name}): it is damaged (rebuild with make steploop)"
     try:
         lib = ctypes.CDLL(str(path))
-        for name in ("sl_abi", "sl_op_size", "sl_loop_size", "sl_run"):
+        for name in ("sl_abi", "sl_op_size", "sl_loop_size", "sl_run", "sl_csv", "sl_csv_max"):
             getattr(lib, name).restype = ctypes.c_int64
         abi, op, loop = lib.sl_abi(), lib.sl_op_size(), lib.sl_loop_size()
     except (OSError, AttributeError) as e:
@@ -105,7 +105,21 @@ def _load(path):
                       f"bytes; this Python expects ABI {ABI}, {ctypes.sizeof(Op)} and {ctypes.sizeof(Loop)}): "
                       f"rebuild with make steploop")
     lib.sl_run.argtypes = (ctypes.c_void_p, ctypes.c_int64, ctypes.c_void_p)
+    lib.sl_csv.argtypes = (ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64)
     return lib, None
+
+
+def csv_text(rows):
+    """The CSV text of float64 rows as the recorder writes them ("%.17g", see
+    steploop.c's sl_csv), in C: bytes, or None without the library."""
+    lib, _ = library()
+    if lib is None or os.environ.get("COSIM_LOOP") == "python":
+        return None
+    rows = np.ascontiguousarray(rows, dtype=np.float64)
+    cap = rows.size * lib.sl_csv_max() + 1
+    out = ctypes.create_string_buffer(cap)
+    n = lib.sl_csv(_data(rows), rows.shape[0], rows.shape[1], out, cap)
+    return out.raw[:n] if n >= 0 else None
 
 
 def library():

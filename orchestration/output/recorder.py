@@ -112,6 +112,13 @@ class Recorder:
             return
         rows = self._rows(self.written)
         if self.all_real and not self.text_readers:
+            from ..execution.c_loop import csv_text as c_text  # here: c_loop imports the observers
+
+            data = c_text(rows)  # the same text, written in C (twice as fast)
+            if data is not None:
+                self._write(data)
+                self.written = self.total
+                return
             values = tuple(rows.ravel().tolist())
             text = (self._row_format * len(rows)) % values
         else:
