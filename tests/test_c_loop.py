@@ -321,3 +321,28 @@ def test_csv_rows_in_c_are_the_text_python_writes():
     rows = np.concatenate([rows, rows[::-1]], axis=1)  # two columns: the separators
     expected = "".join("%.17g,%.17g\n" % (a, b) for a, b in rows.tolist()).encode()
     assert c_loop.csv_text(rows) == expected
+
+
+def test_a_component_or_algorithm_the_c_loop_does_not_know_takes_the_python_loop(tmp_path, monkeypatch):
+    """A Slave of another class (as a Model Exchange component's would be) or an
+    algorithm with its own step(): the Python loop, with the reason."""
+    from orchestration.execution import algorithms, execution
+    from orchestration.execution.slave import Slave
+
+    class OtherSlave(Slave):
+        pass
+
+    class OtherJacobi(algorithms.Jacobi):
+        def step(self, t, t_next):
+            super().step(t, t_next)
+
+    monkeypatch.delenv("COSIM_LOOP", raising=False)
+    cfg = _numeric(tmp_path, 2, "jacobi", 0)
+    monkeypatch.setattr(execution, "Slave", OtherSlave)
+    res = co.run(cfg, out=False)
+    assert res.metrics["step_loop"] == "python: component 'f' is a OtherSlave, not a co-simulation FMU the C loop steps"
+    monkeypatch.setattr(execution, "Slave", Slave)
+    monkeypatch.setitem(algorithms.ALGORITHMS, "jacobi", OtherJacobi)
+    res = co.run(cfg, out=False)
+    assert res.metrics["step_loop"] == "python: the algorithm OtherJacobi has a step the compiled loop does not know"
+    assert res.status == "completed" and res.steps == 10

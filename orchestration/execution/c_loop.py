@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .algorithms import Algorithm, Sequential
 from .fmi import WARNING
 from .observers import ProgressObserver, RecorderObserver
 from .slave import Conversion, Slave
@@ -275,6 +276,9 @@ def compile_loop(master):
     ex = master.execution
     if ex.hook is not None:
         return "an FMI call hook is set (--trace-fmi or fmi_hook): every call goes through Python"
+    step = type(master.algorithm).step
+    if step not in (Algorithm.step, Sequential.step):  # the parts it runs are step_parts() only for these
+        return f"the algorithm {type(master.algorithm).__name__} has a step the compiled loop does not know"
     for name, slave in ex.slaves.items():
         if type(slave) is not Slave:  # e.g. a Model Exchange component: its step is Python's
             return f"component '{name}' is a {type(slave).__name__}, not a co-simulation FMU the C loop steps"
