@@ -313,10 +313,9 @@ class CompiledLoop:
         L.wall_limit, L.profile = WALL_LIMIT, int(profile)
         L.pool = _data(ex.out_pool, np.float64)
 
-    def run(self, master, stop):
-        """Steps the run as Master._loop does."""
-        sim, state, L = master.sim, master.state, self.L
-        n, t = sim.n_steps, time_grid(sim.start, sim.step, sim.time_points)
+    def run(self, master, stop, n, t):
+        """Steps 0 .. n of the time grid t (k -> t_k) as Master._loop does."""
+        state, L = master.state, self.L
         recorder, every, per_step, limits, at_end = None, master.plan.record_every, False, [], []
         for o in master.observers:
             if type(o) is RecorderObserver and not o.recorder.text_readers:

@@ -141,12 +141,12 @@ class Master:
         return state
 
     def _loop(self, stop):
-        compiled = compile_loop(self)  # the same steps in C, or why not (c_loop.py)
-        self.state.loop = "python: " + compiled if isinstance(compiled, str) else "compiled"
-        if not isinstance(compiled, str):
-            return compiled.run(self, stop)
         sim, state = self.sim, self.state
         n, t = sim.n_steps, time_grid(sim.start, sim.step, sim.time_points)
+        compiled = compile_loop(self)  # the same steps in C, or why not (c_loop.py)
+        state.loop = "python: " + compiled if isinstance(compiled, str) else "compiled"
+        if not isinstance(compiled, str):
+            return compiled.run(self, stop, n, t)
         exact_h, h_c = sim.time_points == "decimal", self.execution.h
         step = self.algorithm.step
         after_step = tuple(o.after_step for o in self.observers if hasattr(o, "after_step"))
