@@ -20,7 +20,8 @@ import pytest
 import orchestration as co
 from orchestration.execution import c_loop
 from orchestration.execution.instances import InstancePool
-from support.cosim_helpers import FMUS, ROOT, built_fmu, cosim, project_fmu, typed_fmu, write_config
+from support.cosim_helpers import (FMUS, ROOT, built_fmu, cosim, filter_gain_config, text_links_config, typed_fmu,
+                                   write_config)
 
 LIB = c_loop.LIBRARY
 
@@ -163,39 +164,14 @@ def test_a_conversion_out_of_range_mid_run_same_error_and_rows(tmp_path, monkeyp
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi", "sequential"])
 def test_strings_and_binaries_through_their_own_calls(tmp_path, monkeypatch, fmus, algorithm):
-    cfg = write_config(tmp_path, f"""
-        connections = ["a.label -> t.text_in", "t.text_out -> b.text_in", "a.blob -> b.blob_in",
-                       "t.label -> a.text_in"]
-        [simulation]
-        stop = 0.4
-        step = 0.1
-        algorithm = "{algorithm}"
-        [components.a]
-        fmu = "{{TYPES}}"
-        [components.b]
-        fmu = "{{TYPES}}"
-        [components.t]
-        fmu = "{{TERM}}"
-        [record]
-        variables = ["a.counter", "t.text_out", "b.text_out", "b.blob_out", "a.text_out"]
-        """, **fmus)
+    cfg = text_links_config(tmp_path, fmus, algorithm)
     seen = same_in_both(tmp_path, monkeypatch, cfg)
     assert seen["texts"]["b.blob_out"][3] == bytes([3, 0xAB, 0])
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_an_fmu_discard_mid_run_same_error_and_rows(tmp_path, monkeypatch, fmi):
-    cfg = write_config(tmp_path, """
-        connections = ["f.y -> g.u"]
-        [simulation]
-        step = 0.1
-        stop = 1.0
-        [components.f]
-        fmu = "{FILTER}"
-        parameters = { T = 0.2, x0 = 1.5, fail_at = 0.35 }
-        [components.g]
-        fmu = "{GAIN}"
-        """, FILTER=built_fmu("Filter", fmi), GAIN=built_fmu("Gain", fmi))
+    cfg = filter_gain_config(tmp_path, fail_at=0.35, fmi=fmi)
     seen = same_in_both(tmp_path, monkeypatch, cfg)
     assert "returned Discard at t = 0.3 s" in seen["error"] and seen["metrics"]["steps"] == 3
 

@@ -8,7 +8,7 @@ offset, convert, delay) are in test_master_types.py with the other check cases."
 import pytest
 
 import orchestration as co
-from support.cosim_helpers import cosim, typed_fmu, write_config
+from support.cosim_helpers import cosim, text_links_config, typed_fmu, write_config
 
 
 @pytest.fixture(scope="module")
@@ -23,26 +23,7 @@ def test_strings_and_binaries_pass_every_point(tmp_path, fmus, algorithm):
     the same point (the start point included), so at point k
     t.text_out = b.text_out = "step k", b.blob_out = {k, 0xAB, 0} and
     a.text_out = "k=k"."""
-    cfg = write_config(tmp_path, f"""
-        connections = [
-          "a.label -> t.text_in",
-          "t.text_out -> b.text_in",
-          "a.blob -> b.blob_in",
-          "t.label -> a.text_in",
-        ]
-        [simulation]
-        stop = 0.4
-        step = 0.1
-        algorithm = "{algorithm}"
-        [components.a]
-        fmu = "{{TYPES}}"
-        [components.b]
-        fmu = "{{TYPES}}"
-        [components.t]
-        fmu = "{{TERM}}"
-        [record]
-        variables = ["a.counter", "t.text_out", "b.text_out", "b.blob_out", "a.text_out"]
-        """, **fmus)
+    cfg = text_links_config(tmp_path, fmus, algorithm)
     r = cosim("check", cfg)
     assert r.returncode == 0, r.stderr
     assert "a.blob -> b.blob_in (Binary: passed after the numeric values of each point)" in r.stdout

@@ -89,3 +89,29 @@ def filter_gain_config(folder, fail_at=None, fmi=2, record=None):
         fmu = "{{GAIN}}"
         parameters = {{ k = 2.0 }}
         """ + rec, FILTER=built_fmu("Filter", fmi), GAIN=built_fmu("Gain", fmi))
+
+
+def text_links_config(folder, fmus, algorithm):
+    """String and Binary connections between the typed test FMUs (fmus: TYPES,
+    TERM): FMI 3 String -> FMI 2 String -> FMI 3 String, FMI 2 String -> FMI 3
+    String and FMI 3 Binary -> Binary, 0.4 s in 0.1 s steps."""
+    return write_config(folder, f"""
+        connections = [
+          "a.label -> t.text_in",
+          "t.text_out -> b.text_in",
+          "a.blob -> b.blob_in",
+          "t.label -> a.text_in",
+        ]
+        [simulation]
+        stop = 0.4
+        step = 0.1
+        algorithm = "{algorithm}"
+        [components.a]
+        fmu = "{{TYPES}}"
+        [components.b]
+        fmu = "{{TYPES}}"
+        [components.t]
+        fmu = "{{TERM}}"
+        [record]
+        variables = ["a.counter", "t.text_out", "b.text_out", "b.blob_out", "a.text_out"]
+        """, **fmus)
