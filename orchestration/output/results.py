@@ -120,7 +120,10 @@ def run_info(plan, state, config_path):
         "run_time_s": wall,
         "steps_per_second": state.steps / wall if wall > 0 else None,
         "step_order": plan.order,
+        "step_loop": state.loop,
     }
     if state.realtime is not None:
         info["realtime"] = state.realtime
+    if state.c_loop_time is not None:
+        info["c_loop_time_s"] = state.c_loop_time
     return info
