@@ -1,10 +1,11 @@
 """The static inverse's slope-zero bisection (c_src/common/pid_sched.c) decides
 the midpoints far from the slope's zero by their side and stops once the
-bracket is two neighbouring doubles, so that a dV change costs the firmware
-less; its result must stay the plain 64-step bisection's bit for bit. The C
+bracket is two neighbouring doubles, and with a round limit (12 V) skips the
+halvings that only approach the slope's zero, so that a dV change costs the
+firmware less; its result must stay the plain 64-step bisection's bit for bit. The C
 driver tests/c/pid_sched_bisection.c includes pid_sched.c and compares the two
 over 100,000 random statics (both branch directions, flat and steep slopes,
-r2 = 0, r3 = 0, zeros near the ends)."""
+r2 = 0, r3 = 0, zeros near the ends, random and round limits)."""
 import shutil
 import subprocess
 
@@ -28,3 +29,5 @@ def test_the_fast_bisection_gives_the_plain_bisections_bits(tmp_path):
     assert r.returncode == 0 and "all equal" in r.stdout, r.stdout
     windowed = int(r.stdout.split(" by the window")[0].split()[-1])
     assert windowed > 50000, r.stdout  # the fast path is taken, not only the fallback
+    jumped = int(r.stdout.split(" by the jump")[0].split()[-1])
+    assert jumped > 40000, r.stdout  # and so is the jump, at the round limits

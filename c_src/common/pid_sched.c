@@ -2,6 +2,7 @@
 #include "pid_sched.h"
 
 #include <math.h>
+#include <stdint.h>
 
 #include "avsa_map.h"
 
@@ -81,20 +82,56 @@ static int slope_window(const double *m, double a, double b, double *lo, double 
     return (slope(m, *lo) < 0.0) == (a < b); /* negative on a's side of the zero */
 }
 
+/* The bisection's state after K halvings of [a0, 0], when its first K midpoints all fall
+ * outside the window [lo, hi] and are therefore decided by their side: the level-K cell of
+ * the grid a0 j / 2^K that holds the window, a on a0's side. Valid when a0's significand has
+ * few enough bits that every point of the grid and every sum of two neighbours is a double
+ * (K <= 52 - its bits): then each midpoint the loop computes is the grid point itself, and a
+ * window strictly inside one level-K cell meets no midpoint of the levels before. Returns K
+ * (0: no such jump, the loop starts from [a0, 0]); the loop then goes on from there. */
+static int grid_jump(double a0, double lo, double hi, double *a, double *b) {
+    int ea, ew, K, sig = 53;
+    double t, f = frexp(fabs(a0), &ea);
+    uint64_t mant = (uint64_t)ldexp(f, 53);
+    while (sig > 0 && !(mant & 1u)) mant >>= 1, sig--;
+    frexp(hi - lo, &ew);
+    K = ea - ew - 4; /* a cell at least 8 windows wide */
+    if (K > 52 - sig) K = 52 - sig;
+    if (K > 63) K = 63;
+    if (!(hi > lo) || ea - K < -1000) return 0;
+    t = (0.5 * (lo + hi)) / a0; /* the window's place in (0, 1) from 0 to a0: a first guess */
+    if (!(t > 0.0 && t < 1.0)) return 0;
+    for (; K > 0; K--) {
+        uint64_t j = (uint64_t)ldexp(t, K), top = (uint64_t)1 << K;
+        double p, q;
+        if (j >= top) j = top - 1;
+        p = ldexp(a0 * (double)(j + 1), -K); /* exact: at most 53 significant bits */
+        q = ldexp(a0 * (double)j, -K);
+        if (a0 < 0.0 ? (p < lo && hi < q) : (q < lo && hi < p)) {
+            *a = p;
+            *b = q;
+            return K;
+        }
+    }
+    return 0;
+}
+
 /* the zero of the static slope between a (slope < 0) and b (slope >= 0) by bisection:
  * 64 halvings; a midpoint outside slope_window() is decided by its side, the others by
  * the slope's sign, and once a and b are neighbouring doubles nothing changes any more.
+ * With b = 0 the halvings that only approach the window are skipped (grid_jump).
  * The result is the plain 64-step bisection's, bit for bit, at a fraction of the cost
  * (the firmware's worst step is a dV change: tests/test_pid_sched_bisection.py). */
 static double slope_zero(const double *m, double a, double b) {
-    double lo = 0.0, hi = 0.0;
-    int it, window = slope_window(m, a, b, &lo, &hi);
-    for (it = 0; it < 64; it++) {
+    double lo = 0.0, hi = 0.0, r3x3 = 3.0 * m[5], r2x2 = 2.0 * m[4];
+    int it = 0, window = slope_window(m, a, b, &lo, &hi);
+    if (window && b == 0.0) it = grid_jump(a, lo, hi, &a, &b);
+    for (; it < 64; it++) {
         double c = 0.5 * (a + b);
         int negative;
         if (c == a || c == b) break;
         if (window && (c < lo || c > hi)) negative = (c < lo) == (a < b);
-        else negative = slope(m, c) < 0.0;
+        else negative = m[3] + (r2x2 + r3x3 * c) * c < 0.0; /* slope(m, c), the same bits */
         if (negative) a = c;
         else b = c;
     }
@@ -109,13 +146,14 @@ static void branch_ends(const double *m, double v_max, double *u_neg, double *u_
     *u_pos = dead_zone ? slope_zero(m, v_max, 0.0) : 0.0;
 }
 
-/* The statics at INVERSE_KNOTS + 1 equally spaced voltages of a branch [u0, u1], decreasing. */
-static void branch_knots(const double *m, double u0, double u1, double *u, double *w) {
-    int j;
-    for (j = 0; j <= INVERSE_KNOTS; j++) {
-        u[j] = j == INVERSE_KNOTS ? u1 : u0 + (u1 - u0) * ((double)j / INVERSE_KNOTS);
-        w[j] = statics(m, 0.0, u[j]);
-    }
+/* the statics and the slope at u from the cache's constants: the same bits as statics(m, 0, u)
+ * and slope(m, u) */
+static double cached_statics(const InverseCache *ic, double u) {
+    return ((ic->m[5] * u + ic->m[4]) * u + ic->m[3]) * u - ic->theta0;
+}
+
+static double cached_slope(const InverseCache *ic, double u) {
+    return ic->m[3] + (ic->r2x2 + ic->r3x3 * u) * u;
 }
 
 /* The blended statics at dV, kept while dV stays, and their limits at -v_max and +v_max
@@ -123,49 +161,67 @@ static void branch_knots(const double *m, double u0, double u1, double *u, doubl
 static InverseCache *inverse_cache(const HamTable *t, double dV, double v_max, InverseCache *ic) {
     if (ic->valid && ic->dV == dV && ic->v_max == v_max) return ic;
     blended(t, dV, ic->m);
+    ic->r3x3 = 3.0 * ic->m[5];
+    ic->r2x2 = 2.0 * ic->m[4];
+    ic->theta0 = (1.0 + ic->m[0] + ic->m[1] + ic->m[2]) * 0.0;
     ic->dV = dV;
     ic->v_max = v_max;
-    ic->w_hi = statics(ic->m, 0.0, -v_max);
-    ic->w_lo = statics(ic->m, 0.0, v_max);
+    ic->w_hi = cached_statics(ic, -v_max);
+    ic->w_lo = cached_statics(ic, v_max);
     ic->branch_ready[0] = ic->branch_ready[1] = 0;
+    ic->knot_ready[0] = ic->knot_ready[1] = 0;
     ic->valid = 1;
     return ic;
 }
 
-/* The knots of one monotonic outer branch (0: [-v_max, u-], 1: [u+, v_max]), made when a
+/* The ends of one monotonic outer branch (0: [-v_max, u-], 1: [u+, v_max]), found when a
  * step first needs it: a step at a new dV solves on one branch, so it pays for one. */
-static const InverseCache *branch_ready(InverseCache *ic, int b) {
+static void branch_ready(InverseCache *ic, int b) {
     if (!ic->branch_ready[b]) {
         const double *m = ic->m;
         bool dead_zone = slope(m, 0.0) >= 0.0;
-        double v = ic->v_max;
-        if (b == 0) branch_knots(m, -v, dead_zone ? slope_zero(m, -v, 0.0) : 0.0, ic->u_knot[0], ic->w_knot[0]);
-        else branch_knots(m, dead_zone ? slope_zero(m, v, 0.0) : 0.0, v, ic->u_knot[1], ic->w_knot[1]);
+        double v = ic->v_max, end = dead_zone ? slope_zero(m, b == 0 ? -v : v, 0.0) : 0.0;
+        ic->u_end[b][0] = b == 0 ? -v : end;
+        ic->u_end[b][1] = b == 0 ? end : v;
         ic->branch_ready[b] = 1;
     }
-    return ic;
 }
 
-/* The root of statics = w on a branch whose knots bracket it, w[0] >= w > w[n]: the knot
+/* Knot j of branch b: the j-th of INVERSE_KNOTS + 1 equally spaced voltages of the branch
+ * [u0, u1] (decreasing statics) and its statics, made when a solve first reads it. */
+static double knot(InverseCache *ic, int b, int j) {
+    if (!(ic->knot_ready[b] & (1u << j))) {
+        double u0 = ic->u_end[b][0], u1 = ic->u_end[b][1];
+        double u = j == INVERSE_KNOTS ? u1 : u0 + (u1 - u0) * ((double)j / INVERSE_KNOTS);
+        ic->u_knot[b][j] = u;
+        ic->w_knot[b][j] = cached_statics(ic, u);
+        ic->knot_ready[b] |= 1u << j;
+    }
+    return ic->w_knot[b][j];
+}
+
+/* The root of statics = w on branch b, whose knots bracket it, w[0] >= w > w[n]: the knot
  * interval by bisection of the knots, its chord as the first guess, then four Newton steps
  * kept inside the interval (quadratic convergence from the chord's ~0.1 V reaches the
  * double's precision in three; the fourth is the margin). A fixed number of steps: the
  * result depends on (dV, w) only, so the FMU, the batch evaluator and the firmware agree. */
-static double branch_root(const double *m, const double *uk, const double *wk, double w) {
+static double branch_root(InverseCache *ic, int bi, double w) {
     int lo = 0, hi = INVERSE_KNOTS, it;
-    double u, a, b;
+    double u, a, b, w_lo, w_hi;
     while (hi - lo > 1) {
         int mid = (lo + hi) / 2;
-        if (wk[mid] >= w) lo = mid;
+        if (knot(ic, bi, mid) >= w) lo = mid;
         else hi = mid;
     }
-    a = uk[lo];
-    b = uk[hi];
-    u = a + (w - wk[lo]) * (b - a) / (wk[hi] - wk[lo]);
+    w_lo = knot(ic, bi, lo);
+    w_hi = knot(ic, bi, hi);
+    a = ic->u_knot[bi][lo];
+    b = ic->u_knot[bi][hi];
+    u = a + (w - w_lo) * (b - a) / (w_hi - w_lo);
     for (it = 0; it < 4; it++) {
-        double k = slope(m, u), next;
+        double k = cached_slope(ic, u), next;
         if (!(k < 0.0)) break;
-        next = u - (statics(m, 0.0, u) - w) / k;
+        next = u - (cached_statics(ic, u) - w) / k;
         u = next < a ? a : (next > b ? b : next);
     }
     return u;
@@ -179,11 +235,11 @@ double sched_static_inverse_cached(const HamTable *t, double dV, double w, doubl
     if (w > 0.0) {
         if (w >= c->w_hi) return -v_max;
         branch_ready(c, 0);
-        return branch_root(c->m, c->u_knot[0], c->w_knot[0], w);
+        return branch_root(c, 0, w);
     }
     if (w <= c->w_lo) return v_max;
     branch_ready(c, 1);
-    return branch_root(c->m, c->u_knot[1], c->w_knot[1], w);
+    return branch_root(c, 1, w);
 }
 
 int sched_inverse_check(const HamTable *t, double v_max) {

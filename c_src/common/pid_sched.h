@@ -69,9 +69,14 @@ typedef struct {
     int valid;
     double dV, v_max;
     double m[6]; /* a1 a2 a3 r1 r2 r3 blended at dV */
+    /* the statics' and the slope's constant parts, the same bits as computed in each call:
+     * 3 r3, 2 r2 and (1 + a1 + a2 + a3) * 0 (the theta term of the static output w) */
+    double r3x3, r2x2, theta0;
     /* knots of the outer branches [-v_max, u-] and [u+, v_max] and their statics */
     double u_knot[2][INVERSE_KNOTS + 1], w_knot[2][INVERSE_KNOTS + 1];
-    int branch_ready[2]; /* the knots of branch b are made (when first needed at this dV) */
+    double u_end[2][2];  /* the ends u0, u1 of branch b */
+    int branch_ready[2]; /* the ends of branch b are found (when first needed at this dV) */
+    unsigned knot_ready[2]; /* bit j: knot j of branch b is made (when a solve first reads it) */
     double w_lo, w_hi;   /* deg: the statics at +v_max and -v_max */
 } InverseCache;
 

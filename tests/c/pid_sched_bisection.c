@@ -1,7 +1,9 @@
 /* pid_sched_bisection.c - the static inverse's slope-zero bisection (pid_sched.c, included:
  * its static functions) against the plain 64-step bisection it replaces, written again
  * here: over random statics near and far from the controller's, both branch directions,
- * every result must be the same double. Prints the count and how many took the window.
+ * limits v both random and round (12 V, the default, and others whose grid v j / 2^K is
+ * exact, where the halvings before the window are skipped), every result must be the same
+ * double. Prints the count, how many took the window and how many the jump.
  *   pid_sched_bisection N SEED */
 #include <stdio.h>
 #include <stdlib.h>
@@ -27,10 +29,12 @@ static double uniform(void) {
 }
 
 int main(int argc, char **argv) {
-    long n = argc > 1 ? atol(argv[1]) : 100000, windowed = 0, dead = 0;
+    static const double round_v[] = {12.0, 6.0, 24.0, 10.0, 9.0, 12.5, 5.0, 11.75, 3.0};
+    long n = argc > 1 ? atol(argv[1]) : 100000, windowed = 0, dead = 0, jumped = 0;
     rng ^= argc > 2 ? strtoull(argv[2], NULL, 10) : 0;
     for (long k = 0; k < n; k++) {
-        double m[6] = {0, 0, 0, 0, 0, 0}, lo, hi, v = 1.0 + 11.0 * uniform();
+        double m[6] = {0, 0, 0, 0, 0, 0}, lo, hi, v = 1.0 + 11.0 * uniform(), ja, jb;
+        if (k % 2 == 0) v = round_v[(k / 2) % (sizeof round_v / sizeof round_v[0])];
         /* a slope r1 + 2 r2 u + 3 r3 u^2 with a dead zone (r1 > 0) and negative outer
          * slopes (r3 < 0), scaled over decades; some with r2 = 0 or r3 = 0 */
         m[3] = pow(10.0, -3.0 + 4.0 * uniform());
@@ -43,7 +47,10 @@ int main(int argc, char **argv) {
         dead++;
         for (int side = 0; side < 2; side++) {
             double a = side ? v : -v, got = slope_zero(m, a, 0.0), want = plain(m, a, 0.0);
-            windowed += slope_window(m, a, 0.0, &lo, &hi);
+            if (slope_window(m, a, 0.0, &lo, &hi)) {
+                windowed++;
+                jumped += grid_jump(a, lo, hi, &ja, &jb) > 0;
+            }
             if (memcmp(&got, &want, sizeof got) != 0) {
                 printf("DIFFERS m = %.17g %.17g %.17g, a = %.17g: %.17g, plain %.17g\n", m[3], m[4],
                        m[5], a, got, want);
@@ -52,6 +59,6 @@ int main(int argc, char **argv) {
         }
     }
     printf("pid_sched_bisection: %ld statics with a dead zone, %ld branches, %ld by the window, "
-           "all equal\n", dead, 2 * dead, windowed);
+           "%ld by the jump, all equal\n", dead, 2 * dead, windowed, jumped);
     return 0;
 }
