@@ -7,6 +7,11 @@ instructions), for the goals of c_src/hil/README.md "Firmware":
    controller step; goal at 84 MHz: the 12 ms step with >= 10x margin, judged
    at 2 cycles per instruction (a Cortex-M3 running soft-float code from flash
    with 4 wait states stays below that); and the difference to the in-process run.
+   Beside the STEP request alone, the whole step's work: under Gauss-Seidel the
+   proxy asks for the outputs (an OUTPUTS request) before the STEP, and both
+   compute (the firmware's period figures).
+3. The rig firmware (AVSAPlant's interface over the rig's hardware, a simulated
+   rig in QEMU), if this tree builds one: its step against the same 10x goal.
 2. AdaptiveController, the thesis loop (scalar estimator, 5 s, 417 steps) at its
    defaults and with the options measured for a step that fits (looser
    tolerances, a lower gain; estimator_integrator = exact_linear, also for the FMU's
@@ -19,6 +24,7 @@ to the last full hundred. Results: printed, in results/bench/firmware.json, and
 beside their goals in the bench summary (a missed goal is reported there, not
 failed)."""
 import json
+import sys
 import tempfile
 from pathlib import Path
 
@@ -58,10 +64,15 @@ def through_firmware(controller, config, component, overrides, workdir, board="q
         target.stop()
     assert result.status == "completed"
     step_mean, step_max = qf.instructions(stats["step_mean"]), qf.instructions(stats["step_max"])
+    period_max = qf.instructions(stats.get("period_max", stats["step_max"]))
     return result, dict(steps=stats["steps"], instr_mean=step_mean, instr_max=step_max,
                         request_max=qf.instructions(stats["request_max"]),
                         ms_at_84mhz=step_max * CPI / 84e3,
-                        margin=BUDGET_CYCLES / (step_max * CPI))
+                        margin=BUDGET_CYCLES / (step_max * CPI),
+                        period_instr_mean=qf.instructions(stats.get("period_mean",
+                                                                    stats["step_mean"])),
+                        period_instr_max=period_max,
+                        period_margin=BUDGET_CYCLES / (period_max * CPI))
 
 
 def test_firmware_step_cost_and_accuracy(goal):
@@ -103,7 +114,9 @@ def test_firmware_step_cost_and_accuracy(goal):
     print(f"\nPIDScheduler 5.1: {pid['instr_mean']:.0f} instructions per step (max "
           f"{pid['instr_max']:.0f}, whole request {pid['request_max']:.0f}); at 84 MHz and "
           f"{CPI} cycles/instruction {pid['ms_at_84mhz']:.3f} ms of 12 ms: margin "
-          f"{pid['margin']:.0f}x (goal >= 10x); differing columns {pid['differing_columns']}")
+          f"{pid['margin']:.1f}x (goal >= 10x); with the OUTPUTS request before it "
+          f"{pid['period_instr_mean']:.0f} (max {pid['period_instr_max']:.0f}): margin "
+          f"{pid['period_margin']:.1f}x; differing columns {pid['differing_columns']}")
     for r in rows:
         fpu = r["board"] == "qemu-m7"  # judged at 480 MHz (e.g. an STM32H7), else the Due's 84
         mhz = 480.0 if fpu else 84.0
@@ -122,9 +135,38 @@ def test_firmware_step_cost_and_accuracy(goal):
     goal("firmware PIDScheduler 5.1: margin to 12 ms (worst step, 84 MHz, 2 cycles/instr)",
          pid["margin"], 10.0, "x", higher_is_better=True,
          note=f"{pid['instr_max']:.0f} instructions max")
+    goal("firmware PIDScheduler 5.1: margin to 12 ms, OUTPUTS + STEP (worst step, 84 MHz)",
+         pid["period_margin"], 10.0, "x", higher_is_better=True,
+         note=f"{pid['period_instr_max']:.0f} instructions max")
     goal("firmware PIDScheduler 5.1: columns differing from in-process",
          len(pid["differing_columns"]), 0)
     for r in rows:
         label = "M7+FPU 480 MHz" if r["board"] == "qemu-m7" else "Due 84 MHz"
         goal(f"firmware AdaptiveController {label} {r['parameters'] or 'defaults'}: margin",
              r["margin_at_clock"], 2.0, "x", higher_is_better=True)
+
+
+def rig_firmware():
+    """The controller folder of the rig firmware, or None if this tree builds none
+    (build_firmware.py's RIG_FIRMWARES)."""
+    sys.path.insert(0, str(ROOT / "c_src" / "hil" / "firmware"))
+    import build_firmware
+    rigs = getattr(build_firmware, "RIG_FIRMWARES", None)
+    return "AVSAPlant" if rigs and "AVSAPlant" in rigs else None
+
+
+def test_rig_firmware_step_cost(goal):
+    """The rig firmware's step in QEMU (the simulated rig behind its board layer) in
+    scenario 5.1 with the physical plant: the same 12 ms budget and 10x goal."""
+    rig = rig_firmware()
+    if rig is None:
+        pytest.skip("no rig firmware in this tree (build_firmware.RIG_FIRMWARES): no figure")
+    cfg = CONFIGS / "paper_5_1_gaham.toml"
+    with tempfile.TemporaryDirectory() as tmp:
+        _, row = through_firmware(rig, cfg, "plant", {"plant.model": "physical"},
+                                  Path(tmp) / "rig")
+    print(f"\nrig firmware 5.1: {row['instr_mean']:.0f} instructions per step (max "
+          f"{row['instr_max']:.0f}): margin {row['margin']:.1f}x (goal >= 10x)")
+    goal("firmware rig (AVSAPlant) 5.1: margin to 12 ms (worst step, 84 MHz, 2 cycles/instr)",
+         row["margin"], 10.0, "x", higher_is_better=True,
+         note=f"{row['instr_max']:.0f} instructions max")

@@ -124,7 +124,12 @@ class QemuTarget:
         lines = [ln for ln in self.debug().splitlines() if ln.startswith("hil-fw stats")]
         if not lines:
             return None
-        return {k: int(v) for k, v in re.findall(r"(\w+)=(\d+)", lines[-1])}
+        out = {k: int(v) for k, v in re.findall(r"(\w+)=(\d+)", lines[-1])}
+        # the controller's work of a whole step (its OUTPUTS requests and the STEP), if printed
+        period = [ln for ln in self.debug().splitlines() if ln.startswith("hil-fw period")]
+        if period:
+            out.update({f"period_{k}": int(v) for k, v in re.findall(r"(\w+)=(\d+)", period[-1])})
+        return out
 
     def stop(self):
         if self.proc.poll() is None:

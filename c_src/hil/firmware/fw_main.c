@@ -42,6 +42,8 @@ static struct {
     int watchdog_tripped;
     uint64_t rng;
     Ticks step, request; /* controller step alone; a whole STEP request, decode to encode */
+    Ticks period;           /* the controller's work of one step: an OUTPUTS request's and the STEP's */
+    uint64_t outputs_ticks; /* the controller's work in the OUTPUTS requests since the last STEP */
     uint32_t steps, bad_frames, auth_failed, busy_refused;
 } fw;
 
@@ -88,6 +90,9 @@ static void report(void) {
           (unsigned long)fw.step.max, (unsigned long)rm, (unsigned long)fw.request.max,
           (unsigned long)board_cpu_hz, (unsigned long)fw.bad_frames,
           (unsigned long)fw.auth_failed, (unsigned long)fw.busy_refused);
+    debug("hil-fw period mean=%lu max=%lu\n",
+          (unsigned long)(fw.period.n ? fw.period.sum / fw.period.n : 0),
+          (unsigned long)fw.period.max);
 }
 
 static uint32_t new_session(void) {
@@ -176,8 +181,11 @@ static void handle(uint64_t t0) {
     }
     uint64_t s1 = board_ticks();
     fw.last_reply_n = encode_reply(fw.last_reply);
+    if (req.type == HIL_OUTPUTS) fw.outputs_ticks += s1 - s0;
     if (req.type == HIL_STEP) {
         count(&fw.step, s1 - s0);
+        count(&fw.period, s1 - s0 + fw.outputs_ticks);
+        fw.outputs_ticks = 0;
         count(&fw.request, board_ticks() - t0);
         if (++fw.steps % FW_STATS_EVERY == 0) report();
     }

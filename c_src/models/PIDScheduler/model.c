@@ -184,13 +184,24 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
         c->has_map = 1;
     }
     sched_init(c, &m->s.st, v->theta_ref * RAD2DEG, v->stiffness_ref);
+    m->s.memo.valid = 0;
     return FMU_OK;
 }
 
+/* One sample from the state st: taken from the memo when st and the inputs are those of the
+ * last one (an OUTPUTS request, then the STEP). next == &m->s.st moves st on. */
 static void sample(FmuModel *m, SchedOut *out, SchedState *next) {
     const FmuVars *v = &m->v;
-    sched_sample(&m->s.cfg, &m->s.st, v->theta_ref * RAD2DEG, v->stiffness_ref, v->theta * RAD2DEG,
-                 out, next);
+    SampleMemo *k = &m->s.memo;
+    double in[3] = {v->theta_ref * RAD2DEG, v->stiffness_ref, v->theta * RAD2DEG};
+    if (!(k->valid && memcmp(k->in, in, sizeof in) == 0)) {
+        sched_sample(&m->s.cfg, &m->s.st, in[0], in[1], in[2], &k->out, &k->next);
+        memcpy(k->in, in, sizeof in);
+        k->valid = 1;
+    }
+    *out = k->out;
+    *next = k->next;
+    if (next == &m->s.st) k->valid = 0;
 }
 
 FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
