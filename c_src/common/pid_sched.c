@@ -65,8 +65,8 @@ static int slope_window(const double *m, double a, double b, double *lo, double 
     if (d != 1.0 || (n == 2 && fabs(roots[0] - roots[1]) <= 1e-3 * (x1 - x0))) return 0;
     /* the rounding error of slope() is a few eps S; the window's half width is where the
      * slope's true value |slope'(r)| d exceeds 1e4 times that bound (plus the error of r) */
-    floor_ = 1e3 * eps * S;
-    d = 1e4 * 8.0 * eps * S / fabs(2.0 * A * r + B) + 64.0 * eps * fabs(r);
+    floor_ = 64.0 * eps * S;
+    d = 16.0 * 8.0 * eps * S / fabs(2.0 * A * r + B) + 64.0 * eps * fabs(r);
     if (!(d < 1e-3 * (x1 - x0))) return 0;
     *lo = r - d;
     *hi = r + d;
