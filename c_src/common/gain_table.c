@@ -124,22 +124,22 @@ static void bracket(double x, double x0, double dx, int n, int *lo, double *w) {
         *w = 1.0;
         return;
     }
-    *lo = (int)floor(k);
+    *lo = (int)k; /* floor(k) for 0 < k < n - 1 */
     *w = k - *lo;
 }
 
-static double mix(double a, double b, double w) {
-    if (w == 0.0) return a;
-    if (w == 1.0) return b;
-    return (1.0 - w) * a + w * b;
-}
-
+/* (1 - w) a + w b for each gain, a at w = 0 and b at w = 1 (the weight tested and 1 - w
+ * formed once for the four: the firmware's soft-float pays for each) */
 static PidGains mix_gains(const PidGains *a, const PidGains *b, double w) {
     PidGains g;
-    g.P = mix(a->P, b->P, w);
-    g.I = mix(a->I, b->I, w);
-    g.D = mix(a->D, b->D, w);
-    g.N = mix(a->N, b->N, w);
+    double v;
+    if (w == 0.0) return *a;
+    if (w == 1.0) return *b;
+    v = 1.0 - w;
+    g.P = v * a->P + w * b->P;
+    g.I = v * a->I + w * b->I;
+    g.D = v * a->D + w * b->D;
+    g.N = v * a->N + w * b->N;
     return g;
 }
 
