@@ -88,14 +88,16 @@ static int slope_window(const double *m, double a, double b, double *lo, double 
  * few enough bits that every point of the grid and every sum of two neighbours is a double
  * (K <= 52 - its bits): then each midpoint the loop computes is the grid point itself, and a
  * window strictly inside one level-K cell meets no midpoint of the levels before. Returns K
- * (0: no such jump, the loop starts from [a0, 0]); the loop then goes on from there. */
-static int grid_jump(double a0, double lo, double hi, double *a, double *b) {
+ * (0: no such jump, the loop starts from [a0, 0]); the loop then goes on from there, its
+ * midpoints exact (strictly inside the bracket) up to level *exact = 52 - those bits. */
+static int grid_jump(double a0, double lo, double hi, double *a, double *b, int *exact) {
     int ea, ew, K, sig = 53;
     double t, f = frexp(fabs(a0), &ea);
     uint64_t mant = (uint64_t)ldexp(f, 53);
     while (sig > 0 && !(mant & 1u)) mant >>= 1, sig--;
     frexp(hi - lo, &ew);
     K = ea - ew - 4; /* a cell at least 8 windows wide */
+    *exact = 52 - sig;
     if (K > 52 - sig) K = 52 - sig;
     if (K > 63) K = 63;
     if (!(hi > lo) || ea - K < -1000) return 0;
@@ -119,17 +121,21 @@ static int grid_jump(double a0, double lo, double hi, double *a, double *b) {
 /* the zero of the static slope between a (slope < 0) and b (slope >= 0) by bisection:
  * 64 halvings; a midpoint outside slope_window() is decided by its side, the others by
  * the slope's sign, and once a and b are neighbouring doubles nothing changes any more.
- * With b = 0 the halvings that only approach the window are skipped (grid_jump).
+ * With b = 0 the halvings that only approach the window are skipped (grid_jump); after
+ * that jump every midpoint is evaluated (the few outside the window give their side, as
+ * the window shows), and none can meet an end while the grid is exact.
  * The result is the plain 64-step bisection's, bit for bit, at a fraction of the cost
  * (the firmware's worst step is a dV change: tests/test_pid_sched_bisection.py). */
 static double slope_zero(const double *m, double a, double b) {
     double lo = 0.0, hi = 0.0, r3x3 = 3.0 * m[5], r2x2 = 2.0 * m[4];
-    int it = 0, window = slope_window(m, a, b, &lo, &hi);
-    if (window && b == 0.0) it = grid_jump(a, lo, hi, &a, &b);
+    int it = 0, exact = 0, window = slope_window(m, a, b, &lo, &hi);
+    if (window && b == 0.0) it = grid_jump(a, lo, hi, &a, &b, &exact);
+    if (it > 0) window = 0;
+    else exact = 0;
     for (; it < 64; it++) {
         double c = 0.5 * (a + b);
         int negative;
-        if (c == a || c == b) break;
+        if (it >= exact && (c == a || c == b)) break;
         if (window && (c < lo || c > hi)) negative = (c < lo) == (a < b);
         else negative = m[3] + (r2x2 + r3x3 * c) * c < 0.0; /* slope(m, c), the same bits */
         if (negative) a = c;

@@ -34,6 +34,7 @@ int main(int argc, char **argv) {
     rng ^= argc > 2 ? strtoull(argv[2], NULL, 10) : 0;
     for (long k = 0; k < n; k++) {
         double m[6] = {0, 0, 0, 0, 0, 0}, lo, hi, v = 1.0 + 11.0 * uniform(), ja, jb;
+        int exact;
         if (k % 2 == 0) v = round_v[(k / 2) % (sizeof round_v / sizeof round_v[0])];
         /* a slope r1 + 2 r2 u + 3 r3 u^2 with a dead zone (r1 > 0) and negative outer
          * slopes (r3 < 0), scaled over decades; some with r2 = 0 or r3 = 0 */
@@ -49,7 +50,7 @@ int main(int argc, char **argv) {
             double a = side ? v : -v, got = slope_zero(m, a, 0.0), want = plain(m, a, 0.0);
             if (slope_window(m, a, 0.0, &lo, &hi)) {
                 windowed++;
-                jumped += grid_jump(a, lo, hi, &ja, &jb) > 0;
+                jumped += grid_jump(a, lo, hi, &ja, &jb, &exact) > 0;
             }
             if (memcmp(&got, &want, sizeof got) != 0) {
                 printf("DIFFERS m = %.17g %.17g %.17g, a = %.17g: %.17g, plain %.17g\n", m[3], m[4],
