@@ -63,8 +63,10 @@ static int slope_window(const double *m, double a, double b, double *lo, double 
     for (k = 0, r = 0.0, d = 0.0; k < n; k++)
         if (roots[k] > x0 && roots[k] < x1) r = roots[k], d += 1.0;
     if (d != 1.0 || (n == 2 && fabs(roots[0] - roots[1]) <= 1e-3 * (x1 - x0))) return 0;
-    /* the rounding error of slope() is a few eps S; the window's half width is where the
-     * slope's true value |slope'(r)| d exceeds 1e4 times that bound (plus the error of r) */
+    /* the rounding error of slope() is below 5 eps S to first order (five roundings on the
+     * r3 term, three on r2's, one on r1's), taken as 8 eps S; the window's half width is where
+     * the slope's true value |slope'(r)| d reaches 16 times that (plus the error of r), and
+     * the checks below ask for 64 eps S, 8 times the bound, everywhere outside it */
     floor_ = 64.0 * eps * S;
     d = 16.0 * 8.0 * eps * S / fabs(2.0 * A * r + B) + 64.0 * eps * fabs(r);
     if (!(d < 1e-3 * (x1 - x0))) return 0;
@@ -108,7 +110,7 @@ static int grid_jump(double a0, double lo, double hi, double *a, double *b, int 
         double p, q;
         if (j >= top) j = top - 1;
         p = ldexp(a0 * (double)(j + 1), -K); /* exact: at most 53 significant bits */
-        q = ldexp(a0 * (double)j, -K);
+        q = j ? ldexp(a0 * (double)j, -K) : 0.0; /* the end 0 itself, not -0 */
         if (a0 < 0.0 ? (p < lo && hi < q) : (q < lo && hi < p)) {
             *a = p;
             *b = q;

@@ -53,11 +53,12 @@ DUE_DEFAULT = (CONFIGS / "thesis_polynomial_12ms_one_step_ahead.toml",
 MACHINES = {"qemu": "mps2-an385", "qemu-m7": "mps2-an500"}
 
 
-def through_firmware(controller, config, component, overrides, workdir, board="qemu"):
+def through_firmware(controller, config, component, overrides, workdir, board="qemu",
+                     **link):
     build_hil(ROOT / "c_src" / "models" / controller, out=HIL_FMUS)
     target = qf.QemuTarget(qf.build(controller, board), workdir, machine=MACHINES[board])
     try:
-        cfg = qf.proxy_config(workdir, config, component, controller, target.device)
+        cfg = qf.proxy_config(workdir, config, component, controller, target.device, **link)
         result = co.run(cfg, out=False, overrides=overrides or None)
         stats = target.stats()
     finally:
@@ -84,6 +85,18 @@ def test_firmware_step_cost_and_accuracy(goal):
         diff = qf.differences(ref, swapped)
         pid["differing_columns"] = {k: v for k, v in diff.items() if v[0]}
         report["PIDScheduler"] = pid
+        # pipelined (one exchange a step, the command one sample late): the STEP is all the
+        # step's work; its in-process twin is the run with one sample of latency
+        ref = co.run(CONFIGS / "paper_5_1_gaham_latency.toml", out=False)
+        swapped, piped = through_firmware("PIDScheduler", cfg, "pid", {}, Path(tmp) / "piped",
+                                          pipelined=True)
+        piped["differing_columns"] = {}
+        for name in ("plant.theta", "plant.stiffness", "signals.theta_ref"):
+            a, b = np.asarray(ref[name], float), np.asarray(swapped[name], float)
+            n = int(np.sum(a.view(np.uint64) != b.view(np.uint64)))
+            if n:
+                piped["differing_columns"][name] = (n, float(np.max(np.abs(a - b))))
+        report["PIDScheduler pipelined"] = piped
 
         cfg = CONFIGS / "thesis_scalar_12ms.toml"
         ref = co.run(cfg, out=False)
@@ -117,6 +130,9 @@ def test_firmware_step_cost_and_accuracy(goal):
           f"{pid['margin']:.1f}x (goal >= 10x); with the OUTPUTS request before it "
           f"{pid['period_instr_mean']:.0f} (max {pid['period_instr_max']:.0f}): margin "
           f"{pid['period_margin']:.1f}x; differing columns {pid['differing_columns']}")
+    print(f"PIDScheduler 5.1 pipelined: {piped['instr_mean']:.0f} instructions per step (max "
+          f"{piped['instr_max']:.0f}): margin {piped['margin']:.1f}x (goal >= 10x); differing "
+          f"columns {piped['differing_columns']}")
     for r in rows:
         fpu = r["board"] == "qemu-m7"  # judged at 480 MHz (e.g. an STM32H7), else the Due's 84
         mhz = 480.0 if fpu else 84.0
@@ -140,6 +156,12 @@ def test_firmware_step_cost_and_accuracy(goal):
          note=f"{pid['period_instr_max']:.0f} instructions max")
     goal("firmware PIDScheduler 5.1: columns differing from in-process",
          len(pid["differing_columns"]), 0)
+    goal("firmware PIDScheduler 5.1 pipelined: margin to 12 ms (worst step, 84 MHz)",
+         piped["margin"], 10.0, "x", higher_is_better=True,
+         note=f"{piped['instr_max']:.0f} instructions max; the first step with the master's "
+              f"OUTPUTS request at the start {piped['period_instr_max']:.0f}")
+    goal("firmware PIDScheduler 5.1 pipelined: columns differing from the latency run",
+         len(piped["differing_columns"]), 0)
     for r in rows:
         label = "M7+FPU 480 MHz" if r["board"] == "qemu-m7" else "Due 84 MHz"
         goal(f"firmware AdaptiveController {label} {r['parameters'] or 'defaults'}: margin",
