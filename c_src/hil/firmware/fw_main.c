@@ -42,7 +42,7 @@ static struct {
     int watchdog_tripped;
     uint64_t rng;
     Ticks step, request; /* controller step alone; a whole STEP request, decode to encode */
-    Ticks period;           /* the controller's work of one step: an OUTPUTS request's and the STEP's */
+    Ticks period;           /* the controller's work of a step: its OUTPUTS requests' and STEP's */
     uint64_t outputs_ticks; /* the controller's work in the OUTPUTS requests since the last STEP */
     uint32_t steps, bad_frames, auth_failed, busy_refused;
 } fw;
