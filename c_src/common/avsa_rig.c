@@ -150,8 +150,8 @@ Rk45Result avsa_rig_step(AvsaRigState *s, const AvsaRigParams *p, const double e
         for (i = 0; i < 2; i++) {
             c.e[i] = e[i];
             /* a pressed limit switch cuts the voltage that drives further into it */
-            if (s->switch_hit > 0 && c.e[i] < 0.0) c.e[i] = 0.0;
-            if (s->switch_hit < 0 && c.e[i] > 0.0) c.e[i] = 0.0;
+            if (!p->switch_gate_external && s->switch_hit > 0 && c.e[i] < 0.0) c.e[i] = 0.0;
+            if (!p->switch_gate_external && s->switch_hit < 0 && c.e[i] > 0.0) c.e[i] = 0.0;
             c.moving[i] = s->moving[i];
         }
         memcpy(x, s->x, sizeof x);

@@ -40,6 +40,10 @@ typedef struct {
     double J_l, b_l;       /* kg.m^2, N.m.s/rad: link and its pulley */
     double theta_lim;      /* rad: stops and limit switches at +-theta_lim */
     double k_stop, c_stop; /* N.m/rad, N.m.s/rad: the stops' contact */
+    /* 0: a pressed limit switch cuts the voltage that drives further into it
+     * (the rig as a whole). 1: the switches only sense; the caller gates the
+     * voltages (the rig firmware's simulated hardware, c_src/hil/rig/). */
+    int switch_gate_external;
 } AvsaRigParams;
 
 typedef struct {

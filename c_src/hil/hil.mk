@@ -7,6 +7,9 @@ BUILD_HIL := $(PY) c_src/hil/build_hil.py
 HIL_CONTROLLERS := $(patsubst %/model.toml,%,$(wildcard c_src/models/PIDScheduler/model.toml \
                                                         c_src/models/AdaptiveController/model.toml \
                                                         c_src/models/DualLoopController/model.toml))
+# Plants behind a proxy: the master runs a controller against the real rig (or its
+# firmware, c_src/hil/rig/); hil-target-<Plant> runs the plant's own model code.
+HIL_PLANTS := $(patsubst %/model.toml,%,$(wildcard c_src/models/AVSAPlant/model.toml))
 HIL_TEST_CONTROLLERS := tests/fixture_fmus/GlueProbe
 
 .PHONY: hil hil-proxies hil-test hil-asan
@@ -15,8 +18,8 @@ hil: hil-proxies hil-test
 
 # fmus/hil/<Controller>Proxy.fmu (+ fmi3/) and build/hil/hil-target-<Controller>
 hil-proxies: $(STAMP)
-ifneq ($(HIL_CONTROLLERS),)
-	$(BUILD_HIL) $(HIL_CONTROLLERS) --out fmus/hil --target-dir build/hil \
+ifneq ($(HIL_CONTROLLERS)$(HIL_PLANTS),)
+	$(BUILD_HIL) $(HIL_CONTROLLERS) $(HIL_PLANTS) --out fmus/hil --target-dir build/hil \
 	    --build-dir build/hil/gen $(if $(WERROR),--werror)
 endif
 

@@ -50,6 +50,13 @@ LDFLAGS = ["--specs=nano.specs", "-nostartfiles", "-Wl,--gc-sections", "-u", "_p
 CORE_SOURCES = [HIL / "target" / "target_glue.c", HIL / "protocol.c", HIL / "iface.c",
                 HIL / "mac.c", HIL / "blake2" / "blake2s-ref.c", C_SRC / "glue" / "fmu_vartable.c"]
 FW_SOURCES = [FW / "fw_main.c", FW / "fw_sys.c", FW / "cortexm.c"]
+# A plant's firmware is its rig's (c_src/hil/rig/README.md): the plant's interface
+# (its model.toml) over the rig's hardware; rig_model.c instead of its model.c,
+# and the rig board (which includes the board layer) instead of board_<x>.c.
+RIG = HIL / "rig"
+RIG_FIRMWARES = {"AVSAPlant": ["plant_rig.c", "../../common/avsa_rig.c", "../../common/rk45.c",
+                               "../../common/avsa_map.c", "../../common/vsa_math.c"]}
+RIG_BOARDS = {"qemu": "rig_sim.c", "qemu-m7": "rig_sim.c", "due": "rig_due.c"}
 
 
 class FirmwareError(Exception):
@@ -129,19 +136,24 @@ def sizes(elf):
 def inputs_of(model, gen_dir):
     files = [p for p in model.folder.rglob("*") if p.is_file()]
     files += [model.folder / s for s in model.sources] + list(gen_dir.glob("*"))
-    for d in (HIL, HIL / "target", HIL / "blake2", FW, C_SRC / "glue", C_SRC / "common"):
+    for d in (HIL, HIL / "target", HIL / "blake2", FW, RIG, C_SRC / "glue", C_SRC / "common"):
         files += [p for p in d.glob("*") if p.suffix in (".c", ".h", ".ld", ".py")]
     return [f for f in files if f.is_file()]
 
 
 def build_board(model, board, gen_dir, out, baud, werror):
     elf = out / f"{model.name}-{board}.elf"
-    dirs = {model.folder.resolve()} | {(model.folder / s).resolve().parent for s in model.sources}
-    includes = [f"-I{d}" for d in [gen_dir, FW, C_SRC / "glue", HIL, HIL / "target", *sorted(dirs)]]
-    sources = CORE_SOURCES + [model.folder / s for s in model.sources]
+    rig = RIG_FIRMWARES.get(model.name)
+    model_sources = [RIG / "rig_model.c"] + [model.folder / s for s in rig] if rig else \
+        [model.folder / s for s in model.sources]
+    dirs = {model.folder.resolve()} | {p.resolve().parent for p in model_sources}
+    first = [RIG] if rig else []  # the rig's model.h before the plant's
+    includes = [f"-I{d}" for d in [gen_dir, FW, C_SRC / "glue", HIL, HIL / "target", *first,
+                                   *sorted(dirs - {RIG})]]
+    sources = CORE_SOURCES + model_sources
     cpu, layer = BOARDS[board]
     sources += [gen_dir / "fmu_vars.c", gen_dir / "fw_resources.c", gen_dir / "fw_key.c", *FW_SOURCES,
-                FW / f"board_{layer}.c"]
+                RIG / RIG_BOARDS[board] if rig else FW / f"board_{layer}.c"]
     cmd = [CC, *cpu, *CFLAGS, *(["-Werror"] if werror else []), f"-DFW_BAUD={baud}", *includes,
            *map(str, sources), f"-L{FW}", f"-T{FW / f'board_{layer}.ld'}", *LDFLAGS,
            f"-Wl,-Map={out / f'{model.name}-{board}.map'}", "-o", str(elf), "-lm"]

@@ -185,6 +185,10 @@ static void handle(uint64_t t0) {
     send_bytes(fw.last_reply, fw.last_reply_n);
 }
 
+/* A firmware whose model drives hardware itself (the rig's, c_src/hil/rig/)
+ * puts it in its safe state here; the controllers' have only their outputs. */
+__attribute__((weak)) void fw_watchdog_safe(void) {}
+
 static void watchdog(uint64_t now) {
     Target *t = &fw.target;
     uint64_t limit = (uint64_t)board_cpu_hz / 1000u * FW_WATCHDOG_MS;
@@ -192,6 +196,7 @@ static void watchdog(uint64_t now) {
     if (now - fw.last_frame < limit) return;
     fw.watchdog_tripped = 1;
     board_actuate(t->safe, t->iface.n_outputs);
+    fw_watchdog_safe();
     debug("hil-fw: watchdog: no frame for %lu ms: outputs at their safe values\n",
           (unsigned long)((now - fw.last_frame) / (board_cpu_hz / 1000u)));
 }

@@ -10,6 +10,7 @@
 #include "avsa_rig.h"
 #include "fmu_model.h"
 #include "ham_file.h"
+#include "plant_rig.h"
 
 #define DEG2RAD 0.017453292519943295 /* pi / 180 */
 #define RAD2DEG 57.29577951308232    /* 180 / pi */
@@ -59,76 +60,13 @@ static bool at_stop(const FmuModel *m) {
 
 static double saturate(double x, double lim) { return x > lim ? lim : (x < -lim ? -lim : x); }
 
-/* The rig's parameters from the FMU's (model = physical; README.md). */
-static AvsaRigParams rig_params(const FmuVars *v) {
-    AvsaRigParams p;
-    p.c[0] = v->spring_c0;
-    p.c[1] = v->spring_c1;
-    p.c[2] = v->spring_c2;
-    p.c[3] = v->spring_c3;
-    p.r_pulley = v->r_pulley;
-    p.r_link = v->r_link;
-    p.r_lever = v->r_lever;
-    p.R_a = v->R_a;
-    p.L_a = v->L_a;
-    p.k_t = v->k_t;
-    p.J_m = v->J_m;
-    p.b_m = v->b_m;
-    p.V_wind[0] = v->V_wind1;
-    p.V_wind[1] = v->V_wind2;
-    p.V_pay[0] = v->V_pay1;
-    p.V_pay[1] = v->V_pay2;
-    p.mu[0] = v->mu1;
-    p.mu[1] = v->mu2;
-    p.J_l = v->J_link;
-    p.b_l = v->b_link;
-    p.theta_lim = v->theta_limit;
-    p.k_stop = v->k_stop;
-    p.c_stop = v->c_stop;
-    /* pre-tension: both springs where the link stiffness is stiffness_start */
-    p.x_pre = avsa_spring_x_at_slope(&p, v->stiffness_start / (2.0 * v->r_link * v->r_link));
-    return p;
-}
-
 /* what an incremental encoder with ppr pulses per revolution counts from its homing point */
 static double encoder_count(int32_t ppr, double angle) {
-    double q = 2.0 * 3.14159265358979323846 / (double)ppr;
-    return q * floor(angle / q);
+    return encoder_quantum(ppr) * encoder_counts(ppr, angle);
 }
 
 static double encoder_reading(const FmuVars *v, double theta) {
     return encoder_count(v->encoder_ppr, theta);
-}
-
-static FmuStatus check_physical(FmuInstance *fi, const FmuVars *v) {
-    const char *names[] = {"r_pulley", "r_link",    "R_a",       "L_a",  "k_t", "J_m",
-                           "J_link",   "spring_c1", "spring_c3", "rtol", "atol"};
-    const double vals[] = {v->r_pulley, v->r_link,    v->R_a,       v->L_a,  v->k_t, v->J_m,
-                           v->J_link,   v->spring_c1, v->spring_c3, v->rtol, v->atol};
-    const char *nn[] = {"b_m", "b_link", "V_wind1", "V_wind2", "V_pay1",   "V_pay2",
-                        "mu1", "mu2",    "k_stop",  "c_stop",  "spring_c0"};
-    const double nv[] = {v->b_m, v->b_link, v->V_wind1, v->V_wind2, v->V_pay1,   v->V_pay2,
-                         v->mu1, v->mu2,    v->k_stop,  v->c_stop,  v->spring_c0};
-    size_t i;
-    for (i = 0; i < sizeof vals / sizeof vals[0]; i++)
-        if (fmu_check_positive(fi, names[i], vals[i])) return FMU_ERROR;
-    for (i = 0; i < sizeof nv / sizeof nv[0]; i++) {
-        if (!(nv[i] >= 0.0) || !isfinite(nv[i])) {
-            fmu_error(fi, "parameter '%s' = %g: must be finite and >= 0", nn[i], nv[i]);
-            return FMU_ERROR;
-        }
-    }
-    {
-        const char *in[] = {"encoder_ppr", "motor_encoder_ppr", "max_substeps"};
-        const int32_t iv[] = {v->encoder_ppr, v->motor_encoder_ppr, v->max_substeps};
-        for (i = 0; i < sizeof iv / sizeof iv[0]; i++) {
-            if (iv[i] < 1) {
-                fmu_error(fi, "parameter '%s' = %d: must be >= 1", in[i], (int)iv[i]);
-                return FMU_ERROR;
-            }
-        }
-    }
-    return FMU_OK;
 }
 
 /* (u, dV) as the model sees them: V1, V2 saturated, then the section 3.1 rule. */
@@ -172,7 +110,7 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
         fmu_error(fi, "parameter '%s' = %g: must be > 0", name, val);
         return FMU_ERROR;
     }
-    if (check_physical(fi, v) != FMU_OK) return FMU_ERROR;
+    if (plant_rig_check(fi, v) != FMU_OK) return FMU_ERROR;
     if (v->input_mode == InputMode_drivers && v->model != PlantModel_physical) {
         fmu_error(fi,
                   "parameter 'input_mode' = drivers needs model = physical: the identified"
@@ -227,7 +165,7 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
     m->s.warned_V1 = m->s.warned_V2 = false;
     m->s.warned_drive1 = m->s.warned_drive2 = false;
     {
-        AvsaRigParams p = rig_params(&m->v);
+        AvsaRigParams p = plant_rig_params(&m->v);
         avsa_rig_rest(&m->s.rig, &p, m->v.theta0);
     }
     return FMU_OK;
@@ -235,7 +173,7 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
 
 static FmuStatus outputs_physical(FmuInstance *fi, FmuModel *m) {
     FmuVars *v = &m->v;
-    AvsaRigParams p = rig_params(v);
+    AvsaRigParams p = plant_rig_params(v);
     AvsaRigOut o;
     const double *x = m->s.rig.x;
     avsa_rig_outputs(&m->s.rig, &p, &o);
@@ -265,7 +203,7 @@ static FmuStatus outputs_physical(FmuInstance *fi, FmuModel *m) {
 
 static FmuStatus step_physical(FmuInstance *fi, FmuModel *m, double t, double h) {
     const FmuVars *v = &m->v;
-    AvsaRigParams p = rig_params(v);
+    AvsaRigParams p = plant_rig_params(v);
     Rk45Options opt = {v->rtol, v->atol, (long)v->max_substeps};
     double e[2];
     AvsaRigState keep = m->s.rig;

@@ -1,0 +1,63 @@
+/* rig_board.h - the rig's hardware as the rig firmware (rig_model.c) sees it:
+ * motor drivers, the three quadrature encoders, the load cell's ADC and the
+ * two limit switches. One implementation per board: rig_due.c (the Arduino
+ * Due's timers, PWM, ADC and pins; README.md has the pin map) and rig_sim.c
+ * (QEMU: the physical AVSAPlant model as the hardware). */
+#ifndef HIL_RIG_BOARD_H
+#define HIL_RIG_BOARD_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "fmu_model.h"
+
+/* Load cell: an amplifier maps -RIG_LOAD_FULL_SCALE .. +RIG_LOAD_FULL_SCALE
+ * N.m (CW positive) onto the ADC's 0 .. 4095; count 2048 is no torque. The
+ * reading is (count - 2048) * RIG_LOAD_LSB. */
+#define RIG_ADC_COUNTS      4096
+#define RIG_LOAD_FULL_SCALE 10.0
+#define RIG_LOAD_LSB        (RIG_LOAD_FULL_SCALE / 2048.0) /* 4.88 mN.m, a power of two apart */
+
+/* What a simulated rig knows and a real one cannot measure (rig_model.c
+ * reports these outputs from the sensors when has_truth is 0). */
+typedef struct {
+    double theta, stiffness, tension[2], current[2], motor_angle[2];
+    int32_t substeps;
+} RigTruth;
+
+typedef struct {
+    int32_t link, motor[2]; /* quadrature counts since board_rig_start */
+    int32_t load_cell;      /* ADC count, 0 .. RIG_ADC_COUNTS - 1 */
+    int limit_cw, limit_ccw; /* switch pressed (or its wire broken: read as pressed) */
+    int has_truth;
+    RigTruth truth;
+} RigSense;
+
+/* The parameters against the hardware (a Due's encoders have a fixed number of
+ * counts per revolution): NULL, or why they do not fit. */
+const char *board_rig_check(const FmuVars *v);
+/* INIT: motors at 0 V, encoder counts from 0 at the pose v->theta0 (a
+ * simulated rig starts there at rest). */
+void board_rig_start(const FmuVars *v);
+/* The drivers' common-frame voltages (CCW positive, as avsa_rig.h) from now
+ * on for h seconds, gated by the limit switches whenever they change
+ * (rig_gate). F_dist: a simulated rig's push on its link; a real one ignores
+ * it. NULL, or why the hardware failed (a simulated rig's solver). */
+const char *board_rig_drive(const double e[2], double F_dist, double t, double h);
+/* The sensors, h after the last drive (a Due waits until then). */
+void board_rig_sense(RigSense *s);
+/* Both motors at 0 V at once (the watchdog). */
+void board_rig_off(void);
+
+/* The gate every board applies: a pressed switch cuts the voltage of each
+ * motor that drives the link further into it (CW is e < 0), in either input
+ * mode, as the physical rig's switches do (avsa_rig.c). */
+static inline void rig_gate(const double cmd[2], int limit_cw, int limit_ccw, double out[2]) {
+    for (int i = 0; i < 2; i++) {
+        out[i] = cmd[i];
+        if (limit_cw && out[i] < 0.0) out[i] = 0.0;
+        if (limit_ccw && out[i] > 0.0) out[i] = 0.0;
+    }
+}
+
+#endif

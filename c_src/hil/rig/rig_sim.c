@@ -1,0 +1,115 @@
+/* rig_sim.c - the rig board for QEMU's mps2-an385: board_qemu.c for the link,
+ * and behind rig_board.h a simulated rig, the physical AVSAPlant model
+ * (avsa_rig.c, the same parameters and solver settings as the CONFIG frame's)
+ * standing in for the hardware. Its sensors are quantised as the real ones:
+ * quadrature counts (counts per revolution as encoder_ppr and
+ * motor_encoder_ppr), a 12-bit ADC count for the load cell, two switches.
+ *
+ * The simulation is the hardware, not the firmware: the time it takes is left
+ * out of board_ticks(), so the firmware's statistics (and its watchdog) see
+ * only the firmware's own work, as on a Due where the rig runs by itself. */
+#define board_ticks board_ticks_with_rig /* the link board's counter, below */
+#include "board_qemu.c"
+#undef board_ticks
+
+#include <string.h>
+
+#include "plant_rig.h"
+#include "rig_board.h"
+
+static struct {
+    const FmuVars *v; /* the target's variables: the CONFIG's parameters */
+    AvsaRigState s;
+    double home_link, home_motor[2]; /* counts at the start */
+    uint64_t hw_ticks;               /* spent simulating */
+} sim;
+
+uint64_t board_ticks(void) { return board_ticks_with_rig() - sim.hw_ticks; }
+
+static AvsaRigParams params(void) {
+    AvsaRigParams p = plant_rig_params(sim.v);
+    p.switch_gate_external = 1; /* the firmware's gate cuts the motors (rig_gate) */
+    return p;
+}
+
+const char *board_rig_check(const FmuVars *v) {
+    (void)v;
+    return NULL; /* any rig plant_rig_check takes can be simulated */
+}
+
+void board_rig_start(const FmuVars *v) {
+    uint64_t t0 = board_ticks_with_rig();
+    AvsaRigParams p;
+    sim.v = v;
+    p = params();
+    avsa_rig_rest(&sim.s, &p, v->theta0);
+    sim.home_link = encoder_counts(v->encoder_ppr, sim.s.x[RIG_TH]);
+    sim.home_motor[0] = encoder_counts(v->motor_encoder_ppr, sim.s.x[RIG_Q1]);
+    sim.home_motor[1] = encoder_counts(v->motor_encoder_ppr, sim.s.x[RIG_Q2]);
+    sim.hw_ticks += board_ticks_with_rig() - t0;
+}
+
+/* The rig over [t, t + h] on the physical model's own grid of mode checks
+ * (avsa_rig_step): the switches are read and the gate applied at each check,
+ * as a Due's switch interrupt would between them, and each sub-interval is
+ * one avsa_rig_step call. tb - ta is exact (Sterbenz: tb <= 2 ta, or ta = 0),
+ * so every call ends on the grid point the whole-step call would use. */
+const char *board_rig_drive(const double e[2], double F_dist, double t, double h) {
+    uint64_t t0 = board_ticks_with_rig();
+    const double t_end = t + h, eps = 1e-9 * AVSA_RIG_MODE_DT;
+    AvsaRigParams p = params();
+    Rk45Options opt = {sim.v->rtol, sim.v->atol, (long)sim.v->max_substeps};
+    AvsaRigState keep = sim.s;
+    const char *why = NULL;
+    long substeps = 0;
+    double ta = t;
+    while (ta < t_end - eps) {
+        double tb = (floor(ta / AVSA_RIG_MODE_DT + 1e-6) + 1.0) * AVSA_RIG_MODE_DT, g[2];
+        double th = sim.s.x[RIG_TH];
+        Rk45Result r;
+        if (tb > t_end - eps) tb = t_end;
+        rig_gate(e, th >= p.theta_lim, th <= -p.theta_lim, g);
+        r = avsa_rig_step(&sim.s, &p, g, F_dist, ta, tb - ta, &opt);
+        substeps += sim.s.substeps;
+        if (r != RK45_OK) {
+            sim.s = keep;
+            why = rk45_result_text(r);
+            break;
+        }
+        ta = tb;
+    }
+    sim.s.substeps = substeps;
+    sim.hw_ticks += board_ticks_with_rig() - t0;
+    return why;
+}
+
+void board_rig_sense(RigSense *out) {
+    uint64_t t0 = board_ticks_with_rig();
+    AvsaRigParams p = params();
+    AvsaRigOut o;
+    const double *x = sim.s.x;
+    double load;
+    memset(out, 0, sizeof *out);
+    avsa_rig_outputs(&sim.s, &p, &o);
+    out->link = (int32_t)(encoder_counts(sim.v->encoder_ppr, x[RIG_TH]) - sim.home_link);
+    out->motor[0] = (int32_t)(encoder_counts(sim.v->motor_encoder_ppr, x[RIG_Q1]) - sim.home_motor[0]);
+    out->motor[1] = (int32_t)(encoder_counts(sim.v->motor_encoder_ppr, x[RIG_Q2]) - sim.home_motor[1]);
+    load = floor(o.link_torque / RIG_LOAD_LSB) + RIG_ADC_COUNTS / 2;
+    out->load_cell = (int32_t)(load < 0.0 ? 0.0 : (load > RIG_ADC_COUNTS - 1 ? RIG_ADC_COUNTS - 1 : load));
+    out->limit_cw = x[RIG_TH] >= p.theta_lim;
+    out->limit_ccw = x[RIG_TH] <= -p.theta_lim;
+    out->has_truth = 1;
+    out->truth.theta = x[RIG_TH];
+    out->truth.stiffness = o.stiffness;
+    out->truth.tension[0] = o.tension[0];
+    out->truth.tension[1] = o.tension[1];
+    out->truth.current[0] = x[RIG_I1];
+    out->truth.current[1] = x[RIG_I2];
+    out->truth.motor_angle[0] = x[RIG_Q1];
+    out->truth.motor_angle[1] = x[RIG_Q2];
+    out->truth.substeps = (int32_t)sim.s.substeps;
+    sim.hw_ticks += board_ticks_with_rig() - t0;
+}
+
+/* The simulated drivers hold a voltage only over a drive's step. */
+void board_rig_off(void) {}

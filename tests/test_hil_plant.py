@@ -1,0 +1,109 @@
+"""AVSAPlantProxy: the plant behind the HIL link and a controller FMU in the master,
+the paper's own arrangement. On hil-target-AVSAPlant (Linux, the plant's model code)
+and on the rig firmware in QEMU's mps2-an385 (c_src/hil/rig: AVSAPlant's interface
+over the rig's board layer, there a simulated rig that runs the physical model as the
+hardware, its sensors quantised as the real ones) the closed loops give the in-process
+run bit for bit. The load cell's reading is the in-process torque through a 12-bit ADC
+(computed here with numpy); the limit switches gate the motors in both input modes
+(the simulated hardware leaves the cut to the firmware); the watchdog cuts them."""
+import textwrap
+
+import numpy as np
+import pytest
+
+import orchestration as co
+from support import qemu_firmware as qf
+from test_hil_support import HIL_FMUS, ROOT, build_hil, targets  # noqa: F401
+
+CONFIGS = ROOT / "orchestration" / "configs"
+PLANT = ROOT / "c_src" / "models" / "AVSAPlant"
+LIMIT = 0.525  # rad: just above theta0 = 30 deg, so that the square's overshoot presses a switch
+RIG_RECORD = ["signals.theta_ref", "signals.stiffness_ref", "signals.F_dist", "plant.theta", "plant.stiffness", "plant.theta_measured",
+              "plant.motor_encoder1", "plant.motor_encoder2", "plant.limit_cw", "plant.limit_ccw",
+              "plant.at_limit", "plant.current1", "plant.current2", "plant.tendon_force1",
+              "plant.substeps", "plant.u", "plant.dV", "ctl.drive1", "ctl.drive2",
+              "ctl.stiffness_estimate", "ctl.status"]
+PID_RECORD = ["signals.theta_ref", "signals.theta_ref_raw", "signals.stiffness_ref", "signals.F_dist",
+              "pid.u", "pid.V1", "pid.V2", "pid.dV", "pid.P", "pid.I", "pid.D", "pid.N",
+              "pid.active_index",
+              "plant.theta", "plant.stiffness", "plant.theta_measured", "plant.limit_cw",
+              "plant.limit_ccw", "plant.at_limit", "plant.current1", "plant.current2", "plant.u",
+              "plant.dV", "plant.substeps"]
+LOAD_LSB = 10.0 / 2048  # N.m per ADC count: +-10 N.m on 12 bits (c_src/hil/rig/README.md)
+
+
+def with_record(tmp_path, config, variables, name, plant_fmu=None, **link):
+    """config with these recorded variables (plus the load cell) and, given plant_fmu,
+    the plant swapped for it with the link parameters."""
+    text = f'include = "{config}"\n[record]\nvariables = {variables + ["plant.link_torque"]!r}\n'
+    text = text.replace("'", '"')
+    if plant_fmu:
+        text += f'[components.plant]\nfmu = "{plant_fmu}"\n[components.plant.parameters]\n'
+        text += "".join(f"{k} = {v!r}\n".replace("'", '"') for k, v in link.items())
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return path
+
+
+def assert_identical(ref, swapped, skip=()):
+    assert ref.status == swapped.status == "completed"
+    assert swapped.names == ref.names
+    diff = {k: v for k, v in qf.differences(ref, swapped).items() if v[0] and k not in skip}
+    assert not diff, diff
+
+
+def test_the_plant_on_the_linux_target_is_bit_identical(tmp_path, targets):  # noqa: F811
+    paths = build_hil(PLANT, out=HIL_FMUS)
+    target = targets(paths["target"], udp=True)
+    config = CONFIGS / "rig_5_1.toml"
+    ref = co.run(with_record(tmp_path, config, RIG_RECORD, "ref"), out=False, stop=3.0)
+    swapped = co.run(with_record(tmp_path, config, RIG_RECORD, "hil", paths[2],
+                                 port=target.port, deadline=1.0), out=False, stop=3.0)
+    assert_identical(ref, swapped)
+    assert np.ptp(np.asarray(swapped["plant.stiffness"])) > 20.0  # the stiffness step was followed
+
+
+WHY = qf.missing()
+firmware = pytest.mark.skipif(WHY is not None, reason=f"rig firmware tests: {WHY}")
+
+
+@pytest.fixture
+def rig(tmp_path):
+    build_hil(PLANT, out=HIL_FMUS)
+    t = qf.QemuTarget(qf.build("AVSAPlant"), tmp_path / "qemu-rig")
+    yield t
+    t.stop()
+
+
+def run_on_rig(tmp_path, rig, config, record, stop, overrides):
+    ref = co.run(with_record(tmp_path, config, record, "ref"), out=False, stop=stop,
+                 overrides=overrides)
+    swapped = co.run(with_record(tmp_path, config, record, "rig", HIL_FMUS / "AVSAPlantProxy.fmu",
+                                 transport="serial", device=rig.device, deadline=5.0,
+                                 setup_timeout=10.0), out=False, stop=stop, overrides=overrides)
+    assert_identical(ref, swapped, skip=("plant.link_torque",))
+    # the load cell: the in-process torque through the 12-bit ADC, count 2048 at zero
+    torque = np.asarray(ref["plant.link_torque"])
+    adc = np.clip(np.floor(torque / LOAD_LSB), -2048, 2047) * LOAD_LSB
+    read = np.asarray(swapped["plant.link_torque"])
+    assert np.array_equal(read.view(np.uint64), adc.view(np.uint64))
+    assert np.max(np.abs(read - torque)) <= LOAD_LSB and np.ptp(read) > 0.1
+    return ref, swapped
+
+
+@firmware
+def test_dual_loop_controller_against_the_rig_firmware_drivers_mode(tmp_path, rig):
+    ref, swapped = run_on_rig(tmp_path, rig, CONFIGS / "rig_5_1.toml", RIG_RECORD, 8.004,
+                              {"plant.theta_limit": LIMIT})
+    # the CW switch was pressed and cut the motors that drive further CW
+    assert np.sum(np.asarray(swapped["plant.limit_cw"])) > 50
+    stats = rig.stats()
+    assert stats and stats["steps"] >= 600 and stats["bad_frames"] == 0, rig.debug()
+
+
+@firmware
+def test_pid_scheduler_against_the_rig_firmware_voltages_mode(tmp_path, rig):
+    ref, swapped = run_on_rig(tmp_path, rig, CONFIGS / "paper_5_1_gaham.toml", PID_RECORD, 8.004,
+                              {"plant.model": "physical", "plant.theta_limit": LIMIT})
+    assert np.sum(np.asarray(swapped["plant.limit_cw"])) > 10
+    assert np.sum(np.asarray(swapped["plant.limit_ccw"])) > 3
