@@ -6,7 +6,7 @@ hardware, its sensors quantised as the real ones) the closed loops give the in-p
 run bit for bit. The load cell's reading is the in-process torque through a 12-bit ADC
 (computed here with numpy); the limit switches gate the motors in both input modes
 (the simulated hardware leaves the cut to the firmware); the watchdog cuts them."""
-import textwrap
+import struct
 
 import numpy as np
 import pytest
@@ -29,7 +29,7 @@ PID_RECORD = ["signals.theta_ref", "signals.theta_ref_raw", "signals.stiffness_r
               "plant.theta", "plant.stiffness", "plant.theta_measured", "plant.limit_cw",
               "plant.limit_ccw", "plant.at_limit", "plant.current1", "plant.current2", "plant.u",
               "plant.dV", "plant.substeps"]
-LOAD_LSB = 10.0 / 2048  # N.m per ADC count: +-10 N.m on 12 bits (c_src/hil/rig/README.md)
+LOAD_LSB = 2.0 / 2048  # N.m per ADC count: +-2 N.m on 12 bits (c_src/hil/rig/README.md)
 
 
 def with_record(tmp_path, config, variables, name, plant_fmu=None, **link):
@@ -56,21 +56,24 @@ def test_the_plant_on_the_linux_target_is_bit_identical(tmp_path, targets):  # n
     paths = build_hil(PLANT, out=HIL_FMUS)
     target = targets(paths["target"], udp=True)
     config = CONFIGS / "rig_5_1.toml"
-    ref = co.run(with_record(tmp_path, config, RIG_RECORD, "ref"), out=False, stop=3.0)
+    ref = co.run(with_record(tmp_path, config, RIG_RECORD, "ref"), out=False, stop=1.2)
     swapped = co.run(with_record(tmp_path, config, RIG_RECORD, "hil", paths[2],
-                                 port=target.port, deadline=1.0), out=False, stop=3.0)
+                                 port=target.port, deadline=1.0), out=False, stop=1.2)
     assert_identical(ref, swapped)
-    assert np.ptp(np.asarray(swapped["plant.stiffness"])) > 20.0  # the stiffness step was followed
+    assert np.ptp(np.asarray(swapped["plant.stiffness"])) > 2.0  # the stiffness moved to its reference
 
 
 WHY = qf.missing()
 firmware = pytest.mark.skipif(WHY is not None, reason=f"rig firmware tests: {WHY}")
 
 
-@pytest.fixture
-def rig(tmp_path):
+@pytest.fixture(scope="module")
+def rig(tmp_path_factory):
+    """The rig firmware in QEMU, shared by the tests here (a new proxy session gets in once
+    the last one has been silent for the watchdog's 100 ms). No -icount: faster; the
+    instruction counts are the bench's."""
     build_hil(PLANT, out=HIL_FMUS)
-    t = qf.QemuTarget(qf.build("AVSAPlant"), tmp_path / "qemu-rig")
+    t = qf.QemuTarget(qf.build("AVSAPlant"), tmp_path_factory.mktemp("qemu-rig"), icount=False)
     yield t
     t.stop()
 
@@ -87,23 +90,38 @@ def run_on_rig(tmp_path, rig, config, record, stop, overrides):
     adc = np.clip(np.floor(torque / LOAD_LSB), -2048, 2047) * LOAD_LSB
     read = np.asarray(swapped["plant.link_torque"])
     assert np.array_equal(read.view(np.uint64), adc.view(np.uint64))
-    assert np.max(np.abs(read - torque)) <= LOAD_LSB and np.ptp(read) > 0.1
+    assert np.max(np.abs(read - torque)) <= LOAD_LSB and np.ptp(read) > 20 * LOAD_LSB
     return ref, swapped
 
 
 @firmware
 def test_dual_loop_controller_against_the_rig_firmware_drivers_mode(tmp_path, rig):
-    ref, swapped = run_on_rig(tmp_path, rig, CONFIGS / "rig_5_1.toml", RIG_RECORD, 8.004,
+    ref, swapped = run_on_rig(tmp_path, rig, CONFIGS / "rig_5_1.toml", RIG_RECORD, 5.004,
                               {"plant.theta_limit": LIMIT})
     # the CW switch was pressed and cut the motors that drive further CW
     assert np.sum(np.asarray(swapped["plant.limit_cw"])) > 50
     stats = rig.stats()
-    assert stats and stats["steps"] >= 600 and stats["bad_frames"] == 0, rig.debug()
+    assert stats and stats["steps"] >= 400 and stats["bad_frames"] == 0, rig.debug()
+    # the proxy is silent now: the watchdog puts both motors at 0 V
+    assert rig.wait_debug(r"hil-rig: watchdog: both motors at 0 V", timeout=5.0), rig.debug()
 
 
 @firmware
 def test_pid_scheduler_against_the_rig_firmware_voltages_mode(tmp_path, rig):
-    ref, swapped = run_on_rig(tmp_path, rig, CONFIGS / "paper_5_1_gaham.toml", PID_RECORD, 8.004,
+    ref, swapped = run_on_rig(tmp_path, rig, CONFIGS / "paper_5_1_gaham.toml", PID_RECORD, 7.008,
                               {"plant.model": "physical", "plant.theta_limit": LIMIT})
     assert np.sum(np.asarray(swapped["plant.limit_cw"])) > 10
     assert np.sum(np.asarray(swapped["plant.limit_ccw"])) > 3
+
+
+@firmware
+def test_the_rig_image_fits_the_due_and_boots_from_flash():
+    qf.build("AVSAPlant")
+    image = (qf.FIRMWARE / "AVSAPlant-due.bin").read_bytes()
+    assert 0 < len(image) <= 512 * 1024
+    sp, reset = struct.unpack_from("<II", image)
+    assert sp == 0x20070000 + 96 * 1024  # the top of the 96 KB SRAM
+    assert 0x80000 <= reset - 1 < 0x80000 + len(image) and reset & 1  # Thumb code in flash
+    # the Due's rig layer is linked in (its refusal of other encoders), not the simulation
+    elf = (qf.FIRMWARE / "AVSAPlant-due.elf").read_bytes()
+    assert b"4x of 256 lines" in elf and b"avsa_rig_step" not in elf

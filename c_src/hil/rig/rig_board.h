@@ -15,8 +15,8 @@
  * N.m (CW positive) onto the ADC's 0 .. 4095; count 2048 is no torque. The
  * reading is (count - 2048) * RIG_LOAD_LSB. */
 #define RIG_ADC_COUNTS      4096
-#define RIG_LOAD_FULL_SCALE 10.0
-#define RIG_LOAD_LSB        (RIG_LOAD_FULL_SCALE / 2048.0) /* 4.88 mN.m, a power of two apart */
+#define RIG_LOAD_FULL_SCALE 2.0
+#define RIG_LOAD_LSB        (RIG_LOAD_FULL_SCALE / 2048.0) /* 0.98 mN.m: 2^-10, exact */
 
 /* What a simulated rig knows and a real one cannot measure (rig_model.c
  * reports these outputs from the sensors when has_truth is 0). */
