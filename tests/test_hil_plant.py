@@ -125,3 +125,15 @@ def test_the_rig_image_fits_the_due_and_boots_from_flash():
     # the Due's rig layer is linked in (its refusal of other encoders), not the simulation
     elf = (qf.FIRMWARE / "AVSAPlant-due.elf").read_bytes()
     assert b"4x of 256 lines" in elf and b"avsa_rig_step" not in elf
+
+
+@firmware
+def test_the_rig_firmware_refuses_the_identified_models(open_fmu, rig):
+    proxy = open_fmu(HIL_FMUS / "AVSAPlantProxy.fmu", instance_name="plant")
+    for name, value in (("transport", "serial"), ("device", rig.device), ("deadline", 5.0),
+                        ("setup_timeout", 10.0)):  # model left at its default, hammerstein
+        assert proxy.set(name, value) == 0
+    status = proxy.enter_init()
+    assert (status if status else proxy.exit_init()) >= 3
+    text = "\n".join(proxy.messages())
+    assert "this is the rig's firmware, the physical rig itself; set model = physical" in text, text

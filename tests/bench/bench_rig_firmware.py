@@ -41,8 +41,6 @@ def run(tmp, target, algorithm):
 
 def test_rig_firmware_step_cost(goal):
     build_hil(ROOT / "c_src" / "models" / "AVSAPlant", out=HIL_FMUS)
-    ref = {a: co.run(CONFIG, out=False, stop=STOP, overrides={"simulation.algorithm": a})
-           for a in ("gauss-seidel", "jacobi")}
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         target = qf.QemuTarget(qf.build("AVSAPlant", "qemu"), Path(tmp))
@@ -50,7 +48,11 @@ def test_rig_firmware_step_cost(goal):
             res = {a: run(tmp, target, a) for a in ("gauss-seidel", "jacobi")}
             stats = target.stats()
         finally:
+            (ROOT / "results" / "bench").mkdir(parents=True, exist_ok=True)
+            (ROOT / "results" / "bench" / "rig_firmware_debug.txt").write_text(target.debug())
             target.stop()
+    ref = {a: co.run(CONFIG, out=False, stop=STOP, overrides={"simulation.algorithm": a})
+           for a in ("gauss-seidel", "jacobi")}
     for a, r in res.items():
         assert r.status == "completed"
         same = all(np.array_equal(np.asarray(r[n]).view(np.uint64),

@@ -128,13 +128,11 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
         fmu_error(fi, "communication step %g s refused: must be > 0", h);
         return FMU_ERROR;
     }
+    plant_rig_voltages(v, e);
     if (v->input_mode == InputMode_drivers) {
-        e[0] = saturate(v->drive1, v->V_limit);
-        e[1] = saturate(v->drive2, v->V_limit);
         warn_saturation(fi, m, 0, "drive1", v->drive1, &status);
         warn_saturation(fi, m, 1, "drive2", v->drive2, &status);
     } else {
-        avsa_rig_voltages(saturate(v->V1, v->V_limit), saturate(v->V2, v->V_limit), e);
         warn_saturation(fi, m, 0, "V1", v->V1, &status);
         warn_saturation(fi, m, 1, "V2", v->V2, &status);
     }

@@ -212,13 +212,7 @@ static FmuStatus step_physical(FmuInstance *fi, FmuModel *m, double t, double h)
         fmu_error(fi, "communication step %g s refused: must be > 0", h);
         return FMU_ERROR;
     }
-    if (v->input_mode == InputMode_drivers) {
-        /* the drivers' signed voltages as they are; the limit switches act in avsa_rig_step */
-        e[0] = saturate(v->drive1, v->V_limit);
-        e[1] = saturate(v->drive2, v->V_limit);
-    } else {
-        avsa_rig_voltages(saturate(v->V1, v->V_limit), saturate(v->V2, v->V_limit), e);
-    }
+    plant_rig_voltages(v, e); /* the limit switches act in avsa_rig_step */
     r = avsa_rig_step(&m->s.rig, &p, e, v->F_dist, t, h, &opt);
     if (r != RK45_OK) {
         m->s.rig = keep;

@@ -66,6 +66,17 @@ FmuStatus plant_rig_check(FmuInstance *fi, const FmuVars *v) {
     return FMU_OK;
 }
 
+static double saturate(double x, double lim) { return x > lim ? lim : (x < -lim ? -lim : x); }
+
+void plant_rig_voltages(const FmuVars *v, double e[2]) {
+    if (v->input_mode == InputMode_drivers) {
+        e[0] = saturate(v->drive1, v->V_limit);
+        e[1] = saturate(v->drive2, v->V_limit);
+    } else {
+        avsa_rig_voltages(saturate(v->V1, v->V_limit), saturate(v->V2, v->V_limit), e);
+    }
+}
+
 double encoder_quantum(int32_t ppr) { return 2.0 * 3.14159265358979323846 / (double)ppr; }
 
 double encoder_counts(int32_t ppr, double angle) { return floor(angle / encoder_quantum(ppr)); }

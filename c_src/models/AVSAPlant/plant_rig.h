@@ -9,6 +9,10 @@
 
 AvsaRigParams plant_rig_params(const FmuVars *v);
 FmuStatus plant_rig_check(FmuInstance *fi, const FmuVars *v);
+/* The two motors' voltages in the common frame from the inputs: input_mode =
+ * drivers: drive1, drive2 as they are; voltages: V1, V2 by the paper's rule
+ * (avsa_rig_voltages); either saturated to +-V_limit first. */
+void plant_rig_voltages(const FmuVars *v, double e[2]);
 
 /* An incremental encoder of ppr counts per revolution: the angle of one count,
  * and the count at an angle (from its homing point at angle 0). The reading
