@@ -57,10 +57,11 @@ def test_the_plant_on_the_linux_target_is_bit_identical(tmp_path, targets):  # n
     target = targets(paths["target"], udp=True)
     config = CONFIGS / "rig_5_1.toml"
     ref = co.run(with_record(tmp_path, config, RIG_RECORD, "ref"), out=False, stop=1.2)
-    swapped = co.run(with_record(tmp_path, config, RIG_RECORD, "hil", paths[2],
-                                 port=target.port, deadline=1.0), out=False, stop=1.2)
-    assert_identical(ref, swapped)
-    assert np.ptp(np.asarray(swapped["plant.stiffness"])) > 2.0  # the stiffness moved to its reference
+    for fmi in (2, 3):
+        swapped = co.run(with_record(tmp_path, config, RIG_RECORD, f"hil{fmi}", paths[fmi],
+                                     port=target.port, deadline=1.0), out=False, stop=1.2)
+        assert_identical(ref, swapped)
+        assert np.ptp(np.asarray(swapped["plant.stiffness"])) > 2.0  # it moved to its reference
 
 
 WHY = qf.missing()
