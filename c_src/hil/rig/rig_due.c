@@ -179,9 +179,11 @@ void board_rig_start(const FmuVars *v) {
 
 const char *board_rig_drive(const double e[2], double F_dist, double t, double h) {
     (void)F_dist, (void)t;
+    __asm volatile("cpsid i"); /* the switch interrupt waits: no write half gated, half not */
     command[0] = e[0];
     command[1] = e[1];
     drivers_write(e);
+    __asm volatile("cpsie i");
     sense_due = board_ticks() + (uint64_t)(h * board_cpu_hz);
     return NULL;
 }
@@ -203,7 +205,9 @@ void board_rig_sense(RigSense *s) {
 }
 
 void board_rig_off(void) {
+    __asm volatile("cpsid i");
     command[0] = command[1] = 0.0;
     PWM_CDTYUPD(PWM1_CH) = 0;
     PWM_CDTYUPD(PWM2_CH) = 0;
+    __asm volatile("cpsie i");
 }
