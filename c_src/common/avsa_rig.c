@@ -133,11 +133,14 @@ void avsa_rig_update_modes(AvsaRigState *s, const AvsaRigParams *p) { update_mod
 
 /* The voltages over the next interval: a pressed limit switch cuts the voltage
  * that drives further into it; and the gearboxes' modes. */
-static void interval_inputs(const AvsaRigState *s, const double e[2], RigCtx *c) {
+static void interval_inputs(const AvsaRigState *s, const AvsaRigParams *p, const double e[2],
+                            RigCtx *c) {
     for (int i = 0; i < 2; i++) {
         c->e[i] = e[i];
-        if (s->switch_hit > 0 && c->e[i] < 0.0) c->e[i] = 0.0;
-        if (s->switch_hit < 0 && c->e[i] > 0.0) c->e[i] = 0.0;
+        /* a pressed limit switch cuts the voltage that drives further into it, unless the
+         * board's firmware gates the switches itself (the rig firmware's simulated rig) */
+        if (!p->switch_gate_external && s->switch_hit > 0 && c->e[i] < 0.0) c->e[i] = 0.0;
+        if (!p->switch_gate_external && s->switch_hit < 0 && c->e[i] > 0.0) c->e[i] = 0.0;
         c->moving[i] = s->moving[i];
     }
 }
@@ -147,7 +150,7 @@ void avsa_rig_derivatives(const AvsaRigState *s, const AvsaRigParams *p, const d
     RigCtx c;
     c.p = p;
     c.F_dist = F_dist;
-    interval_inputs(s, e, &c);
+    interval_inputs(s, p, e, &c);
     rig_rhs(0.0, s->x, dx, &c);
 }
 
@@ -168,7 +171,7 @@ Rk45Result avsa_rig_step(AvsaRigState *s, const AvsaRigParams *p, const double e
         Rk45Result r;
         if (tb > t_end - eps) tb = t_end;
         update_modes(s, p);
-        interval_inputs(s, e, &c);
+        interval_inputs(s, p, e, &c);
         memcpy(x, s->x, sizeof x);
         r = rk45_integrate(rig_rhs, &c, AVSA_RIG_NX, x, ta, tb, opt, &s->h_next, &st);
         s->substeps += st.accepted;
