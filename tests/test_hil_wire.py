@@ -11,6 +11,7 @@ import select
 import subprocess
 import time
 
+import numpy as np
 import pytest
 
 import orchestration as co
@@ -119,13 +120,34 @@ def v1_wire_bytes(n_values):
     return frame + frame // 254 + 2
 
 
-@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-def test_exchanges_per_step_on_the_wire(tmp_path, line, serial_target, algorithm):
+def step_traffic(stats):
+    """Bytes on the wire of each step, all its exchanges (a STEP request opens
+    a step; every request has its reply, in order), from the relay's counts."""
+    requests, replies = stats["b_to_a"]["sizes"], stats["a_to_b"]["sizes"]
+    assert len(requests) == len(replies)
+    steps = []
+    for (kind, n), (_, m) in zip(requests, replies):
+        if kind == 6:
+            steps.append([0, 0])
+        if steps:
+            steps[-1][0] += n + m
+            steps[-1][1] += 1
+    return np.array([b for b, _ in steps]), np.array([x for _, x in steps])
+
+
+GOAL_MS = 8.0  # a step's exchanges on the wire at 115200 baud 8N1
+
+
+@pytest.mark.parametrize("protocol,algorithm", [(2, "gauss-seidel"), (2, "jacobi"),
+                                                (1, "gauss-seidel")])
+def test_exchanges_per_step_on_the_wire(tmp_path, line, serial_target, protocol, algorithm):
     """Scenario 5.1 through the PIDScheduler target, lockstep, on a fast paced
-    line: the relay counts the frames and bytes. Gauss-Seidel makes a STEP and
-    an OUTPUTS exchange a step (the new measurement reaches the controller
-    before its outputs are read); Jacobi one. The wire time per step at
-    115200 baud follows (written to wire_per_step.json for the README)."""
+    line: the relay counts the frames and bytes of each step. Version 1 makes a
+    STEP and an OUTPUTS exchange a Gauss-Seidel step (the new measurement reaches
+    the controller before its outputs are read), Jacobi one; version 2 folds the
+    deferred STEP into that OUTPUTS exchange: one exchange a step in both, in
+    compact frames, <= 8 ms at 115200 baud. Written to
+    results/hil_wire/wire_per_step_*.json for the README."""
     from support import qemu_firmware as qf
     controller = ROOT / "c_src" / "models" / "PIDScheduler"
     paths = build_hil(controller, out=HIL_FMUS)
@@ -135,25 +157,27 @@ def test_exchanges_per_step_on_the_wire(tmp_path, line, serial_target, algorithm
     steps = 250
     over = {"simulation.algorithm": algorithm}
     ref = co.run(config, out=False, stop=steps * 0.012, overrides=over)
-    swapped = co.run(qf.proxy_config(tmp_path, config, "pid", "PIDScheduler", p.b, baud=921600),
+    swapped = co.run(qf.proxy_config(tmp_path, config, "pid", "PIDScheduler", p.b, baud=921600,
+                                     protocol=protocol),
                      out=False, stop=steps * 0.012, overrides=over)
     stats = p.stop()
     assert all(n == 0 for n, _ in qf.differences(ref, swapped).values())
-    kinds = stats["b_to_a"]["types"]  # requests by type: 1 HELLO, 3 CONFIG, 4 INIT, 5 OUTPUTS, 6 STEP
     assert stats["a_to_b"]["frames"] == stats["b_to_a"]["frames"]  # a reply to each
-    assert kinds["6"] == steps, kinds  # (setup frames may be repeated: not counted)
-    outputs = kinds["5"] - 5  # less the link probes at initialization
-    per_step = (kinds["6"] + outputs) / steps
-    print(algorithm, kinds, per_step)
-    expected = 2 if algorithm == "gauss-seidel" else 1
-    assert outputs >= (expected - 1) * steps and per_step < expected + 0.1, kinds
-    exchange = v1_wire_bytes(3) + v1_wire_bytes(10)
-    measured = (stats["a_to_b"]["bytes"] + stats["b_to_a"]["bytes"]) / steps
-    # the rest is the setup (HELLO, CONFIG with every parameter, INIT, probes), once
-    assert 0 <= measured - per_step * exchange < 4000 / steps, (measured, per_step * exchange)
+    per_step, exchanges = step_traffic(stats)
+    assert len(per_step) == steps, stats["b_to_a"]["types"]
+    ms = per_step * 10 / 115.2
+    print(protocol, algorithm, exchanges.mean(), per_step.mean(), ms.mean(), ms.max())
+    if protocol == 1:
+        expected = 2 if algorithm == "gauss-seidel" else 1
+        assert exchanges.min() >= expected and exchanges.mean() < expected + 0.1
+        assert per_step.min() >= expected * (v1_wire_bytes(3) + v1_wire_bytes(10))
+        assert ms.mean() > GOAL_MS
+    else:
+        assert (exchanges == 1).all(), np.bincount(exchanges)
+        assert ms.mean() <= GOAL_MS, ms.mean()
     out = ROOT / "results" / "hil_wire"
     out.mkdir(parents=True, exist_ok=True)
-    (out / f"wire_per_step_{algorithm}.json").write_text(json.dumps(
-        {"algorithm": algorithm, "protocol": 1, "exchanges_per_step": per_step,
-         "bytes_per_step": per_step * exchange, "ms_at_115200": per_step * exchange * 10 / 115.2,
-         "goal_ms": 8.0}))
+    (out / f"wire_per_step_v{protocol}_{algorithm}.json").write_text(json.dumps(
+        {"algorithm": algorithm, "protocol": protocol, "exchanges_per_step": exchanges.mean(),
+         "bytes_per_step_mean": per_step.mean(), "bytes_per_step_max": int(per_step.max()),
+         "ms_at_115200_mean": ms.mean(), "ms_at_115200_max": ms.max(), "goal_ms": GOAL_MS}))

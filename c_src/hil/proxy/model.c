@@ -32,6 +32,14 @@ typedef struct {
     int open;
     uint32_t session, seq;
     char opened_with[3 * FMU_STRING_MAX + 64];
+    int version; /* of the session: 1, or 2 (compact frames) */
+    /* version 2: the base, the last exchange of inputs and outputs both ends hold */
+    int has_base;
+    double base_in[HIL_IFACE_MAX], base_out[HIL_IFACE_MAX], base_time, base_h;
+    /* a step not sent yet: it goes with the next exchange (folded, in version 2,
+     * into the OUTPUTS exchange a Gauss-Seidel step makes after it) */
+    int pending;
+    double pend_t, pend_h, pend_in[HIL_IFACE_MAX];
 } Slot;
 
 static Slot slots[N_SLOTS];
@@ -123,8 +131,16 @@ static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double de
 static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double deadline,
                         double resend, int *err) {
     uint8_t bytes[HIL_MAX_FRAME];
+    const HilIface *f = iface();
     req->seq = ++s->seq;
     req->session = req->type == HIL_HELLO ? 0 : s->session;
+    req->version = req->type == HIL_HELLO ? 1 : (uint8_t)s->version;
+    HilBase none = {NULL, 0, 0.0, 0.0};
+    HilBase in = {s->base_in, f->n_inputs, s->base_time, s->base_h};
+    HilBase out = {s->base_out, f->n_outputs, s->base_time, s->base_h};
+    req->base = req->base && s->has_base && s->version == 2;
+    s->link.tx_base = req->base ? in : none;
+    s->link.rx_base = req->base ? out : none;
     size_t n = hil_link_encode(&s->link, req, bytes, sizeof bytes);
     double t0 = now_s();
     if (s->link.serial && resend > 0.0) /* never faster than a slow line carries the exchange */
@@ -142,7 +158,7 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
         HilRecv r = hil_link_recv(&s->link, rep, next < deadline ? next : deadline, &bad);
         if (r == HIL_RECV_FRAME) {
             int ours = rep->type == want && rep->seq == req->seq &&
-                       (req->type == HIL_HELLO || rep->session == s->session);
+                       (req->type == HIL_HELLO || hil_session_is(rep, s->session));
             if (!ours) {
                 m->s.stale_total++;
                 continue;
@@ -211,7 +227,13 @@ static int open_link(FmuModel *m, Slot *s, char *why, size_t n) {
 static void describe_failure(const FmuModel *m, const Slot *s, Ex e, int err, const char *what,
                              char *why, size_t n) {
     const char *where = s->link.where;
-    if (e == EX_MISSED && m->s.auth_failed_total > 0)
+    if (e == EX_MISSED && s->link.other_version)
+        snprintf(why, n,
+                 "no valid reply to %s from the hil-target at %.300s: it answers in protocol "
+                 "version %d, this proxy speaks versions %u to %d: use a target and a proxy "
+                 "built from the same sources",
+                 what, where, s->link.other_version, HIL_VERSION, (int)m->v.protocol);
+    else if (e == EX_MISSED && m->s.auth_failed_total > 0)
         snprintf(why, n,
                  "no valid reply to %s from the hil-target at %.300s within the deadline; %d "
                  "frames came without a valid MAC: %s",
@@ -257,8 +279,17 @@ static Ex hello(FmuModel *m, Slot *s, double deadline, double resend, char *why,
     memset(&req, 0, sizeof req);
     req.type = HIL_HELLO;
     req.hash = iface()->hash;
+    if (m->v.protocol >= 2) req.flags = HIL_FLAG_V2; /* a version 1 target ignores both */
+    req.values[0] = 1.0;
+    req.values[1] = (double)m->v.protocol;
+    req.n_values = 2;
     req.text_len = (uint16_t)snprintf(req.text, sizeof req.text, "%s", m->v.hil_controller);
     Ex e = exchange(m, s, &req, &rep, deadline, resend, &err);
+    if (e == EX_REFUSED && rep.hash == iface()->hash) {
+        snprintf(why, n, "the hil-target at %.300s refused the handshake: %.600s", s->link.where,
+                 rep.text);
+        return e;
+    }
     if (e == EX_REFUSED) {
         snprintf(why, n,
                  "interface mismatch: this proxy forwards %.100s (interface %016llx) but the "
@@ -273,6 +304,10 @@ static Ex hello(FmuModel *m, Slot *s, double deadline, double resend, char *why,
         return e;
     }
     s->session = rep.session;
+    s->version = (rep.flags & HIL_FLAG_V2) && m->v.protocol >= 2 ? 2 : 1;
+    s->has_base = 0;
+    s->pending = 0;
+    m->v.protocol_version = s->version;
     return EX_OK;
 }
 
@@ -320,26 +355,48 @@ static void keep_outputs(FmuModel *m, const HilFrame *rep, const double *inputs,
     m->s.missed_consecutive = 0;
 }
 
-/* A request carrying the inputs: INIT, OUTPUTS or STEP. */
-static Ex with_inputs(FmuModel *m, Slot *s, uint8_t type, double t, double h, double deadline,
-                      double resend, char *why, size_t n, FmuStatus *status) {
+/* A request carrying the inputs: INIT, OUTPUTS or STEP; with fold, the STEP
+ * from t on the base's inputs, then these inputs and the outputs at t2. */
+typedef struct {
+    uint8_t type;
+    double t, h, t2;
+    int fold;
+    int use_base; /* version 2: values relative to the base (the probes send them whole) */
+    const double *inputs; /* NULL: the inputs now */
+} Request;
+
+static Ex exchange_inputs(FmuModel *m, Slot *s, const Request *q, double deadline,
+                          double resend, char *why, size_t n, FmuStatus *status) {
     const HilIface *f = iface();
     HilFrame req, rep;
     double inputs[HIL_IFACE_MAX];
     int err = 0;
     memset(&req, 0, sizeof req);
-    req.type = type;
-    req.time = t;
-    req.h = h;
-    if (type == HIL_STEP && m->v.pipelined) req.flags |= HIL_FLAG_PIPELINED;
-    read_inputs(m, inputs);
+    req.type = q->type;
+    req.time = q->t;
+    req.h = q->h;
+    req.t2 = q->t2;
+    req.base = q->use_base;
+    if (q->type == HIL_STEP && m->v.pipelined) req.flags |= HIL_FLAG_PIPELINED;
+    if (q->fold) req.flags |= HIL_FLAG_FOLD;
+    if (q->inputs) memcpy(inputs, q->inputs, f->n_inputs * sizeof(double));
+    else read_inputs(m, inputs);
     memcpy(req.values, inputs, f->n_inputs * sizeof(double));
     req.n_values = (uint16_t)f->n_inputs;
-    const char *what = type == HIL_INIT ? "INIT" : type == HIL_STEP ? "STEP" : "OUTPUTS";
+    const char *what = q->type == HIL_INIT ? "INIT" : q->type == HIL_STEP ? "STEP" : "OUTPUTS";
     Ex e = exchange(m, s, &req, &rep, deadline, resend, &err);
     *status = e == EX_OK || e == EX_REFUSED ? (FmuStatus)rep.status : FMU_ERROR;
+    s->has_base = 0;
     if (e == EX_OK) {
-        keep_outputs(m, &rep, inputs, type == HIL_STEP ? t + h : t);
+        double when = q->type != HIL_STEP ? q->t : q->fold ? q->t2 : q->t + q->h;
+        keep_outputs(m, &rep, inputs, when);
+        if (s->version == 2) { /* this exchange is the base of the next one */
+            s->has_base = 1;
+            memcpy(s->base_in, inputs, f->n_inputs * sizeof(double));
+            memcpy(s->base_out, rep.values, f->n_outputs * sizeof(double));
+            s->base_time = when;
+            s->base_h = q->type == HIL_STEP ? q->h : 0.0;
+        }
         if (rep.flags & HIL_FLAG_WATCHDOG) {
             snprintf(why, n,
                      "the hil-target's watchdog tripped before this %s (no frame for "
@@ -349,7 +406,7 @@ static Ex with_inputs(FmuModel *m, Slot *s, uint8_t type, double t, double h, do
         } else if (rep.status == FMU_WARNING) snprintf(why, n, "hil-target: %.1024s", rep.text);
         else why[0] = '\0';
     } else if (e == EX_REFUSED) {
-        snprintf(why, n, "hil-target (%s at t = %.17g): %.1024s", what, t, rep.text);
+        snprintf(why, n, "hil-target (%s at t = %.17g): %.1024s", what, q->t, rep.text);
     } else {
         describe_failure(m, s, e, err, what, why, n);
     }
@@ -357,7 +414,14 @@ static Ex with_inputs(FmuModel *m, Slot *s, uint8_t type, double t, double h, do
     return e;
 }
 
+static Ex with_inputs(FmuModel *m, Slot *s, uint8_t type, double t, double h, double deadline,
+                      double resend, char *why, size_t n, FmuStatus *status) {
+    Request q = {type, t, h, 0.0, 0, 1, NULL};
+    return exchange_inputs(m, s, &q, deadline, resend, why, n, status);
+}
+
 static void show_diagnostics(FmuModel *m);
+static FmuStatus flush_step(FmuInstance *fi, FmuModel *m, Slot *s, int want_outputs, double t2);
 
 /* A missing reply: count it and apply the policy. */
 static FmuStatus missed(FmuInstance *fi, FmuModel *m, const char *why) {
@@ -425,6 +489,10 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
     if (check_link_parameters(fi, m) != FMU_OK) return FMU_ERROR;
     Slot *s = ready_slot(fi, m);
     if (!s) return FMU_ERROR;
+    if (s->pending) { /* a tunable set after a deferred step: the step goes first */
+        FmuStatus st = flush_step(fi, m, s, 0, 0.0);
+        if (st > FMU_WARNING) return st;
+    }
     double budget = m->s.stepping ? m->v.deadline : m->v.setup_timeout;
     double resend = m->s.stepping ? 0.0 : SETUP_RESEND;
     double deadline = now_s() + budget;
@@ -454,18 +522,22 @@ static int probe_link(FmuInstance *fi, FmuModel *m, Slot *s, double t0) {
     const HilIface *f = iface();
     char why[1600];
     FmuStatus st;
-    double best = INFINITY;
+    double best = INFINITY, bytes = INFINITY;
+    /* whole frames (no base): the most a step's exchange can take */
+    Request q = {HIL_OUTPUTS, t0, 0.0, 0.0, 0, 0, NULL};
+    (void)f;
     for (int i = 0; i < PROBES; i++) {
-        if (with_inputs(m, s, HIL_OUTPUTS, t0, 0.0, now_s() + m->v.setup_timeout, SETUP_RESEND,
-                        why, sizeof why, &st) != EX_OK) {
+        uint64_t before = s->link.wire_bytes;
+        if (exchange_inputs(m, s, &q, now_s() + m->v.setup_timeout, SETUP_RESEND, why, sizeof why,
+                            &st) != EX_OK) {
             fmu_error(fi, "%s", why);
             return -1;
         }
         best = fmin(best, m->s.rtt);
+        bytes = fmin(bytes, (double)(s->link.wire_bytes - before));
     }
     m->s.probe_rtt = best;
     if (best <= m->v.deadline) return 0;
-    double bytes = wire_bytes(s, f->n_inputs) + wire_bytes(s, f->n_outputs);
     if (!s->link.serial) {
         fmu_error(fi,
                   "the link to the hil-target at %.300s is too slow for the step: a round trip "
@@ -542,34 +614,6 @@ static void present(FmuModel *m) {
     show_diagnostics(m);
 }
 
-FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
-    const HilIface *f = iface();
-    FmuStatus status = FMU_OK;
-    double inputs[HIL_IFACE_MAX];
-    read_inputs(m, inputs);
-    int fresh = m->s.cache_valid && memcmp(&t, &m->s.cache_time, sizeof t) == 0 &&
-                (!m->v.hil_feedthrough || (m->v.pipelined && m->s.stepping) ||
-                 same_bits(inputs, m->s.cache_in, f->n_inputs));
-    if (!m->s.step_missed && !fresh) {
-        char why[1600];
-        Slot *s = slot_of(m, 0);
-        double budget = m->s.stepping ? m->v.deadline : m->v.setup_timeout;
-        Ex e = EX_DOWN;
-        if (s && s->open && s->session && !m->s.need_sync)
-            e = with_inputs(m, s, HIL_OUTPUTS, t, 0.0, now_s() + budget,
-                            m->s.stepping ? 0.0 : SETUP_RESEND, why, sizeof why, &status);
-        else snprintf(why, sizeof why, "no session with the hil-target to compute the outputs");
-        if (e == EX_REFUSED || (e != EX_OK && !m->s.stepping)) {
-            fmu_error(fi, "%s", why);
-            return FMU_ERROR;
-        }
-        if (e != EX_OK) status = missed(fi, m, why);
-        else if (why[0]) fmu_log(fi, status, status ? "logStatusWarning" : "logEvents", "%s", why);
-    }
-    present(m);
-    return status;
-}
-
 static int resync(FmuModel *m, Slot *s, double t, double deadline, char *why, size_t n) {
     FmuStatus status;
     if (open_link(m, s, why, n) != 0) return -1;
@@ -582,17 +626,22 @@ static int resync(FmuModel *m, Slot *s, double t, double deadline, char *why, si
     return 0;
 }
 
-FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
+/* The step model_step deferred, now: alone, or (want_outputs, version 2, the
+ * step on the base's inputs, as in a Gauss-Seidel step) folded with the
+ * outputs at t2 for the inputs now, in one exchange. */
+static FmuStatus flush_step(FmuInstance *fi, FmuModel *m, Slot *s, int want_outputs, double t2) {
+    const HilIface *f = iface();
     char why[1600];
     FmuStatus status;
     double deadline = now_s() + m->v.deadline;
-    m->s.stepping = 1;
-    Slot *s = ready_slot(fi, m);
-    if (!s) return FMU_ERROR;
+    s->pending = 0;
     if ((m->s.need_sync || !s->open || !s->session) &&
-        resync(m, s, t, deadline, why, sizeof why) != 0)
+        resync(m, s, s->pend_t, deadline, why, sizeof why) != 0)
         return missed(fi, m, why);
-    Ex e = with_inputs(m, s, HIL_STEP, t, h, deadline, 0.0, why, sizeof why, &status);
+    int fold = want_outputs && s->version == 2 && s->has_base && !m->v.pipelined &&
+               same_bits(s->pend_in, s->base_in, f->n_inputs);
+    Request q = {HIL_STEP, s->pend_t, s->pend_h, t2, fold, 1, fold ? NULL : s->pend_in};
+    Ex e = exchange_inputs(m, s, &q, deadline, 0.0, why, sizeof why, &status);
     if (e == EX_REFUSED) {
         fmu_log(fi, status, status == FMU_DISCARD ? "logStatusWarning" : "logStatusError", "%s",
                 why);
@@ -604,4 +653,63 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     }
     if (why[0]) fmu_log(fi, status, status ? "logStatusWarning" : "logEvents", "%s", why);
     return status;
+}
+
+FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
+    const HilIface *f = iface();
+    FmuStatus status = FMU_OK;
+    double inputs[HIL_IFACE_MAX];
+    Slot *s = slot_of(m, 0);
+    if (s && s->pending) {
+        status = flush_step(fi, m, s, 1, t);
+        if (status > FMU_WARNING) return status;
+    }
+    read_inputs(m, inputs);
+    int fresh = m->s.cache_valid && memcmp(&t, &m->s.cache_time, sizeof t) == 0 &&
+                (!m->v.hil_feedthrough || (m->v.pipelined && m->s.stepping) ||
+                 same_bits(inputs, m->s.cache_in, f->n_inputs));
+    if (!m->s.step_missed && !fresh) {
+        char why[1600];
+        FmuStatus st = FMU_OK;
+        double budget = m->s.stepping ? m->v.deadline : m->v.setup_timeout;
+        Ex e = EX_DOWN;
+        if (s && s->open && s->session && !m->s.need_sync)
+            e = with_inputs(m, s, HIL_OUTPUTS, t, 0.0, now_s() + budget,
+                            m->s.stepping ? 0.0 : SETUP_RESEND, why, sizeof why, &st);
+        else snprintf(why, sizeof why, "no session with the hil-target to compute the outputs");
+        if (e == EX_REFUSED || (e != EX_OK && !m->s.stepping)) {
+            fmu_error(fi, "%s", why);
+            return FMU_ERROR;
+        }
+        if (e != EX_OK) st = missed(fi, m, why);
+        else if (why[0]) fmu_log(fi, st, st ? "logStatusWarning" : "logEvents", "%s", why);
+        if (st > status) status = st;
+    }
+    present(m);
+    return status;
+}
+
+/* Version 2 defers the step to the next exchange (PROTOCOL.md, "Exchanges per
+ * step"): its status comes with the outputs read after it. */
+FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
+    const HilIface *f = iface();
+    FmuStatus before = FMU_OK;
+    m->s.stepping = 1;
+    Slot *s = ready_slot(fi, m);
+    if (!s) return FMU_ERROR;
+    if (s->pending) { /* two steps without reading the outputs between them */
+        before = flush_step(fi, m, s, 0, 0.0);
+        if (before > FMU_WARNING) return before;
+    }
+    s->pend_t = t;
+    s->pend_h = h;
+    read_inputs(m, s->pend_in);
+    (void)f;
+    s->pending = 1;
+    if (s->version == 2 && !m->v.pipelined && s->open && s->session && !m->s.need_sync) {
+        m->s.cache_valid = 0;
+        return before;
+    }
+    FmuStatus now = flush_step(fi, m, s, 0, 0.0);
+    return now > before ? now : before;
 }

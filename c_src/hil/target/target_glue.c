@@ -40,6 +40,7 @@ void target_restart(Target *t) {
     memset(t->safe, 0, sizeof t->safe);
     t->time = 0.0;
     t->initialized = 0;
+    t->has_base = 0;
 }
 
 static void reply_status(Target *t, HilFrame *rep, FmuStatus s, const char *fallback) {
@@ -153,12 +154,18 @@ void target_outputs(Target *t, const HilFrame *req, HilFrame *rep) {
 void target_step(Target *t, const HilFrame *req, HilFrame *rep) {
     t->fi.last_message[0] = '\0';
     FmuStatus s = FMU_OK;
+    int pipelined = (req->flags & HIL_FLAG_PIPELINED) != 0;
+    int fold = (req->flags & HIL_FLAG_FOLD) != 0;
     if (!t->initialized) {
         fmu_log(&t->fi, FMU_ERROR, "logStatusError", "STEP before INIT");
         s = FMU_ERROR;
+    } else if (fold && (pipelined || !t->has_base)) {
+        fmu_log(&t->fi, FMU_ERROR, "logStatusError",
+                "a folded STEP needs a base exchange and no PIPELINED flag");
+        s = FMU_ERROR;
     }
-    int pipelined = (req->flags & HIL_FLAG_PIPELINED) != 0;
-    if (s == FMU_OK) s = set_inputs(t, req);
+    /* a folded step runs on the base's inputs, which are the model's now */
+    if (s == FMU_OK && !fold) s = set_inputs(t, req);
     if (s == FMU_OK && pipelined)
         s = outputs_into(t, req->time, rep); /* the answer to these inputs */
     if (s <= FMU_WARNING) {
@@ -167,10 +174,50 @@ void target_step(Target *t, const HilFrame *req, HilFrame *rep) {
     }
     if (s <= FMU_WARNING) {
         t->time = req->time + req->h;
-        if (!pipelined) {
+        if (fold) { /* then the new inputs and the outputs at t2 */
+            FmuStatus s2 = set_inputs(t, req);
+            if (s2 <= FMU_WARNING) s2 = outputs_into(t, req->t2, rep);
+            if (s2 > s) s = s2;
+        } else if (!pipelined) {
             FmuStatus s2 = outputs_into(t, t->time, rep);
             if (s2 > s) s = s2;
         }
     }
     reply_status(t, rep, s, "the step failed");
+}
+
+void target_handle(Target *t, const HilFrame *req, HilFrame *rep) {
+    rep->version = (uint8_t)t->version;
+    rep->base = t->version == 2 && req->base && t->has_base;
+    switch (req->type) {
+    case HIL_CONFIG: target_config(t, req, rep); break;
+    case HIL_INIT: target_init(t, req, rep); break;
+    case HIL_OUTPUTS: target_outputs(t, req, rep); break;
+    case HIL_STEP: target_step(t, req, rep); break;
+    default:
+        rep->status = FMU_ERROR;
+        rep->text_len = (uint16_t)snprintf(rep->text, sizeof rep->text,
+                                           "unexpected frame type %u", (unsigned)req->type);
+    }
+}
+
+void target_commit(Target *t, const HilFrame *req, const HilFrame *rep) {
+    if (req->type == HIL_CONFIG) return; /* carries no inputs: the base stays */
+    t->has_base = t->version == 2 && rep->status <= FMU_WARNING &&
+                  (rep->flags & HIL_FLAG_HAS_OUTPUTS) && req->n_values == t->iface.n_inputs;
+    if (!t->has_base) return;
+    memcpy(t->base_in, req->values, t->iface.n_inputs * sizeof(double));
+    memcpy(t->base_out, rep->values, t->iface.n_outputs * sizeof(double));
+    int step = req->type == HIL_STEP;
+    t->base_time = !step ? req->time : (req->flags & HIL_FLAG_FOLD) ? req->t2 : req->time + req->h;
+    t->base_h = step ? req->h : 0.0;
+}
+
+void target_bases(const Target *t, HilBase *requests, HilBase *replies) {
+    requests->values = t->has_base ? t->base_in : NULL;
+    requests->n = t->iface.n_inputs;
+    replies->values = t->has_base ? t->base_out : NULL;
+    replies->n = t->iface.n_outputs;
+    requests->time = replies->time = t->base_time;
+    requests->h = replies->h = t->base_h;
 }

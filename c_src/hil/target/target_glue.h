@@ -22,6 +22,10 @@ typedef struct {
     double time;
     double safe[HIL_IFACE_MAX]; /* per output, from the last CONFIG */
     int initialized;
+    int version; /* of the session: 1, or 2 (compact frames) */
+    /* version 2: the base, the last exchange of inputs and outputs (PROTOCOL.md) */
+    int has_base;
+    double base_in[HIL_IFACE_MAX], base_out[HIL_IFACE_MAX], base_time, base_h;
 } Target;
 
 int target_load(Target *t, const char *resources, int verbose, const char **why);
@@ -32,5 +36,13 @@ void target_config(Target *t, const HilFrame *req, HilFrame *rep);
 void target_init(Target *t, const HilFrame *req, HilFrame *rep);
 void target_outputs(Target *t, const HilFrame *req, HilFrame *rep);
 void target_step(Target *t, const HilFrame *req, HilFrame *rep);
+
+/* A request of the session (CONFIG, INIT, OUTPUTS or STEP) into its reply, in
+ * the session's version; then, once the reply is encoded (against the old base),
+ * target_commit makes this exchange the base. */
+void target_handle(Target *t, const HilFrame *req, HilFrame *rep);
+void target_commit(Target *t, const HilFrame *req, const HilFrame *rep);
+/* What the link's version 2 frames refer to: received requests, sent replies. */
+void target_bases(const Target *t, HilBase *requests, HilBase *replies);
 
 #endif
