@@ -152,7 +152,7 @@ HilDecode hil_decode_keyed(const uint8_t *in, size_t n, const HilKey *key, HilFr
     HilDecode e = integrity(in, &n, key, 5, MIN_FRAME);
     if (e != HIL_DECODE_OK) return e;
     e = parse(in, n, f);
-    if (e == HIL_DECODE_OK) f->version = 1, f->base = 0, f->t2 = 0.0;
+    if (e == HIL_DECODE_OK) f->version = 1, f->base = 0, f->keep_seq = f->ahead_status = 0;
     return e;
 }
 
@@ -254,7 +254,7 @@ uint64_t hil_hash_bytes(uint64_t h, const void *data, size_t n) {
 #define F_STATUS    0x07u
 #define F_TIME      0x08u
 #define F_H         0x10u
-#define F_T2        0x20u
+#define F_TA        0x20u /* OUTPUTS with AHEAD: the step's start differs from the time */
 #define F_BASE      0x40u
 #define F_TEXT      0x80u
 
@@ -336,7 +336,8 @@ static const double *ref_of(const HilBase *b, size_t i) {
 static int same_bits(double a, double b) { return bits_of(a) == bits_of(b); }
 
 /* Layout: 0xC0 + type, flags, fields (status, which times follow, base, text),
- * seq u32, session u16, [time f64] [h f64] [t2 f64], n (u8; 255: u16 follows),
+ * seq u32, session u16, [keep_seq or ahead_status u8], [time f64] [h f64] [ahead_t f64],
+ * n (u8; 255: u16 follows),
  * n 4-bit encodings (two a byte, the first in the low half), the values'
  * bytes, [text u16 + bytes], CRC-32, [MAC]. */
 size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, uint8_t *out,
@@ -344,16 +345,19 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
     int keyed = key && key->n > 0;
     const HilBase *b = f->base && base && base->values ? base : NULL;
     uint8_t fields = (uint8_t)(f->status & F_STATUS);
-    int is_step = f->type == HIL_STEP;
+    int has_h = f->type == HIL_STEP || (f->type == HIL_OUTPUTS && (f->flags & HIL_FLAG_AHEAD));
+    int extra = (f->type != HIL_REPLY && (f->flags & HIL_FLAG_KEEP)) ||
+                (f->type == HIL_REPLY && (f->flags & HIL_FLAG_AHEAD));
     if (f->n_values > HIL_MAX_VALUES || f->text_len > HIL_MAX_TEXT) return 0;
     if (b) fields |= F_BASE;
     if (f->type != HIL_REPLY && !(b && same_bits(f->time, b->time))) fields |= F_TIME;
-    if (is_step && !(b && same_bits(f->h, b->h))) fields |= F_H;
-    if (is_step && (f->flags & HIL_FLAG_FOLD) && !same_bits(f->t2, f->time + f->h)) fields |= F_T2;
+    if (has_h && !(b && same_bits(f->h, b->h))) fields |= F_H;
+    if (f->type == HIL_OUTPUTS && (f->flags & HIL_FLAG_AHEAD) && !same_bits(f->ahead_t, f->time))
+        fields |= F_TA;
     if (f->text_len) fields |= F_TEXT;
     uint8_t tags[HIL_MAX_VALUES];
-    size_t size = V2_FIXED + 8u * (((fields & F_TIME) != 0) + ((fields & F_H) != 0) +
-                                   ((fields & F_T2) != 0));
+    size_t size = V2_FIXED + (size_t)extra + 8u * (((fields & F_TIME) != 0) + ((fields & F_H) != 0) +
+                                                   ((fields & F_TA) != 0));
     size += f->n_values < 255 ? 1u : 3u;
     size += (f->n_values + 1u) / 2u;
     for (uint16_t i = 0; i < f->n_values; i++) {
@@ -369,9 +373,10 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
     *p++ = fields;
     put_u32(p, f->seq), p += 4;
     put_u16(p, (uint16_t)f->session), p += 2;
+    if (extra) *p++ = f->type == HIL_REPLY ? f->ahead_status : f->keep_seq;
     if (fields & F_TIME) put_u64(p, bits_of(f->time)), p += 8;
     if (fields & F_H) put_u64(p, bits_of(f->h)), p += 8;
-    if (fields & F_T2) put_u64(p, bits_of(f->t2)), p += 8;
+    if (fields & F_TA) put_u64(p, bits_of(f->ahead_t)), p += 8;
     if (f->n_values < 255) *p++ = (uint8_t)f->n_values;
     else *p++ = 255, put_u16(p, f->n_values), p += 2;
     memset(p, 0, (f->n_values + 1u) / 2u);
@@ -404,15 +409,23 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
     if (type < HIL_HELLO || type > HIL_REPLY) return HIL_DECODE_TYPE;
     const HilBase *b = (fields & F_BASE) ? base : NULL;
     if ((fields & F_BASE) && !(base && base->values)) return HIL_DECODE_BASE;
-    int is_step = type == HIL_STEP;
+    int has_h = type == HIL_STEP || (type == HIL_OUTPUTS && (in[1] & HIL_FLAG_AHEAD));
+    int extra = (type != HIL_REPLY && (in[1] & HIL_FLAG_KEEP)) ||
+                (type == HIL_REPLY && (in[1] & HIL_FLAG_AHEAD));
     f->type = type;
     f->flags = in[1];
     f->status = fields & F_STATUS;
     f->seq = get_u32(p), p += 4;
     f->session = get_u16(p), p += 2;
     f->time = b ? b->time : 0.0;
-    f->h = b && is_step ? b->h : 0.0;
+    f->h = b && has_h ? b->h : 0.0;
     f->hash = 0;
+    f->keep_seq = f->ahead_status = 0;
+    if (extra) {
+        NEED(1);
+        if (type == HIL_REPLY) f->ahead_status = *p++;
+        else f->keep_seq = *p++;
+    }
     if (fields & F_TIME) {
         NEED(8);
         f->time = double_of(get_u64(p)), p += 8;
@@ -421,10 +434,10 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
         NEED(8);
         f->h = double_of(get_u64(p)), p += 8;
     }
-    f->t2 = f->time + f->h;
-    if (fields & F_T2) {
+    f->ahead_t = f->time;
+    if (fields & F_TA) {
         NEED(8);
-        f->t2 = double_of(get_u64(p)), p += 8;
+        f->ahead_t = double_of(get_u64(p)), p += 8;
     }
     NEED(1);
     size_t nv = *p++;

@@ -37,9 +37,12 @@ typedef enum {
     0x08u /* STEP request: reply with the outputs at t (these inputs, before the step) */
 #define HIL_FLAG_MAC  0x10u /* the frame ends with a MAC (mac.h) after its CRC */
 #define HIL_FLAG_BUSY 0x20u /* WELCOME: refused, another proxy's session is running */
-#define HIL_FLAG_FOLD                                                                              \
-    0x40u /* STEP (version 2): step from the base's inputs, then set these inputs and reply with   \
-             the outputs at t2: a Gauss-Seidel step's STEP and OUTPUTS in one exchange */
+#define HIL_FLAG_AHEAD                                                                             \
+    0x40u /* OUTPUTS (version 2): then step from t by h ahead of the proxy's doStep; the reply's  \
+             ahead_status is that step's status (PROTOCOL.md, "Steps ahead") */
+#define HIL_FLAG_KEEP                                                                              \
+    0x01u /* requests (version 2): the step ahead made by request keep_seq (its low 8 bits) was \
+             taken by the proxy's doStep: keep it; without: the target undoes an open one */
 #define HIL_FLAG_V2 0x80u /* HELLO: the proxy speaks version 2; WELCOME: this session does */
 
 typedef struct {
@@ -57,7 +60,9 @@ typedef struct {
     char text[HIL_MAX_TEXT + 1]; /* NUL-terminated copy; may hold inner NULs (CONFIG) */
     uint8_t version;             /* 2: encode as version 2 (0 or 1: version 1); set by decode */
     uint8_t base;                /* version 2: values, time and h are relative to the base */
-    double t2;                   /* STEP with FOLD: the time of the outputs */
+    uint8_t keep_seq;            /* requests with KEEP: low 8 bits of the step ahead's request */
+    uint8_t ahead_status;        /* replies with AHEAD: the status of the step ahead */
+    double ahead_t;              /* OUTPUTS with AHEAD: the step's start (the master's next t) */
 } HilFrame;
 
 /* Version 2's base: the last exchange of inputs and outputs both ends hold

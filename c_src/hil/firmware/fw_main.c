@@ -175,7 +175,7 @@ static void handle(uint64_t t0) {
     fw.last_reply_n = encode_reply(fw.last_reply);
     target_commit(t, &req, &rep);
     target_bases(t, &rx_base, &tx_base);
-    if (req.type == HIL_STEP) {
+    if (req.type == HIL_STEP || (rep.flags & HIL_FLAG_AHEAD)) { /* a step, or one ahead */
         count(&fw.step, s1 - s0);
         count(&fw.request, board_ticks() - t0);
         if (++fw.steps % FW_STATS_EVERY == 0) report();

@@ -36,10 +36,17 @@ typedef struct {
     /* version 2: the base, the last exchange of inputs and outputs both ends hold */
     int has_base;
     double base_in[HIL_IFACE_MAX], base_out[HIL_IFACE_MAX], base_time, base_h;
-    /* a step not sent yet: it goes with the next exchange (folded, in version 2,
-     * into the OUTPUTS exchange a Gauss-Seidel step makes after it) */
-    int pending;
-    double pend_t, pend_h, pend_in[HIL_IFACE_MAX];
+    /* version 2: the step the target made ahead after the last OUTPUTS exchange
+     * (PROTOCOL.md, "Steps ahead"), taken by a doStep from ahead_t by ahead_h on
+     * the same inputs; keep: taken, to be confirmed with the next request */
+    int ahead, keep;
+    uint32_t ahead_seq;
+    uint8_t keep_seq, ahead_status;
+    double ahead_t, ahead_h, ahead_in[HIL_IFACE_MAX];
+    char ahead_text[HIL_MAX_TEXT + 1];
+    double last_t, last_h, t0; /* the last doStep and the start: the next one predicted */
+    long n_steps;
+    int product_grid; /* the master's t_k = t0 + k h (fmpy's), not t_k-1 + h */
 } Slot;
 
 static Slot slots[N_SLOTS];
@@ -139,6 +146,11 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
     HilBase in = {s->base_in, f->n_inputs, s->base_time, s->base_h};
     HilBase out = {s->base_out, f->n_outputs, s->base_time, s->base_h};
     req->base = req->base && s->has_base && s->version == 2;
+    if (req->type != HIL_HELLO) s->ahead = 0; /* a step ahead not taken: the target undoes it */
+    if (s->version == 2 && s->keep && req->type != HIL_HELLO) {
+        req->flags |= HIL_FLAG_KEEP;
+        req->keep_seq = s->keep_seq;
+    }
     s->link.tx_base = req->base ? in : none;
     s->link.rx_base = req->base ? out : none;
     size_t n = hil_link_encode(&s->link, req, bytes, sizeof bytes);
@@ -163,6 +175,7 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
                 m->s.stale_total++;
                 continue;
             }
+            if (req->flags & HIL_FLAG_KEEP) s->keep = 0; /* the target has settled it */
             if (req->type != HIL_HELLO && (rep->flags & HIL_FLAG_NO_SESSION)) return EX_NO_SESSION;
             if (req->type == HIL_HELLO && (rep->flags & HIL_FLAG_BUSY)) {
                 /* another proxy's session: it may end (silent past the target's
@@ -306,7 +319,7 @@ static Ex hello(FmuModel *m, Slot *s, double deadline, double resend, char *why,
     s->session = rep.session;
     s->version = (rep.flags & HIL_FLAG_V2) && m->v.protocol >= 2 ? 2 : 1;
     s->has_base = 0;
-    s->pending = 0;
+    s->ahead = s->keep = 0;
     m->v.protocol_version = s->version;
     return EX_OK;
 }
@@ -355,12 +368,13 @@ static void keep_outputs(FmuModel *m, const HilFrame *rep, const double *inputs,
     m->s.missed_consecutive = 0;
 }
 
-/* A request carrying the inputs: INIT, OUTPUTS or STEP; with fold, the STEP
- * from t on the base's inputs, then these inputs and the outputs at t2. */
+/* A request carrying the inputs: INIT, OUTPUTS or STEP; an OUTPUTS with
+ * ahead asks the target to step from t by h after the outputs. */
 typedef struct {
     uint8_t type;
-    double t, h, t2;
-    int fold;
+    double t, h;
+    int ahead;
+    double ahead_t; /* the step ahead's start */
     int use_base; /* version 2: values relative to the base (the probes send them whole) */
     const double *inputs; /* NULL: the inputs now */
 } Request;
@@ -375,10 +389,10 @@ static Ex exchange_inputs(FmuModel *m, Slot *s, const Request *q, double deadlin
     req.type = q->type;
     req.time = q->t;
     req.h = q->h;
-    req.t2 = q->t2;
     req.base = q->use_base;
     if (q->type == HIL_STEP && m->v.pipelined) req.flags |= HIL_FLAG_PIPELINED;
-    if (q->fold) req.flags |= HIL_FLAG_FOLD;
+    if (q->ahead) req.flags |= HIL_FLAG_AHEAD;
+    req.ahead_t = q->ahead_t;
     if (q->inputs) memcpy(inputs, q->inputs, f->n_inputs * sizeof(double));
     else read_inputs(m, inputs);
     memcpy(req.values, inputs, f->n_inputs * sizeof(double));
@@ -388,14 +402,23 @@ static Ex exchange_inputs(FmuModel *m, Slot *s, const Request *q, double deadlin
     *status = e == EX_OK || e == EX_REFUSED ? (FmuStatus)rep.status : FMU_ERROR;
     s->has_base = 0;
     if (e == EX_OK) {
-        double when = q->type != HIL_STEP ? q->t : q->fold ? q->t2 : q->t + q->h;
-        keep_outputs(m, &rep, inputs, when);
+        keep_outputs(m, &rep, inputs, q->type == HIL_STEP ? q->t + q->h : q->t);
+        int stepped = q->type == HIL_STEP || (rep.flags & HIL_FLAG_AHEAD);
         if (s->version == 2) { /* this exchange is the base of the next one */
             s->has_base = 1;
             memcpy(s->base_in, inputs, f->n_inputs * sizeof(double));
             memcpy(s->base_out, rep.values, f->n_outputs * sizeof(double));
-            s->base_time = when;
-            s->base_h = q->type == HIL_STEP ? q->h : 0.0;
+            s->base_time = stepped ? (q->ahead ? q->ahead_t : q->t) + q->h : q->t;
+            s->base_h = stepped ? q->h : 0.0;
+        }
+        if (q->ahead && (rep.flags & HIL_FLAG_AHEAD)) {
+            s->ahead = 1;
+            s->ahead_seq = req.seq;
+            s->ahead_status = rep.ahead_status;
+            s->ahead_t = q->ahead_t;
+            s->ahead_h = q->h;
+            memcpy(s->ahead_in, inputs, f->n_inputs * sizeof(double));
+            snprintf(s->ahead_text, sizeof s->ahead_text, "%s", rep.text);
         }
         if (rep.flags & HIL_FLAG_WATCHDOG) {
             snprintf(why, n,
@@ -416,12 +439,11 @@ static Ex exchange_inputs(FmuModel *m, Slot *s, const Request *q, double deadlin
 
 static Ex with_inputs(FmuModel *m, Slot *s, uint8_t type, double t, double h, double deadline,
                       double resend, char *why, size_t n, FmuStatus *status) {
-    Request q = {type, t, h, 0.0, 0, 1, NULL};
+    Request q = {type, t, h, 0, 0.0, 1, NULL};
     return exchange_inputs(m, s, &q, deadline, resend, why, n, status);
 }
 
 static void show_diagnostics(FmuModel *m);
-static FmuStatus flush_step(FmuInstance *fi, FmuModel *m, Slot *s, int want_outputs, double t2);
 
 /* A missing reply: count it and apply the policy. */
 static FmuStatus missed(FmuInstance *fi, FmuModel *m, const char *why) {
@@ -489,10 +511,6 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
     if (check_link_parameters(fi, m) != FMU_OK) return FMU_ERROR;
     Slot *s = ready_slot(fi, m);
     if (!s) return FMU_ERROR;
-    if (s->pending) { /* a tunable set after a deferred step: the step goes first */
-        FmuStatus st = flush_step(fi, m, s, 0, 0.0);
-        if (st > FMU_WARNING) return st;
-    }
     double budget = m->s.stepping ? m->v.deadline : m->v.setup_timeout;
     double resend = m->s.stepping ? 0.0 : SETUP_RESEND;
     double deadline = now_s() + budget;
@@ -524,7 +542,7 @@ static int probe_link(FmuInstance *fi, FmuModel *m, Slot *s, double t0) {
     FmuStatus st;
     double best = INFINITY, bytes = INFINITY;
     /* whole frames (no base): the most a step's exchange can take */
-    Request q = {HIL_OUTPUTS, t0, 0.0, 0.0, 0, 0, NULL};
+    Request q = {HIL_OUTPUTS, t0, 0.0, 0, 0.0, 0, NULL};
     (void)f;
     for (int i = 0; i < PROBES; i++) {
         uint64_t before = s->link.wire_bytes;
@@ -584,6 +602,8 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
     }
     if (why[0]) fmu_log(fi, status == FMU_WARNING ? FMU_WARNING : FMU_OK, "logEvents", "%s", why);
     if (probe_link(fi, m, s, t0) != 0) return FMU_ERROR;
+    s->t0 = t0;
+    s->n_steps = 0;
     m->s.need_sync = 0;
     return status;
 }
@@ -614,6 +634,39 @@ static void present(FmuModel *m) {
     show_diagnostics(m);
 }
 
+FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
+    const HilIface *f = iface();
+    FmuStatus status = FMU_OK;
+    double inputs[HIL_IFACE_MAX];
+    read_inputs(m, inputs);
+    int fresh = m->s.cache_valid && memcmp(&t, &m->s.cache_time, sizeof t) == 0 &&
+                (!m->v.hil_feedthrough || (m->v.pipelined && m->s.stepping) ||
+                 same_bits(inputs, m->s.cache_in, f->n_inputs));
+    if (!m->s.step_missed && !fresh) {
+        char why[1600];
+        Slot *s = slot_of(m, 0);
+        double budget = m->s.stepping ? m->v.deadline : m->v.setup_timeout;
+        Ex e = EX_DOWN;
+        if (s && s->open && s->session && !m->s.need_sync) {
+            /* stepping in version 2: the next step ahead, on the step size of the last */
+            int ahead = s->version == 2 && m->s.stepping && !m->v.pipelined && s->last_h > 0.0;
+            double next = s->product_grid ? s->t0 + (double)s->n_steps * s->last_h
+                                          : s->last_t + s->last_h;
+            Request q = {HIL_OUTPUTS, t, ahead ? s->last_h : 0.0, ahead, next, 1, NULL};
+            e = exchange_inputs(m, s, &q, now_s() + budget, m->s.stepping ? 0.0 : SETUP_RESEND,
+                                why, sizeof why, &status);
+        } else snprintf(why, sizeof why, "no session with the hil-target to compute the outputs");
+        if (e == EX_REFUSED || (e != EX_OK && !m->s.stepping)) {
+            fmu_error(fi, "%s", why);
+            return FMU_ERROR;
+        }
+        if (e != EX_OK) status = missed(fi, m, why);
+        else if (why[0]) fmu_log(fi, status, status ? "logStatusWarning" : "logEvents", "%s", why);
+    }
+    present(m);
+    return status;
+}
+
 static int resync(FmuModel *m, Slot *s, double t, double deadline, char *why, size_t n) {
     FmuStatus status;
     if (open_link(m, s, why, n) != 0) return -1;
@@ -626,22 +679,46 @@ static int resync(FmuModel *m, Slot *s, double t, double deadline, char *why, si
     return 0;
 }
 
-/* The step model_step deferred, now: alone, or (want_outputs, version 2, the
- * step on the base's inputs, as in a Gauss-Seidel step) folded with the
- * outputs at t2 for the inputs now, in one exchange. */
-static FmuStatus flush_step(FmuInstance *fi, FmuModel *m, Slot *s, int want_outputs, double t2) {
-    const HilIface *f = iface();
+/* The step the target made ahead, if it is this one: same time, step size and
+ * inputs. The next request tells the target to keep it. */
+static int take_ahead(FmuInstance *fi, FmuModel *m, Slot *s, double t, double h,
+                      FmuStatus *status) {
+    double inputs[HIL_IFACE_MAX];
+    read_inputs(m, inputs);
+    if (!s->ahead || !s->open || !s->session || m->s.need_sync ||
+        memcmp(&t, &s->ahead_t, sizeof t) != 0 || memcmp(&h, &s->ahead_h, sizeof h) != 0 ||
+        !same_bits(inputs, s->ahead_in, iface()->n_inputs))
+        return 0;
+    s->ahead = 0;
+    s->keep = 1;
+    s->keep_seq = (uint8_t)s->ahead_seq;
+    m->s.cache_valid = 0; /* the outputs after it are not known yet */
+    m->s.step_missed = 0;
+    *status = (FmuStatus)s->ahead_status;
+    if (*status != FMU_OK)
+        fmu_log(fi, *status, *status == FMU_WARNING || *status == FMU_DISCARD ? "logStatusWarning"
+                                                                              : "logStatusError",
+                "hil-target (STEP at t = %.17g): %.1024s", t, s->ahead_text);
+    return 1;
+}
+
+FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     char why[1600];
     FmuStatus status;
     double deadline = now_s() + m->v.deadline;
-    s->pending = 0;
+    m->s.stepping = 1;
+    Slot *s = ready_slot(fi, m);
+    if (!s) return FMU_ERROR;
+    if (s->n_steps > 0) /* which grid the master's times follow */
+        s->product_grid = memcmp(&t, &(double){s->t0 + (double)s->n_steps * h}, sizeof t) == 0;
+    s->last_t = t;
+    s->last_h = h;
+    s->n_steps++;
+    if (take_ahead(fi, m, s, t, h, &status)) return status;
     if ((m->s.need_sync || !s->open || !s->session) &&
-        resync(m, s, s->pend_t, deadline, why, sizeof why) != 0)
+        resync(m, s, t, deadline, why, sizeof why) != 0)
         return missed(fi, m, why);
-    int fold = want_outputs && s->version == 2 && s->has_base && !m->v.pipelined &&
-               same_bits(s->pend_in, s->base_in, f->n_inputs);
-    Request q = {HIL_STEP, s->pend_t, s->pend_h, t2, fold, 1, fold ? NULL : s->pend_in};
-    Ex e = exchange_inputs(m, s, &q, deadline, 0.0, why, sizeof why, &status);
+    Ex e = with_inputs(m, s, HIL_STEP, t, h, deadline, 0.0, why, sizeof why, &status);
     if (e == EX_REFUSED) {
         fmu_log(fi, status, status == FMU_DISCARD ? "logStatusWarning" : "logStatusError", "%s",
                 why);
@@ -653,63 +730,4 @@ static FmuStatus flush_step(FmuInstance *fi, FmuModel *m, Slot *s, int want_outp
     }
     if (why[0]) fmu_log(fi, status, status ? "logStatusWarning" : "logEvents", "%s", why);
     return status;
-}
-
-FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
-    const HilIface *f = iface();
-    FmuStatus status = FMU_OK;
-    double inputs[HIL_IFACE_MAX];
-    Slot *s = slot_of(m, 0);
-    if (s && s->pending) {
-        status = flush_step(fi, m, s, 1, t);
-        if (status > FMU_WARNING) return status;
-    }
-    read_inputs(m, inputs);
-    int fresh = m->s.cache_valid && memcmp(&t, &m->s.cache_time, sizeof t) == 0 &&
-                (!m->v.hil_feedthrough || (m->v.pipelined && m->s.stepping) ||
-                 same_bits(inputs, m->s.cache_in, f->n_inputs));
-    if (!m->s.step_missed && !fresh) {
-        char why[1600];
-        FmuStatus st = FMU_OK;
-        double budget = m->s.stepping ? m->v.deadline : m->v.setup_timeout;
-        Ex e = EX_DOWN;
-        if (s && s->open && s->session && !m->s.need_sync)
-            e = with_inputs(m, s, HIL_OUTPUTS, t, 0.0, now_s() + budget,
-                            m->s.stepping ? 0.0 : SETUP_RESEND, why, sizeof why, &st);
-        else snprintf(why, sizeof why, "no session with the hil-target to compute the outputs");
-        if (e == EX_REFUSED || (e != EX_OK && !m->s.stepping)) {
-            fmu_error(fi, "%s", why);
-            return FMU_ERROR;
-        }
-        if (e != EX_OK) st = missed(fi, m, why);
-        else if (why[0]) fmu_log(fi, st, st ? "logStatusWarning" : "logEvents", "%s", why);
-        if (st > status) status = st;
-    }
-    present(m);
-    return status;
-}
-
-/* Version 2 defers the step to the next exchange (PROTOCOL.md, "Exchanges per
- * step"): its status comes with the outputs read after it. */
-FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
-    const HilIface *f = iface();
-    FmuStatus before = FMU_OK;
-    m->s.stepping = 1;
-    Slot *s = ready_slot(fi, m);
-    if (!s) return FMU_ERROR;
-    if (s->pending) { /* two steps without reading the outputs between them */
-        before = flush_step(fi, m, s, 0, 0.0);
-        if (before > FMU_WARNING) return before;
-    }
-    s->pend_t = t;
-    s->pend_h = h;
-    read_inputs(m, s->pend_in);
-    (void)f;
-    s->pending = 1;
-    if (s->version == 2 && !m->v.pipelined && s->open && s->session && !m->s.need_sync) {
-        m->s.cache_valid = 0;
-        return before;
-    }
-    FmuStatus now = flush_step(fi, m, s, 0, 0.0);
-    return now > before ? now : before;
 }

@@ -257,7 +257,7 @@ static void handle(Server *s, const HilFrame *req) {
     s->last_seq = req->seq;
     if (s->watchdog_tripped) rep.flags |= HIL_FLAG_WATCHDOG;
     s->watchdog_tripped = 0;
-    int is_step = req->type == HIL_STEP;
+    int is_step = req->type == HIL_STEP || (req->type == HIL_OUTPUTS && (req->flags & HIL_FLAG_AHEAD));
     if (is_step) {
         s->steps++;
         if (s->faults.crash_after >= 0 && s->steps > s->faults.crash_after) {

@@ -41,6 +41,7 @@ void target_restart(Target *t) {
     t->time = 0.0;
     t->initialized = 0;
     t->has_base = 0;
+    t->ahead = 0;
 }
 
 static void reply_status(Target *t, HilFrame *rep, FmuStatus s, const char *fallback) {
@@ -149,23 +150,45 @@ void target_outputs(Target *t, const HilFrame *req, HilFrame *rep) {
     FmuStatus s = set_inputs(t, req);
     if (s == FMU_OK) s = outputs_into(t, req->time, rep);
     reply_status(t, rep, s, "computing the outputs failed");
+    if (!(req->flags & HIL_FLAG_AHEAD) || s > FMU_WARNING || !t->initialized ||
+        t->version != 2)
+        return;
+    /* the step the proxy's doStep will most likely ask for next, made now: its
+     * status goes with these outputs (PROTOCOL.md, "Steps ahead") */
+    t->before_ahead = t->m;
+    t->time_before_ahead = t->time;
+    t->ahead = 1;
+    t->ahead_seq = req->seq;
+    t->fi.last_message[0] = '\0';
+    FmuStatus s1 = model_step(&t->fi, &t->m, req->ahead_t, req->h);
+    t->time = req->ahead_t + req->h;
+    rep->flags |= HIL_FLAG_AHEAD;
+    rep->ahead_status = (uint8_t)s1;
+    if (s1 > s) { /* its message, the outputs' status unchanged */
+        size_t n = strlen(t->fi.last_message);
+        memcpy(rep->text, t->fi.last_message, n + 1);
+        rep->text_len = (uint16_t)n;
+    }
+}
+
+/* Before any other request: keep the step ahead if the proxy took it, else undo it. */
+static void settle_ahead(Target *t, const HilFrame *req) {
+    if (!t->ahead) return;
+    t->ahead = 0;
+    if ((req->flags & HIL_FLAG_KEEP) && req->keep_seq == (uint8_t)t->ahead_seq) return;
+    t->m = t->before_ahead;
+    t->time = t->time_before_ahead;
 }
 
 void target_step(Target *t, const HilFrame *req, HilFrame *rep) {
     t->fi.last_message[0] = '\0';
     FmuStatus s = FMU_OK;
-    int pipelined = (req->flags & HIL_FLAG_PIPELINED) != 0;
-    int fold = (req->flags & HIL_FLAG_FOLD) != 0;
     if (!t->initialized) {
         fmu_log(&t->fi, FMU_ERROR, "logStatusError", "STEP before INIT");
         s = FMU_ERROR;
-    } else if (fold && (pipelined || !t->has_base)) {
-        fmu_log(&t->fi, FMU_ERROR, "logStatusError",
-                "a folded STEP needs a base exchange and no PIPELINED flag");
-        s = FMU_ERROR;
     }
-    /* a folded step runs on the base's inputs, which are the model's now */
-    if (s == FMU_OK && !fold) s = set_inputs(t, req);
+    int pipelined = (req->flags & HIL_FLAG_PIPELINED) != 0;
+    if (s == FMU_OK) s = set_inputs(t, req);
     if (s == FMU_OK && pipelined)
         s = outputs_into(t, req->time, rep); /* the answer to these inputs */
     if (s <= FMU_WARNING) {
@@ -174,11 +197,7 @@ void target_step(Target *t, const HilFrame *req, HilFrame *rep) {
     }
     if (s <= FMU_WARNING) {
         t->time = req->time + req->h;
-        if (fold) { /* then the new inputs and the outputs at t2 */
-            FmuStatus s2 = set_inputs(t, req);
-            if (s2 <= FMU_WARNING) s2 = outputs_into(t, req->t2, rep);
-            if (s2 > s) s = s2;
-        } else if (!pipelined) {
+        if (!pipelined) {
             FmuStatus s2 = outputs_into(t, t->time, rep);
             if (s2 > s) s = s2;
         }
@@ -189,6 +208,7 @@ void target_step(Target *t, const HilFrame *req, HilFrame *rep) {
 void target_handle(Target *t, const HilFrame *req, HilFrame *rep) {
     rep->version = (uint8_t)t->version;
     rep->base = t->version == 2 && req->base && t->has_base;
+    settle_ahead(t, req);
     switch (req->type) {
     case HIL_CONFIG: target_config(t, req, rep); break;
     case HIL_INIT: target_init(t, req, rep); break;
@@ -208,9 +228,10 @@ void target_commit(Target *t, const HilFrame *req, const HilFrame *rep) {
     if (!t->has_base) return;
     memcpy(t->base_in, req->values, t->iface.n_inputs * sizeof(double));
     memcpy(t->base_out, rep->values, t->iface.n_outputs * sizeof(double));
-    int step = req->type == HIL_STEP;
-    t->base_time = !step ? req->time : (req->flags & HIL_FLAG_FOLD) ? req->t2 : req->time + req->h;
-    t->base_h = step ? req->h : 0.0;
+    /* the time the model is at after the exchange, and the step it made */
+    int ahead = (rep->flags & HIL_FLAG_AHEAD) != 0, stepped = req->type == HIL_STEP || ahead;
+    t->base_time = stepped ? (ahead ? req->ahead_t : req->time) + req->h : req->time;
+    t->base_h = stepped ? req->h : 0.0;
 }
 
 void target_bases(const Target *t, HilBase *requests, HilBase *replies) {

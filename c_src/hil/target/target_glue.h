@@ -26,6 +26,12 @@ typedef struct {
     /* version 2: the base, the last exchange of inputs and outputs (PROTOCOL.md) */
     int has_base;
     double base_in[HIL_IFACE_MAX], base_out[HIL_IFACE_MAX], base_time, base_h;
+    /* version 2: a step made ahead (OUTPUTS with AHEAD), undone unless the next
+     * request keeps it */
+    int ahead;
+    uint32_t ahead_seq;
+    FmuModel before_ahead;
+    double time_before_ahead;
 } Target;
 
 int target_load(Target *t, const char *resources, int verbose, const char **why);
