@@ -236,7 +236,7 @@ def test_the_firmware_in_qemu_at_12_ms_and_115200_baud(tmp_path, line):
         pytest.skip(f"HIL firmware: {why}")
     build_hil(ROOT / "c_src" / "models" / "PIDScheduler", out=HIL_FMUS)
     p = line(115200)
-    target = qf.QemuTarget(qf.build("PIDScheduler"), tmp_path / "qemu", serial=p.a)
+    target = qf.QemuTarget(qf.build("PIDScheduler"), tmp_path / "qemu", serial=p.a, icount=False)
     try:
         assert target.wait_debug(r"hil-fw PIDScheduler", timeout=20), target.debug()
         ref, res, diff = realtime_run(tmp_path, p.b, "gauss-seidel")

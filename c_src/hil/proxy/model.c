@@ -192,7 +192,9 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
             return rep->status > FMU_WARNING ? EX_REFUSED : EX_OK;
         }
         if (r == HIL_RECV_BAD) {
-            if (hil_decode_is_auth(bad)) m->s.auth_failed_total++;
+            if (bad == HIL_DECODE_BASE) m->s.stale_total++; /* a valid reply to an older
+                                                                request, on its own base */
+            else if (hil_decode_is_auth(bad)) m->s.auth_failed_total++;
             else m->s.corrupt_total++;
             continue;
         }
