@@ -71,22 +71,30 @@ def test_the_line_passes_bytes_no_faster_than_its_baud_rate(line):
     assert p.stop()["a_to_b"]["bytes"] == 960
 
 
+@pytest.mark.parametrize("protocol", [1, 2])
 def test_a_line_too_slow_for_the_deadline_is_refused_at_initialization(open_fmu, line,
-                                                                      serial_target):
+                                                                      serial_target, protocol):
     paths = glueprobe()
     p = line(9600)
     serial_target(paths["target"], p.a, "--baud", 9600)
     proxy = open_fmu(paths[2], instance_name="proxy")
     for name, value in (("transport", "serial"), ("device", p.b), ("baud", 9600),
-                        ("deadline", 0.005), ("setup_timeout", 2.0)):
+                        ("deadline", 0.005), ("setup_timeout", 2.0), ("protocol", protocol)):
         assert proxy.set(name, value) == 0
     status = proxy.enter_init()
     assert (status if status else proxy.exit_init()) >= 3
     text = "\n".join(proxy.messages())
-    # GlueProbe: 2 inputs and 4 outputs, 56 + 72 bytes with COBS: 133 ms at 9600 baud
-    assert "is too slow for the step" in text and "128 bytes, 133.33 ms on the wire at 9600" in text, text
+    assert "is too slow for the step" in text, text
+    frames = int(text.split("its frames are ")[1].split(" bytes")[0])
+    wire_ms = float(text.split(" bytes, ")[1].split(" ms on the wire")[0])
+    if protocol == 1:
+        # GlueProbe: 2 inputs and 4 outputs, 56 + 72 bytes with COBS: 133 ms at 9600 baud
+        assert frames == 128 and "133.33 ms on the wire at 9600" in text, text
+    else:  # the compact frames, measured on the wire: whole values, no base
+        assert 30 <= frames < 128, text
+    assert abs(wire_ms - frames * 10 / 9.6) < 0.01, text
     needed = int(text.split("it needs at least ")[1].split(" baud")[0])
-    assert needed >= 128 * 10 / 0.005 and "the standard rate 460800" in text, text
+    assert needed >= frames * 10 / 0.005 and "the standard rate" in text, text
 
 
 def test_a_frame_cut_by_the_line_is_counted_and_dropped(open_fmu, line, serial_target):

@@ -262,7 +262,7 @@ static int take_delimited(HilLink *l, HilFrame *f, HilDecode *bad, HilRecv *out)
         l->rx_skip = 0;
         if (i == 0 && !skipped) continue; /* two delimiters in a row: no frame */
         *bad = skipped ? HIL_DECODE_LENGTH : n == 0 ? HIL_DECODE_SHORT
-                                                   : hil_decode_any(frame, n, &l->key, &l->rx_base, f);
+                                                   : hil_decode_any(frame, n, &l->key, l->rx_base, f);
         if (*bad == HIL_DECODE_VERSION) l->other_version = frame[2];
         *out = *bad == HIL_DECODE_OK ? HIL_RECV_FRAME : HIL_RECV_BAD;
         return 1;
@@ -305,7 +305,7 @@ HilRecv hil_link_recv(HilLink *l, HilFrame *f, double deadline, HilDecode *bad) 
         }
         l->wire_bytes += (uint64_t)r;
         *bad = r > (ssize_t)HIL_MAX_FRAME ? HIL_DECODE_LENGTH
-                                          : hil_decode_any(buf, (size_t)r, &l->key, &l->rx_base, f);
+                                          : hil_decode_any(buf, (size_t)r, &l->key, l->rx_base, f);
         if (*bad == HIL_DECODE_VERSION) l->other_version = buf[2];
         /* Replies go to the sender of the last valid frame: a bad datagram from
          * elsewhere must not divert them. */

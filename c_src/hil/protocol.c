@@ -356,7 +356,7 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
         fields |= F_TA;
     if (f->text_len) fields |= F_TEXT;
     uint8_t tags[HIL_MAX_VALUES];
-    size_t size = V2_FIXED + (size_t)extra + 8u * (((fields & F_TIME) != 0) + ((fields & F_H) != 0) +
+    size_t size = V2_FIXED + (size_t)extra + (b != NULL) + 8u * (((fields & F_TIME) != 0) + ((fields & F_H) != 0) +
                                                    ((fields & F_TA) != 0));
     size += f->n_values < 255 ? 1u : 3u;
     size += (f->n_values + 1u) / 2u;
@@ -374,6 +374,7 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
     put_u32(p, f->seq), p += 4;
     put_u16(p, (uint16_t)f->session), p += 2;
     if (extra) *p++ = f->type == HIL_REPLY ? f->ahead_status : f->keep_seq;
+    if (b) *p++ = (uint8_t)b->seq;
     if (fields & F_TIME) put_u64(p, bits_of(f->time)), p += 8;
     if (fields & F_H) put_u64(p, bits_of(f->h)), p += 8;
     if (fields & F_TA) put_u64(p, bits_of(f->ahead_t)), p += 8;
@@ -407,8 +408,7 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
     uint8_t type = in[0] & 0x0Fu, fields = in[2];
     if ((in[0] & 0xF0u) != HIL_V2_TAG) return HIL_DECODE_VERSION;
     if (type < HIL_HELLO || type > HIL_REPLY) return HIL_DECODE_TYPE;
-    const HilBase *b = (fields & F_BASE) ? base : NULL;
-    if ((fields & F_BASE) && !(base && base->values)) return HIL_DECODE_BASE;
+    const HilBase *b = NULL;
     int has_h = type == HIL_STEP || (type == HIL_OUTPUTS && (in[1] & HIL_FLAG_AHEAD));
     int extra = (type != HIL_REPLY && (in[1] & HIL_FLAG_KEEP)) ||
                 (type == HIL_REPLY && (in[1] & HIL_FLAG_AHEAD));
@@ -417,8 +417,6 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
     f->status = fields & F_STATUS;
     f->seq = get_u32(p), p += 4;
     f->session = get_u16(p), p += 2;
-    f->time = b ? b->time : 0.0;
-    f->h = b && has_h ? b->h : 0.0;
     f->hash = 0;
     f->keep_seq = f->ahead_status = 0;
     if (extra) {
@@ -426,6 +424,16 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
         if (type == HIL_REPLY) f->ahead_status = *p++;
         else f->keep_seq = *p++;
     }
+    f->base_id = 0;
+    if (fields & F_BASE) { /* the base it names, of those this end holds */
+        NEED(1);
+        f->base_id = *p++;
+        for (b = base; b && !(b->values && (uint8_t)b->seq == f->base_id); b = b->older) {
+        }
+        if (!b) return HIL_DECODE_BASE;
+    }
+    f->time = b ? b->time : 0.0;
+    f->h = b && has_h ? b->h : 0.0;
     if (fields & F_TIME) {
         NEED(8);
         f->time = double_of(get_u64(p)), p += 8;

@@ -60,6 +60,7 @@ typedef struct {
     char text[HIL_MAX_TEXT + 1]; /* NUL-terminated copy; may hold inner NULs (CONFIG) */
     uint8_t version;             /* 2: encode as version 2 (0 or 1: version 1); set by decode */
     uint8_t base;                /* version 2: values, time and h are relative to the base */
+    uint8_t base_id;             /* decoded: the low 8 bits of the base's request */
     uint8_t keep_seq;            /* requests with KEEP: low 8 bits of the step ahead's request */
     uint8_t ahead_status;        /* replies with AHEAD: the status of the step ahead */
     double ahead_t;              /* OUTPUTS with AHEAD: the step's start (the master's next t) */
@@ -68,10 +69,12 @@ typedef struct {
 /* Version 2's base: the last exchange of inputs and outputs both ends hold
  * (PROTOCOL.md). A frame with base set sends only how its values differ from
  * these, and omits a time or h equal to the base's. */
-typedef struct {
+typedef struct HilBase {
     const double *values; /* NULL: no base */
     size_t n;
     double time, h;
+    uint32_t seq;                /* the request of that exchange: frames name it (low 8 bits) */
+    const struct HilBase *older; /* decoding: another base the frame may name, or NULL */
 } HilBase;
 
 typedef enum {

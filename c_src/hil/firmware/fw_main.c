@@ -46,7 +46,7 @@ static struct {
 } fw;
 
 static HilFrame req, rep;
-static HilBase rx_base, tx_base; /* version 2: what requests and replies refer to */
+static HilBase rx_base[2], tx_base; /* version 2: what requests and replies refer to */
 static uint8_t rx[HIL_MAX_COBS], frame_buf[HIL_MAX_FRAME], tx[HIL_MAX_COBS];
 
 static void debug(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
@@ -128,7 +128,7 @@ static void hello(void) {
         fw.last_reply_n = 0;
         target_restart(t);
         t->version = (rep.flags & HIL_FLAG_V2) ? 2 : 1;
-        target_bases(t, &rx_base, &tx_base);
+        target_bases(t, rx_base);
         rep.session = fw.session;
         fw.hello_seq = req.seq;
         fw.welcome_n = encode_reply(fw.welcome);
@@ -172,9 +172,10 @@ static void handle(uint64_t t0) {
     uint64_t s0 = board_ticks();
     target_handle(t, &req, &rep);
     uint64_t s1 = board_ticks();
+    target_reply_base(t, &req, &tx_base);
     fw.last_reply_n = encode_reply(fw.last_reply);
     target_commit(t, &req, &rep);
-    target_bases(t, &rx_base, &tx_base);
+    target_bases(t, rx_base);
     if (req.type == HIL_STEP || (rep.flags & HIL_FLAG_AHEAD)) { /* a step, or one ahead */
         count(&fw.step, s1 - s0);
         count(&fw.request, board_ticks() - t0);
@@ -198,7 +199,7 @@ static void watchdog(uint64_t now) {
 /* One delimited COBS frame in rx[0..n): decode and answer it. */
 static void frame(size_t n, uint64_t t0) {
     size_t m = n ? hil_cobs_decode(rx, n, frame_buf, sizeof frame_buf) : 0;
-    HilDecode bad = m ? hil_decode_any(frame_buf, m, &fw_key, &rx_base, &req) : HIL_DECODE_SHORT;
+    HilDecode bad = m ? hil_decode_any(frame_buf, m, &fw_key, rx_base, &req) : HIL_DECODE_SHORT;
     if (bad != HIL_DECODE_OK) {
         fw.bad_frames++;
         fw.auth_failed += (uint32_t)hil_decode_is_auth(bad);

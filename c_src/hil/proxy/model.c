@@ -34,7 +34,8 @@ typedef struct {
     char opened_with[3 * FMU_STRING_MAX + 64];
     int version; /* of the session: 1, or 2 (compact frames) */
     /* version 2: the base, the last exchange of inputs and outputs both ends hold */
-    int has_base;
+    int has_base, base_missed; /* base_missed: one reply lost since it (the target keeps two) */
+    uint32_t base_seq;
     double base_in[HIL_IFACE_MAX], base_out[HIL_IFACE_MAX], base_time, base_h;
     /* version 2: the step the target made ahead after the last OUTPUTS exchange
      * (PROTOCOL.md, "Steps ahead"), taken by a doStep from ahead_t by ahead_h on
@@ -142,9 +143,9 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
     req->seq = ++s->seq;
     req->session = req->type == HIL_HELLO ? 0 : s->session;
     req->version = req->type == HIL_HELLO ? 1 : (uint8_t)s->version;
-    HilBase none = {NULL, 0, 0.0, 0.0};
-    HilBase in = {s->base_in, f->n_inputs, s->base_time, s->base_h};
-    HilBase out = {s->base_out, f->n_outputs, s->base_time, s->base_h};
+    HilBase none = {NULL, 0, 0.0, 0.0, 0, NULL};
+    HilBase in = {s->base_in, f->n_inputs, s->base_time, s->base_h, s->base_seq, NULL};
+    HilBase out = {s->base_out, f->n_outputs, s->base_time, s->base_h, s->base_seq, NULL};
     req->base = req->base && s->has_base && s->version == 2;
     if (req->type != HIL_HELLO) s->ahead = 0; /* a step ahead not taken: the target undoes it */
     if (s->version == 2 && s->keep && req->type != HIL_HELLO) {
@@ -152,7 +153,7 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
         req->keep_seq = s->keep_seq;
     }
     s->link.tx_base = req->base ? in : none;
-    s->link.rx_base = req->base ? out : none;
+    s->link.rx_base[0] = req->base ? out : none;
     size_t n = hil_link_encode(&s->link, req, bytes, sizeof bytes);
     double t0 = now_s();
     if (s->link.serial && resend > 0.0) /* never faster than a slow line carries the exchange */
@@ -402,12 +403,15 @@ static Ex exchange_inputs(FmuModel *m, Slot *s, const Request *q, double deadlin
     const char *what = q->type == HIL_INIT ? "INIT" : q->type == HIL_STEP ? "STEP" : "OUTPUTS";
     Ex e = exchange(m, s, &req, &rep, deadline, resend, &err);
     *status = e == EX_OK || e == EX_REFUSED ? (FmuStatus)rep.status : FMU_ERROR;
-    s->has_base = 0;
+    /* one lost reply: the target still holds this base (it keeps two); two: start again */
+    s->has_base = e == EX_MISSED && !s->base_missed && s->has_base;
+    s->base_missed = e == EX_MISSED;
     if (e == EX_OK) {
         keep_outputs(m, &rep, inputs, q->type == HIL_STEP ? q->t + q->h : q->t);
         int stepped = q->type == HIL_STEP || (rep.flags & HIL_FLAG_AHEAD);
         if (s->version == 2) { /* this exchange is the base of the next one */
             s->has_base = 1;
+            s->base_seq = req.seq;
             memcpy(s->base_in, inputs, f->n_inputs * sizeof(double));
             memcpy(s->base_out, rep.values, f->n_outputs * sizeof(double));
             s->base_time = stepped ? (q->ahead ? q->ahead_t : q->t) + q->h : q->t;

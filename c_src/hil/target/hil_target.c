@@ -233,7 +233,7 @@ static void handle(Server *s, const HilFrame *req) {
         if (rep.status == FMU_OK) {
             s->hello_seq = req->seq;
             s->welcome = rep;
-            target_bases(&s->target, &s->link.rx_base, &s->link.tx_base);
+            target_bases(&s->target, s->link.rx_base);
         }
         hil_link_send(&s->link, &rep, hil_now() + 0.1);
         return;
@@ -266,9 +266,10 @@ static void handle(Server *s, const HilFrame *req) {
         }
     }
     target_handle(&s->target, req, &rep);
+    target_reply_base(&s->target, req, &s->link.tx_base);
     s->last_reply_n = hil_link_encode(&s->link, &rep, s->last_reply, sizeof s->last_reply);
     target_commit(&s->target, req, &rep);
-    target_bases(&s->target, &s->link.rx_base, &s->link.tx_base);
+    target_bases(&s->target, s->link.rx_base);
     if (is_step) send_step_reply(s, req, s->last_reply, s->last_reply_n);
     else hil_link_send_bytes(&s->link, s->last_reply, s->last_reply_n, hil_now() + 0.1);
     if (is_step && s->has_held && --s->has_held == 0)

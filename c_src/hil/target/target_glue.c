@@ -40,7 +40,7 @@ void target_restart(Target *t) {
     memset(t->safe, 0, sizeof t->safe);
     t->time = 0.0;
     t->initialized = 0;
-    t->has_base = 0;
+    t->base[0].valid = t->base[1].valid = 0;
     t->ahead = 0;
 }
 
@@ -207,7 +207,7 @@ void target_step(Target *t, const HilFrame *req, HilFrame *rep) {
 
 void target_handle(Target *t, const HilFrame *req, HilFrame *rep) {
     rep->version = (uint8_t)t->version;
-    rep->base = t->version == 2 && req->base && t->has_base;
+    rep->base = t->version == 2 && req->base;
     settle_ahead(t, req);
     switch (req->type) {
     case HIL_CONFIG: target_config(t, req, rep); break;
@@ -223,22 +223,41 @@ void target_handle(Target *t, const HilFrame *req, HilFrame *rep) {
 
 void target_commit(Target *t, const HilFrame *req, const HilFrame *rep) {
     if (req->type == HIL_CONFIG) return; /* carries no inputs: the base stays */
-    t->has_base = t->version == 2 && rep->status <= FMU_WARNING &&
-                  (rep->flags & HIL_FLAG_HAS_OUTPUTS) && req->n_values == t->iface.n_inputs;
-    if (!t->has_base) return;
-    memcpy(t->base_in, req->values, t->iface.n_inputs * sizeof(double));
-    memcpy(t->base_out, rep->values, t->iface.n_outputs * sizeof(double));
+    int valid = t->version == 2 && rep->status <= FMU_WARNING &&
+                (rep->flags & HIL_FLAG_HAS_OUTPUTS) && req->n_values == t->iface.n_inputs;
+    if (!valid) { /* a refused request: the proxy starts again without a base */
+        t->base[0].valid = t->base[1].valid = 0;
+        return;
+    }
+    t->base[1] = t->base[0];
+    t->base[0].valid = 1;
+    t->base[0].seq = req->seq;
+    memcpy(t->base[0].in, req->values, t->iface.n_inputs * sizeof(double));
+    memcpy(t->base[0].out, rep->values, t->iface.n_outputs * sizeof(double));
     /* the time the model is at after the exchange, and the step it made */
     int ahead = (rep->flags & HIL_FLAG_AHEAD) != 0, stepped = req->type == HIL_STEP || ahead;
-    t->base_time = stepped ? (ahead ? req->ahead_t : req->time) + req->h : req->time;
-    t->base_h = stepped ? req->h : 0.0;
+    t->base[0].time = stepped ? (ahead ? req->ahead_t : req->time) + req->h : req->time;
+    t->base[0].h = stepped ? req->h : 0.0;
 }
 
-void target_bases(const Target *t, HilBase *requests, HilBase *replies) {
-    requests->values = t->has_base ? t->base_in : NULL;
-    requests->n = t->iface.n_inputs;
-    replies->values = t->has_base ? t->base_out : NULL;
-    replies->n = t->iface.n_outputs;
-    requests->time = replies->time = t->base_time;
-    requests->h = replies->h = t->base_h;
+void target_bases(const Target *t, HilBase requests[2]) {
+    for (int i = 0; i < 2; i++) {
+        requests[i].values = t->base[i].valid ? t->base[i].in : NULL;
+        requests[i].n = t->iface.n_inputs;
+        requests[i].time = t->base[i].time;
+        requests[i].h = t->base[i].h;
+        requests[i].seq = t->base[i].seq;
+        requests[i].older = i == 0 ? &requests[1] : NULL;
+    }
+}
+
+void target_reply_base(const Target *t, const HilFrame *req, HilBase *reply) {
+    memset(reply, 0, sizeof *reply);
+    for (int i = 0; i < 2 && req->base; i++)
+        if (t->base[i].valid && (uint8_t)t->base[i].seq == req->base_id) {
+            reply->values = t->base[i].out;
+            reply->n = t->iface.n_outputs;
+            reply->seq = t->base[i].seq;
+            return;
+        }
 }

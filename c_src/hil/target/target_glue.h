@@ -23,9 +23,13 @@ typedef struct {
     double safe[HIL_IFACE_MAX]; /* per output, from the last CONFIG */
     int initialized;
     int version; /* of the session: 1, or 2 (compact frames) */
-    /* version 2: the base, the last exchange of inputs and outputs (PROTOCOL.md) */
-    int has_base;
-    double base_in[HIL_IFACE_MAX], base_out[HIL_IFACE_MAX], base_time, base_h;
+    /* version 2: the bases, the last two exchanges of inputs and outputs (PROTOCOL.md);
+     * [0] the newer. A proxy whose last reply was lost still names the older. */
+    struct {
+        int valid;
+        uint32_t seq;
+        double in[HIL_IFACE_MAX], out[HIL_IFACE_MAX], time, h;
+    } base[2];
     /* version 2: a step made ahead (OUTPUTS with AHEAD), undone unless the next
      * request keeps it */
     int ahead;
@@ -48,7 +52,9 @@ void target_step(Target *t, const HilFrame *req, HilFrame *rep);
  * target_commit makes this exchange the base. */
 void target_handle(Target *t, const HilFrame *req, HilFrame *rep);
 void target_commit(Target *t, const HilFrame *req, const HilFrame *rep);
-/* What the link's version 2 frames refer to: received requests, sent replies. */
-void target_bases(const Target *t, HilBase *requests, HilBase *replies);
+/* What the link's version 2 frames refer to: requests name one of the bases
+ * (requests[0], [1], chained); the reply to req refers to the base req named. */
+void target_bases(const Target *t, HilBase requests[2]);
+void target_reply_base(const Target *t, const HilFrame *req, HilBase *reply);
 
 #endif
