@@ -16,12 +16,19 @@ a results.csv):
 import html
 
 from bokeh.layouts import column, row
-from bokeh.models import ColumnDataSource, DataRange1d, Div, Range1d
+import time
+
+from bokeh.models import ColumnDataSource, CustomJS, DataRange1d, Div, Range1d
 from bokeh.palettes import Category10_10
 from bokeh.plotting import figure
 
-UPDATE_MS = 50  # 20 updates a second (the plots and the state line)
-TABLE_EVERY = 4  # the tables at every 4th: 5 a second, as fast as anyone reads numbers
+UPDATE_MS = 50  # at most 20 updates a second (the plots and the state line) ...
+ACK_TIMEOUT_S = 5.0  # ... each once the browser has drawn the one before (or after this long)
+TABLE_S = 0.2  # the tables 5 times a second, as fast as anyone reads numbers
+# The browser's answer to update n, sent after the frame that shows it: the server sends no
+# update while the last one is not drawn, so a slow browser never queues stale updates (it
+# gets fewer, each with every row since the last).
+ACK_JS = "const n = cb_obj.tags; requestAnimationFrame(() => setTimeout(() => { ack.tags = n; }, 0));"
 ZOOM_SETTLE_MS = 150
 TOOLS = "xpan,xwheel_zoom,box_zoom,reset,save"  # time zooms, each y axis fits the span shown
 
@@ -61,6 +68,8 @@ def _figures(meta, x_range, sources):
             f.legend.label_text_font_size = "8pt"
             f.legend.click_policy = "hide"
             figs.append(f)
+    for f in figs[:-1]:  # one time axis, under the last figure: the others share its range (and each
+        f.xaxis.visible = False  # axis's labels are measured again at every redraw)
     return figs
 
 
@@ -103,6 +112,17 @@ def status_html(text):
     return f'<div id="status" style="font:13px sans-serif">{html.escape(text)}</div>'
 
 
+# the page's roots side by side: the figures, and the table of values on their right
+PAGE = """{% block contents %}
+<div style="display:flex;flex-direction:column;width:100%">
+{{ embed(roots.title) }}{{ embed(roots.status) }}{{ embed(roots.realtime) }}
+<div style="display:flex;align-items:flex-start;width:100%"><div style="flex:1;min-width:0">
+{{ embed(roots.plots) }}</div><div>{{ embed(roots.values) }}</div></div>
+<div style="display:none">{% for r in roots if r.name in ("tick", "ack") %}{{ embed(r) }}{% endfor %}</div>
+</div>
+{% endblock %}"""
+
+
 def build(doc, provider, live):
     meta = provider.meta
     groups = _group_columns(meta)
@@ -114,34 +134,47 @@ def build(doc, provider, live):
         x_range = Range1d(*meta["span"])
     figs = _figures(meta, x_range, sources)
     state = provider.status()
-    # fixed sizes: new text then never makes Bokeh lay the page out again
+    # each text its own root (PAGE): new text lays out only its own Div, never the figures again
     status = Div(text=status_html(state["text"]), sizing_mode="stretch_width", height=22, name="status")
     realtime = Div(text=realtime_html(state["realtime"]), sizing_mode="stretch_width",
                    height=40 if state["realtime"] is not None else 0)
     values = Div(text=values_html(meta, state["latest"]), width=360, height=20 + 16 * len(meta["names"]))
     title = Div(text=f'<h2 style="margin:4px 0;font-family:sans-serif">{html.escape(meta["title"])}</h2>')
     doc.title = meta["title"]
-    doc.add_root(column(title, status, realtime, row(column(*figs, sizing_mode="stretch_width"), values,
-                                                     sizing_mode="stretch_width"), sizing_mode="stretch_width"))
+    doc.template = PAGE
+    for name, model in (("title", title), ("status", status), ("realtime", realtime), ("values", values),
+                        ("plots", column(*figs, sizing_mode="stretch_width"))):
+        model.name = name
+        doc.add_root(model)
 
     if live:
         rollover = meta["window"]
-
-        count = [0]
+        tick, ack = Div(visible=False, name="tick"), Div(visible=False, name="ack")
+        doc.add_root(tick)
+        doc.add_root(ack)
+        tick.js_on_change("tags", CustomJS(args=dict(ack=ack), code=ACK_JS))
+        sent = {"n": 0, "acked": 0, "at": 0.0, "tables": 0.0, "ended": False}
+        ack.on_change("tags", lambda attr, old, new: sent.update(acked=new[0] if new else 0))
 
         def update():
+            now = time.monotonic()
+            if sent["ended"] or (sent["acked"] < sent["n"] and now - sent["at"] < ACK_TIMEOUT_S):
+                return
             rows = provider.poll()
             s = provider.status()
-            count[0] += 1
+            running = s["text"].startswith("running")
+            sent.update(n=sent["n"] + 1, at=now, ended=not running and rows is None)  # every row sent
             doc.hold("combine")  # one message to the browser per update
             try:
                 if rows is not None and len(rows):
                     for src, cols in zip(sources, groups):
                         src.stream({_key(j): rows[:, j] for j in cols}, rollover=rollover)
                 status.text = status_html(s["text"])
-                if count[0] % TABLE_EVERY == 0 or not s["text"].startswith("running"):
+                if now - sent["tables"] >= TABLE_S or not running:
+                    sent["tables"] = now
                     realtime.text = realtime_html(s["realtime"])
                     values.text = values_html(meta, s["latest"])
+                tick.tags = [sent["n"]]
             finally:
                 doc.unhold()
 
