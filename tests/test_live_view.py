@@ -74,10 +74,75 @@ def children(pid):
     return [int(p) for p in out]
 
 
+RECORDED = ["signals.theta_ref", "signals.theta_ref_raw", "signals.stiffness_ref", "signals.F_dist", "pid.u",
+            "pid.V1", "pid.V2", "pid.dV", "pid.P", "pid.I", "pid.D", "pid.N", "pid.active_index", "plant.theta",
+            "plant.stiffness"]
+
+
+def shown_time(page):
+    return number(re.search(r"t = ([\d.]+) s", page.inner_text("#status")).group(1))
+
+
+def check_running_page(page, url):
+    """The page of a running --realtime run: every recorded variable in its display unit, the
+    config's plot groups, values and time that move on, the real-time figures. -> first values."""
+    page.goto(url)
+    page.wait_for_selector("#latest tr[data-name='plant.theta']")
+    first = wait_for(page, lambda: (v := shown_values(page)) and v["plant.theta"][0] != "-" and v)
+    assert sorted(first) == sorted(RECORDED)
+    assert first["plant.theta"][1] == "deg" and first["signals.theta_ref"][1] == "deg"  # display units
+    assert first["plant.stiffness"][1] == "N.m/rad" and first["pid.V1"][1] == "V"
+    for name, (value, _) in first.items():
+        assert math.isfinite(number(value)), name
+    # the plot groups are the config's [[plot]] tables (paper_5_1_gaham.toml and the loop it includes)
+    plots = [n for n in model_names(page) if n.startswith("plot-")]
+    assert any(n.startswith("plot-Position tracking") for n in plots), plots
+    assert any(n.startswith("plot-Stiffness tracking") for n in plots), plots
+    t_first = shown_time(page)
+
+    # the values change, the time goes on, the plots grow as the run streams in
+    def moved():
+        v = shown_values(page)
+        return shown_time(page) > t_first + 1.0 and v["signals.theta_ref"] != first["signals.theta_ref"] and v
+    assert wait_for(page, moved), "the page did not change within 60 s"
+    assert len(source_columns(page, "source-0")["c0"]) > 10
+    rt = page.inner_text("#realtime")
+    assert re.search(r"lateness last [\d.]+ ms, p99 of the last \d+ steps [\d.]+ ms, max [\d.]+ ms", rt), rt
+    assert re.search(r"overruns \d+ of \d+ steps", rt) and "missed HIL replies" in rt
+    return first
+
+
+def interrupt_and_check_every_row(proc, out, server):
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    metrics = json.loads((out / "metrics.json").read_text())
+    with open(out / "results.csv") as f:
+        rows = list(csv.reader(f))[2:]
+    assert metrics["status"] == "interrupted" and len(rows) == metrics["steps"] + 1  # no row lost
+    assert not os.path.exists(f"/proc/{server}")  # the server ended with the run
+
+
+def test_the_page_of_a_running_realtime_run_shows_every_variable_changing(browser, tmp_path):
+    """make test's version: a paced run, stopped by Ctrl-C as soon as its page has shown
+    every variable moving; a 3 s plot window, so the page loads few points."""
+    out = tmp_path / "run"
+    proc, url = start(["run", PAPER, "--realtime", "--live", "0", "--stop", "600", "--no-progress", "--out", out],
+                      env={"VSA_LIVE_SHOWN_S": "3"})
+    try:
+        server = children(proc.pid)
+        assert len(server) == 1, "the live server is its own process"
+        check_running_page(browser.new_page(), url)
+        interrupt_and_check_every_row(proc, out, server[0])
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
 # about 130 s of wall time on an idle 2-core host (a paced run, the browser attached for 10 s
 # and more): too long for make test; run it with `pytest -m slow tests/test_live_view.py`
 @pytest.mark.slow
-def test_the_page_of_a_realtime_run_shows_every_variable_changing_and_a_closed_browser_loses_nothing(
+def test_the_page_of_a_realtime_run_keeps_memory_in_a_window_and_a_closed_browser_loses_nothing(
         browser, tmp_path):
     out = tmp_path / "run"
     # a 3 s plot window: it wraps several times during the test, so memory must stay flat
@@ -87,39 +152,11 @@ def test_the_page_of_a_realtime_run_shows_every_variable_changing_and_a_closed_b
         server = children(proc.pid)
         assert len(server) == 1, "the live server is its own process"
         page = browser.new_page()
-        page.goto(url)
-        page.wait_for_selector("#latest tr[data-name='plant.theta']")
-        recorded = ["signals.theta_ref", "signals.theta_ref_raw", "signals.stiffness_ref", "signals.F_dist", "pid.u",
-                    "pid.V1", "pid.V2", "pid.dV", "pid.P", "pid.I", "pid.D", "pid.N", "pid.active_index",
-                    "plant.theta", "plant.stiffness"]
-        first = wait_for(page, lambda: (v := shown_values(page)) and v["plant.theta"][0] != "-" and v)
-        assert sorted(first) == sorted(recorded)
-        assert first["plant.theta"][1] == "deg" and first["signals.theta_ref"][1] == "deg"  # display units
-        assert first["plant.stiffness"][1] == "N.m/rad" and first["pid.V1"][1] == "V"
-        for name, (value, _) in first.items():
-            assert math.isfinite(number(value)), name
-        # the plot groups are the config's [[plot]] tables (paper_5_1_gaham.toml and the loop it includes)
-        plots = [n for n in model_names(page) if n.startswith("plot-")]
-        assert any(n.startswith("plot-Position tracking") for n in plots), plots
-        assert any(n.startswith("plot-Stiffness tracking") for n in plots), plots
-        t_first = number(re.search(r"t = ([\d.]+) s", page.inner_text("#status")).group(1))
+        check_running_page(page, url)
         mem0 = (rss(proc.pid), rss(server[0]), time.monotonic())
-
-        # the values change, the time goes on, the plots grow as the run streams in
-        def moved():
-            v = shown_values(page)
-            t = number(re.search(r"t = ([\d.]+) s", page.inner_text("#status")).group(1))
-            return t > t_first + 1.0 and v["signals.theta_ref"] != first["signals.theta_ref"] and v
-        later = wait_for(page, moved)
-        assert later, "the page did not change within 60 s"
-        assert len(source_columns(page, "source-0")["c0"]) > 10
-        rt = page.inner_text("#realtime")
-        assert re.search(r"lateness last [\d.]+ ms, p99 of the last \d+ steps [\d.]+ ms, max [\d.]+ ms", rt), rt
-        assert re.search(r"overruns \d+ of \d+ steps", rt) and "missed HIL replies" in rt
-
         # memory: over >= 10 s with the browser attached (the 3 s window wrapped) neither process grows
         # beyond a window: the server holds a ring and its plots' rollover, the master its recording
-        page.wait_for_timeout(max(0, 10_000 - 1000 * (time.monotonic() - mem0[2])))
+        page.wait_for_timeout(10_000)
         rows_now = number(re.search(r"(\d+) rows recorded", page.inner_text("#status")).group(1))
         grow_master, grow_server = rss(proc.pid) - mem0[0], rss(server[0]) - mem0[1]
         recorded_bytes = 16 * 8 * rows_now  # the recorder's rows (16 columns of float64), kept by design
@@ -128,17 +165,10 @@ def test_the_page_of_a_realtime_run_shows_every_variable_changing_and_a_closed_b
 
         page.close()  # a closed browser: the run goes on, every row is still recorded
         time.sleep(2)
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
+        interrupt_and_check_every_row(proc, out, server[0])
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 130, err
-    metrics = json.loads((out / "metrics.json").read_text())
-    with open(out / "results.csv") as f:
-        rows = list(csv.reader(f))[2:]
-    assert metrics["status"] == "interrupted" and len(rows) == metrics["steps"] + 1  # no row lost
-    assert not os.path.exists(f"/proc/{server[0]}")  # the server ended with the run
 
 
 @pytest.fixture(scope="module")

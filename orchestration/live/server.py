@@ -36,10 +36,16 @@ def bind(port):
     return sockets, sockets[0].getsockname()[1]
 
 
-def serve_app(sockets, port, make_doc, io_loop=None):
+PLOTS = ("bokeh", "bokeh-widgets")  # the BokehJS bundles a page of figures and Divs needs
+TABLES = PLOTS + ("bokeh-tables",)  # ... and one with a DataTable
+
+
+def serve_app(sockets, port, make_doc, io_loop=None, bundles=PLOTS):
     """Serve the Bokeh document make_doc(doc) fills at http://127.0.0.1:port/
     on the current (or given) tornado IOLoop; returns the server (start the
-    loop to run it)."""
+    loop to run it). The page loads only the given BokehJS bundles: Bokeh's
+    server would send all five (3.9 MB, of which MathJax 1.8 MB), and parsing
+    them is most of a page's load in a browser with little CPU."""
     from bokeh.application import Application
     from bokeh.application.handlers.function import FunctionHandler
     from bokeh.server.server import BaseServer
@@ -51,8 +57,13 @@ def serve_app(sockets, port, make_doc, io_loop=None):
     logging.getLogger("tornado").setLevel(logging.ERROR)
     origins = [f"{host}:{port}" for host in ("localhost", ADDRESS)]
     # unused sessions (a closed tab) are dropped after 5 s instead of Bokeh's 15
-    tornado_app = BokehTornado({"/": Application(FunctionHandler(make_doc))}, extra_websocket_origins=origins,
-                               check_unused_sessions_milliseconds=2000, unused_session_lifetime_milliseconds=5000)
+
+    class Tornado(BokehTornado):
+        def resources(self, absolute_url=None):
+            return super().resources(absolute_url).clone(components=list(bundles))
+
+    tornado_app = Tornado({"/": Application(FunctionHandler(make_doc))}, extra_websocket_origins=origins,
+                          check_unused_sessions_milliseconds=2000, unused_session_lifetime_milliseconds=5000)
     http = HTTPServer(tornado_app)
     http.add_sockets(sockets)
     server = BaseServer(io_loop or IOLoop.current(), tornado_app, http)

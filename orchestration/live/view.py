@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import CosimError
 from .meta import decimate, make_meta
-from .server import bind, serve, serve_app
+from .server import TABLES, bind, serve, serve_app
 
 DEFAULT_PORT = 5006  # Bokeh's
 BUCKETS = 2000  # min/max slices per plot width: 4000 points, more than a screen has pixels
@@ -168,7 +168,7 @@ def main(argv=None):
     if kind == "run":
         serve(sockets, port, lambda: what, False)
     else:
-        serve_app(sockets, port, what)
+        serve_app(sockets, port, what, bundles=TABLES)
     print(f"viewing {args.folder} at http://127.0.0.1:{port}/ (Ctrl-C to stop)", flush=True)
     try:
         IOLoop.current().start()
