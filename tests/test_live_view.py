@@ -230,12 +230,36 @@ def test_view_decimates_a_long_run_for_display(tmp_path):
     with open(folder / "results.csv", "w") as f:
         f.write("time,plant.theta\ns,rad\n")
         np.savetxt(f, np.column_stack([t, np.sin(t)]), fmt="%.17g", delimiter=",")
-    data = FileData(folder)
+    data = FileData(folder, wait=True)
     shown = data.window(None, None, [0, 1])
     assert 2000 <= len(shown[0]) <= 4002
     assert shown[1].max() == np.sin(t).max() and shown[1].min() == np.sin(t).min()  # peaks are kept
     span = data.window(100.0, 110.0, [0, 1])
     assert np.array_equal(span[0][1:-1], t[(t >= 100.0) & (t <= 110.0)][: len(span[0]) - 2])
+
+
+def test_view_maps_its_binary_copy_of_results_csv_and_drops_it_when_the_file_changes(tmp_path):
+    from orchestration.live.view import CACHE, FileData, cached_columns
+
+    folder = tmp_path / "run"
+    folder.mkdir()
+
+    def write(y):
+        with open(folder / "results.csv", "w") as f:
+            f.write("time,plant.theta,note\ns,rad,\n")
+            f.writelines(f"{i * 0.012:.17g},{v:.17g},x\n" for i, v in enumerate(y))
+
+    first = np.sin(np.arange(3000) * 0.01)
+    write(first)
+    FileData(folder, wait=True)
+    assert (folder / CACHE).is_file()
+    cached = cached_columns(folder / "results.csv", ["time", "plant.theta"])
+    assert cached is not None and np.array_equal(cached["plant.theta"], first)
+    again = FileData(folder, wait=True)
+    assert np.array_equal(again.columns[1], first) and again.meta["names"] == ["plant.theta"]  # text column out
+    changed = first[::-1].copy()
+    write(changed)  # a new results.csv in the same folder: the copy of the old one is not used
+    assert np.array_equal(FileData(folder, wait=True).columns[1], changed)
 
 
 def test_view_of_a_sweep_folder_shows_its_table_and_plots(browser, tmp_path):

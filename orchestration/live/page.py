@@ -11,6 +11,8 @@ a results.csv):
                         [x0, x1] (None: all), decimated for display; column 0 is time
     provider.poll()     live only: new rows (n x 1+names, display units) or None
     provider.status()   {"text": ..., "latest": row or None, "realtime": {...} or None}
+    provider.when_ready(fn)  view only: fn() once the rows are read (they may come
+                        after the page, which then fills itself)
 """
 
 import html
@@ -198,3 +200,24 @@ def build(doc, provider, live):
 
         x_range.on_change("start", changed)
         x_range.on_change("end", changed)
+
+        def fill():  # the rows, once read (the provider reads them while the browser loads the page)
+            s = provider.status()
+            shown[0] = span = meta["span"]
+            x_range.update(start=span[0], end=span[1])
+            for src, cols in zip(sources, groups):
+                src.data = {_key(j): v for j, v in provider.window(None, None, cols).items()}
+            status.text = status_html(s["text"])
+            realtime.text = realtime_html(s["realtime"])
+            values.text = values_html(meta, s["latest"])
+
+        ready = [False]
+
+        def when_ready():
+            if ready[0]:
+                return
+            ready[0] = True
+            doc.add_next_tick_callback(fill)
+
+        if hasattr(provider, "when_ready"):
+            provider.when_ready(when_ready)

@@ -11,6 +11,7 @@ import base64
 import html
 import json
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -22,27 +23,83 @@ from .server import TABLES, bind, serve, serve_app
 DEFAULT_PORT = 5006  # Bokeh's
 BUCKETS = 2000  # min/max slices per plot width: 4000 points, more than a screen has pixels
 MAX_TABLE_ROWS = 10000
+SNIFF_BYTES = 65536  # the first rows, for the numeric columns' names before the whole file is read
+CACHE, CACHE_KEY = ".results.view.npy", ".results.view.json"  # the binary copy of results.csv (cached_columns)
 
 
-def read_results(path):
-    """results.csv -> (names, units, {name: float64 array}) of its numeric
-    columns (time first), with pyarrow's multithreaded reader."""
-    import pyarrow as pa
-    import pyarrow.csv as pcsv
-
+def _header(path):
+    """results.csv's names and units (its first two lines)."""
     with open(path, encoding="utf-8") as f:
         names = f.readline().rstrip("\r\n").split(",")
         units = f.readline().rstrip("\r\n").split(",")
     if not names or names[0] != "time":
         raise CosimError(str(path), "is not a cosim results.csv: its first line does not start with 'time'",
                          "give the folder a run wrote")
+    return names, units
+
+
+def _is_number(col):
+    import pyarrow as pa
+
+    return pa.types.is_floating(col.type) or pa.types.is_integer(col.type) or pa.types.is_boolean(col.type)
+
+
+def numeric_names(path, names):
+    """The numeric columns, from the types pyarrow gives the first rows (64 KB)."""
+    import pyarrow.csv as pcsv
+
+    with open(path, "rb") as f:
+        head = f.read(SNIFF_BYTES)
+    if len(head) == SNIFF_BYTES:
+        head = head[:head.rfind(b"\n") + 1]
+    table = pcsv.read_csv(pa_buffer(head), read_options=pcsv.ReadOptions(skip_rows_after_names=1))
+    return [n for n in names if _is_number(table.column(n))]
+
+
+def pa_buffer(data):
+    import pyarrow as pa
+
+    return pa.BufferReader(data)
+
+
+def read_results(path):
+    """results.csv -> (names, units, {name: float64 array}) of its numeric
+    columns (time first), with pyarrow's multithreaded reader."""
+    import pyarrow.csv as pcsv
+
+    names, units = _header(path)
     table = pcsv.read_csv(path, read_options=pcsv.ReadOptions(skip_rows_after_names=1))
     cols = {}
     for name, unit in zip(names, units):
         col = table.column(name)
-        if pa.types.is_floating(col.type) or pa.types.is_integer(col.type) or pa.types.is_boolean(col.type):
+        if _is_number(col):
             cols[name] = (col.to_numpy(zero_copy_only=False).astype(np.float64, copy=False), unit)
     return [n for n in cols if n != "time"], {n: u for n, (_, u) in cols.items()}, {n: v for n, (v, _) in cols.items()}
+
+
+def cached_columns(path, names):
+    """{name: array} of results.csv from the binary copy `cosim view` keeps
+    beside it (CACHE), if that copy is of this very file; else None."""
+    folder, stat = path.parent, path.stat()
+    try:
+        key = json.loads((folder / CACHE_KEY).read_text(encoding="utf-8"))
+        if key != {"size": stat.st_size, "mtime_ns": stat.st_mtime_ns, "names": names}:
+            return None
+        data = np.load(folder / CACHE, mmap_mode="r")
+    except (OSError, ValueError):
+        return None
+    return dict(zip(names, data)) if data.shape[0] == len(names) else None
+
+
+def write_cache(path, stat, names, cols):
+    """The columns as one .npy beside results.csv (a read-only folder: none)."""
+    folder = path.parent
+    try:
+        np.save(folder / CACHE, np.stack([cols[n] for n in names]))
+        (folder / CACHE_KEY).write_text(json.dumps({"size": stat.st_size, "mtime_ns": stat.st_mtime_ns,
+                                                    "names": names}), encoding="utf-8")
+    except OSError:
+        pass
 
 
 def _run_config(folder, metrics):
@@ -62,20 +119,69 @@ def _run_config(folder, metrics):
 
 
 class FileData:
-    """A finished run's page data: every row in memory, shown decimated."""
+    """A finished run's page data: every row in memory, shown decimated. The
+    rows are read in a thread, while the browser loads the page (which then
+    gets them, when_ready); a second view of the same results.csv maps the
+    binary copy the first one wrote (CACHE) instead of parsing the text again."""
 
-    def __init__(self, folder):
+    def __init__(self, folder, wait=False):
         folder = Path(folder)
-        names, units, cols = read_results(folder / "results.csv")
+        self.path = folder / "results.csv"
+        all_names, all_units = _header(self.path)
+        numeric = numeric_names(self.path, all_names)
+        unit = dict(zip(all_names, all_units))
+        names = [n for n in numeric if n != "time"]
         try:
             self.metrics = json.loads((folder / "metrics.json").read_text(encoding="utf-8"))
         except (OSError, ValueError):
             self.metrics = {}
         displays, plots, self.note = _run_config(folder, self.metrics)
-        self.meta = make_meta(f"{folder.name} (finished run)", names, [units[n] for n in names], displays, plots)
-        t = cols["time"]
-        self.columns = [t] + [cols[n] * a + b for n, a, b in zip(names, self.meta["a"], self.meta["b"])]
-        self.meta["span"] = (float(t[0]), float(t[-1])) if len(t) > 1 else (0.0, 1.0)
+        self.meta = make_meta(f"{folder.name} (finished run)", names, [unit[n] for n in names], displays, plots)
+        self.meta["span"] = (0.0, 1.0)
+        self.columns = [np.empty(0) for _ in range(len(names) + 1)]
+        self.error, self._ready, self._waiters, self._lock = None, False, [], threading.Lock()
+        self._thread = threading.Thread(target=self._read, args=(["time"] + names,), daemon=True)
+        self._thread.start()
+        if wait:
+            self.wait()
+
+    def _read(self, names):
+        try:
+            cols = cached_columns(self.path, names)
+            if cols is None:
+                stat = self.path.stat()
+                _, _, got = read_results(self.path)
+                n = len(got["time"])
+                cols = {name: got.get(name, np.full(n, np.nan)) for name in names}  # a column gone text: a gap
+                write = True
+            else:
+                write = False
+            t = np.asarray(cols["time"])
+            self.columns = [t] + [np.asarray(cols[n]) * a + b for n, a, b in zip(names[1:], self.meta["a"],
+                                                                                   self.meta["b"])]
+            self.meta["span"] = (float(t[0]), float(t[-1])) if len(t) > 1 else (0.0, 1.0)
+        except Exception as e:  # shown on the page and by wait()
+            self.error, write = e, False
+        with self._lock:
+            self._ready = True
+            waiters, self._waiters = self._waiters, []
+        for fn in waiters:
+            fn()
+        if write:  # after the page has its rows
+            write_cache(self.path, stat, names, cols)
+
+    def when_ready(self, fn):
+        """fn() once the rows are read (now, if they are)."""
+        with self._lock:
+            if not self._ready:
+                self._waiters.append(fn)
+                return
+        fn()
+
+    def wait(self):
+        self._thread.join()
+        if self.error is not None:
+            raise self.error
 
     def window(self, x0, x1, cols):
         t = self.columns[0]
@@ -87,7 +193,11 @@ class FileData:
     def status(self):
         m, n = self.metrics, len(self.columns[0])
         latest = np.array([c[-1] for c in self.columns]) if n else None
-        text = (f"{m.get('status', 'finished')}: {n:,} rows to t = {self.meta['span'][1]:.6g} s"
+        if not self._ready or self.error is not None:
+            text = f"reading {self.path.name} ..." if self.error is None else f"{self.path} : {self.error}"
+        else:
+            text = f"{m.get('status', 'finished')}: {n:,} rows to t = {self.meta['span'][1]:.6g} s"
+        text = (text
                 + (f"; {m['message']}" if m.get("message") else "") + (f"; {self.note}" if self.note else ""))
         rt = m.get("realtime")
         info = None

@@ -4,10 +4,16 @@ solid, time in s, angles in degrees (each variable's display unit).
 Default figures are chosen by variable name; [[plot]] tables in the config
 replace them."""
 
-import matplotlib
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+def _pyplot():
+    """matplotlib's pyplot, imported on the first figure: `cosim view` needs
+    figure_groups only, and pyplot's import is most of its start."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
 
 # (file, title, y label, variable names in drawing order, subplots?)
 PAPER_FIGURES = [
@@ -44,6 +50,7 @@ def _line(ax, result, name):
 
 def _figure(path, title, names, result, ylabel, subplots):
     n = len(names) if subplots else 1
+    plt = _pyplot()
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.2 + 1.6 * n) if subplots else (8, 3.6), sharex=True,
                              squeeze=False)
     for i, name in enumerate(names):
