@@ -1,16 +1,20 @@
 """Live view benchmark (`make bench`; not collected by `make test`).
 
 1. Cost to the step loop: scenario 5.1 as `cosim run --realtime` at 12 ms
-   for STEPS steps, three times in turn and in one bench run: without the
-   live view; with `--live` and a headless Chromium on the page (the server
-   in its own process, as shipped); and with the same server in a thread of
-   the run's process (VSA_LIVE_IN_PROCESS=1, the design measured and not
-   taken). Goal: the shipped live view adds at most 0.2 ms to the p99
-   lateness (metrics.json). The page's update rate is counted in the
-   browser (changes of its status line, by a MutationObserver): goal >= 10 Hz.
+   for STEPS steps, PAIRS times without the live view and with `--live` and
+   a headless Chromium on the page (the server in its own process, as
+   shipped), interleaved (none, live, live, none, ...) so that a change of
+   the host's load falls on both; then once with the same server in a
+   thread of the run's process (VSA_LIVE_IN_PROCESS=1, the design measured
+   and not taken). Goal: the median over the pairs of the added p99
+   lateness (metrics.json) is at most 0.2 ms. The page's update rate is
+   counted in the browser: the updates whose frame it has drawn (the page's
+   `tick` model, which it acknowledges after drawing), per second: goal
+   >= 10 Hz.
 2. `cosim view` of a 1,000,000-row results.csv (a real run's rows repeated
-   to that length): from the command to the values shown in the browser.
-   Goal < 5 s.
+   to that length): from the command to the values shown in the browser,
+   the first time (the text parsed) and again (the binary copy the first
+   view kept). Goal < 5 s, the first time.
 3. A browser attached to a --realtime run for LONG_S (600 s): the RSS of the
    run's process and of the server, every 10 s. Goal: after the first 2
    minutes (the plots' 30 s window and the ring are full) neither grows by
@@ -31,15 +35,17 @@ from support.browser import chromium, close
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = ROOT / "orchestration" / "configs" / "paper_5_1_gaham.toml"
-STEPS = int(os.environ.get("VSA_BENCH_LIVE_STEPS", "2500"))  # 30 s per run
+STEPS = int(os.environ.get("VSA_BENCH_LIVE_STEPS", "5000"))  # 60 s per run: a loaded host's browser takes
+# 20 to 40 s to load the page, and the rate is counted while the run goes on
+PAIRS = int(os.environ.get("VSA_BENCH_LIVE_PAIRS", "3"))
 LONG_S = float(os.environ.get("VSA_BENCH_LIVE_LONG_S", "600"))
 ROWS = int(os.environ.get("VSA_BENCH_LIVE_ROWS", "1000000"))
 GOAL_ADDED_P99_MS, GOAL_HZ, GOAL_OPEN_S, GOAL_GROWTH_MB = 0.2, 10.0, 5.0, 10.0
 URL = re.compile(r"http://127\.0\.0\.1:(\d+)/")
 OUT = ROOT / "results" / "bench"
-# every new text of the status line (it changes at each update: t, rows) that reaches the page's model
-COUNT_JS = """() => { window.__updates = 0; const m = Bokeh.documents[0].get_model_by_name('status');
-  m.properties.text.change.connect(() => { window.__updates++; }); }"""
+# every update the page has drawn: it answers the server's tick after the frame that shows it
+COUNT_JS = """() => { window.__updates = 0; const m = Bokeh.documents[0].get_model_by_name('ack');
+  m.properties.tags.change.connect(() => { window.__updates++; }); }"""
 
 
 def cosim(args, env=None):
@@ -70,6 +76,8 @@ def realtime_run(tmp, label, browser, live=None):
         n0, t0 = page.evaluate("() => window.__updates"), time.monotonic()
         page.wait_for_timeout(5000)
         rate = (page.evaluate("() => window.__updates") - n0) / (time.monotonic() - t0)
+        if not page.inner_text("#status").startswith("running"):
+            rate = 0.0  # the page loaded too late: the run ended before (or while) its rate was counted
     proc.communicate(timeout=STEPS * 0.012 + 120)
     if live:
         page.close()
@@ -81,25 +89,38 @@ def realtime_run(tmp, label, browser, live=None):
 
 def test_live_view_cost_rate_open_time_and_memory(goal, tmp_path):
     pw, browser, profile = chromium()
-    report = {}
+    report = {"load_average": [os.getloadavg()[0]]}
     try:
-        runs = {"none": realtime_run(tmp_path, "none", browser),
-                "process": realtime_run(tmp_path, "process", browser, "process"),
-                "thread": realtime_run(tmp_path, "thread", browser, "thread")}
-        report["lateness"] = runs
-        for k, r in runs.items():
-            print(f"12 ms real time, {r['steps']} steps, live view {k}: lateness p99 {r['p99_ms']:.3f} ms, "
-                  f"max {r['max_ms']:.2f} ms, overruns {r['overruns']}"
-                  + (f", page updates {r['updates_hz']:.1f} Hz" if r["updates_hz"] is not None else ""))
-        added = runs["process"]["p99_ms"] - runs["none"]["p99_ms"]
-        goal("live view: added p99 lateness at 12 ms (server process)", added, GOAL_ADDED_P99_MS, "ms",
-             note=f"{runs['process']['p99_ms']:.3f} vs {runs['none']['p99_ms']:.3f} ms without; a server thread "
-                  f"in the run's process adds {runs['thread']['p99_ms'] - runs['none']['p99_ms']:.3f} ms")
-        goal("live view: page updates", runs["process"]["updates_hz"], GOAL_HZ, "Hz", higher_is_better=True)
+        pairs = []
+        for k in range(PAIRS):
+            order = ("none", "process") if k % 2 == 0 else ("process", "none")
+            got = {label: realtime_run(tmp_path, f"{label}{k}", browser, None if label == "none" else label)
+                   for label in order}
+            pairs.append(got)
+            report["load_average"].append(os.getloadavg()[0])
+        thread = realtime_run(tmp_path, "thread", browser, "thread")
+        report["lateness"] = {"pairs": pairs, "thread": thread}
+        for k, got in enumerate(pairs):
+            for label, r in got.items():
+                print(f"pair {k}, live view {label}: 12 ms real time, {r['steps']} steps: lateness p99 "
+                      f"{r['p99_ms']:.3f} ms, max {r['max_ms']:.2f} ms, overruns {r['overruns']}"
+                      + (f", page updates {r['updates_hz']:.1f} Hz" if r["updates_hz"] is not None else ""))
+        added = [g["process"]["p99_ms"] - g["none"]["p99_ms"] for g in pairs]
+        none_p99 = float(np.median([g["none"]["p99_ms"] for g in pairs]))
+        print(f"added p99 per pair: {', '.join(f'{a:+.3f}' for a in added)} ms; a server thread in the run's "
+              f"process: p99 {thread['p99_ms']:.3f} ms, overruns {thread['overruns']}")
+        goal("live view: added p99 lateness at 12 ms (server process), median of pairs", float(np.median(added)),
+             GOAL_ADDED_P99_MS, "ms", note=f"pairs {', '.join(f'{a:+.2f}' for a in added)} ms; without it p99 "
+             f"{none_p99:.2f} ms; a server thread adds {thread['p99_ms'] - none_p99:+.2f} ms; load average "
+             f"{min(report['load_average']):.1f} to {max(report['load_average']):.1f}")
+        rates = [g["process"]["updates_hz"] for g in pairs]
+        goal("live view: page updates drawn", float(np.median(rates)), GOAL_HZ, "Hz", higher_is_better=True,
+             note=f"runs {', '.join(f'{r:.1f}' for r in rates)} Hz")
 
         report["open"] = open_time(tmp_path, browser)
-        goal("cosim view: 1,000,000-row results.csv to values shown", report["open"]["shown_s"], GOAL_OPEN_S, "s",
-             note=f"reading the CSV {report['open']['read_s']:.2f} s")
+        o = report["open"]
+        goal("cosim view: 1,000,000-row results.csv to values shown", o["shown_s"], GOAL_OPEN_S, "s",
+             note=f"reading the CSV {o['read_s']:.2f} s; a second view (its binary copy) {o['again_s']:.2f} s")
 
         report["memory"] = long_attach(tmp_path, browser)
         m = report["memory"]
@@ -133,19 +154,25 @@ def open_time(tmp, browser):
     t = time.perf_counter()
     read_results(folder / "results.csv")
     read_s = time.perf_counter() - t
+    shown_s, again_s = (view_time(browser, folder) for _ in range(2))
+    print(f"cosim view of {ROWS:,} rows: values shown after {shown_s:.2f} s (reading the CSV {read_s:.2f} s), "
+          f"again (its binary copy) {again_s:.2f} s")
+    return {"rows": ROWS, "shown_s": shown_s, "read_s": read_s, "again_s": again_s}
+
+
+def view_time(browser, folder):
+    """From `cosim view` to the page showing the run's values (its status says how many rows)."""
     page = browser.new_page()
     t = time.perf_counter()
     proc = cosim(["view", folder, "--port", "0"])
     try:
         page.goto(url_of(proc))
-        page.wait_for_selector("#latest tr[data-name='plant.theta'] td.value")
-        shown_s = time.perf_counter() - t
+        page.wait_for_selector("#status:has-text('rows to t')")  # Playwright's CSS enters Bokeh's shadow DOM
+        return time.perf_counter() - t
     finally:
         proc.kill()
         proc.wait()
         page.close()
-    print(f"cosim view of {ROWS:,} rows: values shown after {shown_s:.2f} s (reading the CSV {read_s:.2f} s)")
-    return {"rows": ROWS, "shown_s": shown_s, "read_s": read_s}
 
 
 def rss_mb(pid):
