@@ -16,10 +16,9 @@ a results.csv):
 """
 
 import html
-
-from bokeh.layouts import column, row
 import time
 
+from bokeh.layouts import column
 from bokeh.models import ColumnDataSource, CustomJS, DataRange1d, Div, Range1d
 from bokeh.palettes import Category10_10
 from bokeh.plotting import figure
@@ -211,13 +210,5 @@ def build(doc, provider, live):
             realtime.text = realtime_html(s["realtime"])
             values.text = values_html(meta, s["latest"])
 
-        ready = [False]
-
-        def when_ready():
-            if ready[0]:
-                return
-            ready[0] = True
-            doc.add_next_tick_callback(fill)
-
         if hasattr(provider, "when_ready"):
-            provider.when_ready(when_ready)
+            provider.when_ready(lambda: doc.add_next_tick_callback(fill))

@@ -46,20 +46,15 @@ def _is_number(col):
 
 def numeric_names(path, names):
     """The numeric columns, from the types pyarrow gives the first rows (64 KB)."""
+    import pyarrow as pa
     import pyarrow.csv as pcsv
 
     with open(path, "rb") as f:
         head = f.read(SNIFF_BYTES)
     if len(head) == SNIFF_BYTES:
         head = head[:head.rfind(b"\n") + 1]
-    table = pcsv.read_csv(pa_buffer(head), read_options=pcsv.ReadOptions(skip_rows_after_names=1))
+    table = pcsv.read_csv(pa.BufferReader(head), read_options=pcsv.ReadOptions(skip_rows_after_names=1))
     return [n for n in names if _is_number(table.column(n))]
-
-
-def pa_buffer(data):
-    import pyarrow as pa
-
-    return pa.BufferReader(data)
 
 
 def read_results(path):
@@ -166,7 +161,10 @@ class FileData:
             self._ready = True
             waiters, self._waiters = self._waiters, []
         for fn in waiters:
-            fn()
+            try:
+                fn()
+            except Exception:  # noqa: BLE001 - a tab closed meanwhile: the others still get their rows
+                pass
         if write:  # after the page has its rows
             write_cache(self.path, stat, names, cols)
 

@@ -188,7 +188,9 @@ def long_attach(tmp, browser):
     page.goto(url_of(proc))
     server = int(subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()[0])
     t0, samples = time.monotonic(), []
-    while proc.poll() is None and time.monotonic() - t0 < LONG_S - 5:
+    # while it steps: not once the run writes its outputs (the PNG plots import matplotlib then)
+    while proc.poll() is None and time.monotonic() - t0 < LONG_S - 5 and \
+            page.inner_text("#status").startswith("running"):
         try:
             samples.append((time.monotonic() - t0, rss_mb(proc.pid), rss_mb(server)))
         except (OSError, StopIteration):
