@@ -1,6 +1,7 @@
 /* fmu_me.h - the Model Exchange half of the glue (fmu_me.c), version-independent:
- * fmi2_me.c and fmi3_me.c translate their API onto these calls. Compiled into the
- * FMUs whose model.toml has [model_exchange] (fmugen defines FMU_ME there). */
+ * the ends of fmi2_glue.c and fmi3_glue.c translate their API onto these calls.
+ * Compiled into the FMUs whose model.toml has [model_exchange] (fmugen defines
+ * FMU_ME there). */
 #ifndef FMU_ME_H
 #define FMU_ME_H
 

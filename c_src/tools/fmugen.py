@@ -25,7 +25,7 @@ from unit_catalog import BASE_ORDER, UNITS  # noqa: E402
 GLUE_SOURCES = {2: ["fmu_core.c", "fmu_access.c", "fmu_vartable.c", "fmi2_glue.c"],
                 3: ["fmu_core.c", "fmu_access.c", "fmu_vartable.c", "fmi3_glue.c"]}
 # the Model Exchange side of the glue, in the FMUs whose model.toml has [model_exchange]
-ME_GLUE_SOURCES = {2: ["fmu_me.c", "fmi2_me.c"], 3: ["fmu_me.c", "fmi3_me.c"]}
+ME_GLUE_SOURCES = {2: ["fmu_me.c"], 3: ["fmu_me.c"]}
 TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
 CAUSALITIES = ("parameter", "calculatedParameter", "input", "output", "local")
 VARIABILITIES = ("constant", "fixed", "tunable", "discrete", "continuous")
