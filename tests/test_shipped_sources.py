@@ -13,9 +13,12 @@ PLATFORM = {2: "linux64", 3: "x86_64-linux"}
 
 
 def listed_sources(d, version):
-    if version == 2:
+    if version == 2:  # each interface lists its sources; ME and CS share them
         md = ET.parse(Path(d) / "modelDescription.xml").getroot()
-        return [f.get("name") for f in md.iter("File")]
+        lists = {el.tag: [f.get("name") for f in el.iter("File")]
+                 for el in md if el.tag in ("CoSimulation", "ModelExchange")}
+        assert lists.get("ModelExchange", lists["CoSimulation"]) == lists["CoSimulation"]
+        return lists["CoSimulation"]
     bd = ET.parse(Path(d) / "sources" / "buildDescription.xml").getroot()
     return [f.get("name") for f in bd.iter("SourceFile")]
 
