@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from support.fmu_harness import DISCARD, ERROR, OK, Fmu, all_fmus, fmu_path
+from support.fmu_harness import DISCARD, ERROR, OK, Fmu, all_fmus, fmu_path, refused
 
 VERSIONS = [2, 3]
 
@@ -13,15 +13,6 @@ VERSIONS = [2, 3]
 @pytest.fixture(params=VERSIONS, ids=["fmi2", "fmi3"])
 def probe(request, open_fmu):
     return open_fmu(fmu_path("GlueProbe", request.param, test_model=True))
-
-
-def refused(f, status, *words):
-    assert status == ERROR, f"expected an error, got {status}; log: {f.messages()}"
-    assert f.log, "an error must come with a log message"
-    last = f.log[-1]
-    assert last[0] == ERROR
-    for w in words:
-        assert w in last[2], f"{w!r} not in {last[2]!r}"
 
 
 def test_do_step_before_initialization(probe):

@@ -6,7 +6,7 @@ import math
 import pytest
 
 from support.fmi_ctypes import RawFmu
-from support.fmu_harness import ERROR, OK, fmu_path
+from support.fmu_harness import ERROR, OK, fmu_path, refused
 
 FMI = [2, 3]
 NX = {"FlexibleJoint": 8, "AVSAPlant": 11}
@@ -33,15 +33,6 @@ def in_continuous_time(f):
     assert f.update_discrete_states()[0] == OK, f.log
     assert f.enter_continuous_time_mode() == OK, f.log
     return f
-
-
-def refused(f, status, *words):
-    assert status == ERROR, f"expected an error, got {status}; log: {f.log}"
-    assert f.log, "an error must come with a log message"
-    last = f.log[-1]
-    assert last[0] == ERROR
-    for w in words:
-        assert w in last[2], f"{w!r} not in {last[2]!r}"
 
 
 @pytest.mark.parametrize("fmi", FMI)

@@ -442,21 +442,20 @@ fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 
                                   nContinuousStates));
 }
 
-fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
+/* A count the modelDescription also states. */
+static fmi3Status state_count(fmi3Instance instance, const char *fn, size_t *out, size_t n) {
     GUARD();
-    if (!nEventIndicators) return null_out(instance, "fmi3GetNumberOfEventIndicators");
-    if (fmu_require(INST, "fmi3GetNumberOfEventIndicators", PH_ANY_ALIVE) != FMU_OK)
-        return fmi3Error;
-    *nEventIndicators = FMU_NZ;
+    if (!out) return null_out(instance, fn);
+    if (fmu_require(INST, fn, PH_ANY_ALIVE) != FMU_OK) return fmi3Error;
+    *out = n;
     return fmi3OK;
 }
 
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
+    return state_count(instance, "fmi3GetNumberOfEventIndicators", nEventIndicators, FMU_NZ);
+}
+
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates) {
-    GUARD();
-    if (!nContinuousStates) return null_out(instance, "fmi3GetNumberOfContinuousStates");
-    if (fmu_require(INST, "fmi3GetNumberOfContinuousStates", PH_ANY_ALIVE) != FMU_OK)
-        return fmi3Error;
-    *nContinuousStates = FMU_NX;
-    return fmi3OK;
+    return state_count(instance, "fmi3GetNumberOfContinuousStates", nContinuousStates, FMU_NX);
 }
 #endif

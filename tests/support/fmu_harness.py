@@ -19,6 +19,17 @@ OK, WARNING, DISCARD, ERROR, FATAL = (int(s) for s in list(FmiStatus)[:5])
 _EXTRACTED = {}
 
 
+def refused(f, status, *words):
+    """The call returned Error and its last log line is an error naming each of words
+    (f: an Fmu here or a RawFmu, both log (status, category, message))."""
+    assert status == ERROR, f"expected an error, got {status}; log: {[m for _, _, m in f.log]}"
+    assert f.log, "an error must come with a log message"
+    last = f.log[-1]
+    assert last[0] == ERROR
+    for w in words:
+        assert w in last[2], f"{w!r} not in {last[2]!r}"
+
+
 def fmu_path(name, version=2, test_model=False):
     base = TEST_FMU_DIR if test_model else FMU_DIR
     path = base / (f"{name}.fmu" if version == 2 else f"fmi3/{name}.fmu")
