@@ -302,7 +302,7 @@ def test_csv_rows_in_c_are_the_text_python_writes():
 def test_a_component_or_algorithm_the_c_loop_does_not_know_takes_the_python_loop(tmp_path, monkeypatch):
     """A Slave of another class (as a Model Exchange component's would be) or an
     algorithm with its own step(): the Python loop, with the reason."""
-    from orchestration.execution import algorithms, execution
+    from orchestration.execution import algorithms, me_slave
     from orchestration.execution.slave import Slave
 
     class OtherSlave(Slave):
@@ -314,10 +314,10 @@ def test_a_component_or_algorithm_the_c_loop_does_not_know_takes_the_python_loop
 
     monkeypatch.delenv("COSIM_LOOP", raising=False)
     cfg = _numeric(tmp_path, 2, "jacobi", 0)
-    monkeypatch.setattr(execution, "Slave", OtherSlave)
+    monkeypatch.setattr(me_slave, "Slave", OtherSlave)  # new_slave's CS class
     res = co.run(cfg, out=False)
     assert res.metrics["step_loop"] == "python: component 'f' is a OtherSlave, not a co-simulation FMU the C loop steps"
-    monkeypatch.setattr(execution, "Slave", Slave)
+    monkeypatch.setattr(me_slave, "Slave", Slave)
     monkeypatch.setitem(algorithms.ALGORITHMS, "jacobi", OtherJacobi)
     res = co.run(cfg, out=False)
     assert res.metrics["step_loop"] == "python: the algorithm OtherJacobi has a step the compiled loop does not know"

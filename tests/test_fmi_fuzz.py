@@ -62,7 +62,7 @@ def random_value(rng, v):
     if t in ("Integer", "Int32"):
         return rng.choice([int(v.start or 0), rng.randint(-5, 20), -(2**31), 2**31 - 1])
     if t == "Enumeration":
-        return rng.choice([int(v.start), 1, 2, 0, 99, -3])
+        return rng.choice([int(v.start or 1), 1, 2, 0, 99, -3])  # an output may have no start
     if t == "Boolean":
         return rng.choice([True, False])
     return rng.choice([v.start or "", "", "0 1; 2 3", "garbage", "x" * 2000, "1 2; 0 5"])

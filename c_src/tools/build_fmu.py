@@ -20,6 +20,7 @@ import shutil
 import subprocess
 import sys
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -210,7 +211,7 @@ def build(model_dir, out_dir, versions=(2, 3), werror=False, sanitize=False, bui
     gen_dir = build_dir / "gen"
     if fmugen.main([str(model_dir), "--out", str(gen_dir)]) != 0:
         raise BuildError(f"generating the interface of {model_dir} failed")
-    compiled = False
+    jobs = []
     for fmi in versions:
         files = collect_sources(model, gen_dir, fmi)
         have = {p.name for p, _ in current_binaries(model, build_dir, fmi, werror, sanitize)}
@@ -221,12 +222,20 @@ def build(model_dir, out_dir, versions=(2, 3), werror=False, sanitize=False, bui
                 continue
             binary = binary_path(build_dir, model, fmi, platform)
             binary.parent.mkdir(parents=True, exist_ok=True)
-            compile_binary(files, binary, werror, sanitize, platform, model)
-            if platform.name == platforms.HOST and not sanitize:
-                load_once(binary, fmi)
-            binary.with_name(binary.name + ".flags").write_text(
-                platform_flags(platform, werror, sanitize))
-            compiled = True
+            jobs.append((fmi, files, platform, binary))
+
+    def compile_job(job):
+        fmi, files, platform, binary = job
+        compile_binary(files, binary, werror, sanitize, platform, model)
+
+    # the compilers run at once, one per core (each job writes only its own binary)
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        list(pool.map(compile_job, jobs))
+    for fmi, _, platform, binary in jobs:
+        if platform.name == platforms.HOST and not sanitize:
+            load_once(binary, fmi)
+        binary.with_name(binary.name + ".flags").write_text(platform_flags(platform, werror, sanitize))
+    compiled = bool(jobs)
     packed = [b for fmi in versions for _, b in current_binaries(model, build_dir, fmi, werror, sanitize)]
     if (not compiled and up_to_date(model, targets, stamp, flags)
             and all(t.stat().st_mtime >= b.stat().st_mtime for t in targets for b in packed)):
