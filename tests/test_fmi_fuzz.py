@@ -135,7 +135,9 @@ def run_sequence(f, rng, seen):
             phase = ERR
         elif status == DISCARD:
             assert action == "do_step"
-            phase = FAILED
+            # FMI 2 enters stepFailed; an FMI 3 Discard leaves the FMU as it was before the call,
+            # still in Step Mode (it may step again from lastSuccessfulTime)
+            phase = FAILED if f.version == 2 else STEP
         elif action == "enter_init":
             phase, time = INIT, 0.0
         elif action == "exit_init":
