@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 
 from support.cli_call import call_captured
 
+import orchestration as co
 from orchestration.errors import CosimError
 from orchestration.sweep import main as sweep_main
 from orchestration.sweep.points import runs
@@ -244,3 +245,21 @@ def test_a_missing_config_named_by_the_sweep_file_names_its_line(tmp_path_factor
     with pytest.raises(CosimError) as err:
         prepare(None, sweep)
     assert err.value.text().startswith(f"{sweep}:2: the config {sweep.parent / 'deg'} is not a file")
+
+
+def test_a_config_named_after_a_user_without_a_home_is_reported_missing(tmp_path_factory):
+    """Found at 10,000 examples: config = "~0" made pathlib raise RuntimeError (no home
+    directory for a user "0") instead of naming the sweep file's line."""
+    body = '# a sweep\nconfig = "~0"\n[grid]\n"f.T" = [0.2]\n'
+    config, sweep = _files(tmp_path_factory, body.encode())
+    with pytest.raises(CosimError) as err:
+        prepare(None, sweep)
+    assert err.value.text().startswith(f"{sweep}:2: the config {sweep.parent / '~0'} is not a file")
+
+
+def test_an_fmu_under_a_user_without_a_home_is_reported_missing(tmp_path):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('[simulation]\nstep = 0.012\nstop = 0.12\n[components.a]\nfmu = "~0/x.fmu"\n')
+    with pytest.raises(CosimError) as err:
+        co.check(cfg)
+    assert err.value.text().startswith(f"{cfg}:5: FMU file not found: {tmp_path / '~0' / 'x.fmu'}")

@@ -17,11 +17,21 @@ CONFIGS_DIR = Path(__file__).resolve().parents[1] / "configs"
 
 
 def project_path(path):
-    """A config path as a Path, "@configs/..." resolved to the shipped configs."""
+    """A config path as a Path, "@configs/..." resolved to the shipped configs, "~" and
+    "~user" to home directories."""
     text = str(path)
     if text.startswith(CONFIGS_PREFIX):
         return CONFIGS_DIR / text[len(CONFIGS_PREFIX):]
-    return Path(path)
+    return expand_home(Path(path))
+
+
+def expand_home(p):
+    """p with a leading "~" or "~user" expanded; a user without a home (pathlib raises) leaves
+    it as written, so the file is then reported missing under the name the user wrote."""
+    try:
+        return p.expanduser()
+    except RuntimeError:
+        return p
 
 
 @dataclass(frozen=True)
@@ -84,7 +94,7 @@ def _read_one(path):
 
 
 def _absolute(text, base_dir):
-    p = Path(text).expanduser()
+    p = expand_home(Path(text))
     return str(p if p.is_absolute() else (base_dir / p))
 
 

@@ -249,7 +249,7 @@ def load_spec(path):
     if "config" in data:
         if not isinstance(data["config"], str):
             raise _err(spec.loc("config"), "'config' must be a file name", 'write config = "my.toml"')
-        c = project_path(data["config"]).expanduser()  # "@configs/NAME.toml": a shipped config
+        c = project_path(data["config"])  # "@configs/NAME.toml": a shipped config
         spec.config = c if c.is_absolute() else path.resolve().parent / c
     for p, v in _flatten(data.get("set", {}), ("set",), _is_value_leaf):
         target, loc = _target(spec, p, ("set",))
