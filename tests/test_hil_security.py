@@ -30,10 +30,11 @@ def key_file(tmp_path, key=KEY, mode=0o600, name="link.key"):
     return path
 
 
-def seal(raw, key=KEY):
-    """A v1 frame with the MAC flag, its CRC redone, and the tag appended."""
+def seal(raw, key=KEY, flags_at=5):
+    """A frame (v1; v2 with flags_at=1) with the MAC flag, its CRC redone, and
+    the tag appended."""
     body = bytearray(raw[:-4])
-    body[5] |= FLAG_MAC
+    body[flags_at] |= FLAG_MAC
     import zlib
     body += struct.pack("<I", zlib.crc32(bytes(body)))
     return bytes(body) + hashlib.blake2s(bytes(body), key=key, digest_size=16).digest()
@@ -163,6 +164,18 @@ class ForgingRelay(threading.Thread):
                 self.back.send(data)
             if self.back in ready:
                 data = self.back.recv(65536)
+                if data[0] & 0xF0 == 0xC0:  # version 2 (PROTOCOL.md): alter it as bytes
+                    if data[0] == 0xC7 and data[1] & 0x04:  # a REPLY with outputs
+                        body = bytearray(data[:-16 - 4])
+                        body[1] &= ~FLAG_MAC
+                        body[-1] ^= 0x01  # a bit of the last value
+                        fake = bytes(body) + struct.pack("<I", zlib.crc32(body))
+                        if self.forged % 2:
+                            fake = seal(fake, key=bytes(32), flags_at=1)
+                        self.front.sendto(fake, self.proxy_addr)
+                        self.forged += 1
+                    self.front.sendto(data, self.proxy_addr)
+                    continue
                 f = unseal(data)
                 if f["type"] == 7 and f["values"]:
                     values = tuple(v + 1.0 for v in f["values"])

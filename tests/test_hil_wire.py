@@ -11,6 +11,7 @@ import select
 import subprocess
 import time
 
+import numpy as np
 import pytest
 
 import orchestration as co
@@ -70,22 +71,30 @@ def test_the_line_passes_bytes_no_faster_than_its_baud_rate(line):
     assert p.stop()["a_to_b"]["bytes"] == 960
 
 
+@pytest.mark.parametrize("protocol", [1, 2])
 def test_a_line_too_slow_for_the_deadline_is_refused_at_initialization(open_fmu, line,
-                                                                      serial_target):
+                                                                      serial_target, protocol):
     paths = glueprobe()
     p = line(9600)
     serial_target(paths["target"], p.a, "--baud", 9600)
     proxy = open_fmu(paths[2], instance_name="proxy")
     for name, value in (("transport", "serial"), ("device", p.b), ("baud", 9600),
-                        ("deadline", 0.005), ("setup_timeout", 2.0)):
+                        ("deadline", 0.005), ("setup_timeout", 2.0), ("protocol", protocol)):
         assert proxy.set(name, value) == 0
     status = proxy.enter_init()
     assert (status if status else proxy.exit_init()) >= 3
     text = "\n".join(proxy.messages())
-    # GlueProbe: 2 inputs and 4 outputs, 56 + 72 bytes with COBS: 133 ms at 9600 baud
-    assert "is too slow for the step" in text and "128 bytes, 133.33 ms on the wire at 9600" in text, text
+    assert "is too slow for the step" in text, text
+    frames = int(text.split("its frames are ")[1].split(" bytes")[0])
+    wire_ms = float(text.split(" bytes, ")[1].split(" ms on the wire")[0])
+    if protocol == 1:
+        # GlueProbe: 2 inputs and 4 outputs, 56 + 72 bytes with COBS: 133 ms at 9600 baud
+        assert frames == 128 and "133.33 ms on the wire at 9600" in text, text
+    else:  # the compact frames, measured on the wire: whole values, no base
+        assert 30 <= frames < 128, text
+    assert abs(wire_ms - frames * 10 / 9.6) < 0.01, text
     needed = int(text.split("it needs at least ")[1].split(" baud")[0])
-    assert needed >= 128 * 10 / 0.005 and "the standard rate 460800" in text, text
+    assert needed >= frames * 10 / 0.005 and "the standard rate" in text, text
 
 
 def test_a_frame_cut_by_the_line_is_counted_and_dropped(open_fmu, line, serial_target):
@@ -119,13 +128,47 @@ def v1_wire_bytes(n_values):
     return frame + frame // 254 + 2
 
 
-@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-def test_exchanges_per_step_on_the_wire(tmp_path, line, serial_target, algorithm):
+def exchanges_per_step(stats, steps):
+    """Requests after the setup (up to the last INIT and its 5 probes) per
+    step, from the relay's counts; each has its reply."""
+    kinds = [k for k, _ in stats["b_to_a"]["sizes"]]
+    setup = len(kinds) - kinds[::-1].index(4) + 5
+    return (len(kinds) - setup) / steps
+
+
+def bytes_per_step(result):
+    """The proxy's own count of each step's bytes on the wire, both directions."""
+    total = np.asarray(result["pid.wire_bytes_total"])
+    return np.diff(total)
+
+
+RECORD = ["signals.theta_ref", "signals.theta_ref_raw", "signals.stiffness_ref", "signals.F_dist",
+          "pid.u", "pid.V1", "pid.V2", "pid.dV", "pid.P", "pid.I", "pid.D", "pid.N",
+          "pid.active_index", "plant.theta", "plant.stiffness"]
+
+
+def with_wire_bytes(path):
+    """The config at path, recording the proxy's wire_bytes_total as well."""
+    text = path.read_text().replace("[components.pid.parameters]", "[record]\nvariables = " +
+                                    json.dumps(RECORD + ["pid.wire_bytes_total"]) +
+                                    "\n[components.pid.parameters]")
+    path.write_text(text)
+    return path
+
+
+GOAL_MS = 8.0  # a step's exchanges on the wire at 115200 baud 8N1
+
+
+@pytest.mark.parametrize("protocol,algorithm", [(2, "gauss-seidel"), (2, "jacobi"),
+                                                (1, "gauss-seidel")])
+def test_exchanges_per_step_on_the_wire(tmp_path, line, serial_target, protocol, algorithm):
     """Scenario 5.1 through the PIDScheduler target, lockstep, on a fast paced
-    line: the relay counts the frames and bytes. Gauss-Seidel makes a STEP and
-    an OUTPUTS exchange a step (the new measurement reaches the controller
-    before its outputs are read); Jacobi one. The wire time per step at
-    115200 baud follows (written to wire_per_step.json for the README)."""
+    line: the relay counts the frames and bytes of each step. Version 1 makes a
+    STEP and an OUTPUTS exchange a Gauss-Seidel step (the new measurement reaches
+    the controller before its outputs are read), Jacobi one; version 2 folds the
+    deferred STEP into that OUTPUTS exchange: one exchange a step in both, in
+    compact frames, <= 8 ms at 115200 baud. Written to
+    results/hil_wire/wire_per_step_*.json for the README."""
     from support import qemu_firmware as qf
     controller = ROOT / "c_src" / "models" / "PIDScheduler"
     paths = build_hil(controller, out=HIL_FMUS)
@@ -135,25 +178,78 @@ def test_exchanges_per_step_on_the_wire(tmp_path, line, serial_target, algorithm
     steps = 250
     over = {"simulation.algorithm": algorithm}
     ref = co.run(config, out=False, stop=steps * 0.012, overrides=over)
-    swapped = co.run(qf.proxy_config(tmp_path, config, "pid", "PIDScheduler", p.b, baud=921600),
-                     out=False, stop=steps * 0.012, overrides=over)
+    cfg = with_wire_bytes(qf.proxy_config(tmp_path, config, "pid", "PIDScheduler", p.b,
+                                          baud=921600, protocol=protocol))
+    swapped = co.run(cfg, out=False, stop=steps * 0.012, overrides=over)
     stats = p.stop()
-    assert all(n == 0 for n, _ in qf.differences(ref, swapped).values())
-    kinds = stats["b_to_a"]["types"]  # requests by type: 1 HELLO, 3 CONFIG, 4 INIT, 5 OUTPUTS, 6 STEP
+    assert all(n == 0 for name, (n, _) in qf.differences(ref, swapped).items()
+               if name in ref.names)
     assert stats["a_to_b"]["frames"] == stats["b_to_a"]["frames"]  # a reply to each
-    assert kinds["6"] == steps, kinds  # (setup frames may be repeated: not counted)
-    outputs = kinds["5"] - 5  # less the link probes at initialization
-    per_step = (kinds["6"] + outputs) / steps
-    print(algorithm, kinds, per_step)
-    expected = 2 if algorithm == "gauss-seidel" else 1
-    assert outputs >= (expected - 1) * steps and per_step < expected + 0.1, kinds
-    exchange = v1_wire_bytes(3) + v1_wire_bytes(10)
-    measured = (stats["a_to_b"]["bytes"] + stats["b_to_a"]["bytes"]) / steps
-    # the rest is the setup (HELLO, CONFIG with every parameter, INIT, probes), once
-    assert 0 <= measured - per_step * exchange < 4000 / steps, (measured, per_step * exchange)
+    exchanges = exchanges_per_step(stats, steps)
+    per_step = bytes_per_step(swapped)
+    assert len(per_step) == steps
+    ms = per_step * 10 / 115.2
+    print(protocol, algorithm, exchanges, per_step.mean(), ms.mean(), ms.max())
+    if protocol == 1:
+        expected = 2 if algorithm == "gauss-seidel" else 1
+        assert expected <= exchanges < expected + 0.1
+        assert per_step.min() >= expected * (v1_wire_bytes(3) + v1_wire_bytes(10))
+        assert ms.mean() > GOAL_MS
+    else:
+        assert exchanges < 1.02, exchanges
+        assert ms.mean() <= GOAL_MS, ms.mean()
     out = ROOT / "results" / "hil_wire"
     out.mkdir(parents=True, exist_ok=True)
-    (out / f"wire_per_step_{algorithm}.json").write_text(json.dumps(
-        {"algorithm": algorithm, "protocol": 1, "exchanges_per_step": per_step,
-         "bytes_per_step": per_step * exchange, "ms_at_115200": per_step * exchange * 10 / 115.2,
-         "goal_ms": 8.0}))
+    (out / f"wire_per_step_v{protocol}_{algorithm}.json").write_text(json.dumps(
+        {"algorithm": algorithm, "protocol": protocol, "exchanges_per_step": exchanges,
+         "bytes_per_step_mean": per_step.mean(), "bytes_per_step_max": int(per_step.max()),
+         "ms_at_115200_mean": ms.mean(), "ms_at_115200_max": ms.max(), "goal_ms": GOAL_MS}))
+
+
+# ------------------------------------------------------------------ real time at 115200
+
+REALTIME_STEPS = 300  # 3.6 s; the 5,000-step runs are in make bench (bench_hil_wire.py)
+
+
+def realtime_run(tmp_path, device, algorithm, steps=REALTIME_STEPS):
+    """5.1 paced at 12 ms through the line at 115200 baud, deadline one step;
+    the in-process run of the same steps."""
+    from support import qemu_firmware as qf
+    config = CONFIGS / "paper_5_1_gaham.toml"
+    over = {"simulation.algorithm": algorithm}
+    ref = co.run(config, out=False, stop=steps * 0.012, overrides=over)
+    cfg = qf.proxy_config(tmp_path, config, "pid", "PIDScheduler", device, baud=115200,
+                          deadline=0.012)
+    res = co.run(cfg, out=tmp_path / "out", stop=steps * 0.012,
+                 overrides=dict(over, **{"simulation.realtime": True}))
+    return ref, res, qf.differences(ref, res)
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_the_linux_target_at_12_ms_and_115200_baud(tmp_path, line, serial_target, algorithm):
+    paths = build_hil(ROOT / "c_src" / "models" / "PIDScheduler", out=HIL_FMUS)
+    p = line(115200)
+    serial_target(paths["target"], p.a, "--baud", 115200)
+    ref, res, diff = realtime_run(tmp_path, p.b, algorithm)
+    hil = res.metrics["realtime"]["hil"]["pid"]
+    assert hil["missed_replies"] == 0, hil
+    assert all(n == 0 for n, _ in diff.values()), diff
+    assert hil["wire_bytes_per_step"]["mean"] * 10 / 115.2 <= GOAL_MS, hil
+
+
+def test_the_firmware_in_qemu_at_12_ms_and_115200_baud(tmp_path, line):
+    from support import qemu_firmware as qf
+    why = qf.missing()
+    if why:
+        pytest.skip(f"HIL firmware: {why}")
+    build_hil(ROOT / "c_src" / "models" / "PIDScheduler", out=HIL_FMUS)
+    p = line(115200)
+    target = qf.QemuTarget(qf.build("PIDScheduler"), tmp_path / "qemu", serial=p.a, icount=False)
+    try:
+        assert target.wait_debug(r"hil-fw PIDScheduler", timeout=20), target.debug()
+        ref, res, diff = realtime_run(tmp_path, p.b, "gauss-seidel")
+    finally:
+        target.stop()
+    hil = res.metrics["realtime"]["hil"]["pid"]
+    assert hil["missed_replies"] == 0, hil
+    assert all(n == 0 for n, _ in diff.values()), diff

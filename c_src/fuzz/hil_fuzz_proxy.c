@@ -22,6 +22,7 @@
  * reply itself with other values, without a MAC or with another key's, and
  * corrupt_total + auth_failed_total must equal the bad frames sent. */
 #define main hil_target_main
+#define HIL_TARGET_V1_ONLY /* wire_model.c is version 1: the proxy falls back to it */
 #include "hil_target.c"
 #undef main
 

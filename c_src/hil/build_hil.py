@@ -67,6 +67,10 @@ LINK_PARAMETERS = [
                               description="File with the link's pre-shared key (32 to 64 hex "
                                           "digits, mode 600); empty: no key. A target listening "
                                           "beyond loopback requires one")),
+    ("protocol", 100012, dict(type="Integer", start=2, min=1, max=2,
+                              description="Highest wire protocol version offered at the "
+                                          "handshake: 2 compact frames, 1 the original ones (a "
+                                          "target that speaks only 1 gets 1 either way)")),
 ]
 DIAGNOSTICS = [
     ("link_ok", 100101, dict(type="Boolean", description="The last exchange got a valid reply")),
@@ -87,6 +91,8 @@ DIAGNOSTICS = [
     ("wire_bytes_total", 100109, dict(type="Real", description="Bytes of all exchanges on the "
                                                                "wire, both directions (serial: "
                                                                "with COBS and delimiters)")),
+    ("protocol_version", 100110, dict(type="Integer", description="Wire protocol version of "
+                                                                  "the session (0: none yet)")),
 ]
 ENUMS = {
     "HilTransport": {"items": ["udp", "serial"],

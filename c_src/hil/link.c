@@ -229,7 +229,7 @@ int hil_link_send_bytes(HilLink *l, const uint8_t *frame, size_t n, double deadl
 }
 
 size_t hil_link_encode(const HilLink *l, const HilFrame *f, uint8_t *out, size_t cap) {
-    return hil_encode_keyed(f, &l->key, out, cap);
+    return hil_encode_any(f, &l->tx_base, &l->key, out, cap);
 }
 
 int hil_link_send(HilLink *l, const HilFrame *f, double deadline) {
@@ -262,7 +262,8 @@ static int take_delimited(HilLink *l, HilFrame *f, HilDecode *bad, HilRecv *out)
         l->rx_skip = 0;
         if (i == 0 && !skipped) continue; /* two delimiters in a row: no frame */
         *bad = skipped ? HIL_DECODE_LENGTH : n == 0 ? HIL_DECODE_SHORT
-                                                   : hil_decode_keyed(frame, n, &l->key, f);
+                                                   : hil_decode_any(frame, n, &l->key, l->rx_base, f);
+        if (*bad == HIL_DECODE_VERSION) l->other_version = frame[2];
         *out = *bad == HIL_DECODE_OK ? HIL_RECV_FRAME : HIL_RECV_BAD;
         return 1;
     }
@@ -304,7 +305,8 @@ HilRecv hil_link_recv(HilLink *l, HilFrame *f, double deadline, HilDecode *bad) 
         }
         l->wire_bytes += (uint64_t)r;
         *bad = r > (ssize_t)HIL_MAX_FRAME ? HIL_DECODE_LENGTH
-                                          : hil_decode_keyed(buf, (size_t)r, &l->key, f);
+                                          : hil_decode_any(buf, (size_t)r, &l->key, l->rx_base, f);
+        if (*bad == HIL_DECODE_VERSION) l->other_version = buf[2];
         /* Replies go to the sender of the last valid frame: a bad datagram from
          * elsewhere must not divert them. */
         if (l->server && *bad == HIL_DECODE_OK && from_len <= sizeof l->peer) {

@@ -1,5 +1,6 @@
 /* protocol.c - frames, CRC-32, COBS and the interface hash of PROTOCOL.md.
  * Every multi-byte field is little-endian, whatever the host. */
+#include <stdio.h>
 #include <string.h>
 
 #include "protocol.h"
@@ -92,8 +93,8 @@ size_t hil_encode(const HilFrame *f, uint8_t *out, size_t cap) {
 
 #define MIN_FRAME (HIL_HEADER_SIZE + 2u + 4u)
 
-static int crc_ok(const uint8_t *in, size_t n) {
-    return n >= MIN_FRAME && hil_crc32(in, n - 4u) == get_u32(in + n - 4u);
+static int crc_ok(const uint8_t *in, size_t n, size_t min) {
+    return n >= min && hil_crc32(in, n - 4u) == get_u32(in + n - 4u);
 }
 
 /* The fields of a frame of n bytes whose CRC (and MAC) passed. */
@@ -125,24 +126,34 @@ static HilDecode parse(const uint8_t *in, size_t n, HilFrame *f) {
 }
 
 /* CRC first, so that line noise counts as corruption; then the MAC, which
- * only a holder of the key can make (the CRC anyone can). */
-HilDecode hil_decode_keyed(const uint8_t *in, size_t n, const HilKey *key, HilFrame *f) {
+ * only a holder of the key can make (the CRC anyone can). flags_at: where the
+ * version's flags byte is; min: its shortest frame. On success *n loses the MAC. */
+static HilDecode integrity(const uint8_t *in, size_t *n, const HilKey *key, size_t flags_at,
+                           size_t min) {
     if (!key || key->n == 0) {
-        if (n >= MIN_FRAME + HIL_MAC_SIZE && (in[5] & HIL_FLAG_MAC) &&
-            crc_ok(in, n - HIL_MAC_SIZE))
+        if (*n >= min + HIL_MAC_SIZE && (in[flags_at] & HIL_FLAG_MAC) &&
+            crc_ok(in, *n - HIL_MAC_SIZE, min))
             return HIL_DECODE_NEEDS_KEY;
-        if (n < MIN_FRAME) return HIL_DECODE_SHORT;
-        if (!crc_ok(in, n)) return HIL_DECODE_CRC;
-        if (in[5] & HIL_FLAG_MAC) return HIL_DECODE_NEEDS_KEY;
-        return parse(in, n, f);
+        if (*n < min) return HIL_DECODE_SHORT;
+        if (!crc_ok(in, *n, min)) return HIL_DECODE_CRC;
+        if (in[flags_at] & HIL_FLAG_MAC) return HIL_DECODE_NEEDS_KEY;
+        return HIL_DECODE_OK;
     }
-    if (crc_ok(in, n) && !(in[5] & HIL_FLAG_MAC)) return HIL_DECODE_NO_MAC;
-    if (n < MIN_FRAME + HIL_MAC_SIZE) return HIL_DECODE_SHORT;
-    n -= HIL_MAC_SIZE;
-    if (!crc_ok(in, n)) return HIL_DECODE_CRC;
-    if (!hil_mac_ok(key, in, n, in + n)) return HIL_DECODE_MAC;
-    if (!(in[5] & HIL_FLAG_MAC)) return HIL_DECODE_NO_MAC;
-    return parse(in, n, f);
+    if (crc_ok(in, *n, min) && !(in[flags_at] & HIL_FLAG_MAC)) return HIL_DECODE_NO_MAC;
+    if (*n < min + HIL_MAC_SIZE) return HIL_DECODE_SHORT;
+    *n -= HIL_MAC_SIZE;
+    if (!crc_ok(in, *n, min)) return HIL_DECODE_CRC;
+    if (!hil_mac_ok(key, in, *n, in + *n)) return HIL_DECODE_MAC;
+    if (!(in[flags_at] & HIL_FLAG_MAC)) return HIL_DECODE_NO_MAC;
+    return HIL_DECODE_OK;
+}
+
+HilDecode hil_decode_keyed(const uint8_t *in, size_t n, const HilKey *key, HilFrame *f) {
+    HilDecode e = integrity(in, &n, key, 5, MIN_FRAME);
+    if (e != HIL_DECODE_OK) return e;
+    e = parse(in, n, f);
+    if (e == HIL_DECODE_OK) f->version = 1, f->base = 0, f->keep_seq = f->ahead_status = 0;
+    return e;
 }
 
 HilDecode hil_decode(const uint8_t *in, size_t n, HilFrame *f) {
@@ -165,8 +176,25 @@ const char *hil_decode_error(HilDecode e) {
     case HIL_DECODE_NO_MAC: return "no MAC (this end has a key: the sender needs the same key)";
     case HIL_DECODE_MAC: return "MAC mismatch (another key, or the frame was altered)";
     case HIL_DECODE_NEEDS_KEY: return "the frame carries a MAC and this end has no key";
+    case HIL_DECODE_BASE: return "version 2 frame relative to an exchange this end does not hold";
     }
     return "?";
+}
+
+int hil_hello_version(const HilFrame *hello, HilFrame *welcome) {
+    double lo = hello->n_values >= 1 ? hello->values[0] : 1.0;
+    double hi = hello->n_values >= 2 ? hello->values[1] : (hello->flags & HIL_FLAG_V2) ? 2.0 : 1.0;
+    int v = hi >= HIL_VERSION_MAX ? (int)HIL_VERSION_MAX : hi >= 1.0 ? (int)hi : 0;
+    if (v < 1 || (double)v < lo) {
+        welcome->status = 3;
+        welcome->text_len = (uint16_t)snprintf(
+            welcome->text, sizeof welcome->text,
+            "protocol versions differ: the proxy speaks %.0f to %.0f, this target %u to %u", lo,
+            hi, HIL_VERSION, HIL_VERSION_MAX);
+        return 0;
+    }
+    if (v == 2) welcome->flags |= HIL_FLAG_V2;
+    return v;
 }
 
 /* COBS (Cheshire & Baker 1999): every 0x00 is replaced by the distance to the
@@ -217,4 +245,260 @@ uint64_t hil_hash_bytes(uint64_t h, const void *data, size_t n) {
         h *= 0x100000001b3ull;
     }
     return h;
+}
+
+/* ---- version 2: compact frames (PROTOCOL.md, "Version 2") ---------------- */
+
+#define V2_FIXED    9u /* tag+type, flags, fields, seq u32, session u16 */
+#define V2_MIN      (V2_FIXED + 1u + 4u)
+#define F_STATUS    0x07u
+#define F_TIME      0x08u
+#define F_H         0x10u
+#define F_TA        0x20u /* OUTPUTS with AHEAD: the step's start differs from the time */
+#define F_BASE      0x40u
+#define F_TEXT      0x80u
+
+enum { E_SAME = 0, E_I8 = 1, E_I16 = 2, E_I32 = 3, E_F32 = 4, E_XOR1 = 5, E_XOR7 = 11, E_F64 = 15 };
+
+static size_t enc_size(int tag) {
+    switch (tag) {
+    case E_SAME: return 0;
+    case E_I8: return 1;
+    case E_I16: return 2;
+    case E_I32:
+    case E_F32: return 4;
+    case E_F64: return 8;
+    }
+    return tag >= E_XOR1 && tag <= E_XOR7 ? (size_t)(tag - E_XOR1 + 1) : 0;
+}
+
+/* The shortest encoding that gives back the same 64 bits: equal to the base
+ * value, a small integer, a float32, the low bytes of the XOR with the base
+ * value (a slowly moving value keeps its sign, exponent and leading mantissa
+ * bytes), or all 8 bytes. */
+static int choose(double x, const double *ref) {
+    uint64_t u = bits_of(x);
+    int best = E_F64;
+    if (ref) {
+        uint64_t d = u ^ bits_of(*ref);
+        if (d == 0) return E_SAME;
+        int k = 8;
+        while (k > 1 && (d >> (8 * (k - 1))) == 0) k--;
+        if (k < 8) best = E_XOR1 + k - 1;
+    }
+    if (x >= -2147483648.0 && x <= 2147483647.0 && x == (double)(int32_t)x &&
+        bits_of((double)(int32_t)x) == u) {
+        int32_t i = (int32_t)x;
+        int t = i >= -128 && i <= 127 ? E_I8 : i >= -32768 && i <= 32767 ? E_I16 : E_I32;
+        if (enc_size(t) < enc_size(best)) best = t;
+    }
+    if (enc_size(best) > 4 && bits_of((double)(float)x) == u) best = E_F32;
+    return best;
+}
+
+static void put_value(uint8_t *p, int tag, double x, const double *ref) {
+    uint64_t u = bits_of(x);
+    if (tag >= E_XOR1 && tag <= E_XOR7) u ^= bits_of(*ref);
+    else if (tag == E_I8 || tag == E_I16 || tag == E_I32) u = (uint64_t)(int64_t)(int32_t)x;
+    else if (tag == E_F32) {
+        float g = (float)x;
+        uint32_t v;
+        memcpy(&v, &g, sizeof v);
+        u = v;
+    }
+    for (size_t i = 0; i < enc_size(tag); i++) p[i] = (uint8_t)(u >> (8 * i));
+}
+
+static double get_value(const uint8_t *p, int tag, const double *ref) {
+    uint64_t u = 0;
+    size_t n = enc_size(tag);
+    for (size_t i = n; i > 0; i--) u = (u << 8) | p[i - 1];
+    switch (tag) {
+    case E_SAME: return *ref;
+    case E_I8: return (double)(int8_t)(uint8_t)u;
+    case E_I16: return (double)(int16_t)(uint16_t)u;
+    case E_I32: return (double)(int32_t)(uint32_t)u;
+    case E_F32: {
+        uint32_t v = (uint32_t)u;
+        float g;
+        memcpy(&g, &v, sizeof g);
+        return (double)g;
+    }
+    case E_F64: return double_of(u);
+    }
+    return double_of(u ^ bits_of(*ref)); /* XOR */
+}
+
+static const double *ref_of(const HilBase *b, size_t i) {
+    return b && b->values && i < b->n ? &b->values[i] : NULL;
+}
+
+static int same_bits(double a, double b) { return bits_of(a) == bits_of(b); }
+
+/* Layout: 0xC0 + type, flags, fields (status, which times follow, base, text),
+ * seq u32, session u16, [keep_seq or ahead_status u8], [time f64] [h f64] [ahead_t f64],
+ * n (u8; 255: u16 follows),
+ * n 4-bit encodings (two a byte, the first in the low half), the values'
+ * bytes, [text u16 + bytes], CRC-32, [MAC]. */
+size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, uint8_t *out,
+                     size_t cap) {
+    int keyed = key && key->n > 0;
+    const HilBase *b = f->base && base && base->values ? base : NULL;
+    uint8_t fields = (uint8_t)(f->status & F_STATUS);
+    int has_h = f->type == HIL_STEP || (f->type == HIL_OUTPUTS && (f->flags & HIL_FLAG_AHEAD));
+    int extra = (f->type != HIL_REPLY && (f->flags & HIL_FLAG_KEEP)) ||
+                (f->type == HIL_REPLY && (f->flags & HIL_FLAG_AHEAD));
+    if (f->n_values > HIL_MAX_VALUES || f->text_len > HIL_MAX_TEXT) return 0;
+    if (b) fields |= F_BASE;
+    if (f->type != HIL_REPLY && !(b && same_bits(f->time, b->time))) fields |= F_TIME;
+    if (has_h && !(b && same_bits(f->h, b->h))) fields |= F_H;
+    if (f->type == HIL_OUTPUTS && (f->flags & HIL_FLAG_AHEAD) && !same_bits(f->ahead_t, f->time))
+        fields |= F_TA;
+    if (f->text_len) fields |= F_TEXT;
+    uint8_t tags[HIL_MAX_VALUES];
+    size_t size = V2_FIXED + (size_t)extra + (b != NULL) + 8u * (((fields & F_TIME) != 0) + ((fields & F_H) != 0) +
+                                                   ((fields & F_TA) != 0));
+    size += f->n_values < 255 ? 1u : 3u;
+    size += (f->n_values + 1u) / 2u;
+    for (uint16_t i = 0; i < f->n_values; i++) {
+        tags[i] = (uint8_t)choose(f->values[i], ref_of(b, i));
+        size += enc_size(tags[i]);
+    }
+    if (fields & F_TEXT) size += 2u + f->text_len;
+    size += 4u;
+    if (size + (keyed ? HIL_MAC_SIZE : 0u) > cap) return 0;
+    uint8_t *p = out;
+    *p++ = (uint8_t)(HIL_V2_TAG | f->type);
+    *p++ = (uint8_t)(keyed ? f->flags | HIL_FLAG_MAC : f->flags & ~HIL_FLAG_MAC);
+    *p++ = fields;
+    put_u32(p, f->seq), p += 4;
+    put_u16(p, (uint16_t)f->session), p += 2;
+    if (extra) *p++ = f->type == HIL_REPLY ? f->ahead_status : f->keep_seq;
+    if (b) *p++ = (uint8_t)b->seq;
+    if (fields & F_TIME) put_u64(p, bits_of(f->time)), p += 8;
+    if (fields & F_H) put_u64(p, bits_of(f->h)), p += 8;
+    if (fields & F_TA) put_u64(p, bits_of(f->ahead_t)), p += 8;
+    if (f->n_values < 255) *p++ = (uint8_t)f->n_values;
+    else *p++ = 255, put_u16(p, f->n_values), p += 2;
+    memset(p, 0, (f->n_values + 1u) / 2u);
+    for (uint16_t i = 0; i < f->n_values; i++) p[i / 2] |= (uint8_t)(tags[i] << (4 * (i % 2)));
+    p += (f->n_values + 1u) / 2u;
+    for (uint16_t i = 0; i < f->n_values; i++) {
+        put_value(p, tags[i], f->values[i], ref_of(b, i));
+        p += enc_size(tags[i]);
+    }
+    if (fields & F_TEXT) {
+        put_u16(p, f->text_len), p += 2;
+        memcpy(p, f->text, f->text_len), p += f->text_len;
+    }
+    put_u32(p, hil_crc32(out, (size_t)(p - out)));
+    if (!keyed) return size;
+    hil_mac(key, out, size, out + size);
+    return size + HIL_MAC_SIZE;
+}
+
+/* Reads a field of k bytes at *p if it ends before end. */
+#define NEED(k)                                                                                    \
+    do {                                                                                           \
+        if ((size_t)(end - p) < (size_t)(k)) return HIL_DECODE_LENGTH;                             \
+    } while (0)
+
+static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilFrame *f) {
+    const uint8_t *p = in + 3, *end = in + n - 4u;
+    uint8_t type = in[0] & 0x0Fu, fields = in[2];
+    if ((in[0] & 0xF0u) != HIL_V2_TAG) return HIL_DECODE_VERSION;
+    if (type < HIL_HELLO || type > HIL_REPLY) return HIL_DECODE_TYPE;
+    const HilBase *b = NULL;
+    int has_h = type == HIL_STEP || (type == HIL_OUTPUTS && (in[1] & HIL_FLAG_AHEAD));
+    int extra = (type != HIL_REPLY && (in[1] & HIL_FLAG_KEEP)) ||
+                (type == HIL_REPLY && (in[1] & HIL_FLAG_AHEAD));
+    f->type = type;
+    f->flags = in[1];
+    f->status = fields & F_STATUS;
+    f->seq = get_u32(p), p += 4;
+    f->session = get_u16(p), p += 2;
+    f->hash = 0;
+    f->keep_seq = f->ahead_status = 0;
+    if (extra) {
+        NEED(1);
+        if (type == HIL_REPLY) f->ahead_status = *p++;
+        else f->keep_seq = *p++;
+    }
+    f->base_id = 0;
+    if (fields & F_BASE) { /* the base it names, of those this end holds */
+        NEED(1);
+        f->base_id = *p++;
+        for (b = base; b && !(b->values && (uint8_t)b->seq == f->base_id); b = b->older) {
+        }
+        if (!b) return HIL_DECODE_BASE;
+    }
+    f->time = b ? b->time : 0.0;
+    f->h = b && has_h ? b->h : 0.0;
+    if (fields & F_TIME) {
+        NEED(8);
+        f->time = double_of(get_u64(p)), p += 8;
+    }
+    if (fields & F_H) {
+        NEED(8);
+        f->h = double_of(get_u64(p)), p += 8;
+    }
+    f->ahead_t = f->time;
+    if (fields & F_TA) {
+        NEED(8);
+        f->ahead_t = double_of(get_u64(p)), p += 8;
+    }
+    NEED(1);
+    size_t nv = *p++;
+    if (nv == 255) {
+        NEED(2);
+        nv = get_u16(p), p += 2;
+    }
+    if (nv > HIL_MAX_VALUES) return HIL_DECODE_LENGTH;
+    NEED((nv + 1u) / 2u);
+    const uint8_t *tags = p;
+    p += (nv + 1u) / 2u;
+    for (size_t i = 0; i < nv; i++) {
+        int tag = (tags[i / 2] >> (4 * (i % 2))) & 0x0F;
+        const double *ref = ref_of(b, i);
+        if ((tag == E_SAME || (tag >= E_XOR1 && tag <= E_XOR7)) && !ref) return HIL_DECODE_BASE;
+        if (tag > E_XOR7 && tag != E_F64) return HIL_DECODE_LENGTH;
+        NEED(enc_size(tag));
+        f->values[i] = get_value(p, tag, ref);
+        p += enc_size(tag);
+    }
+    f->n_values = (uint16_t)nv;
+    f->text_len = 0;
+    if (fields & F_TEXT) {
+        NEED(2);
+        uint16_t tl = get_u16(p);
+        p += 2;
+        if (tl > HIL_MAX_TEXT) return HIL_DECODE_LENGTH;
+        NEED(tl);
+        memcpy(f->text, p, tl);
+        f->text_len = tl;
+        p += tl;
+    }
+    f->text[f->text_len] = '\0';
+    if (p != end) return HIL_DECODE_LENGTH;
+    f->version = 2;
+    f->base = b != NULL;
+    return HIL_DECODE_OK;
+}
+
+HilDecode hil_decode_v2(const uint8_t *in, size_t n, const HilKey *key, const HilBase *base,
+                        HilFrame *f) {
+    HilDecode e = integrity(in, &n, key, 1, V2_MIN);
+    return e != HIL_DECODE_OK ? e : parse_v2(in, n, base, f);
+}
+
+size_t hil_encode_any(const HilFrame *f, const HilBase *base, const HilKey *key, uint8_t *out,
+                      size_t cap) {
+    return f->version == 2 ? hil_encode_v2(f, base, key, out, cap)
+                           : hil_encode_keyed(f, key, out, cap);
+}
+
+HilDecode hil_decode_any(const uint8_t *in, size_t n, const HilKey *key, const HilBase *base,
+                         HilFrame *f) {
+    if (n > 0 && (in[0] & 0xF0u) == HIL_V2_TAG) return hil_decode_v2(in, n, key, base, f);
+    return hil_decode_keyed(in, n, key, f);
 }

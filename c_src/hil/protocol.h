@@ -9,7 +9,9 @@
 #include "mac.h"
 
 #define HIL_MAGIC       0x4856u /* bytes 'V' 'H' on the wire */
-#define HIL_VERSION     1u
+#define HIL_VERSION     1u      /* of the handshake frames (HELLO, WELCOME) and of old targets */
+#define HIL_VERSION_MAX 2u      /* the compact frames (PROTOCOL.md, "Version 2") */
+#define HIL_V2_TAG      0xC0u   /* version 2: the first byte is 0xC0 + type (version 1: 'V') */
 #define HIL_HEADER_SIZE 32u
 #define HIL_MAX_VALUES  256u
 #define HIL_MAX_TEXT    1024u
@@ -35,6 +37,13 @@ typedef enum {
     0x08u /* STEP request: reply with the outputs at t (these inputs, before the step) */
 #define HIL_FLAG_MAC  0x10u /* the frame ends with a MAC (mac.h) after its CRC */
 #define HIL_FLAG_BUSY 0x20u /* WELCOME: refused, another proxy's session is running */
+#define HIL_FLAG_AHEAD                                                                             \
+    0x40u /* OUTPUTS (version 2): then step from t by h ahead of the proxy's doStep; the reply's  \
+             ahead_status is that step's status (PROTOCOL.md, "Steps ahead") */
+#define HIL_FLAG_KEEP                                                                              \
+    0x01u /* requests (version 2): the step ahead made by request keep_seq (its low 8 bits) was \
+             taken by the proxy's doStep: keep it; without: the target undoes an open one */
+#define HIL_FLAG_V2 0x80u /* HELLO: the proxy speaks version 2; WELCOME: this session does */
 
 typedef struct {
     uint8_t type;
@@ -49,7 +58,24 @@ typedef struct {
     double values[HIL_MAX_VALUES];
     uint16_t text_len;
     char text[HIL_MAX_TEXT + 1]; /* NUL-terminated copy; may hold inner NULs (CONFIG) */
+    uint8_t version;             /* 2: encode as version 2 (0 or 1: version 1); set by decode */
+    uint8_t base;                /* version 2: values, time and h are relative to the base */
+    uint8_t base_id;             /* decoded: the low 8 bits of the base's request */
+    uint8_t keep_seq;            /* requests with KEEP: low 8 bits of the step ahead's request */
+    uint8_t ahead_status;        /* replies with AHEAD: the status of the step ahead */
+    double ahead_t;              /* OUTPUTS with AHEAD: the step's start (the master's next t) */
 } HilFrame;
+
+/* Version 2's base: the last exchange of inputs and outputs both ends hold
+ * (PROTOCOL.md). A frame with base set sends only how its values differ from
+ * these, and omits a time or h equal to the base's. */
+typedef struct HilBase {
+    const double *values; /* NULL: no base */
+    size_t n;
+    double time, h;
+    uint32_t seq;                /* the request of that exchange: frames name it (low 8 bits) */
+    const struct HilBase *older; /* decoding: another base the frame may name, or NULL */
+} HilBase;
 
 typedef enum {
     HIL_DECODE_OK = 0,
@@ -61,7 +87,8 @@ typedef enum {
     HIL_DECODE_TYPE,
     HIL_DECODE_NO_MAC,  /* this end has a key and the frame carries no MAC */
     HIL_DECODE_MAC,     /* the MAC is wrong: another key, or the frame was altered */
-    HIL_DECODE_NEEDS_KEY /* the frame carries a MAC and this end has no key */
+    HIL_DECODE_NEEDS_KEY, /* the frame carries a MAC and this end has no key */
+    HIL_DECODE_BASE      /* version 2: relative to a base this end does not hold */
 } HilDecode;
 
 uint32_t hil_crc32(const uint8_t *data, size_t n);
@@ -75,9 +102,32 @@ HilDecode hil_decode(const uint8_t *in, size_t n, HilFrame *f);
  * takes only frames whose MAC is right. */
 size_t hil_encode_keyed(const HilFrame *f, const HilKey *key, uint8_t *out, size_t cap);
 HilDecode hil_decode_keyed(const uint8_t *in, size_t n, const HilKey *key, HilFrame *f);
+/* Version 2 (compact): the same with the base the values refer to (NULL: none). */
+size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, uint8_t *out,
+                     size_t cap);
+HilDecode hil_decode_v2(const uint8_t *in, size_t n, const HilKey *key, const HilBase *base,
+                        HilFrame *f);
+/* Either version, by f->version / by the first byte (base: used by version 2 only). */
+size_t hil_encode_any(const HilFrame *f, const HilBase *base, const HilKey *key, uint8_t *out,
+                      size_t cap);
+HilDecode hil_decode_any(const uint8_t *in, size_t n, const HilKey *key, const HilBase *base,
+                         HilFrame *f);
+
 /* 1 for the decode errors that say the MAC is missing, wrong or unexpected. */
 int hil_decode_is_auth(HilDecode e);
 const char *hil_decode_error(HilDecode e);
+
+/* Whether a frame is of this session: version 2 frames carry its low 16 bits
+ * (the targets pick ids whose low 16 bits are not 0 and not the last id's). */
+static inline int hil_session_is(const HilFrame *f, uint32_t session) {
+    return f->version == 2 ? (f->session & 0xFFFFu) == (session & 0xFFFFu) : f->session == session;
+}
+
+/* The version of the session a HELLO asks for: the proxy's range is in its
+ * values [lowest, highest] (none: version 1 only; the flag V2 alone: 1 to 2).
+ * Sets the WELCOME's flag V2 for version 2; when the ranges do not meet, sets
+ * its status to Error and its text to both ranges, and returns 0. */
+int hil_hello_version(const HilFrame *hello, HilFrame *welcome);
 
 /* COBS: encode n bytes into out (no delimiter added); returns the size or 0
  * when cap is too small. decode returns the size or 0 on a malformed input. */

@@ -37,6 +37,7 @@ class Direction:
         self.start = 0.0          # when the first queued byte began on the wire
         self.sent = self.frames = self.cut = self.frames_in = 0
         self.types = {}  # frames by the type byte of the HIL header (PROTOCOL.md)
+        self.sizes = []  # [type, bytes on the wire with COBS and delimiter] of each frame
 
     def take(self, data, now):
         if not self.queue:
@@ -45,8 +46,9 @@ class Direction:
             self.frame.append(b)
             if b == 0:
                 self.frames_in += 1
-                kind = str(frame_type(bytes(self.frame[:-1])))
-                self.types[kind] = self.types.get(kind, 0) + 1
+                kind = frame_type(bytes(self.frame[:-1]))
+                self.types[str(kind)] = self.types.get(str(kind), 0) + 1
+                self.sizes.append([kind, len(self.frame)])
                 if self.cut_every and self.frames_in % self.cut_every == 0 and len(self.frame) > 8:
                     mid = len(self.frame) // 2
                     del self.frame[mid:mid + 3]
@@ -70,11 +72,13 @@ class Direction:
         return self.start + self.byte_time if self.queue else None
 
     def stats(self):
-        return {"bytes": self.sent, "frames": self.frames, "cut": self.cut, "types": self.types}
+        return {"bytes": self.sent, "frames": self.frames, "cut": self.cut, "types": self.types,
+                "sizes": self.sizes}
 
 
 def frame_type(cobs):
-    """The type byte (offset 3) of a COBS-encoded frame, or None."""
+    """The type of a COBS-encoded frame (version 1: the byte at offset 3;
+    version 2: the low half of its first byte, 0xC0 + type), or None."""
     out, i = bytearray(), 0
     while i < len(cobs) and len(out) < 4:
         code = cobs[i]
@@ -84,6 +88,8 @@ def frame_type(cobs):
         i += code
         if code < 255:
             out.append(0)
+    if out and out[0] & 0xF0 == 0xC0:
+        return out[0] & 0x0F
     return out[3] if len(out) > 3 else None
 
 

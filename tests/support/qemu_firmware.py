@@ -58,7 +58,9 @@ class QemuTarget:
     instructions (1 per ns of virtual time), so the firmware's ticks measure
     instructions, not the host's speed."""
 
-    def __init__(self, elf, workdir, icount=True, machine="mps2-an385"):
+    def __init__(self, elf, workdir, icount=True, machine="mps2-an385", serial=None):
+        """serial: a serial device for the link UART (e.g. one end of a paced
+        line, tests/support/paced_line.py) instead of a pty of QEMU's own."""
         self.workdir = Path(workdir)
         self.workdir.mkdir(parents=True, exist_ok=True)
         self.debug_path = self.workdir / "firmware-debug.txt"
@@ -67,16 +69,20 @@ class QemuTarget:
             p.unlink(missing_ok=True)
         cmd = ["qemu-system-arm", "-M", machine, "-nodefaults", "-display", "none",
                "-S", "-qmp", f"unix:{self.qmp_path},server=on,wait=off",
-               "-serial", "pty", "-serial", f"file:{self.debug_path}", "-kernel", str(elf)]
+               "-serial", serial or "pty", "-serial", f"file:{self.debug_path}",
+               "-kernel", str(elf)]
         if icount:
             cmd += ["-icount", "shift=0"]
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                      text=True)
         self.fd = None
         try:
-            self.device = self._pty()
-            self.fd = os.open(self.device, os.O_RDWR | os.O_NOCTTY)
-            tty.setraw(self.fd, termios.TCSANOW)
+            if serial:
+                self.device = None
+            else:
+                self.device = self._pty()
+                self.fd = os.open(self.device, os.O_RDWR | os.O_NOCTTY)
+                tty.setraw(self.fd, termios.TCSANOW)
             self._qmp("cont")
         except Exception:
             self.stop()

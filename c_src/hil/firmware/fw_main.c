@@ -48,6 +48,7 @@ static struct {
 } fw;
 
 static HilFrame req, rep;
+static HilBase rx_base[2], tx_base; /* version 2: what requests and replies refer to */
 static uint8_t rx[HIL_MAX_COBS], frame_buf[HIL_MAX_FRAME], tx[HIL_MAX_COBS];
 
 static void debug(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
@@ -67,7 +68,7 @@ static void send_bytes(const uint8_t *bytes, size_t n) {
 }
 
 static size_t encode_reply(uint8_t *out) {
-    return hil_encode_keyed(&rep, &fw_key, out, HIL_MAX_FRAME);
+    return hil_encode_any(&rep, &tx_base, &fw_key, out, HIL_MAX_FRAME);
 }
 
 /* A running session is taken over only after it has been silent this long. */
@@ -103,7 +104,7 @@ static uint32_t new_session(void) {
         fw.rng ^= fw.rng >> 7;
         fw.rng ^= fw.rng << 17;
         id = (uint32_t)(fw.rng >> 16);
-    } while (id == 0 || id == fw.session);
+    } while ((id & 0xFFFFu) == 0 || (id & 0xFFFFu) == (fw.session & 0xFFFFu));
     return id;
 }
 
@@ -123,12 +124,16 @@ static void hello(void) {
         rep.status = FMU_ERROR;
         debug("hil-fw: refused a proxy for '%s': this firmware runs %s\n", req.text,
               FMU_MODEL_IDENTIFIER);
+    } else if (hil_hello_version(&req, &rep) == 0) {
+        debug("hil-fw: refused a HELLO: %s\n", rep.text);
     } else {
         fw.session = new_session();
         fw.session_last = board_ticks();
         fw.last_seq = req.seq;
         fw.last_reply_n = 0;
         target_restart(t);
+        t->version = (rep.flags & HIL_FLAG_V2) ? 2 : 1;
+        target_bases(t, rx_base);
         rep.session = fw.session;
         fw.hello_seq = req.seq;
         fw.welcome_n = encode_reply(fw.welcome);
@@ -149,9 +154,10 @@ static void handle(uint64_t t0) {
         else hello();
         return;
     }
-    if (req.session == 0 || req.session != fw.session) {
+    if (req.session == 0 || fw.session == 0 || !hil_session_is(&req, fw.session)) {
         rep.status = FMU_ERROR;
         rep.flags = HIL_FLAG_NO_SESSION;
+        rep.version = req.version;
         rep.text_len = (uint16_t)snprintf(rep.text, sizeof rep.text,
                                           "this target does not know "
                                           "session %lu: handshake again",
@@ -169,20 +175,14 @@ static void handle(uint64_t t0) {
     if (fw.watchdog_tripped) rep.flags |= HIL_FLAG_WATCHDOG;
     fw.watchdog_tripped = 0;
     uint64_t s0 = board_ticks();
-    switch (req.type) {
-    case HIL_CONFIG: target_config(t, &req, &rep); break;
-    case HIL_INIT: target_init(t, &req, &rep); break;
-    case HIL_OUTPUTS: target_outputs(t, &req, &rep); break;
-    case HIL_STEP: target_step(t, &req, &rep); break;
-    default:
-        rep.status = FMU_ERROR;
-        rep.text_len = (uint16_t)snprintf(rep.text, sizeof rep.text, "unexpected frame type %u",
-                                          (unsigned)req.type);
-    }
+    target_handle(t, &req, &rep);
     uint64_t s1 = board_ticks();
+    target_reply_base(t, &req, &tx_base);
     fw.last_reply_n = encode_reply(fw.last_reply);
-    if (req.type == HIL_OUTPUTS) fw.outputs_ticks += s1 - s0;
-    if (req.type == HIL_STEP) {
+    target_commit(t, &req, &rep);
+    target_bases(t, rx_base);
+    if (req.type == HIL_OUTPUTS && !(rep.flags & HIL_FLAG_AHEAD)) fw.outputs_ticks += s1 - s0;
+    if (req.type == HIL_STEP || (rep.flags & HIL_FLAG_AHEAD)) { /* a step, or one ahead */
         count(&fw.step, s1 - s0);
         count(&fw.period, s1 - s0 + fw.outputs_ticks);
         fw.outputs_ticks = 0;
@@ -212,7 +212,7 @@ static void watchdog(uint64_t now) {
 /* One delimited COBS frame in rx[0..n): decode and answer it. */
 static void frame(size_t n, uint64_t t0) {
     size_t m = n ? hil_cobs_decode(rx, n, frame_buf, sizeof frame_buf) : 0;
-    HilDecode bad = m ? hil_decode_keyed(frame_buf, m, &fw_key, &req) : HIL_DECODE_SHORT;
+    HilDecode bad = m ? hil_decode_any(frame_buf, m, &fw_key, rx_base, &req) : HIL_DECODE_SHORT;
     if (bad != HIL_DECODE_OK) {
         fw.bad_frames++;
         fw.auth_failed += (uint32_t)hil_decode_is_auth(bad);

@@ -32,6 +32,22 @@ typedef struct {
     int open;
     uint32_t session, seq;
     char opened_with[3 * FMU_STRING_MAX + 64];
+    int version; /* of the session: 1, or 2 (compact frames) */
+    /* version 2: the base, the last exchange of inputs and outputs both ends hold */
+    int has_base, base_missed; /* base_missed: one reply lost since it (the target keeps two) */
+    uint32_t base_seq;
+    double base_in[HIL_IFACE_MAX], base_out[HIL_IFACE_MAX], base_time, base_h;
+    /* version 2: the step the target made ahead after the last OUTPUTS exchange
+     * (PROTOCOL.md, "Steps ahead"), taken by a doStep from ahead_t by ahead_h on
+     * the same inputs; keep: taken, to be confirmed with the next request */
+    int ahead, keep;
+    uint32_t ahead_seq;
+    uint8_t keep_seq, ahead_status;
+    double ahead_t, ahead_h, ahead_in[HIL_IFACE_MAX];
+    char ahead_text[HIL_MAX_TEXT + 1];
+    double last_t, last_h, t0; /* the last doStep and the start: the next one predicted */
+    long n_steps;
+    int product_grid; /* the master's t_k = t0 + k h (fmpy's), not t_k-1 + h */
 } Slot;
 
 static Slot slots[N_SLOTS];
@@ -123,8 +139,21 @@ static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double de
 static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double deadline,
                         double resend, int *err) {
     uint8_t bytes[HIL_MAX_FRAME];
+    const HilIface *f = iface();
     req->seq = ++s->seq;
     req->session = req->type == HIL_HELLO ? 0 : s->session;
+    req->version = req->type == HIL_HELLO ? 1 : (uint8_t)s->version;
+    HilBase none = {NULL, 0, 0.0, 0.0, 0, NULL};
+    HilBase in = {s->base_in, f->n_inputs, s->base_time, s->base_h, s->base_seq, NULL};
+    HilBase out = {s->base_out, f->n_outputs, s->base_time, s->base_h, s->base_seq, NULL};
+    req->base = req->base && s->has_base && s->version == 2;
+    if (req->type != HIL_HELLO) s->ahead = 0; /* a step ahead not taken: the target undoes it */
+    if (s->version == 2 && s->keep && req->type != HIL_HELLO) {
+        req->flags |= HIL_FLAG_KEEP;
+        req->keep_seq = s->keep_seq;
+    }
+    s->link.tx_base = req->base ? in : none;
+    s->link.rx_base[0] = req->base ? out : none;
     size_t n = hil_link_encode(&s->link, req, bytes, sizeof bytes);
     double t0 = now_s();
     if (s->link.serial && resend > 0.0) /* never faster than a slow line carries the exchange */
@@ -142,11 +171,12 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
         HilRecv r = hil_link_recv(&s->link, rep, next < deadline ? next : deadline, &bad);
         if (r == HIL_RECV_FRAME) {
             int ours = rep->type == want && rep->seq == req->seq &&
-                       (req->type == HIL_HELLO || rep->session == s->session);
+                       (req->type == HIL_HELLO || hil_session_is(rep, s->session));
             if (!ours) {
                 m->s.stale_total++;
                 continue;
             }
+            if (req->flags & HIL_FLAG_KEEP) s->keep = 0; /* the target has settled it */
             if (req->type != HIL_HELLO && (rep->flags & HIL_FLAG_NO_SESSION)) return EX_NO_SESSION;
             if (req->type == HIL_HELLO && (rep->flags & HIL_FLAG_BUSY)) {
                 /* another proxy's session: it may end (silent past the target's
@@ -163,7 +193,9 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
             return rep->status > FMU_WARNING ? EX_REFUSED : EX_OK;
         }
         if (r == HIL_RECV_BAD) {
-            if (hil_decode_is_auth(bad)) m->s.auth_failed_total++;
+            if (bad == HIL_DECODE_BASE) m->s.stale_total++; /* a valid reply to an older
+                                                                request, on its own base */
+            else if (hil_decode_is_auth(bad)) m->s.auth_failed_total++;
             else m->s.corrupt_total++;
             continue;
         }
@@ -211,7 +243,13 @@ static int open_link(FmuModel *m, Slot *s, char *why, size_t n) {
 static void describe_failure(const FmuModel *m, const Slot *s, Ex e, int err, const char *what,
                              char *why, size_t n) {
     const char *where = s->link.where;
-    if (e == EX_MISSED && m->s.auth_failed_total > 0)
+    if (e == EX_MISSED && s->link.other_version)
+        snprintf(why, n,
+                 "no valid reply to %s from the hil-target at %.300s: it answers in protocol "
+                 "version %d, this proxy speaks versions %u to %d: use a target and a proxy "
+                 "built from the same sources",
+                 what, where, s->link.other_version, HIL_VERSION, (int)m->v.protocol);
+    else if (e == EX_MISSED && m->s.auth_failed_total > 0)
         snprintf(why, n,
                  "no valid reply to %s from the hil-target at %.300s within the deadline; %d "
                  "frames came without a valid MAC: %s",
@@ -257,8 +295,17 @@ static Ex hello(FmuModel *m, Slot *s, double deadline, double resend, char *why,
     memset(&req, 0, sizeof req);
     req.type = HIL_HELLO;
     req.hash = iface()->hash;
+    if (m->v.protocol >= 2) req.flags = HIL_FLAG_V2; /* a version 1 target ignores both */
+    req.values[0] = 1.0;
+    req.values[1] = (double)m->v.protocol;
+    req.n_values = 2;
     req.text_len = (uint16_t)snprintf(req.text, sizeof req.text, "%s", m->v.hil_controller);
     Ex e = exchange(m, s, &req, &rep, deadline, resend, &err);
+    if (e == EX_REFUSED && rep.hash == iface()->hash) {
+        snprintf(why, n, "the hil-target at %.300s refused the handshake: %.600s", s->link.where,
+                 rep.text);
+        return e;
+    }
     if (e == EX_REFUSED) {
         snprintf(why, n,
                  "interface mismatch: this proxy forwards %.100s (interface %016llx) but the "
@@ -273,6 +320,10 @@ static Ex hello(FmuModel *m, Slot *s, double deadline, double resend, char *why,
         return e;
     }
     s->session = rep.session;
+    s->version = (rep.flags & HIL_FLAG_V2) && m->v.protocol >= 2 ? 2 : 1;
+    s->has_base = 0;
+    s->ahead = s->keep = 0;
+    m->v.protocol_version = s->version;
     return EX_OK;
 }
 
@@ -320,26 +371,61 @@ static void keep_outputs(FmuModel *m, const HilFrame *rep, const double *inputs,
     m->s.missed_consecutive = 0;
 }
 
-/* A request carrying the inputs: INIT, OUTPUTS or STEP. */
-static Ex with_inputs(FmuModel *m, Slot *s, uint8_t type, double t, double h, double deadline,
-                      double resend, char *why, size_t n, FmuStatus *status) {
+/* A request carrying the inputs: INIT, OUTPUTS or STEP; an OUTPUTS with
+ * ahead asks the target to step from t by h after the outputs. */
+typedef struct {
+    uint8_t type;
+    double t, h;
+    int ahead;
+    double ahead_t; /* the step ahead's start */
+    int use_base; /* version 2: values relative to the base (the probes send them whole) */
+    const double *inputs; /* NULL: the inputs now */
+} Request;
+
+static Ex exchange_inputs(FmuModel *m, Slot *s, const Request *q, double deadline,
+                          double resend, char *why, size_t n, FmuStatus *status) {
     const HilIface *f = iface();
     HilFrame req, rep;
     double inputs[HIL_IFACE_MAX];
     int err = 0;
     memset(&req, 0, sizeof req);
-    req.type = type;
-    req.time = t;
-    req.h = h;
-    if (type == HIL_STEP && m->v.pipelined) req.flags |= HIL_FLAG_PIPELINED;
-    read_inputs(m, inputs);
+    req.type = q->type;
+    req.time = q->t;
+    req.h = q->h;
+    req.base = q->use_base;
+    if (q->type == HIL_STEP && m->v.pipelined) req.flags |= HIL_FLAG_PIPELINED;
+    if (q->ahead) req.flags |= HIL_FLAG_AHEAD;
+    req.ahead_t = q->ahead_t;
+    if (q->inputs) memcpy(inputs, q->inputs, f->n_inputs * sizeof(double));
+    else read_inputs(m, inputs);
     memcpy(req.values, inputs, f->n_inputs * sizeof(double));
     req.n_values = (uint16_t)f->n_inputs;
-    const char *what = type == HIL_INIT ? "INIT" : type == HIL_STEP ? "STEP" : "OUTPUTS";
+    const char *what = q->type == HIL_INIT ? "INIT" : q->type == HIL_STEP ? "STEP" : "OUTPUTS";
     Ex e = exchange(m, s, &req, &rep, deadline, resend, &err);
     *status = e == EX_OK || e == EX_REFUSED ? (FmuStatus)rep.status : FMU_ERROR;
+    /* one lost reply: the target still holds this base (it keeps two); two: start again */
+    s->has_base = e == EX_MISSED && !s->base_missed && s->has_base;
+    s->base_missed = e == EX_MISSED;
     if (e == EX_OK) {
-        keep_outputs(m, &rep, inputs, type == HIL_STEP ? t + h : t);
+        keep_outputs(m, &rep, inputs, q->type == HIL_STEP ? q->t + q->h : q->t);
+        int stepped = q->type == HIL_STEP || (rep.flags & HIL_FLAG_AHEAD);
+        if (s->version == 2) { /* this exchange is the base of the next one */
+            s->has_base = 1;
+            s->base_seq = req.seq;
+            memcpy(s->base_in, inputs, f->n_inputs * sizeof(double));
+            memcpy(s->base_out, rep.values, f->n_outputs * sizeof(double));
+            s->base_time = stepped ? (q->ahead ? q->ahead_t : q->t) + q->h : q->t;
+            s->base_h = stepped ? q->h : 0.0;
+        }
+        if (q->ahead && (rep.flags & HIL_FLAG_AHEAD)) {
+            s->ahead = 1;
+            s->ahead_seq = req.seq;
+            s->ahead_status = rep.ahead_status;
+            s->ahead_t = q->ahead_t;
+            s->ahead_h = q->h;
+            memcpy(s->ahead_in, inputs, f->n_inputs * sizeof(double));
+            snprintf(s->ahead_text, sizeof s->ahead_text, "%s", rep.text);
+        }
         if (rep.flags & HIL_FLAG_WATCHDOG) {
             snprintf(why, n,
                      "the hil-target's watchdog tripped before this %s (no frame for "
@@ -349,12 +435,18 @@ static Ex with_inputs(FmuModel *m, Slot *s, uint8_t type, double t, double h, do
         } else if (rep.status == FMU_WARNING) snprintf(why, n, "hil-target: %.1024s", rep.text);
         else why[0] = '\0';
     } else if (e == EX_REFUSED) {
-        snprintf(why, n, "hil-target (%s at t = %.17g): %.1024s", what, t, rep.text);
+        snprintf(why, n, "hil-target (%s at t = %.17g): %.1024s", what, q->t, rep.text);
     } else {
         describe_failure(m, s, e, err, what, why, n);
     }
     if (e == EX_NO_SESSION || e == EX_DOWN) m->s.need_sync = 1;
     return e;
+}
+
+static Ex with_inputs(FmuModel *m, Slot *s, uint8_t type, double t, double h, double deadline,
+                      double resend, char *why, size_t n, FmuStatus *status) {
+    Request q = {type, t, h, 0, 0.0, 1, NULL};
+    return exchange_inputs(m, s, &q, deadline, resend, why, n, status);
 }
 
 static void show_diagnostics(FmuModel *m);
@@ -454,18 +546,22 @@ static int probe_link(FmuInstance *fi, FmuModel *m, Slot *s, double t0) {
     const HilIface *f = iface();
     char why[1600];
     FmuStatus st;
-    double best = INFINITY;
+    double best = INFINITY, bytes = INFINITY;
+    /* whole frames (no base): the most a step's exchange can take */
+    Request q = {HIL_OUTPUTS, t0, 0.0, 0, 0.0, 0, NULL};
+    (void)f;
     for (int i = 0; i < PROBES; i++) {
-        if (with_inputs(m, s, HIL_OUTPUTS, t0, 0.0, now_s() + m->v.setup_timeout, SETUP_RESEND,
-                        why, sizeof why, &st) != EX_OK) {
+        uint64_t before = s->link.wire_bytes;
+        if (exchange_inputs(m, s, &q, now_s() + m->v.setup_timeout, SETUP_RESEND, why, sizeof why,
+                            &st) != EX_OK) {
             fmu_error(fi, "%s", why);
             return -1;
         }
         best = fmin(best, m->s.rtt);
+        bytes = fmin(bytes, (double)(s->link.wire_bytes - before));
     }
     m->s.probe_rtt = best;
     if (best <= m->v.deadline) return 0;
-    double bytes = wire_bytes(s, f->n_inputs) + wire_bytes(s, f->n_outputs);
     if (!s->link.serial) {
         fmu_error(fi,
                   "the link to the hil-target at %.300s is too slow for the step: a round trip "
@@ -512,6 +608,8 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
     }
     if (why[0]) fmu_log(fi, status == FMU_WARNING ? FMU_WARNING : FMU_OK, "logEvents", "%s", why);
     if (probe_link(fi, m, s, t0) != 0) return FMU_ERROR;
+    s->t0 = t0;
+    s->n_steps = 0;
     m->s.need_sync = 0;
     return status;
 }
@@ -555,10 +653,15 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
         Slot *s = slot_of(m, 0);
         double budget = m->s.stepping ? m->v.deadline : m->v.setup_timeout;
         Ex e = EX_DOWN;
-        if (s && s->open && s->session && !m->s.need_sync)
-            e = with_inputs(m, s, HIL_OUTPUTS, t, 0.0, now_s() + budget,
-                            m->s.stepping ? 0.0 : SETUP_RESEND, why, sizeof why, &status);
-        else snprintf(why, sizeof why, "no session with the hil-target to compute the outputs");
+        if (s && s->open && s->session && !m->s.need_sync) {
+            /* stepping in version 2: the next step ahead, on the step size of the last */
+            int ahead = s->version == 2 && m->s.stepping && !m->v.pipelined && s->last_h > 0.0;
+            double next = s->product_grid ? s->t0 + (double)s->n_steps * s->last_h
+                                          : s->last_t + s->last_h;
+            Request q = {HIL_OUTPUTS, t, ahead ? s->last_h : 0.0, ahead, next, 1, NULL};
+            e = exchange_inputs(m, s, &q, now_s() + budget, m->s.stepping ? 0.0 : SETUP_RESEND,
+                                why, sizeof why, &status);
+        } else snprintf(why, sizeof why, "no session with the hil-target to compute the outputs");
         if (e == EX_REFUSED || (e != EX_OK && !m->s.stepping)) {
             fmu_error(fi, "%s", why);
             return FMU_ERROR;
@@ -582,6 +685,29 @@ static int resync(FmuModel *m, Slot *s, double t, double deadline, char *why, si
     return 0;
 }
 
+/* The step the target made ahead, if it is this one: same time, step size and
+ * inputs. The next request tells the target to keep it. */
+static int take_ahead(FmuInstance *fi, FmuModel *m, Slot *s, double t, double h,
+                      FmuStatus *status) {
+    double inputs[HIL_IFACE_MAX];
+    read_inputs(m, inputs);
+    if (!s->ahead || !s->open || !s->session || m->s.need_sync ||
+        memcmp(&t, &s->ahead_t, sizeof t) != 0 || memcmp(&h, &s->ahead_h, sizeof h) != 0 ||
+        !same_bits(inputs, s->ahead_in, iface()->n_inputs))
+        return 0;
+    s->ahead = 0;
+    s->keep = 1;
+    s->keep_seq = (uint8_t)s->ahead_seq;
+    m->s.cache_valid = 0; /* the outputs after it are not known yet */
+    m->s.step_missed = 0;
+    *status = (FmuStatus)s->ahead_status;
+    if (*status != FMU_OK)
+        fmu_log(fi, *status, *status == FMU_WARNING || *status == FMU_DISCARD ? "logStatusWarning"
+                                                                              : "logStatusError",
+                "hil-target (STEP at t = %.17g): %.1024s", t, s->ahead_text);
+    return 1;
+}
+
 FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     char why[1600];
     FmuStatus status;
@@ -589,6 +715,12 @@ FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
     m->s.stepping = 1;
     Slot *s = ready_slot(fi, m);
     if (!s) return FMU_ERROR;
+    if (s->n_steps > 0) /* which grid the master's times follow */
+        s->product_grid = memcmp(&t, &(double){s->t0 + (double)s->n_steps * h}, sizeof t) == 0;
+    s->last_t = t;
+    s->last_h = h;
+    s->n_steps++;
+    if (take_ahead(fi, m, s, t, h, &status)) return status;
     if ((m->s.need_sync || !s->open || !s->session) &&
         resync(m, s, t, deadline, why, sizeof why) != 0)
         return missed(fi, m, why);

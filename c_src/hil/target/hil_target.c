@@ -142,9 +142,9 @@ static uint32_t random_u32(Faults *f) {
 
 static uint32_t new_session(Server *s) {
     uint32_t id;
-    do {
+    do { /* version 2 frames carry the low 16 bits: never 0, never the last id's */
         id = random_u32(&s->faults);
-    } while (id == 0 || id == s->session);
+    } while ((id & 0xFFFFu) == 0 || (id & 0xFFFFu) == (s->session & 0xFFFFu));
     return id;
 }
 
@@ -168,12 +168,18 @@ static void hello(Server *s, const HilFrame *req, HilFrame *rep) {
                 "runs %s (interface %016llx)\n",
                 req->text, (unsigned long long)req->hash, FMU_MODEL_IDENTIFIER,
                 (unsigned long long)s->target.iface.hash);
+    } else if (hil_hello_version(req, rep) == 0) {
+        fprintf(stderr, "hil-target: refused a HELLO: %s\n", rep->text);
     } else {
         s->session = new_session(s);
         s->session_last = hil_now();
         s->last_seq = req->seq;
         s->last_reply_n = 0;
         target_restart(&s->target);
+#ifdef HIL_TARGET_V1_ONLY /* as an old target: its WELCOME does not know the flag V2 */
+        rep->flags &= (uint8_t)~HIL_FLAG_V2;
+#endif
+        s->target.version = (rep->flags & HIL_FLAG_V2) ? 2 : 1;
         rep->session = s->session;
     }
     rep->text_len = (uint16_t)strlen(rep->text);
@@ -230,13 +236,15 @@ static void handle(Server *s, const HilFrame *req) {
         if (rep.status == FMU_OK) {
             s->hello_seq = req->seq;
             s->welcome = rep;
+            target_bases(&s->target, s->link.rx_base);
         }
         hil_link_send(&s->link, &rep, hil_now() + 0.1);
         return;
     }
-    if (req->session == 0 || req->session != s->session) {
+    if (req->session == 0 || s->session == 0 || !hil_session_is(req, s->session)) {
         rep.status = FMU_ERROR;
         rep.flags = HIL_FLAG_NO_SESSION;
+        rep.version = req->version;
         rep.text_len = (uint16_t)snprintf(rep.text, sizeof rep.text,
                                           "this target does not know session %u: handshake again",
                                           (unsigned)req->session);
@@ -252,7 +260,7 @@ static void handle(Server *s, const HilFrame *req) {
     s->last_seq = req->seq;
     if (s->watchdog_tripped) rep.flags |= HIL_FLAG_WATCHDOG;
     s->watchdog_tripped = 0;
-    int is_step = req->type == HIL_STEP;
+    int is_step = req->type == HIL_STEP || (req->type == HIL_OUTPUTS && (req->flags & HIL_FLAG_AHEAD));
     if (is_step) {
         s->steps++;
         if (s->faults.crash_after >= 0 && s->steps > s->faults.crash_after) {
@@ -260,17 +268,11 @@ static void handle(Server *s, const HilFrame *req) {
             _exit(3);
         }
     }
-    switch (req->type) {
-    case HIL_CONFIG: target_config(&s->target, req, &rep); break;
-    case HIL_INIT: target_init(&s->target, req, &rep); break;
-    case HIL_OUTPUTS: target_outputs(&s->target, req, &rep); break;
-    case HIL_STEP: target_step(&s->target, req, &rep); break;
-    default:
-        rep.status = FMU_ERROR;
-        rep.text_len = (uint16_t)snprintf(rep.text, sizeof rep.text, "unexpected frame type %u",
-                                          (unsigned)req->type);
-    }
+    target_handle(&s->target, req, &rep);
+    target_reply_base(&s->target, req, &s->link.tx_base);
     s->last_reply_n = hil_link_encode(&s->link, &rep, s->last_reply, sizeof s->last_reply);
+    target_commit(&s->target, req, &rep);
+    target_bases(&s->target, s->link.rx_base);
     if (is_step) send_step_reply(s, req, s->last_reply, s->last_reply_n);
     else hil_link_send_bytes(&s->link, s->last_reply, s->last_reply_n, hil_now() + 0.1);
     if (is_step && s->has_held && --s->has_held == 0)

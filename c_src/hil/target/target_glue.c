@@ -40,6 +40,8 @@ void target_restart(Target *t) {
     memset(t->safe, 0, sizeof t->safe);
     t->time = 0.0;
     t->initialized = 0;
+    t->base[0].valid = t->base[1].valid = 0;
+    t->ahead = 0;
 }
 
 static void reply_status(Target *t, HilFrame *rep, FmuStatus s, const char *fallback) {
@@ -148,6 +150,34 @@ void target_outputs(Target *t, const HilFrame *req, HilFrame *rep) {
     FmuStatus s = set_inputs(t, req);
     if (s == FMU_OK) s = outputs_into(t, req->time, rep);
     reply_status(t, rep, s, "computing the outputs failed");
+    if (!(req->flags & HIL_FLAG_AHEAD) || s > FMU_WARNING || !t->initialized ||
+        t->version != 2)
+        return;
+    /* the step the proxy's doStep will most likely ask for next, made now: its
+     * status goes with these outputs (PROTOCOL.md, "Steps ahead") */
+    t->before_ahead = t->m;
+    t->time_before_ahead = t->time;
+    t->ahead = 1;
+    t->ahead_seq = req->seq;
+    t->fi.last_message[0] = '\0';
+    FmuStatus s1 = model_step(&t->fi, &t->m, req->ahead_t, req->h);
+    t->time = req->ahead_t + req->h;
+    rep->flags |= HIL_FLAG_AHEAD;
+    rep->ahead_status = (uint8_t)s1;
+    if (s1 > s) { /* its message, the outputs' status unchanged */
+        size_t n = strlen(t->fi.last_message);
+        memcpy(rep->text, t->fi.last_message, n + 1);
+        rep->text_len = (uint16_t)n;
+    }
+}
+
+/* Before any other request: keep the step ahead if the proxy took it, else undo it. */
+static void settle_ahead(Target *t, const HilFrame *req) {
+    if (!t->ahead) return;
+    t->ahead = 0;
+    if ((req->flags & HIL_FLAG_KEEP) && req->keep_seq == (uint8_t)t->ahead_seq) return;
+    t->m = t->before_ahead;
+    t->time = t->time_before_ahead;
 }
 
 void target_step(Target *t, const HilFrame *req, HilFrame *rep) {
@@ -173,4 +203,61 @@ void target_step(Target *t, const HilFrame *req, HilFrame *rep) {
         }
     }
     reply_status(t, rep, s, "the step failed");
+}
+
+void target_handle(Target *t, const HilFrame *req, HilFrame *rep) {
+    rep->version = (uint8_t)t->version;
+    rep->base = t->version == 2 && req->base;
+    settle_ahead(t, req);
+    switch (req->type) {
+    case HIL_CONFIG: target_config(t, req, rep); break;
+    case HIL_INIT: target_init(t, req, rep); break;
+    case HIL_OUTPUTS: target_outputs(t, req, rep); break;
+    case HIL_STEP: target_step(t, req, rep); break;
+    default:
+        rep->status = FMU_ERROR;
+        rep->text_len = (uint16_t)snprintf(rep->text, sizeof rep->text,
+                                           "unexpected frame type %u", (unsigned)req->type);
+    }
+}
+
+void target_commit(Target *t, const HilFrame *req, const HilFrame *rep) {
+    if (req->type == HIL_CONFIG) return; /* carries no inputs: the base stays */
+    int valid = t->version == 2 && rep->status <= FMU_WARNING &&
+                (rep->flags & HIL_FLAG_HAS_OUTPUTS) && req->n_values == t->iface.n_inputs;
+    if (!valid) { /* a refused request: the proxy starts again without a base */
+        t->base[0].valid = t->base[1].valid = 0;
+        return;
+    }
+    t->base[1] = t->base[0];
+    t->base[0].valid = 1;
+    t->base[0].seq = req->seq;
+    memcpy(t->base[0].in, req->values, t->iface.n_inputs * sizeof(double));
+    memcpy(t->base[0].out, rep->values, t->iface.n_outputs * sizeof(double));
+    /* the time the model is at after the exchange, and the step it made */
+    int ahead = (rep->flags & HIL_FLAG_AHEAD) != 0, stepped = req->type == HIL_STEP || ahead;
+    t->base[0].time = stepped ? (ahead ? req->ahead_t : req->time) + req->h : req->time;
+    t->base[0].h = stepped ? req->h : 0.0;
+}
+
+void target_bases(const Target *t, HilBase requests[2]) {
+    for (int i = 0; i < 2; i++) {
+        requests[i].values = t->base[i].valid ? t->base[i].in : NULL;
+        requests[i].n = t->iface.n_inputs;
+        requests[i].time = t->base[i].time;
+        requests[i].h = t->base[i].h;
+        requests[i].seq = t->base[i].seq;
+        requests[i].older = i == 0 ? &requests[1] : NULL;
+    }
+}
+
+void target_reply_base(const Target *t, const HilFrame *req, HilBase *reply) {
+    memset(reply, 0, sizeof *reply);
+    for (int i = 0; i < 2 && req->base; i++)
+        if (t->base[i].valid && (uint8_t)t->base[i].seq == req->base_id) {
+            reply->values = t->base[i].out;
+            reply->n = t->iface.n_outputs;
+            reply->seq = t->base[i].seq;
+            return;
+        }
 }

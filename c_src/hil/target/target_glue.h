@@ -22,6 +22,20 @@ typedef struct {
     double time;
     double safe[HIL_IFACE_MAX]; /* per output, from the last CONFIG */
     int initialized;
+    int version; /* of the session: 1, or 2 (compact frames) */
+    /* version 2: the bases, the last two exchanges of inputs and outputs (PROTOCOL.md);
+     * [0] the newer. A proxy whose last reply was lost still names the older. */
+    struct {
+        int valid;
+        uint32_t seq;
+        double in[HIL_IFACE_MAX], out[HIL_IFACE_MAX], time, h;
+    } base[2];
+    /* version 2: a step made ahead (OUTPUTS with AHEAD), undone unless the next
+     * request keeps it */
+    int ahead;
+    uint32_t ahead_seq;
+    FmuModel before_ahead;
+    double time_before_ahead;
 } Target;
 
 int target_load(Target *t, const char *resources, int verbose, const char **why);
@@ -32,5 +46,15 @@ void target_config(Target *t, const HilFrame *req, HilFrame *rep);
 void target_init(Target *t, const HilFrame *req, HilFrame *rep);
 void target_outputs(Target *t, const HilFrame *req, HilFrame *rep);
 void target_step(Target *t, const HilFrame *req, HilFrame *rep);
+
+/* A request of the session (CONFIG, INIT, OUTPUTS or STEP) into its reply, in
+ * the session's version; then, once the reply is encoded (against the old base),
+ * target_commit makes this exchange the base. */
+void target_handle(Target *t, const HilFrame *req, HilFrame *rep);
+void target_commit(Target *t, const HilFrame *req, const HilFrame *rep);
+/* What the link's version 2 frames refer to: requests name one of the bases
+ * (requests[0], [1], chained); the reply to req refers to the base req named. */
+void target_bases(const Target *t, HilBase requests[2]);
+void target_reply_base(const Target *t, const HilFrame *req, HilBase *reply);
 
 #endif
