@@ -243,6 +243,13 @@ int hil_link_send(HilLink *l, const HilFrame *f, double deadline) {
 }
 
 /* Serial: take one delimited frame out of the receive buffer, if there is one. */
+/* A frame of the version this end speaks; a version 1 session never reads a
+ * frame as version 2 (its first byte would only be a mangled magic). */
+static HilDecode decode(const HilLink *l, const uint8_t *in, size_t n, HilFrame *f) {
+    if (l->rx_version == 1) return hil_decode_keyed(in, n, &l->key, f);
+    return hil_decode_any(in, n, &l->key, l->rx_base, f);
+}
+
 static int take_delimited(HilLink *l, HilFrame *f, HilDecode *bad, HilRecv *out) {
     for (;;) {
         size_t i = 0;
@@ -262,7 +269,7 @@ static int take_delimited(HilLink *l, HilFrame *f, HilDecode *bad, HilRecv *out)
         l->rx_skip = 0;
         if (i == 0 && !skipped) continue; /* two delimiters in a row: no frame */
         *bad = skipped ? HIL_DECODE_LENGTH : n == 0 ? HIL_DECODE_SHORT
-                                                   : hil_decode_any(frame, n, &l->key, l->rx_base, f);
+                                                   : decode(l, frame, n, f);
         if (*bad == HIL_DECODE_VERSION) l->other_version = frame[2];
         *out = *bad == HIL_DECODE_OK ? HIL_RECV_FRAME : HIL_RECV_BAD;
         return 1;
@@ -305,7 +312,7 @@ HilRecv hil_link_recv(HilLink *l, HilFrame *f, double deadline, HilDecode *bad) 
         }
         l->wire_bytes += (uint64_t)r;
         *bad = r > (ssize_t)HIL_MAX_FRAME ? HIL_DECODE_LENGTH
-                                          : hil_decode_any(buf, (size_t)r, &l->key, l->rx_base, f);
+                                          : decode(l, buf, (size_t)r, f);
         if (*bad == HIL_DECODE_VERSION) l->other_version = buf[2];
         /* Replies go to the sender of the last valid frame: a bad datagram from
          * elsewhere must not divert them. */

@@ -21,6 +21,8 @@ typedef struct {
     char where[320]; /* "udp 127.0.0.1:47012" or "serial /dev/ttyACM0" for messages */
     uint64_t wire_bytes; /* bytes sent and received (serial: COBS and delimiters) */
     int other_version;   /* the version byte of the last frame dropped for its version */
+    int rx_version;      /* 1: a version 1 session, where a version 2 frame is not a frame
+                            (bad magic); 0: both (before HELLO, or a version 2 session) */
     HilBase tx_base;    /* version 2: what frames sent refer to (PROTOCOL.md) */
     HilBase rx_base[2]; /* and the bases received frames may name ([0] chains to [1]) */
     HilKey key;      /* n > 0: every frame sent carries a MAC, and only frames with a valid one

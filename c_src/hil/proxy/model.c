@@ -321,6 +321,7 @@ static Ex hello(FmuModel *m, Slot *s, double deadline, double resend, char *why,
     }
     s->session = rep.session;
     s->version = (rep.flags & HIL_FLAG_V2) && m->v.protocol >= 2 ? 2 : 1;
+    s->link.rx_version = s->version == 1 ? 1 : 0;
     s->has_base = 0;
     s->ahead = s->keep = 0;
     m->v.protocol_version = s->version;
