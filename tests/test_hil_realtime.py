@@ -48,8 +48,9 @@ def test_a_realtime_run_reports_lateness_missed_replies_and_wire_bytes_per_step(
     """`cosim run --realtime` of scenario 5.1 with the controller on its Linux
     target (UDP): metrics.json carries every step's lateness and, for the
     proxy, its missed replies and wire bytes step by step; realtime.png shows
-    them. Each step's bytes are whole exchanges of PROTOCOL.md version 1
-    (62-byte request with 3 inputs, 118-byte reply with 10 outputs)."""
+    them. Each step's bytes are whole exchanges of PROTOCOL.md version 1, which
+    the proxy is told to speak (62-byte request with 3 inputs, 118-byte reply
+    with 10 outputs)."""
     import json
     import numpy as np
     import orchestration as co
@@ -61,7 +62,8 @@ def test_a_realtime_run_reports_lateness_missed_replies_and_wire_bytes_per_step(
         cfg.write_text(f'include = "{ROOT / "orchestration" / "configs" / "paper_5_1_gaham.toml"}"\n'
                        f'[simulation]\nrealtime = true\n'
                        f'[components.pid]\nfmu = "{HIL_FMUS / "PIDSchedulerProxy.fmu"}"\n'
-                       f'[components.pid.parameters]\nport = {target.port}\ndeadline = 1.0\n')
+                       f'[components.pid.parameters]\nport = {target.port}\ndeadline = 1.0\n'
+                       f'protocol = 1\n')
         co.run(cfg, out=tmp_path / "out", stop=100 * 0.012)
     finally:
         target.stop()

@@ -225,6 +225,9 @@ def realtime_run(tmp_path, device, algorithm, steps=REALTIME_STEPS):
     return ref, res, qf.differences(ref, res)
 
 
+# Wall-clock goals on a shared host, kept out of make test: make bench runs the same loops for
+# 5,000 steps (tests/bench/bench_hil_wire.py); `pytest -m slow tests/test_hil_wire.py` runs these.
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 def test_the_linux_target_at_12_ms_and_115200_baud(tmp_path, line, serial_target, algorithm):
     paths = build_hil(ROOT / "c_src" / "models" / "PIDScheduler", out=HIL_FMUS)
@@ -237,6 +240,7 @@ def test_the_linux_target_at_12_ms_and_115200_baud(tmp_path, line, serial_target
     assert hil["wire_bytes_per_step"]["mean"] * 10 / 115.2 <= GOAL_MS, hil
 
 
+@pytest.mark.slow
 def test_the_firmware_in_qemu_at_12_ms_and_115200_baud(tmp_path, line):
     from support import qemu_firmware as qf
     why = qf.missing()

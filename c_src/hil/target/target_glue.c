@@ -145,12 +145,18 @@ void target_init(Target *t, const HilFrame *req, HilFrame *rep) {
     reply_status(t, rep, s, "initialization failed");
 }
 
+#ifdef HIL_NO_STEP_AHEAD /* the model drives hardware: a step made cannot be undone */
+#define STEP_AHEAD_ALLOWED 0
+#else
+#define STEP_AHEAD_ALLOWED 1
+#endif
+
 void target_outputs(Target *t, const HilFrame *req, HilFrame *rep) {
     t->fi.last_message[0] = '\0';
     FmuStatus s = set_inputs(t, req);
     if (s == FMU_OK) s = outputs_into(t, req->time, rep);
     reply_status(t, rep, s, "computing the outputs failed");
-    if (!(req->flags & HIL_FLAG_AHEAD) || s > FMU_WARNING || !t->initialized ||
+    if (!STEP_AHEAD_ALLOWED || !(req->flags & HIL_FLAG_AHEAD) || s > FMU_WARNING || !t->initialized ||
         t->version != 2)
         return;
     /* the step the proxy's doStep will most likely ask for next, made now: its
