@@ -136,60 +136,71 @@ def exchanges_per_step(stats, steps):
     return (len(kinds) - setup) / steps
 
 
-def bytes_per_step(result):
+def bytes_per_step(result, component):
     """The proxy's own count of each step's bytes on the wire, both directions."""
-    total = np.asarray(result["pid.wire_bytes_total"])
+    total = np.asarray(result[f"{component}.wire_bytes_total"])
     return np.diff(total)
 
 
-RECORD = ["signals.theta_ref", "signals.theta_ref_raw", "signals.stiffness_ref", "signals.F_dist",
-          "pid.u", "pid.V1", "pid.V2", "pid.dV", "pid.P", "pid.I", "pid.D", "pid.N",
-          "pid.active_index", "plant.theta", "plant.stiffness"]
-
-
-def with_wire_bytes(path):
-    """The config at path, recording the proxy's wire_bytes_total as well."""
-    text = path.read_text().replace("[components.pid.parameters]", "[record]\nvariables = " +
-                                    json.dumps(RECORD + ["pid.wire_bytes_total"]) +
-                                    "\n[components.pid.parameters]")
+def with_wire_bytes(path, component, record):
+    """The config at path, recording `record` and the proxy's wire_bytes_total."""
+    table = f"[components.{component}.parameters]"
+    text = path.read_text().replace(table, "[record]\nvariables = " + json.dumps(
+        record + [f"{component}.wire_bytes_total"]) + "\n" + table)
     path.write_text(text)
     return path
 
 
 GOAL_MS = 8.0  # a step's exchanges on the wire at 115200 baud 8N1
+# (name, model folder, config, the component its proxy replaces, recorded variables)
+PID_LOOP = ("PIDScheduler", "paper_5_1_gaham.toml", "pid",
+            ["signals.theta_ref", "signals.theta_ref_raw", "signals.stiffness_ref", "signals.F_dist",
+             "pid.u", "pid.V1", "pid.V2", "pid.dV", "pid.P", "pid.I", "pid.D", "pid.N",
+             "pid.active_index", "plant.theta", "plant.stiffness"])
+PLANT_LOOP = ("AVSAPlant", "rig_5_1.toml", "plant",
+              ["signals.theta_ref", "signals.stiffness_ref", "signals.F_dist", "plant.theta",
+               "plant.stiffness", "plant.theta_measured", "plant.motor_encoder1",
+               "plant.motor_encoder2", "plant.link_torque", "plant.limit_cw", "plant.limit_ccw",
+               "plant.u", "plant.dV", "ctl.drive1", "ctl.drive2", "ctl.stiffness_estimate"])
 
 
-@pytest.mark.parametrize("protocol,algorithm", [(2, "gauss-seidel"), (2, "jacobi"),
-                                                (1, "gauss-seidel")])
-def test_exchanges_per_step_on_the_wire(tmp_path, line, serial_target, protocol, algorithm):
-    """Scenario 5.1 through the PIDScheduler target, lockstep, on a fast paced
-    line: the relay counts the frames and bytes of each step. Version 1 makes a
-    STEP and an OUTPUTS exchange a Gauss-Seidel step (the new measurement reaches
-    the controller before its outputs are read), Jacobi one; version 2 folds the
-    deferred STEP into that OUTPUTS exchange: one exchange a step in both, in
-    compact frames, <= 8 ms at 115200 baud. Written to
+@pytest.mark.parametrize("loop,protocol,algorithm", [
+    (PID_LOOP, 2, "gauss-seidel"), (PID_LOOP, 2, "jacobi"), (PID_LOOP, 1, "gauss-seidel"),
+    (PLANT_LOOP, 2, "gauss-seidel"), (PLANT_LOOP, 2, "jacobi")],
+    ids=["pid-v2-gauss-seidel", "pid-v2-jacobi", "pid-v1-gauss-seidel", "plant-v2-gauss-seidel",
+         "plant-v2-jacobi"])
+def test_exchanges_per_step_on_the_wire(tmp_path, line, serial_target, loop, protocol, algorithm):
+    """A loop through a Linux target, lockstep, on a fast paced line: the relay
+    counts the frames and bytes of each step. Scenario 5.1 through the
+    PIDScheduler target: version 1 makes a STEP and an OUTPUTS exchange a
+    Gauss-Seidel step (the new measurement reaches the controller before its
+    outputs are read), Jacobi one; version 2 folds the deferred STEP into that
+    OUTPUTS exchange: one exchange a step in both, in compact frames, <= 8 ms at
+    115200 baud. The rig's 5.1 through the plant's target (AVSAPlantProxy, the
+    physical model) in version 2 the same. Written to
     results/hil_wire/wire_per_step_*.json for the README."""
     from support import qemu_firmware as qf
-    controller = ROOT / "c_src" / "models" / "PIDScheduler"
-    paths = build_hil(controller, out=HIL_FMUS)
+    name, config, component, record = loop
+    paths = build_hil(ROOT / "c_src" / "models" / name, out=HIL_FMUS)
     p = line(921600)
     serial_target(paths["target"], p.a, "--baud", 921600)
-    config = CONFIGS / "paper_5_1_gaham.toml"
+    config = CONFIGS / config
     steps = 250
     over = {"simulation.algorithm": algorithm}
-    ref = co.run(config, out=False, stop=steps * 0.012, overrides=over)
-    cfg = with_wire_bytes(qf.proxy_config(tmp_path, config, "pid", "PIDScheduler", p.b,
-                                          baud=921600, protocol=protocol))
+    ref_cfg = tmp_path / "in_process.toml"
+    ref_cfg.write_text(f'include = "{config}"\n[record]\nvariables = {json.dumps(record)}\n')
+    ref = co.run(ref_cfg, out=False, stop=steps * 0.012, overrides=over)
+    cfg = with_wire_bytes(qf.proxy_config(tmp_path, config, component, name, p.b,
+                                          baud=921600, protocol=protocol), component, record)
     swapped = co.run(cfg, out=False, stop=steps * 0.012, overrides=over)
     stats = p.stop()
-    assert all(n == 0 for name, (n, _) in qf.differences(ref, swapped).items()
-               if name in ref.names)
+    assert all(n == 0 for n, _ in qf.differences(ref, swapped).values())
     assert stats["a_to_b"]["frames"] == stats["b_to_a"]["frames"]  # a reply to each
     exchanges = exchanges_per_step(stats, steps)
-    per_step = bytes_per_step(swapped)
+    per_step = bytes_per_step(swapped, component)
     assert len(per_step) == steps
     ms = per_step * 10 / 115.2
-    print(protocol, algorithm, exchanges, per_step.mean(), ms.mean(), ms.max())
+    print(name, protocol, algorithm, exchanges, per_step.mean(), ms.mean(), ms.max())
     if protocol == 1:
         expected = 2 if algorithm == "gauss-seidel" else 1
         assert expected <= exchanges < expected + 0.1
@@ -200,8 +211,8 @@ def test_exchanges_per_step_on_the_wire(tmp_path, line, serial_target, protocol,
         assert ms.mean() <= GOAL_MS, ms.mean()
     out = ROOT / "results" / "hil_wire"
     out.mkdir(parents=True, exist_ok=True)
-    (out / f"wire_per_step_v{protocol}_{algorithm}.json").write_text(json.dumps(
-        {"algorithm": algorithm, "protocol": protocol, "exchanges_per_step": exchanges,
+    (out / f"wire_per_step_{name}_v{protocol}_{algorithm}.json").write_text(json.dumps(
+        {"loop": name, "algorithm": algorithm, "protocol": protocol, "exchanges_per_step": exchanges,
          "bytes_per_step_mean": per_step.mean(), "bytes_per_step_max": int(per_step.max()),
          "ms_at_115200_mean": ms.mean(), "ms_at_115200_max": ms.max(), "goal_ms": GOAL_MS}))
 

@@ -1,6 +1,7 @@
 """HIL over a byte-paced serial line in real time (`make bench`; not collected
 by `make test`): each controller's loop with the controller on its Linux
-target, and PIDScheduler on its firmware in QEMU, the proxy and the target
+target, PIDScheduler on its firmware in QEMU, and the plant's proxy against
+the plant's Linux target and the rig firmware in QEMU, the proxy and the target
 joined by tests/support/paced_line.py at 115200 baud 8N1, paced by the master
 at the paper's 12 ms for WIRE_STEPS steps (5,000: one minute per run), in
 Gauss-Seidel and Jacobi order, with a deadline of one step, protocol version 2.
@@ -29,7 +30,9 @@ BAUD = 115200
 LOOPS = [("PIDScheduler", "paper_5_1_gaham.toml", "pid", False),
          ("AdaptiveController", "thesis_scalar_12ms.toml", "controller", False),
          ("DualLoopController", "rig_5_1.toml", "ctl", False),
-         ("PIDScheduler", "paper_5_1_gaham.toml", "pid", True)]
+         ("PIDScheduler", "paper_5_1_gaham.toml", "pid", True),
+         ("AVSAPlant", "rig_5_1.toml", "plant", False),  # the plant proxy, Linux target
+         ("AVSAPlant", "rig_5_1.toml", "plant", True)]  # and against the rig firmware
 
 
 def paced_run(tmp, controller, config, component, firmware, algorithm):
@@ -67,7 +70,7 @@ def test_paced_line_at_the_papers_12_ms(goal):
     report = {}
     with tempfile.TemporaryDirectory() as tmp:
         for controller, config, component, firmware in LOOPS:
-            for algorithm in ("gauss-seidel", "jacobi") if not firmware else ("gauss-seidel",):
+            for algorithm in ("gauss-seidel", "jacobi"):
                 name = f"{controller}{' firmware' if firmware else ''} {algorithm}"
                 ref = co.run(CONFIGS / config, out=False, stop=WIRE_STEPS * 0.012,
                              overrides={"simulation.algorithm": algorithm})
