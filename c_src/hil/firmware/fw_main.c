@@ -44,6 +44,8 @@ static struct {
     Ticks step, request; /* controller step alone; a whole STEP request, decode to encode */
     Ticks period;           /* the controller's work of a step: its OUTPUTS requests' and STEP's */
     uint64_t outputs_ticks; /* the controller's work in the OUTPUTS requests since the last STEP */
+    int looping; /* a step since the last INIT: OUTPUTS before it (the master's first read, the
+                    proxy's round-trip probes) belong to initialization, not to a period */
     uint32_t steps, bad_frames, auth_failed, busy_refused;
 } fw;
 
@@ -181,11 +183,14 @@ static void handle(uint64_t t0) {
     fw.last_reply_n = encode_reply(fw.last_reply);
     target_commit(t, &req, &rep);
     target_bases(t, rx_base);
-    if (req.type == HIL_OUTPUTS && !(rep.flags & HIL_FLAG_AHEAD)) fw.outputs_ticks += s1 - s0;
+    if (req.type == HIL_INIT) fw.looping = 0, fw.outputs_ticks = 0;
+    if (req.type == HIL_OUTPUTS && !(rep.flags & HIL_FLAG_AHEAD) && fw.looping)
+        fw.outputs_ticks += s1 - s0;
     if (req.type == HIL_STEP || (rep.flags & HIL_FLAG_AHEAD)) { /* a step, or one ahead */
         count(&fw.step, s1 - s0);
         count(&fw.period, s1 - s0 + fw.outputs_ticks);
         fw.outputs_ticks = 0;
+        fw.looping = 1;
         count(&fw.request, board_ticks() - t0);
         if (++fw.steps % FW_STATS_EVERY == 0) report();
     }
