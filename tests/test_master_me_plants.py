@@ -63,3 +63,72 @@ def test_paper_loop_with_the_physical_avsa_plant_as_me_gives_the_cs_rmse(tmp_pat
         metrics = json.loads((tmp_path / interface / "metrics.json").read_text())
         rmse[interface] = metrics["rmse"]["position"]["display_value"]
     assert abs(rmse["me"] - rmse["cs"]) <= 1e-3, rmse
+
+
+# ---- every legal master order, and a sample of latency ----------------------------------
+
+def in_order(config_path, algorithm, order):
+    cfg = co.load_config(config_path)
+    if order:
+        cfg.components = {n: cfg.components[n] for n in order}
+    cfg.simulation.algorithm = algorithm
+    return cfg
+
+
+def latency_config(tmp_path, config, connection):
+    """The shipped config with one sample of latency on a connection."""
+    path = tmp_path / "latency.toml"
+    path.write_text(f'include = ["{config}"]\nconnections = [{{ connect = "{connection}", delay = 1 }}]\n')
+    return path
+
+
+# (algorithm, who steps first in the sequential one, one sample of latency); a delay has no
+# meaning in the sequential algorithm (the master refuses it)
+ORDERS = [("gauss-seidel", None, False), ("jacobi", None, False), ("sequential", "controller first", False),
+          ("sequential", "plant first", False), ("gauss-seidel", None, True), ("jacobi", None, True)]
+ORDER_IDS = [f"{a}{' ' + f if f else ''}{' one sample late' if lat else ''}" for a, f, lat in ORDERS]
+
+
+@pytest.mark.parametrize("algorithm,first,latency", ORDERS, ids=ORDER_IDS)
+def test_the_hammerstein_avsa_plant_as_me_is_its_cs_plant_bit_for_bit(tmp_path, algorithm, first, latency):
+    """Scenario 5.1 with the paper's Hammerstein plant (eq. 10, a sampled model: ME time
+    events every 12 ms) through its ME interface: the same bits as through CS, in every
+    master order and with the voltages one sample late. The master runs the FMU's event
+    iteration again after it sets the inputs at a communication point, as the standard's
+    ME loop sets inputs before the event at that time."""
+    project_fmu("AVSAPlant")
+    config = CONFIGS / "paper_5_1_gaham.toml"
+    if latency:
+        config = CONFIGS / "paper_5_1_gaham_latency.toml"
+    order = {"controller first": ["pid", "plant", "signals"],
+             "plant first": ["signals", "plant", "pid"]}.get(first)
+    runs = {}
+    for interface in ("cs", "me"):
+        path = with_plant_interface(tmp_path, config, interface)
+        runs[interface] = co.run(in_order(path, algorithm, order), out=False)
+    for name in ("plant.theta", "plant.stiffness", "pid.u", "pid.dV"):
+        cs, me = (np.asarray(runs[i][name], float) for i in ("cs", "me"))
+        assert cs.shape == me.shape == (3335,)  # 40 s at 12 ms
+        assert np.array_equal(cs.view(np.uint64), me.view(np.uint64)), name
+
+
+@pytest.mark.parametrize("algorithm,first,latency", ORDERS, ids=ORDER_IDS)
+def test_flexible_joint_as_me_follows_its_cs_plant_in_every_order(tmp_path, algorithm, first, latency):
+    """The thesis loop with the one-step-ahead design (it holds in every order) and
+    FlexibleJoint through ME at its CS integrator's tolerances: both angles within 1e-6 rad
+    of the CS plant's, relative to their largest value beyond 1 rad (with the torque one
+    sample late the loop leaves its design and its angles grow)."""
+    project_fmu("FlexibleJoint")
+    config = CONFIGS / "thesis_polynomial_12ms_one_step_ahead.toml"
+    if latency:
+        config = latency_config(tmp_path, config, "controller.tau -> plant.tau")
+    order = {"controller first": ["controller", "plant", "signals"],
+             "plant first": ["signals", "plant", "controller"]}.get(first)
+    runs = {}
+    for interface, more in (("cs", ""), ("me", "rtol = 1e-10\natol = 1e-12\n")):
+        path = with_plant_interface(tmp_path, config, interface, more)
+        runs[interface] = co.run(in_order(path, algorithm, order), out=False)
+    for angle in ("plant.q", "plant.theta"):
+        cs, me = (np.asarray(runs[i][angle], float) for i in ("cs", "me"))
+        assert cs.shape == me.shape == (418,)
+        assert np.max(np.abs(me - cs)) <= 1e-6 * max(1.0, np.max(np.abs(cs))), angle

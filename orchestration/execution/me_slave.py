@@ -233,11 +233,17 @@ class MeSlave(Slave):
         solver = self.solver
         try:
             if self._input_jump:
+                # An external event: the inputs jumped at this communication point. As in the
+                # standard's ME loop (inputs at t set before Event Mode at t), the FMU's event
+                # iteration at t sees them: a time event it handled at the end of the last step
+                # saw the inputs of the interval before (a sampled model samples them again).
                 self._input_jump = False
-                if self._in_event_mode:  # a discrete input was set in Event Mode
-                    self._event_iteration(t)
-                    self._continuous_time_mode(t)
-                    self.events.append((t, "input"))
+                self._enter_event_mode(t)
+                self._event_iteration(t)
+                self.events.append((t, "input"))
+                if self.terminated is not None:
+                    return 0
+                self._continuous_time_mode(t)
                 solver.reset(t)
             while not _same_time(t, t_end) and t < t_end:
                 if self.next_event is not None and (self.next_event < t or _same_time(self.next_event, t)):

@@ -451,7 +451,8 @@ static bool me_event_linear(FmuModel *m) {
 }
 
 /* hammerstein: eq. (10) at every sample time t0 + k 0.012 s with the input
- * sampled at the one before (k > 0), then the input sampled for the next. */
+ * sampled at the one before (k > 0), then the input sampled for the next; an event
+ * again at a sample time samples the input again. */
 static void me_event_hammerstein(FmuModel *m, double t, double *next_time) {
     double u, dV;
     model_input(m, &u, &dV);
@@ -464,6 +465,13 @@ static void me_event_hammerstein(FmuModel *m, double t, double *next_time) {
         m->s.me_u = u;
         m->s.me_dV = dV;
         m->s.me_k++;
+    }
+    /* an event again at the last sample time (the importer set inputs at that time after it
+     * handled the sample's event): the input sampled there is the one set last */
+    double last = m->s.me_t0 + (double)(m->s.me_k - 1) * HAM_TS;
+    if (m->s.me_k > 0 && fabs(t - last) <= 1e-9 * HAM_TS) {
+        m->s.me_u = u;
+        m->s.me_dV = dV;
     }
     *next_time = m->s.me_t0 + (double)m->s.me_k * HAM_TS;
 }
