@@ -32,7 +32,7 @@ def run(tmp, target, algorithm):
     cfg.write_text(f'include = "{CONFIG}"\n[simulation]\nalgorithm = "{algorithm}"\n'
                    '[record]\nvariables = ["plant.theta", "plant.stiffness", "ctl.drive1", '
                    '"ctl.drive2", "signals.theta_ref", "signals.stiffness_ref", '
-                   '"ctl.stiffness_estimate", "plant.wire_bytes_total"]\n'
+                   '"ctl.stiffness_estimate", "plant.wire_bytes_total", "plant.protocol_version"]\n'
                    f'[components.plant]\nfmu = "{HIL_FMUS / "AVSAPlantProxy.fmu"}"\n'
                    '[components.plant.parameters]\ntransport = "serial"\n'
                    f'device = "{target.device}"\ndeadline = 5.0\nsetup_timeout = 10.0\n')
@@ -60,12 +60,13 @@ def test_rig_firmware_step_cost(goal):
                    for n in ("plant.theta", "plant.stiffness", "ctl.drive1", "ctl.drive2"))
         wire = np.asarray(r["plant.wire_bytes_total"])
         per_step = float(wire[-1] - wire[0]) / (len(wire) - 1)
-        out[a] = {"bit_identical": same, "wire_bytes_per_step": per_step,
+        version = int(np.asarray(r["plant.protocol_version"])[-1])
+        out[a] = {"bit_identical": same, "wire_bytes_per_step": per_step, "protocol_version": version,
                   "wire_ms_at_115200": per_step * 10 / 115200 * 1e3}
         goal(f"plant proxy on the rig firmware, {a}: bit-identical to in-process", 0.0 if same else 1.0,
              0.0, note="theta, stiffness, drive1, drive2")
         goal(f"plant proxy wire time per step at 115200 8N1, {a}", out[a]["wire_ms_at_115200"], 8.0,
-             unit="ms", note=f"{per_step:.0f} bytes a step, protocol version 1")
+             unit="ms", note=f"{per_step:.0f} bytes a step, protocol version {version}")
     step_mean, step_max = qf.instructions(stats["step_mean"]), qf.instructions(stats["step_max"])
     req_mean, req_max = qf.instructions(stats["request_mean"]), qf.instructions(stats["request_max"])
     out.update(steps=stats["steps"], step_instr_mean=step_mean, step_instr_max=step_max,
