@@ -123,15 +123,23 @@ def interrupt_and_check_every_row(proc, out, server):
     assert not os.path.exists(f"/proc/{server}")  # the server ended with the run
 
 
+def start_paced_live_run(out):
+    """5.1 paced in real time with its live page, a 3 s plot window: (process, url, [server pid])."""
+    proc, url = start(["run", PAPER, "--realtime", "--live", "0", "--stop", "600", "--no-progress", "--out", out],
+                      env={"VSA_LIVE_SHOWN_S": "3"})
+    server = children(proc.pid)
+    if len(server) != 1:
+        proc.kill()
+    assert len(server) == 1, "the live server is its own process"
+    return proc, url, server
+
+
 def test_the_page_of_a_running_realtime_run_shows_every_variable_changing(browser, tmp_path):
     """make test's version: a paced run, stopped by Ctrl-C as soon as its page has shown
     every variable moving; a 3 s plot window, so the page loads few points."""
     out = tmp_path / "run"
-    proc, url = start(["run", PAPER, "--realtime", "--live", "0", "--stop", "600", "--no-progress", "--out", out],
-                      env={"VSA_LIVE_SHOWN_S": "3"})
+    proc, url, server = start_paced_live_run(out)
     try:
-        server = children(proc.pid)
-        assert len(server) == 1, "the live server is its own process"
         check_running_page(browser.new_page(), url)
         interrupt_and_check_every_row(proc, out, server[0])
     finally:
@@ -146,11 +154,8 @@ def test_the_page_of_a_realtime_run_keeps_memory_in_a_window_and_a_closed_browse
         browser, tmp_path):
     out = tmp_path / "run"
     # a 3 s plot window: it wraps several times during the test, so memory must stay flat
-    proc, url = start(["run", PAPER, "--realtime", "--live", "0", "--stop", "600", "--no-progress", "--out", out],
-                      env={"VSA_LIVE_SHOWN_S": "3"})
+    proc, url, server = start_paced_live_run(out)
     try:
-        server = children(proc.pid)
-        assert len(server) == 1, "the live server is its own process"
         page = browser.new_page()
         check_running_page(page, url)
         mem0 = (rss(proc.pid), rss(server[0]), time.monotonic())
