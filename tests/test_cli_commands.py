@@ -83,5 +83,6 @@ def test_run_realtime_paces_to_the_wall_clock(loop, tmp_path, capsys):
     out = tmp_path / "rt"
     assert cli.main(["run", str(loop), "--out", str(out), "--stop", "0.5", "--realtime", "--no-progress"]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["run_time_s"] >= 0.5 - 1e-3  # 5 steps of 0.1 s, each ending on its deadline
+    # 5 steps of 0.1 s, each ending on its deadline: the pacer starts with the step loop itself
+    assert metrics["run_time_s"] >= 0.5 - 1e-4
     assert metrics["realtime"]["steps"] == 5 and "real time:" in capsys.readouterr().out

@@ -337,6 +337,8 @@ class CompiledLoop:
         run, ops, ref = self.lib.sl_run, ctypes.addressof(self.ops), ctypes.byref(L)
         L.k, L.op = 0, 0
         wall0 = time.perf_counter()
+        for o in master.observers:  # duck-typed observers may lack the hook
+            getattr(o, "loop_started", lambda w: None)(wall0)
         try:
             while L.k < n:
                 k = L.k

@@ -151,6 +151,8 @@ class Master:
         step = self.algorithm.step
         after_step = tuple(o.after_step for o in self.observers if hasattr(o, "after_step"))
         wall0 = time.perf_counter()
+        for o in self.observers:  # duck-typed observers may lack the hook
+            getattr(o, "loop_started", lambda w: None)(wall0)
         k, t_k = 0, t(0)
         try:
             while k < n:

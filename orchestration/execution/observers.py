@@ -16,6 +16,9 @@ class Observer:
     def start(self, master):
         pass
 
+    def loop_started(self, wall0):
+        """The step loop's first instant (time.perf_counter), after start()."""
+
     def finish(self, master):
         pass
 
@@ -66,7 +69,7 @@ class PacerObserver(Observer):
     def start(self, master):
         self.links = LinkCounters(master.slaves)  # HIL proxies: missed replies, wire bytes
         self.links.start()
-        self.pacer.start()
+        self.pacer.start()  # again at loop_started: preparing the loop is no step's work
         pace, sample = self.pacer.pace, self.links.sample
 
         def after_step(k, t):
@@ -74,6 +77,9 @@ class PacerObserver(Observer):
             sample()
 
         self.after_step = after_step
+
+    def loop_started(self, wall0):
+        self.pacer.start(wall0)
 
     def finish(self, master):
         if self.pacer.t0 is not None:
