@@ -163,3 +163,27 @@ def test_bad_physical_parameter_is_refused(make_plant, fmi):
     plant = make_plant(fmi, params={"model": "physical", "J_link": 0.0}, initialize=False)
     status = plant.fmu.exit_init()
     assert status >= 3 and any("J_link" in m for m in plant.fmu.messages())
+
+
+@pytest.mark.parametrize("fmi", FMIS)
+def test_co_simulation_reads_the_states_and_derivatives_of_the_step_it_is_at(make_plant, fmi):
+    """The states and derivatives (the Model Exchange variables, locals in co-simulation) are
+    computed when they are read, not with every step: read every third step, they are those of
+    the independent reference at that step, and the link angle's derivative is its speed."""
+    n = 60
+    u, dV, F = random_inputs(3, n)
+    plant = physical(make_plant, fmi)
+    rig = Rig()
+    read = 0
+    for k, (uk, dk, Fk) in enumerate(zip(u, dV, F)):
+        V1, V2 = split(uk, dk)
+        plant.set(V1=V1, V2=V2, F_dist=Fk)
+        plant.step(TS)
+        rig.step(common_voltages(V1, V2), Fk, TS)
+        if k % 3 == 2:
+            theta, omega, der = (plant.get(v) for v in ("rig_theta", "rig_omega", "der_rig_theta"))
+            assert theta == pytest.approx(rig.x[6], abs=1e-6), k
+            assert omega == pytest.approx(rig.x[7], abs=1e-3 * max(1.0, abs(rig.x[7]))), k
+            assert der == omega, k
+            read += 1
+    assert read == n // 3 and abs(rig.x[6]) > 0.1, "the input should move the link"

@@ -54,7 +54,7 @@ FmuStatus fmu_ensure_outputs(FmuInstance *fi, const char *fn) {
         if (s2 > s) s = s2;
     }
 #ifdef FMU_ME
-    if (s <= FMU_WARNING) { /* the derivative and event indicator variables */
+    if (s <= FMU_WARNING && fi->me) { /* the derivative and event indicator variables */
         FmuStatus s2 = fmu_me_compute(fi);
         if (s2 > s) s = s2;
     }
@@ -63,11 +63,39 @@ FmuStatus fmu_ensure_outputs(FmuInstance *fi, const char *fn) {
     if (fmu_vars_check_finite(fi, fn, &fi->d.m.v, fi->d.time) != FMU_OK)
         return fmu_fail(fi, FMU_ERROR);
     fi->d.outputs_valid = true;
+#ifdef FMU_ME
+    fi->d.me_values_valid = fi->me;
+#else
+    fi->d.me_values_valid = true;
+#endif
     return s;
 }
 
+/* A co-simulation instance computes its Model Exchange variables (states,
+ * derivatives, indicators: locals there) only when one of them is read: a
+ * step's outputs do not need them. */
+static FmuStatus ensure_me_values(FmuInstance *fi, const char *fn, const FmuVarInfo *v) {
+#ifdef FMU_ME
+    if (fi->d.me_values_valid || !fi->d.outputs_valid || !fmu_me_is_me_variable(v)) return FMU_OK;
+    FmuStatus s = fmu_me_compute(fi);
+    if (s > FMU_WARNING) return fmu_fail(fi, FMU_ERROR);
+    if (fmu_vars_check_finite(fi, fn, &fi->d.m.v, fi->d.time) != FMU_OK)
+        return fmu_fail(fi, FMU_ERROR);
+    fi->d.me_values_valid = true;
+    return s;
+#else
+    (void)fi, (void)fn, (void)v;
+    return FMU_OK;
+#endif
+}
+
+/* The variables the checking pass found, for the pass that copies (a master's
+ * gets and sets of a step are short lists). */
+#define SEEN_MAX 16
+
 FmuStatus fmu_get(FmuInstance *fi, const char *fn, FmuType want, const uint32_t vr[], size_t n,
                   void *out, FmuElem elem) {
+    const FmuVarInfo *seen[SEEN_MAX];
     if (fmu_require(fi, fn, PH_READABLE) != FMU_OK) return FMU_ERROR;
     if (n > 0 && (!vr || !out)) {
         fmu_error(fi, "%s: NULL array for %zu values", fn, n);
@@ -77,13 +105,19 @@ FmuStatus fmu_get(FmuInstance *fi, const char *fn, FmuType want, const uint32_t 
     for (size_t i = 0; i < n; i++) {
         const FmuVarInfo *v;
         if (lookup(fi, fn, want, elem, vr[i], &v) != FMU_OK) return FMU_ERROR;
+        if (i < SEEN_MAX) seen[i] = v;
         if (fmu_var_is_computed(v) && !fi->d.outputs_valid) {
             status = fmu_ensure_outputs(fi, fn);
             if (status > FMU_WARNING) return status;
         }
+        if (!fi->d.me_values_valid && fmu_var_is_computed(v)) {
+            FmuStatus s2 = ensure_me_values(fi, fn, v);
+            if (s2 > FMU_WARNING) return s2;
+            if (s2 > status) status = s2;
+        }
     }
     for (size_t i = 0; i < n; i++) {
-        const FmuVarInfo *v = find_var(vr[i]);
+        const FmuVarInfo *v = i < SEEN_MAX ? seen[i] : find_var(vr[i]);
         const char *p = (const char *)&fi->d.m.v + v->offset;
         double d;
         int32_t k;
@@ -226,9 +260,11 @@ FmuStatus fmu_set(FmuInstance *fi, const char *fn, FmuType want, const uint32_t 
         return fmu_fail(fi, FMU_ERROR);
     }
     bool tunables = false;
+    const FmuVarInfo *seen[SEEN_MAX];
     for (size_t i = 0; i < n; i++) { /* check everything before changing anything */
         const FmuVarInfo *v;
         if (lookup(fi, fn, want, elem, vr[i], &v) != FMU_OK) return FMU_ERROR;
+        if (i < SEEN_MAX) seen[i] = v;
         const char *why = settable(fi, v);
         if (why) {
             fmu_error(fi, "%s: '%s' (vr %u) %s", fn, v->name, vr[i], why);
@@ -246,7 +282,7 @@ FmuStatus fmu_set(FmuInstance *fi, const char *fn, FmuType want, const uint32_t 
         }
         memcpy(saved, &fi->d.m, sizeof *saved);
     }
-    for (size_t i = 0; i < n; i++) store(fi, find_var(vr[i]), in, i, elem);
+    for (size_t i = 0; i < n; i++) store(fi, i < SEEN_MAX ? seen[i] : find_var(vr[i]), in, i, elem);
     fi->d.outputs_valid = false;
     FmuStatus s = FMU_OK;
     if (saved) {

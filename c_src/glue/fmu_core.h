@@ -39,6 +39,7 @@ typedef struct {
     double stop_time;
     bool stop_defined;
     bool outputs_valid;
+    bool me_values_valid; /* with the outputs: the states, derivatives, event indicators */
     int phase;
 } FmuData;
 

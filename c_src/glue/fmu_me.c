@@ -33,6 +33,15 @@ static FmuStatus require_array(FmuInstance *fi, const char *fn, const void *a, s
     return FMU_OK;
 }
 
+bool fmu_me_is_me_variable(const FmuVarInfo *v) {
+    const size_t nz = FMU_NZ;
+    for (size_t i = 0; i < FMU_NX; i++)
+        if (v->offset == fmu_state_offsets[i] || v->offset == fmu_derivative_offsets[i]) return true;
+    for (size_t i = 0; i < nz; i++)
+        if (v->offset == fmu_indicator_offsets[i]) return true;
+    return false;
+}
+
 FmuStatus fmu_me_compute(FmuInstance *fi) {
     FmuModel *m = &fi->d.m;
     double x[FMU_NX], dx[FMU_NX], z[FMU_NZ + 1];

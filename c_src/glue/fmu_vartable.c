@@ -6,12 +6,20 @@
 
 #include "fmu_vartable.h"
 
+/* Every get and set of a step looks its variables up: by one index for the
+ * references up to fmu_var_dense_max (all of a model's own), else by a binary
+ * search over the packed references (the whole table, about 100 bytes a
+ * variable, would not stay in cache). */
 const FmuVarInfo *fmu_var_find(uint32_t vr) {
     size_t lo = 0, hi = fmu_var_count;
+    if (vr <= fmu_var_dense_max) {
+        unsigned i = fmu_var_dense[vr];
+        return i ? &fmu_var_table[i - 1] : NULL;
+    }
     while (lo < hi) {
         size_t mid = lo + (hi - lo) / 2;
-        if (fmu_var_table[mid].vr == vr) return &fmu_var_table[mid];
-        if (fmu_var_table[mid].vr < vr) lo = mid + 1;
+        if (fmu_var_vrs[mid] == vr) return &fmu_var_table[mid];
+        if (fmu_var_vrs[mid] < vr) lo = mid + 1;
         else hi = mid;
     }
     return NULL;
@@ -51,11 +59,21 @@ bool fmu_var_is_computed(const FmuVarInfo *v) {
 }
 
 FmuStatus fmu_vars_check_finite(FmuInstance *fi, const char *fn, const FmuVars *vars, double t) {
+    /* x - x is 0 for a finite x, NaN for an infinite or NaN one: the tests are
+     * independent of each other, and only a failure looks for the name */
+    const char *base = (const char *)vars;
+    bool bad = false;
+    for (size_t i = 0; i < fmu_computed_real_count; i++) {
+        double x;
+        memcpy(&x, base + fmu_computed_real_offsets[i], sizeof x);
+        bad |= !(x - x == 0.0);
+    }
+    if (!bad) return FMU_OK;
     for (size_t i = 0; i < fmu_var_count; i++) {
         const FmuVarInfo *v = &fmu_var_table[i];
         double x;
         if (v->type != FMU_REAL || !fmu_var_is_computed(v)) continue;
-        memcpy(&x, (const char *)vars + v->offset, sizeof x);
+        memcpy(&x, base + v->offset, sizeof x);
         if (!isfinite(x)) {
             fmu_error(fi, "%s: output '%s' is %g at t = %g: the model left its valid range", fn,
                       v->name, x, t);

@@ -36,6 +36,11 @@ typedef struct {
 
 extern const FmuVarInfo fmu_var_table[]; /* sorted by value reference */
 extern const size_t fmu_var_count;
+extern const uint32_t fmu_var_vrs[];      /* fmu_var_table's value references, in its order */
+extern const uint32_t fmu_var_dense_max;  /* vr <= this: */
+extern const uint16_t fmu_var_dense[];    /* 1 + the index of vr in the table, 0: none */
+extern const size_t fmu_computed_real_offsets[]; /* in FmuVars, of the computed Reals */
+extern const size_t fmu_computed_real_count;
 
 /* The variable with value reference vr, or NULL. */
 const FmuVarInfo *fmu_var_find(uint32_t vr);

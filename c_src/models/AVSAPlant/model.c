@@ -74,9 +74,17 @@ static void model_input(const FmuModel *m, double *u, double *dV) {
     avsa_combine(saturate(m->v.V1, m->v.V_limit), saturate(m->v.V2, m->v.V_limit), u, dV);
 }
 
-static double stiffness_of(const FmuModel *m, double u, double dV) {
+static double stiffness_of(FmuModel *m, double u, double dV) {
     bool cw = m->v.stiffness_branch == StiffnessBranch_direction ? u < 0.0 : position_deg(m) > 0.0;
-    return avsa_stiffness_from_dv(cw ? AVSA_CW : AVSA_CCW, dV);
+    int branch = cw ? AVSA_CW : AVSA_CCW;
+    /* memcmp: the same bits (a NaN or -0 too) give the same root */
+    if (!(m->s.map_valid && m->s.map_branch == branch && memcmp(&m->s.map_dV, &dV, sizeof dV) == 0)) {
+        m->s.map_S = avsa_stiffness_from_dv((AvsaBranch)branch, dV);
+        m->s.map_dV = dV;
+        m->s.map_branch = branch;
+        m->s.map_valid = true;
+    }
+    return m->s.map_S;
 }
 
 void model_reset(FmuModel *m) { memset(&m->s, 0, sizeof m->s); }

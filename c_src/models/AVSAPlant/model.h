@@ -23,6 +23,9 @@ typedef struct {
     double me_t0;              /* s: start time; samples at me_t0 + k HAM_TS */
     long me_k;                 /* hammerstein: the next sample's number k */
     double me_u, me_dV;        /* hammerstein: (u, dV) sampled at the last sample time */
+    bool map_valid;            /* the last stiffness map lookup: a step and its outputs */
+    int map_branch;            /* ask for the same dV, and the map is a root search */
+    double map_dV, map_S;
 } ModelState;
 
 #endif
