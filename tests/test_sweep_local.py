@@ -183,7 +183,7 @@ def test_runs_are_batched_a_few_tasks_per_worker_and_the_chunk_size_is_checked(t
     from orchestration.sweep.run import MAX_CHUNK, chunk_size
 
     assert chunk_size(8, 2) == 1 and chunk_size(40, 2) == 5 and chunk_size(40, 1) == 10
-    assert chunk_size(10_000, 2) == MAX_CHUNK and chunk_size(1, 4) == 1 and chunk_size(100, 2, chunk=7) == 7
+    assert chunk_size(10_000, 2) == MAX_CHUNK == 64 and chunk_size(1, 4) == 1 and chunk_size(100, 2, chunk=7) == 7
     spec = tmp_path / "s.toml"
     spec.write_text('[grid]\n"plant.theta0" = [0.0]\n')
     for bad in (0, -2, 1.5, True):
@@ -205,3 +205,24 @@ def test_a_run_copy_owns_what_its_overrides_change_and_leaves_the_base_alone():
     assert cfg.simulation.stop == 1.2 and cfg.overrides[-1][:2] == ("plant", "theta0")
     assert (base.simulation.stop, set(base.simulation.given), dict(base.simulation.locs), list(base.overrides),
             base.outputs.csv) == before
+
+
+def test_the_workers_record_only_what_the_metrics_read_and_report_the_same_metrics():
+    import importlib
+
+    from orchestration.config.schema import load_config
+    from orchestration.sweep.run import lean_config
+
+    run_config = importlib.import_module("orchestration.run").run_config
+    cfg = load_config(ROOT / "orchestration" / "configs" / "paper_5_1_gaham.toml")
+    cfg.set("simulation.stop", 4.8)
+    lean = lean_config(cfg, keep_csv=False)
+    assert lean_config(cfg, keep_csv=True) is cfg  # the runs' CSVs are kept: all of the [record]
+    assert sorted(lean.record.variables) == sorted(["signals.theta_ref", "plant.theta", "signals.stiffness_ref",
+                                                    "plant.stiffness", "pid.V1", "pid.V2"])
+    assert len(cfg.record.variables) > len(lean.record.variables) and lean.plots == []
+    full, lean_res = run_config(cfg, out=False), run_config(lean, out=False)
+    for group, names in (("rmse", ("position", "stiffness")), ("max_abs", ("V1", "V2"))):
+        for n in names:
+            assert lean_res.metrics[group][n]["value"] == full.metrics[group][n]["value"], (group, n)
+    assert full.metrics["rmse"]["position"]["value"] > 0.0

@@ -66,9 +66,17 @@ class Recorder:
         block = np.empty((BLOCK_ROWS, self.width))
         self.blocks.append(block)
         self.rows = 0
-        # row views are made once per block, not per recorded row
         self._times = block[:, 0]
-        self._row_values = list(block[:, 1:])  # (iterating in C: half the time of indexing each row)
+        self._row_values = None  # made at the block's second record(): the compiled loop never needs them
+
+    def _row_view(self, i):
+        """Row i's values: views made once per block when Python records it row by
+        row (iterating in C: half the time of indexing each row), else one view."""
+        if self._row_values is None:
+            if i == 0:
+                return self.blocks[-1][0, 1:]
+            self._row_values = list(self.blocks[-1][:, 1:])
+        return self._row_values[i]
 
     def record(self, t, out_pool):
         if self.rows == BLOCK_ROWS:
@@ -76,7 +84,7 @@ class Recorder:
         i = self.rows
         self._times[i] = t
         if self.width > 1:
-            out_pool.take(self.index, None, self._row_values[i], "clip")
+            out_pool.take(self.index, None, self._row_view(i), "clip")
         self.rows = i + 1
         self.total += 1
         if self.text_readers:

@@ -1,5 +1,6 @@
 """A sweep: spec + config -> checked runs -> Dask -> one table (and plots)."""
 
+import dataclasses
 import difflib
 import hashlib
 import pickle
@@ -137,6 +138,22 @@ def prepare(config, spec):
     return spec, cfg, plan, metric_names, catalog
 
 
+def lean_config(cfg, keep_csv):
+    """The config the workers run: when the runs' recorded values are not kept (a
+    row holds metrics only) and the config names its metrics, it records only
+    the variables those metrics read, and no per-run plots; the same samples,
+    so the same metrics, at less cost per step."""
+    m = cfg.metrics
+    if keep_csv or not m.given:
+        return cfg
+    needed = [name for ref, act, _ in m.rmse.values() for name in (ref, act)]
+    needed = list(dict.fromkeys(needed + [v for v, _ in m.max_abs.values()]))
+    lean = cfg.copy()
+    lean.record = dataclasses.replace(cfg.record, variables=needed, variable_locs=[cfg.record.loc] * len(needed))
+    lean.plots = []
+    return lean
+
+
 def _progress(total, initial, enabled):
     from tqdm import tqdm
 
@@ -218,7 +235,8 @@ def sweep(config, spec, out=None, workers=None, scheduler=None, resume=False, pr
     return SweepResult(result, out_dir, counts, len(table.rows) - (len(points) - len(todo)))
 
 
-MAX_CHUNK = 16  # runs per Dask task at most: ~0.7 s of a 40 s scenario 5.1 run each
+MAX_CHUNK = 64  # runs per Dask task at most: ~0.7 s of 40 s scenario 5.1 runs (a task costs the client
+# and the scheduler ~40 ms of CPU on 2 cores: 1,000 runs took 11.0 s in chunks of 16, 8.5 s in chunks of 64)
 TASKS_PER_WORKER = 4  # at least this many tasks per worker, so a slow or lost worker delays little
 
 
@@ -236,7 +254,7 @@ def _run_all(client, remote, name, cfg, spec, points, todo, metric_names, table,
 
     from .worker import SweepBundle, run_chunk
 
-    client.register_plugin(SweepBundle(name, cfg, upload=remote), name=name)
+    client.register_plugin(SweepBundle(name, lean_config(cfg, spec.keep_csv), upload=remote), name=name)
     size = chunk_size(len(todo), sum(client.nthreads().values()), chunk)
     chunks = [todo[k:k + size] for k in range(0, len(todo), size)]
     futures = [client.submit(run_chunk, name, ids, [overrides(spec, points[i]) for i in ids], metric_names,

@@ -3,6 +3,7 @@ modelDescription.xml through fmpy: variables, units and the direct-feedthrough
 dependencies of ModelStructure."""
 
 import os
+import stat
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -175,12 +176,17 @@ def load_fmu_info(path, where="FMU", interface=None, interface_loc=None):
     interface: "cs" | "me" (a component's `interface` key), None for its
     default: co-simulation when the FMU has it, else model exchange."""
     path = Path(path)
-    if not path.exists():
+    try:
+        st = os.stat(path)
+    except OSError:
+        st = None
+    if st is None:
         raise CosimError(str(where), f"FMU file not found: {path}",
                          "build it (make fmus) or correct the path, which is relative to the config file")
-    if path.is_dir():
+    if stat.S_ISDIR(st.st_mode):
         raise CosimError(str(where), f"{path} is a folder, not an FMU file", "give the path of the .fmu file")
-    key = (str(path.resolve()), os.stat(path).st_mtime_ns, interface)
+    # the file itself, whatever path names it: one stat per run of a sweep, not a resolve
+    key = (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, interface)
     if key in _cache:
         return _cache[key]
     if not zipfile.is_zipfile(path):

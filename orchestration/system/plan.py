@@ -408,6 +408,36 @@ def _me_options(cc, info):
     return None
 
 
+_ORDERS = {}  # the structure of a system -> its orders: a sweep's runs differ in values only
+_ORDERS_MAX = 64
+
+
+def _graph_orders(comps, conns):
+    """(step order, initialization order), the system checked for algebraic loops;
+    kept per structure (the FMUs' own descriptions and the connections)."""
+    infos = tuple(c.info for c in comps.values())
+    key = (tuple((n, id(c.info)) for n, c in comps.items()),
+           tuple((c.src_comp, c.src_var, c.dst_comp, c.dst_var, c.delay) for c in conns))
+    hit = _ORDERS.get(key)
+    if hit is not None:
+        return list(hit[1]), hit[2]
+    check_algebraic_loops(comps, conns, lambda c: c.info.feedthrough, "")
+    init_deps = {n: {**c.info.feedthrough, **c.info.initial_dependencies} for n, c in comps.items()}
+    edges = check_algebraic_loops(comps, conns, lambda c: init_deps[c.name], " during initialization")
+    sources = {(c.src_comp, c.src_var) for c in conns}
+
+    def strong(c):
+        deps = comps[c.dst_comp].info.feedthrough
+        return any(c.dst_var in ins and (c.dst_comp, out) in sources for out, ins in deps.items())
+
+    order = step_order(list(comps), conns, strong)
+    init_order = tuple(topological_nodes(edges))
+    if len(_ORDERS) >= _ORDERS_MAX:
+        _ORDERS.clear()
+    _ORDERS[key] = (infos, tuple(order), init_order)  # the infos held: their ids stay theirs
+    return order, init_order
+
+
 def build_plan(cfg):
     """Config -> Plan, or CosimError naming the first problem."""
     for cname, _, setting in cfg.overrides:
@@ -422,16 +452,7 @@ def build_plan(cfg):
     conns = [_connection(c, comps) for c in cfg.connections]
     text_conns = [c for c in conns if is_text(c.src)]
     conns = [c for c in conns if not is_text(c.src)]
-    check_algebraic_loops(comps, conns, lambda c: c.info.feedthrough, "")
-    init_deps = {n: {**c.info.feedthrough, **c.info.initial_dependencies} for n, c in comps.items()}
-    edges = check_algebraic_loops(comps, conns, lambda c: init_deps[c.name], " during initialization")
-    sources = {(c.src_comp, c.src_var) for c in conns}
-
-    def strong(c):
-        deps = comps[c.dst_comp].info.feedthrough
-        return any(c.dst_var in ins and (c.dst_comp, out) in sources for out, ins in deps.items())
-
-    order = step_order(list(comps), conns, strong)
+    order, init_order = _graph_orders(comps, conns)
     default_experiment(cfg.simulation, comps)
     recorded, every = _recorded_variables(cfg, comps, cfg.simulation.step)
     for n, v in recorded:
@@ -440,4 +461,4 @@ def build_plan(cfg):
     text = [(n, v) for n, v in recorded if v.family in TEXT]
     recorded = [(n, v) for n, v in recorded if v.family not in TEXT]
     metrics = _check_plots_and_metrics(cfg, comps, recorded)
-    return Plan(cfg, comps, conns, order, topological_nodes(edges), recorded, every, metrics, text, text_conns)
+    return Plan(cfg, comps, conns, order, list(init_order), recorded, every, metrics, text, text_conns)
