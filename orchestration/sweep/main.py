@@ -20,7 +20,7 @@ def _parser():
     p.add_argument("--workers", metavar="N", type=int, help="LocalCluster worker processes (default: the cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--chunk", metavar="N", type=int,
-                   help="runs per Dask task (default: 4 tasks per worker, at most 16 runs each)")
+                   help="runs per Dask task (default: 4 tasks per worker, at most 64 runs each)")
     p.add_argument("--resume", action="store_true", help="run only the runs missing from --out")
     p.add_argument("--new-instances", action="store_true",
                    help="instantiate the FMUs for every run instead of resetting the instances a worker keeps")
