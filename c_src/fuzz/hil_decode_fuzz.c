@@ -4,7 +4,13 @@
  *     fields, and hil_encode of what it decoded gives the same bytes back;
  *     the same with a key (hil_decode_keyed: the MAC), every input both ways;
  *   - hil_cobs_decode fails exactly where wire_model's decoder fails, gives
- *     the same bytes otherwise, and COBS-encoding them decodes back.
+ *     the same bytes otherwise, and COBS-encoding them decodes back;
+ *   - version 2 (compact frames, relative to a base): any input hil_decode_v2
+ *     takes, with either of the two bases a frame may name or none, encodes
+ *     again and decodes back to the same fields and the same 64 bits of every
+ *     value; the standalone run also sends frames of every encoding (equal to
+ *     the base, integers, float32, XOR with the base, any bit pattern: -0.0,
+ *     NaN payloads, subnormals) and checks that each value arrives bit for bit.
  * Built with clang -fsanitize=fuzzer,address,undefined (c_src/fuzz/fuzz.mk).
  * With -DSTANDALONE (any C compiler) it has its own main: a deterministic
  * run over valid frames and their mutations, and --write-corpus DIR to seed
@@ -54,11 +60,69 @@ static void check_frame(const uint8_t *data, size_t size, const HilKey *key) {
     }
 }
 
+/* ---- version 2 ---------------------------------------------------------- */
+
+static double base_new[HIL_MAX_VALUES], base_old[HIL_MAX_VALUES];
+static HilBase older = {base_old, HIL_MAX_VALUES, 1.0, 0.012, 0x2311u, NULL};
+static HilBase newer = {base_new, HIL_MAX_VALUES, 1.012, 0.012, 0x2312u, &older};
+
+static uint64_t bits(double x) {
+    uint64_t u;
+    memcpy(&u, &x, sizeof u);
+    return u;
+}
+
+static void make_bases(void) {
+    static int made;
+    if (made) return;
+    for (unsigned i = 0; i < HIL_MAX_VALUES; i++) { /* moving values, whole numbers, zeros */
+        base_old[i] = i % 3 == 0 ? (double)i - 100.0 : 0.1 * i + 1e-3 * (i % 7);
+        base_new[i] = i % 5 == 0 ? base_old[i] : base_old[i] + 1e-9 * (i + 1);
+    }
+    made = 1;
+}
+
+/* Fields both frames must agree on (a, sent or first decoded; b, decoded). */
+static int same_v2(const HilFrame *a, const HilFrame *b) {
+    int has_h = a->type == HIL_STEP || (a->type == HIL_OUTPUTS && (a->flags & HIL_FLAG_AHEAD));
+    int ahead = a->type == HIL_OUTPUTS && (a->flags & HIL_FLAG_AHEAD);
+    if (a->type != b->type || (a->status & 7u) != b->status ||
+        ((a->flags ^ b->flags) & ~HIL_FLAG_MAC) || a->seq != b->seq ||
+        (a->session & 0xFFFFu) != b->session || a->n_values != b->n_values ||
+        a->text_len != b->text_len || memcmp(a->text, b->text, a->text_len) != 0)
+        return 0;
+    if (a->type != HIL_REPLY && bits(a->time) != bits(b->time)) return 0;
+    if (has_h && bits(a->h) != bits(b->h)) return 0;
+    if (ahead && bits(a->ahead_t) != bits(b->ahead_t)) return 0;
+    if (a->type == HIL_REPLY && (a->flags & HIL_FLAG_AHEAD) && a->ahead_status != b->ahead_status)
+        return 0;
+    if (a->type != HIL_REPLY && (a->flags & HIL_FLAG_KEEP) && a->keep_seq != b->keep_seq) return 0;
+    for (unsigned i = 0; i < a->n_values; i++)
+        if (bits(a->values[i]) != bits(b->values[i])) return 0;
+    return 1;
+}
+
+static void check_v2(const uint8_t *data, size_t size, const HilKey *key) {
+    static HilFrame f, g;
+    static uint8_t again[HIL_MAX_FRAME + HIL_MAC_SIZE];
+    make_bases();
+    if (hil_decode_v2(data, size, key, &newer, &f) != HIL_DECODE_OK) return;
+    const HilBase *named = !f.base ? NULL : f.base_id == (uint8_t)newer.seq ? &newer : &older;
+    size_t n = hil_encode_v2(&f, named, key, again, sizeof again);
+    if (n == 0) broken("version 2: a frame it decoded does not encode again");
+    if (hil_decode_v2(again, n, key, &newer, &g) != HIL_DECODE_OK)
+        broken("version 2: a frame encoded from a decoded one does not decode");
+    if (!same_v2(&f, &g) || g.base != f.base || g.base_id != f.base_id)
+        broken("version 2: decoding, encoding and decoding again changes the frame");
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     static uint8_t again[HIL_MAX_COBS * 2], out[HIL_MAX_COBS], ref[HIL_MAX_COBS];
     static const HilKey none = {{0}, 0};
     check_frame(data, size, &none);
     check_frame(data, size, &KEY);
+    check_v2(data, size, &none);
+    check_v2(data, size, &KEY);
     size_t n = hil_cobs_decode(data, size, out, sizeof out);
     size_t m = wm_cobs_decode(data, size, ref, sizeof ref);
     /* protocol.c returns 0 for a malformed input (and for an empty one) */
@@ -103,6 +167,64 @@ static size_t valid_frame(uint8_t *buf) {
     return wm_build(&w, buf);
 }
 
+/* A value of each of version 2's encodings (ref: the base's value here, or NULL). */
+static double v2_value(const double *ref) {
+    uint64_t u = next();
+    double x;
+    switch (next() % 8) {
+    case 0: return ref ? *ref : 0.25;
+    case 1: return (double)(int8_t)u;
+    case 2: return (double)(int32_t)u;
+    case 3: return (double)(float)((double)(int64_t)u * 1e-12);
+    case 4:
+        if (ref) { /* the base's value with its low 1 to 7 bytes changed */
+            int k = 1 + (int)(next() % 7);
+            u = bits(*ref) ^ (u & ((1ull << (8 * k)) - 1u));
+        }
+        break;
+    case 5: return next() % 2 ? -0.0 : 0.0;
+    case 6: u = (u & 0x800FFFFFFFFFFFFFull) | (next() % 2 ? 0x7FF0000000000000ull : 0); break;
+    default: break; /* any 64 bits */
+    }
+    memcpy(&x, &u, sizeof x);
+    return x;
+}
+
+/* A valid version 2 frame in buf (its size); *sent: what it says. */
+static size_t valid_v2(uint8_t *buf, HilFrame *sent) {
+    static const HilKey none = {{0}, 0};
+    static const uint8_t flags[] = {0, HIL_FLAG_HAS_OUTPUTS, HIL_FLAG_KEEP, HIL_FLAG_AHEAD,
+                                    HIL_FLAG_AHEAD | HIL_FLAG_KEEP, HIL_FLAG_WATCHDOG};
+    make_bases();
+    memset(sent, 0, sizeof *sent);
+    sent->version = 2;
+    sent->type = (uint8_t)(HIL_HELLO + next() % (HIL_REPLY - HIL_HELLO + 1));
+    sent->status = (uint8_t)(next() % 5);
+    sent->flags = flags[next() % sizeof flags];
+    sent->session = (uint32_t)next();
+    sent->seq = (uint32_t)next();
+    sent->time = next() % 2 ? newer.time : (double)(next() % 100000) * 0.012;
+    sent->h = next() % 2 ? newer.h : 0.024;
+    sent->ahead_t = next() % 2 ? sent->time : sent->time + 0.012;
+    sent->keep_seq = (uint8_t)next();
+    sent->ahead_status = (uint8_t)(next() % 5);
+    sent->n_values = (uint16_t)(next() % 6 == 0 ? next() % (HIL_MAX_VALUES + 1) : next() % 12);
+    const HilBase *base = next() % 4 ? (next() % 3 ? &newer : &older) : NULL;
+    sent->base = base != NULL;
+    for (unsigned i = 0; i < sent->n_values; i++) sent->values[i] = v2_value(base ? &base->values[i] : NULL);
+    sent->text_len = (uint16_t)(next() % 5 == 0 ? next() % 60 : 0);
+    for (unsigned i = 0; i < sent->text_len; i++) sent->text[i] = (char)next();
+    const HilKey *key = next() % 2 ? &KEY : &none;
+    size_t n = hil_encode_v2(sent, base, key, buf, HIL_MAX_FRAME + HIL_MAC_SIZE);
+    static HilFrame got;
+    if (n == 0 || hil_decode_v2(buf, n, key, &newer, &got) != HIL_DECODE_OK)
+        broken("version 2: a frame it encoded does not decode");
+    if (!same_v2(sent, &got))
+        broken("version 2: a value, a time or a field does not arrive bit for bit");
+    use_key(key);
+    return n;
+}
+
 int main(int argc, char **argv) {
     static uint8_t buf[HIL_MAX_COBS * 2], enc[HIL_MAX_COBS * 2];
     long runs = argc > 2 && !strcmp(argv[1], "--runs") ? atol(argv[2]) : 100000;
@@ -119,12 +241,21 @@ int main(int argc, char **argv) {
             f = fopen(path, "wb");
             if (!f || fwrite(enc, 1, m, f) != m) return 2;
             fclose(f);
+            static HilFrame sent;
+            n = valid_v2(buf, &sent);
+            snprintf(path, sizeof path, "%s/v2-%02d", argv[2], i);
+            f = fopen(path, "wb");
+            if (!f || fwrite(buf, 1, n, f) != n) return 2;
+            fclose(f);
         }
         return 0;
     }
-    long valid = 0;
+    long valid = 0, v2 = 0;
     for (long k = 0; k < runs; k++) {
-        size_t n = valid_frame(buf);
+        static HilFrame sent;
+        int compact = k % 3 == 2;
+        size_t n = compact ? valid_v2(buf, &sent) : valid_frame(buf);
+        v2 += compact;
         if (k % 2 && n > 0) {
             switch (next() % 5) {
             case 0: buf[next() % n] ^= (uint8_t)(1u << (next() % 8)); break;
@@ -144,9 +275,9 @@ int main(int argc, char **argv) {
         valid += wm_parse(buf, n, &(WmFrame){0}); /* with the key it was built with */
         LLVMFuzzerTestOneInput(buf, n);
     }
-    printf(
-        "hil_decode_fuzz standalone: %ld inputs (%ld valid frames), decoders agree, 0 findings\n",
-        runs, valid);
+    printf("hil_decode_fuzz standalone: %ld inputs (%ld valid version 1 frames, %ld version 2 "
+           "frames and their mutations), decoders agree, 0 findings\n",
+           runs, valid, v2);
     return 0;
 }
 #endif
