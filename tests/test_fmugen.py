@@ -70,6 +70,16 @@ ME_DER = ('[[var]]\nname = "dx"\nvr = 2\ntype = "Real"\ncausality = "local"\n'
      "event indicator 'x' must be a continuous Real local"),
     ('[model_exchange]\nevent_indicators = []\n' + ME_STATE,
      "no variable has a 'derivative' key"),
+    ('[[var]]\nname = "a"\nvr = 1\ntype = "Integer"\ncausality = "output"\nquantum = 0.5\n',
+     "only Real inputs and outputs have a 'quantum'"),
+    ('[[var]]\nname = "a"\nvr = 1\ntype = "Real"\ncausality = "output"\nquantum = 0.0\n',
+     "variable 'a': quantum must be > 0"),
+    ('[[var]]\nname = "a"\nvr = 1\ntype = "Real"\ncausality = "output"\nquantum = "pi/ppr"\n',
+     "quantum 'pi/ppr' must be a number > 0 or"),
+    ('[[var]]\nname = "a"\nvr = 1\ntype = "Real"\ncausality = "output"\nquantum = "2*pi/ppr"\n'
+     '[[var]]\nname = "ppr"\nvr = 2\ntype = "Integer"\ncausality = "parameter"\n'
+     'variability = "tunable"\nstart = 1024\n',
+     "'ppr' must name a fixed Integer or Real parameter"),
 ])
 def test_bad_definitions_are_refused_with_the_file_and_variable(tmp_path, body, words):
     (tmp_path / "model.toml").write_text(BASE + body)

@@ -34,6 +34,15 @@ typedef struct {
     double max;
 } FmuVarInfo;
 
+/* A Real input or output that moves in whole quanta (model.toml `quantum`): its
+ * value is always k * quantum, quantum = num / (the value of parameter per_vr), or
+ * num when per_vr is 0. The HIL link uses it (c_src/hil/iface.c). */
+typedef struct {
+    uint32_t vr;
+    double num;
+    uint32_t per_vr;
+} FmuVarQuantum;
+
 extern const FmuVarInfo fmu_var_table[]; /* sorted by value reference */
 extern const size_t fmu_var_count;
 extern const uint32_t fmu_var_vrs[];      /* fmu_var_table's value references, in its order */
@@ -41,6 +50,8 @@ extern const uint32_t fmu_var_dense_max;  /* vr <= this: */
 extern const uint16_t fmu_var_dense[];    /* 1 + the index of vr in the table, 0: none */
 extern const size_t fmu_computed_real_offsets[]; /* in FmuVars, of the computed Reals */
 extern const size_t fmu_computed_real_count;
+extern const FmuVarQuantum fmu_var_quanta[];
+extern const size_t fmu_var_quantum_count;
 
 /* The variable with value reference vr, or NULL. */
 const FmuVarInfo *fmu_var_find(uint32_t vr);

@@ -39,7 +39,7 @@ C_ENUMS = {
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean",
               "String": "String", "Enumeration": "Enumeration"}
 VAR_KEYS = {"name", "vr", "type", "causality", "variability", "unit", "display_unit", "start",
-            "min", "max", "depends", "description", "enum", "derivative"}
+            "min", "max", "depends", "description", "enum", "derivative", "quantum"}
 # A source written "@common/x.c" in model.toml is the project's c_src/common/x.c, so a
 # model folder anywhere (outside the project too) reuses the shared cores by name.
 COMMON_PREFIX = "@common/"
@@ -69,6 +69,7 @@ class Var:
     depends: list = field(default_factory=list)
     enum: str | None = None
     derivative: str | None = None  # Model Exchange: this variable is d/dt of that state
+    quantum: object = None  # as written: a number, or "2*pi/<parameter>" (check_quanta)
 
     @property
     def initial(self):
@@ -195,6 +196,10 @@ def parse_var(path, raw, enums, index, units=UNITS):
     if deps and caus != "output":
         fail(path, f"variable '{name}': only outputs have 'depends'")
     var.depends = list(deps)
+    if "quantum" in raw:
+        if not (typ == "Real" and caus in ("input", "output")):
+            fail(path, f"variable '{name}': only Real inputs and outputs have a 'quantum'")
+        var.quantum = raw["quantum"]
     if "derivative" in raw:
         var.derivative = raw["derivative"]
         if not (typ == "Real" and caus == "local" and var.variability == "continuous"):
@@ -337,7 +342,49 @@ def load_model(folder):
                   fixed_internal_step=fixed, libraries=libraries, enums=enums,
                   vars=variables, token=token, folder=folder, units=units)
     check_model_exchange(path, model, data)
+    check_quanta(path, model)
     return model
+
+
+QUANTUM_FORM = re.compile(r"\s*(2\*pi|[0-9.]+(?:[eE][-+]?[0-9]+)?)\s*/\s*([A-Za-z_][A-Za-z0-9_]*)\s*")
+TWO_PI = 2.0 * 3.14159265358979323846
+
+
+def quantum_rule(model, v):
+    """A quantized variable's (numerator, parameter or None): its value is always a whole
+    multiple of numerator / parameter (the parameter's value), or of the numerator alone."""
+    if isinstance(v.quantum, (int, float)) and not isinstance(v.quantum, bool):
+        return float(v.quantum), None
+    m = QUANTUM_FORM.fullmatch(v.quantum)
+    num = TWO_PI if m.group(1) == "2*pi" else float(m.group(1))
+    return num, next(p for p in model.vars if p.name == m.group(2))
+
+
+def check_quanta(path, model):
+    """`quantum` says a Real input or output moves in whole steps (an encoder's count), so
+    the HIL link may send it as an integer number of them (c_src/hil/PROTOCOL.md). The
+    parameter must be a fixed numeric parameter: both ends of a link compute the quantum
+    from the value the proxy sends once, at initialization."""
+    by_name = {p.name: p for p in model.vars}
+    for v in model.vars:
+        if v.quantum is None:
+            continue
+        q = v.quantum
+        if isinstance(q, (int, float)) and not isinstance(q, bool):
+            if not (math.isfinite(q) and q > 0):
+                fail(path, f"variable '{v.name}': quantum must be > 0")
+            continue
+        m = QUANTUM_FORM.fullmatch(q) if isinstance(q, str) else None
+        if not m:
+            fail(path, f"variable '{v.name}': quantum {q!r} must be a number > 0 or"
+                       " \"<number or 2*pi> / <parameter>\", e.g. \"2*pi/encoder_ppr\"")
+        p = by_name.get(m.group(2))
+        if p is None or p.causality != "parameter" or p.variability != "fixed" or \
+                p.type not in ("Integer", "Real"):
+            fail(path, f"variable '{v.name}': quantum {q!r}: {m.group(2)!r} must name a fixed"
+                       " Integer or Real parameter")
+        if m.group(1) != "2*pi" and not float(m.group(1)) > 0:
+            fail(path, f"variable '{v.name}': quantum {q!r}: the numerator must be > 0")
 
 
 def check_model_exchange(path, model, data):
@@ -479,6 +526,14 @@ def write_vars_c(model):
               f"const uint16_t fmu_var_dense[] = {{{', '.join(map(str, dense))}}};",
               f"const size_t fmu_computed_real_offsets[] = {{{', '.join(computed) or '0'}}};",
               f"const size_t fmu_computed_real_count = {len(computed)};", ""]
+    quanta = []
+    for v in model.vars:
+        if v.quantum is not None:
+            num, per = quantum_rule(model, v)
+            quanta.append(f"{{{v.vr}u, {c_number(num)}, {per.vr if per else 0}u}}")
+    lines += ["/* the quantized inputs and outputs: vr, numerator, per parameter's vr (0: none) */",
+              f"const FmuVarQuantum fmu_var_quanta[] = {{{', '.join(quanta) or '{0u, 0.0, 0u}'}}};",
+              f"const size_t fmu_var_quantum_count = {len(quanta)};", ""]
     if model.me:
         ders = ", ".join(f"offsetof(FmuVars, {d.name})" for d in model.derivatives)
         zs = ", ".join(f"offsetof(FmuVars, {z})" for z in model.event_indicators) or "0"
