@@ -2,6 +2,7 @@
 what build_hil.py generates: the proxy's interface is the controller's, and
 the frames on the wire follow c_src/hil/PROTOCOL.md as read by an independent
 implementation here (struct + zlib.crc32 + a COBS written from the paper)."""
+import math
 import os
 import socket
 import struct
@@ -251,12 +252,23 @@ def cobs_decode(data):
     return bytes(out)
 
 
+def quantum_rule(var, by_name):
+    """A quantized variable's (numerator, parameter vr) from its model.toml `quantum`
+    (PROTOCOL.md, "Version 2"): a number, or "2*pi/<parameter>"."""
+    q = var["quantum"]
+    if isinstance(q, (int, float)):
+        return float(q), 0
+    num, per = (x.strip() for x in q.split("/"))
+    return (2 * math.pi if num == "2*pi" else float(num)), by_name[per]["vr"]
+
+
 def glueprobe_hash(folder=TEST_MODELS / "GlueProbe"):
     """The interface hash of PROTOCOL.md over a model.toml (GlueProbe's), in Python."""
     import tomllib
     d = tomllib.loads((Path(folder) / "model.toml").read_text())
     types = {"Real": 0, "Integer": 1, "Boolean": 2, "String": 3, "Enumeration": 4}
     caus = {"parameter": 0, "input": 2, "output": 3}
+    by_name = {v["name"]: v for v in d["var"]}
     h = 0xcbf29ce484222325
 
     def fnv(h, data):
@@ -270,6 +282,8 @@ def glueprobe_hash(folder=TEST_MODELS / "GlueProbe"):
             continue
         h = fnv(h, struct.pack("<IBB", v["vr"], types[v["type"]], caus[v["causality"]]))
         h = fnv(h, v["name"].encode() + b"\0")
+        if "quantum" in v:
+            h = fnv(h, b"Q" + struct.pack("<dI", *quantum_rule(v, by_name)))
     return h
 
 

@@ -204,7 +204,10 @@ def test_exchanges_per_step_on_the_wire(tmp_path, line, serial_target, loop, pro
     if protocol == 1:
         expected = 2 if algorithm == "gauss-seidel" else 1
         assert expected <= exchanges < expected + 0.1
-        assert per_step.min() >= expected * (v1_wire_bytes(3) + v1_wire_bytes(10))
+        # its replies carry the outputs the run reads (read_outputs, set by the master): 9 of 10
+        read = {v.name: x for v, x in co.check(cfg).components[component].settings}["read_outputs"]
+        assert len(read.split(",")) == 9
+        assert per_step.min() >= expected * (v1_wire_bytes(3) + v1_wire_bytes(9))
         assert ms.mean() > GOAL_MS
     else:
         assert exchanges < 1.02, exchanges

@@ -84,9 +84,9 @@ fuzz-drivers: $(FUZZ_DIR)/hil_decode_fuzz
 $(FUZZ_DIR)/hil_decode_fuzz: $(HIL_DECODE_DEPS)
 	@mkdir -p $(FUZZ_DIR)
 	$(FUZZ_CC) -std=c99 -Wall -Wextra -DSTANDALONE $(FUZZ_SAN) -Ic_src/hil -Ic_src/fuzz -Ic_src/hil/blake2 \
-	    $(HIL_DECODE_SRC) -o $@
+	    $(HIL_DECODE_SRC) -o $@ -lm
 
 $(FUZZ_DIR)/hil_decode_libfuzzer: $(HIL_DECODE_DEPS)
 	@mkdir -p $(FUZZ_DIR)
 	$(FUZZ_CLANG) -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
-	    -Ic_src/hil -Ic_src/fuzz -Ic_src/hil/blake2 $(HIL_DECODE_SRC) -o $@
+	    -Ic_src/hil -Ic_src/fuzz -Ic_src/hil/blake2 $(HIL_DECODE_SRC) -o $@ -lm

@@ -15,6 +15,7 @@
  * With -DSTANDALONE (any C compiler) it has its own main: a deterministic
  * run over valid frames and their mutations, and --write-corpus DIR to seed
  * libFuzzer with valid frames. */
+#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -63,8 +64,17 @@ static void check_frame(const uint8_t *data, size_t size, const HilKey *key) {
 /* ---- version 2 ---------------------------------------------------------- */
 
 static double base_new[HIL_MAX_VALUES], base_old[HIL_MAX_VALUES];
-static HilBase older = {base_old, HIL_MAX_VALUES, 1.0, 0.012, 0x2311u, NULL};
-static HilBase newer = {base_new, HIL_MAX_VALUES, 1.012, 0.012, 0x2312u, &older};
+/* quantized values at some places: encoder counts, a tiny and a huge quantum */
+static HilQuanta quanta;
+static HilBase older = {base_old, HIL_MAX_VALUES, 1.0, 0.012, 0x2311u, NULL, &quanta};
+static HilBase newer = {base_new, HIL_MAX_VALUES, 1.012, 0.012, 0x2312u, &older, &quanta};
+static HilBase unbased = {NULL, 0, 0.0, 0.0, 0u, NULL, &quanta}; /* whole values */
+
+static double quantum_at(unsigned i) {
+    for (size_t j = 0; j < quanta.n; j++)
+        if (quanta.at[j] == i) return quanta.q[j];
+    return 0.0;
+}
 
 static uint64_t bits(double x) {
     uint64_t u;
@@ -75,9 +85,21 @@ static uint64_t bits(double x) {
 static void make_bases(void) {
     static int made;
     if (made) return;
+    static const double q[] = {2.0 * 3.14159265358979323846 / 1024.0, 2.0 * 3.14159265358979323846 / 4096.0,
+                               1e-3, 1e-300, 1e300};
+    for (unsigned i = 1; i < 64 && quanta.n < HIL_QUANTA_MAX; i += 4) {
+        quanta.at[quanta.n] = (uint16_t)i;
+        quanta.q[quanta.n] = q[quanta.n % 5];
+        quanta.n++;
+    }
     for (unsigned i = 0; i < HIL_MAX_VALUES; i++) { /* moving values, whole numbers, zeros */
         base_old[i] = i % 3 == 0 ? (double)i - 100.0 : 0.1 * i + 1e-3 * (i % 7);
         base_new[i] = i % 5 == 0 ? base_old[i] : base_old[i] + 1e-9 * (i + 1);
+        double qi = quantum_at(i);
+        if (qi > 0.0 && qi < 1.0) { /* counts, as an encoder gives them */
+            base_old[i] = qi * (double)(int32_t)(i * 37u) - qi * 300.0;
+            base_new[i] = i % 8 == 1 ? base_old[i] : base_old[i] + qi * (double)(i % 5);
+        }
     }
     made = 1;
 }
@@ -107,7 +129,7 @@ static void check_v2(const uint8_t *data, size_t size, const HilKey *key) {
     static uint8_t again[HIL_MAX_FRAME + HIL_MAC_SIZE];
     make_bases();
     if (hil_decode_v2(data, size, key, &newer, &f) != HIL_DECODE_OK) return;
-    const HilBase *named = !f.base ? NULL : f.base_id == (uint8_t)newer.seq ? &newer : &older;
+    const HilBase *named = !f.base ? &unbased : f.base_id == (uint8_t)newer.seq ? &newer : &older;
     size_t n = hil_encode_v2(&f, named, key, again, sizeof again);
     if (n == 0) broken("version 2: a frame it decoded does not encode again");
     if (hil_decode_v2(again, n, key, &newer, &g) != HIL_DECODE_OK)
@@ -167,10 +189,19 @@ static size_t valid_frame(uint8_t *buf) {
     return wm_build(&w, buf);
 }
 
-/* A value of each of version 2's encodings (ref: the base's value here, or NULL). */
-static double v2_value(const double *ref) {
+/* A value of each of version 2's encodings (ref: the base's value here, or NULL;
+ * q: the quantum here, or 0). */
+static double v2_value(const double *ref, double q) {
     uint64_t u = next();
     double x;
+    if (q > 0.0 && next() % 2) { /* a count: small, large, or the base's and a step */
+        int32_t k = next() % 3 == 0 ? (int32_t)u : next() % 2 ? (int32_t)(int16_t)u : (int32_t)(u % 16777216u) - 8388608;
+        if (ref && next() % 2) {
+            double y = floor(*ref / q + 0.5);
+            if (y > -2e9 && y < 2e9) k = (int32_t)y + (int32_t)(int8_t)u;
+        }
+        return (double)k * q;
+    }
     switch (next() % 8) {
     case 0: return ref ? *ref : 0.25;
     case 1: return (double)(int8_t)u;
@@ -211,7 +242,9 @@ static size_t valid_v2(uint8_t *buf, HilFrame *sent) {
     sent->n_values = (uint16_t)(next() % 6 == 0 ? next() % (HIL_MAX_VALUES + 1) : next() % 12);
     const HilBase *base = next() % 4 ? (next() % 3 ? &newer : &older) : NULL;
     sent->base = base != NULL;
-    for (unsigned i = 0; i < sent->n_values; i++) sent->values[i] = v2_value(base ? &base->values[i] : NULL);
+    for (unsigned i = 0; i < sent->n_values; i++)
+        sent->values[i] = v2_value(base ? &base->values[i] : NULL, quantum_at(i));
+    if (!base) base = &unbased;
     sent->text_len = (uint16_t)(next() % 5 == 0 ? next() % 60 : 0);
     for (unsigned i = 0; i < sent->text_len; i++) sent->text[i] = (char)next();
     const HilKey *key = next() % 2 ? &KEY : &none;

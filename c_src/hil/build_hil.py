@@ -71,6 +71,11 @@ LINK_PARAMETERS = [
                               description="Highest wire protocol version offered at the "
                                           "handshake: 2 compact frames, 1 the original ones (a "
                                           "target that speaks only 1 gets 1 either way)")),
+    ("read_outputs", 100013, dict(type="String", start="",
+                                  description="The outputs the importer reads, comma-separated; "
+                                              "empty: all. Only these cross the link (shorter "
+                                              "replies); the others keep their safe_* values. "
+                                              "The project's master sets it to what a run reads")),
 ]
 DIAGNOSTICS = [
     ("link_ok", 100101, dict(type="Boolean", description="The last exchange got a valid reply")),
@@ -136,6 +141,8 @@ def var_fields(model, v):
             f[key] = int(value) if v.type == "Integer" else value
     if v.depends:
         f["depends"] = list(v.depends)
+    if v.quantum is not None:
+        f["quantum"] = v.quantum
     if v.description:
         f["description"] = v.description
     return f
@@ -192,6 +199,12 @@ def proxy_definition(model):
         type="Boolean", causality="local", variability="constant", start=feedthrough,
         description="An output depends directly on an input: new inputs need a new OUTPUTS "
                     "exchange")))
+    inputs = [v.name for v in kept if v.causality == "input"]
+    through = [n for n in inputs if any(n in out.depends for out in outputs)]
+    variables.append(("hil_feedthrough_inputs", 100203, dict(
+        type="String", causality="local", variability="constant", start=",".join(through),
+        description="The inputs some output depends on directly: only a change of these needs "
+                    "a new OUTPUTS exchange before the next step")))
     seen = {}
     for name, _, _ in variables:
         if name in seen:

@@ -12,6 +12,45 @@ static uint64_t hash_var(uint64_t h, const FmuVarInfo *v) {
     return hil_hash_bytes(h, v->name, strlen(v->name) + 1); /* with its NUL: names stay apart */
 }
 
+static const FmuVarQuantum *quantum_of(uint32_t vr) {
+    for (size_t i = 0; i < fmu_var_quantum_count; i++)
+        if (fmu_var_quanta[i].vr == vr) return &fmu_var_quanta[i];
+    return NULL;
+}
+
+/* A quantized input or output: its rule hashed too, so two ends that would read
+ * a count of quanta differently are refused at HELLO. */
+static uint64_t hash_quantum(uint64_t h, const FmuVarQuantum *q) {
+    uint8_t tag[13] = {'Q'};
+    uint64_t u;
+    memcpy(&u, &q->num, sizeof u);
+    for (int i = 0; i < 8; i++) tag[1 + i] = (uint8_t)(u >> (8 * i));
+    for (int i = 0; i < 4; i++) tag[9 + i] = (uint8_t)(q->per_vr >> (8 * i));
+    return hil_hash_bytes(h, tag, sizeof tag);
+}
+
+static int add_rule(HilIface *f, const FmuVarInfo *v, size_t at, const char **why) {
+    const FmuVarQuantum *q = quantum_of(v->vr);
+    if (!q) return 0;
+    HilQuantumRule *rules = v->causality == FMU_INPUT ? f->in_rules : f->out_rules;
+    size_t *n = v->causality == FMU_INPUT ? &f->n_in_rules : &f->n_out_rules;
+    if (*n >= HIL_QUANTA_MAX) {
+        *why = "more than 16 quantized inputs or outputs";
+        return -1;
+    }
+    rules[*n].at = (uint16_t)at;
+    rules[*n].num = q->num;
+    rules[*n].param = HIL_NO_PARAM;
+    for (size_t i = 0; q->per_vr && i < f->n_params; i++)
+        if (f->params[i]->vr == q->per_vr) rules[*n].param = (uint16_t)i;
+    if (q->per_vr && rules[*n].param == HIL_NO_PARAM) {
+        *why = "a quantum names a parameter that does not cross the link";
+        return -1;
+    }
+    (*n)++;
+    return 0;
+}
+
 int hil_iface_load(HilIface *f, const char **why) {
     memset(f, 0, sizeof *f);
     uint64_t h = HIL_HASH_INIT;
@@ -38,13 +77,42 @@ int hil_iface_load(HilIface *f, const char **why) {
         }
         list[(*n)++] = v;
         h = hash_var(h, v);
+        const FmuVarQuantum *q = quantum_of(v->vr);
+        if (q && (v->causality == FMU_INPUT || v->causality == FMU_OUTPUT)) h = hash_quantum(h, q);
     }
+    for (size_t i = 0; i < f->n_inputs; i++)
+        if (add_rule(f, f->inputs[i], i, why) != 0) return -1;
+    for (size_t i = 0; i < f->n_outputs; i++)
+        if (add_rule(f, f->outputs[i], i, why) != 0) return -1;
     if (f->n_params + f->n_outputs > HIL_MAX_VALUES) {
         *why = "parameters and safe outputs do not fit one CONFIG frame (256 values)";
         return -1;
     }
     f->hash = h;
     return 0;
+}
+
+/* sent == NULL: every value is sent, a place is its index */
+static void quanta_of(const HilQuantumRule *rules, size_t n, const double *params,
+                      const uint16_t *sent, size_t n_sent, HilQuanta *out) {
+    out->n = 0;
+    size_t j = 0;
+    for (size_t i = 0; i < n; i++) {
+        double q = rules[i].param == HIL_NO_PARAM ? rules[i].num : rules[i].num / params[rules[i].param];
+        if (!(q > 0.0 && q < INFINITY)) continue;
+        if (sent) {
+            while (j < n_sent && sent[j] < rules[i].at) j++;
+            if (j == n_sent || sent[j] != rules[i].at) continue; /* not sent */
+        }
+        out->at[out->n] = (uint16_t)(sent ? j : rules[i].at);
+        out->q[out->n++] = q;
+    }
+}
+
+void hil_iface_quanta(const HilIface *f, const double *params, const uint16_t *sent,
+                      size_t n_sent, HilQuanta *in, HilQuanta *out) {
+    quanta_of(f->in_rules, f->n_in_rules, params, NULL, 0, in);
+    quanta_of(f->out_rules, f->n_out_rules, params, sent, n_sent, out);
 }
 
 double hil_get_number(const FmuVars *vars, const FmuVarInfo *info) {

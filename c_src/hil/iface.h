@@ -7,11 +7,20 @@
 #define HIL_IFACE_H
 
 #include "fmu_vartable.h"
+#include "protocol.h"
 
 #define HIL_IFACE_MAX 256u
 
 #define HIL_VR_BASE 100000u /* the proxy's own variables: 100001.. */
 #define HIL_VR_SAFE 200000u /* safe value of output vr X: parameter HIL_VR_SAFE + X */
+
+/* A quantized input or output (model.toml `quantum`): at its place among the
+ * inputs or outputs, quantum = num / params[param] (param HIL_NO_PARAM: num). */
+#define HIL_NO_PARAM 0xFFFFu
+typedef struct {
+    uint16_t at, param;
+    double num;
+} HilQuantumRule;
 
 typedef struct {
     const FmuVarInfo *params[HIL_IFACE_MAX];  /* numeric parameters, vr order */
@@ -19,12 +28,21 @@ typedef struct {
     const FmuVarInfo *inputs[HIL_IFACE_MAX];
     const FmuVarInfo *outputs[HIL_IFACE_MAX];
     size_t n_params, n_strings, n_inputs, n_outputs;
+    HilQuantumRule in_rules[HIL_QUANTA_MAX], out_rules[HIL_QUANTA_MAX];
+    size_t n_in_rules, n_out_rules;
     uint64_t hash;
 } HilIface;
 
 /* Fill from fmu_var_table; returns 0, or -1 (with why) when the interface
  * cannot cross the link (String inputs/outputs, too many values). */
 int hil_iface_load(HilIface *iface, const char **why);
+
+/* The quanta of the inputs and outputs for these parameter values (a CONFIG
+ * frame's first n_params values): both ends compute them from the same frame.
+ * Output places count among the outputs sent (their indices: sent, ascending).
+ * A quantum that is not finite and > 0 is left out (its value goes whole). */
+void hil_iface_quanta(const HilIface *iface, const double *params, const uint16_t *sent,
+                      size_t n_sent, HilQuanta *in, HilQuanta *out);
 
 /* A variable's value as the float64 on the wire, and back (checked: integral
  * and in range for Integer/Enumeration, 0 or 1 for Boolean). */

@@ -1,5 +1,6 @@
 /* protocol.c - frames, CRC-32, COBS and the interface hash of PROTOCOL.md.
  * Every multi-byte field is little-endian, whatever the host. */
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -177,6 +178,8 @@ const char *hil_decode_error(HilDecode e) {
     case HIL_DECODE_MAC: return "MAC mismatch (another key, or the frame was altered)";
     case HIL_DECODE_NEEDS_KEY: return "the frame carries a MAC and this end has no key";
     case HIL_DECODE_BASE: return "version 2 frame relative to an exchange this end does not hold";
+    case HIL_DECODE_QUANTUM:
+        return "version 2 count of quanta for a value without a quantum here (interfaces differ)";
     }
     return "?";
 }
@@ -258,13 +261,21 @@ uint64_t hil_hash_bytes(uint64_t h, const void *data, size_t n) {
 #define F_BASE      0x40u
 #define F_TEXT      0x80u
 
-enum { E_SAME = 0, E_I8 = 1, E_I16 = 2, E_I32 = 3, E_F32 = 4, E_XOR1 = 5, E_XOR7 = 11, E_F64 = 15 };
+enum {
+    E_SAME = 0, E_I8 = 1, E_I16 = 2, E_I32 = 3, E_F32 = 4, E_XOR1 = 5, E_XOR7 = 11,
+    E_Q16 = 12, E_Q24 = 13, /* k quanta, k in int16 / int24 */
+    E_QD8 = 14,             /* the base's count of quanta + an int8 */
+    E_F64 = 15
+};
 
 static size_t enc_size(int tag) {
     switch (tag) {
     case E_SAME: return 0;
     case E_I8: return 1;
-    case E_I16: return 2;
+    case E_I16:
+    case E_Q16: return 2;
+    case E_Q24: return 3;
+    case E_QD8: return 1;
     case E_I32:
     case E_F32: return 4;
     case E_F64: return 8;
@@ -272,11 +283,25 @@ static size_t enc_size(int tag) {
     return tag >= E_XOR1 && tag <= E_XOR7 ? (size_t)(tag - E_XOR1 + 1) : 0;
 }
 
+/* x as a whole number k of quanta q: k = x / q rounded, when |k| < 2^31. The
+ * sender checks that k * q gives x back bit for bit, so nothing is rounded. */
+static int count_of(double x, double q, int32_t *k) {
+    double y = x / q;
+    if (!(y > -2147483647.0 && y < 2147483647.0)) return 0;
+    *k = (int32_t)floor(y + 0.5);
+    return 1;
+}
+
+static double quanta_value(int32_t k, double q) { return (double)k * q; }
+
+static int finite_value(double x) { return x - x == 0.0; }
+
 /* The shortest encoding that gives back the same 64 bits: equal to the base
  * value, a small integer, a float32, the low bytes of the XOR with the base
  * value (a slowly moving value keeps its sign, exponent and leading mantissa
- * bytes), or all 8 bytes. */
-static int choose(double x, const double *ref) {
+ * bytes), a number of quanta (q > 0: whole, or the base's count and a step),
+ * or all 8 bytes. */
+static int choose(double x, const double *ref, double q) {
     uint64_t u = bits_of(x);
     int best = E_F64;
     if (ref) {
@@ -292,15 +317,27 @@ static int choose(double x, const double *ref) {
         int t = i >= -128 && i <= 127 ? E_I8 : i >= -32768 && i <= 32767 ? E_I16 : E_I32;
         if (enc_size(t) < enc_size(best)) best = t;
     }
+    int32_t k, kr;
+    if (q > 0.0 && enc_size(best) > 1 && count_of(x, q, &k) && bits_of(quanta_value(k, q)) == u) {
+        if (ref && count_of(*ref, q, &kr) && (int64_t)k - kr >= -128 && (int64_t)k - kr <= 127)
+            return E_QD8;
+        int t = k >= -32768 && k <= 32767 ? E_Q16 : k >= -8388608 && k <= 8388607 ? E_Q24 : E_F64;
+        if (enc_size(t) < enc_size(best)) best = t;
+    }
     if (enc_size(best) > 4 && bits_of((double)(float)x) == u) best = E_F32;
     return best;
 }
 
-static void put_value(uint8_t *p, int tag, double x, const double *ref) {
+static void put_value(uint8_t *p, int tag, double x, const double *ref, double q) {
     uint64_t u = bits_of(x);
+    int32_t k = 0, kr = 0;
     if (tag >= E_XOR1 && tag <= E_XOR7) u ^= bits_of(*ref);
     else if (tag == E_I8 || tag == E_I16 || tag == E_I32) u = (uint64_t)(int64_t)(int32_t)x;
-    else if (tag == E_F32) {
+    else if (tag == E_Q16 || tag == E_Q24) count_of(x, q, &k), u = (uint64_t)(int64_t)k;
+    else if (tag == E_QD8) {
+        count_of(x, q, &k), count_of(*ref, q, &kr);
+        u = (uint64_t)((int64_t)k - kr);
+    } else if (tag == E_F32) {
         float g = (float)x;
         uint32_t v;
         memcpy(&v, &g, sizeof v);
@@ -309,24 +346,51 @@ static void put_value(uint8_t *p, int tag, double x, const double *ref) {
     for (size_t i = 0; i < enc_size(tag); i++) p[i] = (uint8_t)(u >> (8 * i));
 }
 
-static double get_value(const uint8_t *p, int tag, const double *ref) {
+/* The value of an encoding; 0 when it cannot be read here (a count of quanta
+ * without a quantum, or a base value that is no count). */
+static int get_value(const uint8_t *p, int tag, const double *ref, double q, double *x) {
     uint64_t u = 0;
     size_t n = enc_size(tag);
     for (size_t i = n; i > 0; i--) u = (u << 8) | p[i - 1];
+    int32_t kr;
     switch (tag) {
-    case E_SAME: return *ref;
-    case E_I8: return (double)(int8_t)(uint8_t)u;
-    case E_I16: return (double)(int16_t)(uint16_t)u;
-    case E_I32: return (double)(int32_t)(uint32_t)u;
+    case E_SAME: *x = *ref; return 1;
+    case E_I8: *x = (double)(int8_t)(uint8_t)u; return 1;
+    case E_I16: *x = (double)(int16_t)(uint16_t)u; return 1;
+    case E_I32: *x = (double)(int32_t)(uint32_t)u; return 1;
     case E_F32: {
         uint32_t v = (uint32_t)u;
         float g;
         memcpy(&g, &v, sizeof g);
-        return (double)g;
+        *x = (double)g;
+        return 1;
     }
-    case E_F64: return double_of(u);
+    case E_Q16:
+    case E_Q24: {
+        int32_t k = tag == E_Q16 ? (int32_t)(int16_t)(uint16_t)u
+                                 : (int32_t)(u & 0x800000u ? u | 0xFF000000u : u);
+        if (!(q > 0.0)) return 0;
+        *x = quanta_value(k, q);
+        return finite_value(*x);
     }
-    return double_of(u ^ bits_of(*ref)); /* XOR */
+    case E_QD8: {
+        if (!(q > 0.0) || !count_of(*ref, q, &kr)) return 0;
+        int64_t k = (int64_t)kr + (int8_t)(uint8_t)u;
+        if (k < INT32_MIN || k > INT32_MAX) return 0;
+        *x = quanta_value((int32_t)k, q);
+        return finite_value(*x);
+    }
+    case E_F64: *x = double_of(u); return 1;
+    }
+    *x = double_of(u ^ bits_of(*ref)); /* XOR */
+    return 1;
+}
+
+/* The quantum of value i (0: none), walking the ascending places with *at. */
+static double quantum_at(const HilQuanta *qs, size_t i, size_t *at) {
+    if (!qs) return 0.0;
+    while (*at < qs->n && qs->at[*at] < i) (*at)++;
+    return *at < qs->n && qs->at[*at] == i ? qs->q[*at] : 0.0;
 }
 
 static const double *ref_of(const HilBase *b, size_t i) {
@@ -355,13 +419,15 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
     if (f->type == HIL_OUTPUTS && (f->flags & HIL_FLAG_AHEAD) && !same_bits(f->ahead_t, f->time))
         fields |= F_TA;
     if (f->text_len) fields |= F_TEXT;
+    const HilQuanta *qs = base ? base->quanta : NULL;
     uint8_t tags[HIL_MAX_VALUES];
     size_t size = V2_FIXED + (size_t)extra + (b != NULL) + 8u * (((fields & F_TIME) != 0) + ((fields & F_H) != 0) +
                                                    ((fields & F_TA) != 0));
     size += f->n_values < 255 ? 1u : 3u;
     size += (f->n_values + 1u) / 2u;
+    size_t qa = 0;
     for (uint16_t i = 0; i < f->n_values; i++) {
-        tags[i] = (uint8_t)choose(f->values[i], ref_of(b, i));
+        tags[i] = (uint8_t)choose(f->values[i], ref_of(b, i), quantum_at(qs, i, &qa));
         size += enc_size(tags[i]);
     }
     if (fields & F_TEXT) size += 2u + f->text_len;
@@ -383,8 +449,9 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
     memset(p, 0, (f->n_values + 1u) / 2u);
     for (uint16_t i = 0; i < f->n_values; i++) p[i / 2] |= (uint8_t)(tags[i] << (4 * (i % 2)));
     p += (f->n_values + 1u) / 2u;
+    qa = 0;
     for (uint16_t i = 0; i < f->n_values; i++) {
-        put_value(p, tags[i], f->values[i], ref_of(b, i));
+        put_value(p, tags[i], f->values[i], ref_of(b, i), quantum_at(qs, i, &qa));
         p += enc_size(tags[i]);
     }
     if (fields & F_TEXT) {
@@ -457,13 +524,16 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
     NEED((nv + 1u) / 2u);
     const uint8_t *tags = p;
     p += (nv + 1u) / 2u;
+    const HilQuanta *qs = base ? base->quanta : NULL;
+    size_t qa = 0;
     for (size_t i = 0; i < nv; i++) {
         int tag = (tags[i / 2] >> (4 * (i % 2))) & 0x0F;
         const double *ref = ref_of(b, i);
-        if ((tag == E_SAME || (tag >= E_XOR1 && tag <= E_XOR7)) && !ref) return HIL_DECODE_BASE;
-        if (tag > E_XOR7 && tag != E_F64) return HIL_DECODE_LENGTH;
+        if ((tag == E_SAME || tag == E_QD8 || (tag >= E_XOR1 && tag <= E_XOR7)) && !ref)
+            return HIL_DECODE_BASE;
         NEED(enc_size(tag));
-        f->values[i] = get_value(p, tag, ref);
+        if (!get_value(p, tag, ref, quantum_at(qs, i, &qa), &f->values[i]))
+            return HIL_DECODE_QUANTUM;
         p += enc_size(tag);
     }
     f->n_values = (uint16_t)nv;

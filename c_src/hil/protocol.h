@@ -69,12 +69,24 @@ typedef struct {
 /* Version 2's base: the last exchange of inputs and outputs both ends hold
  * (PROTOCOL.md). A frame with base set sends only how its values differ from
  * these, and omits a time or h equal to the base's. */
+/* Values that move in whole quanta (an encoder's counts): version 2 may send
+ * such a value as its number of quanta. at: the values' places, ascending;
+ * q: the quantum there (> 0). Both ends compute it from the same parameters. */
+#define HIL_QUANTA_MAX 16u
+typedef struct {
+    size_t n;
+    uint16_t at[HIL_QUANTA_MAX];
+    double q[HIL_QUANTA_MAX];
+} HilQuanta;
+
 typedef struct HilBase {
     const double *values; /* NULL: no base */
     size_t n;
     double time, h;
     uint32_t seq;                /* the request of that exchange: frames name it (low 8 bits) */
     const struct HilBase *older; /* decoding: another base the frame may name, or NULL */
+    const HilQuanta *quanta;     /* of the frames' values, base or not (NULL: none); decoding
+                                    takes those of the first base in the chain */
 } HilBase;
 
 typedef enum {
@@ -88,7 +100,8 @@ typedef enum {
     HIL_DECODE_NO_MAC,  /* this end has a key and the frame carries no MAC */
     HIL_DECODE_MAC,     /* the MAC is wrong: another key, or the frame was altered */
     HIL_DECODE_NEEDS_KEY, /* the frame carries a MAC and this end has no key */
-    HIL_DECODE_BASE      /* version 2: relative to a base this end does not hold */
+    HIL_DECODE_BASE,     /* version 2: relative to a base this end does not hold */
+    HIL_DECODE_QUANTUM   /* version 2: a count of quanta for a value this end has no quantum for */
 } HilDecode;
 
 uint32_t hil_crc32(const uint8_t *data, size_t n);

@@ -438,6 +438,25 @@ def _graph_orders(comps, conns):
     return order, init_order
 
 
+HIL_LINK_VR_END = 100000  # a HIL proxy's own variables have references from here (c_src/hil/iface.h)
+
+
+def _hil_read_outputs(comps, conns, recorded):
+    """A HIL proxy sends over its link only the outputs a run reads (connected or
+    recorded): its parameter read_outputs gets them unless the config sets it, so its
+    replies are shorter (c_src/hil/README.md). conns, recorded: [(component, name)]."""
+    read = set(conns) | set(recorded)
+    for name, comp in comps.items():
+        var = comp.info.variables.get("read_outputs")
+        if var is None or "hil_controller" not in comp.info.variables or \
+                any(v.name == var.name for v, _ in comp.settings):
+            continue
+        link = [n for n in comp.info.outputs if comp.info.variables[n].vr < HIL_LINK_VR_END]
+        chosen = [n for n in link if (name, n) in read]
+        if 0 < len(chosen) < len(link):
+            comp.settings.append((var, ",".join(chosen)))
+
+
 def build_plan(cfg):
     """Config -> Plan, or CosimError naming the first problem."""
     for cname, _, setting in cfg.overrides:
@@ -461,4 +480,6 @@ def build_plan(cfg):
     text = [(n, v) for n, v in recorded if v.family in TEXT]
     recorded = [(n, v) for n, v in recorded if v.family not in TEXT]
     metrics = _check_plots_and_metrics(cfg, comps, recorded)
+    _hil_read_outputs(comps, [(c.src_comp, c.src.name) for c in conns + text_conns],
+                      [(n, v.name) for n, v in recorded + text])
     return Plan(cfg, comps, conns, order, list(init_order), recorded, every, metrics, text, text_conns)

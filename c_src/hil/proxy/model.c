@@ -37,6 +37,9 @@ typedef struct {
     int has_base, base_missed; /* base_missed: one reply lost since it (the target keeps two) */
     uint32_t base_seq;
     double base_in[HIL_IFACE_MAX], base_out[HIL_IFACE_MAX], base_time, base_h;
+    HilQuanta q_in, q_out; /* version 2: the quantized values', from the CONFIG sent */
+    size_t n_sent;          /* the outputs that cross the link (read_outputs), their indices */
+    uint16_t sent[HIL_IFACE_MAX];
     /* version 2: the step the target made ahead after the last OUTPUTS exchange
      * (PROTOCOL.md, "Steps ahead"), taken by a doStep from ahead_t by ahead_h on
      * the same inputs; keep: taken, to be confirmed with the next request */
@@ -97,13 +100,35 @@ static int same_bits(const double *a, const double *b, size_t n) {
     return n == 0 || memcmp(a, b, n * sizeof *a) == 0;
 }
 
+/* Whether the outputs at a time still hold for these inputs: the inputs some output
+ * depends on (hil_feedthrough_inputs) are those it was computed for, bit for bit; a
+ * change of another input (the plant's drive voltages) shows only after a step. */
+static int same_feedthrough(const FmuModel *m, const double *a, const double *b) {
+    static uint8_t through[HIL_IFACE_MAX];
+    static int known = 0;
+    const HilIface *f = iface();
+    if (!known) {
+        const char *list = m->v.hil_feedthrough_inputs;
+        for (size_t i = 0; i < f->n_inputs; i++) {
+            size_t len = strlen(f->inputs[i]->name);
+            for (const char *p = list; *p; p += strcspn(p, ",") + (p[strcspn(p, ",")] == ',')) {
+                if (strcspn(p, ",") == len && strncmp(p, f->inputs[i]->name, len) == 0) through[i] = 1;
+            }
+        }
+        known = 1;
+    }
+    for (size_t i = 0; i < f->n_inputs; i++)
+        if (through[i] && memcmp(&a[i], &b[i], sizeof *a) != 0) return 0;
+    return 1;
+}
+
 /* A reply that passed its CRC can still carry values its outputs cannot take. */
-static int reply_values_ok(const HilFrame *req, const HilFrame *rep) {
+static int reply_values_ok(const Slot *s, const HilFrame *req, const HilFrame *rep) {
     const HilIface *f = iface();
     if (req->type == HIL_HELLO || req->type == HIL_CONFIG || rep->status > FMU_WARNING) return 1;
-    if (!(rep->flags & HIL_FLAG_HAS_OUTPUTS) || rep->n_values != f->n_outputs) return 0;
-    for (size_t i = 0; i < f->n_outputs; i++) {
-        const FmuVarInfo *v = f->outputs[i];
+    if (!(rep->flags & HIL_FLAG_HAS_OUTPUTS) || rep->n_values != s->n_sent) return 0;
+    for (size_t i = 0; i < s->n_sent; i++) {
+        const FmuVarInfo *v = f->outputs[s->sent[i]];
         double x = rep->values[i];
         if (!isfinite(x)) return 0;
         if (v->type != FMU_REAL && (x != floor(x) || fabs(x) > 2147483647.0)) return 0;
@@ -143,21 +168,22 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
     req->seq = ++s->seq;
     req->session = req->type == HIL_HELLO ? 0 : s->session;
     req->version = req->type == HIL_HELLO ? 1 : (uint8_t)s->version;
-    HilBase none = {NULL, 0, 0.0, 0.0, 0, NULL};
-    HilBase in = {s->base_in, f->n_inputs, s->base_time, s->base_h, s->base_seq, NULL};
-    HilBase out = {s->base_out, f->n_outputs, s->base_time, s->base_h, s->base_seq, NULL};
+    HilBase none_in = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_in};
+    HilBase none_out = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_out};
+    HilBase in = {s->base_in, f->n_inputs, s->base_time, s->base_h, s->base_seq, NULL, &s->q_in};
+    HilBase out = {s->base_out, s->n_sent, s->base_time, s->base_h, s->base_seq, NULL, &s->q_out};
     req->base = req->base && s->has_base && s->version == 2;
     if (req->type != HIL_HELLO) s->ahead = 0; /* a step ahead not taken: the target undoes it */
     if (s->version == 2 && s->keep && req->type != HIL_HELLO) {
         req->flags |= HIL_FLAG_KEEP;
         req->keep_seq = s->keep_seq;
     }
-    s->link.tx_base = req->base ? in : none;
-    s->link.rx_base[0] = req->base ? out : none;
+    s->link.tx_base = req->base ? in : none_in;
+    s->link.rx_base[0] = req->base ? out : none_out;
     size_t n = hil_link_encode(&s->link, req, bytes, sizeof bytes);
     double t0 = now_s();
     if (s->link.serial && resend > 0.0) /* never faster than a slow line carries the exchange */
-        resend = fmax(resend, 2.0 * (wire_bytes(s, req->n_values) + wire_bytes(s, iface()->n_outputs)) *
+        resend = fmax(resend, 2.0 * (wire_bytes(s, req->n_values) + wire_bytes(s, s->n_sent)) *
                                   10.0 / (double)m->v.baud);
     double next = resend > 0.0 ? t0 + resend : deadline;
     if (hil_link_send_bytes(&s->link, bytes, n, deadline) != 0) {
@@ -185,7 +211,7 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
                 if (resend <= 0.0) return EX_BUSY;
                 continue;
             }
-            if (!reply_values_ok(req, rep)) {
+            if (!reply_values_ok(s, req, rep)) {
                 m->s.corrupt_total++;
                 continue;
             }
@@ -323,9 +349,48 @@ static Ex hello(FmuModel *m, Slot *s, double deadline, double resend, char *why,
     s->version = (rep.flags & HIL_FLAG_V2) && m->v.protocol >= 2 ? 2 : 1;
     s->link.rx_version = s->version == 1 ? 1 : 0;
     s->has_base = 0;
+    s->q_in.n = s->q_out.n = 0;
     s->ahead = s->keep = 0;
     m->v.protocol_version = s->version;
     return EX_OK;
+}
+
+/* read_outputs: the outputs that cross the link, in interface order (empty: all). */
+static int select_outputs(const FmuModel *m, Slot *s, char *why, size_t n) {
+    const HilIface *f = iface();
+    uint8_t want[HIL_IFACE_MAX] = {0};
+    int any = 0;
+    for (const char *p = m->v.read_outputs; *p;) {
+        size_t len = strcspn(p, ", \t");
+        if (len == 0) {
+            p++;
+            continue;
+        }
+        size_t i = 0;
+        while (i < f->n_outputs &&
+               !(strlen(f->outputs[i]->name) == len && strncmp(f->outputs[i]->name, p, len) == 0))
+            i++;
+        if (i == f->n_outputs) {
+            int at = snprintf(why, n, "read_outputs: '%.*s' is not an output of %s; its outputs:",
+                              (int)(len > 100 ? 100 : len), p, m->v.hil_controller);
+            for (size_t j = 0; j < f->n_outputs && at > 0 && (size_t)at < n; j++)
+                at += snprintf(why + at, n - (size_t)at, " %s", f->outputs[j]->name);
+            return -1;
+        }
+        want[i] = 1;
+        any = 1;
+        p += len;
+    }
+    if (any && f->n_params + 2u * f->n_outputs > HIL_MAX_VALUES) {
+        snprintf(why, n, "read_outputs: %zu parameters and twice %zu outputs do not fit one CONFIG "
+                 "frame (%u values): leave read_outputs empty", f->n_params, f->n_outputs,
+                 HIL_MAX_VALUES);
+        return -1;
+    }
+    s->n_sent = 0;
+    for (size_t i = 0; i < f->n_outputs; i++)
+        if (!any || want[i]) s->sent[s->n_sent++] = (uint16_t)i;
+    return 0;
 }
 
 static Ex config(FmuModel *m, Slot *s, double deadline, double resend, char *why, size_t n) {
@@ -334,12 +399,19 @@ static Ex config(FmuModel *m, Slot *s, double deadline, double resend, char *why
     int err = 0;
     memset(&req, 0, sizeof req);
     req.type = HIL_CONFIG;
+    if (select_outputs(m, s, why, n) != 0) return EX_REFUSED;
     for (size_t i = 0; i < f->n_params; i++) req.values[i] = hil_get_number(&m->v, f->params[i]);
     for (size_t i = 0; i < f->n_outputs; i++) {
         const FmuVarInfo *safe = fmu_var_find(HIL_VR_SAFE + f->outputs[i]->vr);
         req.values[f->n_params + i] = safe ? hil_get_number(&m->v, safe) : 0.0;
+        m->s.out[i] = req.values[f->n_params + i]; /* what an output not sent shows */
     }
     req.n_values = (uint16_t)(f->n_params + f->n_outputs);
+    if (s->n_sent < f->n_outputs) { /* and which outputs the replies carry: 1 or 0 each */
+        for (size_t i = 0; i < f->n_outputs; i++) req.values[req.n_values + i] = 0.0;
+        for (size_t j = 0; j < s->n_sent; j++) req.values[req.n_values + s->sent[j]] = 1.0;
+        req.n_values = (uint16_t)(req.n_values + f->n_outputs);
+    }
     size_t at = 0;
     for (size_t i = 0; i < f->n_strings; i++) {
         const char *str = (const char *)&m->v + f->strings[i]->offset;
@@ -353,6 +425,9 @@ static Ex config(FmuModel *m, Slot *s, double deadline, double resend, char *why
         at += len;
     }
     req.text_len = (uint16_t)at;
+    /* the target computes its quanta from these values as it reads them, so do we
+     * (the parameters they use are fixed: a CONFIG again sends the same) */
+    hil_iface_quanta(f, req.values, s->sent, s->n_sent, &s->q_in, &s->q_out);
     Ex e = exchange(m, s, &req, &rep, deadline, resend, &err);
     if (e == EX_REFUSED)
         snprintf(why, n, "the hil-target refused the parameters: %.1024s", rep.text);
@@ -360,9 +435,10 @@ static Ex config(FmuModel *m, Slot *s, double deadline, double resend, char *why
     return e;
 }
 
-static void keep_outputs(FmuModel *m, const HilFrame *rep, const double *inputs, double time) {
+static void keep_outputs(FmuModel *m, const Slot *s, const HilFrame *rep, const double *inputs,
+                         double time) {
     const HilIface *f = iface();
-    memcpy(m->s.out, rep->values, f->n_outputs * sizeof(double));
+    for (size_t j = 0; j < s->n_sent; j++) m->s.out[s->sent[j]] = rep->values[j];
     memcpy(m->s.cache_in, inputs, f->n_inputs * sizeof(double));
     m->s.cache_time = time;
     m->s.cache_valid = 1;
@@ -408,13 +484,13 @@ static Ex exchange_inputs(FmuModel *m, Slot *s, const Request *q, double deadlin
     s->has_base = e == EX_MISSED && !s->base_missed && s->has_base;
     s->base_missed = e == EX_MISSED;
     if (e == EX_OK) {
-        keep_outputs(m, &rep, inputs, q->type == HIL_STEP ? q->t + q->h : q->t);
+        keep_outputs(m, s, &rep, inputs, q->type == HIL_STEP ? q->t + q->h : q->t);
         int stepped = q->type == HIL_STEP || (rep.flags & HIL_FLAG_AHEAD);
         if (s->version == 2) { /* this exchange is the base of the next one */
             s->has_base = 1;
             s->base_seq = req.seq;
             memcpy(s->base_in, inputs, f->n_inputs * sizeof(double));
-            memcpy(s->base_out, rep.values, f->n_outputs * sizeof(double));
+            memcpy(s->base_out, rep.values, s->n_sent * sizeof(double));
             s->base_time = stepped ? (q->ahead ? q->ahead_t : q->t) + q->h : q->t;
             s->base_h = stepped ? q->h : 0.0;
         }
@@ -642,13 +718,12 @@ static void present(FmuModel *m) {
 }
 
 FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
-    const HilIface *f = iface();
     FmuStatus status = FMU_OK;
     double inputs[HIL_IFACE_MAX];
     read_inputs(m, inputs);
     int fresh = m->s.cache_valid && memcmp(&t, &m->s.cache_time, sizeof t) == 0 &&
                 (!m->v.hil_feedthrough || (m->v.pipelined && m->s.stepping) ||
-                 same_bits(inputs, m->s.cache_in, f->n_inputs));
+                 same_feedthrough(m, inputs, m->s.cache_in));
     if (!m->s.step_missed && !fresh) {
         char why[1600];
         Slot *s = slot_of(m, 0);

@@ -38,6 +38,9 @@ void target_restart(Target *t) {
     fmu_vars_start(&t->m.v);
     model_reset(&t->m);
     memset(t->safe, 0, sizeof t->safe);
+    t->q_in.n = t->q_out.n = 0;
+    t->n_sent = t->iface.n_outputs;
+    for (size_t i = 0; i < t->n_sent; i++) t->sent[i] = (uint16_t)i;
     t->time = 0.0;
     t->initialized = 0;
     t->base[0].valid = t->base[1].valid = 0;
@@ -88,11 +91,25 @@ static FmuStatus outputs_into(Target *t, double time, HilFrame *rep) {
     FmuStatus s = model_outputs(&t->fi, &t->m, time);
     if (s > FMU_WARNING) return s;
     if (fmu_vars_check_finite(&t->fi, "HIL outputs", &t->m.v, time) != FMU_OK) return FMU_ERROR;
-    for (size_t i = 0; i < t->iface.n_outputs; i++)
-        rep->values[i] = hil_get_number(&t->m.v, t->iface.outputs[i]);
-    rep->n_values = (uint16_t)t->iface.n_outputs;
+    for (size_t j = 0; j < t->n_sent; j++)
+        rep->values[j] = hil_get_number(&t->m.v, t->iface.outputs[t->sent[j]]);
+    rep->n_values = (uint16_t)t->n_sent;
     rep->flags |= HIL_FLAG_HAS_OUTPUTS;
     return s;
+}
+
+/* Which outputs the replies carry: all, or those the CONFIG's flags name (the
+ * proxy's read_outputs). 0, or -1 for a frame of another length or flags. */
+static int choose_outputs(Target *t, const HilFrame *req) {
+    const HilIface *f = &t->iface;
+    size_t n = f->n_params + f->n_outputs;
+    if (req->n_values != n && req->n_values != n + f->n_outputs) return -1;
+    for (size_t i = 0; req->n_values > n && i < f->n_outputs; i++)
+        if (req->values[n + i] != 0.0 && req->values[n + i] != 1.0) return -1;
+    t->n_sent = 0;
+    for (size_t i = 0; i < f->n_outputs; i++)
+        if (req->n_values == n || req->values[n + i] == 1.0) t->sent[t->n_sent++] = (uint16_t)i;
+    return 0;
 }
 
 void target_config(Target *t, const HilFrame *req, HilFrame *rep) {
@@ -100,12 +117,15 @@ void target_config(Target *t, const HilFrame *req, HilFrame *rep) {
     FmuModel saved = t->m;
     FmuStatus s = FMU_OK;
     t->fi.last_message[0] = '\0';
-    if (req->n_values != f->n_params + f->n_outputs) {
+    if (choose_outputs(t, req) != 0) {
         fmu_log(&t->fi, FMU_ERROR, "logStatusError",
                 "CONFIG has %u values, the controller needs "
-                "%zu parameters + %zu safe outputs",
-                (unsigned)req->n_values, f->n_params, f->n_outputs);
+                "%zu parameters + %zu safe outputs (+ %zu flags 0 or 1: the outputs to send)",
+                (unsigned)req->n_values, f->n_params, f->n_outputs, f->n_outputs);
         s = FMU_ERROR;
+        t->q_in.n = t->q_out.n = 0;
+    } else { /* from the values the proxy sent, as the proxy does, accepted or not */
+        hil_iface_quanta(f, req->values, t->sent, t->n_sent, &t->q_in, &t->q_out);
     }
     for (size_t i = 0; s == FMU_OK && i < f->n_params; i++)
         s = set_value(t, f->params[i], req->values[i]);
@@ -239,7 +259,7 @@ void target_commit(Target *t, const HilFrame *req, const HilFrame *rep) {
     t->base[0].valid = 1;
     t->base[0].seq = req->seq;
     memcpy(t->base[0].in, req->values, t->iface.n_inputs * sizeof(double));
-    memcpy(t->base[0].out, rep->values, t->iface.n_outputs * sizeof(double));
+    memcpy(t->base[0].out, rep->values, t->n_sent * sizeof(double));
     /* the time the model is at after the exchange, and the step it made */
     int ahead = (rep->flags & HIL_FLAG_AHEAD) != 0, stepped = req->type == HIL_STEP || ahead;
     t->base[0].time = stepped ? (ahead ? req->ahead_t : req->time) + req->h : req->time;
@@ -254,15 +274,17 @@ void target_bases(const Target *t, HilBase requests[2]) {
         requests[i].h = t->base[i].h;
         requests[i].seq = t->base[i].seq;
         requests[i].older = i == 0 ? &requests[1] : NULL;
+        requests[i].quanta = &t->q_in;
     }
 }
 
 void target_reply_base(const Target *t, const HilFrame *req, HilBase *reply) {
     memset(reply, 0, sizeof *reply);
+    reply->quanta = &t->q_out;
     for (int i = 0; i < 2 && req->base; i++)
         if (t->base[i].valid && (uint8_t)t->base[i].seq == req->base_id) {
             reply->values = t->base[i].out;
-            reply->n = t->iface.n_outputs;
+            reply->n = t->n_sent;
             reply->seq = t->base[i].seq;
             return;
         }

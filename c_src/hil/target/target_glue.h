@@ -21,6 +21,9 @@ typedef struct {
     HilIface iface;
     double time;
     double safe[HIL_IFACE_MAX]; /* per output, from the last CONFIG */
+    HilQuanta q_in, q_out;      /* version 2: from the last CONFIG's parameters */
+    size_t n_sent;              /* the outputs replies carry (the CONFIG's choice), indices */
+    uint16_t sent[HIL_IFACE_MAX];
     int initialized;
     int version; /* of the session: 1, or 2 (compact frames) */
     /* version 2: the bases, the last two exchanges of inputs and outputs (PROTOCOL.md);
