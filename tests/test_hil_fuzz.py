@@ -1,6 +1,6 @@
 """HIL frames from a wire that lies: mutated and random frames fed to the
 target's and the proxy's decoders (c_src/fuzz/hil_fuzz_*.c), plain and under
-ASan+UBSan. Each driver checks on its own (c_src/fuzz/wire_model.c, the
+ASan+UBSan, the target in version 1 and version 2 sessions. Each driver checks on its own (c_src/fuzz/wire_model.c, the
 protocol written again) that every bad frame is counted exactly once, that
 each reply is the one the protocol asks for and that the session keeps
 working. The test suite feeds a few ten thousand frames per side; `make fuzz`
@@ -42,16 +42,23 @@ def run_fuzzer(binary, *args):
     return r.stdout
 
 
+@pytest.mark.parametrize("version", [1, 2], ids=["v1", "v2"])
 @pytest.mark.parametrize("keyed", [False, True], ids=["no-key", "key"])
 @pytest.mark.parametrize("build", ["", "-asan"])
 @pytest.mark.parametrize("transport", ["datagram", "serial"])
-def test_target_survives_lying_wire(build, transport, keyed):
+def test_target_survives_lying_wire(build, transport, keyed, version):
     """With a key the driver also sends frames without a MAC and with another
     key's; in both modes other proxies' HELLOs while the session runs, each of
-    which must be refused as busy."""
+    which must be refused as busy. Version 2 sessions: steps ahead kept and
+    undone, whole-value requests, frames naming bases the target let go, and
+    every reply equal to a reference target's that saw no injected frame."""
     out = run_fuzzer(f"hil_fuzz_target{build}", *(["--serial"] if transport == "serial" else []),
-                     *(["--key"] if keyed else []))
+                     *(["--key"] if keyed else []), *(["--v2"] if version == 2 else []))
     assert "(exact" in out
+    if version == 2:
+        kept, undone, whole = (int(out.split(what)[0].split()[-1])
+                               for what in (" steps ahead kept", " undone", " whole-value requests"))
+        assert kept > 0 and undone > 0 and whole > 0 and "every reply the reference target's" in out
     busy = int(out.split(" HELLOs refused as busy")[0].split()[-1])
     no_mac = int(out.split(" without a valid MAC")[0].split()[-1])
     assert busy > 0 and no_mac > 0, out
