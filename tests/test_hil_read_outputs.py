@@ -1,14 +1,18 @@
 """Only what a run reads crosses the HIL link: a proxy's parameter read_outputs (set
 by the master to the outputs a run connects or records) shortens the replies, the
 outputs left out show their safe_* values, and a name that is no output is refused.
-A new value of an input no output depends on (the plant's drive voltages) costs no
-exchange before the step; a new disturbance, which moves the link angle at once, does.
+A target built before read_outputs (it refuses the longer CONFIG) gets every output, with
+a warning. A new value of an input no output depends on (the plant's drive voltages) costs
+no exchange before the step; a new disturbance, which moves the link angle at once, does.
 Against hil-target-AVSAPlant (the physical model) and the in-process AVSAPlant.fmu."""
+import socket
 import struct
+import threading
+import tomllib
 
 import orchestration as co
 from orchestration.system.plan import build_plan
-from test_hil_support import HIL_FMUS, ROOT, build_hil, connect, targets  # noqa: F401
+from test_hil_support import HIL_FMUS, ROOT, build_hil, connect, frame, parse, targets  # noqa: F401
 
 PLANT = ROOT / "c_src" / "models" / "AVSAPlant"
 CONFIGS = ROOT / "orchestration" / "configs"
@@ -102,3 +106,60 @@ def test_only_an_input_an_output_depends_on_costs_an_exchange_before_the_step(ta
     for k in range(5, 10):
         assert ref.do_step(k * H, H) == 0 and proxy.do_step(k * H, H) == 0
         assert bits(proxy.value("theta")) == bits(ref.value("theta")), k
+
+
+class OldTarget:
+    """A version 1 target as they were before read_outputs, over UDP in Python: it takes a
+    CONFIG of exactly the parameters and the safe outputs, and answers every other request
+    with outputs of 0."""
+
+    def __init__(self, n_params, n_outputs):
+        self.n_params, self.n_outputs, self.configs = n_params, n_outputs, []
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.2)
+        self.port, self.running = self.sock.getsockname()[1], True
+        self.thread = threading.Thread(target=self.serve, daemon=True)
+        self.thread.start()
+
+    def serve(self):
+        while self.running:
+            try:
+                data, peer = self.sock.recvfrom(65536)
+            except socket.timeout:
+                continue
+            f = parse(data)
+            if f["type"] == 1:  # HELLO: a version 1 session
+                out = frame(2, f["seq"], 0x51ED, arg=f["arg"], text=b"AVSAPlant")
+            elif f["type"] == 3:
+                self.configs.append(len(f["values"]))
+                ok = len(f["values"]) == self.n_params + self.n_outputs
+                out = frame(7, f["seq"], 0x51ED, status=0 if ok else 3,
+                            text=b"" if ok else b"CONFIG has the wrong number of values")
+            else:
+                out = frame(7, f["seq"], 0x51ED, flags=4, values=(0.0,) * self.n_outputs)
+            self.sock.sendto(out, peer)
+
+    def stop(self):
+        self.running = False
+        self.thread.join()
+        self.sock.close()
+
+
+def test_a_target_older_than_read_outputs_gets_every_output(open_fmu):
+    build_hil(PLANT, out=HIL_FMUS)
+    d = tomllib.loads((PLANT / "model.toml").read_text())
+    live = [v for v in d["var"] if v.get("variability") != "constant"]
+    n_params = sum(v["causality"] == "parameter" and v["type"] != "String" for v in live)
+    n_outputs = sum(v["causality"] == "output" for v in live)
+    old = OldTarget(n_params, n_outputs)
+    try:
+        proxy = open_fmu(HIL_FMUS / "AVSAPlantProxy.fmu", instance_name="plant")
+        for name, value in (("port", old.port), ("protocol", 1), ("read_outputs", "theta")):
+            assert proxy.set(name, value) == 0
+        proxy.initialize()
+        assert old.configs == [n_params + 2 * n_outputs, n_params + n_outputs]
+        assert any("takes no choice of outputs" in m for m in proxy.messages()), proxy.messages()
+        assert proxy.value("theta") == 0.0 and proxy.do_step(0.0, H) == 0
+    finally:
+        old.stop()

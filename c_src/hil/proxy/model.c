@@ -393,23 +393,28 @@ static int select_outputs(const FmuModel *m, Slot *s, char *why, size_t n) {
     return 0;
 }
 
-static Ex config(FmuModel *m, Slot *s, double deadline, double resend, char *why, size_t n) {
+/* all_outputs: send no choice of outputs (a target older than read_outputs refused it). */
+static Ex config_as(FmuModel *m, Slot *s, double deadline, double resend, char *why, size_t n,
+                    int all_outputs) {
     const HilIface *f = iface();
     HilFrame req, rep;
     int err = 0;
+    uint8_t sent[HIL_IFACE_MAX] = {0};
     memset(&req, 0, sizeof req);
     req.type = HIL_CONFIG;
     if (select_outputs(m, s, why, n) != 0) return EX_REFUSED;
+    if (all_outputs)
+        for (s->n_sent = 0; s->n_sent < f->n_outputs; s->n_sent++) s->sent[s->n_sent] = (uint16_t)s->n_sent;
+    for (size_t j = 0; j < s->n_sent; j++) sent[s->sent[j]] = 1;
     for (size_t i = 0; i < f->n_params; i++) req.values[i] = hil_get_number(&m->v, f->params[i]);
     for (size_t i = 0; i < f->n_outputs; i++) {
         const FmuVarInfo *safe = fmu_var_find(HIL_VR_SAFE + f->outputs[i]->vr);
         req.values[f->n_params + i] = safe ? hil_get_number(&m->v, safe) : 0.0;
-        m->s.out[i] = req.values[f->n_params + i]; /* what an output not sent shows */
+        if (!sent[i]) m->s.out[i] = req.values[f->n_params + i]; /* what it shows instead */
     }
     req.n_values = (uint16_t)(f->n_params + f->n_outputs);
     if (s->n_sent < f->n_outputs) { /* and which outputs the replies carry: 1 or 0 each */
-        for (size_t i = 0; i < f->n_outputs; i++) req.values[req.n_values + i] = 0.0;
-        for (size_t j = 0; j < s->n_sent; j++) req.values[req.n_values + s->sent[j]] = 1.0;
+        for (size_t i = 0; i < f->n_outputs; i++) req.values[req.n_values + i] = sent[i];
         req.n_values = (uint16_t)(req.n_values + f->n_outputs);
     }
     size_t at = 0;
@@ -429,10 +434,22 @@ static Ex config(FmuModel *m, Slot *s, double deadline, double resend, char *why
      * (the parameters they use are fixed: a CONFIG again sends the same) */
     hil_iface_quanta(f, req.values, s->sent, s->n_sent, &s->q_in, &s->q_out);
     Ex e = exchange(m, s, &req, &rep, deadline, resend, &err);
+    if (e == EX_REFUSED && s->n_sent < f->n_outputs) { /* perhaps a target without the choice */
+        e = config_as(m, s, deadline, resend, why, n, 1);
+        if (e == EX_OK)
+            snprintf(why, n, "the hil-target takes no choice of outputs (a target built before "
+                     "read_outputs): every output crosses the link");
+        return e;
+    }
     if (e == EX_REFUSED)
         snprintf(why, n, "the hil-target refused the parameters: %.1024s", rep.text);
     else if (e != EX_OK) describe_failure(m, s, e, err, "the parameters (CONFIG)", why, n);
+    else why[0] = '\0';
     return e;
+}
+
+static Ex config(FmuModel *m, Slot *s, double deadline, double resend, char *why, size_t n) {
+    return config_as(m, s, deadline, resend, why, n, 0);
 }
 
 static void keep_outputs(FmuModel *m, const Slot *s, const HilFrame *rep, const double *inputs,
@@ -609,6 +626,7 @@ FmuStatus model_check(FmuInstance *fi, FmuModel *m) {
         fmu_error(fi, "%s", why);
         return FMU_ERROR;
     }
+    if (why[0]) fmu_warning(fi, "%s", why);
     m->s.cache_valid = 0;
     return FMU_OK;
 }
