@@ -49,8 +49,8 @@ def test_a_realtime_run_reports_lateness_missed_replies_and_wire_bytes_per_step(
     target (UDP): metrics.json carries every step's lateness and, for the
     proxy, its missed replies and wire bytes step by step; realtime.png shows
     them. Each step's bytes are whole exchanges of PROTOCOL.md version 1, which
-    the proxy is told to speak (62-byte request with 3 inputs, 118-byte reply
-    with 10 outputs)."""
+    the proxy is told to speak (62-byte request with 3 inputs, 110-byte reply
+    with the 9 of 10 outputs the run reads: read_outputs, set by the master)."""
     import json
     import numpy as np
     import orchestration as co
@@ -73,6 +73,6 @@ def test_a_realtime_run_reports_lateness_missed_replies_and_wire_bytes_per_step(
     pid = rt["hil"]["pid"]
     assert pid["missed_replies"] == sum(pid["missed_per_step"]) == 0
     wire = np.asarray(pid["wire_bytes_per_step_list"])
-    assert wire.size == 100 and np.all(wire % 180 == 0) and np.all(wire >= 360)  # STEP + OUTPUTS
+    assert wire.size == 100 and np.all(wire % 172 == 0) and np.all(wire >= 344)  # STEP + OUTPUTS
     assert pid["wire_bytes_per_step"]["mean"] == pytest.approx(wire.mean())
     assert (tmp_path / "out" / "realtime.png").stat().st_size > 5000
