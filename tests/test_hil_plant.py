@@ -6,6 +6,7 @@ hardware, its sensors quantised as the real ones) the closed loops give the in-p
 run bit for bit. The load cell's reading is the in-process torque through a 12-bit ADC
 (computed here with numpy); the limit switches gate the motors in both input modes
 (the simulated hardware leaves the cut to the firmware); the watchdog cuts them."""
+import re
 import struct
 
 import numpy as np
@@ -103,6 +104,9 @@ def test_dual_loop_controller_against_the_rig_firmware_drivers_mode(tmp_path, ri
     assert np.sum(np.asarray(swapped["plant.limit_cw"])) > 50
     stats = rig.stats()
     assert stats and stats["steps"] >= 400 and stats["bad_frames"] == 0, rig.debug()
+    # the simulated rig read its sensors on the grid of its own clock (rig_clock.c)
+    timing = re.findall(r"hil-rig timing drives=(\d+) late=(\d+) gap_min=(\d+)", rig.debug())
+    assert timing and int(timing[-1][0]) >= 400 and int(timing[-1][1]) < int(timing[-1][0])
     # the proxy is silent now: the watchdog puts both motors at 0 V
     assert rig.wait_debug(r"hil-rig: watchdog: both motors at 0 V", timeout=5.0), rig.debug()
 

@@ -57,6 +57,7 @@ RIG = HIL / "rig"
 RIG_FIRMWARES = {"AVSAPlant": ["plant_rig.c", "../../common/avsa_rig.c", "../../common/rk45.c",
                                "../../common/avsa_map.c", "../../common/vsa_math.c"]}
 RIG_BOARDS = {"qemu": "rig_sim.c", "qemu-m7": "rig_sim.c", "due": "rig_due.c"}
+RIG_SOURCES = ["rig_model.c", "rig_clock.c"]
 
 
 class FirmwareError(Exception):
@@ -144,7 +145,7 @@ def inputs_of(model, gen_dir):
 def build_board(model, board, gen_dir, out, baud, werror):
     elf = out / f"{model.name}-{board}.elf"
     rig = RIG_FIRMWARES.get(model.name)
-    model_sources = [RIG / "rig_model.c"] + [model.folder / s for s in rig] if rig else \
+    model_sources = [RIG / s for s in RIG_SOURCES] + [model.folder / s for s in rig] if rig else \
         [model.folder / s for s in model.sources]
     dirs = {model.folder.resolve()} | {p.resolve().parent for p in model_sources}
     first = [RIG] if rig else []  # the rig's model.h before the plant's

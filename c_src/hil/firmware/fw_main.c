@@ -49,6 +49,11 @@ static struct {
     uint32_t steps, bad_frames, auth_failed, busy_refused;
 } fw;
 
+/* The bytes on the wire (COBS and delimiter) of the request being handled and of
+ * the last reply sent: a rig reads its sensors as late as they let it
+ * (rig_board.h, rig_sense_after). */
+size_t fw_request_wire_bytes, fw_reply_wire_bytes;
+
 static HilFrame req, rep;
 static HilBase rx_base[2], tx_base; /* version 2: what requests and replies refer to */
 static uint8_t rx[HIL_MAX_COBS], frame_buf[HIL_MAX_FRAME], tx[HIL_MAX_COBS];
@@ -67,6 +72,7 @@ static void send_bytes(const uint8_t *bytes, size_t n) {
     size_t m = hil_cobs_encode(bytes, n, tx, sizeof tx);
     for (size_t i = 0; i < m; i++) board_uart_putc(tx[i]);
     board_uart_putc(0);
+    fw_reply_wire_bytes = m + 1;
 }
 
 static size_t encode_reply(uint8_t *out) {
@@ -261,6 +267,7 @@ int main(void) {
             fw.bad_frames++;
             debug("hil-fw: dropped a bad frame: %s\n", hil_decode_error(HIL_DECODE_LENGTH));
         } else if (n > 0) {
+            fw_request_wire_bytes = n + 1;
             frame(n, board_ticks());
         }
         n = 0;

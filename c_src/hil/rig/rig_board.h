@@ -40,14 +40,37 @@ const char *board_rig_check(const FmuVars *v);
  * simulated rig starts there at rest). */
 void board_rig_start(const FmuVars *v);
 /* The drivers' common-frame voltages (CCW positive, as avsa_rig.h) from now
- * on for h seconds, gated by the limit switches whenever they change
- * (rig_gate). F_dist: a simulated rig's push on its link; a real one ignores
- * it. NULL, or why the hardware failed (a simulated rig's solver). */
+ * on, until the next drive (a simulated rig: over [t, t + h]), gated by the
+ * limit switches whenever they change (rig_gate). F_dist: a simulated rig's
+ * push on its link; a real one ignores it. NULL, or why the hardware failed
+ * (a simulated rig's solver). */
 const char *board_rig_drive(const double e[2], double F_dist, double t, double h);
-/* The sensors, h after the last drive (a Due waits until then). */
+/* The sensors, at the last drive's point on the grid of rig_clock.h (the
+ * board waits until then); at once when no drive is pending. */
 void board_rig_sense(RigSense *s);
 /* Both motors at 0 V at once (the watchdog). */
 void board_rig_off(void);
+
+/* How late after a STEP's drive began its sensors may be read (where the
+ * grid of rig_clock.h is placed, and the latest it may be): as late as the
+ * exchange lets the reply reach the proxy inside the master's step, h after
+ * it sent the request: h less the request's wire time, the last reply's
+ * (this one's is about as long) and a guard for the master's own work and the
+ * host's jitter (README.md, "What a step does"). Not h: a STEP's reply would
+ * then reach the proxy after the master's next deadline on every step. In
+ * core clock ticks after the drive began; 0 when the wire alone takes h. */
+#ifndef FW_BAUD
+#define FW_BAUD 115200
+#endif
+#ifndef FW_RIG_GUARD_US
+#define FW_RIG_GUARD_US 2500 /* a Due; QEMU's board sets its own (rig_sim.c) */
+#endif
+extern size_t fw_request_wire_bytes, fw_reply_wire_bytes; /* fw_main.c */
+static inline uint64_t rig_sense_after(double h, uint32_t hz) {
+    double wire = 10.0 * (double)(fw_request_wire_bytes + fw_reply_wire_bytes) / FW_BAUD;
+    double d = h - wire - FW_RIG_GUARD_US * 1e-6;
+    return d > 0.0 ? (uint64_t)(d * hz) : 0;
+}
 
 /* The gate every board applies: a pressed switch cuts the voltage of each
  * motor that drives the link further into it (CW is e < 0), in either input

@@ -18,6 +18,7 @@
 #undef board_irq
 
 #include "rig_board.h"
+#include "rig_clock.h"
 
 #define PMC_PCER1 REG(0x400E0700u)
 #define PIOB      0x400E1000u
@@ -83,7 +84,8 @@
 static volatile int32_t link_count;
 static volatile uint32_t link_ab;
 static volatile double command[2]; /* the drivers' voltages before the gate */
-static uint64_t sense_due;         /* ticks: h after the last drive */
+static uint64_t sense_due;         /* ticks: the last drive's grid point (rig_clock.h) */
+static RigClock sense_clock;
 
 static void drivers_write(const double cmd[2]) {
     uint32_t pins = PIO(PIOC, PIO_PDSR);
@@ -175,16 +177,19 @@ void board_rig_start(const FmuVars *v) {
     REG(TC2_BASE + TC_CCR) = 4u;
     link_count = 0;
     sense_due = board_ticks();
+    rig_clock_reset(&sense_clock);
 }
 
 const char *board_rig_drive(const double e[2], double F_dist, double t, double h) {
-    (void)F_dist, (void)t;
+    uint64_t now = board_ticks();
+    (void)F_dist;
     __asm volatile("cpsid i"); /* the switch interrupt waits: no write half gated, half not */
     command[0] = e[0];
     command[1] = e[1];
     drivers_write(e);
     __asm volatile("cpsie i");
-    sense_due = board_ticks() + (uint64_t)(h * board_cpu_hz);
+    sense_due = rig_clock_sense_at(&sense_clock, now, t, h, (double)board_cpu_hz,
+                                   rig_sense_after(h, board_cpu_hz));
     return NULL;
 }
 

@@ -7,22 +7,43 @@
  *
  * The simulation is the hardware, not the firmware: the time it takes is left
  * out of board_ticks(), so the firmware's statistics (and its watchdog) see
- * only the firmware's own work, as on a Due where the rig runs by itself. */
+ * only the firmware's own work, as on a Due where the rig runs by itself.
+ * Its sensors are read when a Due would read them, on the grid of rig_clock.h
+ * on the board's true clock, or when the simulation is done if that is later
+ * (a late reading: counted); every FW_STATS_EVERY drives the debug channel
+ * gets a "hil-rig timing" line with these figures. QEMU's serial back end
+ * adds about 2.3 ms to a reply (measured on a pty): the guard is larger than
+ * a Due's. */
+#define FW_RIG_GUARD_US 5000
 #define board_ticks board_ticks_with_rig /* the link board's counter, below */
 #include "board_qemu.c"
 #undef board_ticks
 
+#include <stdio.h>
 #include <string.h>
 
 #include "plant_rig.h"
 #include "rig_board.h"
+#include "rig_clock.h"
 
 static struct {
     const FmuVars *v; /* the target's variables: the CONFIG's parameters */
     AvsaRigState s;
     double home_link, home_motor[2]; /* counts at the start */
-    uint64_t hw_ticks;               /* spent simulating */
+    uint64_t hw_ticks;               /* spent simulating, and waiting to read the sensors */
+    RigClock clock;
+    int pending;      /* a drive whose sensors are not read yet */
+    uint64_t sense_at; /* the true clock: when to read them */
+    struct {
+        uint32_t drives, late;
+        int last_on_time;                  /* the last drive's reading was on its grid point */
+        uint64_t last, gap_min, gap_max;   /* readings on time one drive apart: ticks between */
+    } timing;
 } sim;
+
+#ifndef FW_STATS_EVERY
+#define FW_STATS_EVERY 100
+#endif
 
 uint64_t board_ticks(void) { return board_ticks_with_rig() - sim.hw_ticks; }
 
@@ -41,6 +62,9 @@ void board_rig_start(const FmuVars *v) {
     uint64_t t0 = board_ticks_with_rig();
     AvsaRigParams p;
     sim.v = v;
+    sim.pending = 0;
+    sim.timing.last_on_time = 0;
+    rig_clock_reset(&sim.clock);
     p = params();
     avsa_rig_rest(&sim.s, &p, v->theta0);
     sim.home_link = encoder_counts(v->encoder_ppr, sim.s.x[RIG_TH]);
@@ -55,6 +79,9 @@ void board_rig_start(const FmuVars *v) {
  * one avsa_rig_step call. tb - ta is exact (Sterbenz: tb <= 2 ta, or ta = 0),
  * so every call ends on the grid point the whole-step call would use. */
 const char *board_rig_drive(const double e[2], double F_dist, double t, double h) {
+    /* when to read the sensors: the firmware's work, as on a Due; the hardware from t0 */
+    uint64_t sense_at = rig_clock_sense_at(&sim.clock, board_ticks_with_rig(), t, h,
+                                           (double)board_cpu_hz, rig_sense_after(h, board_cpu_hz));
     uint64_t t0 = board_ticks_with_rig();
     const double t_end = t + h, eps = 1e-9 * AVSA_RIG_MODE_DT;
     AvsaRigParams p = params();
@@ -79,12 +106,53 @@ const char *board_rig_drive(const double e[2], double F_dist, double t, double h
         ta = tb;
     }
     sim.s.substeps = substeps;
+    sim.pending = 1;
+    sim.sense_at = sense_at;
     sim.hw_ticks += board_ticks_with_rig() - t0;
     return why;
 }
 
+static void timing_report(void) {
+    char line[200];
+    int n = snprintf(line, sizeof line,
+                     "hil-rig timing drives=%lu late=%lu gap_min=%lu gap_max=%lu "
+                     "guard_us=%lu baud=%lu\n",
+                     (unsigned long)sim.timing.drives, (unsigned long)sim.timing.late,
+                     (unsigned long)sim.timing.gap_min, (unsigned long)sim.timing.gap_max,
+                     (unsigned long)FW_RIG_GUARD_US, (unsigned long)FW_BAUD);
+    if (n > 0) board_debug_write(line, (size_t)n < sizeof line ? (size_t)n : sizeof line - 1);
+}
+
+/* Until the drive's sensor time on the true clock: asleep while a SysTick
+ * (1 ms) fits, then polling, so that the reading is on time to the tick. */
+static void await_sensors(void) {
+    const uint64_t ms = board_cpu_hz / 1000u;
+    uint64_t now = board_ticks_with_rig();
+    if (now > sim.sense_at) {
+        sim.timing.late++;
+        sim.timing.last_on_time = 0;
+    } else {
+        while (sim.sense_at - now > 2u * ms) {
+            board_idle();
+            now = board_ticks_with_rig();
+        }
+        while (now < sim.sense_at) now = board_ticks_with_rig();
+        if (sim.timing.last_on_time) {
+            uint64_t gap = sim.sense_at - sim.timing.last;
+            int first = sim.timing.gap_max == 0;
+            if (first || gap < sim.timing.gap_min) sim.timing.gap_min = gap;
+            if (gap > sim.timing.gap_max) sim.timing.gap_max = gap;
+        }
+        sim.timing.last = sim.sense_at;
+        sim.timing.last_on_time = 1;
+    }
+    sim.pending = 0;
+    if (++sim.timing.drives % FW_STATS_EVERY == 0) timing_report();
+}
+
 void board_rig_sense(RigSense *out) {
     uint64_t t0 = board_ticks_with_rig();
+    if (sim.pending) await_sensors();
     AvsaRigParams p = params();
     AvsaRigOut o;
     const double *x = sim.s.x;
