@@ -3,14 +3,13 @@ AVSA plant (inverse): c_src/common/avsa_map.c compiled here, checked against the
 eq. 4 written in tests/support/avsa_reference.py, and round-tripped through the plant FMUs."""
 import ctypes
 import math
-import shutil
-import subprocess
 
 import numpy as np
 import pytest
 
 from support.avsa_plant_fmu import make_plant  # noqa: F401 (fixture)
 from support.fmu_harness import REPO
+from support.host_lib import build_shared
 from support.avsa_reference import dv_from_stiffness, effective_input, voltages
 
 SOURCE = REPO / "c_src" / "common" / "avsa_map.c"
@@ -18,15 +17,7 @@ SOURCE = REPO / "c_src" / "common" / "avsa_map.c"
 
 @pytest.fixture(scope="module")
 def avsa_map(tmp_path_factory):
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        pytest.fail("no C compiler (cc) on PATH: install gcc")
-    lib = tmp_path_factory.mktemp("avsa_map") / "libavsa_map.so"
-    cmd = [cc, "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-shared",
-           "-fPIC", str(SOURCE), "-o", str(lib), "-lm"]
-    result = subprocess.run(cmd, capture_output=True, text=True)
-    assert result.returncode == 0, f"{' '.join(cmd)}\n{result.stderr}"
-    so = ctypes.CDLL(str(lib))
+    so = build_shared(SOURCE, tmp_path_factory.mktemp("avsa_map"), "avsa_map", libs=["-lm"])
     d = ctypes.c_double
     so.avsa_split.argtypes = [d, d, d, ctypes.POINTER(d), ctypes.POINTER(d)]
     so.avsa_split.restype = ctypes.c_int
