@@ -33,10 +33,10 @@ import threading
 
 import fmpy
 
+from ..system.fmu_info import HIL_MARKER
 from .me_slave import new_slave
 
 GENERATOR = "vsa-cosim"  # generationTool prefix of the FMUs this project builds
-HIL_MARKER = "hil_controller"  # the variable every HIL proxy has (c_src/hil/build_hil.py)
 
 
 def reusable(info):

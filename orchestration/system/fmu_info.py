@@ -169,6 +169,7 @@ _cache = {}
 
 
 INTERFACES = ("cs", "me")
+HIL_MARKER = "hil_controller"  # the variable every HIL proxy has (c_src/hil/build_hil.py)
 
 
 def load_fmu_info(path, where="FMU", interface=None, interface_loc=None):

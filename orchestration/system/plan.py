@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass, field
 
 from ..errors import CosimError
-from .fmu_info import load_fmu_info
+from .fmu_info import HIL_MARKER, load_fmu_info
 from .graph import check_algebraic_loops, step_order, topological_nodes
 from ..config.schema import check_timing
 from ..config.units import connection_transform, convert_to_unit, dimension_text
@@ -448,7 +448,7 @@ def _hil_read_outputs(comps, conns, recorded):
     read = set(conns) | set(recorded)
     for name, comp in comps.items():
         var = comp.info.variables.get("read_outputs")
-        if var is None or "hil_controller" not in comp.info.variables or \
+        if var is None or HIL_MARKER not in comp.info.variables or \
                 any(v.name == var.name for v, _ in comp.settings):
             continue
         link = [n for n in comp.info.outputs if comp.info.variables[n].vr < HIL_LINK_VR_END]
