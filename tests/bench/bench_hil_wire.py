@@ -1,7 +1,7 @@
 """HIL over a byte-paced serial line in real time (`make bench`; not collected
 by `make test`): each controller's loop with the controller on its Linux
 target, PIDScheduler on its firmware in QEMU, and the plant's proxy against
-the plant's Linux target and the rig firmware in QEMU, the proxy and the target
+the plant's Linux target and the rig firmware in QEMU (Cortex-M3 and M7), the proxy and the target
 joined by tests/support/paced_line.py at 115200 baud 8N1, paced by the master
 at the paper's 12 ms for WIRE_STEPS steps (5,000: one minute per run), in
 Gauss-Seidel and Jacobi order, with a deadline of one step, protocol version 2.
@@ -9,7 +9,8 @@ Gauss-Seidel and Jacobi order, with a deadline of one step, protocol version 2.
 Goals (the issue's): 0 missed replies and results bit-identical to the
 in-process run; a step's wire time (all its exchanges) <= 8 ms at 115200.
 Figures beside their goals in the bench summary; results/bench/hil_wire.json.
-The short versions (300 steps) are in tests/test_hil_wire.py."""
+The short versions (300 steps) are in tests/test_hil_wire.py.
+VSA_BENCH_WIRE_ONLY="AVSAPlant firmware" runs only the loops whose name holds it."""
 import json
 import os
 import subprocess
@@ -23,16 +24,21 @@ from support.paced_line import PacedLine
 from test_hil_support import HIL_FMUS, ROOT, build_hil
 
 WIRE_STEPS = int(os.environ.get("VSA_BENCH_WIRE_STEPS", "5000"))
+ONLY = os.environ.get("VSA_BENCH_WIRE_ONLY", "")  # run only the loops whose name holds this
 CONFIGS = ROOT / "orchestration" / "configs"
 GOAL_WIRE_MS = 8.0
 BAUD = 115200
-# (controller, config, its component, on QEMU's firmware)
-LOOPS = [("PIDScheduler", "paper_5_1_gaham.toml", "pid", False),
-         ("AdaptiveController", "thesis_scalar_12ms.toml", "controller", False),
-         ("DualLoopController", "rig_5_1.toml", "ctl", False),
-         ("PIDScheduler", "paper_5_1_gaham.toml", "pid", True),
-         ("AVSAPlant", "rig_5_1.toml", "plant", False),  # the plant proxy, Linux target
-         ("AVSAPlant", "rig_5_1.toml", "plant", True)]  # and against the rig firmware
+# (controller, config, its component, on QEMU's firmware: None, or the board)
+LOOPS = [("PIDScheduler", "paper_5_1_gaham.toml", "pid", None),
+         ("AdaptiveController", "thesis_scalar_12ms.toml", "controller", None),
+         ("DualLoopController", "rig_5_1.toml", "ctl", None),
+         ("PIDScheduler", "paper_5_1_gaham.toml", "pid", "qemu"),
+         ("AVSAPlant", "rig_5_1.toml", "plant", None),  # the plant proxy, Linux target
+         ("AVSAPlant", "rig_5_1.toml", "plant", "qemu"),  # and against the rig firmware
+         # the same firmware on QEMU's Cortex-M7 with a double FPU: the simulated rig's
+         # physics (the rig's hardware, free on a Due) takes a sixth of the M3's wall time
+         ("AVSAPlant", "rig_5_1.toml", "plant", "qemu-m7")]
+MACHINES = {"qemu": "mps2-an385", "qemu-m7": "mps2-an500"}
 
 
 def paced_run(tmp, controller, config, component, firmware, algorithm):
@@ -41,7 +47,8 @@ def paced_run(tmp, controller, config, component, firmware, algorithm):
     work.mkdir()
     line = PacedLine(BAUD, work)
     if firmware:
-        target = qf.QemuTarget(qf.build(controller), work / "qemu", serial=line.a, icount=False)
+        target = qf.QemuTarget(qf.build(controller, board=firmware), work / "qemu", serial=line.a,
+                               icount=False, machine=MACHINES[firmware])
         target.wait_debug(f"hil-fw {controller}", timeout=30)
     else:
         exe = build_hil(ROOT / "c_src" / "models" / controller, out=HIL_FMUS)["target"]
@@ -71,7 +78,10 @@ def test_paced_line_at_the_papers_12_ms(goal):
     with tempfile.TemporaryDirectory() as tmp:
         for controller, config, component, firmware in LOOPS:
             for algorithm in ("gauss-seidel", "jacobi"):
-                name = f"{controller}{' firmware' if firmware else ''} {algorithm}"
+                board = {None: "", "qemu": " firmware"}.get(firmware, f" firmware ({firmware})")
+                name = f"{controller}{board} {algorithm}"
+                if ONLY not in name:
+                    continue
                 ref = co.run(CONFIGS / config, out=False, stop=WIRE_STEPS * 0.012,
                              overrides={"simulation.algorithm": algorithm})
                 res, error = paced_run(tmp, controller, config, component, firmware, algorithm)
