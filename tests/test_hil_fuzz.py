@@ -64,11 +64,14 @@ def test_target_survives_lying_wire(build, transport, keyed, version):
     assert busy > 0 and no_mac > 0, out
 
 
+@pytest.mark.parametrize("version", [1, 2])
 @pytest.mark.parametrize("keyed", [False, True], ids=["no-key", "key"])
 @pytest.mark.parametrize("build", ["", "-asan"])
-def test_proxy_survives_lying_wire(build, keyed, tmp_path):
+def test_proxy_survives_lying_wire(build, keyed, version, tmp_path):
     """With a key the relay also forges the awaited reply itself (other values,
-    no MAC or another key's): the proxy must drop and count every one."""
+    no MAC or another key's): the proxy must drop and count every one. Version 2:
+    compact frames relative to bases, the input changed and the output read before
+    each step, so that steps are made ahead and kept."""
     fmu = PROXY[build]
     assert fmu.is_file(), f"{fmu} is missing: run `make test-fmus asan-fmus` (make test does)"
     unzipped = extract(fmu)
@@ -78,8 +81,12 @@ def test_proxy_survives_lying_wire(build, keyed, tmp_path):
                      "--id", md.coSimulation.modelIdentifier, "--token", md.guid,
                      "--vr-host", vr["host"], "--vr-port", vr["port"],
                      "--vr-deadline", vr["deadline"], "--vr-corrupt", vr["corrupt_total"],
-                     "--vr-stale", vr["stale_total"], *(key_args(tmp_path, vr) if keyed else []))
-    assert "counters exact" in out
+                     "--vr-stale", vr["stale_total"], "--vr-version", vr["protocol_version"],
+                     *(["--v2", "--vr-input", vr["u"], "--vr-output", vr["y"]] if version == 2 else []),
+                     *(key_args(tmp_path, vr) if keyed else []))
+    assert "counters exact" in out and f"version {version}:" in out
+    ahead, kept = (int(out.split(what)[0].split()[-1]) for what in (" steps asked ahead", " kept"))
+    assert (ahead > 0 and kept > 0) if version == 2 else ahead == kept == 0, out
 
 
 def key_args(tmp_path, vr):

@@ -20,9 +20,24 @@
  * allowed for in stale_total, and reported. With --key-file the target, the
  * proxy and wire_model.c share the key; the relay then also sends the awaited
  * reply itself with other values, without a MAC or with another key's, and
- * corrupt_total + auth_failed_total must equal the bad frames sent. */
+ * corrupt_total + auth_failed_total must equal the bad frames sent.
+ *
+ * --v2 [--vr-version N --vr-input N --vr-output N]: the target offers version
+ * 2 sessions (compact frames relative to bases, steps ahead; the handshake
+ * stays version 1). wire_model.c does not read version 2, so its replies are
+ * lied about in ways whose class is known by construction: bit flips,
+ * truncations, extensions and random bytes are bad frames whatever the
+ * layout (the CRC-32 or the MAC catches them); older replies again and
+ * replies with another sequence number, session or type (CRC made to match)
+ * are stale or bad, as the proxy's decoder finds them relative to its bases
+ * (keyed: bad, their MAC no longer matches). Every injected frame must be
+ * counted once; the sure bad ones as bad. With --vr-input and --vr-output the
+ * driver sets the input to a new value and reads the output before each step,
+ * so that steps are made ahead and kept (an OUTPUTS exchange with AHEAD, then
+ * doStep without one); --vr-version: the session must be version 2. */
 #define main hil_target_main
-#define HIL_TARGET_V1_ONLY /* wire_model.c is version 1: the proxy falls back to it */
+static int fuzz_v1_only = 1; /* without --v2, wire_model.c's version: the proxy falls back to it */
+#define HIL_TARGET_V1_ONLY fuzz_v1_only
 #include "hil_target.c"
 #undef main
 
@@ -48,7 +63,9 @@ typedef struct {
     size_t old_n[KEEP];
     int n_old;
     long corrupt, stale, injected, repeats, requests;
-    long snap_corrupt, snap_stale; /* as of the last reply sent */
+    long unsure;                                /* version 2: stale or bad, as decoded */
+    long ahead, kept; /* version 2 requests: OUTPUTS asking for a step ahead; with KEEP */
+    long snap_corrupt, snap_stale, snap_unsure; /* as of the last reply sent */
     uint32_t last_seq;
     HilKey key;
     volatile int stop;
@@ -68,6 +85,23 @@ static void to_proxy(Relay *r, const uint8_t *p, size_t n) {
         snprintf(r->finding, sizeof r->finding, "sendto the proxy: %s", strerror(errno));
 }
 
+/* Bytes changed or lost on the way (kind 0: 1 to 8 bits flipped, 1: cut short,
+ * 2: 1 to 16 random bytes added): the frame's new size. */
+static size_t damage(Relay *r, uint8_t *out, size_t n, int kind) {
+    if (kind == 0) {
+        int k = 1 + (int)below(r, 8);
+        for (int i = 0; i < k; i++) {
+            size_t bit = below(r, n * 8);
+            out[bit / 8] ^= (uint8_t)(1u << (bit % 8));
+        }
+        return n;
+    }
+    if (kind == 1) return below(r, n);
+    size_t k = 1 + below(r, 16);
+    for (size_t i = 0; i < k; i++) out[n + i] = (uint8_t)rnd(r);
+    return n + k;
+}
+
 /* One frame made from the reply rep (n bytes), sent to the proxy and
  * classified: corrupt, or valid but not the reply to req. */
 static void inject(Relay *r, const WmFrame *req, const uint8_t *rep, size_t n) {
@@ -75,22 +109,11 @@ static void inject(Relay *r, const WmFrame *req, const uint8_t *rep, size_t n) {
     WmFrame f;
     size_t m = n;
     memcpy(out, rep, n);
-    switch (below(r, 10)) {
-    case 0: {
-        int k = 1 + (int)below(r, 8);
-        for (int i = 0; i < k; i++) {
-            size_t bit = below(r, n * 8);
-            out[bit / 8] ^= (uint8_t)(1u << (bit % 8));
-        }
-        break;
-    }
-    case 1: m = below(r, n); break;
-    case 2: {
-        size_t k = 1 + below(r, 16);
-        for (size_t i = 0; i < k; i++) out[n + i] = (uint8_t)rnd(r);
-        m = n + k;
-        break;
-    }
+    int kind = (int)below(r, 10);
+    switch (kind) {
+    case 0:
+    case 1:
+    case 2: m = damage(r, out, n, kind); break;
     case 3: {
         size_t at = below(r, 2) ? 6 : WM_HEADER + 8u * (size_t)(out[6] | out[7] << 8);
         unsigned v = (unsigned)(out[at] | out[at + 1] << 8) + 1u + (unsigned)below(r, 600);
@@ -149,6 +172,77 @@ static void inject(Relay *r, const WmFrame *req, const uint8_t *rep, size_t n) {
     else r->corrupt++;
 }
 
+static void put_le32(uint8_t *p, uint32_t v) {
+    for (int i = 0; i < 4; i++) p[i] = (uint8_t)(v >> (8 * i));
+}
+
+/* The same for a version 2 reply: classes known by construction (the head of
+ * this file). Its header: 0xC0 + type, flags, fields, sequence number (4),
+ * the session's low 16 bits; the CRC-32 then the MAC (keyed) at its end. */
+static void inject_v2(Relay *r, const uint8_t *rep, size_t n) {
+    static uint8_t out[WM_MAX_FRAME + 128];
+    size_t m = n, tail = 4 + (r->key.n ? HIL_MAC_SIZE : 0);
+    int sure = 1;
+    memcpy(out, rep, n);
+    int kind = (int)below(r, 8);
+    switch (kind) {
+    case 0:
+    case 1:
+    case 2: m = damage(r, out, n, kind); break;
+    case 3:
+        m = below(r, 200);
+        for (size_t i = 0; i < m; i++) out[i] = (uint8_t)rnd(r);
+        break;
+    case 4: /* an older reply again */
+        if (r->n_old) {
+            size_t i = below(r, (size_t)r->n_old);
+            memcpy(out, r->old[i], r->old_n[i]);
+            m = r->old_n[i];
+            sure = 0;
+            break;
+        }
+        /* fall through */
+    default: { /* another sequence number, session or type; the CRC made to match */
+        uint32_t seq = (uint32_t)out[3] | (uint32_t)out[4] << 8 | (uint32_t)out[5] << 16 |
+                       (uint32_t)out[6] << 24;
+        if (n < 9 + tail) {
+            snprintf(r->finding, sizeof r->finding, "the target sent a %zu-byte reply", n);
+            return;
+        }
+        switch (below(r, 3)) {
+        case 0: put_le32(out + 3, seq + 1u + (uint32_t)below(r, 1000)); break;
+        case 1: {
+            uint16_t x = (uint16_t)(1u + below(r, 0xfffe));
+            out[7] ^= (uint8_t)x;
+            out[8] ^= (uint8_t)(x >> 8);
+            break;
+        }
+        default: out[0] = (uint8_t)(HIL_V2_TAG + 1u + below(r, 6)); break; /* not a REPLY */
+        }
+        put_le32(out + n - tail, hil_crc32(out, n - tail));
+        sure = r->key.n != 0; /* keyed: the MAC no longer matches */
+    }
+    }
+    if (m == n && memcmp(out, rep, n) == 0) return; /* flips that undid each other */
+    to_proxy(r, out, m);
+    r->injected++;
+    if (sure) r->corrupt++;
+    else r->unsure++;
+}
+
+/* A request's sequence number: version 1 frames through wire_model.c, version
+ * 2 from their header (the relay does not decode their values). */
+static int request_seq(const uint8_t *b, size_t n, WmFrame *req) {
+    if (n >= 9 && b[0] > HIL_V2_TAG && b[0] <= HIL_V2_TAG + HIL_REPLY) {
+        memset(req, 0, sizeof *req);
+        req->type = (unsigned)(b[0] - HIL_V2_TAG);
+        req->seq = (uint32_t)b[3] | (uint32_t)b[4] << 8 | (uint32_t)b[5] << 16 |
+                   (uint32_t)b[6] << 24;
+        return 1;
+    }
+    return wm_parse(b, n, req);
+}
+
 static void *relay_main(void *arg) {
     Relay *r = arg;
     static uint8_t buf[WM_MAX_FRAME + 1], rep[WM_MAX_FRAME];
@@ -159,11 +253,15 @@ static void *relay_main(void *arg) {
         ssize_t n =
             recvfrom(r->udp, buf, sizeof buf, 0, (struct sockaddr *)&r->proxy, &r->proxy_len);
         WmFrame req;
-        if (n < 0 || !wm_parse(buf, (size_t)n, &req)) {
+        if (n < 0 || !request_seq(buf, (size_t)n, &req)) {
             snprintf(r->finding, sizeof r->finding, "the proxy sent an invalid frame");
             break;
         }
         int repeat = r->requests > 0 && req.seq == r->last_seq;
+        if (buf[0] > HIL_V2_TAG && !repeat) {
+            r->ahead += req.type == HIL_OUTPUTS && (buf[1] & HIL_FLAG_AHEAD);
+            r->kept += (buf[1] & HIL_FLAG_KEEP) != 0;
+        }
         r->last_seq = req.seq;
         r->requests++;
         if (send(r->pair, buf, (size_t)n, 0) != n) break;
@@ -174,13 +272,18 @@ static void *relay_main(void *arg) {
             r->repeats++;
             r->stale++; /* one of the two copies of this reply will be stale */
         } else {
-            for (long i = 0; i < r->burst; i++) inject(r, &req, rep, (size_t)k);
+            int v2 = rep[0] >= HIL_V2_TAG; /* a WELCOME is version 1 in either session */
+            for (long i = 0; i < r->burst; i++) {
+                if (v2) inject_v2(r, rep, (size_t)k);
+                else inject(r, &req, rep, (size_t)k);
+            }
         }
         int slot = r->n_old < KEEP ? r->n_old++ : (int)below(r, KEEP);
         memcpy(r->old[slot], rep, (size_t)k);
         r->old_n[slot] = (size_t)k;
         __atomic_store_n(&r->snap_corrupt, r->corrupt, __ATOMIC_SEQ_CST);
         __atomic_store_n(&r->snap_stale, r->stale, __ATOMIC_SEQ_CST);
+        __atomic_store_n(&r->snap_unsure, r->unsure, __ATOMIC_SEQ_CST);
         to_proxy(r, rep, (size_t)k);
     }
     return NULL;
@@ -208,6 +311,9 @@ int main(int argc, char **argv) {
                           (uint32_t)opt_long(argc, argv, "--vr-stale", -1),
                           (uint32_t)opt_long(argc, argv, "--vr-auth", -1)};
     const char *key_file = opt_str(argc, argv, "--key-file");
+    for (int i = 1; i < argc; i++) fuzz_v1_only &= strcmp(argv[i], "--v2") != 0;
+    long vr_version = opt_long(argc, argv, "--vr-version", -1),
+         vr_in = opt_long(argc, argv, "--vr-input", -1), vr_y = opt_long(argc, argv, "--vr-output", -1);
     r.burst = opt_long(argc, argv, "--burst", 20);
     r.rng = (uint64_t)opt_long(argc, argv, "--seed", 1) * 0x2545F4914F6CDD1Dull + 7;
     if (!dir || !id || !token) {
@@ -268,12 +374,27 @@ int main(int argc, char **argv) {
                 fmi_last_log(f));
         return 1;
     }
+    int32_t version = 0;
+    if (vr_version >= 0 && (fmi_get_ints(f, (uint32_t[]){(uint32_t)vr_version}, 1, &version) != 0 ||
+                            version != (fuzz_v1_only ? 1 : 2))) {
+        fprintf(stderr, "FINDING: the session is version %d, not %d\n", version,
+                fuzz_v1_only ? 1 : 2);
+        return 1;
+    }
     double t = 0.0, t0 = hil_now(), worst = 0.0;
     long steps = 0;
     int32_t counts[3] = {0, 0, 0};
     const char *problem = NULL;
     while (!problem && __atomic_load_n(&r.injected, __ATOMIC_SEQ_CST) < frames) {
-        double s0 = hil_now();
+        double s0 = hil_now(), y;
+        if (vr_in >= 0 && vr_y >= 0) { /* a new input, then the output: a step made ahead */
+            status = fmi_set_real(f, (uint32_t)vr_in, (double)below(&r, 2001) / 1000.0 - 1.0);
+            if (status == 0) status = fmi_get_reals(f, (uint32_t[]){(uint32_t)vr_y}, 1, &y);
+            if (status != 0) {
+                problem = "setting the input or reading the output did not return OK";
+                break;
+            }
+        }
         status = fmi_do_step(f, t, 0.012);
         double took = hil_now() - s0;
         worst = fmax(worst, took);
@@ -290,13 +411,19 @@ int main(int argc, char **argv) {
         long want_c = __atomic_load_n(&r.snap_corrupt, __ATOMIC_SEQ_CST);
         long want_s = __atomic_load_n(&r.snap_stale, __ATOMIC_SEQ_CST);
         long rep = __atomic_load_n(&r.repeats, __ATOMIC_SEQ_CST);
-        if (!problem && counts[0] != want_c)
+        long unsure = __atomic_load_n(&r.snap_unsure, __ATOMIC_SEQ_CST);
+        /* each frame counted once: the bad ones as bad, the others (version 2: those
+         * only the decoder can class) as stale or bad; a repeat's copy as stale or not */
+        if (!problem && (counts[0] < want_c || counts[0] > want_c + unsure))
             problem = "corrupt_total + auth_failed_total differs from the frames sent";
-        if (!problem && (counts[1] > want_s || counts[1] < want_s - rep))
+        if (!problem && (counts[1] > want_s + unsure || counts[1] < want_s - rep))
             problem = "stale_total differs from the frames sent";
+        if (!problem && (counts[0] + counts[1] > want_c + want_s + unsure ||
+                         counts[0] + counts[1] < want_c + want_s + unsure - rep))
+            problem = "corrupt_total + stale_total differs from the frames sent";
         if (problem)
-            fprintf(stderr, "corrupt_total %d (sent %ld), stale_total %d (sent %ld, %ld repeats)\n",
-                    counts[0], want_c, counts[1], want_s, rep);
+            fprintf(stderr, "corrupt_total %d (sent %ld), stale_total %d (sent %ld, %ld repeats), "
+                    "%ld either\n", counts[0], want_c, counts[1], want_s, rep, unsure);
         if (r.finding[0]) problem = r.finding;
     }
     r.stop = 1;
@@ -308,10 +435,11 @@ int main(int argc, char **argv) {
     }
     fmi_terminate(f);
     fmi_close(f);
-    printf("hil_fuzz_proxy datagram%s: %ld frames injected (%ld corrupt, %ld stale), counters "
-           "exact, %ld steps all OK (slowest %.1f ms), %ld repeated requests, 0 findings, %.2f s\n",
-           key_file ? " keyed" : "", r.injected, r.corrupt, r.stale - r.repeats, steps,
-           worst * 1e3, r.repeats,
+    printf("hil_fuzz_proxy datagram%s version %d: %ld frames injected (%ld corrupt, %ld stale, "
+           "%ld either), counters exact, %ld steps all OK (slowest %.1f ms), %ld repeated "
+           "requests, %ld steps asked ahead, %ld kept, 0 findings, %.2f s\n",
+           key_file ? " keyed" : "", fuzz_v1_only ? 1 : 2, r.injected, r.corrupt,
+           r.stale - r.repeats, r.unsure, steps, worst * 1e3, r.repeats, r.ahead, r.kept,
            hil_now() - t0);
     return 0;
 }

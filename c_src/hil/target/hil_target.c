@@ -176,8 +176,8 @@ static void hello(Server *s, const HilFrame *req, HilFrame *rep) {
         s->last_seq = req->seq;
         s->last_reply_n = 0;
         target_restart(&s->target);
-#ifdef HIL_TARGET_V1_ONLY /* as an old target: its WELCOME does not know the flag V2 */
-        rep->flags &= (uint8_t)~HIL_FLAG_V2;
+#ifdef HIL_TARGET_V1_ONLY /* as an old target while it holds: its WELCOME knows no flag V2 */
+        if (HIL_TARGET_V1_ONLY) rep->flags &= (uint8_t)~HIL_FLAG_V2;
 #endif
         s->target.version = (rep->flags & HIL_FLAG_V2) ? 2 : 1;
         rep->session = s->session;
