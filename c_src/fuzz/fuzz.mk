@@ -41,7 +41,8 @@ HIL_FUZZ_SRC := c_src/fuzz/hil_fuzz_target.c c_src/fuzz/wire_model.c c_src/hil/t
                 c_src/hil/protocol.c c_src/hil/link.c c_src/hil/iface.c c_src/glue/fmu_vartable.c \
                 c_src/hil/keyfile.c $(HIL_MAC_SRC) \
                 $(HIL_FUZZ_CTRL)/model.c $(HIL_FUZZ_GEN)/fmu_vars.c
-HIL_FUZZ_DEPS := $(HIL_FUZZ_SRC) $(wildcard c_src/fuzz/*.h c_src/hil/*.h c_src/hil/target/*.[ch])
+HIL_FUZZ_DEPS := $(HIL_FUZZ_SRC) c_src/fuzz/hil_fuzz_target_v2.c \
+                 $(wildcard c_src/fuzz/*.h c_src/hil/*.h c_src/hil/target/*.[ch])
 
 fuzz-drivers: $(FUZZ_DIR)/hil_fuzz_target $(FUZZ_DIR)/hil_fuzz_target-asan
 
