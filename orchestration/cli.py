@@ -34,6 +34,8 @@ def _parser():
     r.add_argument("--swap", metavar="COMP=FMU", action="append", default=[], dest="swaps", help=SWAP_HELP)
     r.add_argument("--realtime", action="store_true",
                    help="pace the run to wall-clock time (needed with a HIL target); lateness goes to metrics.json")
+    r.add_argument("--rt-priority", metavar="N", type=int,
+                   help="with --realtime: step at SCHED_FIFO priority N (1-99; needs root or CAP_SYS_NICE)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--live", metavar="PORT", nargs="?", const=0, type=int,
                    help="serve live plots on http://127.0.0.1:PORT/ while it runs (0 or none: any free port)")
@@ -108,6 +110,8 @@ def _load(args):
         cfg.set("simulation.stop", args.stop, where="--stop")
     if getattr(args, "realtime", False):
         cfg.set("simulation.realtime", True, where="--realtime")
+    if getattr(args, "rt_priority", None) is not None:
+        cfg.set("simulation.realtime_priority", args.rt_priority, where="--rt-priority")
     return cfg
 
 
@@ -127,7 +131,7 @@ def _summary(res):
     rt = m.get("realtime")
     if rt and "lateness_s" in rt:
         lines.append(f"  real time: {rt['overruns']} overruns, lateness p99 {rt['lateness_s']['p99'] * 1e3:.3g} ms, "
-                     f"max {rt['lateness_s']['max'] * 1e3:.3g} ms")
+                     f"max {rt['lateness_s']['max'] * 1e3:.3g} ms ({rt.get('scheduling', 'default')} scheduling)")
     if res.out_dir is not None:
         lines.append(f"results in {res.out_dir}/")
     return "\n".join(lines)

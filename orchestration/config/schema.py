@@ -22,7 +22,7 @@ TIME_POINTS = ("product", "decimal")  # execution/time_grid.py
 DEFAULT_STEP = 0.012  # the paper's HIL sample time
 
 TOP_KEYS = ("include", "simulation", "components", "connections", "record", "outputs", "metrics", "plot", "swap")
-SIM_KEYS = ("start", "stop", "step", "algorithm", "realtime", "time_points")
+SIM_KEYS = ("start", "stop", "step", "algorithm", "realtime", "realtime_priority", "time_points")
 COMPONENT_KEYS = ("fmu", "parameters", "start", "description", "interface") + ME_KEYS
 CONNECTION_KEYS = ("connect", "gain", "offset", "delay", "convert")
 RECORD_KEYS = ("interval", "variables")
@@ -84,6 +84,7 @@ class SimulationConfig:
     realtime: bool
     locs: dict
     time_points: str = "product"
+    realtime_priority: int = 0  # SCHED_FIFO priority of the stepping thread in real time; 0: the default policy
     given: set = field(default_factory=set)  # keys the config (or --set) gave: they win over DefaultExperiment
 
     @property
@@ -272,6 +273,11 @@ def _assign_simulation(sim, key, value, loc):
         if kind not in TIME_POINTS:
             raise CosimError(str(loc), f"unknown time_points '{kind}'", f"use one of: {', '.join(TIME_POINTS)}")
         sim.time_points = kind
+    elif key == "realtime_priority":
+        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 99:
+            raise CosimError(str(loc), f"'realtime_priority' must be an integer 0 to 99, not {value!r}",
+                             "write e.g. realtime_priority = 20 (SCHED_FIFO; 0: the default scheduling)")
+        sim.realtime_priority = value
     else:
         sim.realtime = _bool(value, loc, key)
     sim.locs[key] = loc

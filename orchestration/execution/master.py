@@ -83,8 +83,13 @@ class Master:
         if on_start is not None:
             self.observers.append(OnStart(on_start))
         self.observers += list(observers)
+        where = str(self.sim.locs.get("realtime_priority", "[simulation] realtime_priority"))
         if self.sim.realtime:
-            self.observers.append(PacerObserver(self.sim.step, self.sim.n_steps))
+            self.observers.append(PacerObserver(self.sim.step, self.sim.n_steps,
+                                                self.sim.realtime_priority, where))
+        elif self.sim.realtime_priority:
+            raise CosimError(where, f"realtime_priority = {self.sim.realtime_priority} applies to "
+                             "real-time runs only", "set realtime = true (or --realtime), or leave it out")
         if progress is not None:
             self.observers.append(ProgressObserver(progress))
 

@@ -7,6 +7,7 @@ whatever happened (for every observer that was prepared)."""
 
 from ..output.recorder import Recorder
 from .realtime import LinkCounters, Pacer
+from .rt_sched import fifo
 
 
 class Observer:
@@ -62,9 +63,14 @@ class PacerObserver(Observer):
     """Step k ends at wall start + k step (realtime.Pacer); its report goes
     into the run state."""
 
-    def __init__(self, step, n_steps):
+    def __init__(self, step, n_steps, priority=0, where="[simulation] realtime_priority"):
         self.pacer = Pacer(step, n_steps)
         self.links = None
+        self.priority, self.where, self.restore = priority, where, None
+
+    def prepare(self, master):  # before the FMUs initialize: a refusal costs no HIL handshake
+        if self.priority:
+            self.restore = fifo(self.priority, self.where)
 
     def start(self, master):
         self.links = LinkCounters(master.slaves)  # HIL proxies: missed replies, wire bytes
@@ -82,8 +88,12 @@ class PacerObserver(Observer):
         self.pacer.start(wall0)
 
     def finish(self, master):
+        if self.restore is not None:
+            self.restore()
+            self.restore = None
         if self.pacer.t0 is not None:
             report = self.pacer.report()
+            report["scheduling"] = f"SCHED_FIFO {self.priority}" if self.priority else "default"
             if self.links and self.links.links:
                 report["hil"] = self.links.report()
             master.state.realtime = report

@@ -5,6 +5,7 @@
 
 #include <errno.h>
 #include <netinet/in.h>
+#include <sched.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -58,6 +59,8 @@ static void usage(const char *prog) {
             "  --baud N          serial speed (default 115200)\n"
             "  --resources DIR   the controller's resources folder\n"
             "  --watchdog S      safe outputs after S s without a frame (default 0.1, 0: off)\n"
+            "  --rt-priority N   serve at SCHED_FIFO priority N (1-99; root or CAP_SYS_NICE), so\n"
+            "                    that the host's other work does not delay a reply\n"
             "  fault injection on STEP replies (tests): --drop P --late P --late-ms MS\n"
             "  --corrupt P --duplicate P --reorder P --seed N --faults-from K --faults-until K\n"
             "  --crash-after N --fault-log FILE;  --verbose\n",
@@ -120,6 +123,7 @@ typedef struct {
     Pending held; /* a reordered reply, sent after the next one */
     int has_held;
     double watchdog_s, last_frame;
+    long rt_priority; /* SCHED_FIFO priority of the target (--rt-priority), 0: the default */
     int watchdog_tripped;
     long bad_frames;     /* bytes that were no valid frame, dropped */
     long auth_failed;    /* of them: no MAC or a wrong one */
@@ -306,6 +310,7 @@ static int parse_args(int argc, char **argv, Server *s, const char **udp_port, c
         else if (!strcmp(a, "--resources")) *resources = v;
         else if (!strcmp(a, "--key-file")) *key_file = v;
         else if (!strcmp(a, "--watchdog")) bad = arg_double(v, 0.0, 3600.0, &s->watchdog_s);
+        else if (!strcmp(a, "--rt-priority")) bad = arg_long(v, 1, 99, &s->rt_priority);
         else if (!strcmp(a, "--drop")) bad = arg_double(v, 0.0, 1.0, &f->drop);
         else if (!strcmp(a, "--late")) bad = arg_double(v, 0.0, 1.0, &f->late);
         else if (!strcmp(a, "--late-ms")) bad = arg_double(v, 0.0, 60000.0, &late_ms);
@@ -443,6 +448,19 @@ int main(int argc, char **argv) {
         fprintf(stderr, "hil-target: %s cannot run behind the HIL link: %s\n", FMU_MODEL_IDENTIFIER,
                 why);
         return 2;
+    }
+    if (s.rt_priority > 0) {
+        struct sched_param sp = {0};
+        sp.sched_priority = (int)s.rt_priority;
+        if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+            fprintf(stderr,
+                    "hil-target: --rt-priority %ld: %s: run it as root, give it CAP_SYS_NICE "
+                    "(setcap cap_sys_nice+ep %s), or raise the user's rtprio limit "
+                    "(/etc/security/limits.conf); without the option it runs at the default "
+                    "scheduling\n",
+                    s.rt_priority, strerror(errno), argv[0]);
+            return 2;
+        }
     }
     HilKey key = s.link.key; /* opening the link clears it */
     if (open_link(&s, udp_port, bind, serial, serial_fd, baud) != 0) return 1;
