@@ -4,7 +4,9 @@ target, PIDScheduler on its firmware in QEMU, and the plant's proxy against
 the plant's Linux target and the rig firmware in QEMU (Cortex-M3 and M7), the proxy and the target
 joined by tests/support/paced_line.py at 115200 baud 8N1, paced by the master
 at the paper's 12 ms for WIRE_STEPS steps (5,000: one minute per run), in
-Gauss-Seidel and Jacobi order, with a deadline of one step, protocol version 2.
+Gauss-Seidel and Jacobi order, with a deadline of one step, protocol version 2;
+the master, the line's relay and the target (QEMU: its threads) at SCHED_FIFO 20
+where that is permitted (VSA_BENCH_RT_PRIORITY, 0: the default scheduling).
 
 Goals (the issue's): 0 missed replies and results bit-identical to the
 in-process run; a step's wire time (all its exchanges) <= 8 ms at 115200.
@@ -25,6 +27,21 @@ from test_hil_support import HIL_FMUS, ROOT, build_hil
 
 WIRE_STEPS = int(os.environ.get("VSA_BENCH_WIRE_STEPS", "5000"))
 ONLY = os.environ.get("VSA_BENCH_WIRE_ONLY", "")  # run only the loops whose name holds this
+
+
+def _fifo_allowed():
+    try:
+        before = os.sched_getscheduler(0), os.sched_getparam(0)
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+        os.sched_setscheduler(0, *before)
+        return True
+    except (PermissionError, AttributeError):
+        return False
+
+
+# the master, the line's relay, the target (or QEMU, all its threads) at SCHED_FIFO, as a HIL
+# host runs its loop; 0 (or not permitted) for the default scheduling
+PRIORITY = int(os.environ.get("VSA_BENCH_RT_PRIORITY", "20")) if _fifo_allowed() else 0
 CONFIGS = ROOT / "orchestration" / "configs"
 GOAL_WIRE_MS = 8.0
 BAUD = 115200
@@ -46,16 +63,22 @@ def paced_run(tmp, controller, config, component, firmware, algorithm):
     work = Path(tmp) / f"{controller}-{firmware}-{algorithm}"
     work.mkdir()
     line = PacedLine(BAUD, work)
+    fifo = ["--rt-priority", str(PRIORITY)] if PRIORITY else []
+    if PRIORITY:
+        subprocess.run(["chrt", "-f", "-p", str(PRIORITY), str(line.proc.pid)], check=True)
     if firmware:
         target = qf.QemuTarget(qf.build(controller, board=firmware), work / "qemu", serial=line.a,
                                icount=False, machine=MACHINES[firmware])
+        if PRIORITY:
+            subprocess.run(["chrt", "-a", "-f", "-p", str(PRIORITY), str(target.proc.pid)], check=True)
         target.wait_debug(f"hil-fw {controller}", timeout=30)
     else:
         exe = build_hil(ROOT / "c_src" / "models" / controller, out=HIL_FMUS)["target"]
-        target = subprocess.Popen([str(exe), "--serial", line.a, "--baud", str(BAUD)],
+        target = subprocess.Popen([str(exe), "--serial", line.a, "--baud", str(BAUD), *fifo],
                                   stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
         target.stdout.readline()
-    over = {"simulation.algorithm": algorithm, "simulation.realtime": True}
+    over = {"simulation.algorithm": algorithm, "simulation.realtime": True,
+            "simulation.realtime_priority": PRIORITY}
     cfg = qf.proxy_config(work, CONFIGS / config, component, controller, line.b, baud=BAUD,
                           deadline=0.012)
     try:
@@ -97,9 +120,10 @@ def test_paced_line_at_the_papers_12_ms(goal):
                              wire_ms_max=wire["max"] * 10 / (BAUD / 1000),
                              lateness_p99_ms=rt["lateness_s"]["p99"] * 1e3,
                              overruns=rt["overruns"], steps=rt["steps"])
+                r["scheduling"] = f"SCHED_FIFO {PRIORITY}" if PRIORITY else "default"
                 print(f"HIL wire {name}: {r}")
                 goal(f"HIL wire {name}: runs at 115200 baud, 12 ms, {WIRE_STEPS} steps",
-                     int(error is None), 1, "", higher_is_better=True, note=(error or "")[-160:])
+                     int(error is None), 1, "", higher_is_better=True, note=(error or r["scheduling"])[-160:])
                 if error is None:
                     goal(f"HIL wire {name}: wire time per step at 115200 (mean; max "
                          f"{r['wire_ms_max']:.1f})", r["wire_ms_mean"], GOAL_WIRE_MS, "ms")
