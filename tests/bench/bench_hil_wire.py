@@ -39,8 +39,9 @@ def _fifo_allowed():
         return False
 
 
-# the master, the line's relay, the target (or QEMU, all its threads) at SCHED_FIFO, as a HIL
-# host runs its loop; 0 (or not permitted) for the default scheduling
+# the master, the line's relay and the target (QEMU: all its threads) at SCHED_FIFO, as a HIL host
+# runs its loop; 0 (or not permitted) for the default scheduling. A guest that polls starves QEMU's
+# I/O thread at that priority: the simulated rig sleeps until its sensor time (rig_sim.c)
 PRIORITY = int(os.environ.get("VSA_BENCH_RT_PRIORITY", "20")) if _fifo_allowed() else 0
 CONFIGS = ROOT / "orchestration" / "configs"
 GOAL_WIRE_MS = 8.0

@@ -123,20 +123,19 @@ static void timing_report(void) {
     if (n > 0) board_debug_write(line, (size_t)n < sizeof line ? (size_t)n : sizeof line - 1);
 }
 
-/* Until the drive's sensor time on the true clock: asleep while a SysTick
- * (1 ms) fits, then polling, so that the reading is on time to the tick. */
+/* Until the drive's sensor time on the true clock, asleep: the next SysTick
+ * (1 ms) after it wakes the board. Not polling: a QEMU whose CPU thread
+ * polls at a real-time priority starves its own I/O thread (the replies). */
 static void await_sensors(void) {
-    const uint64_t ms = board_cpu_hz / 1000u;
     uint64_t now = board_ticks_with_rig();
     if (now > sim.sense_at) {
         sim.timing.late++;
         sim.timing.last_on_time = 0;
     } else {
-        while (sim.sense_at - now > 2u * ms) {
+        while (now < sim.sense_at) {
             board_idle();
             now = board_ticks_with_rig();
         }
-        while (now < sim.sense_at) now = board_ticks_with_rig();
         if (sim.timing.last_on_time) {
             uint64_t gap = sim.sense_at - sim.timing.last;
             int first = sim.timing.gap_max == 0;
