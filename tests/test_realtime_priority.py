@@ -14,6 +14,7 @@ import orchestration as co
 from orchestration.config import load_config
 from orchestration.errors import CosimError
 from orchestration.execution.observers import Observer
+from orchestration.execution.rt_sched import fifo_permitted
 from orchestration.run import run_config
 from test_hil_support import HIL_FMUS, ROOT, build_hil
 
@@ -22,18 +23,7 @@ SETPRIV = shutil.which("setpriv")
 NO_NICE = [SETPRIV, "--bounding-set=-sys_nice", "--inh-caps=-sys_nice"] if SETPRIV else None
 
 
-def may_use_fifo():
-    """Whether this process may switch a thread to SCHED_FIFO (root, CAP_SYS_NICE or rtprio)."""
-    before = os.sched_getscheduler(0), os.sched_getparam(0)
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
-    except PermissionError:
-        return False
-    os.sched_setscheduler(0, *before)
-    return True
-
-
-needs_fifo = pytest.mark.skipif(not may_use_fifo(), reason="SCHED_FIFO not permitted here: run as root "
+needs_fifo = pytest.mark.skipif(not fifo_permitted(), reason="SCHED_FIFO not permitted here: run as root "
                                 "(CI does) or give python CAP_SYS_NICE")
 needs_setpriv = pytest.mark.skipif(SETPRIV is None or os.geteuid() != 0,
                                    reason="needs root and setpriv (Debian package util-linux) to drop CAP_SYS_NICE")

@@ -14,6 +14,19 @@ HOW = ("run as root, give the Python interpreter CAP_SYS_NICE (setcap cap_sys_ni
        "scheduling")
 
 
+def fifo_permitted():
+    """Whether this process may switch a thread to SCHED_FIFO (root, CAP_SYS_NICE or rtprio)."""
+    if not hasattr(os, "sched_setscheduler"):
+        return False
+    policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+    except PermissionError:
+        return False
+    os.sched_setscheduler(0, policy, param)
+    return True
+
+
 def fifo(priority, where):
     """The calling thread at SCHED_FIFO `priority`; returns what puts it back."""
     if not hasattr(os, "sched_setscheduler"):

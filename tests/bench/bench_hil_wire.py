@@ -21,6 +21,7 @@ from pathlib import Path
 
 import orchestration as co
 from orchestration.errors import CosimError
+from orchestration.execution.rt_sched import fifo_permitted
 from support import qemu_firmware as qf
 from support.paced_line import PacedLine
 from test_hil_support import HIL_FMUS, ROOT, build_hil
@@ -29,20 +30,10 @@ WIRE_STEPS = int(os.environ.get("VSA_BENCH_WIRE_STEPS", "5000"))
 ONLY = os.environ.get("VSA_BENCH_WIRE_ONLY", "")  # run only the loops whose name holds this
 
 
-def _fifo_allowed():
-    try:
-        before = os.sched_getscheduler(0), os.sched_getparam(0)
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
-        os.sched_setscheduler(0, *before)
-        return True
-    except (PermissionError, AttributeError):
-        return False
-
-
 # the master, the line's relay and the target (QEMU: all its threads) at SCHED_FIFO, as a HIL host
 # runs its loop; 0 (or not permitted) for the default scheduling. A guest that polls starves QEMU's
 # I/O thread at that priority: the simulated rig sleeps until its sensor time (rig_sim.c)
-PRIORITY = int(os.environ.get("VSA_BENCH_RT_PRIORITY", "20")) if _fifo_allowed() else 0
+PRIORITY = int(os.environ.get("VSA_BENCH_RT_PRIORITY", "20")) if fifo_permitted() else 0
 CONFIGS = ROOT / "orchestration" / "configs"
 GOAL_WIRE_MS = 8.0
 BAUD = 115200
