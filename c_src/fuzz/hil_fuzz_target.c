@@ -66,6 +66,8 @@ typedef struct {
     WmFrame inputs; /* the inputs frame template (start values) */
     HilKey key;     /* --key: the link's key, also wire_model's */
     long busy;      /* HELLOs refused while the session ran */
+    double heard;   /* when the driver last made the target hear its session (target's clock) */
+    long stalled;   /* HELLOs taken over because the host stalled us past the takeover time */
     /* --v2 */
     int v2;
     Target ref; /* the same requests, no wire: what every reply must say */
@@ -200,6 +202,27 @@ static void request(Driver *d, WmFrame *req, WmFrame *rep) {
     memcpy(d->last_reply, in, m);
     d->last_reply_n = m;
     if (next_reply(d, in, &m)) fail(d, "two replies to one request of type %u", req->type);
+}
+
+/* Whether a HELLO sent as busy may rightly have taken the session over: the
+ * session was last heard (d->heard) longer ago than the takeover time, on the
+ * target's own clock. That happens when the host stalls this process between
+ * the two (measured: a 150 ms SIGSTOP there does it), never by the target. */
+static int stalled_past_takeover(const Driver *d, const WmFrame *welcome) {
+    return welcome->type == HIL_WELCOME && !(welcome->flags & HIL_FLAG_BUSY) &&
+           welcome->session != 0 && hil_now() - d->heard > takeover_after(d->s);
+}
+
+static void open_session(Driver *d);
+
+/* The target gave the session to the other HELLO after a stall: ours is gone,
+ * so open a new one as after any silence. */
+static void reopen_after_stall(Driver *d) {
+    d->stalled++;
+    fprintf(stderr, "hil_fuzz_target: the host stalled this driver %.3f s (takeover after %.3f s): "
+            "the other HELLO got the session, as it should; opening a new one\n",
+            hil_now() - d->heard, takeover_after(d->s));
+    open_session(d);
 }
 
 #include "hil_fuzz_target_v2.c" /* version 2 sessions (--v2) */
@@ -351,7 +374,7 @@ static Expect mutate(Driver *d, uint8_t *out, size_t *n, int *raw_stream) {
         f.seq = (uint32_t)rnd(d);
         f.h_bits = d->s->target.iface.hash;
         *n = wm_build(&f, out);
-        d->s->session_last = hil_now(); /* its proxy was heard just now */
+        d->s->session_last = d->heard = hil_now(); /* its proxy was heard just now */
         return BUSY;
     }
     case 10: { /* a frame as a sender without the key makes it */
@@ -442,12 +465,13 @@ static void inject(Driver *d) {
         fail(d, "mutation kind %d: the target counted %ld bad frames, expected %ld", (int)e,
              d->s->bad_frames - before, want_bad);
     }
-    int replies = 0;
+    int replies = 0, taken = 0;
     while (next_reply(d, in, &m)) {
         replies++;
         if (!wm_parse(in, m, &rep)) fail(d, "the target sent an invalid frame");
         if (e == BAD) fail(d, "the target answered a bad frame");
-        if (e == BUSY && (rep.type != HIL_WELCOME || !(rep.flags & HIL_FLAG_BUSY) ||
+        if (e == BUSY && stalled_past_takeover(d, &rep)) taken = 1;
+        else if (e == BUSY && (rep.type != HIL_WELCOME || !(rep.flags & HIL_FLAG_BUSY) ||
                           rep.status != FMU_ERROR || rep.session != 0))
             fail(d, "a HELLO while the session ran was not refused as busy");
         if (e == NO_SESSION && !(rep.flags & HIL_FLAG_NO_SESSION))
@@ -463,6 +487,11 @@ static void inject(Driver *d) {
     if (e == REPLAY && (f.type == HIL_HELLO || f.seq == d->seq) && replies != 1)
         fail(d, "%d replies to a repeated request that must be answered once", replies);
     if (e == BUSY && replies != 1) fail(d, "%d replies to a HELLO while busy", replies);
+    if (taken) {
+        d->valid_injected++;
+        reopen_after_stall(d);
+        return;
+    }
     if (e == BUSY) d->busy++;
     if (e == NO_SESSION && replies != 1)
         fail(d, "%d replies to a frame of another session", replies);
@@ -547,9 +576,9 @@ int main(int argc, char **argv) {
         printf("hil_fuzz_target version 2: %ld steps ahead kept, %ld undone, %ld whole-value "
                "requests; every reply the reference target's\n", d.kept, d.undone, d.whole);
     printf("hil_fuzz_target %s%s: %ld frames injected (%ld bad, %ld valid but foreign or "
-           "replayed, %ld HELLOs refused as busy), bad-frame count %ld (exact, %ld without a "
+           "replayed, %ld HELLOs refused as busy, %ld taken over after a host stall), bad-frame count %ld (exact, %ld without a "
            "valid MAC), %ld steps and %ld sessions all answered, 0 findings, %.2f s\n",
            serial ? "serial" : "datagram", keyed ? " keyed" : "", d.injected, d.expected_bad,
-           d.valid_injected, d.busy, s.bad_frames, s.auth_failed, d.steps, d.sessions, secs);
+           d.valid_injected, d.busy, d.stalled, s.bad_frames, s.auth_failed, d.steps, d.sessions, secs);
     return s.bad_frames == d.expected_bad ? 0 : 1;
 }

@@ -212,7 +212,7 @@ static V2Expect v2_mutate(Driver *d, uint8_t *out, size_t *n) {
         w.h_bits = t->iface.hash;
         w.flags = HIL_FLAG_V2;
         *n = wm_build(&w, out);
-        d->s->session_last = hil_now();
+        d->s->session_last = d->heard = hil_now();
         return V2_BUSY;
     }
     }
@@ -244,10 +244,15 @@ static void v2_inject(Driver *d) {
         fail(d, "version 2 mutation %d: the target counted %ld bad frames, expected %ld (%s)",
              (int)e, d->s->bad_frames - before, want_bad, hil_decode_error(why));
     }
-    int replies = 0;
+    int replies = 0, taken = 0;
     while (next_reply(d, in, &m)) {
         replies++;
         HilFrame r;
+        WmFrame w;
+        if (e == V2_BUSY && wm_parse(in, m, &w) && stalled_past_takeover(d, &w)) {
+            taken = 1;
+            continue;
+        }
         if (e == V2_BAD) fail(d, "the target answered a bad version 2 frame");
         if (e == V2_REPLAY_OLD) fail(d, "the target answered an old request again");
         if (e == V2_REPLAY_LAST && (m != d->last_reply_n || memcmp(in, d->last_reply, m) != 0))
@@ -261,6 +266,7 @@ static void v2_inject(Driver *d) {
     }
     int want = e == V2_BAD || e == V2_REPLAY_OLD ? 0 : 1;
     if (replies != want) fail(d, "%d replies to version 2 mutation %d, expected %d", replies, (int)e, want);
-    if (e == V2_BUSY) d->busy++;
     if (!want_bad) d->valid_injected++;
+    if (taken) reopen_after_stall(d);
+    else if (e == V2_BUSY) d->busy++;
 }
