@@ -17,10 +17,14 @@ TEST_JOBS ?= auto
 all: fmus
 
 # The environment: pinned packages, and this project installed into it (the `cosim` CLI).
-$(STAMP): requirements.txt pyproject.toml
+# The live page's plotting library (uPlot) from npm, at the version its lock file pins.
+LIVE_WEB := orchestration/live/web
+$(STAMP): requirements.txt pyproject.toml $(LIVE_WEB)/package-lock.json
 	$(PYTHON3) -m venv $(VENV)
 	$(VENV)/bin/pip install --disable-pip-version-check -q -r requirements.txt
 	$(VENV)/bin/pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
+	@if command -v npm >/dev/null; then npm ci --prefix $(LIVE_WEB) --no-audit --no-fund --loglevel=error; \
+	else echo "note: no npm (Node.js): the live view (cosim run --live, cosim view) needs it; install npm, then make venv"; fi
 	touch $@
 
 venv: $(STAMP)

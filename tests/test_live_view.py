@@ -16,12 +16,13 @@ import socket
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 
 import numpy as np
 import pytest
 
-from support.browser import chromium, close, model_names, shown_values, source_columns
+from support.browser import chromium, close, plot_columns, plot_names, shown_values
 from support.cosim_helpers import ROOT, cosim
 
 PAPER = ROOT / "orchestration" / "configs" / "paper_5_1_gaham.toml"
@@ -95,7 +96,7 @@ def check_running_page(page, url):
     for name, (value, _) in first.items():
         assert math.isfinite(number(value)), name
     # the plot groups are the config's [[plot]] tables (paper_5_1_gaham.toml and the loop it includes)
-    plots = [n for n in model_names(page) if n.startswith("plot-")]
+    plots = plot_names(page)
     assert any(n.startswith("plot-Position tracking") for n in plots), plots
     assert any(n.startswith("plot-Stiffness tracking") for n in plots), plots
     t_first = shown_time(page)
@@ -105,7 +106,7 @@ def check_running_page(page, url):
         v = shown_values(page)
         return shown_time(page) > t_first + 1.0 and v["signals.theta_ref"] != first["signals.theta_ref"] and v
     assert wait_for(page, moved), "the page did not change within 60 s"
-    assert len(source_columns(page, "source-0")["c0"]) > 10
+    assert len(plot_columns(page, 0)["c0"]) > 10
     rt = page.inner_text("#realtime")
     assert re.search(r"lateness last [\d.]+ ms, p99 of the last \d+ steps [\d.]+ ms, max [\d.]+ ms", rt), rt
     assert re.search(r"overruns \d+ of \d+ steps", rt) and "missed HIL replies" in rt
@@ -201,7 +202,7 @@ def test_view_of_a_finished_run_shows_its_last_values_and_every_row_on_zoom(brow
         assert shown["pid.V1"] == (f"{float(last[col]):.6g}", "V")
         assert "completed" in page.inner_text("#status")
         times = np.array([float(r[0]) for r in rows[2:]])
-        whole = source_columns(page, "source-0")["c0"]
+        whole = plot_columns(page, 0)["c0"]
         assert whole[0] == times[0] and whole[-1] == times[-1] and len(whole) < len(times)
 
         # zoom in with the mouse wheel over the first plot: its source then holds every row of the span
@@ -212,7 +213,7 @@ def test_view_of_a_finished_run_shows_its_last_values_and_every_row_on_zoom(brow
             page.wait_for_timeout(150)
 
         def zoomed():
-            c = source_columns(page, "source-0")["c0"]
+            c = plot_columns(page, 0)["c0"]
             return c if len(c) and c[-1] - c[0] < 0.5 * (times[-1] - times[0]) else None
         part = wait_for(page, zoomed, timeout=30)
         assert part, "zooming in did not load the span's rows"
@@ -282,9 +283,9 @@ def test_view_of_a_sweep_folder_shows_its_table_and_plots(browser, tmp_path):
     try:
         page = browser.new_page()
         page.goto(url)
-        page.wait_for_selector(".slick-row")
+        page.wait_for_selector("#sweep-table tr.run")
         assert "2 runs" in page.inner_text("#status")
-        cells = page.eval_on_selector_all(".slick-row", "rows => rows.map(r => r.textContent)")
+        cells = page.eval_on_selector_all("#sweep-table tr.run", "rows => rows.map(r => r.textContent)")
         assert len(cells) == 2 and all("completed" in c for c in cells), cells
         pngs = sorted(p.name for p in res.out_dir.glob("*.png"))
         assert pngs and page.eval_on_selector_all("img", "imgs => imgs.map(i => i.alt)") == pngs
@@ -311,3 +312,66 @@ def test_a_folder_without_results_csv_is_one_line_naming_it(tmp_path):
     r = cosim("view", tmp_path, "--port", "0")
     assert r.returncode == 2
     assert r.stderr.count("\n") == 1 and "has no results.csv" in r.stderr, r.stderr
+
+
+def test_a_tab_gets_every_row_once_and_no_update_before_it_answers(tmp_path):
+    """The websocket protocol without a browser (tornado's client): one tab that
+    answers each update gets every recorded row exactly once, in order, and no
+    more than 15 updates a second; one that never answers gets nothing after
+    its first update for ACK_TIMEOUT_S (a slow page never builds up a queue)."""
+    import asyncio
+    import struct
+
+    from tornado.websocket import websocket_connect
+
+    from orchestration.live.tab import ACK_TIMEOUT_S, UPDATE_S
+
+    def decode(m):
+        n = struct.unpack("<I", m[:4])[0]
+        head = json.loads(m[4:4 + n])
+        start = 4 + n + (-(4 + n) % 8)
+        cols = np.frombuffer(m[start:], dtype="<f8").reshape(len(head.get("cols", [])), head.get("n", 0))
+        return head, cols
+
+    async def tabs(url, secs):
+        fast = await websocket_connect(url.replace("http", "ws") + "data")
+        slow = await websocket_connect(url.replace("http", "ws") + "data")
+        times, updates, slow_updates = [], [], 0
+
+        async def answer():
+            t_end = time.monotonic() + secs
+            while time.monotonic() < t_end:
+                head, cols = decode(await fast.read_message())
+                if "rows" in head:
+                    updates.append(time.monotonic())
+                    times.extend(cols[0] if len(cols) else [])
+                    await fast.write_message(json.dumps({"ack": head["rows"]}))
+
+        async def never_answer():
+            nonlocal slow_updates
+            while True:
+                head, _ = decode(await slow.read_message())
+                slow_updates += "rows" in head
+
+        quiet = asyncio.ensure_future(never_answer())
+        await answer()
+        quiet.cancel()
+        return np.array(times), np.array(updates), slow_updates
+
+    out = tmp_path / "run"
+    proc, url = start(["run", PAPER, "--realtime", "--live", "0", "--stop", "600", "--no-progress", "--out", out],
+                      env={"VSA_LIVE_SHOWN_S": "3"})
+    try:
+        got = []  # in a thread of its own: the page tests' Playwright holds this thread's event loop
+        worker = threading.Thread(target=lambda: got.append(asyncio.run(tabs(url, min(4.0, ACK_TIMEOUT_S - 1)))))
+        worker.start()
+        worker.join(60)
+        times, updates, slow_updates = got[0]
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=60)
+    steps = np.diff(times)
+    assert len(times) > 100 and np.allclose(steps, 0.012, atol=1e-9), "a row lost or sent twice"
+    assert slow_updates == 1, f"a tab that never answered got {slow_updates} updates"
+    span = updates[-1] - updates[0]
+    assert (len(updates) - 1) <= span / UPDATE_S + 1, f"{len(updates)} updates in {span:.2f} s"

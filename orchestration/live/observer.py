@@ -31,7 +31,7 @@ WINDOW_ROWS = 8192  # the ring: 98 s of 12 ms points, far more than the server t
 SHOWN_S = float(os.environ.get("VSA_LIVE_SHOWN_S", "30"))  # the plots show the last 30 s (fewer points:
 # a browser on a busy machine keeps up); the tests shorten it to see the window wrap
 LATENESS_SLOTS = 8192
-START_TIMEOUT = 60.0  # s for the server process to import Bokeh and bind (a loaded machine)
+START_TIMEOUT = 60.0  # s for the server process to import tornado and bind (a loaded machine)
 END_CODES = {"completed": 1, "interrupted": 2, "terminated": 3, "error": 4}
 
 
@@ -57,6 +57,8 @@ class LiveServer:
             return cls(proc, int(line.split()[1]))
         proc.kill()
         proc.wait()
+        if line.startswith("ERROR ") and "plotting library" in line:
+            raise CosimError(where, line[6:], "then run again; nothing was run")
         if line.startswith("ERROR "):
             raise CosimError(where, line[6:], "choose another port, or --live 0 for any free port; nothing was run")
         raise CosimError(where, f"the live view's server did not start within {START_TIMEOUT:g} s"
@@ -95,8 +97,10 @@ class ThreadServer(LiveServer):
     (VSA_LIVE_IN_PROCESS=1)."""
 
     def __init__(self, port):
-        from .server import bind
+        from .server import bind, missing_library
 
+        if (why := missing_library()) is not None:
+            raise OSError(0, why)
         self.sockets, port = bind(port)
         super().__init__(None, port)
         self.loop = None
@@ -113,7 +117,7 @@ class ThreadServer(LiveServer):
 
             asyncio.set_event_loop(asyncio.new_event_loop())
             self.loop = IOLoop.current()
-            serve_ring(self.sockets, self.port, order["ring"], order["meta"], self.loop)
+            serve_ring(self.sockets, order["ring"], order["meta"])
             ready.set()
             self.loop.start()
 

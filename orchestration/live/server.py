@@ -1,4 +1,9 @@
-"""The Bokeh server behind the page (page.py) on 127.0.0.1.
+"""The server behind the page on 127.0.0.1: a small tornado app.
+
+    GET /            the page (web/page.html)
+    GET /page.js     its script (web/page.js)
+    GET /uplot/...   the plotting library (uPlot, installed from npm by `make venv`)
+    WS  /data        one tab's data (tab.py)
 
 For a run (`cosim run --live`) it is its own process, started before the
 run: `python -m orchestration.live.server --port N` binds the port and
@@ -6,10 +11,8 @@ prints `PORT n` (or `ERROR text`) as its first line, then reads one JSON
 line on stdin ({"ring": ring spec, "meta": ...}) once the run's columns are
 known, serves until stdin closes. Being another process, neither its work
 nor its Python lock (GIL) ever stands in the step loop's way (README.md:
-the measurement that chose this).
-
-`serve(sockets, make_provider, live)` is the one place the Bokeh server is
-made; `cosim view` calls it in its own process."""
+the measurement that chose this). `cosim view` calls serve() in its own
+process."""
 
 import argparse
 import errno
@@ -18,8 +21,11 @@ import logging
 import os
 import sys
 import threading
+from pathlib import Path
 
 ADDRESS = "127.0.0.1"
+WEB = Path(__file__).resolve().parent / "web"
+UPLOT = WEB / "node_modules" / "uplot" / "dist"
 
 
 def bind(port):
@@ -36,58 +42,48 @@ def bind(port):
     return sockets, sockets[0].getsockname()[1]
 
 
-PLOTS = ("bokeh", "bokeh-widgets")  # the BokehJS bundles a page of figures and Divs needs
-TABLES = PLOTS + ("bokeh-tables",)  # ... and one with a DataTable
+def missing_library():
+    """None, or what to do when the page's plotting library is not installed."""
+    if (UPLOT / "uPlot.iife.min.js").is_file():
+        return None
+    return (f"the live page's plotting library is not installed ({UPLOT} is missing): run `make venv` "
+            f"(it runs `npm ci` in {WEB}; needs Node.js's npm)")
 
 
-def serve_app(sockets, port, make_doc, io_loop=None, bundles=PLOTS):
-    """Serve the Bokeh document make_doc(doc) fills at http://127.0.0.1:port/
-    on the current (or given) tornado IOLoop; returns the server (start the
-    loop to run it). The page loads only the given BokehJS bundles: Bokeh's
-    server would send all five (3.9 MB, of which MathJax 1.8 MB), and parsing
-    them is most of a page's load in a browser with little CPU."""
-    from bokeh.application import Application
-    from bokeh.application.handlers.function import FunctionHandler
-    from bokeh.server.server import BaseServer
-    from bokeh.server.tornado import BokehTornado
+def app(make_provider, live, page=None):
+    """The tornado application of the page; make_provider() gives each tab its
+    data. page: the HTML served at / instead of web/page.html (then no data)."""
+    from tornado.web import Application, RequestHandler, StaticFileHandler
+
+    from .tab import Tab
+
+    class Page(RequestHandler):
+        def get(self):
+            self.set_header("Cache-Control", "no-store")
+            self.write(page if page is not None else (WEB / "page.html").read_bytes())
+
+    logging.getLogger("tornado.access").setLevel(logging.ERROR)
+    routes = [(r"/", Page)]
+    if make_provider is not None:
+        routes += [(r"/(page\.js)", StaticFileHandler, {"path": str(WEB)}),
+                   (r"/uplot/(.*)", StaticFileHandler, {"path": str(UPLOT)}),
+                   (r"/data", Tab, {"make_provider": make_provider, "live": live})]
+    return Application(routes, websocket_max_message_size=1 << 20)
+
+
+def serve(sockets, make_provider, live, page=None):
+    """Serve the page on the listening sockets from the current IOLoop (start the loop to run it)."""
     from tornado.httpserver import HTTPServer
-    from tornado.ioloop import IOLoop
 
-    logging.getLogger("bokeh").setLevel(logging.ERROR)  # e.g. "Failed sending message as connection was closed"
-    logging.getLogger("tornado").setLevel(logging.ERROR)
-    origins = [f"{host}:{port}" for host in ("localhost", ADDRESS)]
-    # unused sessions (a closed tab) are dropped after 5 s instead of Bokeh's 15
-
-    class Tornado(BokehTornado):
-        def resources(self, absolute_url=None):
-            return super().resources(absolute_url).clone(components=list(bundles))
-
-    tornado_app = Tornado({"/": Application(FunctionHandler(make_doc))}, extra_websocket_origins=origins,
-                          check_unused_sessions_milliseconds=2000, unused_session_lifetime_milliseconds=5000)
-    http = HTTPServer(tornado_app)
-    http.add_sockets(sockets)
-    server = BaseServer(io_loop or IOLoop.current(), tornado_app, http)
-    server.start()
+    server = HTTPServer(app(make_provider, live, page))
+    server.add_sockets(sockets)
     return server
 
 
-def serve(sockets, port, make_provider, live, io_loop=None):
-    """The page (page.py) of the provider make_provider() gives each tab."""
-    from .page import build
-
-    def make_doc(doc):
-        provider = make_provider()
-        build(doc, provider, live)
-        if hasattr(provider, "close"):
-            doc.on_session_destroyed(lambda context: provider.close())
-
-    return serve_app(sockets, port, make_doc, io_loop)
-
-
-def serve_ring(sockets, port, spec, meta, io_loop=None):
+def serve_ring(sockets, spec, meta):
     from .live_data import RingData
 
-    return serve(sockets, port, lambda: RingData(spec, meta), True, io_loop)
+    return serve(sockets, lambda: RingData(spec, meta), True)
 
 
 def main(argv=None):
@@ -98,6 +94,9 @@ def main(argv=None):
         os.nice(5)  # the run's process goes first when the cores are busy
     except OSError:
         pass
+    if (why := missing_library()) is not None:
+        print(f"ERROR {why}", flush=True)
+        return 2
     try:
         sockets, port = bind(args.port)
     except OSError as e:
@@ -111,7 +110,7 @@ def main(argv=None):
     from tornado.ioloop import IOLoop
 
     loop = IOLoop.current()
-    serve_ring(sockets, port, order["ring"], order["meta"], loop)
+    serve_ring(sockets, order["ring"], order["meta"])
 
     def watch_stdin():  # the run closes our stdin when it ends (or dies)
         sys.stdin.read()

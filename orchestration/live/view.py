@@ -9,6 +9,7 @@ the default figures."""
 import argparse
 import base64
 import html
+import io
 import json
 import sys
 import threading
@@ -18,9 +19,9 @@ import numpy as np
 
 from ..errors import CosimError
 from .meta import decimate, make_meta
-from .server import TABLES, bind, serve, serve_app
+from .server import bind, missing_library, serve
 
-DEFAULT_PORT = 5006  # Bokeh's
+DEFAULT_PORT = 5006
 BUCKETS = 2000  # min/max slices per plot width: 4000 points, more than a screen has pixels
 MAX_TABLE_ROWS = 10000
 SNIFF_BYTES = 65536  # the first rows, for the numeric columns' names before the whole file is read
@@ -211,15 +212,29 @@ class FileData:
         return {"text": text, "latest": latest, "realtime": info}
 
 
-def sweep_document(folder):
-    """A sweep folder's page: the table (sweep.csv) and the sweep's figures."""
+SWEEP_PAGE = """<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{title}</title>
+<style>body {{ font: 13px sans-serif; margin: 8px }} table {{ border-collapse: collapse; font: 12px monospace }}
+td, th {{ border: 1px solid #ccc; padding: 1px 6px; text-align: right }} th {{ position: sticky; top: 0;
+background: #eee }} #table {{ max-height: 420px; overflow: auto; display: inline-block }}</style></head>
+<body><h2>{title}</h2><div id="status">{status}</div><div id="table">{table}</div><div>{images}</div></body></html>
+"""
+
+
+def sweep_page(folder):
+    """A sweep folder's page: the table (sweep.csv, the first MAX_TABLE_ROWS
+    rows) and the sweep's figures, as one HTML document."""
     import pyarrow.csv as pcsv
-    from bokeh.layouts import column
-    from bokeh.models import ColumnDataSource, DataTable, Div, TableColumn
 
     table = pcsv.read_csv(folder / "sweep.csv")
     shown = table.slice(0, MAX_TABLE_ROWS)
-    data = {n: shown.column(n).to_pylist() for n in shown.column_names}
+    out = io.StringIO()
+    out.write('<table id="sweep-table"><tr>' + "".join(f"<th>{html.escape(n)}</th>" for n in shown.column_names)
+              + "</tr>")
+    for row in zip(*(shown.column(n).to_pylist() for n in shown.column_names)):
+        out.write('<tr class="run">' + "".join(f"<td>{html.escape('' if v is None else str(v))}</td>" for v in row)
+                  + "</tr>")
+    out.write("</table>")
     images = []
     for png in sorted(folder.glob("*.png")):
         b64 = base64.b64encode(png.read_bytes()).decode()
@@ -227,30 +242,19 @@ def sweep_document(folder):
                       f'style="max-width:640px" alt="{html.escape(png.name)}"><figcaption>{html.escape(png.name)}'
                       "</figcaption></figure>")
     note = f" (the first {MAX_TABLE_ROWS:,} shown)" if table.num_rows > MAX_TABLE_ROWS else ""
-
-    def make(doc):
-        src = ColumnDataSource(data)
-        cols = [TableColumn(field=n, title=n) for n in shown.column_names]
-        doc.title = f"{folder.name} (sweep)"
-        doc.add_root(column(
-            Div(text=f'<h2 style="font-family:sans-serif">{html.escape(folder.name)} (sweep)</h2>'
-                     f'<div id="status">{table.num_rows} runs{note}</div>'),
-            DataTable(source=src, columns=cols, sizing_mode="stretch_width", height=360, name="sweep-table"),
-            Div(text="".join(images) or "no figures in this folder", sizing_mode="stretch_width"),
-            sizing_mode="stretch_width"))
-
-    return make
+    return SWEEP_PAGE.format(title=html.escape(f"{folder.name} (sweep)"), status=f"{table.num_rows} runs{note}",
+                             table=out.getvalue(), images="".join(images) or "no figures in this folder")
 
 
 def open_folder(folder):
-    """-> ('run', FileData) or ('sweep', document maker); one-line CosimError otherwise."""
+    """-> ('run', FileData) or ('sweep', its page's HTML); one-line CosimError otherwise."""
     folder = Path(folder)
     if not folder.is_dir():
         raise CosimError(str(folder), "is not a folder", "give the folder of a run (results.csv) or of a sweep")
     if (folder / "results.csv").is_file():
         return "run", FileData(folder)
     if (folder / "sweep.csv").is_file():
-        return "sweep", sweep_document(folder)
+        return "sweep", sweep_page(folder)
     raise CosimError(str(folder), "has no results.csv (nor sweep.csv): nothing to show",
                      "give the folder a run or a sweep wrote its results into")
 
@@ -274,9 +278,12 @@ def main(argv=None):
     from tornado.ioloop import IOLoop
 
     if kind == "run":
-        serve(sockets, port, lambda: what, False)
+        if (why := missing_library()) is not None:
+            print(f"cosim: error: {why}", file=sys.stderr)
+            return 2
+        serve(sockets, lambda: what, False)
     else:
-        serve_app(sockets, port, what, bundles=TABLES)
+        serve(sockets, None, False, page=what)
     print(f"viewing {args.folder} at http://127.0.0.1:{port}/ (Ctrl-C to stop)", flush=True)
     try:
         IOLoop.current().start()

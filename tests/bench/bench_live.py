@@ -7,10 +7,10 @@
    the host's load falls on both; then once with the same server in a
    thread of the run's process (VSA_LIVE_IN_PROCESS=1, the design measured
    and not taken). Goal: the median over the pairs of the added p99
-   lateness (metrics.json) is at most 0.2 ms. The page's update rate is
-   counted in the browser: the updates whose frame it has drawn (the page's
-   `tick` model, which it acknowledges after drawing), per second: goal
-   >= 10 Hz.
+   lateness (metrics.json) is at most 0.2 ms. Where SCHED_FIFO is
+   permitted, the pairs again with `--rt-priority 20` on both sides. The
+   page's update rate is counted in the browser: the updates it has drawn
+   and answered (web/page.js, window.cosim.drawn), per second: goal >= 10 Hz.
 2. `cosim view` of a 1,000,000-row results.csv (a real run's rows repeated
    to that length): from the command to the values shown in the browser,
    the first time (the text parsed) and again (the binary copy the first
@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from orchestration.execution.rt_sched import fifo_permitted
 from support.browser import chromium, close
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -41,11 +42,11 @@ PAIRS = int(os.environ.get("VSA_BENCH_LIVE_PAIRS", "3"))
 LONG_S = float(os.environ.get("VSA_BENCH_LIVE_LONG_S", "600"))
 ROWS = int(os.environ.get("VSA_BENCH_LIVE_ROWS", "1000000"))
 GOAL_ADDED_P99_MS, GOAL_HZ, GOAL_OPEN_S, GOAL_GROWTH_MB = 0.2, 10.0, 5.0, 10.0
+PRIORITY = int(os.environ.get("VSA_BENCH_RT_PRIORITY", "20")) if fifo_permitted() else 0
 URL = re.compile(r"http://127\.0\.0\.1:(\d+)/")
 OUT = ROOT / "results" / "bench"
-# every update the page has drawn: it answers the server's tick after the frame that shows it
-COUNT_JS = """() => { window.__updates = 0; const m = Bokeh.documents[0].get_model_by_name('ack');
-  m.properties.tags.change.connect(() => { window.__updates++; }); }"""
+# every update the page has drawn: it answers the server after the frame that shows it (web/page.js)
+COUNT_JS = "() => window.cosim.drawn"
 
 
 def cosim(args, env=None):
@@ -61,9 +62,10 @@ def url_of(proc):
     raise AssertionError(proc.stderr.read())
 
 
-def realtime_run(tmp, label, browser, live=None):
+def realtime_run(tmp, label, browser, live=None, priority=0):
     out = tmp / label
     args = ["run", PAPER, "--realtime", "--no-progress", "--out", out, "--set", f"simulation.stop={STEPS * 0.012:.3f}"]
+    args += ["--rt-priority", str(priority)] if priority else []
     env = {"VSA_LIVE_IN_PROCESS": "1"} if live == "thread" else {}
     proc = cosim(args + (["--live", "0"] if live else []), env)
     rate = None
@@ -71,11 +73,10 @@ def realtime_run(tmp, label, browser, live=None):
         page = browser.new_page()
         page.goto(url_of(proc))
         page.wait_for_selector("#status")
-        page.evaluate(COUNT_JS)
         page.wait_for_timeout(1000)
-        n0, t0 = page.evaluate("() => window.__updates"), time.monotonic()
+        n0, t0 = page.evaluate(COUNT_JS), time.monotonic()
         page.wait_for_timeout(5000)
-        rate = (page.evaluate("() => window.__updates") - n0) / (time.monotonic() - t0)
+        rate = (page.evaluate(COUNT_JS) - n0) / (time.monotonic() - t0)
         if not page.inner_text("#status").startswith("running"):
             rate = 0.0  # the page loaded too late: the run ended before (or while) its rate was counted
     proc.communicate(timeout=STEPS * 0.012 + 120)
@@ -91,28 +92,23 @@ def test_live_view_cost_rate_open_time_and_memory(goal, tmp_path):
     pw, browser, profile = chromium()
     report = {"load_average": [os.getloadavg()[0]]}
     try:
-        pairs = []
-        for k in range(PAIRS):
-            order = ("none", "process") if k % 2 == 0 else ("process", "none")
-            got = {label: realtime_run(tmp_path, f"{label}{k}", browser, None if label == "none" else label)
-                   for label in order}
-            pairs.append(got)
-            report["load_average"].append(os.getloadavg()[0])
+        pairs = measure_pairs(tmp_path, browser, 0, report)
         thread = realtime_run(tmp_path, "thread", browser, "thread")
         report["lateness"] = {"pairs": pairs, "thread": thread}
-        for k, got in enumerate(pairs):
-            for label, r in got.items():
-                print(f"pair {k}, live view {label}: 12 ms real time, {r['steps']} steps: lateness p99 "
-                      f"{r['p99_ms']:.3f} ms, max {r['max_ms']:.2f} ms, overruns {r['overruns']}"
-                      + (f", page updates {r['updates_hz']:.1f} Hz" if r["updates_hz"] is not None else ""))
-        added = [g["process"]["p99_ms"] - g["none"]["p99_ms"] for g in pairs]
-        none_p99 = float(np.median([g["none"]["p99_ms"] for g in pairs]))
-        print(f"added p99 per pair: {', '.join(f'{a:+.3f}' for a in added)} ms; a server thread in the run's "
-              f"process: p99 {thread['p99_ms']:.3f} ms, overruns {thread['overruns']}")
+        added, none_p99 = added_p99(pairs)
+        print(f"a server thread in the run's process: p99 {thread['p99_ms']:.3f} ms, overruns {thread['overruns']}")
         goal("live view: added p99 lateness at 12 ms (server process), median of pairs", float(np.median(added)),
              GOAL_ADDED_P99_MS, "ms", note=f"pairs {', '.join(f'{a:+.2f}' for a in added)} ms; without it p99 "
              f"{none_p99:.2f} ms; a server thread adds {thread['p99_ms'] - none_p99:+.2f} ms; load average "
              f"{min(report['load_average']):.1f} to {max(report['load_average']):.1f}")
+        if PRIORITY:  # the same pairs with the stepping thread at SCHED_FIFO (--rt-priority), as a HIL host runs
+            fifo = measure_pairs(tmp_path, browser, PRIORITY, report)
+            report["lateness"]["fifo_pairs"] = fifo
+            added_f, none_f = added_p99(fifo)
+            goal(f"live view: added p99 lateness at 12 ms, --rt-priority {PRIORITY}, median of pairs",
+                 float(np.median(added_f)), GOAL_ADDED_P99_MS, "ms",
+                 note=f"pairs {', '.join(f'{a:+.2f}' for a in added_f)} ms; without it p99 {none_f:.2f} ms")
+            pairs = pairs + fifo
         rates = [g["process"]["updates_hz"] for g in pairs]
         goal("live view: page updates drawn", float(np.median(rates)), GOAL_HZ, "Hz", higher_is_better=True,
              note=f"runs {', '.join(f'{r:.1f}' for r in rates)} Hz")
@@ -132,6 +128,29 @@ def test_live_view_cost_rate_open_time_and_memory(goal, tmp_path):
         close(pw, browser, profile)
         OUT.mkdir(parents=True, exist_ok=True)
         (OUT / "live.json").write_text(json.dumps(report, indent=2) + "\n")
+
+
+def measure_pairs(tmp, browser, priority, report):
+    """PAIRS interleaved pairs of runs without and with the live view (a browser on its page)."""
+    pairs = []
+    for k in range(PAIRS):
+        order = ("none", "process") if k % 2 == 0 else ("process", "none")
+        got = {label: realtime_run(tmp, f"{label}{k}-{priority}", browser, None if label == "none" else label,
+                                   priority) for label in order}
+        pairs.append(got)
+        report["load_average"].append(os.getloadavg()[0])
+        for label, r in got.items():
+            print(f"pair {k}{f', SCHED_FIFO {priority}' if priority else ''}, live view {label}: 12 ms real time, "
+                  f"{r['steps']} steps: lateness p99 {r['p99_ms']:.3f} ms, max {r['max_ms']:.2f} ms, overruns "
+                  f"{r['overruns']}" + (f", page updates {r['updates_hz']:.1f} Hz" if r["updates_hz"] is not None
+                                        else ""))
+    return pairs
+
+
+def added_p99(pairs):
+    added = [g["process"]["p99_ms"] - g["none"]["p99_ms"] for g in pairs]
+    print(f"added p99 per pair: {', '.join(f'{a:+.3f}' for a in added)} ms")
+    return added, float(np.median([g["none"]["p99_ms"] for g in pairs]))
 
 
 def open_time(tmp, browser):
@@ -167,7 +186,7 @@ def view_time(browser, folder):
     proc = cosim(["view", folder, "--port", "0"])
     try:
         page.goto(url_of(proc))
-        page.wait_for_selector("#status:has-text('rows to t')")  # Playwright's CSS enters Bokeh's shadow DOM
+        page.wait_for_selector("#status:has-text('rows to t')")
         return time.perf_counter() - t
     finally:
         proc.kill()

@@ -19,6 +19,10 @@ def chromium():
     """(playwright, browser) or a pytest skip that names what is missing."""
     if not shutil.which("chromium"):
         pytest.skip("needs the Debian package chromium (.ci/apt/browser.txt): apt-get install chromium")
+    from orchestration.live.server import missing_library
+
+    if (why := missing_library()) is not None:
+        pytest.skip(f"needs npm (Debian package npm, or Node.js's): {why}")
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:
@@ -46,13 +50,11 @@ def shown_values(page):
     return {name: (value, unit) for name, value, unit in rows}
 
 
-def source_columns(page, name):
-    """The columns (c0 = time, ...) of the page's Bokeh data source `name`."""
-    return page.evaluate(
-        "name => { const s = Bokeh.documents[0].get_model_by_name(name); const out = {};"
-        " for (const [k, v] of s.data.entries ? s.data.entries() : Object.entries(s.data)) out[k] = Array.from(v);"
-        " return out; }", name)
+def plot_columns(page, group):
+    """The columns (c0 = time, c<j> = column j) plot group `group` of the page shows now."""
+    return page.evaluate("g => window.cosim.columns(g)", group)
 
 
-def model_names(page):
-    return page.evaluate("() => Array.from(Bokeh.documents[0].all_models).map(m => m.name).filter(n => n)")
+def plot_names(page):
+    """The names of the page's figures (plot-<group title>-<k>)."""
+    return page.evaluate("() => window.cosim.plots")
