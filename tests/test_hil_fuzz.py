@@ -71,7 +71,8 @@ def test_proxy_survives_lying_wire(build, keyed, version, tmp_path):
     """With a key the relay also forges the awaited reply itself (other values,
     no MAC or another key's): the proxy must drop and count every one. Version 2:
     compact frames relative to bases, the input changed and the output read before
-    each step, so that steps are made ahead and kept."""
+    each step, so that steps are made ahead and kept; the counters read after each
+    step cost no exchange."""
     fmu = PROXY[build]
     assert fmu.is_file(), f"{fmu} is missing: run `make test-fmus asan-fmus` (make test does)"
     unzipped = extract(fmu)
@@ -85,8 +86,11 @@ def test_proxy_survives_lying_wire(build, keyed, version, tmp_path):
                      *(["--v2", "--vr-input", vr["u"], "--vr-output", vr["y"]] if version == 2 else []),
                      *(key_args(tmp_path, vr) if keyed else []))
     assert "counters exact" in out and f"version {version}:" in out
-    ahead, kept = (int(out.split(what)[0].split()[-1]) for what in (" steps asked ahead", " kept"))
+    ahead, kept, steps = (int(out.split(what)[0].split()[-1])
+                          for what in (" steps asked ahead", " kept", " steps all OK"))
     assert (ahead > 0 and kept > 0) if version == 2 else ahead == kept == 0, out
+    # one exchange a step: reading the proxy's own counters (held outputs) after a step never makes one
+    assert ahead <= steps, out
 
 
 def key_args(tmp_path, vr):

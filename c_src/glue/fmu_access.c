@@ -11,7 +11,7 @@
 #include "fmu_me.h"
 
 static const FmuVarInfo TIME_VAR = {0u,    "time", FMU_REAL, FMU_LOCAL, FMU_CONTINUOUS, 0,  0.0, 0,
-                                    false, "",     false,    0.0,       false,          0.0};
+                                    false, "",     false,    0.0,       false,          0.0, false};
 
 static const char *type_name(FmuType t) {
     static const char *const names[] = {"Real", "Integer", "Boolean", "String", "Enumeration"};
@@ -106,6 +106,7 @@ FmuStatus fmu_get(FmuInstance *fi, const char *fn, FmuType want, const uint32_t 
         const FmuVarInfo *v;
         if (lookup(fi, fn, want, elem, vr[i], &v) != FMU_OK) return FMU_ERROR;
         if (i < SEEN_MAX) seen[i] = v;
+        if (v->held) continue; /* e.g. a HIL proxy's counters: no exchange to read them */
         if (fmu_var_is_computed(v) && !fi->d.outputs_valid) {
             status = fmu_ensure_outputs(fi, fn);
             if (status > FMU_WARNING) return status;

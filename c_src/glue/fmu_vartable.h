@@ -32,6 +32,7 @@ typedef struct {
     double min;
     bool has_max;
     double max;
+    bool held; /* an output the model keeps itself (model.toml `held`): reading it computes nothing */
 } FmuVarInfo;
 
 /* A Real input or output that moves in whole quanta (model.toml `quantum`): its

@@ -188,9 +188,9 @@ def proxy_definition(model):
     outputs = [v for v in kept if v.causality == "output"]
     for out in outputs:
         variables.append((f"safe_{out.name}", VR_SAFE + out.vr, safe_fields(model, out)))
-    for name, vr, f in DIAGNOSTICS:
-        variables.append((name, vr, dict(f, causality="output", variability="discrete")
-                          if f["type"] != "Real" else dict(f, causality="output")))
+    for name, vr, f in DIAGNOSTICS:  # the proxy's own: reading one never makes an exchange
+        variables.append((name, vr, dict(f, causality="output", variability="discrete", held=True)
+                          if f["type"] != "Real" else dict(f, causality="output", held=True)))
     feedthrough = any(v.depends for v in outputs)
     variables.append(("hil_controller", 100201, dict(
         type="String", causality="local", variability="constant", start=model.name,

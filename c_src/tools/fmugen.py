@@ -39,7 +39,7 @@ C_ENUMS = {
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean",
               "String": "String", "Enumeration": "Enumeration"}
 VAR_KEYS = {"name", "vr", "type", "causality", "variability", "unit", "display_unit", "start",
-            "min", "max", "depends", "description", "enum", "derivative", "quantum"}
+            "min", "max", "depends", "description", "enum", "derivative", "quantum", "held"}
 # A source written "@common/x.c" in model.toml is the project's c_src/common/x.c, so a
 # model folder anywhere (outside the project too) reuses the shared cores by name.
 COMMON_PREFIX = "@common/"
@@ -70,6 +70,7 @@ class Var:
     enum: str | None = None
     derivative: str | None = None  # Model Exchange: this variable is d/dt of that state
     quantum: object = None  # as written: a number, or "2*pi/<parameter>" (check_quanta)
+    held: bool = False  # an output the model keeps itself (a counter): reading it computes nothing
 
     @property
     def initial(self):
@@ -200,6 +201,10 @@ def parse_var(path, raw, enums, index, units=UNITS):
         if not (typ == "Real" and caus in ("input", "output")):
             fail(path, f"variable '{name}': only Real inputs and outputs have a 'quantum'")
         var.quantum = raw["quantum"]
+    if "held" in raw:
+        if not isinstance(raw["held"], bool) or caus != "output":
+            fail(path, f"variable '{name}': 'held' is true or false, and only for outputs")
+        var.held = raw["held"]
     if "derivative" in raw:
         var.derivative = raw["derivative"]
         if not (typ == "Real" and caus == "local" and var.variability == "continuous"):
@@ -505,10 +510,10 @@ def write_vars_c(model):
             f'    {{{v.vr}u, "{v.name}", {C_ENUMS["type"][v.type]}, '
             f'{C_ENUMS["causality"][v.causality]}, {C_ENUMS["variability"][v.variability]}, '
             f"offsetof(FmuVars, {v.name}), {sr}, {si}, {sb}, {ss}, "
-            f"{has_min}, {c_number(lo)}, {has_max}, {c_number(hi)}}},")
+            f"{has_min}, {c_number(lo)}, {has_max}, {c_number(hi)}, {'true' if v.held else 'false'}}},")
     if not model.vars:
         lines.append('    {0u, "", FMU_REAL, FMU_LOCAL, FMU_CONSTANT, 0, 0.0, 0, false, "",'
-                     " false, 0.0, false, 0.0},")
+                     " false, 0.0, false, 0.0, false},")
     lines += ["};", "", f"const size_t fmu_var_count = {len(model.vars)};", ""]
     # the hot paths' own tables: value references packed for the lookup, and the
     # computed Reals that every step checks (fmu_vartable.c)

@@ -149,6 +149,7 @@ static double wire_bytes(const Slot *s, size_t n_values) {
 
 static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double deadline,
                         double resend, int *err);
+static void show_diagnostics(FmuModel *m);
 
 /* One exchange, its bytes on the wire counted (wire_bytes_total). */
 static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double deadline,
@@ -156,6 +157,7 @@ static Ex exchange(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, double de
     uint64_t before = s->link.wire_bytes;
     Ex e = exchange_once(m, s, req, rep, deadline, resend, err);
     m->s.wire_bytes += (double)(s->link.wire_bytes - before);
+    show_diagnostics(m);
     return e;
 }
 
@@ -543,8 +545,6 @@ static Ex with_inputs(FmuModel *m, Slot *s, uint8_t type, double t, double h, do
     return exchange_inputs(m, s, &q, deadline, resend, why, n, status);
 }
 
-static void show_diagnostics(FmuModel *m);
-
 /* A missing reply: count it and apply the policy. */
 static FmuStatus missed(FmuInstance *fi, FmuModel *m, const char *why) {
     m->s.missed_total++;
@@ -802,7 +802,17 @@ static int take_ahead(FmuInstance *fi, FmuModel *m, Slot *s, double t, double h,
     return 1;
 }
 
+static FmuStatus step_once(FmuInstance *fi, FmuModel *m, double t, double h);
+
+/* The diagnostics are held outputs (model.toml `held`): read without an exchange, so
+ * they are brought up to date whenever the link's counters or its state change. */
 FmuStatus model_step(FmuInstance *fi, FmuModel *m, double t, double h) {
+    FmuStatus status = step_once(fi, m, t, h);
+    show_diagnostics(m);
+    return status;
+}
+
+static FmuStatus step_once(FmuInstance *fi, FmuModel *m, double t, double h) {
     char why[1600];
     FmuStatus status;
     double deadline = now_s() + m->v.deadline;
