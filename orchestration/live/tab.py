@@ -105,17 +105,17 @@ class Tab(WebSocketHandler):
             self.send({"window": g, "cols": cols, "n": len(got[0]), "span": span}, [got[j] for j in cols])
 
     def on_message(self, message):
-        try:
+        try:  # anything else than the page's two answers is ignored
             m = json.loads(message)
-        except ValueError:
+            ack = int(m["ack"]) if self.live and "ack" in m else None
+            span = tuple(float(v) for v in m["span"]) if not self.live and "span" in m else None
+        except (TypeError, ValueError, KeyError):
             return
-        if "ack" in m and self.live:
-            if int(m["ack"]) == self.sent > self.acked:  # drawn: the next one, UPDATE_S after the last
-                self.acked = self.sent
-                IOLoop.current().call_later(max(0.0, self.at + UPDATE_S - time.monotonic()), self.update)
-        elif "span" in m and not self.live:
-            x0, x1 = (float(v) for v in m["span"])
-            self.fill((x0, x1))
+        if ack is not None and ack == self.sent > self.acked:  # drawn: the next one, UPDATE_S after the last
+            self.acked = self.sent
+            IOLoop.current().call_later(max(0.0, self.at + UPDATE_S - time.monotonic()), self.update)
+        elif span is not None and len(span) == 2 and span[0] <= span[1]:
+            self.fill(span)
 
     def on_close(self):
         if self.timer is not None:
