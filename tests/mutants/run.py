@@ -18,7 +18,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 FAULTS = Path(__file__).with_name("faults.toml")
-COPIED_BUILDS = ("build", "fmus")  # built FMUs and targets: a fault in Python needs no rebuild
+# built FMUs and targets (a fault in Python needs no rebuild), and the live page's npm package
+COPIED_BUILDS = ("build", "fmus", "orchestration/live/web/node_modules")
 
 
 def load(path=FAULTS):
