@@ -18,6 +18,7 @@ import sys
 import textwrap
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -36,10 +37,11 @@ def browser():
     close(pw, context, profile)
 
 
-def start(args, env=None, out_lines=None):
+def start(args, env=None, out_lines=None, popen=None):
     """The real CLI in a subprocess; returns (process, url) once it printed its URL."""
     proc = subprocess.Popen([sys.executable, "-m", "orchestration.cli", *map(str, args)], cwd=ROOT, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env={**os.environ, **(env or {})})
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env={**os.environ, **(env or {})},
+                            **(popen or {}))
     deadline = time.monotonic() + 90
     while time.monotonic() < deadline:
         line = proc.stdout.readline()
@@ -314,38 +316,57 @@ def test_a_folder_without_results_csv_is_one_line_naming_it(tmp_path):
     assert r.stderr.count("\n") == 1 and "has no results.csv" in r.stderr, r.stderr
 
 
+def decode(m):
+    """One message of the live page's websocket (orchestration/live/tab.py) -> (header, columns)."""
+    import struct
+
+    n = struct.unpack("<I", m[:4])[0]
+    head = json.loads(m[4:4 + n])
+    start = 4 + n + (-(4 + n) % 8)
+    return head, np.frombuffer(m[start:], dtype="<f8").reshape(len(head.get("cols", [])), head.get("n", 0))
+
+
+async def answering_tab(ws, secs):
+    """A tab that answers each update at once, for `secs`: (rows' times, receipt times)."""
+    import json as json_
+
+    times, updates = [], []
+    t_end = time.monotonic() + secs
+    while time.monotonic() < t_end:
+        head, cols = decode(await ws.read_message())
+        if "rows" in head:
+            updates.append(time.monotonic())
+            times.extend(cols[0] if len(cols) else [])
+            await ws.write_message(json_.dumps({"ack": head["rows"]}))
+    return np.array(times), np.array(updates)
+
+
+def in_thread(coroutine_fn, timeout=60):
+    """Run an asyncio coroutine in a thread of its own (the page tests' Playwright holds this thread's loop)."""
+    import asyncio
+
+    got = []
+    worker = threading.Thread(target=lambda: got.append(asyncio.run(coroutine_fn())))
+    worker.start()
+    worker.join(timeout)
+    return got[0]
+
+
 def test_a_tab_gets_every_row_once_and_no_update_before_it_answers(tmp_path):
     """The websocket protocol without a browser (tornado's client): one tab that
     answers each update gets every recorded row exactly once, in order, and no
     more than 15 updates a second; one that never answers gets nothing after
     its first update for ACK_TIMEOUT_S (a slow page never builds up a queue)."""
     import asyncio
-    import struct
 
     from tornado.websocket import websocket_connect
 
     from orchestration.live.tab import ACK_TIMEOUT_S, UPDATE_S
 
-    def decode(m):
-        n = struct.unpack("<I", m[:4])[0]
-        head = json.loads(m[4:4 + n])
-        start = 4 + n + (-(4 + n) % 8)
-        cols = np.frombuffer(m[start:], dtype="<f8").reshape(len(head.get("cols", [])), head.get("n", 0))
-        return head, cols
-
     async def tabs(url, secs):
         fast = await websocket_connect(url.replace("http", "ws") + "data")
         slow = await websocket_connect(url.replace("http", "ws") + "data")
-        times, updates, slow_updates = [], [], 0
-
-        async def answer():
-            t_end = time.monotonic() + secs
-            while time.monotonic() < t_end:
-                head, cols = decode(await fast.read_message())
-                if "rows" in head:
-                    updates.append(time.monotonic())
-                    times.extend(cols[0] if len(cols) else [])
-                    await fast.write_message(json.dumps({"ack": head["rows"]}))
+        slow_updates = 0
 
         async def never_answer():
             nonlocal slow_updates
@@ -354,19 +375,15 @@ def test_a_tab_gets_every_row_once_and_no_update_before_it_answers(tmp_path):
                 slow_updates += "rows" in head
 
         quiet = asyncio.ensure_future(never_answer())
-        await answer()
+        times, updates = await answering_tab(fast, secs)
         quiet.cancel()
-        return np.array(times), np.array(updates), slow_updates
+        return times, updates, slow_updates
 
     out = tmp_path / "run"
     proc, url = start(["run", PAPER, "--realtime", "--live", "0", "--stop", "600", "--no-progress", "--out", out],
                       env={"VSA_LIVE_SHOWN_S": "3"})
     try:
-        got = []  # in a thread of its own: the page tests' Playwright holds this thread's event loop
-        worker = threading.Thread(target=lambda: got.append(asyncio.run(tabs(url, min(4.0, ACK_TIMEOUT_S - 1)))))
-        worker.start()
-        worker.join(60)
-        times, updates, slow_updates = got[0]
+        times, updates, slow_updates = in_thread(lambda: tabs(url, min(4.0, ACK_TIMEOUT_S - 1)))
     finally:
         proc.send_signal(signal.SIGINT)
         proc.communicate(timeout=60)
@@ -375,3 +392,75 @@ def test_a_tab_gets_every_row_once_and_no_update_before_it_answers(tmp_path):
     assert slow_updates == 1, f"a tab that never answered got {slow_updates} updates"
     span = updates[-1] - updates[0]
     assert (len(updates) - 1) <= span / UPDATE_S + 1, f"{len(updates)} updates in {span:.2f} s"
+
+
+def test_idle_slot_is_the_first_moment_after_a_steps_work():
+    """live_data.idle_slot against the rule written out here: deadlines t0 + k h,
+    the loop busy for `work` after each, the server AFTER_WORK_S later (never
+    later than h / 2 into the step)."""
+    from orchestration.live.live_data import AFTER_WORK_S, idle_slot
+
+    t0, h = 1000.25, 0.012
+    for work, offset in ((0.0003, 0.0003 + AFTER_WORK_S), (0.004, 0.004 + AFTER_WORK_S), (0.011, h / 2),
+                         (-1.0, AFTER_WORK_S)):
+        slots = t0 + np.arange(-2, 200) * h + offset  # every candidate, in order
+        for at in t0 + np.linspace(-0.01, 2.0, 1777):
+            want = slots[np.searchsorted(slots, at - 1e-12)]
+            assert idle_slot(at, t0, h, work) == pytest.approx(want, abs=1e-9), (work, at)
+
+
+@pytest.mark.realtime
+def test_the_server_sends_while_the_loop_sleeps(tmp_path):
+    """Live updates leave the server in the loop's idle part of a step: the
+    phase of their arrival in the 12 ms step (from the run's clock origin in the
+    ring, found in the run's memory maps) gathers a few ms after the deadline.
+    Unaligned it is uniform: concentration about 1 / sqrt(n), here < 0.2."""
+    from tornado.websocket import websocket_connect
+
+    from orchestration.live.ring import T0
+
+    out = tmp_path / "run"
+    proc, url = start(["run", PAPER, "--realtime", "--live", "0", "--stop", "600", "--no-progress", "--out", out])
+    try:
+        ring = None
+        for _ in range(600):  # the run makes its ring once its FMUs are ready, after it printed the URL
+            maps = (Path("/proc") / str(proc.pid) / "maps").read_text()
+            ring = next((line.split()[-1] for line in maps.splitlines() if "cosim-live-" in line), None)
+            if ring:
+                break
+            time.sleep(0.1)
+
+        async def tab():
+            ws = await websocket_connect(url.replace("http", "ws") + "data")
+            return await answering_tab(ws, 5.0)
+
+        _, updates = in_thread(tab)
+        t0 = float(np.fromfile(ring, dtype=np.float64, count=T0 + 1)[T0])
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=60)
+    phase = 2 * np.pi * ((updates - t0) % 0.012) / 0.012
+    concentration = abs(np.exp(1j * phase).mean())
+    mean_ms = (np.angle(np.exp(1j * phase).mean()) % (2 * np.pi)) / (2 * np.pi) * 12
+    assert len(updates) > 30 and t0 > 0
+    assert concentration > 0.5, f"update phases spread over the step: concentration {concentration:.2f}"
+    assert mean_ms < 8.0, f"updates arrive {mean_ms:.1f} ms into the step, not after its work"
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="needs 2 CPUs to keep the run on one")
+def test_a_run_confined_to_a_cpu_gets_its_server_elsewhere(tmp_path):
+    """`taskset -c N cosim run --live`: every thread of the live server runs on
+    the other CPUs, none on the run's (a woken step waits for a CPU the server
+    holds: README.md, "Cost to the loop")."""
+    mine = min(os.sched_getaffinity(0))
+    confine = {"preexec_fn": lambda: os.sched_setaffinity(0, {mine})}  # as taskset -c does
+    proc, _ = start(["run", PAPER, "--realtime", "--live", "0", "--stop", "600", "--no-progress", "--out",
+                     tmp_path / "run"], popen=confine)
+    try:
+        server = int(subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()[0])
+        time.sleep(2)  # its threads have started
+        threads = {int(t): os.sched_getaffinity(int(t)) for t in os.listdir(f"/proc/{server}/task")}
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=60)
+    assert len(threads) >= 2 and all(mine not in cpus and cpus for cpus in threads.values()), threads

@@ -19,13 +19,14 @@ import os
 import subprocess
 import sys
 import threading
+import time
 import warnings
 
 from ..errors import CosimError
 from ..execution.observers import Observer, PacerObserver
 from ..output.results import displays_for
 from .meta import make_meta
-from .ring import DONE, END, OVERRUNS, ROWS, STEPS, Ring
+from .ring import DONE, END, OVERRUNS, ROWS, STEPS, T0, WORK, Ring
 
 WINDOW_ROWS = 8192  # the ring: 98 s of 12 ms points, far more than the server takes in between two reads
 SHOWN_S = float(os.environ.get("VSA_LIVE_SHOWN_S", "30"))  # the plots show the last 30 s (fewer points:
@@ -33,6 +34,18 @@ SHOWN_S = float(os.environ.get("VSA_LIVE_SHOWN_S", "30"))  # the plots show the 
 LATENESS_SLOTS = 8192
 START_TIMEOUT = 60.0  # s for the server process to import tornado and bind (a loaded machine)
 END_CODES = {"completed": 1, "interrupted": 2, "terminated": 3, "error": 4}
+
+
+def other_cpus():
+    """The CPUs this process may not run on, when it was confined to some (taskset, a
+    cpuset) and others are online: the live server goes there, off the loop's cores."""
+    if not hasattr(os, "sched_getaffinity"):
+        return set()
+    try:
+        online = os.sched_getaffinity(1)  # init's: the machine's, whatever confines this process
+    except OSError:
+        online = set(range(os.cpu_count() or 1))
+    return online - os.sched_getaffinity(0)
 
 
 class LiveServer:
@@ -45,7 +58,9 @@ class LiveServer:
     def start(cls, port, where="--live"):
         if not 0 <= port <= 65535:
             raise CosimError(where, f"port {port} is not a TCP port", "give 1..65535, or 0 for any free port")
-        proc = subprocess.Popen([sys.executable, "-m", "orchestration.live.server", "--port", str(port)],
+        others = other_cpus()
+        cpus = ["--cpus", ",".join(map(str, sorted(others)))] if others else []
+        proc = subprocess.Popen([sys.executable, "-m", "orchestration.live.server", "--port", str(port), *cpus],
                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
                                 start_new_session=True)  # Ctrl-C stops the run, which then stops it
         first = []
@@ -160,6 +175,8 @@ class LiveObserver(Observer):
         cap, slots = len(rows), len(lat_ring)
         pacer = next((o.pacer for o in master.observers if isinstance(o, PacerObserver)), None)
         lateness = pacer.lateness if pacer is not None else None
+        work = pacer.work if pacer is not None else None
+        to_monotonic = time.monotonic() - pacer.clock() if pacer is not None else 0.0  # the server's clock
         count = [0]
 
         def put(t):
@@ -180,6 +197,8 @@ class LiveObserver(Observer):
                 lat_ring[(n - 1) % slots] = lateness[n - 1]
                 header[OVERRUNS] = pacer.overruns
                 header[STEPS] = n
+                header[T0] = pacer.t0 + to_monotonic
+                header[WORK] = work[n - 1]
 
         self.after_step = after_step
         self.pacer = pacer

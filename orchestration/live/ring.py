@@ -19,6 +19,9 @@ import numpy as np
 HEADER = 8
 # header words
 ROWS, STEPS, OVERRUNS, DONE, END = 0, 1, 2, 3, 4  # END: how the run ended (live_data.END_TEXT)
+# a real-time run's clock: its origin on time.monotonic() (0 until it is known) and how long after its
+# deadline the last step's work went on (s); the server does its work in between (live_data.idle_slot)
+T0, WORK = 5, 6
 
 
 def _shm_dir():

@@ -89,11 +89,15 @@ def serve_ring(sockets, spec, meta):
 def main(argv=None):
     p = argparse.ArgumentParser(prog="orchestration.live.server")
     p.add_argument("--port", type=int, default=0)
+    p.add_argument("--cpus", default="", help="comma-separated CPUs to run on (the run's are not among them)")
     args = p.parse_args(argv)
     try:
         os.nice(5)  # the run's process goes first when the cores are busy
     except OSError:
         pass
+    if args.cpus:  # every thread, those the imports started too
+        for tid in os.listdir("/proc/self/task"):
+            os.sched_setaffinity(int(tid), {int(c) for c in args.cpus.split(",")})
     if (why := missing_library()) is not None:
         print(f"ERROR {why}", flush=True)
         return 2

@@ -86,10 +86,12 @@ class Tab(WebSocketHandler):
         if self.ended or self.ws_connection is None:
             return
         rows = self.provider.poll()
-        state = self.provider.status()
+        tables = now - self.tables >= TABLE_S
+        state = self.provider.status(tables)
         running = state["text"].startswith("running")
+        if not running and not tables:  # the last figures, whatever the table's pace
+            state, tables = self.provider.status(True), True
         self.ended = not running and rows is None  # every row sent
-        tables = now - self.tables >= TABLE_S or not running
         if tables:
             self.tables = now
         columns = [] if rows is None else [rows[:, j] for j in range(rows.shape[1])]
@@ -111,9 +113,12 @@ class Tab(WebSocketHandler):
             span = tuple(float(v) for v in m["span"]) if not self.live and "span" in m else None
         except (TypeError, ValueError, KeyError):
             return
-        if ack is not None and ack == self.sent > self.acked:  # drawn: the next one, UPDATE_S after the last
-            self.acked = self.sent
-            IOLoop.current().call_later(max(0.0, self.at + UPDATE_S - time.monotonic()), self.update)
+        if ack is not None and ack == self.sent > self.acked:  # drawn: the next one, UPDATE_S after the last,
+            self.acked = self.sent  # at a moment the run's loop sleeps
+            now = time.monotonic()
+            at = max(now, self.at + UPDATE_S)
+            # call_later, not call_at: tornado's IOLoop.time() is time.time(), the ring's clock is monotonic
+            IOLoop.current().call_later((self.provider.idle_slot(at) or at) - now, self.update)
         elif span is not None and len(span) == 2 and span[0] <= span[1]:
             self.fill(span)
 

@@ -8,7 +8,11 @@
    thread of the run's process (VSA_LIVE_IN_PROCESS=1, the design measured
    and not taken). Goal: the median over the pairs of the added p99
    lateness (metrics.json) is at most 0.2 ms. Where SCHED_FIFO is
-   permitted, the pairs again with `--rt-priority 20` on both sides. The
+   permitted, the pairs again with `--rt-priority 20` on both sides; with 2
+   CPUs or more, again with each run confined to one CPU (as `taskset -c`;
+   its live server takes the others) and the browser on the others. Then the
+   stepping thread's wake-ups traced in the kernel, one run without and one
+   with the live view (wakeup_trace.py: what held its CPU when it was late). The
    page's update rate is counted in the browser: the updates it has drawn
    and answered (web/page.js, window.cosim.drawn), per second: goal >= 10 Hz.
 2. `cosim view` of a 1,000,000-row results.csv (a real run's rows repeated
@@ -33,6 +37,7 @@ import numpy as np
 
 from orchestration.execution.rt_sched import fifo_permitted
 from support.browser import chromium, close
+from wakeup_trace import LATE_S, WakeupTrace, roles
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = ROOT / "orchestration" / "configs" / "paper_5_1_gaham.toml"
@@ -42,6 +47,7 @@ PAIRS = int(os.environ.get("VSA_BENCH_LIVE_PAIRS", "3"))
 LONG_S = float(os.environ.get("VSA_BENCH_LIVE_LONG_S", "600"))
 ROWS = int(os.environ.get("VSA_BENCH_LIVE_ROWS", "1000000"))
 GOAL_ADDED_P99_MS, GOAL_HZ, GOAL_OPEN_S, GOAL_GROWTH_MB = 0.2, 10.0, 5.0, 10.0
+TRACE_S = float(os.environ.get("VSA_BENCH_LIVE_TRACE_S", "20"))
 PRIORITY = int(os.environ.get("VSA_BENCH_RT_PRIORITY", "20")) if fifo_permitted() else 0
 URL = re.compile(r"http://127\.0\.0\.1:(\d+)/")
 OUT = ROOT / "results" / "bench"
@@ -49,9 +55,28 @@ OUT = ROOT / "results" / "bench"
 COUNT_JS = "() => window.cosim.drawn"
 
 
-def cosim(args, env=None):
+def cosim(args, env=None, cpus=None):
+    """The CLI in a subprocess; `cpus`: confined to them, as `taskset -c` does."""
     return subprocess.Popen([sys.executable, "-m", "orchestration.cli", *map(str, args)], cwd=ROOT, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env={**os.environ, **(env or {})})
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env={**os.environ, **(env or {})},
+                            preexec_fn=(lambda: os.sched_setaffinity(0, cpus)) if cpus else None)
+
+
+def confine_browser(cpus):
+    """Every thread of the browser and of its Playwright driver on `cpus` (new
+    ones inherit it); returns what gives them every CPU again."""
+    def move(to):
+        for task in Path("/proc").glob("[0-9]*/task/[0-9]*"):
+            try:
+                cmd = (task.parent.parent / "cmdline").read_bytes()
+                if b"chromium" in cmd or b"playwright" in cmd:
+                    os.sched_setaffinity(int(task.name), to)
+            except OSError:  # a thread that ended meanwhile
+                pass
+
+    everything = os.sched_getaffinity(0)
+    move(cpus)
+    return lambda: move(everything)
 
 
 def url_of(proc):
@@ -62,12 +87,12 @@ def url_of(proc):
     raise AssertionError(proc.stderr.read())
 
 
-def realtime_run(tmp, label, browser, live=None, priority=0):
+def realtime_run(tmp, label, browser, live=None, priority=0, trace_s=0.0, cpus=None):
     out = tmp / label
     args = ["run", PAPER, "--realtime", "--no-progress", "--out", out, "--set", f"simulation.stop={STEPS * 0.012:.3f}"]
     args += ["--rt-priority", str(priority)] if priority else []
     env = {"VSA_LIVE_IN_PROCESS": "1"} if live == "thread" else {}
-    proc = cosim(args + (["--live", "0"] if live else []), env)
+    proc = cosim(args + (["--live", "0"] if live else []), env, cpus)
     rate = None
     if live:
         page = browser.new_page()
@@ -79,13 +104,19 @@ def realtime_run(tmp, label, browser, live=None, priority=0):
         rate = (page.evaluate(COUNT_JS) - n0) / (time.monotonic() - t0)
         if not page.inner_text("#status").startswith("running"):
             rate = 0.0  # the page loaded too late: the run ended before (or while) its rate was counted
+    wakeups = None
+    if trace_s:  # the kernel's account of the stepping thread's wake-ups, for a while of the run
+        with WakeupTrace() as trace:
+            time.sleep(trace_s)
+            who = roles(proc.pid)
+        wakeups = trace.wakeups(proc.pid, who)  # the stepping thread is the run's main thread
     proc.communicate(timeout=STEPS * 0.012 + 120)
     if live:
         page.close()
     assert proc.returncode == 0
     rt = json.loads((out / "metrics.json").read_text())["realtime"]
     return {"p99_ms": rt["lateness_s"]["p99"] * 1e3, "max_ms": rt["lateness_s"]["max"] * 1e3,
-            "overruns": rt["overruns"], "steps": rt["steps"], "updates_hz": rate}
+            "overruns": rt["overruns"], "steps": rt["steps"], "updates_hz": rate, "wakeups": wakeups}
 
 
 def test_live_view_cost_rate_open_time_and_memory(goal, tmp_path):
@@ -109,6 +140,21 @@ def test_live_view_cost_rate_open_time_and_memory(goal, tmp_path):
                  float(np.median(added_f)), GOAL_ADDED_P99_MS, "ms",
                  note=f"pairs {', '.join(f'{a:+.2f}' for a in added_f)} ms; without it p99 {none_f:.2f} ms")
             pairs = pairs + fifo
+        if len(os.sched_getaffinity(0)) >= 2:  # the run on a CPU of its own, as `taskset -c 0 cosim run`
+            run_cpu = {min(os.sched_getaffinity(0))}
+            restore = confine_browser(os.sched_getaffinity(0) - run_cpu)
+            try:
+                pinned = measure_pairs(tmp_path, browser, 0, report, run_cpu)
+            finally:
+                restore()
+            report["lateness"]["pinned_pairs"] = pinned
+            added_c, none_c = added_p99(pinned)
+            goal("live view: added p99 lateness at 12 ms, the run on a CPU of its own, median of pairs",
+                 float(np.median(added_c)), GOAL_ADDED_P99_MS, "ms",
+                 note=f"pairs {', '.join(f'{a:+.2f}' for a in added_c)} ms; without it p99 {none_c:.2f} ms; "
+                 "the browser on the other CPUs")
+            pairs = pairs + pinned
+        report["wakeups"] = why_late(tmp_path, browser)
         rates = [g["process"]["updates_hz"] for g in pairs]
         goal("live view: page updates drawn", float(np.median(rates)), GOAL_HZ, "Hz", higher_is_better=True,
              note=f"runs {', '.join(f'{r:.1f}' for r in rates)} Hz")
@@ -130,13 +176,14 @@ def test_live_view_cost_rate_open_time_and_memory(goal, tmp_path):
         (OUT / "live.json").write_text(json.dumps(report, indent=2) + "\n")
 
 
-def measure_pairs(tmp, browser, priority, report):
-    """PAIRS interleaved pairs of runs without and with the live view (a browser on its page)."""
+def measure_pairs(tmp, browser, priority, report, cpus=None):
+    """PAIRS interleaved pairs of runs without and with the live view (a browser on its page);
+    `cpus`: each run confined to them (its live server then takes the other CPUs)."""
     pairs = []
     for k in range(PAIRS):
         order = ("none", "process") if k % 2 == 0 else ("process", "none")
-        got = {label: realtime_run(tmp, f"{label}{k}-{priority}", browser, None if label == "none" else label,
-                                   priority) for label in order}
+        got = {label: realtime_run(tmp, f"{label}{k}-{priority}{'-pinned' if cpus else ''}", browser,
+                                   None if label == "none" else label, priority, cpus=cpus) for label in order}
         pairs.append(got)
         report["load_average"].append(os.getloadavg()[0])
         for label, r in got.items():
@@ -145,6 +192,25 @@ def measure_pairs(tmp, browser, priority, report):
                   f"{r['overruns']}" + (f", page updates {r['updates_hz']:.1f} Hz" if r["updates_hz"] is not None
                                         else ""))
     return pairs
+
+
+def why_late(tmp, browser):
+    """One run without and one with the live view at the default scheduling, the
+    stepping thread's wake-ups traced (wakeup_trace.py) for TRACE_S of each."""
+    if (why := WakeupTrace.unavailable()) is not None:
+        print(f"wake-ups not traced: {why}")
+        return None
+    out = {}
+    for label in ("none", "process"):
+        w = realtime_run(tmp, f"trace-{label}", browser, None if label == "none" else label, trace_s=TRACE_S)["wakeups"]
+        out[label] = w
+        if w["wakeups"]:
+            print(f"wake-ups traced, live view {label}: {w['wakeups']}, waited p50 {w['wait_p50_ms']:.3f} ms, p99 "
+                  f"{w['wait_p99_ms']:.3f} ms; {w['late']} ({100 * w['late_fraction']:.1f} %) waited > "
+                  f"{LATE_S * 1e3:g} ms: CPU held by {w['late_by_holder']}; resched asked at the wake-up for "
+                  f"{w['late_resched_asked']}, CPU given at the next tick {w['late_ended_at_tick']}, when the "
+                  f"holder slept {w['late_holder_slept']}")
+    return out
 
 
 def added_p99(pairs):
