@@ -206,6 +206,8 @@ def test_view_of_a_finished_run_shows_its_last_values_and_every_row_on_zoom(brow
         times = np.array([float(r[0]) for r in rows[2:]])
         whole = plot_columns(page, 0)["c0"]
         assert whole[0] == times[0] and whole[-1] == times[-1] and len(whole) < len(times)
+        page.wait_for_function("() => window.cosim.shownAt != null")  # the bench times the view by it
+        assert 0 <= page.evaluate("() => Date.now() - window.cosim.shownAt") < 120_000
 
         # zoom in with the mouse wheel over the first plot: its source then holds every row of the span
         box = page.locator("canvas").first.bounding_box()

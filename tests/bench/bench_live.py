@@ -16,7 +16,8 @@
    page's update rate is counted in the browser: the updates it has drawn
    and answered (web/page.js, window.cosim.drawn), per second: goal >= 10 Hz.
 2. `cosim view` of a 1,000,000-row results.csv (a real run's rows repeated
-   to that length): from the command to the values shown in the browser,
+   to that length): from the command to the first frame of the page that
+   shows every figure's rows (on the page's clock),
    the first time (the text parsed) and again (the binary copy the first
    view kept). Goal < 5 s, the first time.
 3. A browser attached to a --realtime run for LONG_S (600 s): the RSS of the
@@ -63,13 +64,14 @@ def cosim(args, env=None, cpus=None):
 
 
 def confine_browser(cpus):
-    """Every thread of the browser and of its Playwright driver on `cpus` (new
-    ones inherit it); returns what gives them every CPU again."""
+    """Every thread of the browser, of its Playwright driver and of this process
+    (Playwright's client, which polls the page while a live run goes) on `cpus`
+    (new ones inherit it); returns what gives them every CPU again."""
     def move(to):
         for task in Path("/proc").glob("[0-9]*/task/[0-9]*"):
             try:
                 cmd = (task.parent.parent / "cmdline").read_bytes()
-                if b"chromium" in cmd or b"playwright" in cmd:
+                if b"chromium" in cmd or b"playwright" in cmd or task.parent.parent.name == str(os.getpid()):
                     os.sched_setaffinity(int(task.name), to)
             except OSError:  # a thread that ended meanwhile
                 pass
@@ -162,7 +164,8 @@ def test_live_view_cost_rate_open_time_and_memory(goal, tmp_path):
         report["open"] = open_time(tmp_path, browser)
         o = report["open"]
         goal("cosim view: 1,000,000-row results.csv to values shown", o["shown_s"], GOAL_OPEN_S, "s",
-             note=f"reading the CSV {o['read_s']:.2f} s; a second view (its binary copy) {o['again_s']:.2f} s")
+             note=f"reading the CSV {o['read_s']:.2f} s; Playwright saw it after {o['seen_by_playwright_s']:.2f} s; "
+             f"a second view (its binary copy) {o['again_s']:.2f} s")
 
         report["memory"] = long_attach(tmp_path, browser)
         m = report["memory"]
@@ -239,21 +242,27 @@ def open_time(tmp, browser):
     t = time.perf_counter()
     read_results(folder / "results.csv")
     read_s = time.perf_counter() - t
-    shown_s, again_s = (view_time(browser, folder) for _ in range(2))
-    print(f"cosim view of {ROWS:,} rows: values shown after {shown_s:.2f} s (reading the CSV {read_s:.2f} s), "
-          f"again (its binary copy) {again_s:.2f} s")
-    return {"rows": ROWS, "shown_s": shown_s, "read_s": read_s, "again_s": again_s}
+    (shown_s, seen_s), (again_s, again_seen_s) = (view_time(browser, folder) for _ in range(2))
+    print(f"cosim view of {ROWS:,} rows: values shown after {shown_s:.2f} s (reading the CSV {read_s:.2f} s; "
+          f"Playwright saw it after {seen_s:.2f} s), again (its binary copy) {again_s:.2f} s ({again_seen_s:.2f} s)")
+    return {"rows": ROWS, "shown_s": shown_s, "read_s": read_s, "again_s": again_s, "seen_by_playwright_s": seen_s,
+            "again_seen_by_playwright_s": again_seen_s}
 
 
 def view_time(browser, folder):
-    """From `cosim view` to the page showing the run's values (its status says how many rows)."""
+    """From `cosim view` to the first frame of the page that shows every figure's
+    rows, on the page's own clock (web/page.js, window.cosim.shownAt: epoch ms);
+    also when Playwright saw the page's status say so (its polling adds up to
+    2 s on a busy host). -> (shown s, seen by Playwright s)"""
     page = browser.new_page()
-    t = time.perf_counter()
+    t, wall = time.perf_counter(), time.time()
     proc = cosim(["view", folder, "--port", "0"])
     try:
         page.goto(url_of(proc))
         page.wait_for_selector("#status:has-text('rows to t')")
-        return time.perf_counter() - t
+        seen = time.perf_counter() - t
+        page.wait_for_function("() => window.cosim.shownAt != null")
+        return page.evaluate("() => window.cosim.shownAt") / 1e3 - wall, seen
     finally:
         proc.kill()
         proc.wait()

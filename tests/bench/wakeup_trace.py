@@ -107,7 +107,8 @@ def summarize(waits, late):
 
 def roles(run_pid):
     """{tid: role} of every thread alive now: the run's other threads, the live
-    server, the browser, the Playwright driver; the rest go by their names."""
+    server, the browser, the Playwright driver, the calling process; the rest go
+    by their names."""
     out = {}
     for task in Path("/proc").glob("[0-9]*/task/[0-9]*"):
         pid = task.parent.parent.name
@@ -116,7 +117,8 @@ def roles(run_pid):
         except OSError:
             continue
         role = ("run (another thread)" if pid == str(run_pid) else "live server" if "orchestration.live.server" in cmd
-                else "browser" if "chromium" in cmd else "Playwright driver" if "playwright" in cmd else None)
+                else "browser" if "chromium" in cmd else "Playwright driver" if "playwright" in cmd
+                else "the benchmark (Playwright's client)" if pid == str(os.getpid()) else None)
         if role:
             out[task.name] = role
     return out

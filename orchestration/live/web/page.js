@@ -3,7 +3,8 @@
 // what each message holds). window.cosim is what the tests and the bench read.
 "use strict";
 (() => {
-  const cosim = (window.cosim = { drawn: 0, plots: [], columns: null, meta: null });
+  // shownAt (view): the time (ms since the epoch) of the first frame that shows every figure's rows
+  const cosim = (window.cosim = { drawn: 0, plots: [], columns: null, meta: null, shownAt: null });
   const $ = (id) => document.getElementById(id);
   const plots = []; // {u, f}: a uPlot and its figure's description
   let meta = null;
@@ -138,6 +139,9 @@
       if (header.span != null && min != null) p.u.setScale("x", { min, max }); // y fits the new rows
     }
     quiet = false;
+    if (cosim.shownAt == null && plots.every((p) => groups[p.f.group])) {
+      requestAnimationFrame(() => { cosim.shownAt = cosim.shownAt || Date.now(); });
+    }
   }
 
   cosim.columns = (g) => {
