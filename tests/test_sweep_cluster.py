@@ -210,15 +210,20 @@ def test_resume_after_a_killed_sweep_recomputes_nothing_that_finished(tmp_path, 
 
 
 def test_ctrl_c_stops_the_sweep_and_keeps_the_finished_runs(tmp_path, processes):
-    spec = _spec(tmp_path, stop=240.0, n_amplitudes=10)  # 20 runs of ~0.25 s of work: the signal comes mid-sweep
+    # 80 runs of ~0.35 s of work each, one per task: ~14 s of sweep after the first rows, so a test
+    # process held off the CPU for seconds still signals mid-sweep (20 runs of 240 s, in tasks of 3,
+    # were done 0.3 s after the first rows: a signal that came late found an exited process)
+    spec = _spec(tmp_path, stop=2400.0, n_amplitudes=40)
     out = tmp_path / "out"
     sweep = processes.start([PYTHON, "-m", "orchestration.cli", "sweep", CONFIGS / "paper_5_1_gaham.toml", spec,
-                             "--out", out, "--workers", "2", "--no-progress", "--no-plots"], cwd=tmp_path)
+                             "--out", out, "--workers", "2", "--chunk", "1", "--no-progress", "--no-plots"],
+                            cwd=tmp_path)
     _wait(lambda: len(_csv_rows(out / "sweep.csv")) >= 2, 120, "2 finished runs")
+    assert sweep.poll() is None, f"the sweep ended (exit {sweep.returncode}) before the signal: make it longer"
     os.kill(sweep.pid, signal.SIGINT)
     assert sweep.wait(timeout=60) == 130
     assert "the finished runs are kept" in sweep.stderr.read().decode()
     rows = _csv_rows(out / "sweep.csv")
-    assert 2 <= len(rows) < 20 and {r["status"] for r in rows} == {"completed"}
+    assert 2 <= len(rows) < 80 and {r["status"] for r in rows} == {"completed"}
     assert pq.read_table(out / "sweep.parquet").num_rows == len(rows)
     assert '"interrupted": true' in (out / "sweep.json").read_text()

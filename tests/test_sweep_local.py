@@ -226,3 +226,28 @@ def test_the_workers_record_only_what_the_metrics_read_and_report_the_same_metri
         for n in names:
             assert lean_res.metrics[group][n]["value"] == full.metrics[group][n]["value"], (group, n)
     assert full.metrics["rmse"]["position"]["value"] > 0.0
+
+
+def test_ctrl_c_while_the_cluster_closes_waits_for_the_close_then_interrupts(monkeypatch):
+    """A SIGINT that comes while the LocalCluster closes is raised after the close, not inside it
+    (inside, it left the cluster half closed and the interpreter's exit waited ~10 s for it)."""
+    import os
+    import signal
+
+    import distributed
+
+    from orchestration.sweep.cluster import open_client
+
+    close = distributed.LocalCluster.close
+
+    def close_after_a_ctrl_c(self, *args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)
+        return close(self, *args, **kwargs)
+
+    monkeypatch.setattr(distributed.LocalCluster, "close", close_after_a_ctrl_c)
+    with pytest.raises(KeyboardInterrupt):
+        with open_client(workers=1) as (client, _):
+            cluster = client.cluster
+            assert client.submit(sum, [1, 2]).result() == 3
+    assert cluster.status.name == "closed" and not cluster.workers
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

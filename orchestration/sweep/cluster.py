@@ -7,6 +7,7 @@ import os
 import warnings
 
 from ..errors import CosimError
+from .held_ctrl_c import held_ctrl_c
 
 CONNECT_TIMEOUT_S = 10.0
 WORKERS_TIMEOUT_S = 30.0
@@ -69,14 +70,18 @@ def open_client(workers=None, scheduler=None, timeout=CONNECT_TIMEOUT_S):
                                  "start workers with `dask worker ADDRESS` in this project's environment") from None
             yield client, True
         finally:
-            client.close()
+            with held_ctrl_c():
+                client.close()
         return
     cluster = local_cluster(workers or default_workers())
+    client = None
     try:
         client = Client(cluster, set_as_default=False)
-        try:
-            yield client, False
-        finally:
-            client.close()
+        yield client, False
     finally:
-        cluster.close()
+        with held_ctrl_c():
+            try:
+                if client is not None:
+                    client.close()
+            finally:
+                cluster.close()

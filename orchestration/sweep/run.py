@@ -15,6 +15,7 @@ from ..output.metrics import default_metrics
 from ..output.results import displays_for
 from ..system.plan import build_plan
 from .cluster import CONNECT_TIMEOUT_S, open_client
+from .held_ctrl_c import held_ctrl_c
 from .points import digest, overrides, runs
 from .spec import SweepSpec, load_spec
 from .table import TAIL, TAIL_TYPES, Table, value_kind
@@ -285,7 +286,8 @@ def _run_all(client, remote, name, cfg, spec, points, todo, metric_names, table,
             bar.set_postfix(done=counts.get("completed", 0), failed=sum(counts.values()) - counts.get("completed", 0),
                             refresh=False)
     finally:
-        for f in futures:
-            if not f.done():
-                f.cancel()
-        client.unregister_worker_plugin(name)
+        with held_ctrl_c():
+            for f in futures:
+                if not f.done():
+                    f.cancel()
+            client.unregister_worker_plugin(name)
