@@ -140,9 +140,11 @@ def _summary(res):
 def cmd_run(args):
     cfg = _load(args)
     out = args.out if args.out is not None else default_out_dir(cfg)
-    from .live.observer import start_live  # before the run: a port in use stops it here
+    from .live.observer import scheduling_note, start_live  # before the run: a port in use stops it here
 
     live, observers = start_live(args.live)
+    if live is not None and (note := scheduling_note(cfg.simulation.realtime, cfg.simulation.realtime_priority)):
+        print(note, file=sys.stderr, flush=True)
     try:
         res = run_config(cfg, out=out, progress=not args.no_progress, trace_fmi=args.trace_fmi, observers=observers)
     except StepError as e:

@@ -37,7 +37,7 @@ def browser():
     close(pw, context, profile)
 
 
-def start(args, env=None, out_lines=None, popen=None):
+def start(args, env=None, popen=None):
     """The real CLI in a subprocess; returns (process, url) once it printed its URL."""
     proc = subprocess.Popen([sys.executable, "-m", "orchestration.cli", *map(str, args)], cwd=ROOT, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env={**os.environ, **(env or {})},
@@ -440,7 +440,8 @@ def test_the_server_sends_while_the_loop_sleeps(tmp_path):
         t0 = float(np.fromfile(ring, dtype=np.float64, count=T0 + 1)[T0])
     finally:
         proc.send_signal(signal.SIGINT)
-        proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=60)
+    assert "a browser drawing this page on the loop's CPUs makes steps late" in err  # default scheduling, all CPUs
     phase = 2 * np.pi * ((updates - t0) % 0.012) / 0.012
     concentration = abs(np.exp(1j * phase).mean())
     mean_ms = (np.angle(np.exp(1j * phase).mean()) % (2 * np.pi)) / (2 * np.pi) * 12
@@ -464,5 +465,6 @@ def test_a_run_confined_to_a_cpu_gets_its_server_elsewhere(tmp_path):
         threads = {int(t): os.sched_getaffinity(int(t)) for t in os.listdir(f"/proc/{server}/task")}
     finally:
         proc.send_signal(signal.SIGINT)
-        proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=60)
     assert len(threads) >= 2 and all(mine not in cpus and cpus for cpus in threads.values()), threads
+    assert "makes steps late" not in err  # a confined run needs no advice on its scheduling

@@ -48,6 +48,18 @@ def other_cpus():
     return online - os.sched_getaffinity(0)
 
 
+def scheduling_note(realtime, priority):
+    """The line `cosim run --realtime --live` prints when the loop runs at the default scheduling
+    on every CPU, where a browser drawing its page on the same CPUs makes steps late (README.md,
+    "Cost to the loop"); None at real-time priority or when the run has CPUs of its own."""
+    if not realtime or priority or other_cpus():
+        return None
+    return ("cosim: note: a browser drawing this page on the loop's CPUs makes steps late by up to a scheduler "
+            "tick; give it the smaller share (for each browser process: echo 19 > /proc/PID/autogroup), or run "
+            "the loop on a CPU of its own (taskset -c 0 cosim run ...), or use --rt-priority: see "
+            "orchestration/live/README.md, \"Cost to the loop\"")
+
+
 class LiveServer:
     def __init__(self, process, port):
         self.process, self.port = process, port

@@ -92,7 +92,8 @@ def main(argv=None):
     p.add_argument("--cpus", default="", help="comma-separated CPUs to run on (the run's are not among them)")
     args = p.parse_args(argv)
     try:
-        os.nice(5)  # the run's process goes first when the cores are busy
+        os.nice(5)  # the smaller CPU share beside the run (its session, so its autogroup); a woken
+        # step still waits for the server's slice to end (README: what makes a step late)
     except OSError:
         pass
     if args.cpus:  # every thread, those the imports started too

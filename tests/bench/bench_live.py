@@ -7,8 +7,10 @@
    the host's load falls on both; then once with the same server in a
    thread of the run's process (VSA_LIVE_IN_PROCESS=1, the design measured
    and not taken). Goal: the median over the pairs of the added p99
-   lateness (metrics.json) is at most 0.2 ms. Where SCHED_FIFO is
-   permitted, the pairs again with `--rt-priority 20` on both sides; with 2
+   lateness (metrics.json) is at most 0.2 ms. Where the kernel runs
+   scheduler autogroups, the pairs again with the browser's autogroups at
+   nice 19 (the live README's advice to a user); where SCHED_FIFO is
+   permitted, again with `--rt-priority 20` on both sides; with 2
    CPUs or more, again with each run confined to one CPU (as `taskset -c`;
    its live server takes the others) and the browser on the others. Then the
    stepping thread's wake-ups traced in the kernel, one run without and one
@@ -38,7 +40,7 @@ import numpy as np
 
 from orchestration.execution.rt_sched import fifo_permitted
 from support.browser import chromium, close
-from wakeup_trace import LATE_S, WakeupTrace, roles
+from wakeup_trace import BROWSER, BROWSER_SIDE, LATE_S, WakeupTrace, roles
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = ROOT / "orchestration" / "configs" / "paper_5_1_gaham.toml"
@@ -68,17 +70,38 @@ def confine_browser(cpus):
     (Playwright's client, which polls the page while a live run goes) on `cpus`
     (new ones inherit it); returns what gives them every CPU again."""
     def move(to):
-        for task in Path("/proc").glob("[0-9]*/task/[0-9]*"):
-            try:
-                cmd = (task.parent.parent / "cmdline").read_bytes()
-                if b"chromium" in cmd or b"playwright" in cmd or task.parent.parent.name == str(os.getpid()):
-                    os.sched_setaffinity(int(task.name), to)
-            except OSError:  # a thread that ended meanwhile
-                pass
+        for tid, role in roles(None).items():
+            if role in BROWSER_SIDE:
+                try:
+                    os.sched_setaffinity(int(tid), to)
+                except OSError:  # a thread that ended meanwhile
+                    pass
 
     everything = os.sched_getaffinity(0)
     move(cpus)
     return lambda: move(everything)
+
+
+def browser_autogroup_nice(nice):
+    """The browser's scheduler autogroups (one per session its processes started) at `nice`, as
+    the live README advises a user (`echo 19 > /proc/PID/autogroup`, no privilege needed to raise
+    it); returns what puts them back at 0, or None when the kernel runs no autogroups."""
+    try:
+        if Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip() != "1":
+            return None
+    except OSError:
+        return None
+
+    def put(n):
+        for tid, role in roles(None).items():
+            if role == BROWSER:
+                try:
+                    Path(f"/proc/{tid}/autogroup").write_text(str(n))
+                except OSError:  # a process that ended meanwhile
+                    pass
+
+    put(nice)
+    return lambda: put(0)
 
 
 def url_of(proc):
@@ -134,6 +157,20 @@ def test_live_view_cost_rate_open_time_and_memory(goal, tmp_path):
              GOAL_ADDED_P99_MS, "ms", note=f"pairs {', '.join(f'{a:+.2f}' for a in added)} ms; without it p99 "
              f"{none_p99:.2f} ms; a server thread adds {thread['p99_ms'] - none_p99:+.2f} ms; load average "
              f"{min(report['load_average']):.1f} to {max(report['load_average']):.1f}")
+        restore = browser_autogroup_nice(19)  # the same pairs, the browser given the smaller CPU share
+        if restore is None:
+            print("the browser's autogroup share: not measured (the kernel runs no scheduler autogroups)")
+        else:
+            try:
+                shared = measure_pairs(tmp_path, browser, 0, report)
+            finally:
+                restore()
+            report["lateness"]["browser_nice_pairs"] = shared
+            added_n, none_n = added_p99(shared)
+            goal("live view: added p99 lateness at 12 ms, the browser's autogroup at nice 19, median of pairs",
+                 float(np.median(added_n)), GOAL_ADDED_P99_MS, "ms",
+                 note=f"pairs {', '.join(f'{a:+.2f}' for a in added_n)} ms; without it p99 {none_n:.2f} ms")
+            pairs = pairs + shared
         if PRIORITY:  # the same pairs with the stepping thread at SCHED_FIFO (--rt-priority), as a HIL host runs
             fifo = measure_pairs(tmp_path, browser, PRIORITY, report)
             report["lateness"]["fifo_pairs"] = fifo
@@ -204,8 +241,16 @@ def why_late(tmp, browser):
         print(f"wake-ups not traced: {why}")
         return None
     out = {}
-    for label in ("none", "process"):
-        w = realtime_run(tmp, f"trace-{label}", browser, None if label == "none" else label, trace_s=TRACE_S)["wakeups"]
+    for label in ("none", "process", "process, browser nice 19"):
+        restore = browser_autogroup_nice(19) if "nice" in label else None
+        if "nice" in label and restore is None:
+            continue
+        try:
+            w = realtime_run(tmp, f"trace-{label.replace(', ', '-').replace(' ', '')}", browser,
+                             None if label == "none" else "process", trace_s=TRACE_S)["wakeups"]
+        finally:
+            if restore:
+                restore()
         out[label] = w
         if w["wakeups"]:
             print(f"wake-ups traced, live view {label}: {w['wakeups']}, waited p50 {w['wait_p50_ms']:.3f} ms, p99 "

@@ -105,6 +105,10 @@ def summarize(waits, late):
             "late_holder_slept": sum(w["holder_slept"] for w in late)}
 
 
+BROWSER, DRIVER, CLIENT = "browser", "Playwright driver", "the benchmark (Playwright's client)"
+BROWSER_SIDE = (BROWSER, DRIVER, CLIENT)  # what a live run's page brings to the machine
+
+
 def roles(run_pid):
     """{tid: role} of every thread alive now: the run's other threads, the live
     server, the browser, the Playwright driver, the calling process; the rest go
@@ -117,8 +121,8 @@ def roles(run_pid):
         except OSError:
             continue
         role = ("run (another thread)" if pid == str(run_pid) else "live server" if "orchestration.live.server" in cmd
-                else "browser" if "chromium" in cmd else "Playwright driver" if "playwright" in cmd
-                else "the benchmark (Playwright's client)" if pid == str(os.getpid()) else None)
+                else BROWSER if "chromium" in cmd else DRIVER if "playwright" in cmd
+                else CLIENT if pid == str(os.getpid()) else None)
         if role:
             out[task.name] = role
     return out
