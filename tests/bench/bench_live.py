@@ -162,23 +162,13 @@ def test_live_view_cost_rate_open_time_and_memory(goal, tmp_path):
             print("the browser's autogroup share: not measured (the kernel runs no scheduler autogroups)")
         else:
             try:
-                shared = measure_pairs(tmp_path, browser, 0, report)
+                pairs += judge_pairs(goal, report, "browser_nice_pairs", "the browser's autogroup at nice 19",
+                                     measure_pairs(tmp_path, browser, 0, report))
             finally:
                 restore()
-            report["lateness"]["browser_nice_pairs"] = shared
-            added_n, none_n = added_p99(shared)
-            goal("live view: added p99 lateness at 12 ms, the browser's autogroup at nice 19, median of pairs",
-                 float(np.median(added_n)), GOAL_ADDED_P99_MS, "ms",
-                 note=f"pairs {', '.join(f'{a:+.2f}' for a in added_n)} ms; without it p99 {none_n:.2f} ms")
-            pairs = pairs + shared
         if PRIORITY:  # the same pairs with the stepping thread at SCHED_FIFO (--rt-priority), as a HIL host runs
-            fifo = measure_pairs(tmp_path, browser, PRIORITY, report)
-            report["lateness"]["fifo_pairs"] = fifo
-            added_f, none_f = added_p99(fifo)
-            goal(f"live view: added p99 lateness at 12 ms, --rt-priority {PRIORITY}, median of pairs",
-                 float(np.median(added_f)), GOAL_ADDED_P99_MS, "ms",
-                 note=f"pairs {', '.join(f'{a:+.2f}' for a in added_f)} ms; without it p99 {none_f:.2f} ms")
-            pairs = pairs + fifo
+            pairs += judge_pairs(goal, report, "fifo_pairs", f"--rt-priority {PRIORITY}",
+                                 measure_pairs(tmp_path, browser, PRIORITY, report))
         if len(os.sched_getaffinity(0)) >= 2:  # the run on a CPU of its own, as `taskset -c 0 cosim run`
             run_cpu = {min(os.sched_getaffinity(0))}
             restore = confine_browser(os.sched_getaffinity(0) - run_cpu)
@@ -186,13 +176,8 @@ def test_live_view_cost_rate_open_time_and_memory(goal, tmp_path):
                 pinned = measure_pairs(tmp_path, browser, 0, report, run_cpu)
             finally:
                 restore()
-            report["lateness"]["pinned_pairs"] = pinned
-            added_c, none_c = added_p99(pinned)
-            goal("live view: added p99 lateness at 12 ms, the run on a CPU of its own, median of pairs",
-                 float(np.median(added_c)), GOAL_ADDED_P99_MS, "ms",
-                 note=f"pairs {', '.join(f'{a:+.2f}' for a in added_c)} ms; without it p99 {none_c:.2f} ms; "
-                 "the browser on the other CPUs")
-            pairs = pairs + pinned
+            pairs += judge_pairs(goal, report, "pinned_pairs", "the run on a CPU of its own", pinned,
+                                 "; the browser on the other CPUs")
         report["wakeups"] = why_late(tmp_path, browser)
         rates = [g["process"]["updates_hz"] for g in pairs]
         goal("live view: page updates drawn", float(np.median(rates)), GOAL_HZ, "Hz", higher_is_better=True,
@@ -259,6 +244,16 @@ def why_late(tmp, browser):
                   f"{w['late_resched_asked']}, CPU given at the next tick {w['late_ended_at_tick']}, when the "
                   f"holder slept {w['late_holder_slept']}")
     return out
+
+
+def judge_pairs(goal, report, key, condition, pairs, note=""):
+    """The added-p99 goal of one set of pairs, kept in the report under `key`; returns the pairs."""
+    report["lateness"][key] = pairs
+    added, none = added_p99(pairs)
+    goal(f"live view: added p99 lateness at 12 ms, {condition}, median of pairs", float(np.median(added)),
+         GOAL_ADDED_P99_MS, "ms", note=f"pairs {', '.join(f'{a:+.2f}' for a in added)} ms; without it p99 "
+         f"{none:.2f} ms{note}")
+    return pairs
 
 
 def added_p99(pairs):
