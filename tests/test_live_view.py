@@ -441,7 +441,7 @@ def test_the_server_sends_while_the_loop_sleeps(tmp_path):
     finally:
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
-    assert "a browser drawing this page on the loop's CPUs makes steps late" in err  # default scheduling, all CPUs
+    assert "a browser drawing this page on this machine can make steps late" in err  # the default scheduling
     phase = 2 * np.pi * ((updates - t0) % 0.012) / 0.012
     concentration = abs(np.exp(1j * phase).mean())
     mean_ms = (np.angle(np.exp(1j * phase).mean()) % (2 * np.pi)) / (2 * np.pi) * 12
@@ -465,6 +465,12 @@ def test_a_run_confined_to_a_cpu_gets_its_server_elsewhere(tmp_path):
         threads = {int(t): os.sched_getaffinity(int(t)) for t in os.listdir(f"/proc/{server}/task")}
     finally:
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
+        proc.communicate(timeout=60)
     assert len(threads) >= 2 and all(mine not in cpus and cpus for cpus in threads.values()), threads
-    assert "makes steps late" not in err  # a confined run needs no advice on its scheduling
+
+
+def test_the_scheduling_note_is_for_real_time_runs_at_the_default_scheduling():
+    from orchestration.live.observer import scheduling_note
+
+    assert "--rt-priority" in scheduling_note(True, 0)
+    assert scheduling_note(True, 20) is None and scheduling_note(False, 0) is None

@@ -49,15 +49,15 @@ def other_cpus():
 
 
 def scheduling_note(realtime, priority):
-    """The line `cosim run --realtime --live` prints when the loop runs at the default scheduling
-    on every CPU, where a browser drawing its page on the same CPUs makes steps late (README.md,
-    "Cost to the loop"); None at real-time priority or when the run has CPUs of its own."""
-    if not realtime or priority or other_cpus():
+    """The line `cosim run --realtime --live` prints when the loop runs at the default scheduling,
+    where a browser drawing its page on this machine makes steps late (README.md, "Cost to the
+    loop"; confining the run to a CPU of its own did not prevent it on the 2-CPU VMs measured);
+    None at real-time priority or without real time."""
+    if not realtime or priority:
         return None
-    return ("cosim: note: a browser drawing this page on the loop's CPUs makes steps late by up to a scheduler "
-            "tick; give it the smaller share (for each browser process: echo 19 > /proc/PID/autogroup), or run "
-            "the loop on a CPU of its own (taskset -c 0 cosim run ...), or use --rt-priority: see "
-            "orchestration/live/README.md, \"Cost to the loop\"")
+    return ("cosim: note: a browser drawing this page on this machine can make steps late by up to a scheduler "
+            "tick; give it the smaller CPU share (for each browser process: echo 19 > /proc/PID/autogroup) or "
+            "run with --rt-priority N: see orchestration/live/README.md, \"Cost to the loop\"")
 
 
 class LiveServer:
