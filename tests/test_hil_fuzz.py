@@ -6,6 +6,7 @@ each reply is the one the protocol asks for and that the session keeps
 working. The test suite feeds a few ten thousand frames per side; `make fuzz`
 feeds VSA_HIL_FUZZ_FRAMES (1,000,000)."""
 import os
+import re
 import shutil
 import subprocess
 
@@ -138,5 +139,6 @@ def test_decoders_under_libfuzzer(tmp_path):
                        env=dict(os.environ, **SANITIZER_ENV))
     tail = r.stderr[-4000:]
     print(next((line for line in r.stderr.splitlines() if line.startswith("Done ")), tail))
-    assert r.returncode == 0 and f"Done {FRAMES} runs" in r.stderr, tail
+    done = re.search(r"^Done (\d+) runs", r.stderr, re.M)  # libFuzzer may end a mutation batch past -runs
+    assert r.returncode == 0 and done and int(done.group(1)) >= FRAMES, tail
     assert "FINDING" not in r.stderr and not list(tmp_path.glob("crash-*")), tail
