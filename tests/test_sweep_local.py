@@ -5,6 +5,8 @@ with their error; the table is in Parquet and CSV; plots are drawn."""
 import csv
 import json
 import math
+import os
+import signal
 import subprocess
 import sys
 import textwrap
@@ -13,6 +15,7 @@ import pyarrow.parquet as pq
 import pytest
 
 import orchestration as co
+from orchestration.sweep.cluster import open_client
 from support.cosim_helpers import ROOT, built_fmu, cosim, write_config
 
 PAPER = ROOT / "orchestration" / "configs" / "paper_5_1_gaham.toml"
@@ -231,12 +234,7 @@ def test_the_workers_record_only_what_the_metrics_read_and_report_the_same_metri
 def test_ctrl_c_while_the_cluster_closes_waits_for_the_close_then_interrupts(monkeypatch):
     """A SIGINT that comes while the LocalCluster closes is raised after the close, not inside it
     (inside, it left the cluster half closed and the interpreter's exit waited ~10 s for it)."""
-    import os
-    import signal
-
     import distributed
-
-    from orchestration.sweep.cluster import open_client
 
     close = distributed.LocalCluster.close
 

@@ -65,21 +65,23 @@ def cosim(args, env=None, cpus=None):
                             preexec_fn=(lambda: os.sched_setaffinity(0, cpus)) if cpus else None)
 
 
+def on_threads(wanted, act):
+    """act(tid) on every thread alive now whose role (wakeup_trace.roles) is in `wanted`."""
+    for tid, role in roles(None).items():
+        if role in wanted:
+            try:
+                act(tid)
+            except OSError:  # a thread that ended meanwhile
+                pass
+
+
 def confine_browser(cpus):
     """Every thread of the browser, of its Playwright driver and of this process
     (Playwright's client, which polls the page while a live run goes) on `cpus`
     (new ones inherit it); returns what gives them every CPU again."""
-    def move(to):
-        for tid, role in roles(None).items():
-            if role in BROWSER_SIDE:
-                try:
-                    os.sched_setaffinity(int(tid), to)
-                except OSError:  # a thread that ended meanwhile
-                    pass
-
     everything = os.sched_getaffinity(0)
-    move(cpus)
-    return lambda: move(everything)
+    on_threads(BROWSER_SIDE, lambda tid: os.sched_setaffinity(int(tid), cpus))
+    return lambda: on_threads(BROWSER_SIDE, lambda tid: os.sched_setaffinity(int(tid), everything))
 
 
 def browser_autogroup_nice(nice):
@@ -93,12 +95,7 @@ def browser_autogroup_nice(nice):
         return None
 
     def put(n):
-        for tid, role in roles(None).items():
-            if role == BROWSER:
-                try:
-                    Path(f"/proc/{tid}/autogroup").write_text(str(n))
-                except OSError:  # a process that ended meanwhile
-                    pass
+        on_threads((BROWSER,), lambda tid: Path(f"/proc/{tid}/autogroup").write_text(str(n)))
 
     put(nice)
     return lambda: put(0)
@@ -226,13 +223,14 @@ def why_late(tmp, browser):
         print(f"wake-ups not traced: {why}")
         return None
     out = {}
-    for label in ("none", "process", "process, browser nice 19"):
-        restore = browser_autogroup_nice(19) if "nice" in label else None
-        if "nice" in label and restore is None:
+    for label, live, nice in (("none", None, False), ("process", "process", False),
+                              ("process, browser nice 19", "process", True)):
+        restore = browser_autogroup_nice(19) if nice else None
+        if nice and restore is None:
             continue
         try:
-            w = realtime_run(tmp, f"trace-{label.replace(', ', '-').replace(' ', '')}", browser,
-                             None if label == "none" else "process", trace_s=TRACE_S)["wakeups"]
+            w = realtime_run(tmp, f"trace-{label}".replace(", ", "-").replace(" ", ""), browser, live,
+                             trace_s=TRACE_S)["wakeups"]
         finally:
             if restore:
                 restore()
