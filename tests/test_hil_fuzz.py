@@ -65,15 +65,16 @@ def test_target_survives_lying_wire(build, transport, keyed, version):
     assert busy > 0 and no_mac > 0, out
 
 
-@pytest.mark.parametrize("version", [1, 2])
+@pytest.mark.parametrize("version", [1, 2, 3])
 @pytest.mark.parametrize("keyed", [False, True], ids=["no-key", "key"])
 @pytest.mark.parametrize("build", ["", "-asan"])
 def test_proxy_survives_lying_wire(build, keyed, version, tmp_path):
     """With a key the relay also forges the awaited reply itself (other values,
-    no MAC or another key's): the proxy must drop and count every one. Version 2:
-    compact frames relative to bases, the input changed and the output read before
-    each step, so that steps are made ahead and kept; the counters read after each
-    step cost no exchange."""
+    no MAC or another key's): the proxy must drop and count every one. Versions 2
+    and 3 (the target plays one that speaks up to that version): compact frames
+    relative to bases (3: predicted from their history), the input changed and the
+    output read before each step, so that steps are made ahead and kept; the
+    counters read after each step cost no exchange."""
     fmu = PROXY[build]
     assert fmu.is_file(), f"{fmu} is missing: run `make test-fmus asan-fmus` (make test does)"
     unzipped = extract(fmu)
@@ -84,12 +85,12 @@ def test_proxy_survives_lying_wire(build, keyed, version, tmp_path):
                      "--vr-host", vr["host"], "--vr-port", vr["port"],
                      "--vr-deadline", vr["deadline"], "--vr-corrupt", vr["corrupt_total"],
                      "--vr-stale", vr["stale_total"], "--vr-version", vr["protocol_version"],
-                     *(["--v2", "--vr-input", vr["u"], "--vr-output", vr["y"]] if version == 2 else []),
+                     *([f"--v{version}", "--vr-input", vr["u"], "--vr-output", vr["y"]] if version >= 2 else []),
                      *(key_args(tmp_path, vr) if keyed else []))
     assert "counters exact" in out and f"version {version}:" in out
     ahead, kept, steps = (int(out.split(what)[0].split()[-1])
                           for what in (" steps asked ahead", " kept", " steps all OK"))
-    assert (ahead > 0 and kept > 0) if version == 2 else ahead == kept == 0, out
+    assert (ahead > 0 and kept > 0) if version >= 2 else ahead == kept == 0, out
     # one exchange a step: reading the proxy's own counters (held outputs) after a step never makes one
     assert ahead <= steps, out
 

@@ -89,9 +89,9 @@ def test_a_hello_for_another_protocol_version_is_refused_naming_both(targets):
     t = targets(glueprobe()["target"])
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     s.connect(("127.0.0.1", t.port))
-    w = talk(s, frame(1, 7, arg=glueprobe_hash(), text=b"GlueProbe", values=(3.0, 3.0)))
+    w = talk(s, frame(1, 7, arg=glueprobe_hash(), text=b"GlueProbe", values=(4.0, 4.0)))
     assert w["type"] == 2 and w["status"] == 3 and w["session"] == 0
-    assert b"the proxy speaks 3 to 3, this target 1 to 2" in w["text"], w["text"]
+    assert b"the proxy speaks 4 to 4, this target 1 to 3" in w["text"], w["text"]
 
 
 def test_version_2_frames_against_the_target(targets):

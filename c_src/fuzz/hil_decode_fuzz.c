@@ -63,12 +63,15 @@ static void check_frame(const uint8_t *data, size_t size, const HilKey *key) {
 
 /* ---- version 2 ---------------------------------------------------------- */
 
-static double base_new[HIL_MAX_VALUES], base_old[HIL_MAX_VALUES];
+static double base_new[HIL_MAX_VALUES], base_old[HIL_MAX_VALUES], base_oldest[HIL_MAX_VALUES];
 /* quantized values at some places: encoder counts, a tiny and a huge quantum */
 static HilQuanta quanta;
-static HilBase older = {base_old, HIL_MAX_VALUES, 1.0, 0.012, 0x2311u, NULL, &quanta};
-static HilBase newer = {base_new, HIL_MAX_VALUES, 1.012, 0.012, 0x2312u, &older, &quanta};
-static HilBase unbased = {NULL, 0, 0.0, 0.0, 0u, NULL, &quanta}; /* whole values */
+/* version 3's history: the newer base has two exchanges before it, the older one */
+static HilBase older = {base_old, HIL_MAX_VALUES, 1.0, 0.012, 0x2311u, NULL, &quanta,
+                        {base_oldest, NULL}};
+static HilBase newer = {base_new, HIL_MAX_VALUES, 1.012, 0.012, 0x2312u, &older, &quanta,
+                        {base_old, base_oldest}};
+static HilBase unbased = {NULL, 0, 0.0, 0.0, 0u, NULL, &quanta, {NULL, NULL}}; /* whole values */
 
 static double quantum_at(unsigned i) {
     for (size_t j = 0; j < quanta.n; j++)
@@ -94,6 +97,7 @@ static void make_bases(void) {
     }
     for (unsigned i = 0; i < HIL_MAX_VALUES; i++) { /* moving values, whole numbers, zeros */
         base_old[i] = i % 3 == 0 ? (double)i - 100.0 : 0.1 * i + 1e-3 * (i % 7);
+        base_oldest[i] = i % 2 ? base_old[i] - 2e-9 * (i + 1) : -base_old[i];
         base_new[i] = i % 5 == 0 ? base_old[i] : base_old[i] + 1e-9 * (i + 1);
         double qi = quantum_at(i);
         if (qi > 0.0 && qi < 1.0) { /* counts, as an encoder gives them */
@@ -129,6 +133,7 @@ static void check_v2(const uint8_t *data, size_t size, const HilKey *key) {
     static uint8_t again[HIL_MAX_FRAME + HIL_MAC_SIZE];
     make_bases();
     if (hil_decode_v2(data, size, key, &newer, &f) != HIL_DECODE_OK) return;
+    /* a version 3 reply refers to the base passed first: here the newer one */
     const HilBase *named = !f.base ? &unbased : f.base_id == (uint8_t)newer.seq ? &newer : &older;
     size_t n = hil_encode_v2(&f, named, key, again, sizeof again);
     if (n == 0) broken("version 2: a frame it decoded does not encode again");
@@ -228,7 +233,7 @@ static size_t valid_v2(uint8_t *buf, HilFrame *sent) {
                                     HIL_FLAG_AHEAD | HIL_FLAG_KEEP, HIL_FLAG_WATCHDOG};
     make_bases();
     memset(sent, 0, sizeof *sent);
-    sent->version = 2;
+    sent->version = (uint8_t)(2 + next() % 2);
     sent->type = (uint8_t)(HIL_HELLO + next() % (HIL_REPLY - HIL_HELLO + 1));
     sent->status = (uint8_t)(next() % 5);
     sent->flags = flags[next() % sizeof flags];
@@ -250,7 +255,9 @@ static size_t valid_v2(uint8_t *buf, HilFrame *sent) {
     const HilKey *key = next() % 2 ? &KEY : &none;
     size_t n = hil_encode_v2(sent, base, key, buf, HIL_MAX_FRAME + HIL_MAC_SIZE);
     static HilFrame got;
-    if (n == 0 || hil_decode_v2(buf, n, key, &newer, &got) != HIL_DECODE_OK)
+    /* a version 3 reply refers to its request's base: the one the receiver passes first */
+    const HilBase *chain = sent->version == 3 && sent->type == HIL_REPLY && sent->base ? base : &newer;
+    if (n == 0 || hil_decode_v2(buf, n, key, chain, &got) != HIL_DECODE_OK)
         broken("version 2: a frame it encoded does not decode");
     if (!same_v2(sent, &got))
         broken("version 2: a value, a time or a field does not arrive bit for bit");

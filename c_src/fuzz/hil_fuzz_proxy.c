@@ -22,9 +22,9 @@
  * reply itself with other values, without a MAC or with another key's, and
  * corrupt_total + auth_failed_total must equal the bad frames sent.
  *
- * --v2 [--vr-version N --vr-input N --vr-output N]: the target offers version
- * 2 sessions (compact frames relative to bases, steps ahead; the handshake
- * stays version 1). wire_model.c does not read version 2, so its replies are
+ * --v2 or --v3 [--vr-version N --vr-input N --vr-output N]: the target offers
+ * up to version 2 or 3 (compact frames relative to bases, steps ahead; 3: values
+ * predicted from the bases' history; the handshake stays version 1). wire_model.c does not read version 2, so its replies are
  * lied about in ways whose class is known by construction: bit flips,
  * truncations, extensions and random bytes are bad frames whatever the
  * layout (the CRC-32 or the MAC catches them); older replies again and
@@ -34,10 +34,10 @@
  * counted once; the sure bad ones as bad. With --vr-input and --vr-output the
  * driver sets the input to a new value and reads the output before each step,
  * so that steps are made ahead and kept (an OUTPUTS exchange with AHEAD, then
- * doStep without one); --vr-version: the session must be version 2. */
+ * doStep without one); --vr-version: the session must be of that version. */
 #define main hil_target_main
-static int fuzz_v1_only = 1; /* without --v2, wire_model.c's version: the proxy falls back to it */
-#define HIL_TARGET_V1_ONLY fuzz_v1_only
+static int fuzz_version = 1; /* without --v2 / --v3, wire_model.c's version: the proxy falls back to it */
+#define HIL_TARGET_VERSION_MAX fuzz_version
 #include "hil_target.c"
 #undef main
 
@@ -217,7 +217,10 @@ static void inject_v2(Relay *r, const uint8_t *rep, size_t n) {
             out[8] ^= (uint8_t)(x >> 8);
             break;
         }
-        default: out[0] = (uint8_t)(HIL_V2_TAG + 1u + below(r, 6)); break; /* not a REPLY */
+        default: /* not a REPLY (version 3: its bit LAST kept) */
+            out[0] = (uint8_t)((rep[0] & 0xF0u) == HIL_V3_TAG ? (rep[0] & 0xF8u) | (1u + below(r, 6))
+                                                              : HIL_V2_TAG + 1u + below(r, 6));
+            break;
         }
         put_le32(out + n - tail, hil_crc32(out, n - tail));
         sure = r->key.n != 0; /* keyed: the MAC no longer matches */
@@ -233,9 +236,9 @@ static void inject_v2(Relay *r, const uint8_t *rep, size_t n) {
 /* A request's sequence number: version 1 frames through wire_model.c, version
  * 2 from their header (the relay does not decode their values). */
 static int request_seq(const uint8_t *b, size_t n, WmFrame *req) {
-    if (n >= 9 && b[0] > HIL_V2_TAG && b[0] <= HIL_V2_TAG + HIL_REPLY) {
+    if (n >= 9 && (b[0] & 0xE0u) == HIL_V2_TAG) { /* 0xC0 + type, or 0xD0 + LAST + type */
         memset(req, 0, sizeof *req);
-        req->type = (unsigned)(b[0] - HIL_V2_TAG);
+        req->type = (unsigned)(b[0] & ((b[0] & 0xF0u) == HIL_V3_TAG ? 0x07u : 0x0Fu));
         req->seq = (uint32_t)b[3] | (uint32_t)b[4] << 8 | (uint32_t)b[5] << 16 |
                    (uint32_t)b[6] << 24;
         return 1;
@@ -311,7 +314,8 @@ int main(int argc, char **argv) {
                           (uint32_t)opt_long(argc, argv, "--vr-stale", -1),
                           (uint32_t)opt_long(argc, argv, "--vr-auth", -1)};
     const char *key_file = opt_str(argc, argv, "--key-file");
-    for (int i = 1; i < argc; i++) fuzz_v1_only &= strcmp(argv[i], "--v2") != 0;
+    for (int i = 1; i < argc; i++)
+        if (!strcmp(argv[i], "--v2") || !strcmp(argv[i], "--v3")) fuzz_version = argv[i][3] - '0';
     long vr_version = opt_long(argc, argv, "--vr-version", -1),
          vr_in = opt_long(argc, argv, "--vr-input", -1), vr_y = opt_long(argc, argv, "--vr-output", -1);
     r.burst = opt_long(argc, argv, "--burst", 20);
@@ -376,9 +380,8 @@ int main(int argc, char **argv) {
     }
     int32_t version = 0;
     if (vr_version >= 0 && (fmi_get_ints(f, (uint32_t[]){(uint32_t)vr_version}, 1, &version) != 0 ||
-                            version != (fuzz_v1_only ? 1 : 2))) {
-        fprintf(stderr, "FINDING: the session is version %d, not %d\n", version,
-                fuzz_v1_only ? 1 : 2);
+                            version != fuzz_version)) {
+        fprintf(stderr, "FINDING: the session is version %d, not %d\n", version, fuzz_version);
         return 1;
     }
     double t = 0.0, t0 = hil_now(), worst = 0.0;
@@ -438,7 +441,7 @@ int main(int argc, char **argv) {
     printf("hil_fuzz_proxy datagram%s version %d: %ld frames injected (%ld corrupt, %ld stale, "
            "%ld either), counters exact, %ld steps all OK (slowest %.1f ms), %ld repeated "
            "requests, %ld steps asked ahead, %ld kept, 0 findings, %.2f s\n",
-           key_file ? " keyed" : "", fuzz_v1_only ? 1 : 2, r.injected, r.corrupt,
+           key_file ? " keyed" : "", fuzz_version, r.injected, r.corrupt,
            r.stale - r.repeats, r.unsure, steps, worst * 1e3, r.repeats, r.ahead, r.kept,
            hil_now() - t0);
     return 0;

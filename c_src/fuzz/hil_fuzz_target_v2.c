@@ -10,8 +10,8 @@ static void v2_bases(const Driver *d, HilBase *in, HilBase *out) {
     memset(in, 0, sizeof *in);
     memset(out, 0, sizeof *out);
     if (!d->base.valid) return;
-    *in = (HilBase){d->base.in, t->iface.n_inputs, d->base.time, d->base.h, d->base.seq, NULL, NULL};
-    *out = (HilBase){d->base.out, t->iface.n_outputs, d->base.time, d->base.h, d->base.seq, NULL, NULL};
+    *in = (HilBase){d->base.in, t->iface.n_inputs, d->base.time, d->base.h, d->base.seq, NULL, NULL, {NULL, NULL}};
+    *out = (HilBase){d->base.out, t->iface.n_outputs, d->base.time, d->base.h, d->base.seq, NULL, NULL, {NULL, NULL}};
 }
 
 static int same_reply(const HilFrame *a, const HilFrame *b) {
@@ -172,7 +172,7 @@ static V2Expect v2_mutate(Driver *d, uint8_t *out, size_t *n) {
         while ((d->base.valid && (uint8_t)fake == (uint8_t)d->base.seq) ||
                (d->base.older_valid && (uint8_t)fake == (uint8_t)d->base.older_seq));
         static double vals[HIL_IFACE_MAX];
-        HilBase b = {vals, t->iface.n_inputs, d->t, 0.012, fake, NULL, NULL};
+        HilBase b = {vals, t->iface.n_inputs, d->t, 0.012, fake, NULL, NULL, {NULL, NULL}};
         v2_inputs(d, &f, HIL_STEP);
         f.version = 2, f.base = 1, f.h = 0.012, f.seq = d->seq + 1 + (uint32_t)below(d, 4);
         f.session = d->session;

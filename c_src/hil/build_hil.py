@@ -67,10 +67,11 @@ LINK_PARAMETERS = [
                               description="File with the link's pre-shared key (32 to 64 hex "
                                           "digits, mode 600); empty: no key. A target listening "
                                           "beyond loopback requires one")),
-    ("protocol", 100012, dict(type="Integer", start=2, min=1, max=2,
+    ("protocol", 100012, dict(type="Integer", start=3, min=1, max=3,
                               description="Highest wire protocol version offered at the "
-                                          "handshake: 2 compact frames, 1 the original ones (a "
-                                          "target that speaks only 1 gets 1 either way)")),
+                                          "handshake: 3 compact frames with predicted values, 2 "
+                                          "compact frames, 1 the original ones (a target gets "
+                                          "the highest version both ends speak)")),
     ("read_outputs", 100013, dict(type="String", start="",
                                   description="The outputs the importer reads, comma-separated; "
                                               "empty: all. Only these cross the link (shorter "

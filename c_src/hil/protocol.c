@@ -184,20 +184,39 @@ const char *hil_decode_error(HilDecode e) {
     return "?";
 }
 
-int hil_hello_version(const HilFrame *hello, HilFrame *welcome) {
+int hil_hello_version(const HilFrame *hello, HilFrame *welcome, int highest) {
     double lo = hello->n_values >= 1 ? hello->values[0] : 1.0;
     double hi = hello->n_values >= 2 ? hello->values[1] : (hello->flags & HIL_FLAG_V2) ? 2.0 : 1.0;
-    int v = hi >= HIL_VERSION_MAX ? (int)HIL_VERSION_MAX : hi >= 1.0 ? (int)hi : 0;
+    int v = hi >= highest ? highest : hi >= 1.0 ? (int)hi : 0;
     if (v < 1 || (double)v < lo) {
         welcome->status = 3;
         welcome->text_len = (uint16_t)snprintf(
             welcome->text, sizeof welcome->text,
-            "protocol versions differ: the proxy speaks %.0f to %.0f, this target %u to %u", lo,
-            hi, HIL_VERSION, HIL_VERSION_MAX);
+            "protocol versions differ: the proxy speaks %.0f to %.0f, this target %u to %d", lo,
+            hi, HIL_VERSION, highest);
         return 0;
     }
-    if (v == 2) welcome->flags |= HIL_FLAG_V2;
+    if (v >= 2) welcome->flags |= HIL_FLAG_V2;
+    if (v >= 3) welcome->values[welcome->n_values++] = (double)v; /* a version 2 WELCOME has none */
     return v;
+}
+
+int hil_welcome_version(const HilFrame *welcome, int highest) {
+    if (!(welcome->flags & HIL_FLAG_V2) || highest < 2) return 1;
+    int v = welcome->n_values >= 1 && welcome->values[0] >= 3.0 ? 3 : 2;
+    return v <= highest ? v : 0; /* 0: the target chose a version not offered */
+}
+
+void hil_history_push(const double *values, const double *prev0, int depth, size_t n,
+                      double out_prev0[], double out_prev1[], int *out_depth) {
+    size_t m = n < HIL_PREDICT_MAX ? n : HIL_PREDICT_MAX;
+    if (!values) {
+        *out_depth = 0;
+        return;
+    }
+    if (depth >= 1) memmove(out_prev1, prev0, m * sizeof(double));
+    memmove(out_prev0, values, m * sizeof(double));
+    *out_depth = depth >= 1 ? 2 : 1;
 }
 
 /* COBS (Cheshire & Baker 1999): every 0x00 is replaced by the distance to the
@@ -260,6 +279,7 @@ uint64_t hil_hash_bytes(uint64_t h, const void *data, size_t n) {
 #define F_TA        0x20u /* OUTPUTS with AHEAD: the step's start differs from the time */
 #define F_BASE      0x40u
 #define F_TEXT      0x80u
+#define V3_LAST     0x08u /* version 3's first byte: the references are implied (below) */
 
 enum {
     E_SAME = 0, E_I8 = 1, E_I16 = 2, E_I32 = 3, E_F32 = 4, E_XOR1 = 5, E_XOR7 = 11,
@@ -301,14 +321,19 @@ static int finite_value(double x) { return x - x == 0.0; }
  * value (a slowly moving value keeps its sign, exponent and leading mantissa
  * bytes), a number of quanta (q > 0: whole, or the base's count and a step),
  * or all 8 bytes. */
-static int choose(double x, const double *ref, double q) {
+static int choose(double x, const double *ref, double q, const uint64_t *pred) {
     uint64_t u = bits_of(x);
     int best = E_F64;
-    if (ref) {
+    if (ref && u == bits_of(*ref)) return E_SAME;
+    if (ref && !pred) {
         uint64_t d = u ^ bits_of(*ref);
-        if (d == 0) return E_SAME;
         int k = 8;
         while (k > 1 && (d >> (8 * (k - 1))) == 0) k--;
+        if (k < 8) best = E_XOR1 + k - 1;
+    } else if (ref) { /* version 3: the residual to the prediction, as a signed integer */
+        int64_t r = (int64_t)(u - *pred);
+        int k = 1;
+        while (k < 8 && !(r >= -((int64_t)1 << (8 * k - 1)) && r < ((int64_t)1 << (8 * k - 1)))) k++;
         if (k < 8) best = E_XOR1 + k - 1;
     }
     if (x >= -2147483648.0 && x <= 2147483647.0 && x == (double)(int32_t)x &&
@@ -328,10 +353,11 @@ static int choose(double x, const double *ref, double q) {
     return best;
 }
 
-static void put_value(uint8_t *p, int tag, double x, const double *ref, double q) {
+static void put_value(uint8_t *p, int tag, double x, const double *ref, double q,
+                      const uint64_t *pred) {
     uint64_t u = bits_of(x);
     int32_t k = 0, kr = 0;
-    if (tag >= E_XOR1 && tag <= E_XOR7) u ^= bits_of(*ref);
+    if (tag >= E_XOR1 && tag <= E_XOR7) u = pred ? u - *pred : u ^ bits_of(*ref);
     else if (tag == E_I8 || tag == E_I16 || tag == E_I32) u = (uint64_t)(int64_t)(int32_t)x;
     else if (tag == E_Q16 || tag == E_Q24) count_of(x, q, &k), u = (uint64_t)(int64_t)k;
     else if (tag == E_QD8) {
@@ -348,7 +374,8 @@ static void put_value(uint8_t *p, int tag, double x, const double *ref, double q
 
 /* The value of an encoding; 0 when it cannot be read here (a count of quanta
  * without a quantum, or a base value that is no count). */
-static int get_value(const uint8_t *p, int tag, const double *ref, double q, double *x) {
+static int get_value(const uint8_t *p, int tag, const double *ref, double q,
+                     const uint64_t *pred, double *x) {
     uint64_t u = 0;
     size_t n = enc_size(tag);
     for (size_t i = n; i > 0; i--) u = (u << 8) | p[i - 1];
@@ -382,7 +409,12 @@ static int get_value(const uint8_t *p, int tag, const double *ref, double q, dou
     }
     case E_F64: *x = double_of(u); return 1;
     }
-    *x = double_of(u ^ bits_of(*ref)); /* XOR */
+    if (!pred) {
+        *x = double_of(u ^ bits_of(*ref)); /* XOR */
+        return 1;
+    }
+    if (u >> (8 * n - 1)) u |= ~(uint64_t)0 << (8 * n); /* the residual's sign */
+    *x = double_of(*pred + u);
     return 1;
 }
 
@@ -399,6 +431,23 @@ static const double *ref_of(const HilBase *b, size_t i) {
 
 static int same_bits(double a, double b) { return bits_of(a) == bits_of(b); }
 
+/* Version 3: the next value at place i as the base and its history predict it, in
+ * the integers of the 64 bits (wrapping): constant from one exchange, linear from
+ * two, quadratic from three. Exact integer arithmetic, so both ends agree. */
+static const uint64_t *predict(const HilBase *b, size_t i, int v3, uint64_t *out) {
+    if (!v3 || !ref_of(b, i)) return NULL;
+    uint64_t h0 = bits_of(b->values[i]);
+    if (i < HIL_PREDICT_MAX && b->prev[1]) {
+        uint64_t h1 = bits_of(b->prev[0][i]), h2 = bits_of(b->prev[1][i]);
+        *out = 3u * h0 - 3u * h1 + h2;
+    } else if (i < HIL_PREDICT_MAX && b->prev[0]) {
+        *out = 2u * h0 - bits_of(b->prev[0][i]);
+    } else {
+        *out = h0;
+    }
+    return out;
+}
+
 /* Layout: 0xC0 + type, flags, fields (status, which times follow, base, text),
  * seq u32, session u16, [keep_seq or ahead_status u8], [time f64] [h f64] [ahead_t f64],
  * n (u8; 255: u16 follows),
@@ -408,10 +457,22 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
                      size_t cap) {
     int keyed = key && key->n > 0;
     const HilBase *b = f->base && base && base->values ? base : NULL;
-    uint8_t fields = (uint8_t)(f->status & F_STATUS);
+    int v3 = f->version >= 3;
+    /* version 3: a frame with as many values as its base does not say how many */
+    int n_base = v3 && b && f->n_values > 0 && b->n == f->n_values;
+    uint8_t fields = (uint8_t)(f->status & F_STATUS), flags = f->flags & (uint8_t)~HIL_FLAG_N_BASE;
+    uint64_t pv;
     int has_h = f->type == HIL_STEP || (f->type == HIL_OUTPUTS && (f->flags & HIL_FLAG_AHEAD));
     int extra = (f->type != HIL_REPLY && (f->flags & HIL_FLAG_KEEP)) ||
                 (f->type == HIL_REPLY && (f->flags & HIL_FLAG_AHEAD));
+    /* version 3, LAST: a reply's base is its request's; a request's base and the step
+     * ahead it keeps are those of the request before it: neither byte is sent */
+    uint8_t before = (uint8_t)(f->seq - 1u);
+    int last = v3 && (f->type == HIL_REPLY
+                          ? b != NULL
+                          : (b || (f->flags & HIL_FLAG_KEEP)) && (!b || (uint8_t)b->seq == before) &&
+                                (!(f->flags & HIL_FLAG_KEEP) || f->keep_seq == before));
+    if (last && f->type != HIL_REPLY) extra = 0;
     if (f->n_values > HIL_MAX_VALUES || f->text_len > HIL_MAX_TEXT) return 0;
     if (b) fields |= F_BASE;
     if (f->type != HIL_REPLY && !(b && same_bits(f->time, b->time))) fields |= F_TIME;
@@ -421,37 +482,44 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
     if (f->text_len) fields |= F_TEXT;
     const HilQuanta *qs = base ? base->quanta : NULL;
     uint8_t tags[HIL_MAX_VALUES];
-    size_t size = V2_FIXED + (size_t)extra + (b != NULL) + 8u * (((fields & F_TIME) != 0) + ((fields & F_H) != 0) +
+    size_t size = V2_FIXED + (size_t)extra + (b != NULL && !last) + 8u * (((fields & F_TIME) != 0) + ((fields & F_H) != 0) +
                                                    ((fields & F_TA) != 0));
-    size += f->n_values < 255 ? 1u : 3u;
+    if (n_base) flags |= HIL_FLAG_N_BASE;
+    else size += f->n_values < 255 ? 1u : 3u;
     size += (f->n_values + 1u) / 2u;
     size_t qa = 0;
     for (uint16_t i = 0; i < f->n_values; i++) {
-        tags[i] = (uint8_t)choose(f->values[i], ref_of(b, i), quantum_at(qs, i, &qa));
+        tags[i] = (uint8_t)choose(f->values[i], ref_of(b, i), quantum_at(qs, i, &qa),
+                                  predict(b, i, v3, &pv));
         size += enc_size(tags[i]);
     }
     if (fields & F_TEXT) size += 2u + f->text_len;
     size += 4u;
     if (size + (keyed ? HIL_MAC_SIZE : 0u) > cap) return 0;
     uint8_t *p = out;
-    *p++ = (uint8_t)(HIL_V2_TAG | f->type);
-    *p++ = (uint8_t)(keyed ? f->flags | HIL_FLAG_MAC : f->flags & ~HIL_FLAG_MAC);
+    *p++ = (uint8_t)((v3 ? HIL_V3_TAG : HIL_V2_TAG) | (last ? V3_LAST : 0u) | f->type);
+    *p++ = (uint8_t)(keyed ? flags | HIL_FLAG_MAC : flags & ~HIL_FLAG_MAC);
     *p++ = fields;
     put_u32(p, f->seq), p += 4;
     put_u16(p, (uint16_t)f->session), p += 2;
     if (extra) *p++ = f->type == HIL_REPLY ? f->ahead_status : f->keep_seq;
-    if (b) *p++ = (uint8_t)b->seq;
+    if (b && !last) *p++ = (uint8_t)b->seq;
     if (fields & F_TIME) put_u64(p, bits_of(f->time)), p += 8;
     if (fields & F_H) put_u64(p, bits_of(f->h)), p += 8;
     if (fields & F_TA) put_u64(p, bits_of(f->ahead_t)), p += 8;
-    if (f->n_values < 255) *p++ = (uint8_t)f->n_values;
-    else *p++ = 255, put_u16(p, f->n_values), p += 2;
+    if (n_base) {
+    } else if (f->n_values < 255) {
+        *p++ = (uint8_t)f->n_values;
+    } else {
+        *p++ = 255, put_u16(p, f->n_values), p += 2;
+    }
     memset(p, 0, (f->n_values + 1u) / 2u);
     for (uint16_t i = 0; i < f->n_values; i++) p[i / 2] |= (uint8_t)(tags[i] << (4 * (i % 2)));
     p += (f->n_values + 1u) / 2u;
     qa = 0;
     for (uint16_t i = 0; i < f->n_values; i++) {
-        put_value(p, tags[i], f->values[i], ref_of(b, i), quantum_at(qs, i, &qa));
+        put_value(p, tags[i], f->values[i], ref_of(b, i), quantum_at(qs, i, &qa),
+                  predict(b, i, v3, &pv));
         p += enc_size(tags[i]);
     }
     if (fields & F_TEXT) {
@@ -472,12 +540,14 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
 
 static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilFrame *f) {
     const uint8_t *p = in + 3, *end = in + n - 4u;
-    uint8_t type = in[0] & 0x0Fu, fields = in[2];
-    if ((in[0] & 0xF0u) != HIL_V2_TAG) return HIL_DECODE_VERSION;
+    int v3 = (in[0] & 0xF0u) == HIL_V3_TAG, last = v3 && (in[0] & V3_LAST);
+    uint8_t type = in[0] & (v3 ? 0x07u : 0x0Fu), fields = in[2];
+    uint64_t pv;
+    if ((in[0] & 0xF0u) != HIL_V2_TAG && !v3) return HIL_DECODE_VERSION;
     if (type < HIL_HELLO || type > HIL_REPLY) return HIL_DECODE_TYPE;
     const HilBase *b = NULL;
     int has_h = type == HIL_STEP || (type == HIL_OUTPUTS && (in[1] & HIL_FLAG_AHEAD));
-    int extra = (type != HIL_REPLY && (in[1] & HIL_FLAG_KEEP)) ||
+    int extra = (type != HIL_REPLY && (in[1] & HIL_FLAG_KEEP) && !last) ||
                 (type == HIL_REPLY && (in[1] & HIL_FLAG_AHEAD));
     f->type = type;
     f->flags = in[1];
@@ -486,6 +556,7 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
     f->session = get_u16(p), p += 2;
     f->hash = 0;
     f->keep_seq = f->ahead_status = 0;
+    if (last && type != HIL_REPLY && (in[1] & HIL_FLAG_KEEP)) f->keep_seq = (uint8_t)(f->seq - 1u);
     if (extra) {
         NEED(1);
         if (type == HIL_REPLY) f->ahead_status = *p++;
@@ -493,8 +564,15 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
     }
     f->base_id = 0;
     if (fields & F_BASE) { /* the base it names, of those this end holds */
-        NEED(1);
-        f->base_id = *p++;
+        if (last && type == HIL_REPLY) { /* its request's: the one this end passes first */
+            if (!base || !base->values) return HIL_DECODE_BASE;
+            f->base_id = (uint8_t)base->seq;
+        } else if (last) {
+            f->base_id = (uint8_t)(f->seq - 1u);
+        } else {
+            NEED(1);
+            f->base_id = *p++;
+        }
         for (b = base; b && !(b->values && (uint8_t)b->seq == f->base_id); b = b->older) {
         }
         if (!b) return HIL_DECODE_BASE;
@@ -514,11 +592,17 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
         NEED(8);
         f->ahead_t = double_of(get_u64(p)), p += 8;
     }
-    NEED(1);
-    size_t nv = *p++;
-    if (nv == 255) {
-        NEED(2);
-        nv = get_u16(p), p += 2;
+    size_t nv;
+    if (v3 && (in[1] & HIL_FLAG_N_BASE)) { /* as many values as the base */
+        if (!b) return HIL_DECODE_BASE;
+        nv = b->n;
+    } else {
+        NEED(1);
+        nv = *p++;
+        if (nv == 255) {
+            NEED(2);
+            nv = get_u16(p), p += 2;
+        }
     }
     if (nv > HIL_MAX_VALUES) return HIL_DECODE_LENGTH;
     NEED((nv + 1u) / 2u);
@@ -532,7 +616,7 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
         if ((tag == E_SAME || tag == E_QD8 || (tag >= E_XOR1 && tag <= E_XOR7)) && !ref)
             return HIL_DECODE_BASE;
         NEED(enc_size(tag));
-        if (!get_value(p, tag, ref, quantum_at(qs, i, &qa), &f->values[i]))
+        if (!get_value(p, tag, ref, quantum_at(qs, i, &qa), predict(b, i, v3, &pv), &f->values[i]))
             return HIL_DECODE_QUANTUM;
         p += enc_size(tag);
     }
@@ -550,8 +634,9 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
     }
     f->text[f->text_len] = '\0';
     if (p != end) return HIL_DECODE_LENGTH;
-    f->version = 2;
+    f->version = v3 ? 3 : 2;
     f->base = b != NULL;
+    f->flags &= (uint8_t)~(v3 ? HIL_FLAG_N_BASE : 0u);
     return HIL_DECODE_OK;
 }
 
@@ -563,12 +648,13 @@ HilDecode hil_decode_v2(const uint8_t *in, size_t n, const HilKey *key, const Hi
 
 size_t hil_encode_any(const HilFrame *f, const HilBase *base, const HilKey *key, uint8_t *out,
                       size_t cap) {
-    return f->version == 2 ? hil_encode_v2(f, base, key, out, cap)
+    return f->version >= 2 ? hil_encode_v2(f, base, key, out, cap)
                            : hil_encode_keyed(f, key, out, cap);
 }
 
 HilDecode hil_decode_any(const uint8_t *in, size_t n, const HilKey *key, const HilBase *base,
                          HilFrame *f) {
-    if (n > 0 && (in[0] & 0xF0u) == HIL_V2_TAG) return hil_decode_v2(in, n, key, base, f);
+    if (n > 0 && ((in[0] & 0xF0u) == HIL_V2_TAG || (in[0] & 0xF0u) == HIL_V3_TAG))
+        return hil_decode_v2(in, n, key, base, f);
     return hil_decode_keyed(in, n, key, f);
 }

@@ -10,8 +10,10 @@
 
 #define HIL_MAGIC       0x4856u /* bytes 'V' 'H' on the wire */
 #define HIL_VERSION     1u      /* of the handshake frames (HELLO, WELCOME) and of old targets */
-#define HIL_VERSION_MAX 2u      /* the compact frames (PROTOCOL.md, "Version 2") */
+#define HIL_VERSION_MAX 3u      /* the predicted compact frames (PROTOCOL.md, "Version 3") */
 #define HIL_V2_TAG      0xC0u   /* version 2: the first byte is 0xC0 + type (version 1: 'V') */
+#define HIL_V3_TAG      0xD0u   /* version 3: 0xD0 + type */
+#define HIL_PREDICT_MAX 64u     /* version 3: the places predicted from three exchanges */
 #define HIL_HEADER_SIZE 32u
 #define HIL_MAX_VALUES  256u
 #define HIL_MAX_TEXT    1024u
@@ -44,6 +46,8 @@ typedef enum {
     0x01u /* requests (version 2): the step ahead made by request keep_seq (its low 8 bits) was \
              taken by the proxy's doStep: keep it; without: the target undoes an open one */
 #define HIL_FLAG_V2 0x80u /* HELLO: the proxy speaks version 2; WELCOME: this session does */
+#define HIL_FLAG_N_BASE                                                                            \
+    0x80u /* version 3 frames (never a HELLO or WELCOME): n is not sent, it is the base's */
 
 typedef struct {
     uint8_t type;
@@ -58,7 +62,7 @@ typedef struct {
     double values[HIL_MAX_VALUES];
     uint16_t text_len;
     char text[HIL_MAX_TEXT + 1]; /* NUL-terminated copy; may hold inner NULs (CONFIG) */
-    uint8_t version;             /* 2: encode as version 2 (0 or 1: version 1); set by decode */
+    uint8_t version;             /* 2, 3: encode as version 2, 3 (0 or 1: version 1); set by decode */
     uint8_t base;                /* version 2: values, time and h are relative to the base */
     uint8_t base_id;             /* decoded: the low 8 bits of the base's request */
     uint8_t keep_seq;            /* requests with KEEP: low 8 bits of the step ahead's request */
@@ -87,6 +91,10 @@ typedef struct HilBase {
     const struct HilBase *older; /* decoding: another base the frame may name, or NULL */
     const HilQuanta *quanta;     /* of the frames' values, base or not (NULL: none); decoding
                                     takes those of the first base in the chain */
+    /* version 3: the values of the exchange this base's request named as its base, and of
+     * the one that one named (NULL: none), at the first HIL_PREDICT_MAX places; with
+     * values they predict the next value (PROTOCOL.md, "Version 3") */
+    const double *prev[2];
 } HilBase;
 
 typedef enum {
@@ -115,7 +123,8 @@ HilDecode hil_decode(const uint8_t *in, size_t n, HilFrame *f);
  * takes only frames whose MAC is right. */
 size_t hil_encode_keyed(const HilFrame *f, const HilKey *key, uint8_t *out, size_t cap);
 HilDecode hil_decode_keyed(const uint8_t *in, size_t n, const HilKey *key, HilFrame *f);
-/* Version 2 (compact): the same with the base the values refer to (NULL: none). */
+/* Version 2 and 3 (compact; f->version): the same with the base the values refer to
+ * (NULL: none). Decoding reads either by the first byte. */
 size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, uint8_t *out,
                      size_t cap);
 HilDecode hil_decode_v2(const uint8_t *in, size_t n, const HilKey *key, const HilBase *base,
@@ -130,17 +139,28 @@ HilDecode hil_decode_any(const uint8_t *in, size_t n, const HilKey *key, const H
 int hil_decode_is_auth(HilDecode e);
 const char *hil_decode_error(HilDecode e);
 
-/* Whether a frame is of this session: version 2 frames carry its low 16 bits
+/* Whether a frame is of this session: version 2 and 3 frames carry its low 16 bits
  * (the targets pick ids whose low 16 bits are not 0 and not the last id's). */
 static inline int hil_session_is(const HilFrame *f, uint32_t session) {
-    return f->version == 2 ? (f->session & 0xFFFFu) == (session & 0xFFFFu) : f->session == session;
+    return f->version >= 2 ? (f->session & 0xFFFFu) == (session & 0xFFFFu) : f->session == session;
 }
 
-/* The version of the session a HELLO asks for: the proxy's range is in its
+/* Version 3: the history of an exchange made on a base (values, its prev0 and its
+ * depth, the number of prev arrays it has; values NULL: made without a base). The
+ * base's values become out_prev0, its prev0 out_prev1 (the first HIL_PREDICT_MAX of
+ * n); *out_depth = how many of them hold. The out arrays may be the base's own. */
+void hil_history_push(const double *values, const double *prev0, int depth, size_t n,
+                      double out_prev0[], double out_prev1[], int *out_depth);
+
+/* The version of the session a HELLO asks for, of a target that speaks 1 to
+ * highest (HIL_VERSION_MAX; less to play an older target): the proxy's range is in its
  * values [lowest, highest] (none: version 1 only; the flag V2 alone: 1 to 2).
- * Sets the WELCOME's flag V2 for version 2; when the ranges do not meet, sets
- * its status to Error and its text to both ranges, and returns 0. */
-int hil_hello_version(const HilFrame *hello, HilFrame *welcome);
+ * Sets the WELCOME's flag V2 for version 2 and 3, and for 3 its one value 3;
+ * when the ranges do not meet, sets its status to Error and its text to both
+ * ranges, and returns 0. */
+int hil_hello_version(const HilFrame *hello, HilFrame *welcome, int highest);
+/* The version of the session a WELCOME opens, for a proxy that offered up to highest. */
+int hil_welcome_version(const HilFrame *welcome, int highest);
 
 /* COBS: encode n bytes into out (no delimiter added); returns the size or 0
  * when cap is too small. decode returns the size or 0 on a malformed input. */

@@ -118,6 +118,7 @@ static uint32_t new_session(void) {
 
 static void hello(void) {
     Target *t = &fw.target;
+    int version;
     rep.type = HIL_WELCOME;
     rep.hash = t->iface.hash;
     rep.text_len = (uint16_t)snprintf(rep.text, sizeof rep.text, "%s", FMU_MODEL_IDENTIFIER);
@@ -132,7 +133,7 @@ static void hello(void) {
         rep.status = FMU_ERROR;
         debug("hil-fw: refused a proxy for '%s': this firmware runs %s\n", req.text,
               FMU_MODEL_IDENTIFIER);
-    } else if (hil_hello_version(&req, &rep) == 0) {
+    } else if ((version = hil_hello_version(&req, &rep, HIL_VERSION_MAX)) == 0) {
         debug("hil-fw: refused a HELLO: %s\n", rep.text);
     } else {
         fw.session = new_session();
@@ -140,7 +141,7 @@ static void hello(void) {
         fw.last_seq = req.seq;
         fw.last_reply_n = 0;
         target_restart(t);
-        t->version = (rep.flags & HIL_FLAG_V2) ? 2 : 1;
+        t->version = version;
         target_bases(t, rx_base);
         rep.session = fw.session;
         fw.hello_seq = req.seq;

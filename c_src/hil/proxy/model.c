@@ -32,11 +32,14 @@ typedef struct {
     int open;
     uint32_t session, seq;
     char opened_with[3 * FMU_STRING_MAX + 64];
-    int version; /* of the session: 1, or 2 (compact frames) */
+    int version; /* of the session: 1, 2 or 3 (compact frames; 3: values predicted) */
     /* version 2: the base, the last exchange of inputs and outputs both ends hold */
     int has_base, base_missed; /* base_missed: one reply lost since it (the target keeps two) */
     uint32_t base_seq;
     double base_in[HIL_IFACE_MAX], base_out[HIL_IFACE_MAX], base_time, base_h;
+    /* version 3: the base's history, the exchanges its request and theirs were made on */
+    int base_depth;
+    double hist_in[2][HIL_PREDICT_MAX], hist_out[2][HIL_PREDICT_MAX];
     HilQuanta q_in, q_out; /* version 2: the quantized values', from the CONFIG sent */
     size_t n_sent;          /* the outputs that cross the link (read_outputs), their indices */
     uint16_t sent[HIL_IFACE_MAX];
@@ -170,13 +173,15 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
     req->seq = ++s->seq;
     req->session = req->type == HIL_HELLO ? 0 : s->session;
     req->version = req->type == HIL_HELLO ? 1 : (uint8_t)s->version;
-    HilBase none_in = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_in};
-    HilBase none_out = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_out};
-    HilBase in = {s->base_in, f->n_inputs, s->base_time, s->base_h, s->base_seq, NULL, &s->q_in};
-    HilBase out = {s->base_out, s->n_sent, s->base_time, s->base_h, s->base_seq, NULL, &s->q_out};
-    req->base = req->base && s->has_base && s->version == 2;
+    HilBase none_in = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_in, {NULL, NULL}};
+    HilBase none_out = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_out, {NULL, NULL}};
+    HilBase in = {s->base_in, f->n_inputs, s->base_time, s->base_h, s->base_seq, NULL, &s->q_in,
+                  {s->base_depth >= 1 ? s->hist_in[0] : NULL, s->base_depth >= 2 ? s->hist_in[1] : NULL}};
+    HilBase out = {s->base_out, s->n_sent, s->base_time, s->base_h, s->base_seq, NULL, &s->q_out,
+                   {s->base_depth >= 1 ? s->hist_out[0] : NULL, s->base_depth >= 2 ? s->hist_out[1] : NULL}};
+    req->base = req->base && s->has_base && s->version >= 2;
     if (req->type != HIL_HELLO) s->ahead = 0; /* a step ahead not taken: the target undoes it */
-    if (s->version == 2 && s->keep && req->type != HIL_HELLO) {
+    if (s->version >= 2 && s->keep && req->type != HIL_HELLO) {
         req->flags |= HIL_FLAG_KEEP;
         req->keep_seq = s->keep_seq;
     }
@@ -348,7 +353,13 @@ static Ex hello(FmuModel *m, Slot *s, double deadline, double resend, char *why,
         return e;
     }
     s->session = rep.session;
-    s->version = (rep.flags & HIL_FLAG_V2) && m->v.protocol >= 2 ? 2 : 1;
+    s->version = hil_welcome_version(&rep, m->v.protocol);
+    if (s->version == 0) {
+        snprintf(why, n, "the hil-target at %.300s opened a session in protocol version %.0f, "
+                 "above the %d this proxy offered (its parameter protocol)", s->link.where,
+                 rep.n_values ? rep.values[0] : 0.0, m->v.protocol);
+        return EX_REFUSED;
+    }
     s->link.rx_version = s->version == 1 ? 1 : 0;
     s->has_base = 0;
     s->q_in.n = s->q_out.n = 0;
@@ -505,7 +516,13 @@ static Ex exchange_inputs(FmuModel *m, Slot *s, const Request *q, double deadlin
     if (e == EX_OK) {
         keep_outputs(m, s, &rep, inputs, q->type == HIL_STEP ? q->t + q->h : q->t);
         int stepped = q->type == HIL_STEP || (rep.flags & HIL_FLAG_AHEAD);
-        if (s->version == 2) { /* this exchange is the base of the next one */
+        if (s->version >= 2) { /* this exchange is the base of the next one */
+            int named = req.base, depth = s->base_depth; /* its history: the base it was
+                                                             made on, and that one's */
+            hil_history_push(named ? s->base_in : NULL, s->hist_in[0], depth, f->n_inputs,
+                             s->hist_in[0], s->hist_in[1], &s->base_depth);
+            hil_history_push(named ? s->base_out : NULL, s->hist_out[0], depth, s->n_sent,
+                             s->hist_out[0], s->hist_out[1], &depth);
             s->has_base = 1;
             s->base_seq = req.seq;
             memcpy(s->base_in, inputs, f->n_inputs * sizeof(double));
@@ -749,7 +766,7 @@ FmuStatus model_outputs(FmuInstance *fi, FmuModel *m, double t) {
         Ex e = EX_DOWN;
         if (s && s->open && s->session && !m->s.need_sync) {
             /* stepping in version 2: the next step ahead, on the step size of the last */
-            int ahead = s->version == 2 && m->s.stepping && !m->v.pipelined && s->last_h > 0.0;
+            int ahead = s->version >= 2 && m->s.stepping && !m->v.pipelined && s->last_h > 0.0;
             double next = s->product_grid ? s->t0 + (double)s->n_steps * s->last_h
                                           : s->last_t + s->last_h;
             Request q = {HIL_OUTPUTS, t, ahead ? s->last_h : 0.0, ahead, next, 1, NULL};

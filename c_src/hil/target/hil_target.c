@@ -38,6 +38,9 @@ typedef struct {
 } Pending;
 
 #define MAX_PENDING 64
+#ifndef HIL_TARGET_VERSION_MAX /* less to play an older target (the fuzzers do) */
+#define HIL_TARGET_VERSION_MAX ((int)HIL_VERSION_MAX)
+#endif
 
 static volatile sig_atomic_t stop_requested;
 static void on_signal(int sig) {
@@ -153,6 +156,7 @@ static uint32_t new_session(Server *s) {
 }
 
 static void hello(Server *s, const HilFrame *req, HilFrame *rep) {
+    int version;
     rep->type = HIL_WELCOME;
     rep->hash = s->target.iface.hash;
     snprintf(rep->text, sizeof rep->text, "%s", FMU_MODEL_IDENTIFIER);
@@ -172,7 +176,7 @@ static void hello(Server *s, const HilFrame *req, HilFrame *rep) {
                 "runs %s (interface %016llx)\n",
                 req->text, (unsigned long long)req->hash, FMU_MODEL_IDENTIFIER,
                 (unsigned long long)s->target.iface.hash);
-    } else if (hil_hello_version(req, rep) == 0) {
+    } else if ((version = hil_hello_version(req, rep, HIL_TARGET_VERSION_MAX)) == 0) {
         fprintf(stderr, "hil-target: refused a HELLO: %s\n", rep->text);
     } else {
         s->session = new_session(s);
@@ -180,10 +184,7 @@ static void hello(Server *s, const HilFrame *req, HilFrame *rep) {
         s->last_seq = req->seq;
         s->last_reply_n = 0;
         target_restart(&s->target);
-#ifdef HIL_TARGET_V1_ONLY /* as an old target while it holds: its WELCOME knows no flag V2 */
-        if (HIL_TARGET_V1_ONLY) rep->flags &= (uint8_t)~HIL_FLAG_V2;
-#endif
-        s->target.version = (rep->flags & HIL_FLAG_V2) ? 2 : 1;
+        s->target.version = version;
         rep->session = s->session;
     }
     rep->text_len = (uint16_t)strlen(rep->text);

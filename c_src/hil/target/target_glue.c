@@ -177,7 +177,7 @@ void target_outputs(Target *t, const HilFrame *req, HilFrame *rep) {
     if (s == FMU_OK) s = outputs_into(t, req->time, rep);
     reply_status(t, rep, s, "computing the outputs failed");
     if (!STEP_AHEAD_ALLOWED || !(req->flags & HIL_FLAG_AHEAD) || s > FMU_WARNING || !t->initialized ||
-        t->version != 2)
+        t->version < 2)
         return;
     /* the step the proxy's doStep will most likely ask for next, made now: its
      * status goes with these outputs (PROTOCOL.md, "Steps ahead") */
@@ -233,7 +233,7 @@ void target_step(Target *t, const HilFrame *req, HilFrame *rep) {
 
 void target_handle(Target *t, const HilFrame *req, HilFrame *rep) {
     rep->version = (uint8_t)t->version;
-    rep->base = t->version == 2 && req->base;
+    rep->base = t->version >= 2 && req->base;
     settle_ahead(t, req);
     switch (req->type) {
     case HIL_CONFIG: target_config(t, req, rep); break;
@@ -249,13 +249,28 @@ void target_handle(Target *t, const HilFrame *req, HilFrame *rep) {
 
 void target_commit(Target *t, const HilFrame *req, const HilFrame *rep) {
     if (req->type == HIL_CONFIG) return; /* carries no inputs: the base stays */
-    int valid = t->version == 2 && rep->status <= FMU_WARNING &&
+    int valid = t->version >= 2 && rep->status <= FMU_WARNING &&
                 (rep->flags & HIL_FLAG_HAS_OUTPUTS) && req->n_values == t->iface.n_inputs;
     if (!valid) { /* a refused request: the proxy starts again without a base */
         t->base[0].valid = t->base[1].valid = 0;
         return;
     }
+    /* version 3: this exchange's history, from the base its request named (before the
+     * shift below overwrites the older one) */
+    static double hist_in[2][HIL_PREDICT_MAX], hist_out[2][HIL_PREDICT_MAX];
+    int depth = 0;
+    for (int i = 0; i < 2 && req->base; i++)
+        if (t->base[i].valid && (uint8_t)t->base[i].seq == req->base_id) {
+            hil_history_push(t->base[i].in, t->base[i].hist_in[0], t->base[i].depth,
+                             t->iface.n_inputs, hist_in[0], hist_in[1], &depth);
+            hil_history_push(t->base[i].out, t->base[i].hist_out[0], t->base[i].depth, t->n_sent,
+                             hist_out[0], hist_out[1], &depth);
+            break;
+        }
     t->base[1] = t->base[0];
+    t->base[0].depth = depth;
+    memcpy(t->base[0].hist_in, hist_in, sizeof hist_in);
+    memcpy(t->base[0].hist_out, hist_out, sizeof hist_out);
     t->base[0].valid = 1;
     t->base[0].seq = req->seq;
     memcpy(t->base[0].in, req->values, t->iface.n_inputs * sizeof(double));
@@ -275,6 +290,8 @@ void target_bases(const Target *t, HilBase requests[2]) {
         requests[i].seq = t->base[i].seq;
         requests[i].older = i == 0 ? &requests[1] : NULL;
         requests[i].quanta = &t->q_in;
+        requests[i].prev[0] = t->base[i].depth >= 1 ? t->base[i].hist_in[0] : NULL;
+        requests[i].prev[1] = t->base[i].depth >= 2 ? t->base[i].hist_in[1] : NULL;
     }
 }
 
@@ -286,6 +303,8 @@ void target_reply_base(const Target *t, const HilFrame *req, HilBase *reply) {
             reply->values = t->base[i].out;
             reply->n = t->n_sent;
             reply->seq = t->base[i].seq;
+            reply->prev[0] = t->base[i].depth >= 1 ? t->base[i].hist_out[0] : NULL;
+            reply->prev[1] = t->base[i].depth >= 2 ? t->base[i].hist_out[1] : NULL;
             return;
         }
 }
