@@ -143,10 +143,10 @@ def bytes_per_step(result, component):
 
 
 def with_wire_bytes(path, component, record):
-    """The config at path, recording `record` and the proxy's wire_bytes_total."""
+    """The config at path, recording `record`, the proxy's wire_bytes_total and its protocol_version."""
     table = f"[components.{component}.parameters]"
     text = path.read_text().replace(table, "[record]\nvariables = " + json.dumps(
-        record + [f"{component}.wire_bytes_total"]) + "\n" + table)
+        record + [f"{component}.wire_bytes_total", f"{component}.protocol_version"]) + "\n" + table)
     path.write_text(text)
     return path
 
@@ -165,10 +165,11 @@ PLANT_LOOP = ("AVSAPlant", "rig_5_1.toml", "plant",
 
 
 @pytest.mark.parametrize("loop,protocol,algorithm", [
-    (PID_LOOP, 2, "gauss-seidel"), (PID_LOOP, 2, "jacobi"), (PID_LOOP, 1, "gauss-seidel"),
-    (PLANT_LOOP, 2, "gauss-seidel"), (PLANT_LOOP, 2, "jacobi")],
-    ids=["pid-v2-gauss-seidel", "pid-v2-jacobi", "pid-v1-gauss-seidel", "plant-v2-gauss-seidel",
-         "plant-v2-jacobi"])
+    (PID_LOOP, 3, "gauss-seidel"), (PID_LOOP, 3, "jacobi"), (PID_LOOP, 2, "gauss-seidel"),
+    (PID_LOOP, 2, "jacobi"), (PID_LOOP, 1, "gauss-seidel"),
+    (PLANT_LOOP, 3, "gauss-seidel"), (PLANT_LOOP, 3, "jacobi"), (PLANT_LOOP, 2, "gauss-seidel")],
+    ids=["pid-v3-gauss-seidel", "pid-v3-jacobi", "pid-v2-gauss-seidel", "pid-v2-jacobi",
+         "pid-v1-gauss-seidel", "plant-v3-gauss-seidel", "plant-v3-jacobi", "plant-v2-gauss-seidel"])
 def test_exchanges_per_step_on_the_wire(tmp_path, line, serial_target, loop, protocol, algorithm):
     """A loop through a Linux target, lockstep, on a fast paced line: the relay
     counts the frames and bytes of each step. Scenario 5.1 through the
@@ -212,6 +213,8 @@ def test_exchanges_per_step_on_the_wire(tmp_path, line, serial_target, loop, pro
     else:
         assert exchanges < 1.02, exchanges
         assert ms.mean() <= GOAL_MS, ms.mean()
+        version = np.asarray(swapped[f"{component}.protocol_version"])
+        assert (version[1:] == protocol).all(), version  # the session speaks what was offered
     out = ROOT / "results" / "hil_wire"
     out.mkdir(parents=True, exist_ok=True)
     (out / f"wire_per_step_{name}_v{protocol}_{algorithm}.json").write_text(json.dumps(
