@@ -4,7 +4,7 @@ target, PIDScheduler on its firmware in QEMU, and the plant's proxy against
 the plant's Linux target and the rig firmware in QEMU (Cortex-M3 and M7), the proxy and the target
 joined by tests/support/paced_line.py at 115200 baud 8N1, paced by the master
 at the paper's 12 ms for WIRE_STEPS steps (5,000: one minute per run), in
-Gauss-Seidel and Jacobi order, with a deadline of one step, protocol version 2;
+Gauss-Seidel and Jacobi order, with a deadline of one step, protocol version 3;
 the master, the line's relay and the target (QEMU: its threads) at SCHED_FIFO 20
 where that is permitted (VSA_BENCH_RT_PRIORITY, 0: the default scheduling).
 
