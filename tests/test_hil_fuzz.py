@@ -43,20 +43,22 @@ def run_fuzzer(binary, *args):
     return r.stdout
 
 
-@pytest.mark.parametrize("version", [1, 2], ids=["v1", "v2"])
+@pytest.mark.parametrize("version", [1, 2, 3], ids=["v1", "v2", "v3"])
 @pytest.mark.parametrize("keyed", [False, True], ids=["no-key", "key"])
 @pytest.mark.parametrize("build", ["", "-asan"])
 @pytest.mark.parametrize("transport", ["datagram", "serial"])
 def test_target_survives_lying_wire(build, transport, keyed, version):
     """With a key the driver also sends frames without a MAC and with another
     key's; in both modes other proxies' HELLOs while the session runs, each of
-    which must be refused as busy. Version 2 sessions: steps ahead kept and
-    undone, whole-value requests, frames naming bases the target let go, and
-    every reply equal to a reference target's that saw no injected frame."""
+    which must be refused as busy. Version 2 and 3 sessions: steps ahead kept and
+    undone, whole-value requests, frames naming bases the target let go (3: the
+    values predicted from the bases' history), and every reply equal to a
+    reference target's that saw no injected frame."""
     out = run_fuzzer(f"hil_fuzz_target{build}", *(["--serial"] if transport == "serial" else []),
-                     *(["--key"] if keyed else []), *(["--v2"] if version == 2 else []))
+                     *(["--key"] if keyed else []), *([f"--v{version}"] if version >= 2 else []))
     assert "(exact" in out
-    if version == 2:
+    if version >= 2:
+        assert f"hil_fuzz_target version {version}:" in out, out
         kept, undone, whole = (int(out.split(what)[0].split()[-1])
                                for what in (" steps ahead kept", " undone", " whole-value requests"))
         assert kept > 0 and undone > 0 and whole > 0 and "every reply the reference target's" in out

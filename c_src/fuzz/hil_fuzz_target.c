@@ -19,7 +19,7 @@
  * Every 250 steps the session is replaced by a new one, so that old
  * sessions' frames can be replayed. Exit 0 with a summary, 1 on a finding.
  *
- * --v2: the sessions speak protocol version 2 (compact frames against the
+ * --v2, --v3: the sessions speak protocol version 2 or 3 (compact frames against the
  * last exchanges, steps ahead kept or undone, whole-value requests). Each
  * step is a STEP, or an OUTPUTS with a step ahead that the next request keeps
  * or not; the injected frames are version 2 ones damaged, naming a base the
@@ -68,13 +68,15 @@ typedef struct {
     long busy;      /* HELLOs refused while the session ran */
     double heard;   /* when the driver last made the target hear its session (target's clock) */
     long stalled;   /* HELLOs taken over because the host stalled us past the takeover time */
-    /* --v2 */
-    int v2;
+    /* --v2, --v3 */
+    int v2, version; /* compact sessions; their version, 2 or 3 */
     Target ref; /* the same requests, no wire: what every reply must say */
     struct {
         int valid, older_valid;
         uint32_t seq, older_seq; /* the last exchange's request, and the one before */
         double in[HIL_IFACE_MAX], out[HIL_IFACE_MAX], time, h;
+        int depth; /* version 3: the last exchange's history (PROTOCOL.md, "Version 3") */
+        double hist_in[2][HIL_PREDICT_MAX], hist_out[2][HIL_PREDICT_MAX];
     } base;
     int ahead, keep;  /* a step ahead made by the last request; to be kept by the next */
     uint8_t last_req[WM_MAX_FRAME]; /* the last proper request */
@@ -242,14 +244,16 @@ static void open_session(Driver *d) {
     memset(&req, 0, sizeof req);
     req.type = HIL_HELLO;
     req.h_bits = t->iface.hash;
-    if (d->v2) { /* the version range 1 to 2 */
+    if (d->v2) { /* the version range 1 to 2 or 3 */
         req.flags = HIL_FLAG_V2;
-        req.values[0] = 1.0, req.values[1] = 2.0;
+        req.values[0] = 1.0, req.values[1] = (double)d->version;
         req.n_values = 2;
     }
     request(d, &req, &rep);
     if (rep.type != HIL_WELCOME || rep.session == 0) fail(d, "HELLO not welcomed");
     if (d->v2 && !(rep.flags & HIL_FLAG_V2)) fail(d, "a version 2 HELLO got a version 1 session");
+    if (d->v2 && (d->version == 3) != (rep.n_values == 1 && rep.values[0] == 3.0))
+        fail(d, "a HELLO for 1 to %d got a WELCOME of %u values", d->version, rep.n_values);
     d->session = rep.session;
     d->sessions++;
     memset(&req, 0, sizeof req); /* CONFIG: the start values, safe outputs 0 */
@@ -506,13 +510,14 @@ int main(int argc, char **argv) {
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--serial")) serial = 1;
         else if (!strcmp(argv[i], "--key")) keyed = 1;
-        else if (!strcmp(argv[i], "--v2")) v2 = 1;
+        else if (!strcmp(argv[i], "--v2")) v2 = 2;
+        else if (!strcmp(argv[i], "--v3")) v2 = 3;
         else if (!strcmp(argv[i], "--frames") && i + 1 < argc) frames = atol(argv[++i]);
         else if (!strcmp(argv[i], "--burst") && i + 1 < argc) burst = atol(argv[++i]);
         else if (!strcmp(argv[i], "--seed") && i + 1 < argc) seed = strtoull(argv[++i], NULL, 10);
         else {
             fprintf(stderr,
-                    "usage: hil_fuzz_target --frames N [--serial] [--key] [--v2] [--seed S] "
+                    "usage: hil_fuzz_target --frames N [--serial] [--key] [--v2 | --v3] [--seed S] "
                     "[--burst B]\n");
             return 2;
         }
@@ -549,7 +554,8 @@ int main(int argc, char **argv) {
     s.faults.crash_after = -1;
     s.faults.rng = 0x9E3779B97F4A7C15ull ^ seed;
     d.s = &s;
-    d.v2 = v2;
+    d.v2 = v2 != 0;
+    d.version = v2;
     if (v2 && target_load(&d.ref, HIL_DEFAULT_RESOURCES, 0, &why) != 0) return 2;
     d.fd = sv[1];
     d.serial = serial;
@@ -573,8 +579,9 @@ int main(int argc, char **argv) {
     }
     double secs = hil_now() - t0;
     if (v2)
-        printf("hil_fuzz_target version 2: %ld steps ahead kept, %ld undone, %ld whole-value "
-               "requests; every reply the reference target's\n", d.kept, d.undone, d.whole);
+        printf("hil_fuzz_target version %d: %ld steps ahead kept, %ld undone, %ld whole-value "
+               "requests; every reply the reference target's\n", d.version, d.kept, d.undone,
+               d.whole);
     printf("hil_fuzz_target %s%s: %ld frames injected (%ld bad, %ld valid but foreign or "
            "replayed, %ld HELLOs refused as busy, %ld taken over after a host stall), bad-frame count %ld (exact, %ld without a "
            "valid MAC), %ld steps and %ld sessions all answered, 0 findings, %.2f s\n",

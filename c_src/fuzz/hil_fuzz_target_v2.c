@@ -10,8 +10,11 @@ static void v2_bases(const Driver *d, HilBase *in, HilBase *out) {
     memset(in, 0, sizeof *in);
     memset(out, 0, sizeof *out);
     if (!d->base.valid) return;
-    *in = (HilBase){d->base.in, t->iface.n_inputs, d->base.time, d->base.h, d->base.seq, NULL, NULL, {NULL, NULL}};
-    *out = (HilBase){d->base.out, t->iface.n_outputs, d->base.time, d->base.h, d->base.seq, NULL, NULL, {NULL, NULL}};
+    int k = d->base.depth;
+    *in = (HilBase){d->base.in, t->iface.n_inputs, d->base.time, d->base.h, d->base.seq, NULL, NULL,
+                    {k >= 1 ? d->base.hist_in[0] : NULL, k >= 2 ? d->base.hist_in[1] : NULL}};
+    *out = (HilBase){d->base.out, t->iface.n_outputs, d->base.time, d->base.h, d->base.seq, NULL, NULL,
+                     {k >= 1 ? d->base.hist_out[0] : NULL, k >= 2 ? d->base.hist_out[1] : NULL}};
 }
 
 static int same_reply(const HilFrame *a, const HilFrame *b) {
@@ -29,7 +32,7 @@ static void v2_request(Driver *d, HilFrame *req, HilFrame *rep) {
     static HilFrame want;
     Target *t = &d->s->target;
     HilBase bin, bout;
-    req->version = 2;
+    req->version = (uint8_t)d->version;
     req->seq = ++d->seq;
     req->session = d->session;
     req->base = d->base.valid && req->type != HIL_CONFIG && below(d, 5) != 0;
@@ -71,6 +74,12 @@ static void v2_request(Driver *d, HilFrame *req, HilFrame *rep) {
     if (req->type != HIL_CONFIG) d->keep = 0;
     if (req->type == HIL_CONFIG || !(rep->flags & HIL_FLAG_HAS_OUTPUTS)) return;
     int ahead = (rep->flags & HIL_FLAG_AHEAD) != 0, stepped = req->type == HIL_STEP || ahead;
+    /* version 3: its history is the base it was made on, and that one's */
+    int depth = d->base.depth;
+    hil_history_push(req->base ? d->base.in : NULL, d->base.hist_in[0], depth, t->iface.n_inputs,
+                     d->base.hist_in[0], d->base.hist_in[1], &d->base.depth);
+    hil_history_push(req->base ? d->base.out : NULL, d->base.hist_out[0], depth, t->iface.n_outputs,
+                     d->base.hist_out[0], d->base.hist_out[1], &depth);
     d->base.older_valid = d->base.valid;
     d->base.valid = 1;
     d->base.older_seq = d->base.seq;
@@ -97,8 +106,8 @@ static void v2_open(Driver *d, const WmFrame *config) {
     static HilFrame req, rep;
     Target *t = &d->s->target;
     target_restart(&d->ref);
-    d->ref.version = 2;
-    d->base.valid = d->base.older_valid = d->ahead = d->keep = 0;
+    d->ref.version = d->version;
+    d->base.valid = d->base.older_valid = d->ahead = d->keep = d->base.depth = 0;
     memset(&req, 0, sizeof req);
     req.type = HIL_CONFIG;
     memcpy(req.values, config->values, config->n_values * sizeof(double));
@@ -174,14 +183,15 @@ static V2Expect v2_mutate(Driver *d, uint8_t *out, size_t *n) {
         static double vals[HIL_IFACE_MAX];
         HilBase b = {vals, t->iface.n_inputs, d->t, 0.012, fake, NULL, NULL, {NULL, NULL}};
         v2_inputs(d, &f, HIL_STEP);
-        f.version = 2, f.base = 1, f.h = 0.012, f.seq = d->seq + 1 + (uint32_t)below(d, 4);
+        f.version = (uint8_t)d->version, f.base = 1, f.h = 0.012;
+        f.seq = d->seq + 1 + (uint32_t)below(d, 4);
         f.session = d->session;
         *n = hil_encode_v2(&f, &b, &d->key, out, HIL_MAX_FRAME);
         return V2_BAD;
     }
     case 3: { /* a version 2 request of another session (its low 16 bits differ) */
         v2_inputs(d, &f, HIL_CONFIG + (uint8_t)below(d, 4));
-        f.version = 2, f.seq = (uint32_t)rnd(d), f.h = 0.012;
+        f.version = (uint8_t)d->version, f.seq = (uint32_t)rnd(d), f.h = 0.012;
         do f.session = (uint32_t)rnd(d);
         while ((f.session & 0xFFFFu) == (d->session & 0xFFFFu));
         *n = hil_encode_v2(&f, NULL, &d->key, out, HIL_MAX_FRAME);
@@ -191,7 +201,7 @@ static V2Expect v2_mutate(Driver *d, uint8_t *out, size_t *n) {
         HilKey other = {{0}, d->key.n ? (below(d, 2) ? HIL_KEY_MAX : 0) : HIL_KEY_MAX};
         for (size_t i = 0; i < other.n; i++) other.bytes[i] = (uint8_t)rnd(d);
         v2_inputs(d, &f, HIL_STEP);
-        f.version = 2, f.seq = d->seq + 1, f.h = 0.012, f.session = d->session;
+        f.version = (uint8_t)d->version, f.seq = d->seq + 1, f.h = 0.012, f.session = d->session;
         *n = hil_encode_v2(&f, NULL, &other, out, HIL_MAX_FRAME);
         return V2_BAD;
     }
@@ -201,7 +211,8 @@ static V2Expect v2_mutate(Driver *d, uint8_t *out, size_t *n) {
         return V2_REPLAY_LAST;
     case 6: /* an older request of this session: dropped without a word */
         if ((sn == d->last_req_n && memcmp(out, d->last_req, sn) == 0) ||
-            d->hist[pick][0] != (HIL_V2_TAG | HIL_STEP))
+            (d->hist[pick][0] != (HIL_V2_TAG | HIL_STEP) &&
+             (d->hist[pick][0] & 0xF7u) != (HIL_V3_TAG | HIL_STEP)))
             return v2_mutate(d, out, n);
         return V2_REPLAY_OLD;
     default: { /* another proxy's HELLO (version 1, as every HELLO) while the session runs */
