@@ -12,6 +12,7 @@ REALTIME_FILES = {
     "test_hil_realtime.py", "test_hil_faults.py", "test_hil_sanitizer.py", "test_hil_wire.py",
     "test_hil_security.py", "test_hil_errors.py", "test_hil_pipelined.py", "test_hil_swap.py",
     "test_hil_firmware.py", "test_dual_loop_hil.py", "test_live_view.py", "test_master_runtime.py",
+    "test_hil_late_bases.py",
 }
 
 

@@ -15,8 +15,8 @@ import time
 import pytest
 
 from support.build_lock import build_lock
-from test_hil_support import (H, Target, connect, frame, glueprobe, glueprobe_hash,  # noqa: F401
-                              parse, targets)
+from test_hil_support import (H, Target, UdpRelay, connect, frame, glueprobe,  # noqa: F401
+                              glueprobe_hash, parse, targets)
 from test_hil_swap import inputs, run
 
 FLAG_MAC, FLAG_BUSY = 0x10, 0x20
@@ -141,18 +141,13 @@ def test_a_proxy_without_the_key_is_told_what_to_set(open_fmu, targets, tmp_path
 
 # ------------------------------------------------------------------ forged replies to the proxy
 
-class ForgingRelay(threading.Thread):
+class ForgingRelay(UdpRelay):
     """Between proxy and target (UDP): before each real reply the proxy gets a
     copy with other values and a valid CRC but no MAC, or with another key's."""
 
     def __init__(self, target_port):
-        super().__init__(daemon=True)
-        self.front = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.front.bind(("127.0.0.1", 0))
-        self.port = self.front.getsockname()[1]
-        self.back = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.back.connect(("127.0.0.1", target_port))
-        self.forged, self.proxy_addr, self.stop = 0, None, False
+        super().__init__(target_port)
+        self.forged = 0
 
     def run(self):
         import select

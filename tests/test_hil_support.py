@@ -8,6 +8,7 @@ import socket
 import struct
 import subprocess
 import sys
+import threading
 import time
 import zlib
 from pathlib import Path
@@ -144,6 +145,21 @@ def connect(proxy, target, **params):
         proxy.set("device", target.device)
     for name, value in params.items():
         assert proxy.set(name, value) == 0, proxy.messages()
+
+
+class UdpRelay(threading.Thread):
+    """A thread between a proxy (which sends to .port) and a UDP target; the
+    subclass's run() moves the datagrams: .front faces the proxy (its address in
+    .proxy_addr once it sent), .back the target; stop = True ends it."""
+
+    def __init__(self, target_port):
+        super().__init__(daemon=True)
+        self.front = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.front.bind(("127.0.0.1", 0))
+        self.port = self.front.getsockname()[1]
+        self.back = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.back.connect(("127.0.0.1", target_port))
+        self.proxy_addr, self.stop = None, False
 
 
 def free_udp_port():

@@ -68,10 +68,10 @@ static double base_new[HIL_MAX_VALUES], base_old[HIL_MAX_VALUES], base_oldest[HI
 static HilQuanta quanta;
 /* version 3's history: the newer base has two exchanges before it, the older one */
 static HilBase older = {base_old, HIL_MAX_VALUES, 1.0, 0.012, 0x2311u, NULL, &quanta,
-                        {base_oldest, NULL}};
+                        {base_oldest, NULL}, 0};
 static HilBase newer = {base_new, HIL_MAX_VALUES, 1.012, 0.012, 0x2312u, &older, &quanta,
-                        {base_old, base_oldest}};
-static HilBase unbased = {NULL, 0, 0.0, 0.0, 0u, NULL, &quanta, {NULL, NULL}}; /* whole values */
+                        {base_old, base_oldest}, 0};
+static HilBase unbased = {NULL, 0, 0.0, 0.0, 0u, NULL, &quanta, {NULL, NULL}, 0}; /* whole values */
 
 static double quantum_at(unsigned i) {
     for (size_t j = 0; j < quanta.n; j++)

@@ -12,9 +12,9 @@ static void v2_bases(const Driver *d, HilBase *in, HilBase *out) {
     if (!d->base.valid) return;
     int k = d->base.depth;
     *in = (HilBase){d->base.in, t->iface.n_inputs, d->base.time, d->base.h, d->base.seq, NULL, NULL,
-                    {k >= 1 ? d->base.hist_in[0] : NULL, k >= 2 ? d->base.hist_in[1] : NULL}};
+                    {k >= 1 ? d->base.hist_in[0] : NULL, k >= 2 ? d->base.hist_in[1] : NULL}, 0};
     *out = (HilBase){d->base.out, t->iface.n_outputs, d->base.time, d->base.h, d->base.seq, NULL, NULL,
-                     {k >= 1 ? d->base.hist_out[0] : NULL, k >= 2 ? d->base.hist_out[1] : NULL}};
+                     {k >= 1 ? d->base.hist_out[0] : NULL, k >= 2 ? d->base.hist_out[1] : NULL}, 0};
 }
 
 static int same_reply(const HilFrame *a, const HilFrame *b) {
@@ -181,7 +181,7 @@ static V2Expect v2_mutate(Driver *d, uint8_t *out, size_t *n) {
         while ((d->base.valid && (uint8_t)fake == (uint8_t)d->base.seq) ||
                (d->base.older_valid && (uint8_t)fake == (uint8_t)d->base.older_seq));
         static double vals[HIL_IFACE_MAX];
-        HilBase b = {vals, t->iface.n_inputs, d->t, 0.012, fake, NULL, NULL, {NULL, NULL}};
+        HilBase b = {vals, t->iface.n_inputs, d->t, 0.012, fake, NULL, NULL, {NULL, NULL}, 0};
         v2_inputs(d, &f, HIL_STEP);
         f.version = (uint8_t)d->version, f.base = 1, f.h = 0.012;
         f.seq = d->seq + 1 + (uint32_t)below(d, 4);

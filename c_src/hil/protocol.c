@@ -564,9 +564,12 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
     }
     f->base_id = 0;
     if (fields & F_BASE) { /* the base it names, of those this end holds */
-        if (last && type == HIL_REPLY) { /* its request's: the one this end passes first */
-            if (!base || !base->values) return HIL_DECODE_BASE;
-            f->base_id = (uint8_t)base->seq;
+        if (last && type == HIL_REPLY) { /* its request's: the one this end passes for it */
+            const HilBase *a = base;
+            while (a && a->answers != f->seq) a = a->older;
+            a = a ? a : base;
+            if (!a || !a->values) return HIL_DECODE_BASE;
+            f->base_id = (uint8_t)a->seq;
         } else if (last) {
             f->base_id = (uint8_t)(f->seq - 1u);
         } else {

@@ -95,6 +95,10 @@ typedef struct HilBase {
      * the one that one named (NULL: none), at the first HIL_PREDICT_MAX places; with
      * values they predict the next value (PROTOCOL.md, "Version 3") */
     const double *prev[2];
+    /* decoding a version 3 reply with LAST (its base is its request's): the request whose
+     * reply refers to this base (0: any); the first base in the chain that answers the
+     * reply's sequence number is taken, else the first one */
+    uint32_t answers;
 } HilBase;
 
 typedef enum {

@@ -25,6 +25,22 @@
 #define SETUP_RESEND 0.05 /* s between repeats of a handshake, CONFIG or INIT frame */
 #define N_SLOTS      128
 
+/* A missed exchange (version 2): its request, and the base that request was made on;
+ * when its reply comes late, during the next exchange, it is the newest exchange both
+ * ends hold, and it becomes the base (PROTOCOL.md, "Late replies"). */
+typedef struct {
+    int valid, replied;
+    uint32_t seq;
+    uint8_t type, rep_flags;
+    int ahead;
+    double t, h, ahead_t;
+    double in[HIL_IFACE_MAX], out[HIL_IFACE_MAX]; /* its inputs; the late reply's outputs */
+    int named, depth_b;                           /* the base it was made on, if any */
+    uint32_t seq_b;
+    double time_b, h_b, in_b[HIL_IFACE_MAX], out_b[HIL_IFACE_MAX];
+    double hist_in_b[2][HIL_PREDICT_MAX], hist_out_b[2][HIL_PREDICT_MAX];
+} LateExchange;
+
 /* The link of one instance, outside ModelState: snapshots copy ModelState. */
 typedef struct {
     const FmuModel *owner;
@@ -40,6 +56,7 @@ typedef struct {
     /* version 3: the base's history, the exchanges its request and theirs were made on */
     int base_depth;
     double hist_in[2][HIL_PREDICT_MAX], hist_out[2][HIL_PREDICT_MAX];
+    LateExchange late; /* version 2: the last missed exchange, whose reply may come late */
     HilQuanta q_in, q_out; /* version 2: the quantized values', from the CONFIG sent */
     size_t n_sent;          /* the outputs that cross the link (read_outputs), their indices */
     uint16_t sent[HIL_IFACE_MAX];
@@ -143,6 +160,22 @@ static int reply_values_ok(const Slot *s, const HilFrame *req, const HilFrame *r
     return 1;
 }
 
+/* A reply to the last missed exchange, come late: kept, to make that exchange the base
+ * once the exchange in progress is over (exchange_inputs). */
+static void late_reply(Slot *s, const HilFrame *rep) {
+    LateExchange *l = &s->late;
+    HilFrame as_asked = {0};
+    as_asked.type = l->type;
+    if (!l->valid || l->replied || rep->type != HIL_REPLY || rep->seq != l->seq ||
+        !hil_session_is(rep, s->session) || (rep->flags & HIL_FLAG_NO_SESSION) ||
+        rep->status > FMU_WARNING || !(rep->flags & HIL_FLAG_HAS_OUTPUTS) ||
+        !reply_values_ok(s, &as_asked, rep))
+        return;
+    memcpy(l->out, rep->values, s->n_sent * sizeof(double));
+    l->rep_flags = rep->flags;
+    l->replied = 1;
+}
+
 /* Bytes on the wire of one frame of n values: COBS adds a code byte per 254
  * and the delimiter. */
 static double wire_bytes(const Slot *s, size_t n_values) {
@@ -173,12 +206,12 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
     req->seq = ++s->seq;
     req->session = req->type == HIL_HELLO ? 0 : s->session;
     req->version = req->type == HIL_HELLO ? 1 : (uint8_t)s->version;
-    HilBase none_in = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_in, {NULL, NULL}};
-    HilBase none_out = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_out, {NULL, NULL}};
+    HilBase none_in = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_in, {NULL, NULL}, 0};
+    HilBase none_out = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_out, {NULL, NULL}, 0};
     HilBase in = {s->base_in, f->n_inputs, s->base_time, s->base_h, s->base_seq, NULL, &s->q_in,
-                  {s->base_depth >= 1 ? s->hist_in[0] : NULL, s->base_depth >= 2 ? s->hist_in[1] : NULL}};
+                  {s->base_depth >= 1 ? s->hist_in[0] : NULL, s->base_depth >= 2 ? s->hist_in[1] : NULL}, 0};
     HilBase out = {s->base_out, s->n_sent, s->base_time, s->base_h, s->base_seq, NULL, &s->q_out,
-                   {s->base_depth >= 1 ? s->hist_out[0] : NULL, s->base_depth >= 2 ? s->hist_out[1] : NULL}};
+                   {s->base_depth >= 1 ? s->hist_out[0] : NULL, s->base_depth >= 2 ? s->hist_out[1] : NULL}, 0};
     req->base = req->base && s->has_base && s->version >= 2;
     if (req->type != HIL_HELLO) s->ahead = 0; /* a step ahead not taken: the target undoes it */
     if (s->version >= 2 && s->keep && req->type != HIL_HELLO) {
@@ -187,6 +220,16 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
     }
     s->link.tx_base = req->base ? in : none_in;
     s->link.rx_base[0] = req->base ? out : none_out;
+    s->link.rx_base[0].answers = req->seq;
+    const LateExchange *l = &s->late;
+    if (l->valid && l->named && req->type != HIL_HELLO) { /* a late reply decodes on its base */
+        int k = l->depth_b;
+        s->link.rx_base[1] = (HilBase){l->out_b, s->n_sent, l->time_b, l->h_b, l->seq_b, NULL,
+                                       &s->q_out,
+                                       {k >= 1 ? l->hist_out_b[0] : NULL, k >= 2 ? l->hist_out_b[1] : NULL},
+                                       l->seq};
+        s->link.rx_base[0].older = &s->link.rx_base[1];
+    }
     size_t n = hil_link_encode(&s->link, req, bytes, sizeof bytes);
     double t0 = now_s();
     if (s->link.serial && resend > 0.0) /* never faster than a slow line carries the exchange */
@@ -207,6 +250,7 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
                        (req->type == HIL_HELLO || hil_session_is(rep, s->session));
             if (!ours) {
                 m->s.stale_total++;
+                late_reply(s, rep);
                 continue;
             }
             if (req->flags & HIL_FLAG_KEEP) s->keep = 0; /* the target has settled it */
@@ -362,6 +406,7 @@ static Ex hello(FmuModel *m, Slot *s, double deadline, double resend, char *why,
     }
     s->link.rx_version = s->version == 1 ? 1 : 0;
     s->has_base = 0;
+    s->late.valid = 0;
     s->q_in.n = s->q_out.n = 0;
     s->ahead = s->keep = 0;
     m->v.protocol_version = s->version;
@@ -489,6 +534,43 @@ typedef struct {
     const double *inputs; /* NULL: the inputs now */
 } Request;
 
+/* A missed exchange in version 2: if the one missed before it was answered late (during
+ * this one), that one is the newest exchange both ends hold and becomes the base; this
+ * one waits for its own late reply. Otherwise the base is kept once (the target keeps
+ * two), then let go. */
+static void missed_exchange(Slot *s, const Request *q, const HilFrame *req, const double *inputs) {
+    const HilIface *f = iface();
+    static LateExchange now; /* this exchange, made on the base as it is before the adoption */
+    now.valid = 1, now.replied = 0, now.seq = req->seq, now.type = q->type;
+    now.ahead = q->ahead, now.t = q->t, now.h = q->h, now.ahead_t = q->ahead_t;
+    memcpy(now.in, inputs, f->n_inputs * sizeof(double));
+    now.named = req->base, now.depth_b = s->base_depth, now.seq_b = s->base_seq;
+    now.time_b = s->base_time, now.h_b = s->base_h;
+    memcpy(now.in_b, s->base_in, sizeof now.in_b);
+    memcpy(now.out_b, s->base_out, sizeof now.out_b);
+    memcpy(now.hist_in_b, s->hist_in, sizeof now.hist_in_b);
+    memcpy(now.hist_out_b, s->hist_out, sizeof now.hist_out_b);
+    LateExchange *l = &s->late;
+    if (l->valid && l->replied) {
+        int depth = l->depth_b;
+        hil_history_push(l->named ? l->in_b : NULL, l->hist_in_b[0], depth, f->n_inputs,
+                         s->hist_in[0], s->hist_in[1], &s->base_depth);
+        hil_history_push(l->named ? l->out_b : NULL, l->hist_out_b[0], depth, s->n_sent,
+                         s->hist_out[0], s->hist_out[1], &depth);
+        int stepped = l->type == HIL_STEP || (l->rep_flags & HIL_FLAG_AHEAD);
+        s->base_seq = l->seq;
+        memcpy(s->base_in, l->in, f->n_inputs * sizeof(double));
+        memcpy(s->base_out, l->out, s->n_sent * sizeof(double));
+        s->base_time = stepped ? (l->ahead ? l->ahead_t : l->t) + l->h : l->t;
+        s->base_h = stepped ? l->h : 0.0;
+        s->has_base = 1;
+    } else {
+        s->has_base = !s->base_missed && s->has_base;
+    }
+    s->base_missed = 1; /* this request may have been made after the base */
+    *l = now;
+}
+
 static Ex exchange_inputs(FmuModel *m, Slot *s, const Request *q, double deadline,
                           double resend, char *why, size_t n, FmuStatus *status) {
     const HilIface *f = iface();
@@ -510,9 +592,14 @@ static Ex exchange_inputs(FmuModel *m, Slot *s, const Request *q, double deadlin
     const char *what = q->type == HIL_INIT ? "INIT" : q->type == HIL_STEP ? "STEP" : "OUTPUTS";
     Ex e = exchange(m, s, &req, &rep, deadline, resend, &err);
     *status = e == EX_OK || e == EX_REFUSED ? (FmuStatus)rep.status : FMU_ERROR;
-    /* one lost reply: the target still holds this base (it keeps two); two: start again */
-    s->has_base = e == EX_MISSED && !s->base_missed && s->has_base;
-    s->base_missed = e == EX_MISSED;
+    if (e == EX_MISSED && s->version >= 2) {
+        missed_exchange(s, q, &req, inputs);
+    } else {
+        /* one lost reply: the target still holds this base (it keeps two); two: start again */
+        s->has_base = e == EX_MISSED && !s->base_missed && s->has_base;
+        s->base_missed = e == EX_MISSED;
+        s->late.valid = 0;
+    }
     if (e == EX_OK) {
         keep_outputs(m, s, &rep, inputs, q->type == HIL_STEP ? q->t + q->h : q->t);
         int stepped = q->type == HIL_STEP || (rep.flags & HIL_FLAG_AHEAD);

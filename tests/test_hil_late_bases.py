@@ -1,0 +1,70 @@
+"""A reply that misses its deadline still arrives, during the next exchange: in
+versions 2 and 3 the proxy makes that exchange its base (PROTOCOL.md, "Late
+replies"), so that a run of late replies, as a host stall or a slow line makes
+them, keeps the frames relative to a base instead of falling back to whole
+values, which are longer and on a slow line make the next reply late too.
+
+hil-target-GlueProbe delays 10 STEP replies in a row by 1.4 deadlines (its
+--late fault); a UDP relay between the proxy and the target reads each
+request's header (PROTOCOL.md, "Version 2"): every STEP must name a base, and
+only the delayed replies may be missed."""
+import math
+import select
+
+import pytest
+
+from support.fmu_harness import OK
+from test_hil_support import H, UdpRelay, glueprobe, targets  # noqa: F401
+
+DEADLINE = 0.05
+LATE_MS = 70.0  # one deadline and a bit: each late reply lands in the next exchange's wait
+FIRST, LAST = 20, 29  # the target's STEPs (counted from 1) whose replies come late
+F_BASE = 0x40
+
+
+class RequestLog(UdpRelay):
+    """Passes every datagram on; keeps (type, names a base) of each compact request."""
+
+    def __init__(self, target_port):
+        super().__init__(target_port)
+        self.requests = []
+
+    def run(self):
+        while not self.stop:
+            for sock in select.select([self.front, self.back], [], [], 0.05)[0]:
+                if sock is self.front:
+                    data, self.proxy_addr = self.front.recvfrom(65536)
+                    if data[0] & 0xE0 == 0xC0:  # 0xC0 + type (2), 0xD0 + type (3)
+                        kind = data[0] & (0x07 if data[0] & 0xF0 == 0xD0 else 0x0F)
+                        self.requests.append((kind, bool(data[2] & F_BASE)))
+                    self.back.send(data)
+                else:
+                    self.front.sendto(self.back.recv(65536), self.proxy_addr)
+
+
+@pytest.mark.parametrize("protocol", [2, 3])
+def test_late_replies_become_bases(open_fmu, targets, protocol):  # noqa: F811
+    paths = glueprobe()
+    t = targets(paths["target"], "--late", "1.0", "--late-ms", str(LATE_MS),
+                "--faults-from", str(FIRST), "--faults-until", str(LAST))
+    relay = RequestLog(t.port)
+    relay.start()
+    try:
+        proxy = open_fmu(paths[2], instance_name="proxy")
+        for name, value in (("port", relay.port), ("deadline", DEADLINE), ("protocol", protocol)):
+            assert proxy.set(name, value) == OK, proxy.messages()
+        proxy.set("k", 1.5)
+        assert proxy.enter_init() == OK and proxy.exit_init() == OK, proxy.messages()
+        for k in range(60):
+            proxy.set("u", 0.4 * math.sin(0.03 * k) + 0.05)
+            proxy.set("flag", k % 3 == 0)
+            assert proxy.do_step(k * H, H) == OK, proxy.messages()
+        assert proxy.value("protocol_version") == protocol
+        missed = proxy.value("missed_total")
+    finally:
+        relay.stop = True
+        relay.join()
+    steps = [based for kind, based in relay.requests if kind == 6]
+    assert len(steps) == 60
+    assert all(steps), f"STEPs {[i + 1 for i, b in enumerate(steps) if not b]} sent whole"
+    assert missed == LAST - FIRST + 1, missed  # the delayed ones, none after them
