@@ -16,7 +16,7 @@ import pytest
 
 from support.build_lock import build_lock
 from test_hil_support import (H, Target, UdpRelay, connect, frame, glueprobe,  # noqa: F401
-                              glueprobe_hash, parse, targets)
+                              glueprobe_hash, parse, targets, udp_to)
 from test_hil_swap import inputs, run
 
 FLAG_MAC, FLAG_BUSY = 0x10, 0x20
@@ -55,12 +55,6 @@ def recv(sock, timeout):
         return sock.recv(65536)
     except socket.timeout:
         return None
-
-
-def udp_to(target):
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.connect(("127.0.0.1", target.port))
-    return s
 
 
 # ------------------------------------------------------------------ starting a target

@@ -162,6 +162,14 @@ class UdpRelay(threading.Thread):
         self.proxy_addr, self.stop = None, False
 
 
+def udp_to(target, timeout=None):
+    """A UDP socket connected to a target's port (timeout: for its recv, s)."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.connect(("127.0.0.1", target.port))
+    s.settimeout(timeout)
+    return s
+
+
 def free_udp_port():
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     s.bind(("127.0.0.1", 0))

@@ -4,7 +4,6 @@ hil-target: the negotiation at HELLO, a version range the target does not
 speak refused naming both, and the compact frames of INIT, OUTPUTS with a
 step ahead, KEEP and STEP, every value decoded to the bits the model gives."""
 import math
-import socket
 
 import pytest
 import struct
@@ -12,7 +11,7 @@ import tomllib
 import zlib
 
 from test_hil_support import (ROOT, H, build_hil, frame, glueprobe, glueprobe_hash, parse, talk,  # noqa: F401
-                              targets)
+                              targets, udp_to)
 
 PLANT = ROOT / "c_src" / "models" / "AVSAPlant"
 
@@ -87,8 +86,7 @@ def v2_parse(data, base_values=None, quanta=None):
 
 def test_a_hello_for_another_protocol_version_is_refused_naming_both(targets):
     t = targets(glueprobe()["target"])
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.connect(("127.0.0.1", t.port))
+    s = udp_to(t)
     w = talk(s, frame(1, 7, arg=glueprobe_hash(), text=b"GlueProbe", values=(4.0, 4.0)))
     assert w["type"] == 2 and w["status"] == 3 and w["session"] == 0
     assert b"the proxy speaks 4 to 4, this target 1 to 3" in w["text"], w["text"]
@@ -96,9 +94,7 @@ def test_a_hello_for_another_protocol_version_is_refused_naming_both(targets):
 
 def test_version_2_frames_against_the_target(targets):
     t = targets(glueprobe()["target"])
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.connect(("127.0.0.1", t.port))
-    s.settimeout(1.0)
+    s = udp_to(t, timeout=1.0)
     w = talk(s, frame(1, 7, arg=glueprobe_hash(), text=b"GlueProbe", values=(1.0, 2.0),
                       flags=FLAG_V2))
     assert w["status"] == 0 and w["flags"] & FLAG_V2, w
@@ -178,9 +174,7 @@ def test_quantized_outputs_go_as_counts_and_arrive_bit_for_bit(targets, open_fmu
 
     ref = open_fmu(ROOT / "fmus" / "AVSAPlant.fmu")
     ref.initialize(model="physical", V1=6.0, V2=2.0)
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.connect(("127.0.0.1", t.port))
-    s.settimeout(2.0)
+    s = udp_to(t, timeout=2.0)
     w = talk(s, frame(1, 7, arg=glueprobe_hash(PLANT), text=b"AVSAPlant", values=(1.0, 2.0),
                       flags=FLAG_V2))
     assert w["status"] == 0 and w["flags"] & FLAG_V2, w  # the hash covers the quanta as written

@@ -4,11 +4,10 @@ hil-target: the WELCOME names version 3; requests and replies predicted from
 their base's history (constant, linear, quadratic in the integers of the 64
 bits), the implied references (LAST) and counts (N_BASE); every value the
 target computes from the inputs it decoded arrives as the model's own bits."""
-import socket
 import struct
 import zlib
 
-from test_hil_support import H, frame, glueprobe, glueprobe_hash, talk, targets  # noqa: F401
+from test_hil_support import H, frame, glueprobe, glueprobe_hash, talk, targets, udp_to  # noqa: F401
 
 FLAG_V2, FLAG_HAS_OUTPUTS, FLAG_N_BASE = 0x80, 0x04, 0x80
 F_TIME, F_H, F_BASE = 0x08, 0x10, 0x40
@@ -119,9 +118,7 @@ def v3_reply(data, base=None):
 
 def test_version_3_frames_against_the_target(targets):  # noqa: F811
     t = targets(glueprobe()["target"])
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.connect(("127.0.0.1", t.port))
-    s.settimeout(1.0)
+    s = udp_to(t, timeout=1.0)
     w = talk(s, frame(1, 7, arg=glueprobe_hash(), text=b"GlueProbe", values=(1.0, 3.0),
                       flags=FLAG_V2))
     assert w["status"] == 0 and w["flags"] & FLAG_V2 and w["values"] == (3.0,), w

@@ -69,7 +69,7 @@ typedef struct {
     double heard;   /* when the driver last made the target hear its session (target's clock) */
     long stalled;   /* HELLOs taken over because the host stalled us past the takeover time */
     /* --v2, --v3 */
-    int v2, version; /* compact sessions; their version, 2 or 3 */
+    int version; /* of the compact sessions, 2 or 3; 1: version 1 sessions */
     Target ref; /* the same requests, no wire: what every reply must say */
     struct {
         int valid, older_valid;
@@ -227,7 +227,7 @@ static void reopen_after_stall(Driver *d) {
     open_session(d);
 }
 
-#include "hil_fuzz_target_v2.c" /* version 2 sessions (--v2) */
+#include "hil_fuzz_target_v2.c" /* version 2 and 3 sessions (--v2, --v3) */
 
 static void open_session(Driver *d) {
     Target *t = &d->s->target;
@@ -244,15 +244,15 @@ static void open_session(Driver *d) {
     memset(&req, 0, sizeof req);
     req.type = HIL_HELLO;
     req.h_bits = t->iface.hash;
-    if (d->v2) { /* the version range 1 to 2 or 3 */
+    if (d->version >= 2) { /* the version range 1 to 2 or 3 */
         req.flags = HIL_FLAG_V2;
         req.values[0] = 1.0, req.values[1] = (double)d->version;
         req.n_values = 2;
     }
     request(d, &req, &rep);
     if (rep.type != HIL_WELCOME || rep.session == 0) fail(d, "HELLO not welcomed");
-    if (d->v2 && !(rep.flags & HIL_FLAG_V2)) fail(d, "a version 2 HELLO got a version 1 session");
-    if (d->v2 && (d->version == 3) != (rep.n_values == 1 && rep.values[0] == 3.0))
+    if (d->version >= 2 && !(rep.flags & HIL_FLAG_V2)) fail(d, "a version 2 HELLO got a version 1 session");
+    if (d->version >= 2 && (d->version == 3) != (rep.n_values == 1 && rep.values[0] == 3.0))
         fail(d, "a HELLO for 1 to %d got a WELCOME of %u values", d->version, rep.n_values);
     d->session = rep.session;
     d->sessions++;
@@ -267,7 +267,7 @@ static void open_session(Driver *d) {
         memcpy(req.text + req.text_len, s, k);
         req.text_len += (unsigned)k;
     }
-    if (d->v2) { /* CONFIG and INIT in the session's version */
+    if (d->version >= 2) { /* CONFIG and INIT in the session's version */
         v2_open(d, &req);
         return;
     }
@@ -506,12 +506,12 @@ static void inject(Driver *d) {
 int main(int argc, char **argv) {
     long frames = 100000, burst = 20;
     unsigned long long seed = 1;
-    int serial = 0, keyed = 0, v2 = 0;
+    int serial = 0, keyed = 0, version = 1;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--serial")) serial = 1;
         else if (!strcmp(argv[i], "--key")) keyed = 1;
-        else if (!strcmp(argv[i], "--v2")) v2 = 2;
-        else if (!strcmp(argv[i], "--v3")) v2 = 3;
+        else if (!strcmp(argv[i], "--v2")) version = 2;
+        else if (!strcmp(argv[i], "--v3")) version = 3;
         else if (!strcmp(argv[i], "--frames") && i + 1 < argc) frames = atol(argv[++i]);
         else if (!strcmp(argv[i], "--burst") && i + 1 < argc) burst = atol(argv[++i]);
         else if (!strcmp(argv[i], "--seed") && i + 1 < argc) seed = strtoull(argv[++i], NULL, 10);
@@ -554,8 +554,8 @@ int main(int argc, char **argv) {
     s.faults.crash_after = -1;
     s.faults.rng = 0x9E3779B97F4A7C15ull ^ seed;
     d.s = &s;
-    d.v2 = v2 != 0;
-    d.version = v2;
+    d.version = version;
+    int v2 = version >= 2; /* compact sessions */
     if (v2 && target_load(&d.ref, HIL_DEFAULT_RESOURCES, 0, &why) != 0) return 2;
     d.fd = sv[1];
     d.serial = serial;

@@ -461,7 +461,7 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
     /* version 3: a frame with as many values as its base does not say how many */
     int n_base = v3 && b && f->n_values > 0 && b->n == f->n_values;
     uint8_t fields = (uint8_t)(f->status & F_STATUS), flags = f->flags & (uint8_t)~HIL_FLAG_N_BASE;
-    uint64_t pv;
+    uint64_t pv[HIL_MAX_VALUES]; /* version 3: each value's prediction, made once */
     int has_h = f->type == HIL_STEP || (f->type == HIL_OUTPUTS && (f->flags & HIL_FLAG_AHEAD));
     int extra = (f->type != HIL_REPLY && (f->flags & HIL_FLAG_KEEP)) ||
                 (f->type == HIL_REPLY && (f->flags & HIL_FLAG_AHEAD));
@@ -490,7 +490,7 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
     size_t qa = 0;
     for (uint16_t i = 0; i < f->n_values; i++) {
         tags[i] = (uint8_t)choose(f->values[i], ref_of(b, i), quantum_at(qs, i, &qa),
-                                  predict(b, i, v3, &pv));
+                                  predict(b, i, v3, &pv[i]));
         size += enc_size(tags[i]);
     }
     if (fields & F_TEXT) size += 2u + f->text_len;
@@ -519,7 +519,7 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
     qa = 0;
     for (uint16_t i = 0; i < f->n_values; i++) {
         put_value(p, tags[i], f->values[i], ref_of(b, i), quantum_at(qs, i, &qa),
-                  predict(b, i, v3, &pv));
+                  v3 && ref_of(b, i) ? &pv[i] : NULL);
         p += enc_size(tags[i]);
     }
     if (fields & F_TEXT) {

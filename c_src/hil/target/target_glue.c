@@ -269,8 +269,12 @@ void target_commit(Target *t, const HilFrame *req, const HilFrame *rep) {
         }
     t->base[1] = t->base[0];
     t->base[0].depth = depth;
-    memcpy(t->base[0].hist_in, hist_in, sizeof hist_in);
-    memcpy(t->base[0].hist_out, hist_out, sizeof hist_out);
+    size_t m_in = t->iface.n_inputs < HIL_PREDICT_MAX ? t->iface.n_inputs : HIL_PREDICT_MAX;
+    size_t m_out = t->n_sent < HIL_PREDICT_MAX ? t->n_sent : HIL_PREDICT_MAX;
+    for (int k = 0; k < depth; k++) { /* only the places that hold values */
+        memcpy(t->base[0].hist_in[k], hist_in[k], m_in * sizeof(double));
+        memcpy(t->base[0].hist_out[k], hist_out[k], m_out * sizeof(double));
+    }
     t->base[0].valid = 1;
     t->base[0].seq = req->seq;
     memcpy(t->base[0].in, req->values, t->iface.n_inputs * sizeof(double));
