@@ -35,6 +35,7 @@ def test_overruns_are_counted_and_caught_up():
     assert rep["worst_step"] == 5
     assert min(p.lateness[-5:]) < 0.005  # back on the grid by the end
     assert set(rep["lateness_s"]) == {"p50", "p90", "p99", "p99.9", "max", "mean"}
+    assert rep["start_s"] == t0  # the origin of the deadlines, to place a step on the clock
 
 
 def test_misuse_is_refused():

@@ -75,6 +75,8 @@ class Pacer:
         """The run report's real-time section: lateness percentiles (s), overruns."""
         n = len(self.lateness)
         out = {"step_s": self.step, "steps": n, "overruns": self.overruns}
+        if self.t0 is not None:
+            out["start_s"] = self.t0  # step k's deadline: start_s + k step_s, on self.clock
         if n:
             lat = np.frombuffer(self.lateness, dtype=float)
             out["lateness_s"] = {f"p{p:g}": float(np.percentile(lat, p)) for p in PERCENTILES}
