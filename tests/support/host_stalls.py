@@ -2,34 +2,54 @@
 /proc/stat only in 10 ms ticks, so a 7 ms stall of the whole VM is invisible there.
 A watcher process that wakes every 1 ms sees it as a late wake-up; a step of the
 test that overlaps such a gap lost that time to the host, not to the code under test.
-Both processes read CLOCK_MONOTONIC (time.perf_counter), so their times compare."""
+Both processes read CLOCK_MONOTONIC (time.perf_counter), so their times compare.
+
+HostStalls(per_cpu=True) runs one watcher on each CPU, pinned to it, at
+SCHED_FIFO 99 where that is permitted: nothing in the guest outranks it there,
+so its late wake-ups are the times the whole CPU stopped (the hypervisor took
+the virtual CPU, or the kernel held it), not the load of the code under test."""
 import bisect
 import os
 import struct
 import subprocess
 import sys
+from pathlib import Path
 
 TICK, REPORT = 0.001, 0.002  # the watcher's sleep; gaps beyond it by more than REPORT are sent
 
-WATCHER = f"""
-import os, struct, time
+WATCHER = """
+import os, struct, sys, time
+tick, report, cpu = float(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
+if cpu >= 0:
+    os.sched_setaffinity(0, {cpu})
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(99))
+    except PermissionError:
+        pass
+os.write(1, struct.pack("dd", 0.0, float(os.sched_getscheduler(0) == os.SCHED_FIFO)))
 last = time.perf_counter()
 while True:
-    time.sleep({TICK})
+    time.sleep(tick)
     now = time.perf_counter()
-    if now - last > {TICK + REPORT}:
+    if now - last > tick + report:
         os.write(1, struct.pack("dd", last, now))
     last = now
 """
 
 
-class HostStalls:
-    def __init__(self):
-        self.proc = subprocess.Popen([sys.executable, "-c", WATCHER], stdout=subprocess.PIPE)
+class _Watcher:
+    def __init__(self, cpu, report):
+        self.cpu = cpu
+        self.proc = subprocess.Popen([sys.executable, "-c", WATCHER, str(TICK), str(report),
+                                      str(-1 if cpu is None else cpu)], stdout=subprocess.PIPE)
+        first = os.read(self.proc.stdout.fileno(), 16)  # its scheduling, once it runs
+        self.fifo = struct.unpack("dd", first)[1] == 1.0
         os.set_blocking(self.proc.stdout.fileno(), False)
         self.gaps, self._rest = [], b""
 
-    def _read(self):
+    def read(self):
+        if self.proc.stdout.closed:  # stopped: all its gaps were read then
+            return
         while True:
             try:
                 chunk = os.read(self.proc.stdout.fileno(), 65536)
@@ -43,10 +63,7 @@ class HostStalls:
         self._rest = self._rest[n:]
 
     def lost(self, windows):
-        """For each (t0, t1): seconds of it the watcher was kept from running beyond its
-        own sleep. The gaps come in time order and do not overlap, so each window
-        looks only at the few gaps that reach into it."""
-        self._read()
+        self.read()
         starts = [a + TICK for a, _ in self.gaps]
         ends = [b for _, b in self.gaps]
         out = []
@@ -56,6 +73,54 @@ class HostStalls:
         return out
 
     def stop(self):
+        self.read()
         self.proc.kill()
         self.proc.wait()
         self.proc.stdout.close()
+
+
+class HostStalls:
+    def __init__(self, per_cpu=False, report=REPORT):
+        """per_cpu: a pinned watcher on each CPU this process may use (above);
+        report: the shortest gap beyond the watcher's sleep that counts (s)."""
+        cpus = sorted(os.sched_getaffinity(0)) if per_cpu else [None]
+        self.watchers = [_Watcher(cpu, report) for cpu in cpus]
+        self.fifo = all(w.fifo for w in self.watchers)
+        self._steal = steal_ticks()
+
+    def lost(self, windows, combine=max):
+        """For each (t0, t1): seconds of it a watcher was kept from running beyond its
+        own sleep (per_cpu: combine of the CPUs' times, the most any one lost by
+        default; sum for all). The gaps come in time order and do not overlap, so
+        each window looks only at the few gaps that reach into it."""
+        per = [w.lost(windows) for w in self.watchers]
+        return [combine(col) for col in zip(*per)]
+
+    def gaps(self):
+        """Every gap seen so far: (start, end, cpu or None)."""
+        out = []
+        for w in self.watchers:
+            w.read()
+            out += [(a + TICK, b, w.cpu) for a, b in w.gaps]
+        return sorted(out)
+
+    def steal_s(self):
+        """The hypervisor's steal time since the start (s, /proc/stat), or None."""
+        if getattr(self, "_steal_end", None) is not None:
+            return self._steal_end
+        now = steal_ticks()
+        return None if now is None or self._steal is None else (now - self._steal) / os.sysconf("SC_CLK_TCK")
+
+    def stop(self):
+        """End the watchers; what they saw stays readable."""
+        self._steal_end = self.steal_s()
+        for w in self.watchers:
+            w.stop()
+
+
+def steal_ticks():
+    """All CPUs' steal time so far (USER_HZ ticks, /proc/stat), or None."""
+    try:
+        return int(Path("/proc/stat").read_text().split("\n", 1)[0].split()[8])
+    except (OSError, IndexError, ValueError):
+        return None
