@@ -10,6 +10,10 @@ where that is permitted (VSA_BENCH_RT_PRIORITY, 0: the default scheduling).
 
 Goals (the issue's): 0 missed replies and results bit-identical to the
 in-process run; a step's wire time (all its exchanges) <= 8 ms at 115200.
+Beside the missed replies, what each met (misses_in_host_stalls): a step
+whose wire time alone exceeds the deadline, or a CPU of the host stopped
+(support/host_stalls.py, a watcher on each CPU) for as long as the step's slack: a loop cannot
+answer in time while its CPU is taken away.
 Figures beside their goals in the bench summary; results/bench/hil_wire.json.
 The short versions (300 steps) are in tests/test_hil_wire.py.
 VSA_BENCH_WIRE_ONLY="AVSAPlant firmware" runs only the loops whose name holds it."""
@@ -24,6 +28,7 @@ from orchestration.errors import CosimError
 from orchestration.execution.rt_sched import fifo_permitted
 from support import qemu_firmware as qf
 from support.paced_line import PacedLine
+from support.host_stalls import HostStalls
 from test_hil_support import HIL_FMUS, ROOT, build_hil
 
 WIRE_STEPS = int(os.environ.get("VSA_BENCH_WIRE_STEPS", "5000"))
@@ -73,19 +78,50 @@ def paced_run(tmp, controller, config, component, firmware, algorithm):
             "simulation.realtime_priority": PRIORITY}
     cfg = qf.proxy_config(work, CONFIGS / config, component, controller, line.b, baud=BAUD,
                           deadline=0.012)
+    host = HostStalls(per_cpu=True, report=0.0005)
     try:
         res = co.run(cfg, out=work / "out", stop=WIRE_STEPS * 0.012, overrides=over)
         error = None
     except CosimError as e:
         res, error = None, e.text()
     finally:
+        host.stop()
         if firmware:
             target.stop()
         else:
             target.terminate()
             target.wait(timeout=5)
         line.stop()
-    return res, error
+    return res, error, host
+
+
+def misses_in_host_stalls(rt, hil, host):
+    """What each missed reply met: step k's exchange runs between deadline k-1
+    and the end of step k; its slack is one step less the step's wire time.
+    A miss is the wire's when that slack is <= 0, the host's when one CPU of
+    the host stopped (HostStalls, per CPU) for at least the slack in that time,
+    in all, else 'other' (e.g. the emulator's own speed, or stalls of both CPUs
+    that add up: cpus_stopped_ms). Beside it, how many misses came in the steps
+    that had a stall at all, against how many such steps there were."""
+    start, h = rt["start_s"], rt["step_s"]
+    windows = [(start + (k - 1) * h, start + k * h + late)
+               for k, late in enumerate(rt["lateness_per_step_s"], 1)]
+    lost, lost_all = host.lost(windows), host.lost(windows, combine=sum)
+    wire = hil["wire_bytes_per_step_list"]
+    out = {"misses": [], "gaps": len(host.gaps()), "steal_s": host.steal_s(),
+           "steps_with_a_stall": sum(x > 0 for x in lost), "watchers_at_fifo_99": host.fifo,
+           "misses_in_steps_with_a_stall": 0}
+    for k, missed in enumerate(hil["missed_per_step"], 1):
+        if missed:
+            slack = h - wire[k - 1] * 10 / BAUD
+            cause = "wire" if slack <= 0 else "host" if lost[k - 1] >= slack else "other"
+            out["misses_in_steps_with_a_stall"] += missed * (lost[k - 1] > 0)
+            out["misses"].append({"step": k, "missed": missed, "slack_ms": slack * 1e3,
+                                  "cpu_stopped_ms": lost[k - 1] * 1e3,
+                                  "cpus_stopped_ms": lost_all[k - 1] * 1e3, "cause": cause})
+    for cause in ("wire", "host", "other"):
+        out[f"by_the_{cause}"] = sum(m["missed"] for m in out["misses"] if m["cause"] == cause)
+    return out
 
 
 def test_paced_line_at_the_papers_12_ms(goal):
@@ -99,7 +135,8 @@ def test_paced_line_at_the_papers_12_ms(goal):
                     continue
                 ref = co.run(CONFIGS / config, out=False, stop=WIRE_STEPS * 0.012,
                              overrides={"simulation.algorithm": algorithm})
-                res, error = paced_run(tmp, controller, config, component, firmware, algorithm)
+                res, error, host = paced_run(tmp, controller, config, component, firmware,
+                                             algorithm)
                 r = report[name] = {"error": error}
                 if res is not None:
                     rt = res.metrics["realtime"]
@@ -111,7 +148,8 @@ def test_paced_line_at_the_papers_12_ms(goal):
                              wire_ms_mean=wire["mean"] * 10 / (BAUD / 1000),
                              wire_ms_max=wire["max"] * 10 / (BAUD / 1000),
                              lateness_p99_ms=rt["lateness_s"]["p99"] * 1e3,
-                             overruns=rt["overruns"], steps=rt["steps"])
+                             overruns=rt["overruns"], steps=rt["steps"],
+                             host_stalls=misses_in_host_stalls(rt, hil, host))
                 r["scheduling"] = f"SCHED_FIFO {PRIORITY}" if PRIORITY else "default"
                 print(f"HIL wire {name}: {r}")
                 goal(f"HIL wire {name}: runs at 115200 baud, 12 ms, {WIRE_STEPS} steps",
@@ -119,7 +157,13 @@ def test_paced_line_at_the_papers_12_ms(goal):
                 if error is None:
                     goal(f"HIL wire {name}: wire time per step at 115200 (mean; max "
                          f"{r['wire_ms_max']:.1f})", r["wire_ms_mean"], GOAL_WIRE_MS, "ms")
-                    goal(f"HIL wire {name}: missed replies", r["missed_replies"], 0)
+                    stalls = r["host_stalls"]
+                    goal(f"HIL wire {name}: missed replies", r["missed_replies"], 0,
+                         note=f"by the wire {stalls['by_the_wire']}, the host {stalls['by_the_host']}, "
+                              f"other {stalls['by_the_other']}; "
+                              f"{stalls['misses_in_steps_with_a_stall']} in the "
+                              f"{stalls['steps_with_a_stall']} steps with a host stall; "
+                              f"steal {stalls['steal_s']} s")
                     goal(f"HIL wire {name}: values differing from in-process",
                          r["differing_values"], 0)
     out = ROOT / "results" / "bench"
