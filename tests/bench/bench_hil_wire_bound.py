@@ -1,0 +1,104 @@
+"""How few bytes a lossless step can take, whatever the protocol (`make bench`):
+the lower bound beside the wire time goal (a step's exchanges <= 8 ms at
+115200 baud 8N1: 92 bytes), for each controller's loop, computed in numpy
+from the values its proxy would carry, not from the C encoder.
+
+The values: the controller's inputs the loop connects and the outputs the run
+reads (connected or recorded), each step, from the in-process run. Each value
+is sent as the residual of its 64 bits (as an integer) against a prediction
+from the values of the steps before; it costs the bytes of that residual as a
+signed integer, 0 when the prediction is exact. Predictions: polynomial
+extrapolation of order 0 to 5 (order 2 is protocol version 3's), and the
+hindsight-best of them for each value and step, which no coder reaches, since
+its choice is not sent.
+
+The bound adds what every frame needs whatever else it leaves out: the
+delimiter, the COBS byte, the CRC-32 that catches a frame the line damaged, a
+byte of type and sequence number (two frames a step: request and reply), and
+each value's length at the entropy of its lengths over the run. Figures in
+the bench summary; results/bench/hil_wire_bound.json."""
+import json
+from math import comb
+
+import numpy as np
+
+import orchestration as co
+from test_hil_support import ROOT
+
+CONFIGS = ROOT / "orchestration" / "configs"
+BAUD = 115200
+GOAL_MS = 8.0  # 92.16 bytes at 115200 8N1, 10 bits a byte
+ORDERS = range(6)
+FRAMING = 2 * (1 + 1 + 4 + 1)  # request and reply: delimiter, COBS byte, CRC-32, type/sequence
+LOOPS = [("AdaptiveController", "thesis_scalar_12ms.toml", "controller"),
+         ("PIDScheduler", "paper_5_1_gaham.toml", "pid")]
+
+
+def wire_values(cfg, comp):
+    """The component's variables a proxy carries: connected inputs, then outputs read."""
+    inputs = [c.dst_var for c in cfg.connections if c.dst_comp == comp]
+    outputs = [c.src_var for c in cfg.connections if c.src_comp == comp]
+    for v in cfg.record.variables or []:
+        name = v.split(".", 1)[1]
+        if v.startswith(comp + ".") and name not in inputs + outputs:
+            outputs.append(name)
+    return inputs, list(dict.fromkeys(outputs))
+
+
+def residual_bytes(bits, order):
+    """Bytes of each step's residual (signed) against the order's extrapolation;
+    the first steps, without enough history, are left out (NaN)."""
+    out = np.full(len(bits), np.nan)
+    for k in range(max(ORDERS) + 1, len(bits)):
+        p = sum((-1) ** j * comb(order + 1, j + 1) * bits[k - 1 - j] for j in range(order + 1))
+        r = bits[k] - p
+        n = 1
+        while not -(1 << (8 * n - 1)) <= r < (1 << (8 * n - 1)):
+            n += 1
+        out[k] = min(n, 8) if r else 0
+    return out
+
+
+def entropy_bytes(lengths):
+    _, counts = np.unique(lengths, return_counts=True)
+    p = counts / counts.sum()
+    return float(-(p * np.log2(p)).sum() / 8)
+
+
+def bound(config, comp):
+    cfg = co.load_config(CONFIGS / config)
+    inputs, outputs = wire_values(cfg, comp)
+    names = [f"{comp}.{v}" for v in inputs + outputs]
+    cfg.record.variables = list(dict.fromkeys((cfg.record.variables or []) + names))
+    cfg.record.variable_locs = [cfg.record.loc] * len(cfg.record.variables)
+    res = co.run(cfg, out=False)
+    per_order = {o: 0.0 for o in ORDERS}
+    oracle, lengths_entropy = 0.0, 0.0
+    for n in names:
+        bits = [int(b) for b in np.asarray(res[n], dtype=np.float64).view(np.int64)]
+        table = np.array([residual_bytes(bits, o) for o in ORDERS])[:, max(ORDERS) + 1:]
+        for o in ORDERS:
+            per_order[o] += float(table[o].mean())
+        best = table.min(axis=0)
+        oracle += float(best.mean())
+        lengths_entropy += entropy_bytes(best)
+    return {"inputs": inputs, "outputs": outputs, "steps": len(res[names[0]]),
+            "values_bytes_by_order": per_order, "values_bytes_hindsight_best": oracle,
+            "length_entropy_bytes": lengths_entropy, "framing_bytes": FRAMING,
+            "bound_bytes": oracle + lengths_entropy + FRAMING}
+
+
+def test_lossless_lower_bound_of_a_step(goal):
+    report = {}
+    for controller, config, comp in LOOPS:
+        r = report[controller] = bound(config, comp)
+        order2 = r["values_bytes_by_order"][2]
+        print(f"HIL wire bound {controller}: {json.dumps(r)}")
+        goal(f"HIL wire bound {controller}: lossless step, lower bound ({len(r['inputs'])} inputs, "
+             f"{len(r['outputs'])} outputs; values alone, order 2: {order2:.1f} B)",
+             r["bound_bytes"] * 10 / (BAUD / 1000), GOAL_MS, "ms",
+             note=f"{r['bound_bytes']:.1f} B: hindsight-best values {r['values_bytes_hindsight_best']:.1f}"
+                  f" + lengths {r['length_entropy_bytes']:.1f} + framing {FRAMING}")
+    out = ROOT / "results" / "bench"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "hil_wire_bound.json").write_text(json.dumps(report, indent=2))
