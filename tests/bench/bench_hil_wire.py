@@ -2,7 +2,8 @@
 by `make test`): each controller's loop with the controller on its Linux
 target, PIDScheduler on its firmware in QEMU, and the plant's proxy against
 the plant's Linux target and the rig firmware in QEMU (Cortex-M3 and M7), the proxy and the target
-joined by tests/support/paced_line.py at 115200 baud 8N1, paced by the master
+joined by tests/support/paced_line.py at 115200 baud 8N1 (the AdaptiveController
+also at 230400), paced by the master
 at the paper's 12 ms for WIRE_STEPS steps (5,000: one minute per run), in
 Gauss-Seidel and Jacobi order, with a deadline of one step, protocol version 3;
 the master, the line's relay and the target (QEMU: its threads) at SCHED_FIFO 20
@@ -42,24 +43,27 @@ PRIORITY = int(os.environ.get("VSA_BENCH_RT_PRIORITY", "20")) if fifo_permitted(
 CONFIGS = ROOT / "orchestration" / "configs"
 GOAL_WIRE_MS = 8.0
 BAUD = 115200
-# (controller, config, its component, on QEMU's firmware: None, or the board)
-LOOPS = [("PIDScheduler", "paper_5_1_gaham.toml", "pid", None),
-         ("AdaptiveController", "thesis_scalar_12ms.toml", "controller", None),
-         ("DualLoopController", "rig_5_1.toml", "ctl", None),
-         ("PIDScheduler", "paper_5_1_gaham.toml", "pid", "qemu"),
-         ("AVSAPlant", "rig_5_1.toml", "plant", None),  # the plant proxy, Linux target
-         ("AVSAPlant", "rig_5_1.toml", "plant", "qemu"),  # and against the rig firmware
+# (controller, config, its component, on QEMU's firmware: None, or the board, the line's baud)
+LOOPS = [("PIDScheduler", "paper_5_1_gaham.toml", "pid", None, BAUD),
+         ("AdaptiveController", "thesis_scalar_12ms.toml", "controller", None, BAUD),
+         # its 15 moving values cannot fit 8 ms at 115200 (bench_hil_wire_bound.py): the
+         # same loop at the next standard rate, which its README names as the way
+         ("AdaptiveController", "thesis_scalar_12ms.toml", "controller", None, 2 * BAUD),
+         ("DualLoopController", "rig_5_1.toml", "ctl", None, BAUD),
+         ("PIDScheduler", "paper_5_1_gaham.toml", "pid", "qemu", BAUD),
+         ("AVSAPlant", "rig_5_1.toml", "plant", None, BAUD),  # the plant proxy, Linux target
+         ("AVSAPlant", "rig_5_1.toml", "plant", "qemu", BAUD),  # and against the rig firmware
          # the same firmware on QEMU's Cortex-M7 with a double FPU: the simulated rig's
          # physics (the rig's hardware, free on a Due) takes a sixth of the M3's wall time
-         ("AVSAPlant", "rig_5_1.toml", "plant", "qemu-m7")]
+         ("AVSAPlant", "rig_5_1.toml", "plant", "qemu-m7", BAUD)]
 MACHINES = {"qemu": "mps2-an385", "qemu-m7": "mps2-an500"}
 
 
-def paced_run(tmp, controller, config, component, firmware, algorithm):
+def paced_run(tmp, controller, config, component, firmware, algorithm, baud):
     build_hil(ROOT / "c_src" / "models" / controller, out=HIL_FMUS)
-    work = Path(tmp) / f"{controller}-{firmware}-{algorithm}"
+    work = Path(tmp) / f"{controller}-{firmware}-{algorithm}-{baud}"
     work.mkdir()
-    line = PacedLine(BAUD, work)
+    line = PacedLine(baud, work)
     fifo = ["--rt-priority", str(PRIORITY)] if PRIORITY else []
     if PRIORITY:
         subprocess.run(["chrt", "-f", "-p", str(PRIORITY), str(line.proc.pid)], check=True)
@@ -71,12 +75,12 @@ def paced_run(tmp, controller, config, component, firmware, algorithm):
         target.wait_debug(f"hil-fw {controller}", timeout=30)
     else:
         exe = build_hil(ROOT / "c_src" / "models" / controller, out=HIL_FMUS)["target"]
-        target = subprocess.Popen([str(exe), "--serial", line.a, "--baud", str(BAUD), *fifo],
+        target = subprocess.Popen([str(exe), "--serial", line.a, "--baud", str(baud), *fifo],
                                   stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
         target.stdout.readline()
     over = {"simulation.algorithm": algorithm, "simulation.realtime": True,
             "simulation.realtime_priority": PRIORITY}
-    cfg = qf.proxy_config(work, CONFIGS / config, component, controller, line.b, baud=BAUD,
+    cfg = qf.proxy_config(work, CONFIGS / config, component, controller, line.b, baud=baud,
                           deadline=0.012)
     host = HostStalls(per_cpu=True, report=0.0005)
     try:
@@ -95,7 +99,7 @@ def paced_run(tmp, controller, config, component, firmware, algorithm):
     return res, error, host
 
 
-def misses_in_host_stalls(rt, hil, host):
+def misses_in_host_stalls(rt, hil, host, baud):
     """What each missed reply met: step k's exchange runs between deadline k-1
     and the end of step k; its slack is one step less the step's wire time.
     A miss is the wire's when that slack is <= 0, the host's when one CPU of
@@ -113,7 +117,7 @@ def misses_in_host_stalls(rt, hil, host):
            "misses_in_steps_with_a_stall": 0}
     for k, missed in enumerate(hil["missed_per_step"], 1):
         if missed:
-            slack = h - wire[k - 1] * 10 / BAUD
+            slack = h - wire[k - 1] * 10 / baud
             cause = "wire" if slack <= 0 else "host" if lost[k - 1] >= slack else "other"
             out["misses_in_steps_with_a_stall"] += missed * (lost[k - 1] > 0)
             out["misses"].append({"step": k, "missed": missed, "slack_ms": slack * 1e3,
@@ -127,16 +131,16 @@ def misses_in_host_stalls(rt, hil, host):
 def test_paced_line_at_the_papers_12_ms(goal):
     report = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for controller, config, component, firmware in LOOPS:
+        for controller, config, component, firmware, baud in LOOPS:
             for algorithm in ("gauss-seidel", "jacobi"):
                 board = {None: "", "qemu": " firmware"}.get(firmware, f" firmware ({firmware})")
-                name = f"{controller}{board} {algorithm}"
+                name = f"{controller}{board} {algorithm}" + (f" at {baud}" if baud != BAUD else "")
                 if ONLY not in name:
                     continue
                 ref = co.run(CONFIGS / config, out=False, stop=WIRE_STEPS * 0.012,
                              overrides={"simulation.algorithm": algorithm})
                 res, error, host = paced_run(tmp, controller, config, component, firmware,
-                                             algorithm)
+                                             algorithm, baud)
                 r = report[name] = {"error": error}
                 if res is not None:
                     rt = res.metrics["realtime"]
@@ -145,17 +149,17 @@ def test_paced_line_at_the_papers_12_ms(goal):
                     wire = hil["wire_bytes_per_step"]
                     r.update(missed_replies=hil["missed_replies"],
                              differing_values=int(sum(n for n, _ in diff.values())),
-                             wire_ms_mean=wire["mean"] * 10 / (BAUD / 1000),
-                             wire_ms_max=wire["max"] * 10 / (BAUD / 1000),
+                             wire_ms_mean=wire["mean"] * 10 / (baud / 1000),
+                             wire_ms_max=wire["max"] * 10 / (baud / 1000),
                              lateness_p99_ms=rt["lateness_s"]["p99"] * 1e3,
                              overruns=rt["overruns"], steps=rt["steps"],
-                             host_stalls=misses_in_host_stalls(rt, hil, host))
+                             host_stalls=misses_in_host_stalls(rt, hil, host, baud))
                 r["scheduling"] = f"SCHED_FIFO {PRIORITY}" if PRIORITY else "default"
                 print(f"HIL wire {name}: {r}")
-                goal(f"HIL wire {name}: runs at 115200 baud, 12 ms, {WIRE_STEPS} steps",
+                goal(f"HIL wire {name}: runs at {baud} baud, 12 ms, {WIRE_STEPS} steps",
                      int(error is None), 1, "", higher_is_better=True, note=(error or r["scheduling"])[-160:])
                 if error is None:
-                    goal(f"HIL wire {name}: wire time per step at 115200 (mean; max "
+                    goal(f"HIL wire {name}: wire time per step at {baud} (mean; max "
                          f"{r['wire_ms_max']:.1f})", r["wire_ms_mean"], GOAL_WIRE_MS, "ms")
                     stalls = r["host_stalls"]
                     goal(f"HIL wire {name}: missed replies", r["missed_replies"], 0,
