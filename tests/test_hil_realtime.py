@@ -1,10 +1,11 @@
 """orchestration/execution/realtime.py: absolute deadlines (no drift), lateness recorded
 per step, overruns counted and caught up, and the report's fields."""
+import os
 import time
 
 import pytest
 
-from orchestration.execution.realtime import Pacer
+from orchestration.execution.realtime import Pacer, host_steal_s
 
 
 def test_steps_end_at_absolute_deadlines():
@@ -36,6 +37,26 @@ def test_overruns_are_counted_and_caught_up():
     assert min(p.lateness[-5:]) < 0.005  # back on the grid by the end
     assert set(rep["lateness_s"]) == {"p50", "p90", "p99", "p99.9", "max", "mean"}
     assert rep["start_s"] == t0  # the origin of the deadlines, to place a step on the clock
+
+
+def test_the_hosts_steal_time_over_the_run_is_reported(tmp_path):
+    """A VM's missed deadlines may be the hypervisor's: the report carries the
+    CPU time it took from the guest between start and report (/proc/stat's
+    steal column, ticks of 1 / CLK_TCK), and nothing where none is reported."""
+    stat = tmp_path / "stat"
+    stat.write_text("cpu  10 0 5 100 0 0 0 250 0 0\ncpu0 5 0 2 50 0 0 0 125 0 0\n")
+    assert host_steal_s(stat) == 250 / os.sysconf("SC_CLK_TCK")
+    stat.write_text("cpu  10 0 5 100\n")  # an old kernel's line, without the column
+    assert host_steal_s(stat) is None
+    readings = iter([3.0, 3.25])
+    p = Pacer(0.002, steal=lambda: next(readings))
+    p.start()
+    p.pace(1)
+    assert p.report()["host_steal_s"] == 0.25
+    p = Pacer(0.002, steal=lambda: None)
+    p.start()
+    p.pace(1)
+    assert "host_steal_s" not in p.report()
 
 
 def test_misuse_is_refused():

@@ -19,6 +19,7 @@ an overrun and the lateness is how late its work finished (the next steps try
 to catch up with their own deadlines; nothing is skipped).
 """
 
+import os
 import time
 from array import array
 
@@ -27,14 +28,28 @@ import numpy as np
 PERCENTILES = (50, 90, 99, 99.9)
 
 
+def host_steal_s(stat="/proc/stat"):
+    """The time the hypervisor has taken from all CPUs so far (s; the steal
+    column of /proc/stat, in ticks of 1 / CLK_TCK), or None where not reported."""
+    try:
+        with open(stat) as f:
+            fields = f.readline().split()
+        return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return None
+
+
 class Pacer:
-    def __init__(self, step, n_steps=0, spin=0.0002, clock=time.perf_counter, sleep=time.sleep):
+    def __init__(self, step, n_steps=0, spin=0.0002, clock=time.perf_counter, sleep=time.sleep,
+                 steal=host_steal_s):
         """spin: the last part of each wait is a busy loop this long (s), because
-        time.sleep may oversleep by ~0.1 ms; 0 sleeps all the way."""
+        time.sleep may oversleep by ~0.1 ms; 0 sleeps all the way. steal: the
+        host's steal time so far (s) or None, read at the start and the report."""
         if not step > 0.0:
             raise ValueError(f"real-time step must be > 0 s, got {step!r}")
         self.step, self.spin = float(step), float(spin)
-        self.clock, self.sleep = clock, sleep
+        self.clock, self.sleep, self.steal = clock, sleep, steal
+        self._steal0 = None
         self.lateness = array("d")
         self.work = array("d")  # time from the previous deadline (or start) to the end of the step
         self.overruns = 0
@@ -43,6 +58,7 @@ class Pacer:
         self.n_steps = n_steps
 
     def start(self, t0=None):
+        self._steal0 = self.steal()
         self.t0 = self.clock() if t0 is None else t0
         self._last = self.t0
         return self.t0
@@ -77,6 +93,9 @@ class Pacer:
         out = {"step_s": self.step, "steps": n, "overruns": self.overruns}
         if self.t0 is not None:
             out["start_s"] = self.t0  # step k's deadline: start_s + k step_s, on self.clock
+        steal = self.steal() if self._steal0 is not None else None
+        if steal is not None:  # a VM's stalls: CPU time the hypervisor gave to others
+            out["host_steal_s"] = steal - self._steal0
         if n:
             lat = np.frombuffer(self.lateness, dtype=float)
             out["lateness_s"] = {f"p{p:g}": float(np.percentile(lat, p)) for p in PERCENTILES}
