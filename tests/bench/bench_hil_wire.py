@@ -112,7 +112,7 @@ def misses_in_host_stalls(rt, hil, host, baud):
                for k, late in enumerate(rt["lateness_per_step_s"], 1)]
     lost, lost_all = host.lost(windows), host.lost(windows, combine=sum)
     wire = hil["wire_bytes_per_step_list"]
-    out = {"misses": [], "gaps": len(host.gaps()), "steal_s": host.steal_s(),
+    out = {"misses": [], "gaps": len(host.gaps()), "steal_s": rt.get("host_steal_s"),
            "steps_with_a_stall": sum(x > 0 for x in lost), "watchers_at_fifo_99": host.fifo,
            "misses_in_steps_with_a_stall": 0}
     for k, missed in enumerate(hil["missed_per_step"], 1):
@@ -167,7 +167,7 @@ def test_paced_line_at_the_papers_12_ms(goal):
                               f"other {stalls['by_the_other']}; "
                               f"{stalls['misses_in_steps_with_a_stall']} in the "
                               f"{stalls['steps_with_a_stall']} steps with a host stall; "
-                              f"steal {stalls['steal_s']} s")
+                              f"steal {stalls['steal_s'] or 0:.2f} s")
                     goal(f"HIL wire {name}: values differing from in-process",
                          r["differing_values"], 0)
     out = ROOT / "results" / "bench"

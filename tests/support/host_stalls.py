@@ -13,7 +13,6 @@ import os
 import struct
 import subprocess
 import sys
-from pathlib import Path
 
 TICK, REPORT = 0.001, 0.002  # the watcher's sleep; gaps beyond it by more than REPORT are sent
 
@@ -86,7 +85,6 @@ class HostStalls:
         cpus = sorted(os.sched_getaffinity(0)) if per_cpu else [None]
         self.watchers = [_Watcher(cpu, report) for cpu in cpus]
         self.fifo = all(w.fifo for w in self.watchers)
-        self._steal = steal_ticks()
 
     def lost(self, windows, combine=max):
         """For each (t0, t1): seconds of it a watcher was kept from running beyond its
@@ -104,23 +102,8 @@ class HostStalls:
             out += [(a + TICK, b, w.cpu) for a, b in w.gaps]
         return sorted(out)
 
-    def steal_s(self):
-        """The hypervisor's steal time since the start (s, /proc/stat), or None."""
-        if getattr(self, "_steal_end", None) is not None:
-            return self._steal_end
-        now = steal_ticks()
-        return None if now is None or self._steal is None else (now - self._steal) / os.sysconf("SC_CLK_TCK")
-
     def stop(self):
         """End the watchers; what they saw stays readable."""
-        self._steal_end = self.steal_s()
         for w in self.watchers:
             w.stop()
 
-
-def steal_ticks():
-    """All CPUs' steal time so far (USER_HZ ticks, /proc/stat), or None."""
-    try:
-        return int(Path("/proc/stat").read_text().split("\n", 1)[0].split()[8])
-    except (OSError, IndexError, ValueError):
-        return None
