@@ -10,7 +10,8 @@ from the values of the steps before; it costs the bytes of that residual as a
 signed integer, 0 when the prediction is exact. Predictions: polynomial
 extrapolation of order 0 to 5 (order 2 is protocol version 3's), and the
 hindsight-best of them for each value and step, which no coder reaches, since
-its choice is not sent.
+its choice is not sent (beside it, each value at the one order that suits it
+best over the run, a choice a coder could send once).
 
 The bound adds what every frame needs whatever else it leaves out: the
 delimiter, the COBS byte, the CRC-32 that catches a frame the line damaged, a
@@ -73,17 +74,19 @@ def bound(config, comp):
     cfg.record.variable_locs = [cfg.record.loc] * len(cfg.record.variables)
     res = co.run(cfg, out=False)
     per_order = {o: 0.0 for o in ORDERS}
-    oracle, lengths_entropy = 0.0, 0.0
+    oracle, lengths_entropy, fixed = 0.0, 0.0, 0.0
     for n in names:
         bits = [int(b) for b in np.asarray(res[n], dtype=np.float64).view(np.int64)]
         table = np.array([residual_bytes(bits, o) for o in ORDERS])[:, max(ORDERS) + 1:]
         for o in ORDERS:
             per_order[o] += float(table[o].mean())
+        fixed += float(table.mean(axis=1).min())  # the value's best order, chosen once
         best = table.min(axis=0)
         oracle += float(best.mean())
         lengths_entropy += entropy_bytes(best)
     return {"inputs": inputs, "outputs": outputs, "steps": len(res[names[0]]),
             "values_bytes_by_order": per_order, "values_bytes_hindsight_best": oracle,
+            "values_bytes_best_order_per_value": fixed,
             "length_entropy_bytes": lengths_entropy, "framing_bytes": FRAMING,
             "bound_bytes": oracle + lengths_entropy + FRAMING}
 
@@ -98,7 +101,8 @@ def test_lossless_lower_bound_of_a_step(goal):
              f"{len(r['outputs'])} outputs; values alone, order 2: {order2:.1f} B)",
              r["bound_bytes"] * 10 / (BAUD / 1000), GOAL_MS, "ms",
              note=f"{r['bound_bytes']:.1f} B: hindsight-best values {r['values_bytes_hindsight_best']:.1f}"
-                  f" + lengths {r['length_entropy_bytes']:.1f} + framing {FRAMING}")
+                  f" + lengths {r['length_entropy_bytes']:.1f} + framing {FRAMING}; each value at "
+                  f"its best order, chosen once: {r['values_bytes_best_order_per_value']:.1f}")
     out = ROOT / "results" / "bench"
     out.mkdir(parents=True, exist_ok=True)
     (out / "hil_wire_bound.json").write_text(json.dumps(report, indent=2))
