@@ -1,8 +1,8 @@
 """The benchmarks' instrument for host stalls (tests/support/host_stalls.py):
 a CPU held by a task that outranks everything else in the guest (here a busy
 loop at SCHED_FIFO 99 pinned to it, as the hypervisor taking the virtual CPU
-would) shows as time lost on that CPU's watcher, in the window it was held,
-and not outside it."""
+would) shows as time lost on that CPU's watcher, in the window it was held;
+the unpinned watcher of the HIL fault tests still reads as before."""
 import os
 import subprocess
 import sys

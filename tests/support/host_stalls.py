@@ -106,4 +106,3 @@ class HostStalls:
         """End the watchers; what they saw stays readable."""
         for w in self.watchers:
             w.stop()
-
