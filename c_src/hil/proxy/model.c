@@ -540,7 +540,9 @@ typedef struct {
  * two), then let go. */
 static void missed_exchange(Slot *s, const Request *q, const HilFrame *req, const double *inputs) {
     const HilIface *f = iface();
-    static LateExchange now; /* this exchange, made on the base as it is before the adoption */
+    LateExchange now; /* this exchange, made on the base as it is before the adoption; on
+                       * the stack (10 KB, the host's): instances may miss in threads at once */
+    memset(&now, 0, sizeof now);
     now.valid = 1, now.replied = 0, now.seq = req->seq, now.type = q->type;
     now.ahead = q->ahead, now.t = q->t, now.h = q->h, now.ahead_t = q->ahead_t;
     memcpy(now.in, inputs, f->n_inputs * sizeof(double));
