@@ -4,7 +4,8 @@ the lower bound beside the wire time goal (a step's exchanges <= 8 ms at
 from the values its proxy would carry, not from the C encoder.
 
 The values: the controller's inputs the loop connects and the outputs the run
-reads (connected or recorded), each step, from the in-process run. Each value
+reads (connected or recorded), each step, from the in-process run (5,000 steps, as the wire bench), in
+Gauss-Seidel and in Jacobi order. Each value
 is sent as the residual of its 64 bits (as an integer) against a prediction
 from the values of the steps before; it costs the bytes of that residual as a
 signed integer, 0 when the prediction is exact. Predictions: polynomial
@@ -18,6 +19,7 @@ delimiter, the COBS byte, the CRC-32 that catches a frame the line damaged, a
 byte of type and sequence number (two frames a step: request and reply), and
 each value's length at the entropy of its lengths over the run. Figures in
 the bench summary; results/bench/hil_wire_bound.json."""
+import itertools
 import json
 from math import comb
 
@@ -31,6 +33,8 @@ BAUD = 115200
 GOAL_MS = 8.0  # 92.16 bytes at 115200 8N1, 10 bits a byte
 ORDERS = range(6)
 FRAMING = 2 * (1 + 1 + 4 + 1)  # request and reply: delimiter, COBS byte, CRC-32, type/sequence
+STEPS = 5000  # as the wire bench (bench_hil_wire.py) runs each loop
+ALGORITHMS = ("gauss-seidel", "jacobi")  # the values differ with the master's order
 LOOPS = [("AdaptiveController", "thesis_scalar_12ms.toml", "controller"),
          ("PIDScheduler", "paper_5_1_gaham.toml", "pid")]
 
@@ -66,13 +70,13 @@ def entropy_bytes(lengths):
     return float(-(p * np.log2(p)).sum() / 8)
 
 
-def bound(config, comp):
+def bound(config, comp, algorithm):
     cfg = co.load_config(CONFIGS / config)
     inputs, outputs = wire_values(cfg, comp)
     names = [f"{comp}.{v}" for v in inputs + outputs]
     cfg.record.variables = list(dict.fromkeys((cfg.record.variables or []) + names))
     cfg.record.variable_locs = [cfg.record.loc] * len(cfg.record.variables)
-    res = co.run(cfg, out=False)
+    res = co.run(cfg, out=False, stop=STEPS * 0.012, overrides={"simulation.algorithm": algorithm})
     per_order = {o: 0.0 for o in ORDERS}
     oracle, lengths_entropy, fixed = 0.0, 0.0, 0.0
     for n in names:
@@ -88,21 +92,26 @@ def bound(config, comp):
             "values_bytes_by_order": per_order, "values_bytes_hindsight_best": oracle,
             "values_bytes_best_order_per_value": fixed,
             "length_entropy_bytes": lengths_entropy, "framing_bytes": FRAMING,
-            "bound_bytes": oracle + lengths_entropy + FRAMING}
+            "bound_bytes": oracle + lengths_entropy + FRAMING,
+            "bound_best_order_once_bytes": fixed + lengths_entropy + FRAMING}
 
 
 def test_lossless_lower_bound_of_a_step(goal):
     report = {}
-    for controller, config, comp in LOOPS:
-        r = report[controller] = bound(config, comp)
+    for (controller, config, comp), algorithm in itertools.product(LOOPS, ALGORITHMS):
+        name = f"{controller} {algorithm}"
+        r = report[name] = bound(config, comp, algorithm)
         order2 = r["values_bytes_by_order"][2]
-        print(f"HIL wire bound {controller}: {json.dumps(r)}")
-        goal(f"HIL wire bound {controller}: lossless step, lower bound ({len(r['inputs'])} inputs, "
+        print(f"HIL wire bound {name}: {json.dumps(r)}")
+        goal(f"HIL wire bound {name}: lossless step, lower bound ({len(r['inputs'])} inputs, "
              f"{len(r['outputs'])} outputs; values alone, order 2: {order2:.1f} B)",
              r["bound_bytes"] * 10 / (BAUD / 1000), GOAL_MS, "ms",
              note=f"{r['bound_bytes']:.1f} B: hindsight-best values {r['values_bytes_hindsight_best']:.1f}"
-                  f" + lengths {r['length_entropy_bytes']:.1f} + framing {FRAMING}; each value at "
-                  f"its best order, chosen once: {r['values_bytes_best_order_per_value']:.1f}")
+                  f" + lengths {r['length_entropy_bytes']:.1f} + framing {FRAMING}")
+        goal(f"HIL wire bound {name}: the same, each value at its best order chosen once",
+             r["bound_best_order_once_bytes"] * 10 / (BAUD / 1000), GOAL_MS, "ms",
+             note=f"{r['bound_best_order_once_bytes']:.1f} B: values "
+                  f"{r['values_bytes_best_order_per_value']:.1f}")
     out = ROOT / "results" / "bench"
     out.mkdir(parents=True, exist_ok=True)
     (out / "hil_wire_bound.json").write_text(json.dumps(report, indent=2))
