@@ -43,7 +43,7 @@ def run_fuzzer(binary, *args):
     return r.stdout
 
 
-@pytest.mark.parametrize("version", [1, 2, 3], ids=["v1", "v2", "v3"])
+@pytest.mark.parametrize("version", [1, 2, 3, 4], ids=["v1", "v2", "v3", "v4"])
 @pytest.mark.parametrize("keyed", [False, True], ids=["no-key", "key"])
 @pytest.mark.parametrize("build", ["", "-asan"])
 @pytest.mark.parametrize("transport", ["datagram", "serial"])
@@ -67,7 +67,7 @@ def test_target_survives_lying_wire(build, transport, keyed, version):
     assert busy > 0 and no_mac > 0, out
 
 
-@pytest.mark.parametrize("version", [1, 2, 3])
+@pytest.mark.parametrize("version", [1, 2, 3, 4])
 @pytest.mark.parametrize("keyed", [False, True], ids=["no-key", "key"])
 @pytest.mark.parametrize("build", ["", "-asan"])
 def test_proxy_survives_lying_wire(build, keyed, version, tmp_path):

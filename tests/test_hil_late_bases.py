@@ -34,8 +34,8 @@ class RequestLog(UdpRelay):
             for sock in select.select([self.front, self.back], [], [], 0.05)[0]:
                 if sock is self.front:
                     data, self.proxy_addr = self.front.recvfrom(65536)
-                    if data[0] & 0xE0 == 0xC0:  # 0xC0 + type (2), 0xD0 + type (3)
-                        kind = data[0] & (0x07 if data[0] & 0xF0 == 0xD0 else 0x0F)
+                    if data[0] & 0xF0 in (0xC0, 0xD0, 0xE0):  # 0xC0 + type (2), 0xD0 / 0xE0 (3, 4)
+                        kind = data[0] & (0x0F if data[0] & 0xF0 == 0xC0 else 0x07)
                         self.requests.append((kind, bool(data[2] & F_BASE)))
                     self.back.send(data)
                 else:

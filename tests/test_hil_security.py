@@ -153,8 +153,8 @@ class ForgingRelay(UdpRelay):
                 self.back.send(data)
             if self.back in ready:
                 data = self.back.recv(65536)
-                if data[0] & 0xE0 == 0xC0:  # version 2 or 3 (PROTOCOL.md): alter it as bytes
-                    reply = data[0] == 0xC7 or (data[0] & 0xF0 == 0xD0 and data[0] & 0x07 == 7)
+                if data[0] & 0xF0 in (0xC0, 0xD0, 0xE0):  # versions 2 to 4: alter it as bytes
+                    reply = data[0] == 0xC7 or (data[0] & 0xF0 in (0xD0, 0xE0) and data[0] & 0x07 == 7)
                     if reply and data[1] & 0x04:  # a REPLY with outputs
                         body = bytearray(data[:-16 - 4])
                         body[1] &= ~FLAG_MAC

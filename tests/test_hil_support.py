@@ -308,6 +308,9 @@ def glueprobe_hash(folder=TEST_MODELS / "GlueProbe"):
         h = fnv(h, v["name"].encode() + b"\0")
         if "quantum" in v:
             h = fnv(h, b"Q" + struct.pack("<dI", *quantum_rule(v, by_name)))
+        if "wire_relation" in v:  # "a" or "a - b": the inputs' vrs (0: none)
+            ops = [by_name[n.strip()]["vr"] for n in v["wire_relation"].split("-")] + [0]
+            h = fnv(h, b"R" + struct.pack("<II", ops[0], ops[1]))
     return h
 
 

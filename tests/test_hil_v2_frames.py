@@ -87,9 +87,9 @@ def v2_parse(data, base_values=None, quanta=None):
 def test_a_hello_for_another_protocol_version_is_refused_naming_both(targets):
     t = targets(glueprobe()["target"])
     s = udp_to(t)
-    w = talk(s, frame(1, 7, arg=glueprobe_hash(), text=b"GlueProbe", values=(4.0, 4.0)))
+    w = talk(s, frame(1, 7, arg=glueprobe_hash(), text=b"GlueProbe", values=(5.0, 5.0)))
     assert w["type"] == 2 and w["status"] == 3 and w["session"] == 0
-    assert b"the proxy speaks 4 to 4, this target 1 to 3" in w["text"], w["text"]
+    assert b"the proxy speaks 5 to 5, this target 1 to 4" in w["text"], w["text"]
 
 
 def test_version_2_frames_against_the_target(targets):

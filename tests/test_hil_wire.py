@@ -162,14 +162,27 @@ PLANT_LOOP = ("AVSAPlant", "rig_5_1.toml", "plant",
                "plant.stiffness", "plant.theta_measured", "plant.motor_encoder1",
                "plant.motor_encoder2", "plant.link_torque", "plant.limit_cw", "plant.limit_ccw",
                "plant.u", "plant.dV", "ctl.drive1", "ctl.drive2", "ctl.stiffness_estimate"])
+# The thesis loop: 10 inputs and 8 outputs read, 15 of them moving every step. Its goal is
+# judged over the wire bench's 5,000 steps: its first 36 steps' frames are its longest.
+ADAPTIVE_LOOP = ("AdaptiveController", "thesis_scalar_12ms.toml", "controller",
+                 ["signals.yd", "plant.q", "plant.theta", "plant.phi", "plant.K", "plant.tau_e",
+                  "controller.tau", "controller.e", "controller.K_hat", "controller.e_aug",
+                  "controller.c0_hat", "controller.c1_hat", "controller.c2_hat",
+                  "controller.K_floored"])
+STEPS = {"AdaptiveController": 5000}  # the others: 250
 
 
 @pytest.mark.parametrize("loop,protocol,algorithm", [
+    (PID_LOOP, 4, "gauss-seidel"), (PID_LOOP, 4, "jacobi"),
     (PID_LOOP, 3, "gauss-seidel"), (PID_LOOP, 3, "jacobi"), (PID_LOOP, 2, "gauss-seidel"),
     (PID_LOOP, 2, "jacobi"), (PID_LOOP, 1, "gauss-seidel"),
-    (PLANT_LOOP, 3, "gauss-seidel"), (PLANT_LOOP, 3, "jacobi"), (PLANT_LOOP, 2, "gauss-seidel")],
-    ids=["pid-v3-gauss-seidel", "pid-v3-jacobi", "pid-v2-gauss-seidel", "pid-v2-jacobi",
-         "pid-v1-gauss-seidel", "plant-v3-gauss-seidel", "plant-v3-jacobi", "plant-v2-gauss-seidel"])
+    (PLANT_LOOP, 4, "gauss-seidel"), (PLANT_LOOP, 4, "jacobi"),
+    (PLANT_LOOP, 3, "gauss-seidel"), (PLANT_LOOP, 3, "jacobi"), (PLANT_LOOP, 2, "gauss-seidel"),
+    (ADAPTIVE_LOOP, 4, "gauss-seidel"), (ADAPTIVE_LOOP, 4, "jacobi")],
+    ids=["pid-v4-gauss-seidel", "pid-v4-jacobi", "pid-v3-gauss-seidel", "pid-v3-jacobi",
+         "pid-v2-gauss-seidel", "pid-v2-jacobi", "pid-v1-gauss-seidel", "plant-v4-gauss-seidel",
+         "plant-v4-jacobi", "plant-v3-gauss-seidel", "plant-v3-jacobi", "plant-v2-gauss-seidel",
+         "adaptive-v4-gauss-seidel", "adaptive-v4-jacobi"])
 def test_exchanges_per_step_on_the_wire(tmp_path, line, serial_target, loop, protocol, algorithm):
     """A loop through a Linux target, lockstep, on a fast paced line: the relay
     counts the frames and bytes of each step. Scenario 5.1 through the
@@ -178,7 +191,10 @@ def test_exchanges_per_step_on_the_wire(tmp_path, line, serial_target, loop, pro
     outputs are read), Jacobi one; version 2 folds the deferred STEP into that
     OUTPUTS exchange: one exchange a step in both, in compact frames, <= 8 ms at
     115200 baud. The rig's 5.1 through the plant's target (AVSAPlantProxy, the
-    physical model) in version 2 the same. Written to
+    physical model) in version 2 the same. The thesis loop through the
+    AdaptiveController's target in version 4 (its 15 moving values need each
+    value's best prediction and its tracking error's relation), over 5,000
+    steps. Written to
     results/hil_wire/wire_per_step_*.json for the README."""
     from support import qemu_firmware as qf
     name, config, component, record = loop
@@ -186,7 +202,7 @@ def test_exchanges_per_step_on_the_wire(tmp_path, line, serial_target, loop, pro
     p = line(921600)
     serial_target(paths["target"], p.a, "--baud", 921600)
     config = CONFIGS / config
-    steps = 250
+    steps = STEPS.get(name, 250)
     over = {"simulation.algorithm": algorithm}
     ref_cfg = tmp_path / "in_process.toml"
     ref_cfg.write_text(f'include = "{config}"\n[record]\nvariables = {json.dumps(record)}\n')

@@ -63,15 +63,20 @@ static void check_frame(const uint8_t *data, size_t size, const HilKey *key) {
 
 /* ---- version 2 ---------------------------------------------------------- */
 
-static double base_new[HIL_MAX_VALUES], base_old[HIL_MAX_VALUES], base_oldest[HIL_MAX_VALUES];
+static double base_new[HIL_MAX_VALUES], base_old[HIL_MAX_VALUES], base_oldest[HIL_MAX_VALUES],
+    base_3[HIL_MAX_VALUES], base_4[HIL_MAX_VALUES], request_in[HIL_MAX_VALUES];
+/* version 4: outputs defined from the request's inputs (one an input, one a difference) */
+static HilRelations relations = {2, {1, 3}, {0, 2}, {HIL_NO_INPUT, 1}};
 /* quantized values at some places: encoder counts, a tiny and a huge quantum */
 static HilQuanta quanta;
-/* version 3's history: the newer base has two exchanges before it, the older one */
+/* versions 3 and 4's history: the newer base has four exchanges before it (version 3
+ * uses two), the older one three; both carry version 4's relations */
 static HilBase older = {base_old, HIL_MAX_VALUES, 1.0, 0.012, 0x2311u, NULL, &quanta,
-                        {base_oldest, NULL}, 0};
+                        {base_oldest, base_3, base_4, NULL}, 0, &relations, request_in};
 static HilBase newer = {base_new, HIL_MAX_VALUES, 1.012, 0.012, 0x2312u, &older, &quanta,
-                        {base_old, base_oldest}, 0};
-static HilBase unbased = {NULL, 0, 0.0, 0.0, 0u, NULL, &quanta, {NULL, NULL}, 0}; /* whole values */
+                        {base_old, base_oldest, base_3, base_4}, 0, &relations, request_in};
+static HilBase unbased = {NULL, 0, 0.0, 0.0, 0u, NULL, &quanta, {NULL, NULL, NULL, NULL}, 0, NULL,
+                          NULL}; /* whole values */
 
 static double quantum_at(unsigned i) {
     for (size_t j = 0; j < quanta.n; j++)
@@ -104,6 +109,11 @@ static void make_bases(void) {
             base_old[i] = qi * (double)(int32_t)(i * 37u) - qi * 300.0;
             base_new[i] = i % 8 == 1 ? base_old[i] : base_old[i] + qi * (double)(i % 5);
         }
+        /* version 4: two more exchanges before, on a sinusoid at some places, and the
+         * request's inputs the relations read */
+        base_3[i] = i % 4 == 0 ? 0.5 * sin(0.3 * i) : base_oldest[i] - 1e-9 * (i % 3);
+        base_4[i] = i % 4 == 0 ? 0.5 * sin(0.3 * i - 0.3) : base_3[i] + (double)(i % 2);
+        request_in[i] = i % 6 == 0 ? base_new[i] : 0.25 * (double)i - 3.0;
     }
     made = 1;
 }
@@ -233,7 +243,7 @@ static size_t valid_v2(uint8_t *buf, HilFrame *sent) {
                                     HIL_FLAG_AHEAD | HIL_FLAG_KEEP, HIL_FLAG_WATCHDOG};
     make_bases();
     memset(sent, 0, sizeof *sent);
-    sent->version = (uint8_t)(2 + next() % 2);
+    sent->version = (uint8_t)(2 + next() % 3);
     sent->type = (uint8_t)(HIL_HELLO + next() % (HIL_REPLY - HIL_HELLO + 1));
     sent->status = (uint8_t)(next() % 5);
     sent->flags = flags[next() % sizeof flags];
@@ -256,7 +266,7 @@ static size_t valid_v2(uint8_t *buf, HilFrame *sent) {
     size_t n = hil_encode_v2(sent, base, key, buf, HIL_MAX_FRAME + HIL_MAC_SIZE);
     static HilFrame got;
     /* a version 3 reply refers to its request's base: the one the receiver passes first */
-    const HilBase *chain = sent->version == 3 && sent->type == HIL_REPLY && sent->base ? base : &newer;
+    const HilBase *chain = sent->version >= 3 && sent->type == HIL_REPLY && sent->base ? base : &newer;
     if (n == 0 || hil_decode_v2(buf, n, key, chain, &got) != HIL_DECODE_OK)
         broken("version 2: a frame it encoded does not decode");
     if (!same_v2(sent, &got))

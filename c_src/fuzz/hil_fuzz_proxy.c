@@ -22,8 +22,8 @@
  * reply itself with other values, without a MAC or with another key's, and
  * corrupt_total + auth_failed_total must equal the bad frames sent.
  *
- * --v2 or --v3 [--vr-version N --vr-input N --vr-output N]: the target offers
- * up to version 2 or 3 (compact frames relative to bases, steps ahead; 3: values
+ * --v2, --v3 or --v4 [--vr-version N --vr-input N --vr-output N]: the target offers
+ * up to that version (compact frames relative to bases, steps ahead; 3, 4: values
  * predicted from the bases' history; the handshake stays version 1). wire_model.c does not read version 2, so its replies are
  * lied about in ways whose class is known by construction: bit flips,
  * truncations, extensions and random bytes are bad frames whatever the
@@ -36,7 +36,7 @@
  * so that steps are made ahead and kept (an OUTPUTS exchange with AHEAD, then
  * doStep without one); --vr-version: the session must be of that version. */
 #define main hil_target_main
-static int fuzz_version = 1; /* without --v2 / --v3, wire_model.c's version: the proxy falls back to it */
+static int fuzz_version = 1; /* without --v2 to --v4, wire_model.c's version: the proxy falls back to it */
 #define HIL_TARGET_VERSION_MAX fuzz_version
 #include "hil_target.c"
 #undef main
@@ -218,7 +218,7 @@ static void inject_v2(Relay *r, const uint8_t *rep, size_t n) {
             break;
         }
         default: /* not a REPLY (version 3: its bit LAST kept) */
-            out[0] = (uint8_t)((rep[0] & 0xF0u) == HIL_V3_TAG ? (rep[0] & 0xF8u) | (1u + below(r, 6))
+            out[0] = (uint8_t)((rep[0] & 0xF0u) != HIL_V2_TAG ? (rep[0] & 0xF8u) | (1u + below(r, 6))
                                                               : HIL_V2_TAG + 1u + below(r, 6));
             break;
         }
@@ -236,9 +236,10 @@ static void inject_v2(Relay *r, const uint8_t *rep, size_t n) {
 /* A request's sequence number: version 1 frames through wire_model.c, version
  * 2 from their header (the relay does not decode their values). */
 static int request_seq(const uint8_t *b, size_t n, WmFrame *req) {
-    if (n >= 9 && (b[0] & 0xE0u) == HIL_V2_TAG) { /* 0xC0 + type, or 0xD0 + LAST + type */
+    uint8_t tag = b[0] & 0xF0u; /* 0xC0 + type, or 0xD0 / 0xE0 + LAST + type */
+    if (n >= 9 && (tag == HIL_V2_TAG || tag == HIL_V3_TAG || tag == HIL_V4_TAG)) {
         memset(req, 0, sizeof *req);
-        req->type = (unsigned)(b[0] & ((b[0] & 0xF0u) == HIL_V3_TAG ? 0x07u : 0x0Fu));
+        req->type = (unsigned)(b[0] & (tag == HIL_V2_TAG ? 0x0Fu : 0x07u));
         req->seq = (uint32_t)b[3] | (uint32_t)b[4] << 8 | (uint32_t)b[5] << 16 |
                    (uint32_t)b[6] << 24;
         return 1;
@@ -315,7 +316,8 @@ int main(int argc, char **argv) {
                           (uint32_t)opt_long(argc, argv, "--vr-auth", -1)};
     const char *key_file = opt_str(argc, argv, "--key-file");
     for (int i = 1; i < argc; i++)
-        if (!strcmp(argv[i], "--v2") || !strcmp(argv[i], "--v3")) fuzz_version = argv[i][3] - '0';
+        if (!strcmp(argv[i], "--v2") || !strcmp(argv[i], "--v3") || !strcmp(argv[i], "--v4"))
+            fuzz_version = argv[i][3] - '0';
     long vr_version = opt_long(argc, argv, "--vr-version", -1),
          vr_in = opt_long(argc, argv, "--vr-input", -1), vr_y = opt_long(argc, argv, "--vr-output", -1);
     r.burst = opt_long(argc, argv, "--burst", 20);

@@ -19,7 +19,7 @@
  * Every 250 steps the session is replaced by a new one, so that old
  * sessions' frames can be replayed. Exit 0 with a summary, 1 on a finding.
  *
- * --v2, --v3: the sessions speak protocol version 2 or 3 (compact frames against the
+ * --v2, --v3, --v4: the sessions speak protocol version 2, 3 or 4 (compact frames against the
  * last exchanges, steps ahead kept or undone, whole-value requests). Each
  * step is a STEP, or an OUTPUTS with a step ahead that the next request keeps
  * or not; the injected frames are version 2 ones damaged, naming a base the
@@ -76,7 +76,7 @@ typedef struct {
         uint32_t seq, older_seq; /* the last exchange's request, and the one before */
         double in[HIL_IFACE_MAX], out[HIL_IFACE_MAX], time, h;
         int depth; /* version 3: the last exchange's history (PROTOCOL.md, "Version 3") */
-        double hist_in[2][HIL_PREDICT_MAX], hist_out[2][HIL_PREDICT_MAX];
+        HilHistory hist_in, hist_out;
     } base;
     int ahead, keep;  /* a step ahead made by the last request; to be kept by the next */
     uint8_t last_req[WM_MAX_FRAME]; /* the last proper request */
@@ -252,7 +252,8 @@ static void open_session(Driver *d) {
     request(d, &req, &rep);
     if (rep.type != HIL_WELCOME || rep.session == 0) fail(d, "HELLO not welcomed");
     if (d->version >= 2 && !(rep.flags & HIL_FLAG_V2)) fail(d, "a version 2 HELLO got a version 1 session");
-    if (d->version >= 2 && (d->version == 3) != (rep.n_values == 1 && rep.values[0] == 3.0))
+    if (d->version >= 2 &&
+        (d->version >= 3) != (rep.n_values == 1 && rep.values[0] == (double)d->version))
         fail(d, "a HELLO for 1 to %d got a WELCOME of %u values", d->version, rep.n_values);
     d->session = rep.session;
     d->sessions++;
@@ -512,12 +513,13 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--key")) keyed = 1;
         else if (!strcmp(argv[i], "--v2")) version = 2;
         else if (!strcmp(argv[i], "--v3")) version = 3;
+        else if (!strcmp(argv[i], "--v4")) version = 4;
         else if (!strcmp(argv[i], "--frames") && i + 1 < argc) frames = atol(argv[++i]);
         else if (!strcmp(argv[i], "--burst") && i + 1 < argc) burst = atol(argv[++i]);
         else if (!strcmp(argv[i], "--seed") && i + 1 < argc) seed = strtoull(argv[++i], NULL, 10);
         else {
             fprintf(stderr,
-                    "usage: hil_fuzz_target --frames N [--serial] [--key] [--v2 | --v3] [--seed S] "
+                    "usage: hil_fuzz_target --frames N [--serial] [--key] [--v2 | --v3 | --v4] [--seed S] "
                     "[--burst B]\n");
             return 2;
         }

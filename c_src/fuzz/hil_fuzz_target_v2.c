@@ -5,16 +5,18 @@
  * between steps (hil_fuzz_target.c's head says what each must do). */
 
 /* The base a v2 request names (its inputs) and the one its reply names (outputs). */
-static void v2_bases(const Driver *d, HilBase *in, HilBase *out) {
+static void v2_bases(const Driver *d, const HilFrame *req, HilBase *in, HilBase *out) {
     const Target *t = &d->s->target;
     memset(in, 0, sizeof *in);
     memset(out, 0, sizeof *out);
     if (!d->base.valid) return;
     int k = d->base.depth;
     *in = (HilBase){d->base.in, t->iface.n_inputs, d->base.time, d->base.h, d->base.seq, NULL, NULL,
-                    {k >= 1 ? d->base.hist_in[0] : NULL, k >= 2 ? d->base.hist_in[1] : NULL}, 0};
+                    {NULL, NULL, NULL}, 0, NULL, NULL};
+    /* the reply's outputs: the relations are the interface's (every output is sent) */
     *out = (HilBase){d->base.out, t->iface.n_outputs, d->base.time, d->base.h, d->base.seq, NULL, NULL,
-                     {k >= 1 ? d->base.hist_out[0] : NULL, k >= 2 ? d->base.hist_out[1] : NULL}, 0};
+                     {NULL, NULL, NULL}, 0, &t->iface.relations, req ? req->values : NULL};
+    for (int j = 0; j < k; j++) in->prev[j] = d->base.hist_in[j], out->prev[j] = d->base.hist_out[j];
 }
 
 static int same_reply(const HilFrame *a, const HilFrame *b) {
@@ -41,7 +43,7 @@ static void v2_request(Driver *d, HilFrame *req, HilFrame *rep) {
         req->flags |= HIL_FLAG_KEEP;
         req->keep_seq = (uint8_t)d->ahead_seq;
     }
-    v2_bases(d, &bin, &bout);
+    v2_bases(d, req, &bin, &bout);
     size_t n = hil_encode_v2(req, req->base ? &bin : NULL, &d->key, buf, sizeof buf);
     if (n == 0) fail(d, "driver: a version 2 request does not encode");
     remember(d, buf, n);
@@ -74,12 +76,12 @@ static void v2_request(Driver *d, HilFrame *req, HilFrame *rep) {
     if (req->type != HIL_CONFIG) d->keep = 0;
     if (req->type == HIL_CONFIG || !(rep->flags & HIL_FLAG_HAS_OUTPUTS)) return;
     int ahead = (rep->flags & HIL_FLAG_AHEAD) != 0, stepped = req->type == HIL_STEP || ahead;
-    /* version 3: its history is the base it was made on, and that one's */
+    /* versions 3, 4: its history is the base it was made on, and the ones before that */
     int depth = d->base.depth;
-    hil_history_push(req->base ? d->base.in : NULL, d->base.hist_in[0], depth, t->iface.n_inputs,
-                     d->base.hist_in[0], d->base.hist_in[1], &d->base.depth);
-    hil_history_push(req->base ? d->base.out : NULL, d->base.hist_out[0], depth, t->iface.n_outputs,
-                     d->base.hist_out[0], d->base.hist_out[1], &depth);
+    hil_history_push(req->base ? d->base.in : NULL, d->base.hist_in, depth, t->iface.n_inputs,
+                     d->base.hist_in, &d->base.depth);
+    hil_history_push(req->base ? d->base.out : NULL, d->base.hist_out, depth, t->iface.n_outputs,
+                     d->base.hist_out, &depth);
     d->base.older_valid = d->base.valid;
     d->base.valid = 1;
     d->base.older_seq = d->base.seq;
@@ -181,7 +183,7 @@ static V2Expect v2_mutate(Driver *d, uint8_t *out, size_t *n) {
         while ((d->base.valid && (uint8_t)fake == (uint8_t)d->base.seq) ||
                (d->base.older_valid && (uint8_t)fake == (uint8_t)d->base.older_seq));
         static double vals[HIL_IFACE_MAX];
-        HilBase b = {vals, t->iface.n_inputs, d->t, 0.012, fake, NULL, NULL, {NULL, NULL}, 0};
+        HilBase b = {vals, t->iface.n_inputs, d->t, 0.012, fake, NULL, NULL, {NULL, NULL, NULL}, 0, NULL, NULL};
         v2_inputs(d, &f, HIL_STEP);
         f.version = (uint8_t)d->version, f.base = 1, f.h = 0.012;
         f.seq = d->seq + 1 + (uint32_t)below(d, 4);
@@ -212,7 +214,8 @@ static V2Expect v2_mutate(Driver *d, uint8_t *out, size_t *n) {
     case 6: /* an older request of this session: dropped without a word */
         if ((sn == d->last_req_n && memcmp(out, d->last_req, sn) == 0) ||
             (d->hist[pick][0] != (HIL_V2_TAG | HIL_STEP) &&
-             (d->hist[pick][0] & 0xF7u) != (HIL_V3_TAG | HIL_STEP)))
+             (d->hist[pick][0] & 0xF7u) != (HIL_V3_TAG | HIL_STEP) &&
+             (d->hist[pick][0] & 0xF7u) != (HIL_V4_TAG | HIL_STEP)))
             return v2_mutate(d, out, n);
         return V2_REPLAY_OLD;
     default: { /* another proxy's HELLO (version 1, as every HELLO) while the session runs */
@@ -235,7 +238,7 @@ static void v2_inject(Driver *d) {
     size_t n, m;
     V2Expect e = v2_mutate(d, buf, &n);
     HilBase bin, bout, older;
-    v2_bases(d, &bin, &bout);
+    v2_bases(d, NULL, &bin, &bout);
     older = bin, older.seq = d->base.older_seq; /* the bases the target holds (their */
     if (d->base.older_valid) bin.older = &older; /* values do not matter here) */
     if (e == V2_BAD && n > 0 && (hil_decode_v2(buf, n, &d->key, &bin, &probe) == HIL_DECODE_OK ||

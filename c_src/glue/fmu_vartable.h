@@ -44,6 +44,12 @@ typedef struct {
     uint32_t per_vr;
 } FmuVarQuantum;
 
+/* An output that is, bit for bit, input a_vr minus input b_vr (b_vr 0: input a_vr) at
+ * the same time (model.toml `wire_relation`): the HIL link predicts it from them. */
+typedef struct {
+    uint32_t vr, a_vr, b_vr;
+} FmuVarRelation;
+
 extern const FmuVarInfo fmu_var_table[]; /* sorted by value reference */
 extern const size_t fmu_var_count;
 extern const uint32_t fmu_var_vrs[];      /* fmu_var_table's value references, in its order */
@@ -53,6 +59,8 @@ extern const size_t fmu_computed_real_offsets[]; /* in FmuVars, of the computed 
 extern const size_t fmu_computed_real_count;
 extern const FmuVarQuantum fmu_var_quanta[];
 extern const size_t fmu_var_quantum_count;
+extern const FmuVarRelation fmu_var_relations[];
+extern const size_t fmu_var_relation_count;
 
 /* The variable with value reference vr, or NULL. */
 const FmuVarInfo *fmu_var_find(uint32_t vr);

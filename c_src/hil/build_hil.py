@@ -67,9 +67,10 @@ LINK_PARAMETERS = [
                               description="File with the link's pre-shared key (32 to 64 hex "
                                           "digits, mode 600); empty: no key. A target listening "
                                           "beyond loopback requires one")),
-    ("protocol", 100012, dict(type="Integer", start=3, min=1, max=3,
+    ("protocol", 100012, dict(type="Integer", start=4, min=1, max=4,
                               description="Highest wire protocol version offered at the "
-                                          "handshake: 3 compact frames with predicted values, 2 "
+                                          "handshake: 4 compact frames with each value's best "
+                                          "prediction, 3 compact frames with predicted values, 2 "
                                           "compact frames, 1 the original ones (a target gets "
                                           "the highest version both ends speak)")),
     ("read_outputs", 100013, dict(type="String", start="",
@@ -144,6 +145,8 @@ def var_fields(model, v):
         f["depends"] = list(v.depends)
     if v.quantum is not None:
         f["quantum"] = v.quantum
+    if v.wire_relation is not None:
+        f["wire_relation"] = v.wire_relation
     if v.description:
         f["description"] = v.description
     return f

@@ -29,6 +29,42 @@ static uint64_t hash_quantum(uint64_t h, const FmuVarQuantum *q) {
     return hil_hash_bytes(h, tag, sizeof tag);
 }
 
+/* An output defined from inputs: its rule hashed too, so that two ends predict alike. */
+static uint64_t hash_relation(uint64_t h, const FmuVarRelation *r) {
+    uint8_t tag[9] = {'R'};
+    for (int i = 0; i < 4; i++) tag[1 + i] = (uint8_t)(r->a_vr >> (8 * i));
+    for (int i = 0; i < 4; i++) tag[5 + i] = (uint8_t)(r->b_vr >> (8 * i));
+    return hil_hash_bytes(h, tag, sizeof tag);
+}
+
+static size_t input_index(const HilIface *f, uint32_t vr) {
+    for (size_t i = 0; i < f->n_inputs; i++)
+        if (f->inputs[i]->vr == vr) return i;
+    return HIL_NO_INPUT;
+}
+
+static int add_relations(HilIface *f, const char **why) {
+    for (size_t i = 0; i < f->n_outputs; i++)
+        for (size_t k = 0; k < fmu_var_relation_count; k++) {
+            const FmuVarRelation *r = &fmu_var_relations[k];
+            if (r->vr != f->outputs[i]->vr) continue;
+            HilRelations *rel = &f->relations;
+            size_t a = input_index(f, r->a_vr), b = r->b_vr ? input_index(f, r->b_vr) : HIL_NO_INPUT;
+            if (rel->n >= HIL_RELATIONS_MAX || a == HIL_NO_INPUT || (r->b_vr && b == HIL_NO_INPUT)) {
+                *why = "a wire_relation names an input that does not cross the link, or more than 16";
+                return -1;
+            }
+            rel->at[rel->n] = (uint16_t)i, rel->a[rel->n] = (uint16_t)a, rel->b[rel->n++] = (uint16_t)b;
+        }
+    return 0;
+}
+
+static const FmuVarRelation *relation_of(uint32_t vr) {
+    for (size_t i = 0; i < fmu_var_relation_count; i++)
+        if (fmu_var_relations[i].vr == vr) return &fmu_var_relations[i];
+    return NULL;
+}
+
 static int add_rule(HilIface *f, const FmuVarInfo *v, size_t at, const char **why) {
     const FmuVarQuantum *q = quantum_of(v->vr);
     if (!q) return 0;
@@ -79,7 +115,10 @@ int hil_iface_load(HilIface *f, const char **why) {
         h = hash_var(h, v);
         const FmuVarQuantum *q = quantum_of(v->vr);
         if (q && (v->causality == FMU_INPUT || v->causality == FMU_OUTPUT)) h = hash_quantum(h, q);
+        const FmuVarRelation *r = relation_of(v->vr);
+        if (r && v->causality == FMU_OUTPUT) h = hash_relation(h, r);
     }
+    if (add_relations(f, why) != 0) return -1;
     for (size_t i = 0; i < f->n_inputs; i++)
         if (add_rule(f, f->inputs[i], i, why) != 0) return -1;
     for (size_t i = 0; i < f->n_outputs; i++)
@@ -113,6 +152,17 @@ void hil_iface_quanta(const HilIface *f, const double *params, const uint16_t *s
                       size_t n_sent, HilQuanta *in, HilQuanta *out) {
     quanta_of(f->in_rules, f->n_in_rules, params, NULL, 0, in);
     quanta_of(f->out_rules, f->n_out_rules, params, sent, n_sent, out);
+}
+
+void hil_iface_relations(const HilIface *f, const uint16_t *sent, size_t n_sent,
+                         HilRelations *out) {
+    out->n = 0;
+    for (size_t k = 0; k < f->relations.n; k++)
+        for (size_t j = 0; j < n_sent; j++)
+            if (sent[j] == f->relations.at[k]) {
+                out->at[out->n] = (uint16_t)j;
+                out->a[out->n] = f->relations.a[k], out->b[out->n++] = f->relations.b[k];
+            }
 }
 
 double hil_get_number(const FmuVars *vars, const FmuVarInfo *info) {

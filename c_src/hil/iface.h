@@ -30,6 +30,7 @@ typedef struct {
     size_t n_params, n_strings, n_inputs, n_outputs;
     HilQuantumRule in_rules[HIL_QUANTA_MAX], out_rules[HIL_QUANTA_MAX];
     size_t n_in_rules, n_out_rules;
+    HilRelations relations; /* at: the output's index among all outputs; a, b: inputs' */
     uint64_t hash;
 } HilIface;
 
@@ -43,6 +44,11 @@ int hil_iface_load(HilIface *iface, const char **why);
  * A quantum that is not finite and > 0 is left out (its value goes whole). */
 void hil_iface_quanta(const HilIface *iface, const double *params, const uint16_t *sent,
                       size_t n_sent, HilQuanta *in, HilQuanta *out);
+
+/* The relations of the outputs sent (their indices: sent, ascending), at their places
+ * among them: both ends take them from the same table (its rules are in the hash). */
+void hil_iface_relations(const HilIface *iface, const uint16_t *sent, size_t n_sent,
+                         HilRelations *out);
 
 /* A variable's value as the float64 on the wire, and back (checked: integral
  * and in range for Integer/Enumeration, 0 or 1 for Boolean). */

@@ -203,20 +203,22 @@ int hil_hello_version(const HilFrame *hello, HilFrame *welcome, int highest) {
 
 int hil_welcome_version(const HilFrame *welcome, int highest) {
     if (!(welcome->flags & HIL_FLAG_V2) || highest < 2) return 1;
-    int v = welcome->n_values >= 1 && welcome->values[0] >= 3.0 ? 3 : 2;
+    double w = welcome->n_values >= 1 ? welcome->values[0] : 2.0;
+    int v = w >= 3.0 && w <= (double)HIL_VERSION_MAX ? (int)w : w > (double)HIL_VERSION_MAX ? 99 : 2;
     return v <= highest ? v : 0; /* 0: the target chose a version not offered */
 }
 
-void hil_history_push(const double *values, const double *prev0, int depth, size_t n,
-                      double out_prev0[], double out_prev1[], int *out_depth) {
+void hil_history_push(const double *values, HilHistory prev, int depth, size_t n,
+                      HilHistory out, int *out_depth) {
     size_t m = n < HIL_PREDICT_MAX ? n : HIL_PREDICT_MAX;
     if (!values) {
         *out_depth = 0;
         return;
     }
-    if (depth >= 1) memmove(out_prev1, prev0, m * sizeof(double));
-    memmove(out_prev0, values, m * sizeof(double));
-    *out_depth = depth >= 1 ? 2 : 1;
+    int d = depth < (int)HIL_HISTORY - 1 ? depth : (int)HIL_HISTORY - 1;
+    for (int k = d; k >= 1; k--) memmove(out[k], prev[k - 1], m * sizeof(double));
+    memmove(out[0], values, m * sizeof(double));
+    *out_depth = d + 1;
 }
 
 /* COBS (Cheshire & Baker 1999): every 0x00 is replaced by the distance to the
@@ -279,16 +281,18 @@ uint64_t hil_hash_bytes(uint64_t h, const void *data, size_t n) {
 #define F_TA        0x20u /* OUTPUTS with AHEAD: the step's start differs from the time */
 #define F_BASE      0x40u
 #define F_TEXT      0x80u
-#define V3_LAST     0x08u /* version 3's first byte: the references are implied (below) */
+#define V3_LAST     0x08u /* versions 3, 4: first byte: the references are implied (below) */
 
 enum {
     E_SAME = 0, E_I8 = 1, E_I16 = 2, E_I32 = 3, E_F32 = 4, E_XOR1 = 5, E_XOR7 = 11,
+    E_PRED = 4, /* version 4, in code 4's place: bit for bit the prediction, no bytes */
     E_Q16 = 12, E_Q24 = 13, /* k quanta, k in int16 / int24 */
     E_QD8 = 14,             /* the base's count of quanta + an int8 */
     E_F64 = 15
 };
 
-static size_t enc_size(int tag) {
+static size_t enc_size(int tag, int v4) {
+    if (v4 && tag == E_PRED) return 0;
     switch (tag) {
     case E_SAME: return 0;
     case E_I8: return 1;
@@ -321,10 +325,11 @@ static int finite_value(double x) { return x - x == 0.0; }
  * value (a slowly moving value keeps its sign, exponent and leading mantissa
  * bytes), a number of quanta (q > 0: whole, or the base's count and a step),
  * or all 8 bytes. */
-static int choose(double x, const double *ref, double q, const uint64_t *pred) {
+static int choose(double x, const double *ref, double q, const uint64_t *pred, int v4) {
     uint64_t u = bits_of(x);
     int best = E_F64;
     if (ref && u == bits_of(*ref)) return E_SAME;
+    if (v4 && pred && u == *pred) return E_PRED;
     if (ref && !pred) {
         uint64_t d = u ^ bits_of(*ref);
         int k = 8;
@@ -340,21 +345,21 @@ static int choose(double x, const double *ref, double q, const uint64_t *pred) {
         bits_of((double)(int32_t)x) == u) {
         int32_t i = (int32_t)x;
         int t = i >= -128 && i <= 127 ? E_I8 : i >= -32768 && i <= 32767 ? E_I16 : E_I32;
-        if (enc_size(t) < enc_size(best)) best = t;
+        if (enc_size(t, v4) < enc_size(best, v4)) best = t;
     }
     int32_t k, kr;
-    if (q > 0.0 && enc_size(best) > 1 && count_of(x, q, &k) && bits_of(quanta_value(k, q)) == u) {
+    if (q > 0.0 && enc_size(best, v4) > 1 && count_of(x, q, &k) && bits_of(quanta_value(k, q)) == u) {
         if (ref && count_of(*ref, q, &kr) && (int64_t)k - kr >= -128 && (int64_t)k - kr <= 127)
             return E_QD8;
         int t = k >= -32768 && k <= 32767 ? E_Q16 : k >= -8388608 && k <= 8388607 ? E_Q24 : E_F64;
-        if (enc_size(t) < enc_size(best)) best = t;
+        if (enc_size(t, v4) < enc_size(best, v4)) best = t;
     }
-    if (enc_size(best) > 4 && bits_of((double)(float)x) == u) best = E_F32;
+    if (!v4 && enc_size(best, v4) > 4 && bits_of((double)(float)x) == u) best = E_F32;
     return best;
 }
 
 static void put_value(uint8_t *p, int tag, double x, const double *ref, double q,
-                      const uint64_t *pred) {
+                      const uint64_t *pred, int v4) {
     uint64_t u = bits_of(x);
     int32_t k = 0, kr = 0;
     if (tag >= E_XOR1 && tag <= E_XOR7) u = pred ? u - *pred : u ^ bits_of(*ref);
@@ -363,21 +368,26 @@ static void put_value(uint8_t *p, int tag, double x, const double *ref, double q
     else if (tag == E_QD8) {
         count_of(x, q, &k), count_of(*ref, q, &kr);
         u = (uint64_t)((int64_t)k - kr);
-    } else if (tag == E_F32) {
+    } else if (tag == E_F32 && !v4) {
         float g = (float)x;
         uint32_t v;
         memcpy(&v, &g, sizeof v);
         u = v;
     }
-    for (size_t i = 0; i < enc_size(tag); i++) p[i] = (uint8_t)(u >> (8 * i));
+    for (size_t i = 0; i < enc_size(tag, v4); i++) p[i] = (uint8_t)(u >> (8 * i));
 }
 
 /* The value of an encoding; 0 when it cannot be read here (a count of quanta
  * without a quantum, or a base value that is no count). */
 static int get_value(const uint8_t *p, int tag, const double *ref, double q,
-                     const uint64_t *pred, double *x) {
+                     const uint64_t *pred, int v4, double *x) {
     uint64_t u = 0;
-    size_t n = enc_size(tag);
+    size_t n = enc_size(tag, v4);
+    if (v4 && tag == E_PRED) {
+        if (!pred) return 0;
+        *x = double_of(*pred);
+        return 1;
+    }
     for (size_t i = n; i > 0; i--) u = (u << 8) | p[i - 1];
     int32_t kr;
     switch (tag) {
@@ -431,13 +441,101 @@ static const double *ref_of(const HilBase *b, size_t i) {
 
 static int same_bits(double a, double b) { return bits_of(a) == bits_of(b); }
 
-/* Version 3: the next value at place i as the base and its history predict it, in
- * the integers of the 64 bits (wrapping): constant from one exchange, linear from
- * two, quadratic from three. Exact integer arithmetic, so both ends agree. */
-static const uint64_t *predict(const HilBase *b, size_t i, int v3, uint64_t *out) {
-    if (!v3 || !ref_of(b, i)) return NULL;
+/* The bytes of a residual as a signed integer (0 for none). */
+static int residual_bytes(uint64_t r) {
+    int64_t v = (int64_t)r;
+    int k = 0;
+    if (v == 0) return 0;
+    while (++k < 8 && !(v >= -((int64_t)1 << (8 * k - 1)) && v < ((int64_t)1 << (8 * k - 1)))) {
+    }
+    return k;
+}
+
+/* Version 4's candidates: the polynomials of version 3 (order 0 to 2 in the integers of
+ * the bits), the recurrence of a sampled sinusoid, x1 = a x0 - x_-1 with a =
+ * (x0 + x_-2) / x_-1, in float64 (exact IEEE operations, no contraction: both ends get
+ * the same bits), and the cubic in the integers. h: the newest first, n of them. 0 when
+ * the candidate needs more or gives no number. */
+enum { C_QUAD, C_LIN, C_CONST, C_SINE, C_CUBIC, N_CANDIDATES };
+
+static int candidate(int c, const double *h, int n, uint64_t *out) {
+    uint64_t h0 = bits_of(h[0]), h1 = bits_of(h[1]), h2 = bits_of(h[2]);
+    double a, p;
+    switch (c) {
+    case C_QUAD: *out = 3u * h0 - 3u * h1 + h2; return 1;
+    case C_LIN: *out = 2u * h0 - h1; return 1;
+    case C_CONST: *out = h0; return 1;
+    case C_CUBIC:
+        if (n < 4) return 0;
+        *out = 4u * h0 - 6u * h1 + 4u * h2 - bits_of(h[3]);
+        return 1;
+    default:
+        if (h[1] == 0.0) return 0;
+        a = (h[0] + h[2]) / h[1];
+        p = a * h[0] - h[1];
+        if (!finite_value(p)) return 0;
+        *out = bits_of(p);
+        return 1;
+    }
+}
+
+/* Version 4: the candidate that would have predicted the base value best from the
+ * exchanges before it (the fewest residual bytes; ties: the first in the order above). */
+static int best_candidate(const HilBase *b, size_t i, int depth) {
+    double past[HIL_HISTORY];
+    for (int k = 0; k < depth; k++) past[k] = b->prev[k][i];
+    uint64_t h0 = bits_of(b->values[i]), p;
+    int best = C_QUAD, cost = 9;
+    for (int c = 0; c < N_CANDIDATES; c++) {
+        int k = candidate(c, past, depth, &p) ? residual_bytes(h0 - p) : 9;
+        if (k < cost) cost = k, best = c;
+    }
+    return cost == 0 ? best : -1 - best; /* < 0: not exact, an equal value may do better */
+}
+
+static const uint64_t *relation(const HilBase *b, size_t i, uint64_t *out) {
+    const HilRelations *r = b->relations;
+    if (!r || !b->inputs) return NULL;
+    for (size_t k = 0; k < r->n; k++) {
+        if (r->at[k] != i) continue;
+        double x = b->inputs[r->a[k]];
+        if (r->b[k] != HIL_NO_INPUT) x = x - b->inputs[r->b[k]];
+        *out = bits_of(x);
+        return out;
+    }
+    return NULL;
+}
+
+/* Versions 3 and 4: the next value at place i as the base and its history predict it.
+ * Version 3, in the integers of the 64 bits (wrapping): constant from one exchange,
+ * linear from two, quadratic from three; exact integer arithmetic, so both ends agree.
+ * Version 4: a relation the model defines (an output from this exchange's inputs); else,
+ * with three exchanges of history, the best candidate on the last one, or, when that
+ * missed, the value at an earlier place that was equal at the base (its value in this
+ * frame, now: the frame's values before place i); else version 3's rule. */
+static const uint64_t *predict(const HilBase *b, size_t i, int version, const double *now,
+                               uint64_t *out) {
+    if (version < 3 || !ref_of(b, i)) return NULL;
     uint64_t h0 = bits_of(b->values[i]);
-    if (i < HIL_PREDICT_MAX && b->prev[1]) {
+    if (version >= 4 && relation(b, i, out)) return out;
+    int depth = 0;
+    while (depth < (int)HIL_HISTORY && b->prev[depth]) depth++;
+    if (version >= 4 && i < HIL_PREDICT_MAX && depth >= 3) {
+        int c = best_candidate(b, i, depth);
+        if (c < 0) {
+            for (size_t j = 0; j < i; j++)
+                if (bits_of(b->values[j]) == h0 && same_bits(b->prev[0][j], b->prev[0][i])) {
+                    *out = bits_of(now[j]);
+                    return out;
+                }
+            c = -1 - c;
+        }
+        double h[HIL_HISTORY];
+        h[0] = b->values[i];
+        for (int k = 1; k < depth && k < (int)HIL_HISTORY; k++) h[k] = b->prev[k - 1][i];
+        if (candidate(c, h, depth, out)) return out;
+        *out = h0;
+    } else if (i < HIL_PREDICT_MAX && b->prev[1]) {
         uint64_t h1 = bits_of(b->prev[0][i]), h2 = bits_of(b->prev[1][i]);
         *out = 3u * h0 - 3u * h1 + h2;
     } else if (i < HIL_PREDICT_MAX && b->prev[0]) {
@@ -457,7 +555,7 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
                      size_t cap) {
     int keyed = key && key->n > 0;
     const HilBase *b = f->base && base && base->values ? base : NULL;
-    int v3 = f->version >= 3;
+    int v3 = f->version >= 3, v4 = f->version >= 4;
     /* version 3: a frame with as many values as its base does not say how many */
     int n_base = v3 && b && f->n_values > 0 && b->n == f->n_values;
     uint8_t fields = (uint8_t)(f->status & F_STATUS), flags = f->flags & (uint8_t)~HIL_FLAG_N_BASE;
@@ -490,14 +588,15 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
     size_t qa = 0;
     for (uint16_t i = 0; i < f->n_values; i++) {
         tags[i] = (uint8_t)choose(f->values[i], ref_of(b, i), quantum_at(qs, i, &qa),
-                                  predict(b, i, v3, &pv[i]));
-        size += enc_size(tags[i]);
+                                  predict(b, i, f->version, f->values, &pv[i]), v4);
+        size += enc_size(tags[i], v4);
     }
     if (fields & F_TEXT) size += 2u + f->text_len;
     size += 4u;
     if (size + (keyed ? HIL_MAC_SIZE : 0u) > cap) return 0;
     uint8_t *p = out;
-    *p++ = (uint8_t)((v3 ? HIL_V3_TAG : HIL_V2_TAG) | (last ? V3_LAST : 0u) | f->type);
+    *p++ = (uint8_t)((v4 ? HIL_V4_TAG : v3 ? HIL_V3_TAG : HIL_V2_TAG) | (last ? V3_LAST : 0u) |
+                     f->type);
     *p++ = (uint8_t)(keyed ? flags | HIL_FLAG_MAC : flags & ~HIL_FLAG_MAC);
     *p++ = fields;
     put_u32(p, f->seq), p += 4;
@@ -519,8 +618,8 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
     qa = 0;
     for (uint16_t i = 0; i < f->n_values; i++) {
         put_value(p, tags[i], f->values[i], ref_of(b, i), quantum_at(qs, i, &qa),
-                  v3 && ref_of(b, i) ? &pv[i] : NULL);
-        p += enc_size(tags[i]);
+                  v3 && ref_of(b, i) ? &pv[i] : NULL, v4);
+        p += enc_size(tags[i], v4);
     }
     if (fields & F_TEXT) {
         put_u16(p, f->text_len), p += 2;
@@ -540,7 +639,8 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
 
 static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilFrame *f) {
     const uint8_t *p = in + 3, *end = in + n - 4u;
-    int v3 = (in[0] & 0xF0u) == HIL_V3_TAG, last = v3 && (in[0] & V3_LAST);
+    int v4 = (in[0] & 0xF0u) == HIL_V4_TAG, v3 = v4 || (in[0] & 0xF0u) == HIL_V3_TAG;
+    int last = v3 && (in[0] & V3_LAST), version = v4 ? 4 : v3 ? 3 : 2;
     uint8_t type = in[0] & (v3 ? 0x07u : 0x0Fu), fields = in[2];
     uint64_t pv;
     if ((in[0] & 0xF0u) != HIL_V2_TAG && !v3) return HIL_DECODE_VERSION;
@@ -616,12 +716,15 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
     for (size_t i = 0; i < nv; i++) {
         int tag = (tags[i / 2] >> (4 * (i % 2))) & 0x0F;
         const double *ref = ref_of(b, i);
-        if ((tag == E_SAME || tag == E_QD8 || (tag >= E_XOR1 && tag <= E_XOR7)) && !ref)
+        if ((tag == E_SAME || tag == E_QD8 || (tag >= E_XOR1 && tag <= E_XOR7) ||
+             (v4 && tag == E_PRED)) &&
+            !ref)
             return HIL_DECODE_BASE;
-        NEED(enc_size(tag));
-        if (!get_value(p, tag, ref, quantum_at(qs, i, &qa), predict(b, i, v3, &pv), &f->values[i]))
+        NEED(enc_size(tag, v4));
+        if (!get_value(p, tag, ref, quantum_at(qs, i, &qa), predict(b, i, version, f->values, &pv),
+                       v4, &f->values[i]))
             return HIL_DECODE_QUANTUM;
-        p += enc_size(tag);
+        p += enc_size(tag, v4);
     }
     f->n_values = (uint16_t)nv;
     f->text_len = 0;
@@ -637,7 +740,7 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
     }
     f->text[f->text_len] = '\0';
     if (p != end) return HIL_DECODE_LENGTH;
-    f->version = v3 ? 3 : 2;
+    f->version = (uint8_t)version;
     f->base = b != NULL;
     f->flags &= (uint8_t)~(v3 ? HIL_FLAG_N_BASE : 0u);
     return HIL_DECODE_OK;
@@ -657,7 +760,8 @@ size_t hil_encode_any(const HilFrame *f, const HilBase *base, const HilKey *key,
 
 HilDecode hil_decode_any(const uint8_t *in, size_t n, const HilKey *key, const HilBase *base,
                          HilFrame *f) {
-    if (n > 0 && ((in[0] & 0xF0u) == HIL_V2_TAG || (in[0] & 0xF0u) == HIL_V3_TAG))
+    if (n > 0 && ((in[0] & 0xF0u) == HIL_V2_TAG || (in[0] & 0xF0u) == HIL_V3_TAG ||
+                  (in[0] & 0xF0u) == HIL_V4_TAG))
         return hil_decode_v2(in, n, key, base, f);
     return hil_decode_keyed(in, n, key, f);
 }

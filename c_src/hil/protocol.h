@@ -10,10 +10,12 @@
 
 #define HIL_MAGIC       0x4856u /* bytes 'V' 'H' on the wire */
 #define HIL_VERSION     1u      /* of the handshake frames (HELLO, WELCOME) and of old targets */
-#define HIL_VERSION_MAX 3u      /* the predicted compact frames (PROTOCOL.md, "Version 3") */
+#define HIL_VERSION_MAX 4u      /* the best-predicted compact frames (PROTOCOL.md, "Version 4") */
 #define HIL_V2_TAG      0xC0u   /* version 2: the first byte is 0xC0 + type (version 1: 'V') */
 #define HIL_V3_TAG      0xD0u   /* version 3: 0xD0 + type */
-#define HIL_PREDICT_MAX 64u     /* version 3: the places predicted from three exchanges */
+#define HIL_V4_TAG      0xE0u   /* version 4: 0xE0 + type */
+#define HIL_PREDICT_MAX 64u     /* versions 3, 4: the places predicted from the exchanges before */
+#define HIL_HISTORY     4u      /* the exchanges before a base kept to predict (version 3 uses 2) */
 #define HIL_HEADER_SIZE 32u
 #define HIL_MAX_VALUES  256u
 #define HIL_MAX_TEXT    1024u
@@ -62,7 +64,7 @@ typedef struct {
     double values[HIL_MAX_VALUES];
     uint16_t text_len;
     char text[HIL_MAX_TEXT + 1]; /* NUL-terminated copy; may hold inner NULs (CONFIG) */
-    uint8_t version;             /* 2, 3: encode as version 2, 3 (0 or 1: version 1); set by decode */
+    uint8_t version;             /* 2..4: encode as version 2..4 (0 or 1: version 1); set by decode */
     uint8_t base;                /* version 2: values, time and h are relative to the base */
     uint8_t base_id;             /* decoded: the low 8 bits of the base's request */
     uint8_t keep_seq;            /* requests with KEEP: low 8 bits of the step ahead's request */
@@ -77,11 +79,21 @@ typedef struct {
  * such a value as its number of quanta. at: the values' places, ascending;
  * q: the quantum there (> 0). Both ends compute it from the same parameters. */
 #define HIL_QUANTA_MAX 16u
+#define HIL_RELATIONS_MAX 16u
 typedef struct {
     size_t n;
     uint16_t at[HIL_QUANTA_MAX];
     double q[HIL_QUANTA_MAX];
 } HilQuanta;
+
+/* Version 4: outputs that the model defines from the inputs of the same exchange
+ * (model.toml `wire_relation`): at place at among the outputs sent, the prediction is
+ * input a minus input b (b HIL_NO_INPUT: input a). */
+#define HIL_NO_INPUT 0xFFFFu
+typedef struct {
+    size_t n;
+    uint16_t at[HIL_RELATIONS_MAX], a[HIL_RELATIONS_MAX], b[HIL_RELATIONS_MAX];
+} HilRelations;
 
 typedef struct HilBase {
     const double *values; /* NULL: no base */
@@ -94,11 +106,15 @@ typedef struct HilBase {
     /* version 3: the values of the exchange this base's request named as its base, and of
      * the one that one named (NULL: none), at the first HIL_PREDICT_MAX places; with
      * values they predict the next value (PROTOCOL.md, "Version 3") */
-    const double *prev[2];
+    const double *prev[HIL_HISTORY]; /* version 4 uses all four */
     /* decoding a version 3 reply with LAST (its base is its request's): the request whose
      * reply refers to this base (0: any); the first base in the chain that answers the
      * reply's sequence number is taken, else the first one */
     uint32_t answers;
+    /* version 4, replies: the relations of the outputs, and the inputs of the request
+     * this reply answers, which they are computed from (NULL: none) */
+    const HilRelations *relations;
+    const double *inputs;
 } HilBase;
 
 typedef enum {
@@ -149,12 +165,13 @@ static inline int hil_session_is(const HilFrame *f, uint32_t session) {
     return f->version >= 2 ? (f->session & 0xFFFFu) == (session & 0xFFFFu) : f->session == session;
 }
 
-/* Version 3: the history of an exchange made on a base (values, its prev0 and its
- * depth, the number of prev arrays it has; values NULL: made without a base). The
- * base's values become out_prev0, its prev0 out_prev1 (the first HIL_PREDICT_MAX of
- * n); *out_depth = how many of them hold. The out arrays may be the base's own. */
-void hil_history_push(const double *values, const double *prev0, int depth, size_t n,
-                      double out_prev0[], double out_prev1[], int *out_depth);
+/* Versions 3 and 4: the history of an exchange made on a base (values, its history
+ * prev and its depth, the number of prev rows that hold; values NULL: made without a
+ * base). The base's values become out[0], its prev[0] out[1], and so on (the first
+ * HIL_PREDICT_MAX of n); *out_depth = how many of them hold. out may be prev. */
+typedef double HilHistory[HIL_HISTORY][HIL_PREDICT_MAX];
+void hil_history_push(const double *values, HilHistory prev, int depth, size_t n,
+                      HilHistory out, int *out_depth);
 
 /* The version of the session a HELLO asks for, of a target that speaks 1 to
  * highest (HIL_VERSION_MAX; less to play an older target): the proxy's range is in its

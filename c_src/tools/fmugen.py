@@ -39,7 +39,8 @@ C_ENUMS = {
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean",
               "String": "String", "Enumeration": "Enumeration"}
 VAR_KEYS = {"name", "vr", "type", "causality", "variability", "unit", "display_unit", "start",
-            "min", "max", "depends", "description", "enum", "derivative", "quantum", "held"}
+            "min", "max", "depends", "description", "enum", "derivative", "quantum", "held",
+            "wire_relation"}
 # A source written "@common/x.c" in model.toml is the project's c_src/common/x.c, so a
 # model folder anywhere (outside the project too) reuses the shared cores by name.
 COMMON_PREFIX = "@common/"
@@ -70,6 +71,7 @@ class Var:
     enum: str | None = None
     derivative: str | None = None  # Model Exchange: this variable is d/dt of that state
     quantum: object = None  # as written: a number, or "2*pi/<parameter>" (check_quanta)
+    wire_relation: object = None  # "<input>" or "<input> - <input>" (check_relations)
     held: bool = False  # an output the model keeps itself (a counter): reading it computes nothing
 
     @property
@@ -201,6 +203,10 @@ def parse_var(path, raw, enums, index, units=UNITS):
         if not (typ == "Real" and caus in ("input", "output")):
             fail(path, f"variable '{name}': only Real inputs and outputs have a 'quantum'")
         var.quantum = raw["quantum"]
+    if "wire_relation" in raw:
+        if not (typ == "Real" and caus == "output"):
+            fail(path, f"variable '{name}': only Real outputs have a 'wire_relation'")
+        var.wire_relation = raw["wire_relation"]
     if "held" in raw:
         if not isinstance(raw["held"], bool) or caus != "output":
             fail(path, f"variable '{name}': 'held' is true or false, and only for outputs")
@@ -348,6 +354,7 @@ def load_model(folder):
                   vars=variables, token=token, folder=folder, units=units)
     check_model_exchange(path, model, data)
     check_quanta(path, model)
+    check_relations(path, model)
     return model
 
 
@@ -390,6 +397,37 @@ def check_quanta(path, model):
                        " Integer or Real parameter")
         if m.group(1) != "2*pi" and not float(m.group(1)) > 0:
             fail(path, f"variable '{v.name}': quantum {q!r}: the numerator must be > 0")
+
+
+RELATION_FORM = re.compile(r"\s*(\w+)\s*(?:-\s*(\w+)\s*)?")
+
+
+def relation_inputs(model, v):
+    """The one or two Real inputs of an output's wire_relation (the output is the first minus
+    the second, or the first), as variables."""
+    m = RELATION_FORM.fullmatch(v.wire_relation)
+    by_name = {p.name: p for p in model.vars}
+    return [by_name[n] for n in m.groups() if n]
+
+
+def check_relations(path, model):
+    """`wire_relation` says what an output is, bit for bit, in terms of the inputs the model
+    has at the same time (the float64 difference of two, or one of them), so the HIL link's
+    version 4 predicts it from the request it answers (c_src/hil/PROTOCOL.md). A relation
+    that does not hold costs bytes on the wire, never a bit of the value."""
+    by_name = {p.name: p for p in model.vars}
+    for v in model.vars:
+        if v.wire_relation is None:
+            continue
+        r = v.wire_relation
+        m = RELATION_FORM.fullmatch(r) if isinstance(r, str) else None
+        if not m:
+            fail(path, f"variable '{v.name}': wire_relation {r!r} must be \"<input>\" or"
+                       " \"<input> - <input>\", e.g. \"q - yd\"")
+        for n in m.groups():
+            p = by_name.get(n) if n else None
+            if n and (p is None or p.causality != "input" or p.type != "Real"):
+                fail(path, f"variable '{v.name}': wire_relation {r!r}: {n!r} must name a Real input")
 
 
 def check_model_exchange(path, model, data):
@@ -539,6 +577,14 @@ def write_vars_c(model):
     lines += ["/* the quantized inputs and outputs: vr, numerator, per parameter's vr (0: none) */",
               f"const FmuVarQuantum fmu_var_quanta[] = {{{', '.join(quanta) or '{0u, 0.0, 0u}'}}};",
               f"const size_t fmu_var_quantum_count = {len(quanta)};", ""]
+    relations = []
+    for v in model.vars:
+        if v.wire_relation is not None:
+            ins = relation_inputs(model, v) + [None]
+            relations.append(f"{{{v.vr}u, {ins[0].vr}u, {ins[1].vr if ins[1] else 0}u}}")
+    lines += ["/* the outputs defined from inputs (wire_relation): vr, input a's vr, b's (0: none) */",
+              f"const FmuVarRelation fmu_var_relations[] = {{{', '.join(relations) or '{0u, 0u, 0u}'}}};",
+              f"const size_t fmu_var_relation_count = {len(relations)};", ""]
     if model.me:
         ders = ", ".join(f"offsetof(FmuVars, {d.name})" for d in model.derivatives)
         zs = ", ".join(f"offsetof(FmuVars, {z})" for z in model.event_indicators) or "0"

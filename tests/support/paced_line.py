@@ -78,8 +78,8 @@ class Direction:
 
 def frame_type(cobs):
     """The type of a COBS-encoded frame (version 1: the byte at offset 3;
-    version 2: the low half of its first byte, 0xC0 + type; version 3: its low
-    3 bits, 0xD0 + type), or None."""
+    version 2: the low half of its first byte, 0xC0 + type; versions 3 and 4:
+    its low 3 bits, 0xD0 or 0xE0 + type), or None."""
     out, i = bytearray(), 0
     while i < len(cobs) and len(out) < 4:
         code = cobs[i]
@@ -91,7 +91,7 @@ def frame_type(cobs):
             out.append(0)
     if out and out[0] & 0xF0 == 0xC0:
         return out[0] & 0x0F
-    if out and out[0] & 0xF0 == 0xD0:  # version 3: 0xD0 + LAST (0x08) + type
+    if out and out[0] & 0xF0 in (0xD0, 0xE0):  # versions 3, 4: 0xD0 / 0xE0 + LAST (0x08) + type
         return out[0] & 0x07
     return out[3] if len(out) > 3 else None
 

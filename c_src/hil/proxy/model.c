@@ -38,7 +38,7 @@ typedef struct {
     int named, depth_b;                           /* the base it was made on, if any */
     uint32_t seq_b;
     double time_b, h_b, in_b[HIL_IFACE_MAX], out_b[HIL_IFACE_MAX];
-    double hist_in_b[2][HIL_PREDICT_MAX], hist_out_b[2][HIL_PREDICT_MAX];
+    HilHistory hist_in_b, hist_out_b;
 } LateExchange;
 
 /* The link of one instance, outside ModelState: snapshots copy ModelState. */
@@ -48,16 +48,17 @@ typedef struct {
     int open;
     uint32_t session, seq;
     char opened_with[3 * FMU_STRING_MAX + 64];
-    int version; /* of the session: 1, 2 or 3 (compact frames; 3: values predicted) */
+    int version; /* of the session: 1 to 4 (compact frames; 3, 4: values predicted) */
     /* version 2: the base, the last exchange of inputs and outputs both ends hold */
     int has_base, base_missed; /* base_missed: one reply lost since it (the target keeps two) */
     uint32_t base_seq;
     double base_in[HIL_IFACE_MAX], base_out[HIL_IFACE_MAX], base_time, base_h;
-    /* version 3: the base's history, the exchanges its request and theirs were made on */
+    /* versions 3, 4: the base's history, the exchanges its request and theirs were made on */
     int base_depth;
-    double hist_in[2][HIL_PREDICT_MAX], hist_out[2][HIL_PREDICT_MAX];
+    HilHistory hist_in, hist_out;
     LateExchange late; /* version 2: the last missed exchange, whose reply may come late */
     HilQuanta q_in, q_out; /* version 2: the quantized values', from the CONFIG sent */
+    HilRelations rel;       /* version 4: the outputs defined from the inputs */
     size_t n_sent;          /* the outputs that cross the link (read_outputs), their indices */
     uint16_t sent[HIL_IFACE_MAX];
     /* version 2: the step the target made ahead after the last OUTPUTS exchange
@@ -206,12 +207,13 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
     req->seq = ++s->seq;
     req->session = req->type == HIL_HELLO ? 0 : s->session;
     req->version = req->type == HIL_HELLO ? 1 : (uint8_t)s->version;
-    HilBase none_in = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_in, {NULL, NULL}, 0};
-    HilBase none_out = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_out, {NULL, NULL}, 0};
+    HilBase none_in = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_in, {NULL, NULL, NULL}, 0, NULL, NULL};
+    HilBase none_out = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_out, {NULL, NULL, NULL}, 0, NULL, NULL};
     HilBase in = {s->base_in, f->n_inputs, s->base_time, s->base_h, s->base_seq, NULL, &s->q_in,
-                  {s->base_depth >= 1 ? s->hist_in[0] : NULL, s->base_depth >= 2 ? s->hist_in[1] : NULL}, 0};
+                  {NULL, NULL, NULL}, 0, NULL, NULL};
     HilBase out = {s->base_out, s->n_sent, s->base_time, s->base_h, s->base_seq, NULL, &s->q_out,
-                   {s->base_depth >= 1 ? s->hist_out[0] : NULL, s->base_depth >= 2 ? s->hist_out[1] : NULL}, 0};
+                   {NULL, NULL, NULL}, 0, &s->rel, req->values};
+    for (int k = 0; k < s->base_depth; k++) in.prev[k] = s->hist_in[k], out.prev[k] = s->hist_out[k];
     req->base = req->base && s->has_base && s->version >= 2;
     if (req->type != HIL_HELLO) s->ahead = 0; /* a step ahead not taken: the target undoes it */
     if (s->version >= 2 && s->keep && req->type != HIL_HELLO) {
@@ -223,11 +225,9 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
     s->link.rx_base[0].answers = req->seq;
     const LateExchange *l = &s->late;
     if (l->valid && l->named && req->type != HIL_HELLO) { /* a late reply decodes on its base */
-        int k = l->depth_b;
         s->link.rx_base[1] = (HilBase){l->out_b, s->n_sent, l->time_b, l->h_b, l->seq_b, NULL,
-                                       &s->q_out,
-                                       {k >= 1 ? l->hist_out_b[0] : NULL, k >= 2 ? l->hist_out_b[1] : NULL},
-                                       l->seq};
+                                       &s->q_out, {NULL, NULL, NULL}, l->seq, &s->rel, l->in};
+        for (int k = 0; k < l->depth_b; k++) s->link.rx_base[1].prev[k] = l->hist_out_b[k];
         s->link.rx_base[0].older = &s->link.rx_base[1];
     }
     size_t n = hil_link_encode(&s->link, req, bytes, sizeof bytes);
@@ -408,6 +408,7 @@ static Ex hello(FmuModel *m, Slot *s, double deadline, double resend, char *why,
     s->has_base = 0;
     s->late.valid = 0;
     s->q_in.n = s->q_out.n = 0;
+    s->rel.n = 0;
     s->ahead = s->keep = 0;
     m->v.protocol_version = s->version;
     return EX_OK;
@@ -491,6 +492,7 @@ static Ex config_as(FmuModel *m, Slot *s, double deadline, double resend, char *
     /* the target computes its quanta from these values as it reads them, so do we
      * (the parameters they use are fixed: a CONFIG again sends the same) */
     hil_iface_quanta(f, req.values, s->sent, s->n_sent, &s->q_in, &s->q_out);
+    hil_iface_relations(f, s->sent, s->n_sent, &s->rel);
     Ex e = exchange(m, s, &req, &rep, deadline, resend, &err);
     if (e == EX_REFUSED && s->n_sent < f->n_outputs) { /* perhaps a target without the choice */
         e = config_as(m, s, deadline, resend, why, n, 1);
@@ -555,10 +557,10 @@ static void missed_exchange(Slot *s, const Request *q, const HilFrame *req, cons
     LateExchange *l = &s->late;
     if (l->valid && l->replied) {
         int depth = l->depth_b;
-        hil_history_push(l->named ? l->in_b : NULL, l->hist_in_b[0], depth, f->n_inputs,
-                         s->hist_in[0], s->hist_in[1], &s->base_depth);
-        hil_history_push(l->named ? l->out_b : NULL, l->hist_out_b[0], depth, s->n_sent,
-                         s->hist_out[0], s->hist_out[1], &depth);
+        hil_history_push(l->named ? l->in_b : NULL, l->hist_in_b, depth, f->n_inputs, s->hist_in,
+                         &s->base_depth);
+        hil_history_push(l->named ? l->out_b : NULL, l->hist_out_b, depth, s->n_sent, s->hist_out,
+                         &depth);
         int stepped = l->type == HIL_STEP || (l->rep_flags & HIL_FLAG_AHEAD);
         s->base_seq = l->seq;
         memcpy(s->base_in, l->in, f->n_inputs * sizeof(double));
@@ -608,10 +610,10 @@ static Ex exchange_inputs(FmuModel *m, Slot *s, const Request *q, double deadlin
         if (s->version >= 2) { /* this exchange is the base of the next one */
             int named = req.base, depth = s->base_depth; /* its history: the base it was
                                                              made on, and that one's */
-            hil_history_push(named ? s->base_in : NULL, s->hist_in[0], depth, f->n_inputs,
-                             s->hist_in[0], s->hist_in[1], &s->base_depth);
-            hil_history_push(named ? s->base_out : NULL, s->hist_out[0], depth, s->n_sent,
-                             s->hist_out[0], s->hist_out[1], &depth);
+            hil_history_push(named ? s->base_in : NULL, s->hist_in, depth, f->n_inputs, s->hist_in,
+                             &s->base_depth);
+            hil_history_push(named ? s->base_out : NULL, s->hist_out, depth, s->n_sent, s->hist_out,
+                             &depth);
             s->has_base = 1;
             s->base_seq = req.seq;
             memcpy(s->base_in, inputs, f->n_inputs * sizeof(double));

@@ -39,6 +39,7 @@ void target_restart(Target *t) {
     model_reset(&t->m);
     memset(t->safe, 0, sizeof t->safe);
     t->q_in.n = t->q_out.n = 0;
+    t->rel.n = 0;
     t->n_sent = t->iface.n_outputs;
     for (size_t i = 0; i < t->n_sent; i++) t->sent[i] = (uint16_t)i;
     t->time = 0.0;
@@ -124,8 +125,10 @@ void target_config(Target *t, const HilFrame *req, HilFrame *rep) {
                 (unsigned)req->n_values, f->n_params, f->n_outputs, f->n_outputs);
         s = FMU_ERROR;
         t->q_in.n = t->q_out.n = 0;
+        t->rel.n = 0;
     } else { /* from the values the proxy sent, as the proxy does, accepted or not */
         hil_iface_quanta(f, req->values, t->sent, t->n_sent, &t->q_in, &t->q_out);
+        hil_iface_relations(f, t->sent, t->n_sent, &t->rel);
     }
     for (size_t i = 0; s == FMU_OK && i < f->n_params; i++)
         s = set_value(t, f->params[i], req->values[i]);
@@ -255,16 +258,16 @@ void target_commit(Target *t, const HilFrame *req, const HilFrame *rep) {
         t->base[0].valid = t->base[1].valid = 0;
         return;
     }
-    /* version 3: this exchange's history, from the base its request named (before the
-     * shift below overwrites the older one) */
-    static double hist_in[2][HIL_PREDICT_MAX], hist_out[2][HIL_PREDICT_MAX];
+    /* versions 3, 4: this exchange's history, from the base its request named (before
+     * the shift below overwrites the older one) */
+    static HilHistory hist_in, hist_out;
     int depth = 0;
     for (int i = 0; i < 2 && req->base; i++)
         if (t->base[i].valid && (uint8_t)t->base[i].seq == req->base_id) {
-            hil_history_push(t->base[i].in, t->base[i].hist_in[0], t->base[i].depth,
-                             t->iface.n_inputs, hist_in[0], hist_in[1], &depth);
-            hil_history_push(t->base[i].out, t->base[i].hist_out[0], t->base[i].depth, t->n_sent,
-                             hist_out[0], hist_out[1], &depth);
+            hil_history_push(t->base[i].in, t->base[i].hist_in, t->base[i].depth,
+                             t->iface.n_inputs, hist_in, &depth);
+            hil_history_push(t->base[i].out, t->base[i].hist_out, t->base[i].depth, t->n_sent,
+                             hist_out, &depth);
             break;
         }
     t->base[1] = t->base[0];
@@ -294,8 +297,10 @@ void target_bases(const Target *t, HilBase requests[2]) {
         requests[i].seq = t->base[i].seq;
         requests[i].older = i == 0 ? &requests[1] : NULL;
         requests[i].quanta = &t->q_in;
-        requests[i].prev[0] = t->base[i].depth >= 1 ? t->base[i].hist_in[0] : NULL;
-        requests[i].prev[1] = t->base[i].depth >= 2 ? t->base[i].hist_in[1] : NULL;
+        for (int k = 0; k < (int)HIL_HISTORY; k++)
+            requests[i].prev[k] = t->base[i].depth > k ? t->base[i].hist_in[k] : NULL;
+        requests[i].answers = 0;
+        requests[i].relations = NULL, requests[i].inputs = NULL;
     }
 }
 
@@ -307,8 +312,10 @@ void target_reply_base(const Target *t, const HilFrame *req, HilBase *reply) {
             reply->values = t->base[i].out;
             reply->n = t->n_sent;
             reply->seq = t->base[i].seq;
-            reply->prev[0] = t->base[i].depth >= 1 ? t->base[i].hist_out[0] : NULL;
-            reply->prev[1] = t->base[i].depth >= 2 ? t->base[i].hist_out[1] : NULL;
+            for (int k = 0; k < (int)HIL_HISTORY; k++)
+                reply->prev[k] = t->base[i].depth > k ? t->base[i].hist_out[k] : NULL;
+            reply->relations = &t->rel; /* outputs from the inputs of the request answered */
+            reply->inputs = req->values;
             return;
         }
 }

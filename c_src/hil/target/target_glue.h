@@ -22,19 +22,20 @@ typedef struct {
     double time;
     double safe[HIL_IFACE_MAX]; /* per output, from the last CONFIG */
     HilQuanta q_in, q_out;      /* version 2: from the last CONFIG's parameters */
+    HilRelations rel;           /* version 4: the outputs sent that are defined from inputs */
     size_t n_sent;              /* the outputs replies carry (the CONFIG's choice), indices */
     uint16_t sent[HIL_IFACE_MAX];
     int initialized;
-    int version; /* of the session: 1, 2 or 3 (compact frames; 3: values predicted) */
+    int version; /* of the session: 1 to 4 (compact frames; 3, 4: values predicted) */
     /* version 2: the bases, the last two exchanges of inputs and outputs (PROTOCOL.md);
      * [0] the newer. A proxy whose last reply was lost still names the older.
-     * Version 3: each with its history (depth of them), the base its request named
-     * and that one's. */
+     * Versions 3, 4: each with its history (depth of them), the base its request named,
+     * that one's, and (version 4) the one before. */
     struct {
         int valid, depth;
         uint32_t seq;
         double in[HIL_IFACE_MAX], out[HIL_IFACE_MAX], time, h;
-        double hist_in[2][HIL_PREDICT_MAX], hist_out[2][HIL_PREDICT_MAX];
+        HilHistory hist_in, hist_out;
     } base[2];
     /* version 2: a step made ahead (OUTPUTS with AHEAD), undone unless the next
      * request keeps it */
