@@ -102,12 +102,13 @@ def encode_value(x, base, i, now):
 
 
 def v4_request(ftype, seq, session, values, time_, h=None, base=None):
-    """A version 4 request (first byte 0xE0 + type); LAST and N_BASE as in version 3."""
+    """A version 4 request (first byte 0xE0 + type); LAST and N_BASE as in version
+    3, and with LAST on a base only the sequence number's low 8 bits."""
     last = base is not None and (base.seq & 0xFF) == ((seq - 1) & 0xFF)
     flags = FLAG_N_BASE if base is not None and len(base.values) == len(values) else 0
     fields = F_TIME | (F_H if h is not None else 0) | (F_BASE if base is not None else 0)
     body = bytes([0xE0 | (LAST if last else 0) | ftype, flags, fields])
-    body += struct.pack("<IH", seq, session & 0xFFFF)
+    body += struct.pack("<BH" if last else "<IH", seq & 0xFF if last else seq, session & 0xFFFF)
     if base is not None and not last:
         body += bytes([base.seq & 0xFF])
     body += struct.pack("<d", time_) + (struct.pack("<d", h) if h is not None else b"")
@@ -120,15 +121,22 @@ def v4_request(ftype, seq, session, values, time_, h=None, base=None):
     return body + struct.pack("<I", zlib.crc32(body))
 
 
-def v4_reply(data, base=None, relations=None):
-    """A version 4 reply to a request made on base (None: whole values);
-    relations: {place: the value its relation gives from the request's inputs}."""
+def v4_reply(data, base=None, relations=None, request=None):
+    """A version 4 reply to request (its sequence number) made on base (None:
+    whole values); relations: {place: the value its relation gives from the
+    request's inputs}. With LAST only the low 8 bits of the sequence number come:
+    they must be the request's."""
     assert struct.unpack("<I", data[-4:])[0] == zlib.crc32(data[:-4]), "CRC"
     assert data[0] & 0xF7 == 0xE7, hex(data[0])  # 0xE0 + REPLY, LAST or not
     flags, fields = data[1], data[2]
     out = {"status": fields & 7, "flags": flags, "last": bool(data[0] & LAST)}
-    out["seq"], _ = struct.unpack_from("<IH", data, 3)
-    p = 9
+    if out["last"] and fields & F_BASE:
+        low = data[3]
+        assert low == request & 0xFF, (low, request)
+        out["seq"], p = request, 6
+    else:
+        out["seq"], _ = struct.unpack_from("<IH", data, 3)
+        p = 9
     if fields & F_BASE and not out["last"]:
         assert data[p] == base.seq & 0xFF
         p += 1
@@ -182,7 +190,7 @@ def run_steps(s, sid, k, us, inputs, outputs, x):
         seq = 10 + n
         req_in = (u, 0.0)
         s.send(v4_request(6, seq, sid, req_in, time_, H, base=inputs))
-        r = v4_reply(s.recv(65536), base=outputs, relations={0: u})  # y's relation: u
+        r = v4_reply(s.recv(65536), base=outputs, relations={0: u}, request=seq)  # y's relation: u
         assert r["seq"] == seq and r["status"] == 0 and r["last"], r
         x = x + H * u
         time_ += H

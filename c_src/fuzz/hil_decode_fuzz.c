@@ -257,6 +257,7 @@ static size_t valid_v2(uint8_t *buf, HilFrame *sent) {
     sent->n_values = (uint16_t)(next() % 6 == 0 ? next() % (HIL_MAX_VALUES + 1) : next() % 12);
     const HilBase *base = next() % 4 ? (next() % 3 ? &newer : &older) : NULL;
     sent->base = base != NULL;
+    if (base && next() % 2) sent->seq = base->seq + 1u; /* the request after its base: LAST */
     for (unsigned i = 0; i < sent->n_values; i++)
         sent->values[i] = v2_value(base ? &base->values[i] : NULL, quantum_at(i));
     if (!base) base = &unbased;
@@ -265,8 +266,11 @@ static size_t valid_v2(uint8_t *buf, HilFrame *sent) {
     const HilKey *key = next() % 2 ? &KEY : &none;
     size_t n = hil_encode_v2(sent, base, key, buf, HIL_MAX_FRAME + HIL_MAC_SIZE);
     static HilFrame got;
-    /* a version 3 reply refers to its request's base: the one the receiver passes first */
-    const HilBase *chain = sent->version >= 3 && sent->type == HIL_REPLY && sent->base ? base : &newer;
+    /* a version 3 reply refers to its request's base: the one the receiver passes first,
+     * as the base of the request it waits for (version 4 sends that one's low 8 bits) */
+    static HilBase waiting;
+    waiting = *base, waiting.answers = sent->seq;
+    const HilBase *chain = sent->version >= 3 && sent->type == HIL_REPLY && sent->base ? &waiting : &newer;
     if (n == 0 || hil_decode_v2(buf, n, key, chain, &got) != HIL_DECODE_OK)
         broken("version 2: a frame it encoded does not decode");
     if (!same_v2(sent, &got))

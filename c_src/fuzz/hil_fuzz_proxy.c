@@ -176,9 +176,16 @@ static void put_le32(uint8_t *p, uint32_t v) {
     for (int i = 0; i < 4; i++) p[i] = (uint8_t)(v >> (8 * i));
 }
 
+/* Version 4 frames with LAST on a base and no MAC carry the sequence number's low 8
+ * bits only (PROTOCOL.md, "Version 4"). */
+static int short_seq(const uint8_t *b) {
+    return (b[0] & 0xF0u) == HIL_V4_TAG && (b[0] & 0x08u) && (b[2] & 0x40u) &&
+           !(b[1] & HIL_FLAG_MAC);
+}
+
 /* The same for a version 2 reply: classes known by construction (the head of
- * this file). Its header: 0xC0 + type, flags, fields, sequence number (4),
- * the session's low 16 bits; the CRC-32 then the MAC (keyed) at its end. */
+ * this file). Its header: 0xC0 + type, flags, fields, sequence number (4; 1 when
+ * short), the session's low 16 bits; the CRC-32 then the MAC (keyed) at its end. */
 static void inject_v2(Relay *r, const uint8_t *rep, size_t n) {
     static uint8_t out[WM_MAX_FRAME + 128];
     size_t m = n, tail = 4 + (r->key.n ? HIL_MAC_SIZE : 0);
@@ -203,18 +210,22 @@ static void inject_v2(Relay *r, const uint8_t *rep, size_t n) {
         }
         /* fall through */
     default: { /* another sequence number, session or type; the CRC made to match */
+        int brief = short_seq(out), at_session = brief ? 4 : 7;
         uint32_t seq = (uint32_t)out[3] | (uint32_t)out[4] << 8 | (uint32_t)out[5] << 16 |
                        (uint32_t)out[6] << 24;
-        if (n < 9 + tail) {
+        if (n < (brief ? 6u : 9u) + tail) {
             snprintf(r->finding, sizeof r->finding, "the target sent a %zu-byte reply", n);
             return;
         }
         switch (below(r, 3)) {
-        case 0: put_le32(out + 3, seq + 1u + (uint32_t)below(r, 1000)); break;
+        case 0:
+            if (brief) out[3] = (uint8_t)(out[3] + 1u + below(r, 255));
+            else put_le32(out + 3, seq + 1u + (uint32_t)below(r, 1000));
+            break;
         case 1: {
             uint16_t x = (uint16_t)(1u + below(r, 0xfffe));
-            out[7] ^= (uint8_t)x;
-            out[8] ^= (uint8_t)(x >> 8);
+            out[at_session] ^= (uint8_t)x;
+            out[at_session + 1] ^= (uint8_t)(x >> 8);
             break;
         }
         default: /* not a REPLY (version 3: its bit LAST kept) */
@@ -240,8 +251,9 @@ static int request_seq(const uint8_t *b, size_t n, WmFrame *req) {
     if (n >= 9 && (tag == HIL_V2_TAG || tag == HIL_V3_TAG || tag == HIL_V4_TAG)) {
         memset(req, 0, sizeof *req);
         req->type = (unsigned)(b[0] & (tag == HIL_V2_TAG ? 0x0Fu : 0x07u));
-        req->seq = (uint32_t)b[3] | (uint32_t)b[4] << 8 | (uint32_t)b[5] << 16 |
-                   (uint32_t)b[6] << 24;
+        req->seq = short_seq(b) ? b[3] /* tells a repeat from the next request all the same */
+                                : (uint32_t)b[3] | (uint32_t)b[4] << 8 | (uint32_t)b[5] << 16 |
+                                      (uint32_t)b[6] << 24;
         return 1;
     }
     return wm_parse(b, n, req);

@@ -44,6 +44,7 @@ static void v2_request(Driver *d, HilFrame *req, HilFrame *rep) {
         req->keep_seq = (uint8_t)d->ahead_seq;
     }
     v2_bases(d, req, &bin, &bout);
+    bout.answers = req->seq; /* the reply answers this request (version 4: its low 8 bits) */
     size_t n = hil_encode_v2(req, req->base ? &bin : NULL, &d->key, buf, sizeof buf);
     if (n == 0) fail(d, "driver: a version 2 request does not encode");
     remember(d, buf, n);

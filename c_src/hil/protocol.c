@@ -275,6 +275,7 @@ uint64_t hil_hash_bytes(uint64_t h, const void *data, size_t n) {
 
 #define V2_FIXED    9u /* tag+type, flags, fields, seq u32, session u16 */
 #define V2_MIN      (V2_FIXED + 1u + 4u)
+#define V4_MIN      (V2_FIXED - 3u + 4u) /* a short sequence number, no values */
 #define F_STATUS    0x07u
 #define F_TIME      0x08u
 #define F_H         0x10u
@@ -566,11 +567,17 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
     /* version 3, LAST: a reply's base is its request's; a request's base and the step
      * ahead it keeps are those of the request before it: neither byte is sent */
     uint8_t before = (uint8_t)(f->seq - 1u);
+    /* (version 4: the base's whole sequence number, since the frame then sends the low 8
+     * bits of its own only; the receiver takes the rest from the base) */
     int last = v3 && (f->type == HIL_REPLY
                           ? b != NULL
-                          : (b || (f->flags & HIL_FLAG_KEEP)) && (!b || (uint8_t)b->seq == before) &&
+                          : (b || (f->flags & HIL_FLAG_KEEP)) &&
+                                (!b || (v4 ? b->seq + 1u == f->seq : (uint8_t)b->seq == before)) &&
                                 (!(f->flags & HIL_FLAG_KEEP) || f->keep_seq == before));
     if (last && f->type != HIL_REPLY) extra = 0;
+    /* version 4, LAST on a base, no MAC: the sequence number's low 8 bits only (the
+     * receiver has the rest: the base's request, or the request it waits for) */
+    int short_seq = v4 && last && b && !keyed;
     if (f->n_values > HIL_MAX_VALUES || f->text_len > HIL_MAX_TEXT) return 0;
     if (b) fields |= F_BASE;
     if (f->type != HIL_REPLY && !(b && same_bits(f->time, b->time))) fields |= F_TIME;
@@ -580,7 +587,7 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
     if (f->text_len) fields |= F_TEXT;
     const HilQuanta *qs = base ? base->quanta : NULL;
     uint8_t tags[HIL_MAX_VALUES];
-    size_t size = V2_FIXED + (size_t)extra + (b != NULL && !last) + 8u * (((fields & F_TIME) != 0) + ((fields & F_H) != 0) +
+    size_t size = V2_FIXED - (short_seq ? 3u : 0u) + (size_t)extra + (b != NULL && !last) + 8u * (((fields & F_TIME) != 0) + ((fields & F_H) != 0) +
                                                    ((fields & F_TA) != 0));
     if (n_base) flags |= HIL_FLAG_N_BASE;
     else size += f->n_values < 255 ? 1u : 3u;
@@ -599,7 +606,8 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
                      f->type);
     *p++ = (uint8_t)(keyed ? flags | HIL_FLAG_MAC : flags & ~HIL_FLAG_MAC);
     *p++ = fields;
-    put_u32(p, f->seq), p += 4;
+    if (short_seq) *p++ = (uint8_t)f->seq;
+    else put_u32(p, f->seq), p += 4;
     put_u16(p, (uint16_t)f->session), p += 2;
     if (extra) *p++ = f->type == HIL_REPLY ? f->ahead_status : f->keep_seq;
     if (b && !last) *p++ = (uint8_t)b->seq;
@@ -649,10 +657,13 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
     int has_h = type == HIL_STEP || (type == HIL_OUTPUTS && (in[1] & HIL_FLAG_AHEAD));
     int extra = (type != HIL_REPLY && (in[1] & HIL_FLAG_KEEP) && !last) ||
                 (type == HIL_REPLY && (in[1] & HIL_FLAG_AHEAD));
+    int short_seq = v4 && last && (fields & F_BASE) && !(in[1] & HIL_FLAG_MAC);
     f->type = type;
     f->flags = in[1];
     f->status = fields & F_STATUS;
-    f->seq = get_u32(p), p += 4;
+    NEED(short_seq ? 3 : 6);
+    if (short_seq) f->seq = *p++; /* the rest from the base, below */
+    else f->seq = get_u32(p), p += 4;
     f->session = get_u16(p), p += 2;
     f->hash = 0;
     f->keep_seq = f->ahead_status = 0;
@@ -666,7 +677,11 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
     if (fields & F_BASE) { /* the base it names, of those this end holds */
         if (last && type == HIL_REPLY) { /* its request's: the one this end passes for it */
             const HilBase *a = base;
-            while (a && a->answers != f->seq) a = a->older;
+            while (a && (short_seq ? (uint8_t)a->answers != (uint8_t)f->seq || !a->answers
+                                   : a->answers != f->seq))
+                a = a->older;
+            if (short_seq) /* the request it answers; else the first base's, with these bits */
+                f->seq = a ? a->answers : base ? (base->answers & ~0xFFu) | f->seq : f->seq;
             a = a ? a : base;
             if (!a || !a->values) return HIL_DECODE_BASE;
             f->base_id = (uint8_t)a->seq;
@@ -679,6 +694,7 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
         for (b = base; b && !(b->values && (uint8_t)b->seq == f->base_id); b = b->older) {
         }
         if (!b) return HIL_DECODE_BASE;
+        if (short_seq && type != HIL_REPLY) f->seq = b->seq + 1u; /* the request after it */
     }
     f->time = b ? b->time : 0.0;
     f->h = b && has_h ? b->h : 0.0;
@@ -748,7 +764,7 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
 
 HilDecode hil_decode_v2(const uint8_t *in, size_t n, const HilKey *key, const HilBase *base,
                         HilFrame *f) {
-    HilDecode e = integrity(in, &n, key, 1, V2_MIN);
+    HilDecode e = integrity(in, &n, key, 1, n > 0 && (in[0] & 0xF0u) == HIL_V4_TAG ? V4_MIN : V2_MIN);
     return e != HIL_DECODE_OK ? e : parse_v2(in, n, base, f);
 }
 
