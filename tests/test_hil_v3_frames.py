@@ -78,22 +78,32 @@ def v3_request(ftype, seq, session, values, time_, h=None, base=None):
     return body + struct.pack("<I", zlib.crc32(body))
 
 
-def v3_reply(data, base=None):
-    """A version 3 reply to a request made on base (None: whole values)."""
+def reply_header(data, tag, base, request=None):
+    """A version 3 or 4 reply's CRC and header (tag: 0xD0 or 0xE0): the fields,
+    where the values' codes begin, and how many values. request: version 4's
+    request number, whose low 8 bits alone a reply with LAST on a base carries."""
     assert struct.unpack("<I", data[-4:])[0] == zlib.crc32(data[:-4]), "CRC"
-    assert data[0] & 0xF7 == 0xD7, hex(data[0])  # 0xD0 + REPLY, LAST or not
+    assert data[0] & 0xF7 == tag | 0x07, hex(data[0])  # tag + REPLY, LAST or not
     flags, fields = data[1], data[2]
     out = {"status": fields & 7, "flags": flags, "last": bool(data[0] & LAST)}
-    out["seq"], _ = struct.unpack_from("<IH", data, 3)
-    p = 9
+    if request is not None and out["last"] and fields & F_BASE:
+        assert data[3] == request & 0xFF, (data[3], request)
+        out["seq"], p = request, 6
+    else:
+        out["seq"], _ = struct.unpack_from("<IH", data, 3)
+        p = 9
     if fields & F_BASE and not out["last"]:
         assert data[p] == base.seq & 0xFF
         p += 1
     assert bool(fields & F_BASE) == (base is not None)
     if flags & FLAG_N_BASE:
-        n = len(base.values)
-    else:
-        n, p = data[p], p + 1
+        return out, p, len(base.values)
+    return out, p + 1, data[p]
+
+
+def v3_reply(data, base=None):
+    """A version 3 reply to a request made on base (None: whole values)."""
+    out, p, n = reply_header(data, 0xD0, base)
     codes = [(data[p + i // 2] >> (4 * (i % 2))) & 15 for i in range(n)]
     p += (n + 1) // 2
     values = []

@@ -12,20 +12,10 @@ import struct
 import zlib
 
 from test_hil_support import H, frame, glueprobe, glueprobe_hash, talk, targets, udp_to  # noqa: F401
+from test_hil_v3_frames import (F_BASE, F_H, F_TIME, FLAG_HAS_OUTPUTS, FLAG_N_BASE, FLAG_V2, LAST,
+                                M64, bits, double, reply_header)
 
-FLAG_V2, FLAG_HAS_OUTPUTS, FLAG_N_BASE = 0x80, 0x04, 0x80
-F_TIME, F_H, F_BASE = 0x08, 0x10, 0x40
-LAST = 0x08
-M64 = (1 << 64) - 1
 PREDICT_MAX, HISTORY = 64, 4
-
-
-def bits(x):
-    return struct.unpack("<Q", struct.pack("<d", x))[0]
-
-
-def double(u):
-    return struct.unpack("<d", struct.pack("<Q", u & M64))[0]
 
 
 def signed(r):
@@ -126,23 +116,7 @@ def v4_reply(data, base=None, relations=None, request=None):
     whole values); relations: {place: the value its relation gives from the
     request's inputs}. With LAST only the low 8 bits of the sequence number come:
     they must be the request's."""
-    assert struct.unpack("<I", data[-4:])[0] == zlib.crc32(data[:-4]), "CRC"
-    assert data[0] & 0xF7 == 0xE7, hex(data[0])  # 0xE0 + REPLY, LAST or not
-    flags, fields = data[1], data[2]
-    out = {"status": fields & 7, "flags": flags, "last": bool(data[0] & LAST)}
-    if out["last"] and fields & F_BASE:
-        low = data[3]
-        assert low == request & 0xFF, (low, request)
-        out["seq"], p = request, 6
-    else:
-        out["seq"], _ = struct.unpack_from("<IH", data, 3)
-        p = 9
-    if fields & F_BASE and not out["last"]:
-        assert data[p] == base.seq & 0xFF
-        p += 1
-    assert bool(fields & F_BASE) == (base is not None)
-    n = len(base.values) if flags & FLAG_N_BASE else data[p]
-    p += 0 if flags & FLAG_N_BASE else 1
+    out, p, n = reply_header(data, 0xE0, base, request)
     codes = [(data[p + i // 2] >> (4 * (i % 2))) & 15 for i in range(n)]
     p += (n + 1) // 2
     values = []

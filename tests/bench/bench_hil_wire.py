@@ -5,7 +5,8 @@ the plant's Linux target and the rig firmware in QEMU (Cortex-M3 and M7), the pr
 joined by tests/support/paced_line.py at 115200 baud 8N1 (the AdaptiveController
 also at 230400), paced by the master
 at the paper's 12 ms for WIRE_STEPS steps (5,000: one minute per run), in
-Gauss-Seidel and Jacobi order, with a deadline of one step, protocol version 3;
+Gauss-Seidel and Jacobi order, with a deadline of one step, protocol version 4
+(the default);
 the master, the line's relay and the target (QEMU: its threads) at SCHED_FIFO 20
 where that is permitted (VSA_BENCH_RT_PRIORITY, 0: the default scheduling).
 
@@ -46,8 +47,8 @@ BAUD = 115200
 # (controller, config, its component, on QEMU's firmware: None, or the board, the line's baud)
 LOOPS = [("PIDScheduler", "paper_5_1_gaham.toml", "pid", None, BAUD),
          ("AdaptiveController", "thesis_scalar_12ms.toml", "controller", None, BAUD),
-         # its 15 moving values cannot fit 8 ms at 115200 (bench_hil_wire_bound.py): the
-         # same loop at the next standard rate, which its README names as the way
+         # its 15 moving values fit 8 ms at 115200 only in version 4, on the mean, with
+         # ~11 ms steps at the start (c_src/hil/README.md): the same loop at the next rate
          ("AdaptiveController", "thesis_scalar_12ms.toml", "controller", None, 2 * BAUD),
          ("DualLoopController", "rig_5_1.toml", "ctl", None, BAUD),
          ("PIDScheduler", "paper_5_1_gaham.toml", "pid", "qemu", BAUD),
