@@ -80,6 +80,13 @@ ME_DER = ('[[var]]\nname = "dx"\nvr = 2\ntype = "Real"\ncausality = "local"\n'
      '[[var]]\nname = "ppr"\nvr = 2\ntype = "Integer"\ncausality = "parameter"\n'
      'variability = "tunable"\nstart = 1024\n',
      "'ppr' must name a fixed Integer or Real parameter"),
+    ('[[var]]\nname = "a"\nvr = 1\ntype = "Real"\ncausality = "input"\nstart = 0.0\n'
+     'wire_relation = "a"\n', "only Real outputs have a 'wire_relation'"),
+    ('[[var]]\nname = "a"\nvr = 1\ntype = "Real"\ncausality = "output"\nwire_relation = "q + yd"\n',
+     "wire_relation 'q + yd' must be \"<input>\" or \"<input> - <input>\""),
+    ('[[var]]\nname = "a"\nvr = 1\ntype = "Real"\ncausality = "output"\nwire_relation = "q - a"\n'
+     '[[var]]\nname = "q"\nvr = 2\ntype = "Real"\ncausality = "input"\nstart = 0.0\n',
+     "wire_relation 'q - a': 'a' must name a Real input"),
 ])
 def test_bad_definitions_are_refused_with_the_file_and_variable(tmp_path, body, words):
     (tmp_path / "model.toml").write_text(BASE + body)
