@@ -81,10 +81,13 @@ def v3_request(ftype, seq, session, values, time_, h=None, base=None):
 def reply_header(data, tag, base, request=None):
     """A version 3 or 4 reply's CRC and header (tag: 0xD0 or 0xE0): the fields,
     where the values' codes begin, and how many values. request: version 4's
-    request number, whose low 8 bits alone a reply with LAST on a base carries."""
-    assert struct.unpack("<I", data[-4:])[0] == zlib.crc32(data[:-4]), "CRC"
+    request number, whose low 8 bits alone a reply with LAST on a base carries, its
+    CRC computed over the whole number and then the frame's bytes."""
     assert data[0] & 0xF7 == tag | 0x07, hex(data[0])  # tag + REPLY, LAST or not
     flags, fields = data[1], data[2]
+    short = request is not None and data[0] & LAST and fields & F_BASE
+    prefix = zlib.crc32(struct.pack("<I", request)) if short else 0
+    assert struct.unpack("<I", data[-4:])[0] == zlib.crc32(data[:-4], prefix), "CRC"
     out = {"status": fields & 7, "flags": flags, "last": bool(data[0] & LAST)}
     if request is not None and out["last"] and fields & F_BASE:
         assert data[3] == request & 0xFF, (data[3], request)

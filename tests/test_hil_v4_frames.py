@@ -8,8 +8,11 @@ output equal to it at the base, or by the relation its model.toml declares
 prediction itself. Every value the target computes from the inputs it decoded
 arrives as the model's own bits."""
 import math
+import socket
 import struct
 import zlib
+
+import pytest
 
 from test_hil_support import H, frame, glueprobe, glueprobe_hash, talk, targets, udp_to  # noqa: F401
 from test_hil_v3_frames import (F_BASE, F_H, F_TIME, FLAG_HAS_OUTPUTS, FLAG_N_BASE, FLAG_V2, LAST,
@@ -93,7 +96,8 @@ def encode_value(x, base, i, now):
 
 def v4_request(ftype, seq, session, values, time_, h=None, base=None):
     """A version 4 request (first byte 0xE0 + type); LAST and N_BASE as in version
-    3, and with LAST on a base only the sequence number's low 8 bits."""
+    3, and with LAST on a base only the sequence number's low 8 bits, the whole
+    number covered by the CRC (computed over it, then the frame's bytes)."""
     last = base is not None and (base.seq & 0xFF) == ((seq - 1) & 0xFF)
     flags = FLAG_N_BASE if base is not None and len(base.values) == len(values) else 0
     fields = F_TIME | (F_H if h is not None else 0) | (F_BASE if base is not None else 0)
@@ -108,7 +112,8 @@ def v4_request(ftype, seq, session, values, time_, h=None, base=None):
     nibbles = [c for c, _ in coded] + [0]
     body += bytes(nibbles[i] | nibbles[i + 1] << 4 for i in range(0, len(values), 2))
     body += b"".join(raw for _, raw in coded)
-    return body + struct.pack("<I", zlib.crc32(body))
+    crc = zlib.crc32(body, zlib.crc32(struct.pack("<I", seq))) if last else zlib.crc32(body)
+    return body + struct.pack("<I", crc)
 
 
 def v4_reply(data, base=None, relations=None, request=None):
@@ -158,7 +163,8 @@ def session(s, k, x0=0.0):
 
 def run_steps(s, sid, k, us, inputs, outputs, x):
     """STEPs on the last exchange with inputs u in turn; each reply's y = k u + x
-    and x (x' = u over the step) checked. Returns the codes of each reply."""
+    and x (x' = u over the step) checked. Returns the codes of each reply and the
+    last bases."""
     codes, time_ = [], 0.0
     for n, u in enumerate(us):
         seq = 10 + n
@@ -171,8 +177,8 @@ def run_steps(s, sid, k, us, inputs, outputs, x):
         assert r["values"][:2] == (k * u + x, x), (seq, r)
         codes.append(r["codes"])
         inputs, outputs = inputs.after(seq, req_in), outputs.after(seq, r["values"])
-    assert len(inputs.history) == HISTORY
-    return codes
+    assert len(inputs.history) == min(HISTORY, len(us))
+    return codes, inputs, outputs
 
 
 def test_version_4_frames_against_the_target(targets):  # noqa: F811
@@ -184,7 +190,7 @@ def test_version_4_frames_against_the_target(targets):  # noqa: F811
     us = [a * sign for a in (0.31, 0.27, 0.44, 0.38, 0.29) for sign in (1, -1)]
     # then u on a sampled sinusoid: the recurrence predicts it to its last bits
     us += [0.4 * math.sin(0.3 * n) for n in range(12)]
-    codes = run_steps(s, sid, 1.0, us, inputs, outputs, 0.0)
+    codes, inputs, outputs = run_steps(s, sid, 1.0, us, inputs, outputs, 0.0)
     y_codes = [c[0] for c in codes]
     assert all(y_codes[n] == 4 for n in range(1, 10, 2)), y_codes  # y = u: the relation
     assert all(y_codes[n] != 4 for n in range(0, 10, 2)), y_codes  # y = u + H u: a residual
@@ -197,9 +203,30 @@ def test_an_output_equal_to_another_is_predicted_by_it(targets):  # noqa: F811
     s = udp_to(t, timeout=1.0)
     sid, inputs, outputs = session(s, 0.0, x0=0.25)
     us = [0.5 + 0.01 * n + 1e-4 * n * n for n in range(10)]
-    codes = run_steps(s, sid, 0.0, us, inputs, outputs, 0.25)
+    codes, _, _ = run_steps(s, sid, 0.0, us, inputs, outputs, 0.25)
     # from the third exchange of history on, x goes as y's value in most replies (in the
     # others a polynomial had predicted its base value exactly, and is used instead)
     x_codes = [c[1] for c in codes[3:]]
     assert x_codes.count(4) >= len(x_codes) // 2, codes
     assert all(5 <= c[0] <= 11 for c in codes[3:]), codes  # y itself: a residual
+
+
+def test_a_short_sequence_number_is_checked_whole_by_the_crc(targets):  # noqa: F811
+    """A request that carries the low 8 bits of the number after its base's but
+    was made with another whole number (256 on: an old frame of the same low bits)
+    fails its CRC: the target drops it, answers nothing, and takes the proper one."""
+    t = targets(glueprobe()["target"])
+    s = udp_to(t, timeout=1.0)
+    sid, inputs, outputs = session(s, 1.0)
+    _, inputs, outputs = run_steps(s, sid, 1.0, [0.3, 0.31, 0.32], inputs, outputs, 0.0)
+    old = v4_request(6, inputs.seq + 1 + 256, sid, (0.5, 0.0), 3 * H, H, base=inputs)
+    proper = v4_request(6, inputs.seq + 1, sid, (0.5, 0.0), 3 * H, H, base=inputs)
+    assert old[3] == proper[3] and old[:-4] == proper[:-4]  # the same bytes but the CRC
+    s.send(old)
+    s.settimeout(0.3)
+    with pytest.raises(socket.timeout):
+        s.recv(65536)
+    s.settimeout(1.0)
+    s.send(proper)
+    r = v4_reply(s.recv(65536), base=outputs, relations={0: 0.5}, request=inputs.seq + 1)
+    assert r["seq"] == inputs.seq + 1 and r["status"] == 0, r

@@ -8,13 +8,21 @@
 
 /* CRC-32 (IEEE 802.3, reflected, poly 0xEDB88320, init and final xor ~0):
  * bitwise, so no table to get wrong; frames are small. */
-uint32_t hil_crc32(const uint8_t *data, size_t n) {
-    uint32_t crc = 0xFFFFFFFFu;
+static uint32_t crc32_run(uint32_t crc, const uint8_t *data, size_t n) {
     for (size_t i = 0; i < n; i++) {
         crc ^= data[i];
         for (int b = 0; b < 8; b++) crc = (crc >> 1) ^ (0xEDB88320u & (0u - (crc & 1u)));
     }
-    return ~crc;
+    return crc;
+}
+
+uint32_t hil_crc32(const uint8_t *data, size_t n) { return ~crc32_run(0xFFFFFFFFu, data, n); }
+
+/* Version 4's short frames: the CRC-32 of the whole sequence number (4 bytes, little-endian)
+ * followed by the frame's bytes, so that the number the frame leaves out is checked too. */
+static uint32_t crc32_seq(uint32_t seq, const uint8_t *data, size_t n) {
+    const uint8_t s[4] = {(uint8_t)seq, (uint8_t)(seq >> 8), (uint8_t)(seq >> 16), (uint8_t)(seq >> 24)};
+    return ~crc32_run(crc32_run(0xFFFFFFFFu, s, 4), data, n);
 }
 
 static void put_u16(uint8_t *p, uint16_t v) {
@@ -633,7 +641,7 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
         put_u16(p, f->text_len), p += 2;
         memcpy(p, f->text, f->text_len), p += f->text_len;
     }
-    put_u32(p, hil_crc32(out, (size_t)(p - out)));
+    put_u32(p, short_seq ? crc32_seq(f->seq, out, (size_t)(p - out)) : hil_crc32(out, (size_t)(p - out)));
     if (!keyed) return size;
     hil_mac(key, out, size, out + size);
     return size + HIL_MAC_SIZE;
@@ -645,7 +653,9 @@ size_t hil_encode_v2(const HilFrame *f, const HilBase *base, const HilKey *key, 
         if ((size_t)(end - p) < (size_t)(k)) return HIL_DECODE_LENGTH;                             \
     } while (0)
 
-static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilFrame *f) {
+/* seq: a short frame's whole sequence number (its CRC checked with it), else unused */
+static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, uint32_t seq,
+                          HilFrame *f) {
     const uint8_t *p = in + 3, *end = in + n - 4u;
     int v4 = (in[0] & 0xF0u) == HIL_V4_TAG, v3 = v4 || (in[0] & 0xF0u) == HIL_V3_TAG;
     int last = v3 && (in[0] & V3_LAST), version = v4 ? 4 : v3 ? 3 : 2;
@@ -662,7 +672,7 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
     f->flags = in[1];
     f->status = fields & F_STATUS;
     NEED(short_seq ? 3 : 6);
-    if (short_seq) f->seq = *p++; /* the rest from the base, below */
+    if (short_seq) f->seq = seq, p++; /* its low 8 bits; the rest checked with the CRC */
     else f->seq = get_u32(p), p += 4;
     f->session = get_u16(p), p += 2;
     f->hash = 0;
@@ -677,11 +687,7 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
     if (fields & F_BASE) { /* the base it names, of those this end holds */
         if (last && type == HIL_REPLY) { /* its request's: the one this end passes for it */
             const HilBase *a = base;
-            while (a && (short_seq ? (uint8_t)a->answers != (uint8_t)f->seq || !a->answers
-                                   : a->answers != f->seq))
-                a = a->older;
-            if (short_seq) /* the request it answers; else the first base's, with these bits */
-                f->seq = a ? a->answers : base ? (base->answers & ~0xFFu) | f->seq : f->seq;
+            while (a && a->answers != f->seq) a = a->older;
             a = a ? a : base;
             if (!a || !a->values) return HIL_DECODE_BASE;
             f->base_id = (uint8_t)a->seq;
@@ -694,7 +700,6 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
         for (b = base; b && !(b->values && (uint8_t)b->seq == f->base_id); b = b->older) {
         }
         if (!b) return HIL_DECODE_BASE;
-        if (short_seq && type != HIL_REPLY) f->seq = b->seq + 1u; /* the request after it */
     }
     f->time = b ? b->time : 0.0;
     f->h = b && has_h ? b->h : 0.0;
@@ -762,10 +767,40 @@ static HilDecode parse_v2(const uint8_t *in, size_t n, const HilBase *base, HilF
     return HIL_DECODE_OK;
 }
 
+/* Whether a frame is version 4's short form (LAST on a base, no MAC: 1 byte of sequence). */
+static int short_frame(const uint8_t *in, size_t n) {
+    return n >= 3 && (in[0] & 0xF0u) == HIL_V4_TAG && (in[0] & V3_LAST) && (in[2] & F_BASE) &&
+           !(in[1] & HIL_FLAG_MAC);
+}
+
+/* A short frame's whole sequence number: of the numbers this end waits for (a request: the
+ * one after a base's; a reply: the request it answers), the one with these low 8 bits whose
+ * CRC matches. None: a damaged frame, or an old one of the same low bits. */
+static int short_seq_of(const uint8_t *in, size_t n, const HilBase *base, uint32_t *seq) {
+    int reply = (in[0] & 0x07u) == HIL_REPLY;
+    uint32_t want = get_u32(in + n - 4u);
+    for (const HilBase *b = base; b; b = b->older) {
+        uint32_t c = reply ? b->answers : b->seq + 1u;
+        if ((reply ? c != 0 : b->values != NULL) && (uint8_t)c == in[3] &&
+            crc32_seq(c, in, n - 4u) == want) {
+            *seq = c;
+            return 1;
+        }
+    }
+    return 0;
+}
+
 HilDecode hil_decode_v2(const uint8_t *in, size_t n, const HilKey *key, const HilBase *base,
                         HilFrame *f) {
-    HilDecode e = integrity(in, &n, key, 1, n > 0 && (in[0] & 0xF0u) == HIL_V4_TAG ? V4_MIN : V2_MIN);
-    return e != HIL_DECODE_OK ? e : parse_v2(in, n, base, f);
+    uint32_t seq = 0;
+    if (short_frame(in, n)) { /* no MAC, and a CRC that needs the sequence number */
+        if (key && key->n > 0) return HIL_DECODE_NO_MAC;
+        if (n < V4_MIN) return HIL_DECODE_SHORT;
+        if (!short_seq_of(in, n, base, &seq)) return HIL_DECODE_CRC;
+        return parse_v2(in, n, base, seq, f);
+    }
+    HilDecode e = integrity(in, &n, key, 1, V2_MIN);
+    return e != HIL_DECODE_OK ? e : parse_v2(in, n, base, 0, f);
 }
 
 size_t hil_encode_any(const HilFrame *f, const HilBase *base, const HilKey *key, uint8_t *out,
