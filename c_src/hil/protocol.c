@@ -775,7 +775,9 @@ static int short_frame(const uint8_t *in, size_t n) {
 
 /* A short frame's whole sequence number: of the numbers this end waits for (a request: the
  * one after a base's; a reply: the request it answers), the one with these low 8 bits whose
- * CRC matches. None: a damaged frame, or an old one of the same low bits. */
+ * CRC matches. A reply may also answer an older request, the newest one sent with these
+ * low bits: it is then stale, as a whole-numbered one would be. None: a damaged frame, or
+ * an old one from further back. */
 static int short_seq_of(const uint8_t *in, size_t n, const HilBase *base, uint32_t *seq) {
     int reply = (in[0] & 0x07u) == HIL_REPLY;
     uint32_t want = get_u32(in + n - 4u);
@@ -783,6 +785,14 @@ static int short_seq_of(const uint8_t *in, size_t n, const HilBase *base, uint32
         uint32_t c = reply ? b->answers : b->seq + 1u;
         if ((reply ? c != 0 : b->values != NULL) && (uint8_t)c == in[3] &&
             crc32_seq(c, in, n - 4u) == want) {
+            *seq = c;
+            return 1;
+        }
+    }
+    if (reply && base && base->answers) {
+        uint32_t c = (base->answers & ~0xFFu) | in[3];
+        if (c > base->answers) c -= 256u;
+        if (crc32_seq(c, in, n - 4u) == want) {
             *seq = c;
             return 1;
         }
