@@ -31,7 +31,7 @@
 typedef struct {
     int valid, replied;
     uint32_t seq;
-    uint8_t type, rep_flags;
+    uint8_t type, rep_flags, ahead_status; /* the late reply's flags and step-ahead status */
     int ahead;
     double t, h, ahead_t;
     double in[HIL_IFACE_MAX], out[HIL_IFACE_MAX]; /* its inputs; the late reply's outputs */
@@ -39,6 +39,7 @@ typedef struct {
     uint32_t seq_b;
     double time_b, h_b, in_b[HIL_IFACE_MAX], out_b[HIL_IFACE_MAX];
     HilHistory hist_in_b, hist_out_b;
+    char ahead_text[HIL_MAX_TEXT + 1]; /* the step ahead's message */
 } LateExchange;
 
 /* The link of one instance, outside ModelState: snapshots copy ModelState. */
@@ -64,7 +65,7 @@ typedef struct {
     /* version 2: the step the target made ahead after the last OUTPUTS exchange
      * (PROTOCOL.md, "Steps ahead"), taken by a doStep from ahead_t by ahead_h on
      * the same inputs; keep: taken, to be confirmed with the next request */
-    int ahead, keep;
+    int ahead, keep, never_ahead; /* never_ahead: the target answered a step ahead without one */
     uint32_t ahead_seq;
     uint8_t keep_seq, ahead_status;
     double ahead_t, ahead_h, ahead_in[HIL_IFACE_MAX];
@@ -174,7 +175,18 @@ static void late_reply(Slot *s, const HilFrame *rep) {
         return;
     memcpy(l->out, rep->values, s->n_sent * sizeof(double));
     l->rep_flags = rep->flags;
+    l->ahead_status = rep->ahead_status;
+    snprintf(l->ahead_text, sizeof l->ahead_text, "%s", rep->text);
     l->replied = 1;
+}
+
+/* What a reply to the late exchange is decoded on: the base its request named, if any. */
+static HilBase late_rx_base(Slot *s) {
+    const LateExchange *l = &s->late;
+    HilBase b = {l->named ? l->out_b : NULL, s->n_sent, l->time_b, l->h_b, l->seq_b, NULL,
+                 &s->q_out, {NULL, NULL, NULL}, l->seq, &s->rel, l->in};
+    for (int k = 0; l->named && k < l->depth_b; k++) b.prev[k] = l->hist_out_b[k];
+    return b;
 }
 
 /* Bytes on the wire of one frame of n values: COBS adds a code byte per 254
@@ -225,9 +237,7 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
     s->link.rx_base[0].answers = req->seq;
     const LateExchange *l = &s->late;
     if (l->valid && l->named && req->type != HIL_HELLO) { /* a late reply decodes on its base */
-        s->link.rx_base[1] = (HilBase){l->out_b, s->n_sent, l->time_b, l->h_b, l->seq_b, NULL,
-                                       &s->q_out, {NULL, NULL, NULL}, l->seq, &s->rel, l->in};
-        for (int k = 0; k < l->depth_b; k++) s->link.rx_base[1].prev[k] = l->hist_out_b[k];
+        s->link.rx_base[1] = late_rx_base(s);
         s->link.rx_base[0].older = &s->link.rx_base[1];
     }
     size_t n = hil_link_encode(&s->link, req, bytes, sizeof bytes);
@@ -397,6 +407,7 @@ static Ex hello(FmuModel *m, Slot *s, double deadline, double resend, char *why,
         return e;
     }
     s->session = rep.session;
+    s->never_ahead = 0; /* perhaps another target */
     s->version = hil_welcome_version(&rep, m->v.protocol);
     if (s->version == 0) {
         snprintf(why, n, "the hil-target at %.300s opened a session in protocol version %.0f, "
@@ -536,6 +547,25 @@ typedef struct {
     const double *inputs; /* NULL: the inputs now */
 } Request;
 
+/* The late exchange, answered, is the newest one both ends hold: the base (its history
+ * the one its request was made on). */
+static void adopt_late(Slot *s) {
+    const HilIface *f = iface();
+    LateExchange *l = &s->late;
+    int depth = l->depth_b;
+    hil_history_push(l->named ? l->in_b : NULL, l->hist_in_b, depth, f->n_inputs, s->hist_in,
+                     &s->base_depth);
+    hil_history_push(l->named ? l->out_b : NULL, l->hist_out_b, depth, s->n_sent, s->hist_out,
+                     &depth);
+    int stepped = l->type == HIL_STEP || (l->rep_flags & HIL_FLAG_AHEAD);
+    s->base_seq = l->seq;
+    memcpy(s->base_in, l->in, f->n_inputs * sizeof(double));
+    memcpy(s->base_out, l->out, s->n_sent * sizeof(double));
+    s->base_time = stepped ? (l->ahead ? l->ahead_t : l->t) + l->h : l->t;
+    s->base_h = stepped ? l->h : 0.0;
+    s->has_base = 1;
+}
+
 /* A missed exchange in version 2: if the one missed before it was answered late (during
  * this one), that one is the newest exchange both ends hold and becomes the base; this
  * one waits for its own late reply. Otherwise the base is kept once (the target keeps
@@ -554,25 +584,10 @@ static void missed_exchange(Slot *s, const Request *q, const HilFrame *req, cons
     memcpy(now.out_b, s->base_out, sizeof now.out_b);
     memcpy(now.hist_in_b, s->hist_in, sizeof now.hist_in_b);
     memcpy(now.hist_out_b, s->hist_out, sizeof now.hist_out_b);
-    LateExchange *l = &s->late;
-    if (l->valid && l->replied) {
-        int depth = l->depth_b;
-        hil_history_push(l->named ? l->in_b : NULL, l->hist_in_b, depth, f->n_inputs, s->hist_in,
-                         &s->base_depth);
-        hil_history_push(l->named ? l->out_b : NULL, l->hist_out_b, depth, s->n_sent, s->hist_out,
-                         &depth);
-        int stepped = l->type == HIL_STEP || (l->rep_flags & HIL_FLAG_AHEAD);
-        s->base_seq = l->seq;
-        memcpy(s->base_in, l->in, f->n_inputs * sizeof(double));
-        memcpy(s->base_out, l->out, s->n_sent * sizeof(double));
-        s->base_time = stepped ? (l->ahead ? l->ahead_t : l->t) + l->h : l->t;
-        s->base_h = stepped ? l->h : 0.0;
-        s->has_base = 1;
-    } else {
-        s->has_base = !s->base_missed && s->has_base;
-    }
+    if (s->late.valid && s->late.replied) adopt_late(s);
+    else s->has_base = !s->base_missed && s->has_base;
     s->base_missed = 1; /* this request may have been made after the base */
-    *l = now;
+    s->late = now;
 }
 
 static Ex exchange_inputs(FmuModel *m, Slot *s, const Request *q, double deadline,
@@ -621,6 +636,7 @@ static Ex exchange_inputs(FmuModel *m, Slot *s, const Request *q, double deadlin
             s->base_time = stepped ? (q->ahead ? q->ahead_t : q->t) + q->h : q->t;
             s->base_h = stepped ? q->h : 0.0;
         }
+        if (q->ahead) s->never_ahead = !(rep.flags & HIL_FLAG_AHEAD);
         if (q->ahead && (rep.flags & HIL_FLAG_AHEAD)) {
             s->ahead = 1;
             s->ahead_seq = req.seq;
@@ -910,6 +926,59 @@ static int take_ahead(FmuInstance *fi, FmuModel *m, Slot *s, double t, double h,
     return 1;
 }
 
+/* A doStep after an OUTPUTS exchange with a step ahead that missed its deadline, from that
+ * step's time, by its h, on its inputs (Gauss-Seidel order): the reply is most often still
+ * on the line, and brings the step. Waiting for it keeps the step one exchange; a STEP
+ * instead adds a second exchange's bytes to the step, and on a slow line makes the next
+ * reply late as well. The wait ends at half the step's deadline, or at a corrupt frame (the
+ * reply, damaged, most likely): the STEP is then made in the time left, as for a reply
+ * that was lost. Not with a target that never steps ahead (the rig firmware), nor after a
+ * missed STEP (Jacobi order): there the next STEP goes at once,
+ * since holding it back makes its own reply later (measured: more misses, not fewer). */
+static void await_late(FmuModel *m, Slot *s, double t, double h, double until) {
+    LateExchange *l = &s->late;
+    double inputs[HIL_IFACE_MAX];
+    read_inputs(m, inputs);
+    if (s->version < 2 || !l->valid || l->replied || l->seq != s->seq || l->type != HIL_OUTPUTS ||
+        !l->ahead || s->never_ahead || !s->open || !s->session || m->s.need_sync ||
+        memcmp(&t, &l->ahead_t, sizeof t) != 0 || memcmp(&h, &l->h, sizeof h) != 0 ||
+        !same_bits(inputs, l->in, iface()->n_inputs))
+        return;
+    HilBase none_in = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_in, {NULL, NULL, NULL}, 0, NULL, NULL};
+    s->link.tx_base = none_in; /* nothing is sent */
+    s->link.rx_base[0] = late_rx_base(s);
+    uint64_t before = s->link.wire_bytes;
+    while (!l->replied) {
+        HilFrame rep;
+        HilDecode bad;
+        HilRecv r = hil_link_recv(&s->link, &rep, until, &bad);
+        if (r == HIL_RECV_FRAME) {
+            late_reply(s, &rep);
+            m->s.stale_total++; /* late for its own exchange, or older still */
+            continue;
+        }
+        int corrupt = r == HIL_RECV_BAD && bad != HIL_DECODE_BASE && !hil_decode_is_auth(bad);
+        if (r == HIL_RECV_BAD && bad == HIL_DECODE_BASE) m->s.stale_total++;
+        else if (r == HIL_RECV_BAD && !corrupt) m->s.auth_failed_total++;
+        else if (corrupt) m->s.corrupt_total++;
+        if (r == HIL_RECV_ERROR || corrupt || now_s() >= until) break;
+    }
+    m->s.wire_bytes += (double)(s->link.wire_bytes - before);
+    if (!l->replied) return;
+    adopt_late(s);
+    s->base_missed = 0;
+    l->valid = 0;
+    if (l->rep_flags & HIL_FLAG_AHEAD) { /* else a target that never steps ahead */
+        s->ahead = 1;
+        s->ahead_seq = l->seq;
+        s->ahead_status = l->ahead_status;
+        s->ahead_t = l->ahead_t;
+        s->ahead_h = l->h;
+        memcpy(s->ahead_in, l->in, iface()->n_inputs * sizeof(double));
+        snprintf(s->ahead_text, sizeof s->ahead_text, "%s", l->ahead_text);
+    }
+}
+
 static FmuStatus step_once(FmuInstance *fi, FmuModel *m, double t, double h);
 
 /* The diagnostics are held outputs (model.toml `held`): read without an exchange, so
@@ -932,6 +1001,7 @@ static FmuStatus step_once(FmuInstance *fi, FmuModel *m, double t, double h) {
     s->last_t = t;
     s->last_h = h;
     s->n_steps++;
+    await_late(m, s, t, h, deadline - 0.5 * m->v.deadline); /* after a missed step ahead */
     if (take_ahead(fi, m, s, t, h, &status)) return status;
     if ((m->s.need_sync || !s->open || !s->session) &&
         resync(m, s, t, deadline, why, sizeof why) != 0)
