@@ -47,17 +47,28 @@ class RequestLog(UdpRelay):
                     self.front.sendto(self.back.recv(65536), self.proxy_addr)
 
 
-@pytest.mark.parametrize("protocol", [2, 3])
-def test_late_replies_become_bases(open_fmu, targets, protocol):  # noqa: F811
-    paths = glueprobe()
-    t = targets(paths["target"], "--late", "1.0", "--late-ms", str(LATE_MS),
+def delaying_target(targets):  # noqa: F811
+    """hil-target-GlueProbe delaying the replies of its steps FIRST to LAST, behind a
+    RequestLog (started)."""
+    t = targets(glueprobe()["target"], "--late", "1.0", "--late-ms", str(LATE_MS),
                 "--faults-from", str(FIRST), "--faults-until", str(LAST))
     relay = RequestLog(t.port)
     relay.start()
+    return relay
+
+
+def proxy_through(open_fmu, relay, protocol):
+    proxy = open_fmu(glueprobe()[2], instance_name="proxy")
+    for name, value in (("port", relay.port), ("deadline", DEADLINE), ("protocol", protocol)):
+        assert proxy.set(name, value) == OK, proxy.messages()
+    return proxy
+
+
+@pytest.mark.parametrize("protocol", [2, 3])
+def test_late_replies_become_bases(open_fmu, targets, protocol):  # noqa: F811
+    relay = delaying_target(targets)
     try:
-        proxy = open_fmu(paths[2], instance_name="proxy")
-        for name, value in (("port", relay.port), ("deadline", DEADLINE), ("protocol", protocol)):
-            assert proxy.set(name, value) == OK, proxy.messages()
+        proxy = proxy_through(open_fmu, relay, protocol)
         proxy.set("k", 1.5)
         assert proxy.enter_init() == OK and proxy.exit_init() == OK, proxy.messages()
         for k in range(60):
@@ -82,16 +93,10 @@ def test_a_late_outputs_reply_brings_its_step_ahead(open_fmu, targets, protocol)
     misses its deadline, the doStep that follows waits for it and takes its step: no STEP is
     sent (each step stays one exchange), only the reads miss, and the controller's state
     stays the in-process one's (every answered read is its value, bit for bit)."""
-    paths = glueprobe()
-    t = targets(paths["target"], "--late", "1.0", "--late-ms", str(LATE_MS),
-                "--faults-from", str(FIRST), "--faults-until", str(LAST))
-    relay = RequestLog(t.port)
-    relay.start()
+    relay = delaying_target(targets)
     try:
-        proxy = open_fmu(paths[2], instance_name="proxy")
-        ref = open_fmu(paths["ref2"], instance_name="ref")
-        for name, value in (("port", relay.port), ("deadline", DEADLINE), ("protocol", protocol)):
-            assert proxy.set(name, value) == OK, proxy.messages()
+        proxy = proxy_through(open_fmu, relay, protocol)
+        ref = open_fmu(glueprobe()["ref2"], instance_name="ref")
         for f in (proxy, ref):
             f.set("k", 1.5)
             assert f.enter_init() == OK and f.exit_init() == OK, f.messages()
