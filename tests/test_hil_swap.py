@@ -2,6 +2,7 @@
 hil-target, in lockstep, give trajectories identical to the last bit, over
 UDP loopback and over a pseudo-terminal pair (termios, COBS)."""
 import math
+import re
 import textwrap
 
 import numpy as np
@@ -95,3 +96,53 @@ def test_one_target_serves_successive_runs_from_a_fresh_controller(open_fmu, tar
         proxy = open_fmu(paths[2], instance_name=f"proxy{i}")
         connect(proxy, target, deadline=1.0)
         assert run(proxy, n=50) == expected
+
+
+MAX_TEXT = 40
+
+
+def cut(text, max_text=MAX_TEXT):
+    """The message as hil-target --max-text sends it (c_src/hil/README.md), for ASCII text:
+    the longest head whose tail ' [+K]' (K the bytes left out) still fits."""
+    if len(text) <= max_text:
+        return text
+    for k in range(max_text, -1, -1):
+        tail = f" [+{len(text) - k}]"
+        if k + len(tail) <= max_text:
+            return text[:k] + tail
+    return ""
+
+
+def test_a_target_for_a_slow_line_cuts_the_messages_and_nothing_else(tmp_path, targets):
+    """The AdaptiveController in Jacobi order warns from its 15th step on (its torque
+    saturates, its error leaves e_max): ~300-character messages, 26 ms at 115200 baud.
+    Started with --max-text, the target sends each cut to 40 bytes and prints it whole on
+    its stderr; the run's values stay bit for bit the in-process run's."""
+    paths = build_hil(ROOT / "c_src" / "models" / "AdaptiveController", out=HIL_FMUS)
+    config = ROOT / "orchestration" / "configs" / "thesis_scalar_12ms.toml"
+    over = {"simulation.algorithm": "jacobi"}
+    reference = co.run(config, out=tmp_path / "ref", stop=0.36, overrides=over)
+    target = targets(paths["target"], "--max-text", str(MAX_TEXT), stderr_path=tmp_path / "err.txt")
+    swapped_cfg = tmp_path / "swapped.toml"
+    swapped_cfg.write_text(textwrap.dedent(f"""\
+        include = "{config}"
+        [components.controller]
+        fmu = "{HIL_FMUS / 'AdaptiveControllerProxy.fmu'}"
+        [components.controller.parameters]
+        port = {target.port}
+        deadline = 1.0
+        """))
+    swapped = co.run(swapped_cfg, out=tmp_path / "hil", stop=0.36, overrides=over)
+    for name in reference.names:
+        a, b = np.asarray(reference[name]), np.asarray(swapped[name])
+        assert np.array_equal(a.view(np.uint64), b.view(np.uint64)), name
+    said = re.compile(r"^\[controller\] Warning logStatusWarning: (t = .*)$")
+    whole = [m.group(1) for m in map(said.match, (tmp_path / "ref" / "log.txt").read_text().splitlines())
+             if m]
+    assert len(whole) >= 3 and all(len(w) > 150 for w in whole), whole  # steps 15, 18 and 26
+    relayed = re.compile(r"^\[controller\] Warning logStatusWarning: hil-target(?: \([^)]*\))?: (.*)$")
+    sent = [m.group(1) for m in map(relayed.match, (tmp_path / "hil" / "log.txt").read_text().splitlines())
+            if m]
+    assert sent == [cut(w) for w in whole]
+    printed = (tmp_path / "err.txt").read_text()
+    assert all(f"in its reply: {w}\n" in printed for w in whole)

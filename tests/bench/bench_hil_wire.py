@@ -58,6 +58,9 @@ LOOPS = [("PIDScheduler", "paper_5_1_gaham.toml", "pid", None, BAUD),
          # physics (the rig's hardware, free on a Due) takes a sixth of the M3's wall time
          ("AVSAPlant", "rig_5_1.toml", "plant", "qemu-m7", BAUD)]
 MACHINES = {"qemu": "mps2-an385", "qemu-m7": "mps2-an500"}
+# the AdaptiveController warns whenever its loop leaves its envelope, in ~300 characters (26 ms
+# at 115200 baud): its target sends 40 bytes of each and prints the whole (c_src/hil/README.md)
+TARGET_ARGS = {"AdaptiveController": ["--max-text", "40"]}
 
 
 def paced_run(tmp, controller, config, component, firmware, algorithm, baud):
@@ -76,7 +79,8 @@ def paced_run(tmp, controller, config, component, firmware, algorithm, baud):
         target.wait_debug(f"hil-fw {controller}", timeout=30)
     else:
         exe = build_hil(ROOT / "c_src" / "models" / controller, out=HIL_FMUS)["target"]
-        target = subprocess.Popen([str(exe), "--serial", line.a, "--baud", str(baud), *fifo],
+        target = subprocess.Popen([str(exe), "--serial", line.a, "--baud", str(baud), *fifo,
+                                   *TARGET_ARGS.get(controller, [])],
                                   stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
         target.stdout.readline()
     over = {"simulation.algorithm": algorithm, "simulation.realtime": True,

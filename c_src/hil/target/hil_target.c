@@ -64,6 +64,9 @@ static void usage(const char *prog) {
             "  --watchdog S      safe outputs after S s without a frame (default 0.1, 0: off)\n"
             "  --rt-priority N   serve at SCHED_FIFO priority N (1-99; root or CAP_SYS_NICE), so\n"
             "                    that the host's other work does not delay a reply\n"
+            "  --max-text N      a STEP or OUTPUTS reply carries at most N bytes of the model's\n"
+            "                    message (a longer one is cut, ends ' [+K]' for the K bytes left\n"
+            "                    out, and is printed whole here): a slow line's replies stay short\n"
             "  fault injection on STEP replies (tests): --drop P --late P --late-ms MS\n"
             "  --corrupt P --duplicate P --reorder P --seed N --faults-from K --faults-until K\n"
             "  --crash-after N --fault-log FILE;  --verbose\n",
@@ -127,6 +130,7 @@ typedef struct {
     int has_held;
     double watchdog_s, last_frame;
     long rt_priority; /* SCHED_FIFO priority of the target (--rt-priority), 0: the default */
+    long max_text;    /* bytes of a message a STEP or OUTPUTS reply carries (--max-text), -1: all */
     int watchdog_tripped;
     long bad_frames;     /* bytes that were no valid frame, dropped */
     long auth_failed;    /* of them: no MAC or a wrong one */
@@ -188,6 +192,25 @@ static void hello(Server *s, const HilFrame *req, HilFrame *rep) {
         rep->session = s->session;
     }
     rep->text_len = (uint16_t)strlen(rep->text);
+}
+
+/* A message cut to max bytes for a slow line (--max-text): a warning of 300 characters is
+ * 26 ms at 115200 baud, two steps of 12 ms. Its end says how many bytes were left out;
+ * the whole message goes to stderr. */
+static void cut_text(HilFrame *rep, long max) {
+    fprintf(stderr, "hil-target: message cut to %ld bytes in its reply: %s\n", max, rep->text);
+    char tail[16];
+    size_t k = (size_t)max;
+    int n = 0;
+    for (;;) { /* the longest head whose tail still fits, cut between UTF-8 characters */
+        while (k > 0 && ((unsigned char)rep->text[k] & 0xC0) == 0x80) k--;
+        n = snprintf(tail, sizeof tail, " [+%u]", (unsigned)(rep->text_len - k));
+        if (k == 0 || k + (size_t)n <= (size_t)max) break;
+        k--;
+    }
+    if (k + (size_t)n > (size_t)max) k = 0, n = 0, tail[0] = '\0'; /* too short for a tail */
+    memcpy(rep->text + k, tail, (size_t)n + 1);
+    rep->text_len = (uint16_t)(k + (size_t)n);
 }
 
 /* Send a STEP reply through the injected faults. */
@@ -274,6 +297,9 @@ static void handle(Server *s, const HilFrame *req) {
         }
     }
     target_handle(&s->target, req, &rep);
+    if ((req->type == HIL_STEP || req->type == HIL_OUTPUTS) && s->max_text >= 0 &&
+        rep.text_len > s->max_text)
+        cut_text(&rep, s->max_text);
     target_reply_base(&s->target, req, &s->link.tx_base);
     s->last_reply_n = hil_link_encode(&s->link, &rep, s->last_reply, sizeof s->last_reply);
     target_commit(&s->target, req, &rep);
@@ -312,6 +338,7 @@ static int parse_args(int argc, char **argv, Server *s, const char **udp_port, c
         else if (!strcmp(a, "--key-file")) *key_file = v;
         else if (!strcmp(a, "--watchdog")) bad = arg_double(v, 0.0, 3600.0, &s->watchdog_s);
         else if (!strcmp(a, "--rt-priority")) bad = arg_long(v, 1, 99, &s->rt_priority);
+        else if (!strcmp(a, "--max-text")) bad = arg_long(v, 0, HIL_MAX_TEXT, &s->max_text);
         else if (!strcmp(a, "--drop")) bad = arg_double(v, 0.0, 1.0, &f->drop);
         else if (!strcmp(a, "--late")) bad = arg_double(v, 0.0, 1.0, &f->late);
         else if (!strcmp(a, "--late-ms")) bad = arg_double(v, 0.0, 60000.0, &late_ms);
@@ -426,6 +453,7 @@ int main(int argc, char **argv) {
     long serial_fd = -1, baud = 115200;
     int verbose = 0;
     s.watchdog_s = 0.1;
+    s.max_text = -1;
     s.faults.until = 0x7fffffffL;
     s.faults.crash_after = -1;
     if (parse_args(argc, argv, &s, &udp_port, &bind, &serial, &serial_fd, &baud, &resources,
