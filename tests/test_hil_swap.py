@@ -10,6 +10,7 @@ import pytest
 
 import orchestration as co
 from support.fmu_harness import OK
+from support.qemu_firmware import proxy_config
 from test_hil_support import HIL_FMUS, ROOT, H, build_hil, connect, glueprobe, targets  # noqa: F401
 
 LINKS = ["udp", "pty"]
@@ -123,15 +124,8 @@ def test_a_target_for_a_slow_line_cuts_the_messages_and_nothing_else(tmp_path, t
     over = {"simulation.algorithm": "jacobi"}
     reference = co.run(config, out=tmp_path / "ref", stop=0.36, overrides=over)
     target = targets(paths["target"], "--max-text", str(MAX_TEXT), stderr_path=tmp_path / "err.txt")
-    swapped_cfg = tmp_path / "swapped.toml"
-    swapped_cfg.write_text(textwrap.dedent(f"""\
-        include = "{config}"
-        [components.controller]
-        fmu = "{HIL_FMUS / 'AdaptiveControllerProxy.fmu'}"
-        [components.controller.parameters]
-        port = {target.port}
-        deadline = 1.0
-        """))
+    swapped_cfg = proxy_config(tmp_path, config, "controller", "AdaptiveController", "",
+                               transport="udp", port=target.port, deadline=1.0)
     swapped = co.run(swapped_cfg, out=tmp_path / "hil", stop=0.36, overrides=over)
     for name in reference.names:
         a, b = np.asarray(reference[name]), np.asarray(swapped[name])
