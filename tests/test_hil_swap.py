@@ -99,31 +99,32 @@ def test_one_target_serves_successive_runs_from_a_fresh_controller(open_fmu, tar
         assert run(proxy, n=50) == expected
 
 
-MAX_TEXT = 40
+NO_MESSAGE = "a warning without its message (a target started with --max-text 0 prints it on its console)"
 
 
-def cut(text, max_text=MAX_TEXT):
-    """The message as hil-target --max-text sends it (c_src/hil/README.md), for ASCII text:
-    the longest head whose tail ' [+K]' (K the bytes left out) still fits."""
+def cut(text, max_text):
+    """The message as hil-target --max-text sends it and the proxy logs it (c_src/hil/README.md),
+    for ASCII text: the longest head whose tail ' [+K]' (K the bytes left out) still fits."""
     if len(text) <= max_text:
         return text
     for k in range(max_text, -1, -1):
         tail = f" [+{len(text) - k}]"
         if k + len(tail) <= max_text:
             return text[:k] + tail
-    return ""
+    return NO_MESSAGE
 
 
-def test_a_target_for_a_slow_line_cuts_the_messages_and_nothing_else(tmp_path, targets):
+@pytest.mark.parametrize("max_text", [40, 0])
+def test_a_target_for_a_slow_line_cuts_the_messages_and_nothing_else(tmp_path, targets, max_text):
     """The AdaptiveController in Jacobi order warns from its 15th step on (its torque
     saturates, its error leaves e_max): ~300-character messages, 26 ms at 115200 baud.
-    Started with --max-text, the target sends each cut to 40 bytes and prints it whole on
-    its stderr; the run's values stay bit for bit the in-process run's."""
+    Started with --max-text, the target sends each cut to 40 bytes (or none of it) and prints
+    it whole on its stderr; the run's values stay bit for bit the in-process run's."""
     paths = build_hil(ROOT / "c_src" / "models" / "AdaptiveController", out=HIL_FMUS)
     config = ROOT / "orchestration" / "configs" / "thesis_scalar_12ms.toml"
     over = {"simulation.algorithm": "jacobi"}
     reference = co.run(config, out=tmp_path / "ref", stop=0.36, overrides=over)
-    target = targets(paths["target"], "--max-text", str(MAX_TEXT), stderr_path=tmp_path / "err.txt")
+    target = targets(paths["target"], "--max-text", str(max_text), stderr_path=tmp_path / "err.txt")
     swapped_cfg = proxy_config(tmp_path, config, "controller", "AdaptiveController", "",
                                transport="udp", port=target.port, deadline=1.0)
     swapped = co.run(swapped_cfg, out=tmp_path / "hil", stop=0.36, overrides=over)
@@ -137,6 +138,24 @@ def test_a_target_for_a_slow_line_cuts_the_messages_and_nothing_else(tmp_path, t
     relayed = re.compile(r"^\[controller\] Warning logStatusWarning: hil-target(?: \([^)]*\))?: (.*)$")
     sent = [m.group(1) for m in map(relayed.match, (tmp_path / "hil" / "log.txt").read_text().splitlines())
             if m]
-    assert sent == [cut(w) for w in whole]
+    assert sent == [cut(w, max_text) for w in whole]
     printed = (tmp_path / "err.txt").read_text()
     assert all(f"in its reply: {w}\n" in printed for w in whole)
+
+
+def test_a_discards_message_is_never_cut(tmp_path, targets):
+    """A Discard ends the run, and its message says why: a target started with --max-text 0
+    sends it whole (the estimator cannot finish its first step in one substep)."""
+    paths = build_hil(ROOT / "c_src" / "models" / "AdaptiveController", out=HIL_FMUS)
+    config = ROOT / "orchestration" / "configs" / "thesis_scalar_12ms.toml"
+    over = {"simulation.algorithm": "jacobi", "controller.max_substeps": 1}
+    with pytest.raises(co.CosimError) as in_process:
+        co.run(config, out=False, stop=0.12, overrides=over)
+    target = targets(paths["target"], "--max-text", "0")
+    swapped = proxy_config(tmp_path, config, "controller", "AdaptiveController", "",
+                           transport="udp", port=target.port, deadline=1.0)
+    with pytest.raises(co.CosimError) as relayed:
+        co.run(swapped, out=False, stop=0.12, overrides=over)
+    said = in_process.value.text().split("returned Discard at t = 0 s: ", 1)[1].split(" (the results")[0]
+    assert said.startswith("estimator step from t = 0 s to 0.012 s not completed"), said
+    assert said in relayed.value.text(), relayed.value.text()

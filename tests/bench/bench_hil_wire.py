@@ -59,8 +59,9 @@ LOOPS = [("PIDScheduler", "paper_5_1_gaham.toml", "pid", None, BAUD),
          ("AVSAPlant", "rig_5_1.toml", "plant", "qemu-m7", BAUD)]
 MACHINES = {"qemu": "mps2-an385", "qemu-m7": "mps2-an500"}
 # the AdaptiveController warns whenever its loop leaves its envelope, in ~300 characters (26 ms
-# at 115200 baud): its target sends 40 bytes of each and prints the whole (c_src/hil/README.md)
-TARGET_ARGS = {"AdaptiveController": ["--max-text", "40"]}
+# at 115200 baud): its target prints them and sends the status alone (c_src/hil/README.md;
+# with 40 bytes of each, 15 of 5,000 Jacobi steps at 115200 missed, all of them warning steps)
+TARGET_ARGS = {"AdaptiveController": ["--max-text", "0"]}
 
 
 def paced_run(tmp, controller, config, component, firmware, algorithm, baud):

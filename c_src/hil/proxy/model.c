@@ -590,6 +590,12 @@ static void missed_exchange(Slot *s, const Request *q, const HilFrame *req, cons
     s->late = now;
 }
 
+/* A reply's message; a target started with --max-text 0 sends a warning without one. */
+static const char *said(const char *text) {
+    return text[0] ? text : "a warning without its message (a target started with --max-text 0 "
+                            "prints it on its console)";
+}
+
 static Ex exchange_inputs(FmuModel *m, Slot *s, const Request *q, double deadline,
                           double resend, char *why, size_t n, FmuStatus *status) {
     const HilIface *f = iface();
@@ -652,7 +658,7 @@ static Ex exchange_inputs(FmuModel *m, Slot *s, const Request *q, double deadlin
                      "longer than its timeout): its actuators were at their safe values",
                      what);
             if (*status < FMU_WARNING) *status = FMU_WARNING;
-        } else if (rep.status == FMU_WARNING) snprintf(why, n, "hil-target: %.1024s", rep.text);
+        } else if (rep.status == FMU_WARNING) snprintf(why, n, "hil-target: %.1024s", said(rep.text));
         else why[0] = '\0';
     } else if (e == EX_REFUSED) {
         snprintf(why, n, "hil-target (%s at t = %.17g): %.1024s", what, q->t, rep.text);
@@ -922,7 +928,7 @@ static int take_ahead(FmuInstance *fi, FmuModel *m, Slot *s, double t, double h,
     if (*status != FMU_OK)
         fmu_log(fi, *status, *status == FMU_WARNING || *status == FMU_DISCARD ? "logStatusWarning"
                                                                               : "logStatusError",
-                "hil-target (STEP at t = %.17g): %.1024s", t, s->ahead_text);
+                "hil-target (STEP at t = %.17g): %.1024s", t, said(s->ahead_text));
     return 1;
 }
 

@@ -64,9 +64,10 @@ static void usage(const char *prog) {
             "  --watchdog S      safe outputs after S s without a frame (default 0.1, 0: off)\n"
             "  --rt-priority N   serve at SCHED_FIFO priority N (1-99; root or CAP_SYS_NICE), so\n"
             "                    that the host's other work does not delay a reply\n"
-            "  --max-text N      a STEP or OUTPUTS reply carries at most N bytes of the model's\n"
-            "                    message (a longer one is cut, ends ' [+K]' for the K bytes left\n"
-            "                    out, and is printed whole here): a slow line's replies stay short\n"
+            "  --max-text N      a STEP or OUTPUTS reply with a warning carries at most N bytes of\n"
+            "                    the model's message (a longer one is cut, ends ' [+K]' for the K\n"
+            "                    bytes left out, and is printed whole here): a slow line's replies\n"
+            "                    stay short; a Discard's or an Error's message goes whole\n"
             "  fault injection on STEP replies (tests): --drop P --late P --late-ms MS\n"
             "  --corrupt P --duplicate P --reorder P --seed N --faults-from K --faults-until K\n"
             "  --crash-after N --fault-log FILE;  --verbose\n",
@@ -297,8 +298,9 @@ static void handle(Server *s, const HilFrame *req) {
         }
     }
     target_handle(&s->target, req, &rep);
+    int worst = rep.status > rep.ahead_status ? rep.status : rep.ahead_status;
     if ((req->type == HIL_STEP || req->type == HIL_OUTPUTS) && s->max_text >= 0 &&
-        rep.text_len > s->max_text)
+        rep.text_len > s->max_text && worst <= FMU_WARNING) /* a Discard or Error ends the run */
         cut_text(&rep, s->max_text);
     target_reply_base(&s->target, req, &s->link.tx_base);
     s->last_reply_n = hil_link_encode(&s->link, &rep, s->last_reply, sizeof s->last_reply);
