@@ -939,8 +939,8 @@ static int take_ahead(FmuInstance *fi, FmuModel *m, Slot *s, double t, double h,
  * reply late as well. The wait ends at half the step's deadline, or at a corrupt frame (the
  * reply, damaged, most likely): the STEP is then made in the time left, as for a reply
  * that was lost. Not with a target that never steps ahead (the rig firmware), nor after a
- * missed STEP (Jacobi order): there the next STEP goes at once,
- * since holding it back makes its own reply later (measured: more misses, not fewer). */
+ * missed STEP (Jacobi order): there the next STEP goes at once, since holding it back makes
+ * its own reply later (measured: more misses, not fewer). */
 static void await_late(FmuModel *m, Slot *s, double t, double h, double until) {
     LateExchange *l = &s->late;
     double inputs[HIL_IFACE_MAX];
