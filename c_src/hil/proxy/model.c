@@ -772,7 +772,8 @@ static int probe_link(FmuInstance *fi, FmuModel *m, Slot *s, double t0) {
     char why[1600];
     FmuStatus st;
     double best = INFINITY, bytes = INFINITY;
-    /* whole frames (no base): the most a step's exchange can take */
+    /* whole frames (no base) of the values at t0: a step after two lost replies, when its
+     * values encode as these do (values that all move at once can take more) */
     Request q = {HIL_OUTPUTS, t0, 0.0, 0, 0.0, 0, NULL};
     (void)f;
     for (int i = 0; i < PROBES; i++) {
