@@ -180,6 +180,23 @@ static void late_reply(Slot *s, const HilFrame *rep) {
     l->replied = 1;
 }
 
+/* No base: every value of the frame whole (its quanta still apply). */
+static HilBase no_base(const HilQuanta *q) {
+    return (HilBase){NULL, 0, 0.0, 0.0, 0, NULL, q, {NULL, NULL, NULL}, 0, NULL, NULL};
+}
+
+/* A frame that did not decode, counted by what it was. Returns 1 when it was damaged. */
+static int count_bad(FmuModel *m, HilDecode bad) {
+    if (bad == HIL_DECODE_BASE) m->s.stale_total++; /* a valid reply to an older request, on
+                                                       its own base */
+    else if (hil_decode_is_auth(bad)) m->s.auth_failed_total++;
+    else {
+        m->s.corrupt_total++;
+        return 1;
+    }
+    return 0;
+}
+
 /* What a reply to the late exchange is decoded on: the base its request named, if any. */
 static HilBase late_rx_base(Slot *s) {
     const LateExchange *l = &s->late;
@@ -219,8 +236,6 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
     req->seq = ++s->seq;
     req->session = req->type == HIL_HELLO ? 0 : s->session;
     req->version = req->type == HIL_HELLO ? 1 : (uint8_t)s->version;
-    HilBase none_in = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_in, {NULL, NULL, NULL}, 0, NULL, NULL};
-    HilBase none_out = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_out, {NULL, NULL, NULL}, 0, NULL, NULL};
     HilBase in = {s->base_in, f->n_inputs, s->base_time, s->base_h, s->base_seq, NULL, &s->q_in,
                   {NULL, NULL, NULL}, 0, NULL, NULL};
     HilBase out = {s->base_out, s->n_sent, s->base_time, s->base_h, s->base_seq, NULL, &s->q_out,
@@ -232,8 +247,8 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
         req->flags |= HIL_FLAG_KEEP;
         req->keep_seq = s->keep_seq;
     }
-    s->link.tx_base = req->base ? in : none_in;
-    s->link.rx_base[0] = req->base ? out : none_out;
+    s->link.tx_base = req->base ? in : no_base(&s->q_in);
+    s->link.rx_base[0] = req->base ? out : no_base(&s->q_out);
     s->link.rx_base[0].answers = req->seq;
     const LateExchange *l = &s->late;
     if (l->valid && l->named && req->type != HIL_HELLO) { /* a late reply decodes on its base */
@@ -280,10 +295,7 @@ static Ex exchange_once(FmuModel *m, Slot *s, HilFrame *req, HilFrame *rep, doub
             return rep->status > FMU_WARNING ? EX_REFUSED : EX_OK;
         }
         if (r == HIL_RECV_BAD) {
-            if (bad == HIL_DECODE_BASE) m->s.stale_total++; /* a valid reply to an older
-                                                                request, on its own base */
-            else if (hil_decode_is_auth(bad)) m->s.auth_failed_total++;
-            else m->s.corrupt_total++;
+            count_bad(m, bad);
             continue;
         }
         if (r == HIL_RECV_ERROR) {
@@ -590,6 +602,19 @@ static void missed_exchange(Slot *s, const Request *q, const HilFrame *req, cons
     s->late = now;
 }
 
+/* The step the target made ahead in the exchange seq, from t by h on the inputs in: a doStep
+ * that asks for exactly it takes it without an exchange (take_ahead). */
+static void hold_ahead(Slot *s, uint32_t seq, uint8_t status, double t, double h,
+                       const double *in, const char *text) {
+    s->ahead = 1;
+    s->ahead_seq = seq;
+    s->ahead_status = status;
+    s->ahead_t = t;
+    s->ahead_h = h;
+    memcpy(s->ahead_in, in, iface()->n_inputs * sizeof(double));
+    snprintf(s->ahead_text, sizeof s->ahead_text, "%s", text);
+}
+
 /* A reply's message; a target started with --max-text 0 sends a warning without one. */
 static const char *said(const char *text) {
     return text[0] ? text : "a warning without its message (a target started with --max-text 0 "
@@ -643,15 +668,8 @@ static Ex exchange_inputs(FmuModel *m, Slot *s, const Request *q, double deadlin
             s->base_h = stepped ? q->h : 0.0;
         }
         if (q->ahead) s->never_ahead = !(rep.flags & HIL_FLAG_AHEAD);
-        if (q->ahead && (rep.flags & HIL_FLAG_AHEAD)) {
-            s->ahead = 1;
-            s->ahead_seq = req.seq;
-            s->ahead_status = rep.ahead_status;
-            s->ahead_t = q->ahead_t;
-            s->ahead_h = q->h;
-            memcpy(s->ahead_in, inputs, f->n_inputs * sizeof(double));
-            snprintf(s->ahead_text, sizeof s->ahead_text, "%s", rep.text);
-        }
+        if (q->ahead && (rep.flags & HIL_FLAG_AHEAD))
+            hold_ahead(s, req.seq, rep.ahead_status, q->ahead_t, q->h, inputs, rep.text);
         if (rep.flags & HIL_FLAG_WATCHDOG) {
             snprintf(why, n,
                      "the hil-target's watchdog tripped before this %s (no frame for "
@@ -944,15 +962,14 @@ static int take_ahead(FmuInstance *fi, FmuModel *m, Slot *s, double t, double h,
  * its own reply later (measured: more misses, not fewer). */
 static void await_late(FmuModel *m, Slot *s, double t, double h, double until) {
     LateExchange *l = &s->late;
-    double inputs[HIL_IFACE_MAX];
-    read_inputs(m, inputs);
     if (s->version < 2 || !l->valid || l->replied || l->seq != s->seq || l->type != HIL_OUTPUTS ||
         !l->ahead || s->never_ahead || !s->open || !s->session || m->s.need_sync ||
-        memcmp(&t, &l->ahead_t, sizeof t) != 0 || memcmp(&h, &l->h, sizeof h) != 0 ||
-        !same_bits(inputs, l->in, iface()->n_inputs))
+        memcmp(&t, &l->ahead_t, sizeof t) != 0 || memcmp(&h, &l->h, sizeof h) != 0)
         return;
-    HilBase none_in = {NULL, 0, 0.0, 0.0, 0, NULL, &s->q_in, {NULL, NULL, NULL}, 0, NULL, NULL};
-    s->link.tx_base = none_in; /* nothing is sent */
+    double inputs[HIL_IFACE_MAX];
+    read_inputs(m, inputs);
+    if (!same_bits(inputs, l->in, iface()->n_inputs)) return;
+    s->link.tx_base = no_base(&s->q_in); /* nothing is sent */
     s->link.rx_base[0] = late_rx_base(s);
     uint64_t before = s->link.wire_bytes;
     while (!l->replied) {
@@ -964,10 +981,7 @@ static void await_late(FmuModel *m, Slot *s, double t, double h, double until) {
             m->s.stale_total++; /* late for its own exchange, or older still */
             continue;
         }
-        int corrupt = r == HIL_RECV_BAD && bad != HIL_DECODE_BASE && !hil_decode_is_auth(bad);
-        if (r == HIL_RECV_BAD && bad == HIL_DECODE_BASE) m->s.stale_total++;
-        else if (r == HIL_RECV_BAD && !corrupt) m->s.auth_failed_total++;
-        else if (corrupt) m->s.corrupt_total++;
+        int corrupt = r == HIL_RECV_BAD && count_bad(m, bad);
         if (r == HIL_RECV_ERROR || corrupt || now_s() >= until) break;
     }
     m->s.wire_bytes += (double)(s->link.wire_bytes - before);
@@ -975,15 +989,8 @@ static void await_late(FmuModel *m, Slot *s, double t, double h, double until) {
     adopt_late(s);
     s->base_missed = 0;
     l->valid = 0;
-    if (l->rep_flags & HIL_FLAG_AHEAD) { /* else a target that never steps ahead */
-        s->ahead = 1;
-        s->ahead_seq = l->seq;
-        s->ahead_status = l->ahead_status;
-        s->ahead_t = l->ahead_t;
-        s->ahead_h = l->h;
-        memcpy(s->ahead_in, l->in, iface()->n_inputs * sizeof(double));
-        snprintf(s->ahead_text, sizeof s->ahead_text, "%s", l->ahead_text);
-    }
+    if (l->rep_flags & HIL_FLAG_AHEAD) /* else a target that never steps ahead */
+        hold_ahead(s, l->seq, l->ahead_status, l->ahead_t, l->h, l->in, l->ahead_text);
 }
 
 static FmuStatus step_once(FmuInstance *fi, FmuModel *m, double t, double h);
