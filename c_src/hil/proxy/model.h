@@ -1,4 +1,4 @@
-/* model.h - state of the generic HIL proxy (c_src/hil/proxy/model.c). Plain
+/* model.h - state of the generic HIL proxy (c_src/hil/proxy/). Plain
  * data: the link itself (socket or serial fd, sequence numbers, session) lives
  * in a table in model.c keyed by the instance, so an FMU-state snapshot never
  * rewinds a sequence number. */
