@@ -12,6 +12,7 @@ import pytest
 
 import orchestration as co
 from support.cosim_helpers import ROOT, project_fmu
+from support.orders import ORDER_IDS, ORDERS, in_order, latency_config, turns
 
 CONFIGS = ROOT / "orchestration" / "configs"
 
@@ -67,28 +68,6 @@ def test_paper_loop_with_the_physical_avsa_plant_as_me_gives_the_cs_rmse(tmp_pat
 
 # ---- every legal master order, and a sample of latency ----------------------------------
 
-def in_order(config_path, algorithm, order):
-    cfg = co.load_config(config_path)
-    if order:
-        cfg.components = {n: cfg.components[n] for n in order}
-    cfg.simulation.algorithm = algorithm
-    return cfg
-
-
-def latency_config(tmp_path, config, connection):
-    """The shipped config with one sample of latency on a connection."""
-    path = tmp_path / "latency.toml"
-    path.write_text(f'include = ["{config}"]\nconnections = [{{ connect = "{connection}", delay = 1 }}]\n')
-    return path
-
-
-# (algorithm, who steps first in the sequential one, one sample of latency); a delay has no
-# meaning in the sequential algorithm (the master refuses it)
-ORDERS = [("gauss-seidel", None, False), ("jacobi", None, False), ("sequential", "controller first", False),
-          ("sequential", "plant first", False), ("gauss-seidel", None, True), ("jacobi", None, True)]
-ORDER_IDS = [f"{a}{' ' + f if f else ''}{' one sample late' if lat else ''}" for a, f, lat in ORDERS]
-
-
 @pytest.mark.parametrize("algorithm,first,latency", ORDERS, ids=ORDER_IDS)
 def test_the_hammerstein_avsa_plant_as_me_is_its_cs_plant_bit_for_bit(tmp_path, algorithm, first, latency):
     """Scenario 5.1 with the paper's Hammerstein plant (eq. 10, a sampled model: ME time
@@ -100,8 +79,7 @@ def test_the_hammerstein_avsa_plant_as_me_is_its_cs_plant_bit_for_bit(tmp_path, 
     config = CONFIGS / "paper_5_1_gaham.toml"
     if latency:
         config = CONFIGS / "paper_5_1_gaham_latency.toml"
-    order = {"controller first": ["pid", "plant", "signals"],
-             "plant first": ["signals", "plant", "pid"]}.get(first)
+    order = turns(first, "pid")
     runs = {}
     for interface in ("cs", "me"):
         path = with_plant_interface(tmp_path, config, interface)
@@ -122,8 +100,7 @@ def test_flexible_joint_as_me_follows_its_cs_plant_in_every_order(tmp_path, algo
     config = CONFIGS / "thesis_polynomial_12ms_one_step_ahead.toml"
     if latency:
         config = latency_config(tmp_path, config, "controller.tau -> plant.tau")
-    order = {"controller first": ["controller", "plant", "signals"],
-             "plant first": ["signals", "plant", "controller"]}.get(first)
+    order = turns(first, "controller")
     runs = {}
     for interface, more in (("cs", ""), ("me", "rtol = 1e-10\natol = 1e-12\n")):
         path = with_plant_interface(tmp_path, config, interface, more)

@@ -10,6 +10,7 @@ import orchestration as co
 from orchestration.studies.reproduce.thesis_loop_fmpy import run_loop
 from orchestration.studies.stiffness_fit import THESIS_TRUE, fit_stiffness
 from support.fmu_harness import REPO
+from support.orders import in_order
 
 CONFIGS = REPO / "orchestration" / "configs"
 DETECTED = "sequential Gauss-Seidel master"
@@ -42,19 +43,12 @@ def test_the_shipped_thesis_loops_track_and_fit_in_every_legal_order(name, order
 
 # ---- the master's sequential algorithm ---------------------------------------------
 
-def in_order(cfg, order, algorithm="sequential"):
-    cfg = cfg.copy()
-    cfg.components = {n: cfg.components[n] for n in order}
-    cfg.simulation.algorithm = algorithm
-    return cfg
-
-
 @pytest.mark.parametrize("order,harness", [(["controller", "plant", "signals"], "gs_controller_first"),
                                            (["signals", "plant", "controller"], "gs_plant_first")])
 def test_the_sequential_algorithm_is_the_plain_fmpy_loop_bit_for_bit(order, harness):
     name = "thesis_polynomial_12ms_one_step_ahead"
     cfg = co.load_config(CONFIGS / f"{name}.toml")
-    res = co.run(in_order(cfg, order), out=False)
+    res = co.run(in_order(cfg, "sequential", order), out=False)
     step, params = controller_parameters(name)
     r = run_loop(1.2, 4.0, params, step=step, stop=5.004, ramp=2.0, order=harness)
     assert np.array_equal(res["plant.q"], r["q"]) and np.array_equal(res["plant.phi"], r["phi"])
@@ -81,4 +75,4 @@ PAPER_GOAL_DEG = 1.5  # the scenarios' RMSE goal for Gauss-Seidel (Jacobi: 2.0)
 def test_gaham_meets_the_scenario_goal_in_both_sequential_orders(scenario, order):
     from orchestration.studies.reproduce.paper import metrics
     cfg = co.load_config(CONFIGS / f"paper_{scenario}_gaham.toml")
-    assert metrics(co.run(in_order(cfg, order), out=False))["rmse_deg"] < PAPER_GOAL_DEG
+    assert metrics(co.run(in_order(cfg, "sequential", order), out=False))["rmse_deg"] < PAPER_GOAL_DEG
