@@ -31,6 +31,7 @@ from orchestration.execution.rt_sched import fifo_permitted
 from support import qemu_firmware as qf
 from support.paced_line import PacedLine
 from support.host_stalls import HostStalls
+from support.orders import in_order
 from test_hil_support import HIL_FMUS, ROOT, build_hil
 
 WIRE_STEPS = int(os.environ.get("VSA_BENCH_WIRE_STEPS", "5000"))
@@ -64,9 +65,13 @@ MACHINES = {"qemu": "mps2-an385", "qemu-m7": "mps2-an500"}
 TARGET_ARGS = {"AdaptiveController": ["--max-text", "0"]}
 
 
-def paced_run(tmp, controller, config, component, firmware, algorithm, baud):
+def paced_run(tmp, controller, config, component, firmware, algorithm, baud, order=None,
+              steps=WIRE_STEPS, tag=""):
+    """The loop of config (a path) with component on its target through the paced line,
+    in real time: (its result or None, the error, the host's stalls). order: the
+    sequential algorithm's turns (support/orders.py)."""
     build_hil(ROOT / "c_src" / "models" / controller, out=HIL_FMUS)
-    work = Path(tmp) / f"{controller}-{firmware}-{algorithm}-{baud}"
+    work = Path(tmp) / f"{controller}-{firmware}-{algorithm}-{baud}{tag}".replace(" ", "_")
     work.mkdir()
     line = PacedLine(baud, work)
     fifo = ["--rt-priority", str(PRIORITY)] if PRIORITY else []
@@ -84,13 +89,13 @@ def paced_run(tmp, controller, config, component, firmware, algorithm, baud):
                                    *TARGET_ARGS.get(controller, [])],
                                   stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
         target.stdout.readline()
-    over = {"simulation.algorithm": algorithm, "simulation.realtime": True,
-            "simulation.realtime_priority": PRIORITY}
-    cfg = qf.proxy_config(work, CONFIGS / config, component, controller, line.b, baud=baud,
-                          deadline=0.012)
+    cfg = in_order(qf.proxy_config(work, config, component, controller, line.b, baud=baud,
+                                   deadline=0.012), algorithm, order)
+    cfg.simulation.realtime = True
+    cfg.simulation.realtime_priority = PRIORITY
     host = HostStalls(per_cpu=True, report=0.0005)
     try:
-        res = co.run(cfg, out=work / "out", stop=WIRE_STEPS * 0.012, overrides=over)
+        res = co.run(cfg, out=work / "out", stop=steps * 0.012)
         error = None
     except CosimError as e:
         res, error = None, e.text()
@@ -134,6 +139,41 @@ def misses_in_host_stalls(rt, hil, host, baud):
     return out
 
 
+def judge(goal, name, ref, res, error, host, component, baud, steps):
+    """The goals of one paced run against its in-process reference ref: it ran, its wire
+    time per step, its missed replies (and what each met), its values; returns its figures."""
+    r = {"error": error}
+    if res is not None:
+        rt = res.metrics["realtime"]
+        hil = rt["hil"][component]
+        diff = qf.differences(ref, res)
+        wire = hil["wire_bytes_per_step"]
+        r.update(missed_replies=hil["missed_replies"],
+                 differing_values=int(sum(n for n, _ in diff.values())),
+                 wire_ms_mean=wire["mean"] * 10 / (baud / 1000),
+                 wire_ms_max=wire["max"] * 10 / (baud / 1000),
+                 lateness_p99_ms=rt["lateness_s"]["p99"] * 1e3,
+                 overruns=rt["overruns"], steps=rt["steps"],
+                 host_stalls=misses_in_host_stalls(rt, hil, host, baud))
+    r["scheduling"] = f"SCHED_FIFO {PRIORITY}" if PRIORITY else "default"
+    print(f"HIL wire {name}: {r}")
+    goal(f"HIL wire {name}: runs at {baud} baud, 12 ms, {steps} steps",
+         int(error is None), 1, "", higher_is_better=True, note=(error or r["scheduling"])[-160:])
+    if error is None:
+        goal(f"HIL wire {name}: wire time per step at {baud} (mean; max "
+             f"{r['wire_ms_max']:.1f})", r["wire_ms_mean"], GOAL_WIRE_MS, "ms")
+        stalls = r["host_stalls"]
+        goal(f"HIL wire {name}: missed replies", r["missed_replies"], 0,
+             note=f"by the wire {stalls['by_the_wire']}, the host {stalls['by_the_host']}, "
+                  f"other {stalls['by_the_other']}; "
+                  f"{stalls['misses_in_steps_with_a_stall']} in the "
+                  f"{stalls['steps_with_a_stall']} steps with a host stall; "
+                  f"steal {stalls['steal_s'] or 0:.2f} s")
+        goal(f"HIL wire {name}: values differing from in-process",
+             r["differing_values"], 0)
+    return r
+
+
 def test_paced_line_at_the_papers_12_ms(goal):
     report = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -143,39 +183,12 @@ def test_paced_line_at_the_papers_12_ms(goal):
                 name = f"{controller}{board} {algorithm}" + (f" at {baud}" if baud != BAUD else "")
                 if ONLY not in name:
                     continue
-                ref = co.run(CONFIGS / config, out=False, stop=WIRE_STEPS * 0.012,
-                             overrides={"simulation.algorithm": algorithm})
-                res, error, host = paced_run(tmp, controller, config, component, firmware,
-                                             algorithm, baud)
-                r = report[name] = {"error": error}
-                if res is not None:
-                    rt = res.metrics["realtime"]
-                    hil = rt["hil"][component]
-                    diff = qf.differences(ref, res)
-                    wire = hil["wire_bytes_per_step"]
-                    r.update(missed_replies=hil["missed_replies"],
-                             differing_values=int(sum(n for n, _ in diff.values())),
-                             wire_ms_mean=wire["mean"] * 10 / (baud / 1000),
-                             wire_ms_max=wire["max"] * 10 / (baud / 1000),
-                             lateness_p99_ms=rt["lateness_s"]["p99"] * 1e3,
-                             overruns=rt["overruns"], steps=rt["steps"],
-                             host_stalls=misses_in_host_stalls(rt, hil, host, baud))
-                r["scheduling"] = f"SCHED_FIFO {PRIORITY}" if PRIORITY else "default"
-                print(f"HIL wire {name}: {r}")
-                goal(f"HIL wire {name}: runs at {baud} baud, 12 ms, {WIRE_STEPS} steps",
-                     int(error is None), 1, "", higher_is_better=True, note=(error or r["scheduling"])[-160:])
-                if error is None:
-                    goal(f"HIL wire {name}: wire time per step at {baud} (mean; max "
-                         f"{r['wire_ms_max']:.1f})", r["wire_ms_mean"], GOAL_WIRE_MS, "ms")
-                    stalls = r["host_stalls"]
-                    goal(f"HIL wire {name}: missed replies", r["missed_replies"], 0,
-                         note=f"by the wire {stalls['by_the_wire']}, the host {stalls['by_the_host']}, "
-                              f"other {stalls['by_the_other']}; "
-                              f"{stalls['misses_in_steps_with_a_stall']} in the "
-                              f"{stalls['steps_with_a_stall']} steps with a host stall; "
-                              f"steal {stalls['steal_s'] or 0:.2f} s")
-                    goal(f"HIL wire {name}: values differing from in-process",
-                         r["differing_values"], 0)
+                ref = co.run(in_order(CONFIGS / config, algorithm), out=False,
+                             stop=WIRE_STEPS * 0.012)
+                res, error, host = paced_run(tmp, controller, CONFIGS / config, component,
+                                             firmware, algorithm, baud)
+                report[name] = judge(goal, name, ref, res, error, host, component, baud,
+                                     WIRE_STEPS)
     out = ROOT / "results" / "bench"
     out.mkdir(parents=True, exist_ok=True)
     (out / "hil_wire.json").write_text(json.dumps(report, indent=2, default=str))
