@@ -97,6 +97,55 @@ def test_a_line_too_slow_for_the_deadline_is_refused_at_initialization(open_fmu,
     assert needed >= frames * 10 / 0.005 and "the standard rate" in text, text
 
 
+def whole_frame_bytes(n_values, reply):
+    """PROTOCOL.md versions 2 to 4: the most a frame of n values can take with every value
+    whole (8 bytes) on a base: tag, flags, fields, a 4-byte sequence number, the session, the
+    step ahead's status (a reply), the base's number, 4 bits of code a value, the values, the
+    CRC; COBS and the delimiter on a serial line."""
+    frame = 3 + 4 + 2 + int(reply) + 1 + (n_values + 1) // 2 + 8 * n_values + 4
+    return frame + frame // 254 + 2
+
+
+@pytest.mark.parametrize("baud", [115200, 230400])
+def test_a_line_slow_for_the_steps_of_moving_values_is_said_at_initialization(tmp_path, line,
+                                                                             serial_target, baud):
+    """The thesis loop's first steps from rest move all of its 10 inputs at once, with no
+    history to predict them: their frames take up to 136 bytes, 11.8 ms at 115200 baud,
+    while the link probes (the values at t0, mostly 0) take 74. At 115200 baud and a 12 ms
+    deadline the proxy says so at initialization, with a bound on such a step's bytes that
+    holds for the run's 40 first steps and the lowest standard rate that fits it; at 230400
+    it fits and nothing is said."""
+    from support import qemu_firmware as qf
+    name, config, component, record = ADAPTIVE_LOOP
+    paths = build_hil(ROOT / "c_src" / "models" / name, out=HIL_FMUS)
+    p = line(baud)
+    serial_target(paths["target"], p.a, "--baud", baud, "--max-text", 0)
+    res = co.run(qf.proxy_config(tmp_path, CONFIGS / config, component, name, p.b, baud=baud,
+                                 deadline=0.012), out=tmp_path / "out", stop=0.012)
+    assert res.status == "completed"
+    said = [m for m in (tmp_path / "out" / "log.txt").read_text().splitlines()
+            if "slow for the steps whose values all move at once" in m]
+    if baud == 230400:
+        assert said == []
+        return
+    assert len(said) == 1, said  # once, though the glue initializes twice
+    text = said[0]
+    bound = int(text.split("takes up to ")[1].split(" bytes")[0])
+    compute_ms = float(text.split("with the target's ")[1].split(" ms")[0])
+    assert f"{bound * 10 / 115.2:.2f} ms on the wire at 115200 baud 8N1" in text, text
+    n_inputs, n_read = 10, 8
+    assert bound <= whole_frame_bytes(n_inputs, False) + whole_frame_bytes(n_read, True)
+    fits = min(r for r in (230400, 460800, 921600) if bound * 10 / r * 1e3 + compute_ms <= 12.0)
+    assert text.endswith(f"{fits} baud fits them"), text
+    # the bound holds for the steps it speaks of: the first 40, with a deadline that lets
+    # no reply miss (a miss sends whole frames with their times, no base)
+    (tmp_path / "bytes").mkdir()
+    cfg = with_wire_bytes(qf.proxy_config(tmp_path / "bytes", CONFIGS / config, component, name,
+                                          p.b, baud=baud, deadline=0.2), component, record)
+    per_step = bytes_per_step(co.run(cfg, out=False, stop=40 * 0.012), component)
+    assert 130 <= per_step.max() <= bound, (per_step.max(), bound)
+
+
 def test_a_frame_cut_by_the_line_is_counted_and_dropped(open_fmu, line, serial_target):
     """Every 9th frame from the target loses 3 bytes mid-frame: the proxy counts
     each as corrupt, a cut step reply is a miss (held outputs, Warning), and the

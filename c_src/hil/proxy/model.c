@@ -152,7 +152,9 @@ FmuStatus model_initialize(FmuInstance *fi, FmuModel *m, double t0) {
         return FMU_ERROR;
     }
     if (why[0]) fmu_log(fi, status == FMU_WARNING ? FMU_WARNING : FMU_OK, "logEvents", "%s", why);
-    if (proxy_probe_link(fi, m, s, t0) != 0) return FMU_ERROR;
+    int probed = proxy_probe_link(fi, m, s, t0);
+    if (probed < 0) return FMU_ERROR;
+    if (probed && status < FMU_WARNING) status = FMU_WARNING;
     s->t0 = t0;
     s->n_steps = 0;
     m->s.need_sync = 0;

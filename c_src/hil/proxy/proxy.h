@@ -1,6 +1,8 @@
 /* proxy.h - the generic HIL proxy's internals, shared by its files:
  *   model.c    the FMU's hooks: the instances' slots, stepping, steps ahead
- *   session.c  the link's opening, HELLO, CONFIG, the link probes, failures named
+ *   session.c  the link's opening, HELLO, CONFIG, the handshake again, failures named
+ *   probe.c    the link probes at initialization: a line too slow refused, one slow for
+ *              the steps of moving values said
  *   exchange.c one request and its reply on the link, replies that come late
  *   requests.c INIT, OUTPUTS and STEP requests, and the bases they leave
  * Not a public header: the FMU exports none of these (-fvisibility=hidden). */
@@ -61,6 +63,7 @@ typedef struct {
     double last_t, last_h, t0; /* the last doStep and the start: the next one predicted */
     long n_steps;
     int product_grid; /* the master's t_k = t0 + k h (fmpy's), not t_k-1 + h */
+    int warned_moving; /* the probes said this session's line is slow for moving values */
 } Slot;
 
 typedef enum { EX_OK, EX_MISSED, EX_DOWN, EX_NO_SESSION, EX_REFUSED, EX_BUSY } Ex;
@@ -105,8 +108,10 @@ void proxy_describe_failure(const FmuModel *m, const Slot *s, Ex e, int err, con
 Ex proxy_hello(FmuModel *m, Slot *s, double deadline, double resend, char *why, size_t n);
 Ex proxy_config(FmuModel *m, Slot *s, double deadline, double resend, char *why, size_t n);
 FmuStatus proxy_check_link_parameters(FmuInstance *fi, const FmuModel *m);
-int proxy_probe_link(FmuInstance *fi, FmuModel *m, Slot *s, double t0);
 int proxy_resync(FmuModel *m, Slot *s, double t, double deadline, char *why, size_t n);
+
+/* probe.c */
+int proxy_probe_link(FmuInstance *fi, FmuModel *m, Slot *s, double t0);
 
 /* model.c */
 void proxy_show_diagnostics(FmuModel *m);

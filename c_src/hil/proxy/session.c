@@ -1,10 +1,9 @@
 /* session.c - the generic HIL proxy's session with its target: the link opened,
- * HELLO and CONFIG, the link probes at initialization, the handshake again after a
- * restart, and what each failure is named. */
+ * HELLO and CONFIG, the handshake again after a restart, and what each failure is
+ * named. */
 #define _POSIX_C_SOURCE 200809L
 
 #include <errno.h>
-#include <math.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -121,6 +120,7 @@ Ex proxy_hello(FmuModel *m, Slot *s, double deadline, double resend, char *why, 
     }
     s->session = rep.session;
     s->never_ahead = 0; /* perhaps another target */
+    s->warned_moving = 0;
     s->version = hil_welcome_version(&rep, m->v.protocol);
     if (s->version == 0) {
         snprintf(why, n, "the hil-target at %.300s opened a session in protocol version %.0f, "
@@ -256,63 +256,6 @@ FmuStatus proxy_check_link_parameters(FmuInstance *fi, const FmuModel *m) {
               why, m->v.deadline, m->v.setup_timeout, m->v.host, (int)m->v.port, m->v.device,
               (int)m->v.baud);
     return FMU_ERROR;
-}
-
-static const int BAUDS[] = {9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600};
-
-/* The round trip of a step's exchange, measured before the first step (the
- * best of PROBES OUTPUTS exchanges, which carry what a STEP carries): a line
- * too slow for the deadline is an error now, not a miss at every step. */
-#define PROBES 5
-int proxy_probe_link(FmuInstance *fi, FmuModel *m, Slot *s, double t0) {
-    const HilIface *f = proxy_iface();
-    char why[1600];
-    FmuStatus st;
-    double best = INFINITY, bytes = INFINITY;
-    /* whole frames (no base) of the values at t0: a step after two lost replies, when its
-     * values encode as these do (values that all move at once can take more) */
-    Request q = {HIL_OUTPUTS, t0, 0.0, 0, 0.0, 0, NULL};
-    (void)f;
-    for (int i = 0; i < PROBES; i++) {
-        uint64_t before = s->link.wire_bytes;
-        if (proxy_exchange_inputs(m, s, &q, now_s() + m->v.setup_timeout, SETUP_RESEND, why,
-                                  sizeof why, &st) != EX_OK) {
-            fmu_error(fi, "%s", why);
-            return -1;
-        }
-        best = fmin(best, m->s.rtt);
-        bytes = fmin(bytes, (double)(s->link.wire_bytes - before));
-    }
-    m->s.probe_rtt = best;
-    if (best <= m->v.deadline) return 0;
-    if (!s->link.serial) {
-        fmu_error(fi,
-                  "the link to the hil-target at %.300s is too slow for the step: a round trip "
-                  "takes %.2f ms (best of %d), more than the deadline of %.2f ms; every step would "
-                  "miss its reply: use a faster link or a longer 'deadline'",
-                  s->link.where, best * 1e3, PROBES, m->v.deadline * 1e3);
-        return -1;
-    }
-    double wire = bytes * 10.0 / (double)m->v.baud, compute = fmax(0.0, best - wire);
-    int needed = 0;
-    for (size_t i = 0; i < sizeof BAUDS / sizeof *BAUDS && !needed; i++)
-        if (compute + bytes * 10.0 / BAUDS[i] <= m->v.deadline) needed = BAUDS[i];
-    char advice[200];
-    if (compute < m->v.deadline)
-        snprintf(advice, sizeof advice, "at least %.0f baud (%s%d), or a longer 'deadline'",
-                 ceil(bytes * 10.0 / (m->v.deadline - compute)),
-                 needed ? "the standard rate " : "none of the standard rates suffices: ",
-                 needed ? needed : BAUDS[sizeof BAUDS / sizeof *BAUDS - 1]);
-    else
-        snprintf(advice, sizeof advice,
-                 "no baud rate: the target alone takes %.2f ms; a longer 'deadline'", compute * 1e3);
-    fmu_error(fi,
-              "the serial line %.300s is too slow for the step: a round trip takes %.2f ms (best "
-              "of %d), more than the deadline of %.2f ms; its frames are %.0f bytes, %.2f ms on "
-              "the wire at %d baud 8N1; it needs %s",
-              s->link.where, best * 1e3, PROBES, m->v.deadline * 1e3, bytes, wire * 1e3,
-              (int)m->v.baud, advice);
-    return -1;
 }
 
 int proxy_resync(FmuModel *m, Slot *s, double t, double deadline, char *why, size_t n) {
