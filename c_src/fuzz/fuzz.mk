@@ -38,7 +38,8 @@ HIL_FUZZ_INC := -I$(HIL_FUZZ_GEN) -Ic_src/glue -Ic_src/hil -Ic_src/hil/target -I
                 -Ic_src/fuzz -Ic_src/hil/blake2 -DHIL_DEFAULT_RESOURCES='""'
 HIL_MAC_SRC := c_src/hil/mac.c c_src/hil/blake2/blake2s-ref.c
 HIL_FUZZ_SRC := c_src/fuzz/hil_fuzz_target.c c_src/fuzz/wire_model.c c_src/hil/target/target_glue.c \
-                c_src/hil/protocol.c c_src/hil/link.c c_src/hil/iface.c c_src/glue/fmu_vartable.c \
+                c_src/hil/protocol.c c_src/hil/compact.c c_src/hil/link.c c_src/hil/iface.c \
+                c_src/glue/fmu_vartable.c \
                 c_src/hil/keyfile.c $(HIL_MAC_SRC) \
                 $(HIL_FUZZ_CTRL)/model.c $(HIL_FUZZ_GEN)/fmu_vars.c
 HIL_FUZZ_DEPS := $(HIL_FUZZ_SRC) c_src/fuzz/hil_fuzz_target_v2.c \
@@ -76,8 +77,9 @@ $(FUZZ_DIR)/hil_fuzz_proxy-asan: $(HIL_FUZZ_DEPS) c_src/fuzz/hil_fuzz_proxy.c | 
 # The decoders against wire_model.c: a standalone deterministic run (any cc),
 # and the same target under libFuzzer when clang is there (.ci/apt/fuzz.txt).
 HIL_DECODE_SRC := c_src/fuzz/hil_decode_fuzz.c c_src/fuzz/wire_model.c c_src/hil/protocol.c \
-                  $(HIL_MAC_SRC)
-HIL_DECODE_DEPS := $(HIL_DECODE_SRC) c_src/fuzz/wire_model.h c_src/hil/protocol.h
+                  c_src/hil/compact.c $(HIL_MAC_SRC)
+HIL_DECODE_DEPS := $(HIL_DECODE_SRC) c_src/fuzz/wire_model.h c_src/hil/protocol.h \
+                   c_src/hil/frame_bytes.h
 FUZZ_CLANG ?= clang
 
 fuzz-drivers: $(FUZZ_DIR)/hil_decode_fuzz

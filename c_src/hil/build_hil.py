@@ -34,7 +34,7 @@ import fmugen  # noqa: E402
 VR_BASE, VR_SAFE = 100000, 200000  # as in iface.h
 PROXY_SOURCES = ["proxy/model.c", "proxy/session.c", "proxy/exchange.c", "proxy/requests.c",
                  "proxy/probe.c"]
-PROTOCOL_SOURCES = ["protocol.c", "link.c", "iface.c", "mac.c", "keyfile.c", "blake2/blake2s-ref.c"]
+PROTOCOL_SOURCES = ["protocol.c", "compact.c", "link.c", "iface.c", "mac.c", "keyfile.c", "blake2/blake2s-ref.c"]
 TARGET_SOURCES = ["target/hil_target.c", "target/target_glue.c"]
 CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Wpedantic"]  # as build_fmu.py
 

@@ -6,7 +6,7 @@
 
 For each controller folder and board it compiles, with arm-none-eabi-gcc and
 newlib-nano, the files the Linux hil-target is built from (the controller's
-model.c and core sources, its generated fmu_vars.c, target_glue.c, protocol.c,
+model.c and core sources, its generated fmu_vars.c, target_glue.c, protocol.c, compact.c,
 iface.c, fmu_vartable.c) with the firmware loop (fw_main.c, fw_sys.c) and the
 board layer (cortexm.c, board_<board>.c, board_<board>.ld). The controller's
 resource files are compiled into flash as /rom/<name>. Writes
@@ -47,7 +47,8 @@ CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-ffunction-sections", "-fdata-
           "-ffp-contract=off"]
 # %g in the controllers' messages needs nano's float printf
 LDFLAGS = ["--specs=nano.specs", "-nostartfiles", "-Wl,--gc-sections", "-u", "_printf_float"]
-CORE_SOURCES = [HIL / "target" / "target_glue.c", HIL / "protocol.c", HIL / "iface.c",
+CORE_SOURCES = [HIL / "target" / "target_glue.c", HIL / "protocol.c", HIL / "compact.c",
+                HIL / "iface.c",
                 HIL / "mac.c", HIL / "blake2" / "blake2s-ref.c", C_SRC / "glue" / "fmu_vartable.c"]
 FW_SOURCES = [FW / "fw_main.c", FW / "fw_sys.c", FW / "cortexm.c"]
 # A plant's firmware is its rig's (c_src/hil/rig/README.md): the plant's interface
