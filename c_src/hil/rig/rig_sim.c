@@ -58,6 +58,52 @@ const char *board_rig_check(const FmuVars *v) {
     return NULL; /* any rig plant_rig_check takes can be simulated */
 }
 
+/* The rig s over [t, t + h] on the physical model's own grid of mode checks
+ * (avsa_rig_step): the switches are read and the gate applied at each check,
+ * as a Due's switch interrupt would between them, and each sub-interval is
+ * one avsa_rig_step call. tb - ta is exact (Sterbenz: tb <= 2 ta, or ta = 0),
+ * so every call ends on the grid point the whole-step call would use. On a
+ * solver failure s is left as it was (but for its count of substeps) and the
+ * failure's text returned. */
+static const char *simulate(AvsaRigState *s, const AvsaRigParams *p, const double e[2],
+                            double F_dist, double t, double h) {
+    const double t_end = t + h, eps = 1e-9 * AVSA_RIG_MODE_DT;
+    Rk45Options opt = {sim.v->rtol, sim.v->atol, (long)sim.v->max_substeps};
+    AvsaRigState keep = *s;
+    long substeps = 0;
+    double ta = t;
+    while (ta < t_end - eps) {
+        double tb = (floor(ta / AVSA_RIG_MODE_DT + 1e-6) + 1.0) * AVSA_RIG_MODE_DT, g[2];
+        double th = s->x[RIG_TH];
+        Rk45Result r;
+        if (tb > t_end - eps) tb = t_end;
+        rig_gate(e, th >= p->theta_lim, th <= -p->theta_lim, g);
+        r = avsa_rig_step(s, p, g, F_dist, ta, tb - ta, &opt);
+        substeps += s->substeps;
+        if (r != RK45_OK) {
+            *s = keep;
+            s->substeps = substeps;
+            return rk45_result_text(r);
+        }
+        ta = tb;
+    }
+    s->substeps = substeps;
+    return NULL;
+}
+
+/* QEMU translates guest code the first time it runs: the first drive's physics
+ * took 6.4 to 7.4 ms of wall time on the M7 (68 substeps) against about 2 ms for
+ * as many substeps later, and its reply missed the master's 12 ms. One step of the
+ * physics on a copy of the state, at the start, has that done before the loop
+ * runs (the first drive then took 1.2 to 2.6 ms); the rig's own state is not
+ * touched. A Due's rig has no such cost. */
+static void warm_up(const AvsaRigParams *p) {
+    static const double e[2] = {1.0, -1.0};
+    AvsaRigState s = sim.s;
+    AvsaRigOut o;
+    if (simulate(&s, p, e, 0.0, 0.0, 0.012) == NULL) avsa_rig_outputs(&s, p, &o);
+}
+
 void board_rig_start(const FmuVars *v) {
     uint64_t t0 = board_ticks_with_rig();
     AvsaRigParams p;
@@ -70,42 +116,17 @@ void board_rig_start(const FmuVars *v) {
     sim.home_link = encoder_counts(v->encoder_ppr, sim.s.x[RIG_TH]);
     sim.home_motor[0] = encoder_counts(v->motor_encoder_ppr, sim.s.x[RIG_Q1]);
     sim.home_motor[1] = encoder_counts(v->motor_encoder_ppr, sim.s.x[RIG_Q2]);
+    warm_up(&p);
     sim.hw_ticks += board_ticks_with_rig() - t0;
 }
 
-/* The rig over [t, t + h] on the physical model's own grid of mode checks
- * (avsa_rig_step): the switches are read and the gate applied at each check,
- * as a Due's switch interrupt would between them, and each sub-interval is
- * one avsa_rig_step call. tb - ta is exact (Sterbenz: tb <= 2 ta, or ta = 0),
- * so every call ends on the grid point the whole-step call would use. */
 const char *board_rig_drive(const double e[2], double F_dist, double t, double h) {
     /* when to read the sensors: the firmware's work, as on a Due; the hardware from t0 */
     uint64_t sense_at = rig_clock_sense_at(&sim.clock, board_ticks_with_rig(), t, h,
                                            (double)board_cpu_hz, rig_sense_after(h, board_cpu_hz));
     uint64_t t0 = board_ticks_with_rig();
-    const double t_end = t + h, eps = 1e-9 * AVSA_RIG_MODE_DT;
     AvsaRigParams p = params();
-    Rk45Options opt = {sim.v->rtol, sim.v->atol, (long)sim.v->max_substeps};
-    AvsaRigState keep = sim.s;
-    const char *why = NULL;
-    long substeps = 0;
-    double ta = t;
-    while (ta < t_end - eps) {
-        double tb = (floor(ta / AVSA_RIG_MODE_DT + 1e-6) + 1.0) * AVSA_RIG_MODE_DT, g[2];
-        double th = sim.s.x[RIG_TH];
-        Rk45Result r;
-        if (tb > t_end - eps) tb = t_end;
-        rig_gate(e, th >= p.theta_lim, th <= -p.theta_lim, g);
-        r = avsa_rig_step(&sim.s, &p, g, F_dist, ta, tb - ta, &opt);
-        substeps += sim.s.substeps;
-        if (r != RK45_OK) {
-            sim.s = keep;
-            why = rk45_result_text(r);
-            break;
-        }
-        ta = tb;
-    }
-    sim.s.substeps = substeps;
+    const char *why = simulate(&sim.s, &p, e, F_dist, t, h);
     sim.pending = 1;
     sim.sense_at = sense_at;
     sim.hw_ticks += board_ticks_with_rig() - t0;
