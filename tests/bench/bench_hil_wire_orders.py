@@ -13,19 +13,21 @@ import tempfile
 from pathlib import Path
 
 import orchestration as co
-from bench_hil_wire import BAUD, CONFIGS, ONLY, judge, paced_run
+from bench_hil_wire import BAUD, CONFIGS, LOOPS as WIRE_LOOPS, ONLY, judge, paced_run
 from support.orders import ORDERS, in_order, latency_config, turns
 from test_hil_support import ROOT
 
 ORDER_STEPS = int(os.environ.get("VSA_BENCH_ORDER_STEPS", "1000"))
 RIG = ["ctl.drive1 -> plant.drive1", "ctl.drive2 -> plant.drive2"]
-# (on its target, config, its component, the controller's component, the commands that a
-# sample of latency delays)
-LOOPS = [("PIDScheduler", "paper_5_1_gaham.toml", "pid", "pid", ["pid.V1 -> plant.V1", "pid.V2 -> plant.V2"]),
-         ("AdaptiveController", "thesis_scalar_12ms.toml", "controller", "controller",
-          ["controller.tau -> plant.tau"]),
-         ("DualLoopController", "rig_5_1.toml", "ctl", "ctl", RIG),
-         ("AVSAPlant", "rig_5_1.toml", "plant", "ctl", RIG)]
+# of bench_hil_wire.py's loops, each Linux target's at 115200: the controller's component
+# and the commands that a sample of latency delays
+COMMANDS = {"PIDScheduler": ("pid", ["pid.V1 -> plant.V1", "pid.V2 -> plant.V2"]),
+            "AdaptiveController": ("controller", ["controller.tau -> plant.tau"]),
+            "DualLoopController": ("ctl", RIG),
+            "AVSAPlant": ("ctl", RIG)}
+LOOPS = [(target, config, component, *COMMANDS[target])
+         for target, config, component, firmware, baud in WIRE_LOOPS
+         if firmware is None and baud == BAUD]
 # bench_hil_wire.py runs Gauss-Seidel and Jacobi order without latency, over 5,000 steps
 OTHER_ORDERS = [o for o in ORDERS if o[1] or o[2]]
 
