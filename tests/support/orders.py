@@ -8,6 +8,12 @@ ORDERS = [("gauss-seidel", None, False), ("jacobi", None, False), ("sequential",
           ("sequential", "plant first", False), ("gauss-seidel", None, True), ("jacobi", None, True)]
 ORDER_IDS = [f"{a}{' ' + f if f else ''}{' one sample late' if lat else ''}" for a, f, lat in ORDERS]
 
+# each shipped HIL loop's controller component and the commands a sample of latency delays
+_RIG = ["ctl.drive1 -> plant.drive1", "ctl.drive2 -> plant.drive2"]
+COMMANDS = {"paper_5_1_gaham.toml": ("pid", ["pid.V1 -> plant.V1", "pid.V2 -> plant.V2"]),
+            "thesis_scalar_12ms.toml": ("controller", ["controller.tau -> plant.tau"]),
+            "rig_5_1.toml": ("ctl", _RIG)}
+
 
 def turns(first, controller, plant="plant", signals="signals"):
     """The components' order for the sequential algorithm's 'controller first' or 'plant

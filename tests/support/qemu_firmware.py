@@ -153,9 +153,12 @@ class QemuTarget:
 
 def proxy_config(tmp_path, config, component, controller, device, **parameters):
     """A config that includes `config` and swaps `component` for its proxy FMU
-    on the serial device: one line (its fmu) plus the link parameters."""
+    on the serial device (None: UDP, its port among the parameters): one line (its
+    fmu) plus the link parameters."""
     import textwrap
-    params = dict(transport="serial", device=device, deadline=2.0, setup_timeout=5.0)
+    params = dict(deadline=2.0, setup_timeout=5.0)
+    if device is not None:
+        params.update(transport="serial", device=device)
     params.update(parameters)
     lines = "\n".join(f"{k} = {json.dumps(v)}" for k, v in params.items())
     text = textwrap.dedent(f"""\
