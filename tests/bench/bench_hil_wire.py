@@ -65,6 +65,11 @@ MACHINES = {"qemu": "mps2-an385", "qemu-m7": "mps2-an500"}
 TARGET_ARGS = {"AdaptiveController": ["--max-text", "0"]}
 
 
+def board(firmware):
+    """How a loop's name says where its target runs: the Linux target, or a firmware."""
+    return {None: "", "qemu": " firmware"}.get(firmware, f" firmware ({firmware})")
+
+
 def paced_run(tmp, controller, config, component, firmware, algorithm, baud, order=None,
               steps=WIRE_STEPS, tag=""):
     """The loop of config (a path) with component on its target through the paced line,
@@ -179,8 +184,7 @@ def test_paced_line_at_the_papers_12_ms(goal):
     with tempfile.TemporaryDirectory() as tmp:
         for controller, config, component, firmware, baud in LOOPS:
             for algorithm in ("gauss-seidel", "jacobi"):
-                board = {None: "", "qemu": " firmware"}.get(firmware, f" firmware ({firmware})")
-                name = f"{controller}{board} {algorithm}" + (f" at {baud}" if baud != BAUD else "")
+                name = f"{controller}{board(firmware)} {algorithm}" + (f" at {baud}" if baud != BAUD else "")
                 if ONLY not in name:
                     continue
                 ref = co.run(in_order(CONFIGS / config, algorithm), out=False,
