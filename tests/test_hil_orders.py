@@ -6,7 +6,8 @@ proxies' step ahead, undo and late-reply paths depend on when the master calls d
 and on which inputs it set before, and that differs between these orders.
 On the Linux targets over UDP: both controllers, the DualLoopController, and the plant
 proxy against the physical rig and against the identified Hammerstein model; on QEMU's
-Cortex-M3 over its UART: the PIDScheduler firmware and the rig firmware."""
+Cortex-M3 over its UART: the PIDScheduler firmware, and the rig firmware against the
+DualLoopController and against the PIDScheduler (the paper's own arrangement)."""
 import math
 
 import numpy as np
@@ -22,13 +23,17 @@ from test_hil_support import H, HIL_FMUS, ROOT, build_hil, glueprobe, targets  #
 CONFIGS = ROOT / "orchestration" / "configs"
 MODELS = ROOT / "c_src" / "models"
 STOP = 1.8  # s: 150 steps, past the start, where each loop's values all move at once
+# 5.1 starts at rest on its reference: past its first edge (5 s), 450 steps
+STOPS = {"paper_5_1_gaham.toml": 5.4, "rig_5_1_gaham.toml": 5.4}
 # (what runs on the target, the loop, the component it takes the place of)
 LINUX = [("PIDScheduler", "paper_5_1_gaham.toml", "pid"),
          ("AdaptiveController", "thesis_scalar_12ms.toml", "controller"),
          ("DualLoopController", "rig_5_1.toml", "ctl"),
          ("AVSAPlant", "rig_5_1.toml", "plant"),          # the physical rig
          ("AVSAPlant", "paper_5_1_gaham.toml", "plant")]  # the identified Hammerstein model
-FIRMWARE = [("PIDScheduler", "paper_5_1_gaham.toml", "pid"), ("AVSAPlant", "rig_5_1.toml", "plant")]
+FIRMWARE = [("PIDScheduler", "paper_5_1_gaham.toml", "pid"),
+            ("AVSAPlant", "rig_5_1.toml", "plant"),         # the DualLoopController's drives
+            ("AVSAPlant", "rig_5_1_gaham.toml", "plant")]   # the PIDScheduler's voltages
 WHY = qf.missing()
 
 
@@ -42,9 +47,10 @@ def loop_in_order(folder, config, order):
 
 def judge_swap(tmp_path, name, config, component, order, device=None, **link):
     base, algorithm, turn = loop_in_order(tmp_path, config, order)
-    ref = co.run(in_order(base, algorithm, turn), out=False, stop=STOP)
+    stop = STOPS.get(config, STOP)
+    ref = co.run(in_order(base, algorithm, turn), out=False, stop=stop)
     swap = qf.proxy_config(tmp_path, base, component, name, device, **link)
-    res = co.run(in_order(swap, algorithm, turn), out=False, stop=STOP)
+    res = co.run(in_order(swap, algorithm, turn), out=False, stop=stop)
     assert ref.status == res.status == "completed"
     assert res.names == ref.names
     diff = {k: v for k, v in qf.differences(ref, res).items() if v[0]}
@@ -85,7 +91,7 @@ def firmware(tmp_path_factory):
 
 @pytest.mark.skipif(WHY is not None, reason=f"HIL firmware tests: {WHY}")
 @pytest.mark.parametrize("order", ORDERS, ids=ORDER_IDS)
-@pytest.mark.parametrize("name,config,component", FIRMWARE, ids=[n for n, _, _ in FIRMWARE])
+@pytest.mark.parametrize("name,config,component", FIRMWARE, ids=[f"{n} {c}" for n, c, _ in FIRMWARE])
 def test_each_firmware_in_qemu_in_every_order(tmp_path, firmware, name, config, component, order):
     target = firmware(name)
     judge_swap(tmp_path, name, config, component, order, target.device, deadline=5.0,

@@ -1,7 +1,8 @@
 """HIL over a byte-paced serial line in real time (`make bench`; not collected
 by `make test`): each controller's loop with the controller on its Linux
 target, PIDScheduler on its firmware in QEMU, and the plant's proxy against
-the plant's Linux target and the rig firmware in QEMU (Cortex-M3 and M7), the proxy and the target
+the plant's Linux target and the rig firmware in QEMU (Cortex-M3 and M7), with the
+DualLoopController and with the paper's PIDScheduler in the master, the proxy and the target
 joined by tests/support/paced_line.py at 115200 baud 8N1 (the AdaptiveController
 also at 230400), paced by the master
 at the paper's 12 ms for WIRE_STEPS steps (5,000: one minute per run), in
@@ -57,7 +58,15 @@ LOOPS = [("PIDScheduler", "paper_5_1_gaham.toml", "pid", None, BAUD),
          ("AVSAPlant", "rig_5_1.toml", "plant", "qemu", BAUD),  # and against the rig firmware
          # the same firmware on QEMU's Cortex-M7 with a double FPU: the simulated rig's
          # physics (the rig's hardware, free on a Due) takes a sixth of the M3's wall time
-         ("AVSAPlant", "rig_5_1.toml", "plant", "qemu-m7", BAUD)]
+         ("AVSAPlant", "rig_5_1.toml", "plant", "qemu-m7", BAUD),
+         # the paper's own arrangement: its PIDScheduler on the PC against the plant, in
+         # Gauss-Seidel order two exchanges a step (c_src/hil/README.md, Limits): on the
+         # plant's Linux target (the Hammerstein model) and on the rig firmware (the M7)
+         ("AVSAPlant", "paper_5_1_gaham.toml", "plant", None, BAUD),
+         ("AVSAPlant", "rig_5_1_gaham.toml", "plant", "qemu-m7", BAUD)]
+# what a plant proxy's loop is named by beside the target (the DualLoopController's: nothing)
+AGAINST = {"paper_5_1_gaham.toml": " against PIDScheduler (Hammerstein)",
+           "rig_5_1_gaham.toml": " against PIDScheduler"}
 MACHINES = {"qemu": "mps2-an385", "qemu-m7": "mps2-an500"}
 # the AdaptiveController warns whenever its loop leaves its envelope, in ~300 characters (26 ms
 # at 115200 baud): its target prints them and sends the status alone (c_src/hil/README.md;
@@ -65,9 +74,11 @@ MACHINES = {"qemu": "mps2-an385", "qemu-m7": "mps2-an500"}
 TARGET_ARGS = {"AdaptiveController": ["--max-text", "0"]}
 
 
-def board(firmware):
-    """How a loop's name says where its target runs: the Linux target, or a firmware."""
-    return {None: "", "qemu": " firmware"}.get(firmware, f" firmware ({firmware})")
+def loop_name(controller, config, component, firmware):
+    """A loop's name in the bench summary: what runs on the target and where (its Linux
+    target, or a firmware), and for a plant proxy, against which controller."""
+    board = {None: "", "qemu": " firmware"}.get(firmware, f" firmware ({firmware})")
+    return controller + board + (AGAINST.get(config, "") if component == "plant" else "")
 
 
 def paced_run(tmp, controller, config, component, firmware, algorithm, baud, order=None,
@@ -184,7 +195,7 @@ def test_paced_line_at_the_papers_12_ms(goal):
     with tempfile.TemporaryDirectory() as tmp:
         for controller, config, component, firmware, baud in LOOPS:
             for algorithm in ("gauss-seidel", "jacobi"):
-                name = f"{controller}{board(firmware)} {algorithm}" + (f" at {baud}" if baud != BAUD else "")
+                name = f"{loop_name(controller, config, component, firmware)} {algorithm}" + (f" at {baud}" if baud != BAUD else "")
                 if ONLY not in name:
                     continue
                 ref = co.run(in_order(CONFIGS / config, algorithm), out=False,

@@ -1,7 +1,7 @@
 """HIL over the byte-paced serial line in the master's other legal orders (`make bench`):
 each loop of bench_hil_wire.py at 115200 (both controllers' Linux targets, the
-DualLoopController's, the plant proxy's with the physical rig behind it, PIDScheduler's
-firmware on QEMU's M3 and the rig firmware on its M7) in the sequential algorithm, the
+DualLoopController's, the plant proxy's with the DualLoopController and with PIDScheduler,
+PIDScheduler's firmware on QEMU's M3 and the rig firmware on its M7) in the sequential algorithm, the
 controller first and the plant first, and in Gauss-Seidel and Jacobi order with one
 sample of latency on the commands; at 115200 baud, paced at 12 ms for ORDER_STEPS
 steps (1,000; VSA_BENCH_ORDER_STEPS), the same goals as there: 0 missed replies, the
@@ -14,7 +14,7 @@ import tempfile
 from pathlib import Path
 
 import orchestration as co
-from bench_hil_wire import BAUD, CONFIGS, LOOPS as WIRE_LOOPS, board, ONLY, judge, paced_run
+from bench_hil_wire import BAUD, CONFIGS, LOOPS as WIRE_LOOPS, loop_name, ONLY, judge, paced_run
 from support.orders import COMMANDS, ORDERS, in_order, latency_config, turns
 from test_hil_support import ROOT
 
@@ -34,7 +34,7 @@ def test_paced_line_in_the_other_orders(goal):
         for n, (target, config, component, firmware, controller, commands) in enumerate(LOOPS):
             for algorithm, first, late in OTHER_ORDERS:
                 how = first or "one sample late"
-                name = f"{target}{board(firmware)} {algorithm} {how}"
+                name = f"{loop_name(target, config, component, firmware)} {algorithm} {how}"
                 if ONLY not in name:
                     continue
                 base = CONFIGS / config

@@ -13,6 +13,7 @@ _RIG = ["ctl.drive1 -> plant.drive1", "ctl.drive2 -> plant.drive2"]
 COMMANDS = {"paper_5_1_gaham.toml": ("pid", ["pid.V1 -> plant.V1", "pid.V2 -> plant.V2"]),
             "thesis_scalar_12ms.toml": ("controller", ["controller.tau -> plant.tau"]),
             "rig_5_1.toml": ("ctl", _RIG)}
+COMMANDS["rig_5_1_gaham.toml"] = COMMANDS["paper_5_1_gaham.toml"]  # the PIDScheduler on the rig
 
 
 def turns(first, controller, plant="plant", signals="signals"):
