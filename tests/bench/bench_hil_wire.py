@@ -87,8 +87,9 @@ def paced_run(tmp, controller, config, component, firmware, algorithm, baud, ord
     in real time: (its result or None, the error, the host's stalls). order: the
     sequential algorithm's turns (support/orders.py)."""
     build_hil(ROOT / "c_src" / "models" / controller, out=HIL_FMUS)
-    work = Path(tmp) / f"{controller}-{firmware}-{algorithm}-{baud}{tag}".replace(" ", "_")
-    work.mkdir()
+    # a folder of its own: two loops may share a target, a board and a config's name
+    work = Path(tempfile.mkdtemp(prefix=f"{controller}-{firmware}-{algorithm}-{baud}{tag}-"
+                                 .replace(" ", "_"), dir=tmp))
     line = PacedLine(baud, work)
     fifo = ["--rt-priority", str(PRIORITY)] if PRIORITY else []
     if PRIORITY:
