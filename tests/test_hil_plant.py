@@ -108,6 +108,10 @@ def test_dual_loop_controller_against_the_rig_firmware_drivers_mode(tmp_path, ri
     # how many were late depends on the host's load: QEMU emulates the rig's physics in wall time)
     timing = re.findall(r"hil-rig timing drives=(\d+) late=(\d+)", rig.debug())
     assert timing and int(timing[-1][0]) >= 400 and int(timing[-1][1]) <= int(timing[-1][0])
+    # Gauss-Seidel with the DualLoopController: a STEP a step, nothing else in a period, so the
+    # reading waits h less the STEP's wire and QEMU's guard
+    others, margin = last_period(rig)
+    assert others == 0 and margin > 0, (others, margin)
     # the proxy is silent now: the watchdog puts both motors at 0 V
     assert rig.wait_debug(r"hil-rig: watchdog: both motors at 0 V", timeout=5.0), rig.debug()
 
@@ -118,6 +122,25 @@ def test_pid_scheduler_against_the_rig_firmware_voltages_mode(tmp_path, rig):
                               {"plant.model": "physical", "plant.theta_limit": LIMIT})
     assert np.sum(np.asarray(swapped["plant.limit_cw"])) > 10
     assert np.sum(np.asarray(swapped["plant.limit_ccw"])) > 3
+    # Gauss-Seidel with the PIDScheduler: the master reads the stiffness (it depends on V1, V2)
+    # after setting them, an OUTPUTS exchange after the STEP reply in each step while the
+    # voltages move; the rig takes it off its wait too: its wire and QEMU's 2.5 ms
+    others, margin = last_period(rig)
+    assert others == 1 and margin < 0, (others, margin)
+
+
+def last_period(rig):
+    """(other exchanges, the wait's margin in us) of the rig firmware's last timing report
+    (rig_sim.c), the margin checked against c_src/hil/rig/README.md's formula: h less the
+    wire time of the bytes it counts at 115200 8N1, QEMU's guard of 5 ms and 2.5 ms for
+    each other exchange."""
+    found = re.findall(r"hil-rig timing .* guard_us=(\d+) baud=(\d+) others=(\d+) "
+                       r"wire_bytes=(\d+) margin_us=(-?\d+)", rig.debug())
+    assert found, rig.debug()
+    guard, baud, others, wire, margin = map(int, found[-1])
+    assert (guard, baud) == (5000, 115200)
+    assert abs(margin - (12000 - wire * 10 / baud * 1e6 - 5000 - 2500 * others)) <= 1, found[-1]
+    return others, margin
 
 
 @firmware

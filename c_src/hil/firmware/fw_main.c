@@ -44,15 +44,21 @@ static struct {
     Ticks step, request; /* controller step alone; a whole STEP request, decode to encode */
     Ticks period;           /* the controller's work of a step: its OUTPUTS requests' and STEP's */
     uint64_t outputs_ticks; /* the controller's work in the OUTPUTS requests since the last STEP */
+    size_t others_wire;     /* the wire bytes of the OUTPUTS exchanges since the last STEP */
+    unsigned others;        /* and how many */
     int looping; /* a step since the last INIT: OUTPUTS before it (the master's first read, the
                     proxy's round-trip probes) belong to initialization, not to a period */
     uint32_t steps, bad_frames, auth_failed, busy_refused;
 } fw;
 
-/* The bytes on the wire (COBS and delimiter) of the request being handled and of
- * the last reply sent: a rig reads its sensors as late as they let it
+/* The bytes on the wire (COBS and delimiter) of the request being handled, of the
+ * last reply sent but an OUTPUTS reply between steps, and of the last period's other
+ * exchanges (the OUTPUTS requests and replies between the last two STEPs, both ways;
+ * fw_period_exchanges of them): a rig reads its sensors as late as they let it
  * (rig_board.h, rig_sense_after). */
-size_t fw_request_wire_bytes, fw_reply_wire_bytes;
+size_t fw_request_wire_bytes, fw_reply_wire_bytes, fw_period_wire_bytes;
+unsigned fw_period_exchanges;
+static size_t sent_wire_bytes; /* the last reply's */
 
 static HilFrame req, rep;
 static HilBase rx_base[2], tx_base; /* version 2: what requests and replies refer to */
@@ -72,7 +78,7 @@ static void send_bytes(const uint8_t *bytes, size_t n) {
     size_t m = hil_cobs_encode(bytes, n, tx, sizeof tx);
     for (size_t i = 0; i < m; i++) board_uart_putc(tx[i]);
     board_uart_putc(0);
-    fw_reply_wire_bytes = m + 1;
+    sent_wire_bytes = m + 1;
 }
 
 static size_t encode_reply(uint8_t *out) {
@@ -183,6 +189,10 @@ static void handle(uint64_t t0) {
     fw.last_seq = req.seq;
     if (fw.watchdog_tripped) rep.flags |= HIL_FLAG_WATCHDOG;
     fw.watchdog_tripped = 0;
+    if (req.type == HIL_STEP) { /* the period this STEP ends: its other exchanges */
+        fw_period_wire_bytes = fw.others_wire, fw_period_exchanges = fw.others;
+        fw.others_wire = 0, fw.others = 0;
+    }
     uint64_t s0 = board_ticks();
     target_handle(t, &req, &rep);
     uint64_t s1 = board_ticks();
@@ -190,9 +200,10 @@ static void handle(uint64_t t0) {
     fw.last_reply_n = encode_reply(fw.last_reply);
     target_commit(t, &req, &rep);
     target_bases(t, rx_base);
-    if (req.type == HIL_INIT) fw.looping = 0, fw.outputs_ticks = 0;
-    if (req.type == HIL_OUTPUTS && !(rep.flags & HIL_FLAG_AHEAD) && fw.looping)
-        fw.outputs_ticks += s1 - s0;
+    if (req.type == HIL_INIT)
+        fw.looping = 0, fw.outputs_ticks = 0, fw.others = 0, fw.others_wire = 0;
+    int other = req.type == HIL_OUTPUTS && !(rep.flags & HIL_FLAG_AHEAD) && fw.looping;
+    if (other) fw.outputs_ticks += s1 - s0;
     if (req.type == HIL_STEP || (rep.flags & HIL_FLAG_AHEAD)) { /* a step, or one ahead */
         count(&fw.step, s1 - s0);
         count(&fw.period, s1 - s0 + fw.outputs_ticks);
@@ -203,6 +214,8 @@ static void handle(uint64_t t0) {
     }
     if (rep.flags & HIL_FLAG_HAS_OUTPUTS) board_actuate(rep.values, rep.n_values);
     send_bytes(fw.last_reply, fw.last_reply_n);
+    if (other) fw.others_wire += fw_request_wire_bytes + sent_wire_bytes, fw.others++;
+    else fw_reply_wire_bytes = sent_wire_bytes;
 }
 
 /* A firmware whose model drives hardware itself (the rig's, c_src/hil/rig/)

@@ -56,19 +56,34 @@ void board_rig_off(void);
  * exchange lets the reply reach the proxy inside the master's step, h after
  * it sent the request: h less the request's wire time, the last reply's
  * (this one's is about as long) and a guard for the master's own work and the
- * host's jitter (README.md, "What a step does"). Not h: a STEP's reply would
- * then reach the proxy after the master's next deadline on every step. In
- * core clock ticks after the drive began; 0 when the wire alone takes h. */
+ * host's jitter (README.md, "What a step does"); and less the other exchanges
+ * the master made in the last period, which come after the reply in its step
+ * (a Gauss-Seidel master that reads an output depending on the new inputs:
+ * an OUTPUTS exchange), each its wire time and FW_RIG_EXCHANGE_US. Not h: a
+ * STEP's reply would then reach the proxy after the master's next deadline on
+ * every step. In core clock ticks after the drive began; 0 when the wire
+ * alone takes h. */
 #ifndef FW_BAUD
 #define FW_BAUD 115200
 #endif
 #ifndef FW_RIG_GUARD_US
 #define FW_RIG_GUARD_US 2500 /* a Due; QEMU's board sets its own (rig_sim.c) */
 #endif
-extern size_t fw_request_wire_bytes, fw_reply_wire_bytes; /* fw_main.c */
+#ifndef FW_RIG_EXCHANGE_US
+#define FW_RIG_EXCHANGE_US 1000 /* a Due: one USB frame of its serial bridge; QEMU: rig_sim.c */
+#endif
+extern size_t fw_request_wire_bytes, fw_reply_wire_bytes, fw_period_wire_bytes; /* fw_main.c */
+extern unsigned fw_period_exchanges;
+static inline size_t rig_wire_bytes(void) {
+    return fw_request_wire_bytes + fw_reply_wire_bytes + fw_period_wire_bytes;
+}
+static inline double rig_sense_margin(double h) { /* s; < 0: the wire and guards take h */
+    double wire = 10.0 * (double)rig_wire_bytes() / FW_BAUD;
+    return h - wire - FW_RIG_GUARD_US * 1e-6 -
+           (double)fw_period_exchanges * (FW_RIG_EXCHANGE_US * 1e-6);
+}
 static inline uint64_t rig_sense_after(double h, uint32_t hz) {
-    double wire = 10.0 * (double)(fw_request_wire_bytes + fw_reply_wire_bytes) / FW_BAUD;
-    double d = h - wire - FW_RIG_GUARD_US * 1e-6;
+    double d = rig_sense_margin(h);
     return d > 0.0 ? (uint64_t)(d * hz) : 0;
 }
 

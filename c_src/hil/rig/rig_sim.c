@@ -15,6 +15,7 @@
  * adds about 2.3 ms to a reply (measured on a pty): the guard is larger than
  * a Due's. */
 #define FW_RIG_GUARD_US 5000
+#define FW_RIG_EXCHANGE_US 2500 /* each other exchange in a period: its 2.3 ms there too */
 #define board_ticks board_ticks_with_rig /* the link board's counter, below */
 #include "board_qemu.c"
 #undef board_ticks
@@ -38,6 +39,8 @@ static struct {
         uint32_t drives, late;
         int last_on_time;                  /* the last drive's reading was on its grid point */
         uint64_t last, gap_min, gap_max;   /* readings on time one drive apart: ticks between */
+        int32_t margin_us;                 /* the last drive's rig_sense_margin */
+        uint32_t wire_bytes;               /* and the bytes it took off h */
     } timing;
 } sim;
 
@@ -125,6 +128,9 @@ const char *board_rig_drive(const double e[2], double F_dist, double t, double h
     uint64_t sense_at = rig_clock_sense_at(&sim.clock, board_ticks_with_rig(), t, h,
                                            (double)board_cpu_hz, rig_sense_after(h, board_cpu_hz));
     uint64_t t0 = board_ticks_with_rig();
+    /* the report's figures: the simulated board's work, not the firmware's */
+    sim.timing.margin_us = (int32_t)(rig_sense_margin(h) * 1e6);
+    sim.timing.wire_bytes = (uint32_t)rig_wire_bytes();
     AvsaRigParams p = params();
     const char *why = simulate(&sim.s, &p, e, F_dist, t, h);
     sim.pending = 1;
@@ -137,10 +143,12 @@ static void timing_report(void) {
     char line[200];
     int n = snprintf(line, sizeof line,
                      "hil-rig timing drives=%lu late=%lu gap_min=%lu gap_max=%lu "
-                     "guard_us=%lu baud=%lu\n",
+                     "guard_us=%lu baud=%lu others=%u wire_bytes=%lu margin_us=%ld\n",
                      (unsigned long)sim.timing.drives, (unsigned long)sim.timing.late,
                      (unsigned long)sim.timing.gap_min, (unsigned long)sim.timing.gap_max,
-                     (unsigned long)FW_RIG_GUARD_US, (unsigned long)FW_BAUD);
+                     (unsigned long)FW_RIG_GUARD_US, (unsigned long)FW_BAUD,
+                     fw_period_exchanges, (unsigned long)sim.timing.wire_bytes,
+                     (long)sim.timing.margin_us);
     if (n > 0) board_debug_write(line, (size_t)n < sizeof line ? (size_t)n : sizeof line - 1);
 }
 
