@@ -16,7 +16,7 @@ import pytest
 import orchestration as co
 from support import qemu_firmware as qf
 from support.fmu_harness import OK
-from support.orders import COMMANDS, ORDER_IDS, ORDERS, in_order, latency_config, turns
+from support.orders import ORDER_IDS, ORDERS, in_order, loop_in_order
 from test_hil_late_bases import RequestLog
 from test_hil_support import H, HIL_FMUS, ROOT, build_hil, glueprobe, targets  # noqa: F401
 
@@ -37,16 +37,8 @@ FIRMWARE = [("PIDScheduler", "paper_5_1_gaham.toml", "pid"),
 WHY = qf.missing()
 
 
-def loop_in_order(folder, config, order):
-    """(the config with the order's latency, the algorithm, the sequential turns)."""
-    algorithm, first, late = order
-    controller, commands = COMMANDS[config]
-    base = latency_config(folder, CONFIGS / config, commands) if late else CONFIGS / config
-    return base, algorithm, turns(first, controller)
-
-
 def judge_swap(tmp_path, name, config, component, order, device=None, **link):
-    base, algorithm, turn = loop_in_order(tmp_path, config, order)
+    base, algorithm, turn = loop_in_order(tmp_path, CONFIGS / config, order)
     stop = STOPS.get(config, STOP)
     ref = co.run(in_order(base, algorithm, turn), out=False, stop=stop)
     swap = qf.proxy_config(tmp_path, base, component, name, device, **link)

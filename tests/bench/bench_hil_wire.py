@@ -196,7 +196,8 @@ def test_paced_line_at_the_papers_12_ms(goal):
     with tempfile.TemporaryDirectory() as tmp:
         for controller, config, component, firmware, baud in LOOPS:
             for algorithm in ("gauss-seidel", "jacobi"):
-                name = f"{loop_name(controller, config, component, firmware)} {algorithm}" + (f" at {baud}" if baud != BAUD else "")
+                name = (f"{loop_name(controller, config, component, firmware)} {algorithm}"
+                        + (f" at {baud}" if baud != BAUD else ""))
                 if ONLY not in name:
                     continue
                 ref = co.run(in_order(CONFIGS / config, algorithm), out=False,

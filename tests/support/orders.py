@@ -33,6 +33,17 @@ def in_order(config, algorithm, order=None):
     return cfg
 
 
+def loop_in_order(folder, config, order):
+    """A shipped HIL loop (the path of a config COMMANDS names) in one of ORDERS: (the
+    config, with its sample of latency written into folder when the order has one, the
+    algorithm, the sequential turns)."""
+    from pathlib import Path
+    algorithm, first, late = order
+    controller, commands = COMMANDS[Path(config).name]
+    return (latency_config(folder, config, commands) if late else config, algorithm,
+            turns(first, controller))
+
+
 def latency_config(folder, config, connections):
     """The config with one sample of latency on each of the connections ('a.x -> b.y'),
     written into folder."""
